@@ -1,0 +1,1 @@
+"""beavis-gs: the ground station for BEAVIS, the balloon-enabled aerial vehicle."""

@@ -1,0 +1,73 @@
+"""Control allocation: requested accelerations -> four motor thrusts within 0..M_max.
+
+Derived from Eq. 1 (the paper's printed mixing neither keeps M1 + M3 = q1 nor inverts Eq. 1):
+    M3 - M1 = (a_x + a_y) / (2 k),  M4 - M2 = (a_x - a_y) / (2 k),  M1 + M3 = q1,  M2 + M4 = q2
+with k = Eq. 1's lateral gain. Altitude and yaw take priority: q1 and q2 are kept and the lateral
+request is scaled down, its direction kept, until every motor fits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from groundstation.flight.nominal import MOTOR_DIRECTIONS, MOTOR_YAW_SIGN, NominalModel
+
+
+def mix(
+    model: NominalModel,
+    ax_b: np.ndarray,
+    ay_b: np.ndarray,
+    q1: np.ndarray,
+    q2: np.ndarray,
+    m_max: np.ndarray | float,
+    m_floor: np.ndarray | float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Motor thrusts (N, 4) and the fraction of the lateral request that fit (1 = all of it).
+
+    `m_floor` keeps every motor of a pair that is running at least that high, so that a motor
+    failure always shows in the residuals.
+    """
+    q1 = np.clip(q1, 0.0, 2.0 * m_max)
+    q2 = np.clip(q2, 0.0, 2.0 * m_max)
+    half = 0.5 / model.k_lat
+    s1 = half * (ax_b + ay_b)
+    s2 = half * (ax_b - ay_b)
+    # Room for |s| in each pair: both motors stay within [floor, m_max] (floor only where it fits).
+    f1 = np.minimum(m_floor, 0.5 * q1)
+    f2 = np.minimum(m_floor, 0.5 * q2)
+    room1 = np.minimum(q1 - 2.0 * f1, 2.0 * m_max - q1)
+    room2 = np.minimum(q2 - 2.0 * f2, 2.0 * m_max - q2)
+    need = np.maximum(np.abs(s1) / np.maximum(room1, 1e-12), np.abs(s2) / np.maximum(room2, 1e-12))
+    scale = np.where(need > 1.0, 1.0 / np.maximum(need, 1e-12), 1.0)
+    s1 = s1 * scale
+    s2 = s2 * scale
+    m = np.stack([0.5 * (q1 - s1), 0.5 * (q2 - s2), 0.5 * (q1 + s1), 0.5 * (q2 + s2)], axis=-1)
+    return np.clip(m, 0.0, m_max), scale
+
+
+# For each failed motor: the two adjacent motors left running (the paper: M1 fails -> M4 off too,
+# fly on M2 + M3) and the body angle of their combined push.
+_PAIR_AFTER_FAILURE = np.array([[1, 2], [2, 3], [3, 0], [0, 1]])
+_PAIR_PUSH = MOTOR_DIRECTIONS[_PAIR_AFTER_FAILURE].sum(axis=1)
+PAIR_PUSH_ANGLE = np.arctan2(_PAIR_PUSH[:, 1], _PAIR_PUSH[:, 0])
+
+
+def pair_after_failure(failed: np.ndarray) -> np.ndarray:
+    """Indices (N, 2) of the motors that keep flying after `failed` (0..3) and its farther neighbour stop."""
+    return _PAIR_AFTER_FAILURE[failed]
+
+
+def mix_pair(
+    model: NominalModel, failed: np.ndarray, push: np.ndarray, tau: np.ndarray, m_max: float
+) -> np.ndarray:
+    """Blimp allocation on the remaining adjacent pair: total push (N, along the pair's direction)
+    and yaw acceleration; yaw keeps priority (the paper's M3 = (|a| + tau)/2, M2 = (|a| - tau)/2)."""
+    pair = pair_after_failure(failed)
+    sign = MOTOR_YAW_SIGN[pair[:, 0]]  # the two motors of an adjacent pair turn opposite ways
+    diff = np.clip(sign * tau / model.cpsi, -m_max, m_max)  # M_a - M_b
+    total = np.clip(push, np.abs(diff), 2.0 * m_max - np.abs(diff))
+    m = np.zeros(failed.shape + (4,))
+    rows = np.arange(failed.shape[0])
+    m[rows, pair[:, 0]] = 0.5 * (total + diff)
+    m[rows, pair[:, 1]] = 0.5 * (total - diff)
+    return np.clip(m, 0.0, m_max)

@@ -1,0 +1,185 @@
+"""The host flight controller: the paper's STEP 1 (altitude and yaw -> q1, q2 through F1^-1) and
+STEP 2 (lateral, spread over the pairs), with stabilising (negative) feedback, anti-windup, a
+duty-cycle cap, and the fault-tolerant blimp mode on two adjacent motors.
+
+It sees the estimator's State and the fault monitor's verdict, never the simulator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from groundstation.flight.allocation import PAIR_PUSH_ANGLE, mix, mix_pair
+from groundstation.flight.estimator import State
+from groundstation.flight.nominal import NominalModel
+
+
+class Mode(IntEnum):
+    IDLE = 0  # motors off (disarmed, landed, or floating)
+    HOLD = 1  # hold the target position and heading
+    GOTO = 2  # fly to the target at the leg's speed limit, then hold it
+    DESCEND = 3  # descend in place and stop the motors on touchdown
+    RECOVER = 4  # fault-tolerant: two adjacent motors, steer to the recovery point, land
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    dt: float = 0.01
+    kp_xy: float = 0.8
+    kd_xy: float = 1.6
+    ki_xy: float = 0.05
+    kp_z: float = 4.0
+    kd_z: float = 3.2
+    ki_z: float = 1.2
+    kp_yaw: float = 6.0
+    kd_yaw: float = 4.0
+    lat_accel_max: float = 1.0  # m/s^2
+    z_int_max: float = 0.6  # m/s^2 of trim the altitude integrator may learn
+    xy_int_max: float = 1.0  # m s
+    climb_speed_max: float = 0.6  # m/s, vertical carrot speed
+    descend_speed: float = 0.3  # m/s in DESCEND
+    touchdown_sep_m: float = 0.06
+    thrust_floor_frac: float = 0.25  # of the pair's share: keeps each running motor observable
+    duty_period_s: float = 2.0  # motors may run for duty_cap x period in each period
+    pair_switch_torque: float = 0.3  # rad/s^2 of opposing yaw request before a descent swaps pairs
+    brake_accel: float = 0.3  # m/s^2 the carrot plans to stop with (descent authority is small)
+    int_zone_m: float = 0.25  # integrate altitude error only this close to the setpoint
+    recover_speed: float = 0.6
+    recover_sink_limit: float = 0.35  # m/s: ease the pair off when sinking faster
+    recover_arrive_m: float = 0.2
+
+
+class Setpoints:
+    """What each of N vehicles is asked to do; the mission layer writes it, the controller reads it."""
+
+    def __init__(self, n: int) -> None:
+        self.mode = np.zeros(n, dtype=np.int8)
+        self.target = np.zeros((n, 3))  # x, y and z (z is a separation when follow_terrain)
+        self.yaw = np.zeros(n)  # rad
+        self.heading_free = np.zeros(n, dtype=bool)
+        self.follow_terrain = np.zeros(n, dtype=bool)
+        self.speed = np.full(n, 0.5)  # m/s
+        self.duty_cap = np.ones(n)  # 0..1
+        self.recovery = np.zeros((n, 3))
+
+
+def wrap(a: np.ndarray) -> np.ndarray:
+    """Angle to (-pi, pi]."""
+    return np.remainder(a + np.pi, 2.0 * np.pi) - np.pi
+
+
+class Controller:
+    """Controller for N vehicles; `step` returns motor thrusts (N, 4) in newtons."""
+
+    def __init__(self, n: int, model: NominalModel | None = None, cfg: ControllerConfig | None = None, seed: int = 0) -> None:
+        self.model = model or NominalModel()
+        self.cfg = cfg or ControllerConfig()
+        self.n = n
+        self.carrot = np.zeros((n, 3))
+        self.int_xy = np.zeros((n, 2))
+        self.int_z = np.zeros(n)
+        self.was_active = np.zeros(n, dtype=bool)
+        self.duty_phase = np.random.default_rng(seed).uniform(0.0, self.cfg.duty_period_s, n)
+        self.motors_on = np.zeros(n, dtype=bool)
+        self.lateral_scale = np.ones(n)
+        self.m = np.zeros((n, 4))
+        self.descent_pair = np.ones(n)  # +1: descend on q1 (M1, M3), -1: on q2 (M2, M4)
+
+    def step(self, s: State, sp: Setpoints, failed: np.ndarray, t: float) -> np.ndarray:
+        """One control tick. `failed` is the isolated motor per vehicle (-1 none)."""
+        cfg, mdl, dt = self.cfg, self.model, self.cfg.dt
+        mode = sp.mode
+        active = mode != Mode.IDLE
+        height = np.where(sp.follow_terrain, s.sep, s.z)
+
+        # A vehicle that just became active holds where it is and starts its integrators afresh.
+        start = active & ~self.was_active
+        if start.any():
+            self.carrot[start, 0] = s.x[start]
+            self.carrot[start, 1] = s.y[start]
+            self.carrot[start, 2] = height[start]
+            self.int_xy[start] = 0.0
+        self.was_active = active
+
+        # Carrot: the setpoint walks to the target at the speed limit; its motion is the velocity feed-forward.
+        recover = mode == Mode.RECOVER
+        goal = np.where(recover[:, None], sp.recovery, sp.target)
+        descend = (mode == Mode.DESCEND) | recover
+        delta = goal - self.carrot
+        dist_xy = np.hypot(delta[:, 0], delta[:, 1])
+        speed = np.minimum(np.where(recover, cfg.recover_speed, sp.speed), np.sqrt(2.0 * cfg.brake_accel * dist_xy))
+        step_xy = np.minimum(1.0, speed * dt / np.maximum(dist_xy, 1e-9))
+        vff = np.empty((self.n, 3))
+        vff[:, 0] = delta[:, 0] * step_xy / dt
+        vff[:, 1] = delta[:, 1] * step_xy / dt
+        vz_lim = np.minimum(cfg.climb_speed_max, np.sqrt(2.0 * cfg.brake_accel * np.abs(delta[:, 2]))) * dt
+        dz = np.where(descend, -cfg.descend_speed * dt, np.clip(delta[:, 2], -vz_lim, vz_lim))
+        vff[:, 2] = dz / dt
+        self.carrot += vff * dt
+        self.carrot[:, 2] = np.where(descend, np.maximum(self.carrot[:, 2], -0.5), self.carrot[:, 2])
+
+        # Duty-cycle cap: the motors may run only in the first duty_cap share of each period.
+        on = active & (np.remainder(t + self.duty_phase, cfg.duty_period_s) < sp.duty_cap * cfg.duty_period_s)
+        on &= ~((mode == Mode.DESCEND) & (s.sep < cfg.touchdown_sep_m))
+
+        # Lateral PID (earth frame) with drag compensation, then into the body frame.
+        ex = self.carrot[:, 0] - s.x
+        ey = self.carrot[:, 1] - s.y
+        ax = cfg.kp_xy * ex + cfg.kd_xy * (vff[:, 0] - s.vx) + cfg.ki_xy * self.int_xy[:, 0]
+        ay = cfg.kp_xy * ey + cfg.kd_xy * (vff[:, 1] - s.vy) + cfg.ki_xy * self.int_xy[:, 1]
+        norm = np.hypot(ax, ay)
+        lim = np.minimum(1.0, cfg.lat_accel_max / np.maximum(norm, 1e-9))
+        ax = ax * lim + mdl.drag_per_s * s.vx
+        ay = ay * lim + mdl.drag_per_s * s.vy
+        c, sn = np.cos(s.yaw), np.sin(s.yaw)
+        ax_b = c * ax + sn * ay
+        ay_b = -sn * ax + c * ay
+
+        # STEP 1: altitude and yaw -> (a_z, tau_z) -> (q1, q2).
+        ez = self.carrot[:, 2] - height
+        az = cfg.kp_z * ez + cfg.kd_z * (vff[:, 2] - s.vz) + self.int_z + mdl.drag_per_s * mdl.vertical_drag_ratio * s.vz
+        yaw_goal = np.where(recover, np.arctan2(ay, ax) - PAIR_PUSH_ANGLE[np.maximum(failed, 0)], sp.yaw)
+        yaw_err = wrap(yaw_goal - s.yaw)
+        tau = cfg.kp_yaw * yaw_err - cfg.kd_yaw * s.wz + mdl.yaw_drag_per_s * s.wz
+        tau = np.where(sp.heading_free & ~recover, 0.0, tau)
+        d = tau / mdl.cpsi
+        # More descent than this yaw torque allows: trade heading. The opposite pair that runs is
+        # the one whose torque the heading wants, kept until it clearly wants the other (switching
+        # on every sign change would overlap the pairs, and four motors together lift).
+        short = az < -mdl.cz * d * d
+        if short.any():
+            want = np.where(sp.heading_free, 0.0, tau)
+            self.descent_pair = np.where(want * self.descent_pair < -cfg.pair_switch_torque, -self.descent_pair, self.descent_pair)
+            d = np.where(short, self.descent_pair * np.sqrt(np.maximum(-az, 0.0) / mdl.cz), d)
+            tau = mdl.cpsi * d
+        q1, q2 = mdl.f1_inverse(az, tau)
+
+        # STEP 2: lateral within the pairs; altitude and yaw keep priority.
+        m_max = mdl.thrust_max_n
+        floor = cfg.thrust_floor_frac * 0.5 * np.minimum(q1, q2)
+        m, self.lateral_scale = mix(mdl, ax_b, ay_b, q1, q2, m_max, floor)
+
+        # Fault-tolerant mode: the two adjacent motors left fly it like a blimp towards the recovery point.
+        if recover.any():
+            heading_ok = np.maximum(np.cos(yaw_err), 0.0) ** 2
+            push = np.hypot(ax, ay) / mdl.k_lat * heading_ok
+            push = np.where(s.vz < -cfg.recover_sink_limit, 0.3 * push, push)
+            arrived = np.hypot(sp.recovery[:, 0] - s.x, sp.recovery[:, 1] - s.y) < cfg.recover_arrive_m
+            push = np.where(arrived, 0.0, push)
+            mp = mix_pair(mdl, np.maximum(failed, 0), push, tau, m_max)
+            m = np.where(recover[:, None], mp, m)
+            on &= ~(recover & (s.sep < cfg.touchdown_sep_m))
+
+        # Anti-windup: integrate only while the motors run and the request fitted.
+        run_z = on & ~recover & (q1 < 2 * m_max) & (q2 < 2 * m_max) & (np.abs(ez) < cfg.int_zone_m)
+        self.int_z = np.where(run_z, np.clip(self.int_z + cfg.ki_z * ez * dt, -cfg.z_int_max, cfg.z_int_max), np.where(active, self.int_z, 0.0))
+        run_xy = (on & (self.lateral_scale >= 1.0))[:, None]
+        e_xy = np.stack([ex, ey], axis=1)
+        self.int_xy = np.where(run_xy, np.clip(self.int_xy + e_xy * dt, -cfg.xy_int_max, cfg.xy_int_max), np.where(active[:, None], self.int_xy, 0.0))
+
+        self.motors_on = on
+        self.m = np.where(on[:, None], m, 0.0)
+        return self.m

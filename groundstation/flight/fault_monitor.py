@@ -1,0 +1,212 @@
+"""Rotor-fault monitors: which motor stopped (or lost half its thrust or more), when, how sure.
+
+Two detectors behind one interface (`update(state, thrust_cmd, flying, t) -> FaultStatus`):
+- `PaperDetector`: the paper's Algorithm 1 as printed: yaw-rate and vertical-acceleration residuals
+  against Eq. 1 above thresholds for a persistence time, the sign of the spin naming the pair and
+  the sign of v_y the motor. Two printing slips are kept as they are (`|e_psi| > 0`, always true,
+  and the `v_y != v_y_exp` float comparison); one is mended: the printed table puts M2 with M1
+  under "omega_z < 0" although Eq. 1 pairs M1 with M3 (q1), so we keep the algorithm's stated logic
+  (spin names the pair, v_y the motor) with Eq. 1's labels.
+- `BeavisDetector`: residuals of the nominal model in yaw and body-lateral acceleration, compared
+  with what each single-motor loss would cause (a generalised likelihood ratio with the loss
+  fraction in [0.5, 1]), accumulated by CUSUM, with noise levels that follow the recent residuals
+  so that gusts widen the tolerance, and the vertical channel as confirmation (any motor lost
+  costs lift).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from groundstation.flight.estimator import State
+from groundstation.flight.nominal import MOTOR_DIRECTIONS, MOTOR_YAW_SIGN, SQRT2, NominalModel
+
+
+@dataclass
+class FaultStatus:
+    """Latched verdict per vehicle."""
+
+    detected: np.ndarray  # bool
+    motor: np.ndarray  # 0..3, -1 while nothing is detected
+    t_detect: np.ndarray  # s, nan while nothing is detected
+    confidence: np.ndarray  # 0..1
+
+    @classmethod
+    def clear(cls, n: int) -> "FaultStatus":
+        return cls(np.zeros(n, bool), np.full(n, -1), np.full(n, np.nan), np.zeros(n))
+
+    def latch(self, new: np.ndarray, motor: np.ndarray, t: float, confidence: np.ndarray) -> None:
+        new = new & ~self.detected
+        if new.any():
+            self.detected |= new
+            self.motor = np.where(new, motor, self.motor)
+            self.t_detect = np.where(new, t, self.t_detect)
+            self.confidence = np.where(new, confidence, self.confidence)
+
+
+class FaultMonitor(Protocol):
+    status: FaultStatus
+
+    def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus: ...
+
+
+class _MotorLag:
+    """The thrust the motors actually give, as the nominal first-order lag predicts it."""
+
+    def __init__(self, n: int, model: NominalModel, dt: float) -> None:
+        self.m = np.zeros((n, 4))
+        self.alpha = 1.0 - np.exp(-2.0 * dt / model.motor_tau_s)  # thrust ~ rpm^2 settles twice as fast
+
+    def update(self, cmd: np.ndarray) -> np.ndarray:
+        self.m += (cmd - self.m) * self.alpha
+        return self.m
+
+
+@dataclass(frozen=True)
+class PaperConfig:
+    k_wz: float = 0.15  # rad/s, yaw-rate residual threshold K_omega_z
+    k_az: float = 0.05  # m/s^2, vertical-acceleration residual threshold K_a_z
+    persistence_s: float = 1.0  # the paper's 1-1.5 s, its lower end
+    expect_tau_s: float = 2.0  # how fast the model's expectation is pulled back to the measurement
+    az_filter_s: float = 0.3
+
+
+class PaperDetector:
+    """Algorithm 1 of the paper, with thresholds and persistence."""
+
+    name = "paper"
+
+    def __init__(self, n: int, model: NominalModel | None = None, cfg: PaperConfig | None = None, dt: float = 0.01) -> None:
+        self.model = model or NominalModel()
+        self.cfg = cfg or PaperConfig()
+        self.dt = dt
+        self.status = FaultStatus.clear(n)
+        self.lag = _MotorLag(n, self.model, dt)
+        self.wz_exp = np.zeros(n)
+        self.vy_exp = np.zeros(n)
+        self.az_f = np.zeros(n)
+        self.az_exp_f = np.zeros(n)
+        self.persist = np.zeros(n)
+        self.yaw_desired = np.zeros(n)
+
+    def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus:
+        mdl, cfg, dt = self.model, self.cfg, self.dt
+        m = self.lag.update(thrust_cmd)
+        _, ay_nom, az_exp, tau = mdl.forward(m)
+        c, sn = np.cos(s.yaw), np.sin(s.yaw)
+        vy_b = -sn * s.vx + c * s.vy
+        pull = dt / cfg.expect_tau_s
+        # Expected yaw rate and lateral velocity: Eq. 1 integrated, pulled slowly to the measurement.
+        self.wz_exp += dt * (tau - mdl.yaw_drag_per_s * self.wz_exp) + pull * (s.wz - self.wz_exp)
+        self.vy_exp += dt * (ay_nom - mdl.drag_per_s * self.vy_exp) + pull * (vy_b - self.vy_exp)
+        a = dt / cfg.az_filter_s
+        self.az_f += a * (s.az - self.az_f)
+        self.az_exp_f += a * (az_exp - self.az_exp_f)
+
+        e_psi = s.yaw - self.yaw_desired
+        e_wz = s.wz - self.wz_exp
+        e_az = self.az_f - self.az_exp_f
+        anomalous = flying & (np.abs(e_psi) > 0) & (np.abs(e_wz) > cfg.k_wz) & (np.abs(e_az) > cfg.k_az)
+        self.persist = np.where(anomalous, self.persist + dt, 0.0)
+        due = self.persist >= cfg.persistence_s
+        moved = vy_b != self.vy_exp
+        q1_pair = s.wz < 0
+        motor = np.where(q1_pair, np.where(vy_b > 0, 0, 2), np.where(vy_b > 0, 3, 1))
+        self.status.latch(due & moved, motor, t, np.ones_like(s.wz))
+        return self.status
+
+
+@dataclass(frozen=True)
+class BeavisConfig:
+    yaw_observer_gain: float = 0.1  # per step
+    lateral_filter: float = 0.1  # per step, low-pass of the lateral residuals
+    vertical_filter: float = 0.05
+    baseline_tau_s: float = 3.0  # slow drift (trim, steady wind) the residuals are measured from
+    noise_tau_s: float = 4.0  # memory of the adaptive noise level
+    noise_floor: tuple[float, float, float] = (0.02, 0.03, 0.03)  # rad/s^2, m/s^2, m/s^2
+    threshold: float = 12.0  # CUSUM alarm level
+    evidence_scale: float = 0.05  # per-step weight of correlated (filtered) samples
+    min_loss: float = 0.5
+    vertical_confirm_sigma: float = 1.0
+    suspect_ratio: float = 0.3  # above this share of the threshold, baselines and noise freeze
+
+
+class BeavisDetector:
+    """Model-residual CUSUM over the four single-motor-loss hypotheses."""
+
+    name = "beavis"
+
+    def __init__(self, n: int, model: NominalModel | None = None, cfg: BeavisConfig | None = None, dt: float = 0.01) -> None:
+        self.model = model or NominalModel()
+        self.cfg = cfg or BeavisConfig()
+        self.dt = dt
+        self.status = FaultStatus.clear(n)
+        self.lag = _MotorLag(n, self.model, dt)
+        self.w_hat = np.zeros(n)
+        self.r = np.zeros((n, 4))  # yaw, lateral x, lateral y, vertical residuals
+        self.base = np.zeros((n, 4))
+        self.var = np.tile(np.array(self.cfg.noise_floor + (0.03,)) ** 2, (n, 1))
+        self.cusum = np.zeros((n, 4))
+        self.warm = np.zeros(n)
+        k = self.model.k_lat * SQRT2
+        # Residual each motor's whole thrust explains, per newton: yaw, body ax, body ay.
+        self.signature = np.stack([self.model.cpsi * MOTOR_YAW_SIGN, k * MOTOR_DIRECTIONS[:, 0], k * MOTOR_DIRECTIONS[:, 1]], axis=1)
+        self.floor2 = np.array(self.cfg.noise_floor + (0.03,)) ** 2
+
+    def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus:
+        mdl, cfg, dt = self.model, self.cfg, self.dt
+        m = self.lag.update(thrust_cmd)
+        ax_nom, ay_nom, az_nom, tau = mdl.forward(m)
+        c, sn = np.cos(s.yaw), np.sin(s.yaw)
+        vx_b = c * s.vx + sn * s.vy
+        vy_b = -sn * s.vx + c * s.vy
+
+        # Residual generators.
+        pred = self.w_hat + dt * (tau - mdl.yaw_drag_per_s * self.w_hat)
+        innov = s.wz - pred
+        g = cfg.yaw_observer_gain
+        self.w_hat = pred + g * innov
+        raw = np.stack([
+            innov * (g / dt),
+            s.ax_b - (ax_nom - mdl.drag_per_s * vx_b),
+            s.ay_b - (ay_nom - mdl.drag_per_s * vy_b),
+            s.az - az_nom,
+        ], axis=1)
+        self.r[:, 0] = raw[:, 0]
+        self.r[:, 1:3] += cfg.lateral_filter * (raw[:, 1:3] - self.r[:, 1:3])
+        self.r[:, 3] += cfg.vertical_filter * (raw[:, 3] - self.r[:, 3])
+
+        # Baselines and noise learn only in flight and while nothing is suspected.
+        suspect = self.cusum.max(axis=1) > cfg.suspect_ratio * cfg.threshold
+        learn = (flying & ~suspect)[:, None]
+        dev = self.r - self.base
+        self.base += np.where(learn, (dt / cfg.baseline_tau_s) * dev, 0.0)
+        self.var += np.where(learn, (dt / cfg.noise_tau_s) * (dev * dev - self.var), 0.0)
+        var = np.maximum(self.var, self.floor2)
+        self.warm = np.where(flying, self.warm + dt, 0.0)
+
+        # GLR of each hypothesis "motor i lost a fraction f in [min_loss, 1] of its thrust".
+        inv_sd = 1.0 / np.sqrt(var[:, :3])  # (n, 3)
+        rn = dev[:, :3] * inv_sd  # (n, 3)
+        h = (m[:, :, None] * -self.signature[None, :, :]) * inv_sd[:, None, :]  # (n, 4 motors, 3)
+        hh = np.einsum("nic,nic->ni", h, h)
+        rh = np.einsum("nc,nic->ni", rn, h)
+        f = np.clip(rh / np.maximum(hh, 1e-12), cfg.min_loss, 1.0)
+        llr = f * rh - 0.5 * f * f * hh
+        ok = (flying & (self.warm > cfg.baseline_tau_s))[:, None]
+        self.cusum = np.where(ok, np.maximum(self.cusum + cfg.evidence_scale * llr, 0.0), 0.0)
+
+        best = np.argmax(self.cusum, axis=1)
+        top = self.cusum[np.arange(len(best)), best]
+        sinking = dev[:, 3] < -cfg.vertical_confirm_sigma * np.sqrt(var[:, 3])
+        alarm = (top > cfg.threshold) & sinking
+        if alarm.any():
+            conf = 1.0 / np.exp(np.minimum(self.cusum - top[:, None], 0.0)).sum(axis=1)
+            self.status.latch(alarm, best, t, conf)
+        return self.status
+
+
+DETECTORS = {"paper": PaperDetector, "beavis": BeavisDetector}

@@ -1,0 +1,93 @@
+"""The ground station's nominal model of BEAVIS: the paper's Eq. 1 with identified coefficients.
+
+This is all the flight core knows about the vehicle. Its coefficients come from the calibration
+described in docs/MODEL.md (the same flights the paper reports), rounded as an identification would
+give them; it does not know the vehicle's trim, its gusts, or that two adjacent motors sink where
+Eq. 1 says they lift. Feedback makes up the difference.
+
+Body frame, motor numbering and signs follow Eq. 1: q1 = M1 + M3 turns +yaw, q2 = M2 + M4 turns -yaw,
+M1 pushes (-x,-y), M2 (-x,+y), M3 (+x,+y), M4 (+x,-y).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from protocols.telemetry import PWM_MAX
+
+SQRT2 = float(np.sqrt(2.0))
+MOTOR_DIRECTIONS = np.array([[-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0], [1.0, -1.0]]) / SQRT2
+MOTOR_YAW_SIGN = np.array([1.0, -1.0, 1.0, -1.0])
+
+
+@dataclass(frozen=True)
+class NominalModel:
+    """Eq. 1 coefficients in SI units."""
+
+    thrust_max_n: float = 0.154  # 15.7 gf
+    mass_kg: float = 0.22  # vehicle + helium + entrained air
+    drag_per_s: float = 0.40  # Cd
+    vertical_drag_ratio: float = 1.0  # r
+    cz: float = 12.5  # m/s^2 per N^2
+    cpsi: float = 5.6  # rad/s^2 per N of q1 - q2
+    yaw_drag_per_s: float = 0.29  # the yaw damping Eq. 1 lacks
+    motor_tau_s: float = 0.03
+
+    @property
+    def k_lat(self) -> float:
+        """Eq. 1's 1/m with the X mounting's 1/sqrt(2): body acceleration per N of (M3 + M4 - M1 - M2)."""
+        return 1.0 / (SQRT2 * self.mass_kg)
+
+    # --- Eq. 1 -------------------------------------------------------------------------------
+    def forward(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """F: motor thrusts (N, 4) -> body (a_x, a_y), a_z and yaw acceleration tau_z, drag excluded."""
+        m1, m2, m3, m4 = m[..., 0], m[..., 1], m[..., 2], m[..., 3]
+        k = self.k_lat
+        az, tau = self.f1(m1 + m3, m2 + m4)
+        return k * (m3 + m4 - m1 - m2), k * (m3 + m2 - m1 - m4), az, tau
+
+    def f1(self, q1: np.ndarray, q2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """F1: pair sums -> (a_z, tau_z)."""
+        d = q1 - q2
+        return self.cz * (q1 * q2 - d * d), self.cpsi * d
+
+    def f1_inverse(self, az: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Closed-form F1^-1: d = tau/Cpsi, then q2^2 + d q2 - (a_z/Cz + d^2) = 0, positive root.
+
+        Where the request is infeasible (a_z < -Cz d^2: more descent than that yaw torque gives),
+        it returns the nearest feasible pair, the one pair off and the other at |d|.
+        """
+        d = tau / self.cpsi
+        a = np.maximum(az / self.cz, -d * d)
+        q2 = 0.5 * (-d + np.sqrt(np.maximum(5.0 * d * d + 4.0 * a, 0.0)))
+        q2 = np.maximum(q2, 0.0)
+        return np.maximum(q2 + d, 0.0), q2
+
+    def f1_inverse_newton(self, az: np.ndarray, tau: np.ndarray, iterations: int = 30) -> tuple[np.ndarray, np.ndarray]:
+        """F1^-1 by Newton-Raphson, as the paper does it; agrees with `f1_inverse` where feasible."""
+        d0 = tau / self.cpsi
+        q2 = np.sqrt(np.abs(az) / self.cz + d0 * d0) + np.abs(d0)
+        q1 = q2 + d0
+        for _ in range(iterations):
+            g1 = self.cz * (q1 * q2 - (q1 - q2) ** 2) - az
+            g2 = self.cpsi * (q1 - q2) - tau
+            j11 = self.cz * (q2 - 2.0 * (q1 - q2))
+            j12 = self.cz * (q1 + 2.0 * (q1 - q2))
+            j21, j22 = self.cpsi, -self.cpsi
+            det = j11 * j22 - j12 * j21
+            det = np.where(np.abs(det) < 1e-12, 1e-12, det)
+            q1 = q1 - (j22 * g1 - j12 * g2) / det
+            q2 = q2 - (-j21 * g1 + j11 * g2) / det
+        return q1, q2
+
+    # --- the motor curve -------------------------------------------------------------------------
+    def pwm_from_thrust(self, m: np.ndarray) -> np.ndarray:
+        """u16 PWM for a thrust (thrust ~ RPM^2, RPM ~ PWM)."""
+        frac = np.sqrt(np.clip(m / self.thrust_max_n, 0.0, 1.0))
+        return np.rint(frac * PWM_MAX)
+
+    def thrust_from_pwm(self, pwm: np.ndarray) -> np.ndarray:
+        frac = np.clip(pwm / PWM_MAX, 0.0, 1.0)
+        return self.thrust_max_n * frac * frac
