@@ -17,30 +17,48 @@ def mix(
     model: NominalModel,
     ax_b: np.ndarray,
     ay_b: np.ndarray,
-    q1: np.ndarray,
-    q2: np.ndarray,
-    m_max: np.ndarray | float,
+    az: np.ndarray,
+    tau: np.ndarray,
+    m_max: float,
     m_floor: np.ndarray | float = 0.0,
+    iterations: int = 4,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Motor thrusts (N, 4) and the fraction of the lateral request that fit (1 = all of it).
+    """Motor thrusts (N, 4) for body (a_x, a_y), a_z and tau_z, and the fraction of the lateral
+    request that fitted (1 = all of it).
 
-    `m_floor` keeps every motor of a pair that is running at least that high, so that a motor
+    STEP 1 gives (q1, q2) from F1^-1; splitting a pair for lateral thrust costs lift (CFD), so q2 is
+    then raised by Newton steps, q1 - q2 (the yaw torque) held, until the split pairs give a_z
+    again. `m_floor` keeps every motor of a running pair at least that high, so that a motor
     failure always shows in the residuals.
     """
-    q1 = np.clip(q1, 0.0, 2.0 * m_max)
-    q2 = np.clip(q2, 0.0, 2.0 * m_max)
+    d = tau / model.cpsi
+    a = az / model.cz
     half = 0.5 / model.k_lat
     s1 = half * (ax_b + ay_b)
     s2 = half * (ax_b - ay_b)
-    # Room for |s| in each pair: both motors stay within [floor, m_max] (floor only where it fits).
-    f1 = np.minimum(m_floor, 0.5 * q1)
-    f2 = np.minimum(m_floor, 0.5 * q2)
-    room1 = np.minimum(q1 - 2.0 * f1, 2.0 * m_max - q1)
-    room2 = np.minimum(q2 - 2.0 * f2, 2.0 * m_max - q2)
-    need = np.maximum(np.abs(s1) / np.maximum(room1, 1e-12), np.abs(s2) / np.maximum(room2, 1e-12))
-    scale = np.where(need > 1.0, 1.0 / np.maximum(need, 1e-12), 1.0)
-    s1 = s1 * scale
-    s2 = s2 * scale
+    q1, q2 = model.f1_inverse(az, tau)
+    scale = np.ones_like(q1)
+    for _ in range(2):  # second pass only where the lateral request had to be scaled down
+        lo = np.maximum(np.abs(s2), np.abs(s1) - d)
+        q2 = np.maximum(q2, lo) + 0.5 * (np.abs(s1) + np.abs(s2)) * (q2 > 0)
+        for _ in range(iterations):
+            v, dv = model.vertical_split(q2 + d, q2, s1, s2)
+            q2 = np.maximum(q2 - (v - a) / np.maximum(dv, 1e-6), lo)
+        q1 = np.maximum(q2 + d, 0.0)
+        q1 = np.minimum(q1, 2.0 * m_max)
+        q2 = np.minimum(q2, 2.0 * m_max)
+        # Room for |s| in each pair: both motors within [floor, m_max] (floor only where it fits).
+        f1 = np.minimum(m_floor, 0.5 * q1)
+        f2 = np.minimum(m_floor, 0.5 * q2)
+        room1 = np.minimum(q1 - 2.0 * f1, 2.0 * m_max - q1)
+        room2 = np.minimum(q2 - 2.0 * f2, 2.0 * m_max - q2)
+        need = np.maximum(np.abs(s1) / np.maximum(room1, 1e-12), np.abs(s2) / np.maximum(room2, 1e-12))
+        fit = np.where(need > 1.0, 1.0 / np.maximum(need, 1e-12), 1.0)
+        if np.all(fit >= 1.0):
+            break
+        scale = scale * fit
+        s1 = s1 * fit
+        s2 = s2 * fit
     m = np.stack([0.5 * (q1 - s1), 0.5 * (q2 - s2), 0.5 * (q1 + s1), 0.5 * (q2 + s2)], axis=-1)
     return np.clip(m, 0.0, m_max), scale
 

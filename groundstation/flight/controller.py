@@ -42,14 +42,22 @@ class ControllerConfig:
     climb_speed_max: float = 0.6  # m/s, vertical carrot speed
     descend_speed: float = 0.3  # m/s in DESCEND
     touchdown_sep_m: float = 0.06
-    thrust_floor_frac: float = 0.25  # of the pair's share: keeps each running motor observable
+    thrust_floor_n: float = 0.008  # every running motor at least this (5%): keeps each one observable
     duty_period_s: float = 2.0  # motors may run for duty_cap x period in each period
     pair_switch_torque: float = 0.3  # rad/s^2 of opposing yaw request before a descent swaps pairs
     brake_accel: float = 0.3  # m/s^2 the carrot plans to stop with (descent authority is small)
     int_zone_m: float = 0.25  # integrate altitude error only this close to the setpoint
-    recover_speed: float = 0.6
+    recover_speed: float = 0.4
     recover_sink_limit: float = 0.35  # m/s: ease the pair off when sinking faster
-    recover_arrive_m: float = 0.2
+    recover_min_accel: float = 0.08  # m/s^2: a smaller want holds the heading instead of turning
+    recover_kp_yaw: float = 1.5  # one motor turns it and pushes it 45 deg off: turn slowly
+    recover_kd_yaw: float = 2.5
+    recover_tau_max: float = 0.3  # rad/s^2 for small turns ...
+    recover_tau_boost: float = 0.0  # ... up to 3x for a half turn: the wind pushes while it turns
+    recover_brake_share: float = 0.8  # approach no faster than drag can stop it (x this margin)
+    recover_speed_gain: float = 1.0  # 1/s
+    recover_go_rad: float = 0.17  # aligned within 10 deg: push
+    recover_turn_rad: float = 0.52  # off by more than 30 deg: stop pushing and turn
 
 
 class Setpoints:
@@ -86,6 +94,7 @@ class Controller:
         self.motors_on = np.zeros(n, dtype=bool)
         self.lateral_scale = np.ones(n)
         self.m = np.zeros((n, 4))
+        self.recover_go = np.zeros(n, dtype=bool)
         self.descent_pair = np.ones(n)  # +1: descend on q1 (M1, M3), -1: on q2 (M2, M4)
 
     def step(self, s: State, sp: Setpoints, failed: np.ndarray, t: float) -> np.ndarray:
@@ -141,10 +150,9 @@ class Controller:
         # STEP 1: altitude and yaw -> (a_z, tau_z) -> (q1, q2).
         ez = self.carrot[:, 2] - height
         az = cfg.kp_z * ez + cfg.kd_z * (vff[:, 2] - s.vz) + self.int_z + mdl.drag_per_s * mdl.vertical_drag_ratio * s.vz
-        yaw_goal = np.where(recover, np.arctan2(ay, ax) - PAIR_PUSH_ANGLE[np.maximum(failed, 0)], sp.yaw)
-        yaw_err = wrap(yaw_goal - s.yaw)
+        yaw_err = wrap(sp.yaw - s.yaw)
         tau = cfg.kp_yaw * yaw_err - cfg.kd_yaw * s.wz + mdl.yaw_drag_per_s * s.wz
-        tau = np.where(sp.heading_free & ~recover, 0.0, tau)
+        tau = np.where(sp.heading_free, 0.0, tau)
         d = tau / mdl.cpsi
         # More descent than this yaw torque allows: trade heading. The opposite pair that runs is
         # the one whose torque the heading wants, kept until it clearly wants the other (switching
@@ -155,26 +163,41 @@ class Controller:
             self.descent_pair = np.where(want * self.descent_pair < -cfg.pair_switch_torque, -self.descent_pair, self.descent_pair)
             d = np.where(short, self.descent_pair * np.sqrt(np.maximum(-az, 0.0) / mdl.cz), d)
             tau = mdl.cpsi * d
-        q1, q2 = mdl.f1_inverse(az, tau)
-
         # STEP 2: lateral within the pairs; altitude and yaw keep priority.
         m_max = mdl.thrust_max_n
-        floor = cfg.thrust_floor_frac * 0.5 * np.minimum(q1, q2)
-        m, self.lateral_scale = mix(mdl, ax_b, ay_b, q1, q2, m_max, floor)
+        m, self.lateral_scale = mix(mdl, ax_b, ay_b, az, tau, m_max, cfg.thrust_floor_n)
 
-        # Fault-tolerant mode: the two adjacent motors left fly it like a blimp towards the recovery point.
+        # Fault-tolerant mode: the two adjacent motors left fly it like a blimp. It points the pair's
+        # push at the recovery point (psi_d = bearing less the pair's angle), pushes only to keep up
+        # with a speed that falls with distance, and lets drag brake it: braking with thrust would
+        # mean turning round, which on one pair also pushes it sideways.
         if recover.any():
-            heading_ok = np.maximum(np.cos(yaw_err), 0.0) ** 2
-            push = np.hypot(ax, ay) / mdl.k_lat * heading_ok
-            push = np.where(s.vz < -cfg.recover_sink_limit, 0.3 * push, push)
-            arrived = np.hypot(sp.recovery[:, 0] - s.x, sp.recovery[:, 1] - s.y) < cfg.recover_arrive_m
-            push = np.where(arrived, 0.0, push)
-            mp = mix_pair(mdl, np.maximum(failed, 0), push, tau, m_max)
+            dxr, dyr = sp.recovery[:, 0] - s.x, sp.recovery[:, 1] - s.y
+            dist = np.hypot(dxr, dyr)
+            # Wanted velocity: towards the point, no faster than drag alone can stop it within the
+            # distance left; wanted acceleration: what closes the velocity error.
+            v_want = np.minimum(cfg.recover_speed, cfg.recover_brake_share * mdl.drag_per_s * dist) / np.maximum(dist, 1e-6)
+            wax = cfg.recover_speed_gain * (v_want * dxr - s.vx) + mdl.drag_per_s * s.vx
+            way = cfg.recover_speed_gain * (v_want * dyr - s.vy) + mdl.drag_per_s * s.vy
+            want = np.hypot(wax, way)
+            pair_angle = PAIR_PUSH_ANGLE[np.maximum(failed, 0)]
+            rerr = wrap(np.arctan2(way, wax) - pair_angle - s.yaw)
+            # Small wants are not worth a turn (every turn pushes it sideways): hold the heading.
+            rerr = np.where(want < cfg.recover_min_accel, 0.0, rerr)
+            tau_max = cfg.recover_tau_max * (1.0 + cfg.recover_tau_boost * np.abs(rerr) / np.pi)
+            rtau = np.clip(cfg.recover_kp_yaw * rerr - cfg.recover_kd_yaw * s.wz, -tau_max, tau_max)
+            # On one pair the motor that pushes left yaws right: turning while pushing diverges, so it
+            # turns (small differential) until aligned, then pushes along its axis.
+            self.recover_go = np.where(np.abs(rerr) < cfg.recover_go_rad, True, np.where(np.abs(rerr) > cfg.recover_turn_rad, False, self.recover_go))
+            axis_x, axis_y = np.cos(s.yaw + pair_angle), np.sin(s.yaw + pair_angle)
+            push = np.maximum(wax * axis_x + way * axis_y, 0.0) / mdl.k_lat
+            push = np.where(~self.recover_go | (s.vz < -cfg.recover_sink_limit), 0.0, push)
+            mp = mix_pair(mdl, np.maximum(failed, 0), push, rtau, m_max)
             m = np.where(recover[:, None], mp, m)
             on &= ~(recover & (s.sep < cfg.touchdown_sep_m))
 
         # Anti-windup: integrate only while the motors run and the request fitted.
-        run_z = on & ~recover & (q1 < 2 * m_max) & (q2 < 2 * m_max) & (np.abs(ez) < cfg.int_zone_m)
+        run_z = on & ~recover & (np.abs(ez) < cfg.int_zone_m)
         self.int_z = np.where(run_z, np.clip(self.int_z + cfg.ki_z * ez * dt, -cfg.z_int_max, cfg.z_int_max), np.where(active, self.int_z, 0.0))
         run_xy = (on & (self.lateral_scale >= 1.0))[:, None]
         e_xy = np.stack([ex, ey], axis=1)

@@ -30,6 +30,7 @@ class EstimatorConfig:
     flow_thetapix_rad: float = float(np.radians(4.2))
     flow_counts_per_px: float = 10.0
     flow_min_squal: float = 20.0
+    no_flow_decay: float = 0.02  # per step
     rest_tau_s: float = 0.5  # averaging time of the bias calibration at rest
 
 
@@ -129,9 +130,12 @@ class Estimator:
         h = np.maximum(s.sep, 0.1) * self._flow_scale
         fvx_b, fvy_b = m.flow_dx * h, m.flow_dy * h
         fvx, fvy = c * fvx_b - sn * fvy_b, sn * fvx_b + c * fvy_b
-        k = np.where(m.flow_squal >= cfg.flow_min_squal, cfg.flow_blend, 0.0)
-        s.vx = s.vx + k * (fvx - s.vx)
-        s.vy = s.vy + k * (fvy - s.vy)
+        # Without a usable flow image (too low, too high) the velocity relaxes to zero: inertial
+        # dead reckoning alone would run away.
+        flow_ok = m.flow_squal >= cfg.flow_min_squal
+        k = np.where(flow_ok, cfg.flow_blend, cfg.no_flow_decay)
+        s.vx = s.vx + k * (np.where(flow_ok, fvx, 0.0) - s.vx)
+        s.vy = s.vy + k * (np.where(flow_ok, fvy, 0.0) - s.vy)
         if at_rest.any():
             s.vx = np.where(at_rest, 0.0, s.vx)
             s.vy = np.where(at_rest, 0.0, s.vy)

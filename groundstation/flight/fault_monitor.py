@@ -7,11 +7,11 @@ Two detectors behind one interface (`update(state, thrust_cmd, flying, t) -> Fau
   and the `v_y != v_y_exp` float comparison); one is mended: the printed table puts M2 with M1
   under "omega_z < 0" although Eq. 1 pairs M1 with M3 (q1), so we keep the algorithm's stated logic
   (spin names the pair, v_y the motor) with Eq. 1's labels.
-- `BeavisDetector`: residuals of the nominal model in yaw and body-lateral acceleration, compared
-  with what each single-motor loss would cause (a generalised likelihood ratio with the loss
-  fraction in [0.5, 1]), accumulated by CUSUM, with noise levels that follow the recent residuals
-  so that gusts widen the tolerance, and the vertical channel as confirmation (any motor lost
-  costs lift).
+- `BeavisDetector`: residuals of the nominal model in yaw, body-lateral and vertical acceleration,
+  compared with what each single-motor loss would cause under the motors' current commands (a
+  generalised likelihood ratio with the loss fraction in [0.5, 1]), accumulated by CUSUM, with
+  noise levels that follow the recent residuals so that gusts widen the tolerance. A gust pushes
+  and turns the balloon, but it does not take away the lift (or the sink) that one motor gives.
 """
 
 from __future__ import annotations
@@ -126,12 +126,10 @@ class BeavisConfig:
     vertical_filter: float = 0.05
     baseline_tau_s: float = 3.0  # slow drift (trim, steady wind) the residuals are measured from
     noise_tau_s: float = 4.0  # memory of the adaptive noise level
-    noise_floor: tuple[float, float, float] = (0.02, 0.03, 0.03)  # rad/s^2, m/s^2, m/s^2
-    threshold: float = 12.0  # CUSUM alarm level
+    noise_floor: tuple[float, float, float, float] = (0.02, 0.03, 0.03, 0.03)  # rad/s^2, then m/s^2
+    threshold: float = 60.0  # CUSUM alarm level: no alarm in 1000 gusty flights, see `campaign faults`
     evidence_scale: float = 0.05  # per-step weight of correlated (filtered) samples
     min_loss: float = 0.5
-    vertical_confirm_sigma: float = 1.0
-    suspect_ratio: float = 0.3  # above this share of the threshold, baselines and noise freeze
 
 
 class BeavisDetector:
@@ -148,13 +146,13 @@ class BeavisDetector:
         self.w_hat = np.zeros(n)
         self.r = np.zeros((n, 4))  # yaw, lateral x, lateral y, vertical residuals
         self.base = np.zeros((n, 4))
-        self.var = np.tile(np.array(self.cfg.noise_floor + (0.03,)) ** 2, (n, 1))
+        self.var = np.tile(np.array(self.cfg.noise_floor) ** 2, (n, 1))
         self.cusum = np.zeros((n, 4))
         self.warm = np.zeros(n)
         k = self.model.k_lat * SQRT2
         # Residual each motor's whole thrust explains, per newton: yaw, body ax, body ay.
         self.signature = np.stack([self.model.cpsi * MOTOR_YAW_SIGN, k * MOTOR_DIRECTIONS[:, 0], k * MOTOR_DIRECTIONS[:, 1]], axis=1)
-        self.floor2 = np.array(self.cfg.noise_floor + (0.03,)) ** 2
+        self.floor2 = np.array(self.cfg.noise_floor) ** 2
 
     def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus:
         mdl, cfg, dt = self.model, self.cfg, self.dt
@@ -179,9 +177,8 @@ class BeavisDetector:
         self.r[:, 1:3] += cfg.lateral_filter * (raw[:, 1:3] - self.r[:, 1:3])
         self.r[:, 3] += cfg.vertical_filter * (raw[:, 3] - self.r[:, 3])
 
-        # Baselines and noise learn only in flight and while nothing is suspected.
-        suspect = self.cusum.max(axis=1) > cfg.suspect_ratio * cfg.threshold
-        learn = (flying & ~suspect)[:, None]
+        # Baselines and noise learn in flight (a fault is found well within baseline_tau).
+        learn = flying[:, None]
         dev = self.r - self.base
         self.base += np.where(learn, (dt / cfg.baseline_tau_s) * dev, 0.0)
         self.var += np.where(learn, (dt / cfg.noise_tau_s) * (dev * dev - self.var), 0.0)
@@ -189,9 +186,12 @@ class BeavisDetector:
         self.warm = np.where(flying, self.warm + dt, 0.0)
 
         # GLR of each hypothesis "motor i lost a fraction f in [min_loss, 1] of its thrust".
-        inv_sd = 1.0 / np.sqrt(var[:, :3])  # (n, 3)
-        rn = dev[:, :3] * inv_sd  # (n, 3)
-        h = (m[:, :, None] * -self.signature[None, :, :]) * inv_sd[:, None, :]  # (n, 4 motors, 3)
+        inv_sd = 1.0 / np.sqrt(var)  # (n, 4 channels)
+        rn = dev * inv_sd
+        h = np.empty((m.shape[0], 4, 4))  # (n, motor, channel): residual of motor i's whole loss
+        h[:, :, :3] = m[:, :, None] * -self.signature[None, :, :]
+        h[:, :, 3] = self._vertical_loss(m, az_nom)
+        h *= inv_sd[:, None, :]
         hh = np.einsum("nic,nic->ni", h, h)
         rh = np.einsum("nc,nic->ni", rn, h)
         f = np.clip(rh / np.maximum(hh, 1e-12), cfg.min_loss, 1.0)
@@ -201,12 +201,20 @@ class BeavisDetector:
 
         best = np.argmax(self.cusum, axis=1)
         top = self.cusum[np.arange(len(best)), best]
-        sinking = dev[:, 3] < -cfg.vertical_confirm_sigma * np.sqrt(var[:, 3])
-        alarm = (top > cfg.threshold) & sinking
+        alarm = top > cfg.threshold
         if alarm.any():
             conf = 1.0 / np.exp(np.minimum(self.cusum - top[:, None], 0.0)).sum(axis=1)
             self.status.latch(alarm, best, t, conf)
         return self.status
+
+    def _vertical_loss(self, m: np.ndarray, az_nom: np.ndarray) -> np.ndarray:
+        """Change of the nominal a_z if motor i stopped, for each i: (n, 4)."""
+        out = np.empty_like(m)
+        for i in range(4):
+            mi = m.copy()
+            mi[:, i] = 0.0
+            out[:, i] = self.model.forward(mi)[2] - az_nom
+        return out
 
 
 DETECTORS = {"paper": PaperDetector, "beavis": BeavisDetector}

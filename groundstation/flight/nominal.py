@@ -1,9 +1,14 @@
 """The ground station's nominal model of BEAVIS: the paper's Eq. 1 with identified coefficients.
 
 This is all the flight core knows about the vehicle. Its coefficients come from the calibration
-described in docs/MODEL.md (the same flights the paper reports), rounded as an identification would
-give them; it does not know the vehicle's trim, its gusts, or that two adjacent motors sink where
-Eq. 1 says they lift. Feedback makes up the difference.
+described in docs/MODEL.md, rounded as an identification would give them; it does not know the
+vehicle's trim or its gusts, and its coefficients are off by a few per cent. Feedback makes up the
+difference.
+
+Vertically it corrects Eq. 1 with the paper's own CFD (Sec. 4): Eq. 1's Cz (q1 q2 - (q1 - q2)^2) is
+kept exactly where STEP 1 uses it (M1 = M3, M2 = M4), but two adjacent motors sink weakly instead
+of lifting. Without that correction the mixer believes every lateral push lifts, and near neutral
+buoyancy it has almost no lateral authority (about 0.3 m/s^2: blown away by a 1 m/s breeze).
 
 Body frame, motor numbering and signs follow Eq. 1: q1 = M1 + M3 turns +yaw, q2 = M2 + M4 turns -yaw,
 M1 pushes (-x,-y), M2 (-x,+y), M3 (+x,+y), M4 (+x,-y).
@@ -33,6 +38,7 @@ class NominalModel:
     cz: float = 12.5  # m/s^2 per N^2
     cpsi: float = 5.6  # rad/s^2 per N of q1 - q2
     yaw_drag_per_s: float = 0.29  # the yaw damping Eq. 1 lacks
+    adjacent_sink_ratio: float = 0.4  # CFD: an adjacent pair sinks weakly (in units of Cz M^2)
     motor_tau_s: float = 0.03
 
     @property
@@ -40,16 +46,29 @@ class NominalModel:
         """Eq. 1's 1/m with the X mounting's 1/sqrt(2): body acceleration per N of (M3 + M4 - M1 - M2)."""
         return 1.0 / (SQRT2 * self.mass_kg)
 
-    # --- Eq. 1 -------------------------------------------------------------------------------
+    # --- Eq. 1 with the CFD vertical ------------------------------------------------------------
     def forward(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """F: motor thrusts (N, 4) -> body (a_x, a_y), a_z and yaw acceleration tau_z, drag excluded."""
         m1, m2, m3, m4 = m[..., 0], m[..., 1], m[..., 2], m[..., 3]
         k = self.k_lat
-        az, tau = self.f1(m1 + m3, m2 + m4)
-        return k * (m3 + m4 - m1 - m2), k * (m3 + m2 - m1 - m4), az, tau
+        q1, q2 = m1 + m3, m2 + m4
+        root = np.sqrt(np.maximum(m1 * m2 * m3 * m4, 0.0))
+        v = 12.0 * root - 4.0 * (m1 * m3 + m2 * m4) - self.adjacent_sink_ratio * (q1 * q2 - 4.0 * root)
+        return k * (m3 + m4 - m1 - m2), k * (m3 + m2 - m1 - m4), self.cz * v, self.cpsi * (q1 - q2)
+
+    def vertical_split(self, q1: np.ndarray, q2: np.ndarray, s1: np.ndarray, s2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """a_z / Cz for pair sums q1, q2 split by M3 - M1 = s1, M4 - M2 = s2, and its derivative
+        along q2 with q1 - q2 held (the yaw torque kept)."""
+        r1 = np.sqrt(np.maximum(q1 * q1 - s1 * s1, 1e-10))
+        r2 = np.sqrt(np.maximum(q2 * q2 - s2 * s2, 1e-10))
+        c = self.adjacent_sink_ratio
+        v = (3.0 + c) * r1 * r2 - r1 * r1 - r2 * r2 - c * q1 * q2
+        dr1, dr2 = q1 / r1, q2 / r2
+        dv = (3.0 + c) * (dr1 * r2 + r1 * dr2) - 2.0 * (q1 + q2) - c * (q1 + q2)
+        return v, dv
 
     def f1(self, q1: np.ndarray, q2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """F1: pair sums -> (a_z, tau_z)."""
+        """F1 (Eq. 1, STEP 1 with M1 = M3, M2 = M4): pair sums -> (a_z, tau_z)."""
         d = q1 - q2
         return self.cz * (q1 * q2 - d * d), self.cpsi * d
 
