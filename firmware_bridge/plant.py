@@ -89,7 +89,7 @@ class Plant:
         self.external_yaw_accel = np.zeros(n)  # spin disturbances (rad/s^2), set by the caller
         self.touchdown_speed_mps = np.zeros(n)  # fastest vertical speed at any ground contact
         self.on_ground = self.pos[:, 2] <= self.floor_m
-        self.radio_active = True
+        self.radio_active = np.ones(n, dtype=bool)  # 100 Hz telemetry (else 1 Hz, radio current negligible)
         self.sensors = Sensors(self, self.rng)
         p = self.p
         self._m = p.effective_mass_kg
@@ -149,7 +149,7 @@ class Plant:
             self.wz[below] *= 0.9
         self.on_ground = below
 
-        current = self.motors.current_a.sum(axis=1) + self.p.electronics_current_a + (self.p.radio_current_a if self.radio_active else 0.0)
+        current = self.motors.current_a.sum(axis=1) + self.p.electronics_current_a + self.p.radio_current_a * self.radio_active
         self.battery.step(current, dt)
         return self.sensors.read(self, dt)
 

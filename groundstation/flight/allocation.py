@@ -21,6 +21,7 @@ def mix(
     tau: np.ndarray,
     m_max: float,
     m_floor: np.ndarray | float = 0.0,
+    free_yaw: np.ndarray | None = None,
     iterations: int = 4,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Motor thrusts (N, 4) for body (a_x, a_y), a_z and tau_z, and the fraction of the lateral
@@ -29,13 +30,25 @@ def mix(
     STEP 1 gives (q1, q2) from F1^-1; splitting a pair for lateral thrust costs lift (CFD), so q2 is
     then raised by Newton steps, q1 - q2 (the yaw torque) held, until the split pairs give a_z
     again. `m_floor` keeps every motor of a running pair at least that high, so that a motor
-    failure always shows in the residuals.
+    failure always shows in the residuals. Where `free_yaw` is set the heading is not held: each
+    pair carries its own share of the lateral push, `tau` adds only damping, and the torque left
+    turns the body until the push is along a two-motor axis, where it vanishes (the paper's
+    cheaper "translation only").
     """
-    d = tau / model.cpsi
     a = az / model.cz
+    # Yaw torque costs lift (Eq. 1: -Cz d^2): at the requested a_z no pair can exceed 2 M_max
+    # only while |d| <= (-P + sqrt(5 P^2 - 4 a)) / 2, P = 2 M_max (from q_hi = P). Beyond that
+    # the torque is cut, not the altitude.
+    pair_max = 2.0 * m_max
+    d_max = np.minimum(pair_max, 0.5 * (-pair_max + np.sqrt(np.maximum(5.0 * pair_max**2 - 4.0 * a, pair_max**2))))
     half = 0.5 / model.k_lat
     s1 = half * (ax_b + ay_b)
     s2 = half * (ax_b - ay_b)
+    d = tau / model.cpsi
+    if free_yaw is not None:
+        d = np.where(free_yaw, np.abs(s1) - np.abs(s2) + d, d)
+    d = np.clip(d, -d_max, d_max)
+    tau = model.cpsi * d
     q1, q2 = model.f1_inverse(az, tau)
     scale = np.ones_like(q1)
     for _ in range(2):  # second pass only where the lateral request had to be scaled down

@@ -36,6 +36,7 @@ class ControllerConfig:
     ki_z: float = 1.2
     kp_yaw: float = 6.0
     kd_yaw: float = 4.0
+    kd_yaw_free: float = 1.0  # free heading: rate damping only, light enough to let it weathervane
     lat_accel_max: float = 1.0  # m/s^2
     z_int_max: float = 0.6  # m/s^2 of trim the altitude integrator may learn
     xy_int_max: float = 1.0  # m s
@@ -127,12 +128,14 @@ class Controller:
         vz_lim = np.minimum(cfg.climb_speed_max, np.sqrt(2.0 * cfg.brake_accel * np.abs(delta[:, 2]))) * dt
         dz = np.where(descend, -cfg.descend_speed * dt, np.clip(delta[:, 2], -vz_lim, vz_lim))
         vff[:, 2] = dz / dt
-        self.carrot += vff * dt
-        self.carrot[:, 2] = np.where(descend, np.maximum(self.carrot[:, 2], -0.5), self.carrot[:, 2])
 
-        # Duty-cycle cap: the motors may run only in the first duty_cap share of each period.
+        # Duty-cycle cap: the motors may run only in the first duty_cap share of each period. While
+        # they rest the vehicle coasts and the setpoint waits, so the on-time does not have to catch up.
         on = active & (np.remainder(t + self.duty_phase, cfg.duty_period_s) < sp.duty_cap * cfg.duty_period_s)
         on &= ~((mode == Mode.DESCEND) & (s.sep < cfg.touchdown_sep_m))
+        vff *= on[:, None]
+        self.carrot += vff * dt
+        self.carrot[:, 2] = np.where(descend, np.maximum(self.carrot[:, 2], -0.5), self.carrot[:, 2])
 
         # Lateral PID (earth frame) with drag compensation, then into the body frame.
         ex = self.carrot[:, 0] - s.x
@@ -152,20 +155,23 @@ class Controller:
         az = cfg.kp_z * ez + cfg.kd_z * (vff[:, 2] - s.vz) + self.int_z + mdl.drag_per_s * mdl.vertical_drag_ratio * s.vz
         yaw_err = wrap(sp.yaw - s.yaw)
         tau = cfg.kp_yaw * yaw_err - cfg.kd_yaw * s.wz + mdl.yaw_drag_per_s * s.wz
-        tau = np.where(sp.heading_free, 0.0, tau)
+        # Free heading: no heading setpoint, only rate damping; the mixer lets each pair carry its own
+        # lateral share, whose torque turns the body until it travels along a two-motor axis.
+        tau = np.where(sp.heading_free, -cfg.kd_yaw_free * s.wz, tau)
         d = tau / mdl.cpsi
         # More descent than this yaw torque allows: trade heading. The opposite pair that runs is
         # the one whose torque the heading wants, kept until it clearly wants the other (switching
         # on every sign change would overlap the pairs, and four motors together lift).
         short = az < -mdl.cz * d * d
         if short.any():
-            want = np.where(sp.heading_free, 0.0, tau)
+            want = tau  # free heading: the rate damping picks the pair
             self.descent_pair = np.where(want * self.descent_pair < -cfg.pair_switch_torque, -self.descent_pair, self.descent_pair)
             d = np.where(short, self.descent_pair * np.sqrt(np.maximum(-az, 0.0) / mdl.cz), d)
             tau = mdl.cpsi * d
         # STEP 2: lateral within the pairs; altitude and yaw keep priority.
         m_max = mdl.thrust_max_n
-        m, self.lateral_scale = mix(mdl, ax_b, ay_b, az, tau, m_max, cfg.thrust_floor_n)
+        free = sp.heading_free & ~short if short.any() else sp.heading_free
+        m, self.lateral_scale = mix(mdl, ax_b, ay_b, az, tau, m_max, cfg.thrust_floor_n, free)
 
         # Fault-tolerant mode: the two adjacent motors left fly it like a blimp. It points the pair's
         # push at the recovery point (psi_d = bearing less the pair's angle), pushes only to keep up
