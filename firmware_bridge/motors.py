@@ -21,7 +21,7 @@ class Motors:
     def step(self, pwm: np.ndarray, dt: float) -> None:
         """Advance the motor speeds towards the commanded PWM and update thrust and current."""
         p = self.p
-        target = (p.rpm_max / PWM_MAX) * np.clip(pwm, 0, PWM_MAX) * (self.health > 0.0)
+        target = (p.rpm_max / PWM_MAX) * np.minimum(np.maximum(pwm, 0), PWM_MAX) * (self.health > 0.0)
         self.rpm += (target - self.rpm) * (1.0 - np.exp(-dt / p.motor_tau_s))
         frac = self.rpm * (1.0 / p.rpm_max)
         f2 = frac * frac

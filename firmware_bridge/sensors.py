@@ -47,11 +47,12 @@ class Sensors:
         fresh = self._tof_phase >= p.tof_period_s
         if fresh.any():
             self._tof_phase[fresh] -= p.tof_period_s
-            sigma = p.tof_std_a_m * np.exp(self._tof_coeff * (height - 2.5))
+            sigma = p.tof_std_a_m * np.exp(self._tof_coeff * (np.minimum(height, p.tof_max_m) - 2.5))
             reading = height + sigma * noise[:, 5]
-            spike = rng.random(n) < p.tof_spike_prob
-            reading = np.where(spike, rng.uniform(0.0, 2.0 * np.maximum(height, 0.5)), reading)
-            reading_mm = np.where(height > p.tof_max_m, p.tof_out_of_range_mm, np.clip(reading, 0.0, None) * 1000.0)
+            spike = np.flatnonzero(rng.random(n) < p.tof_spike_prob)
+            if spike.size:
+                reading[spike] = rng.uniform(0.0, 2.0 * np.maximum(height[spike], 0.5))
+            reading_mm = np.where(height > p.tof_max_m, p.tof_out_of_range_mm, np.maximum(reading, 0.0) * 1000.0)
             self.zrange_mm = np.where(fresh, np.round(reading_mm), self.zrange_mm)
 
         # Optical flow: pixels moved since the last sample, counted in tenths (mm_flow.c), whole counts

@@ -22,7 +22,7 @@ def mix(
     m_max: float,
     m_floor: np.ndarray | float = 0.0,
     free_yaw: np.ndarray | None = None,
-    iterations: int = 4,
+    iterations: int = 3,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Motor thrusts (N, 4) for body (a_x, a_y), a_z and tau_z, and the fraction of the lateral
     request that fitted (1 = all of it).
@@ -44,36 +44,50 @@ def mix(
     half = 0.5 / model.k_lat
     s1 = half * (ax_b + ay_b)
     s2 = half * (ax_b - ay_b)
+    # A pair has most room for a split at q = M_max (M_max - floor): ask no more than that, or the
+    # pairs are driven to full to make room and all four motors at full lift it away.
+    split_max = m_max - m_floor
+    pre = np.minimum(1.0, split_max / np.maximum(np.maximum(np.abs(s1), np.abs(s2)), 1e-12))
+    s1 = s1 * pre
+    s2 = s2 * pre
     d = tau / model.cpsi
     if free_yaw is not None:
         d = np.where(free_yaw, np.abs(s1) - np.abs(s2) + d, d)
     d = np.clip(d, -d_max, d_max)
     tau = model.cpsi * d
-    q1, q2 = model.f1_inverse(az, tau)
-    scale = np.ones_like(q1)
-    for _ in range(2):  # second pass only where the lateral request had to be scaled down
-        lo = np.maximum(np.abs(s2), np.abs(s1) - d)
-        q2 = np.maximum(q2, lo) + 0.5 * (np.abs(s1) + np.abs(s2)) * (q2 > 0)
-        for _ in range(iterations):
-            v, dv = model.vertical_split(q2 + d, q2, s1, s2)
-            q2 = np.maximum(q2 - (v - a) / np.maximum(dv, 1e-6), lo)
-        q1 = np.maximum(q2 + d, 0.0)
-        q1 = np.minimum(q1, 2.0 * m_max)
-        q2 = np.minimum(q2, 2.0 * m_max)
-        # Room for |s| in each pair: both motors within [floor, m_max] (floor only where it fits).
-        f1 = np.minimum(m_floor, 0.5 * q1)
-        f2 = np.minimum(m_floor, 0.5 * q2)
-        room1 = np.minimum(q1 - 2.0 * f1, 2.0 * m_max - q1)
-        room2 = np.minimum(q2 - 2.0 * f2, 2.0 * m_max - q2)
-        need = np.maximum(np.abs(s1) / np.maximum(room1, 1e-12), np.abs(s2) / np.maximum(room2, 1e-12))
-        fit = np.where(need > 1.0, 1.0 / np.maximum(need, 1e-12), 1.0)
-        if np.all(fit >= 1.0):
-            break
-        scale = scale * fit
-        s1 = s1 * fit
-        s2 = s2 * fit
-    m = np.stack([0.5 * (q1 - s1), 0.5 * (q2 - s2), 0.5 * (q1 + s1), 0.5 * (q2 + s2)], axis=-1)
-    return np.clip(m, 0.0, m_max), scale
+    q1_0, q2_0 = model.f1_inverse(az, tau)
+    q2 = q2_0
+    lo = np.maximum(np.abs(s2), np.abs(s1) - d)
+    q2 = np.maximum(q2, lo) + 0.5 * (np.abs(s1) + np.abs(s2)) * (q2 > 0)
+    for _ in range(iterations):
+        v, dv = model.vertical_split(q2 + d, q2, s1, s2)
+        q2 = np.maximum(q2 - (v - a) / np.maximum(dv, 1e-6), lo)
+    q1 = np.minimum(np.maximum(q2 + d, 0.0), pair_max)
+    q2 = np.minimum(q2, pair_max)
+    # Room for |s| in each pair: both motors within [floor, m_max] (floor only where it fits). Where
+    # the lateral request does not fit it is scaled down (pairs kept: altitude and yaw first).
+    f1 = np.minimum(m_floor, 0.5 * q1)
+    f2 = np.minimum(m_floor, 0.5 * q2)
+    room1 = np.minimum(q1 - 2.0 * f1, pair_max - q1)
+    room2 = np.minimum(q2 - 2.0 * f2, pair_max - q2)
+    need = np.maximum(np.abs(s1) / np.maximum(room1, 1e-12), np.abs(s2) / np.maximum(room2, 1e-12))
+    scale = 1.0 / np.maximum(need, 1.0)
+    lateral = pre * scale
+    s1 = s1 * scale
+    s2 = s2 * scale
+    # Where the split had to shrink, the pairs come back down with it (no lift bought for a
+    # push that was not made); the lift lost to the smaller split is left to the feedback.
+    cut = scale < 1.0
+    if cut.any():
+        q2 = np.where(cut, np.minimum(np.maximum(q2_0, np.maximum(np.abs(s2), np.abs(s1) - d)), pair_max), q2)
+        q1 = np.where(cut, np.minimum(np.maximum(q2 + d, 0.0), pair_max), q1)
+    m = np.empty(q1.shape + (4,))
+    m[..., 0] = q1 - s1
+    m[..., 1] = q2 - s2
+    m[..., 2] = q1 + s1
+    m[..., 3] = q2 + s2
+    m *= 0.5
+    return np.minimum(np.maximum(m, 0.0), m_max), lateral
 
 
 # For each failed motor: the two adjacent motors left running (the paper: M1 fails -> M4 off too,

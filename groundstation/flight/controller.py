@@ -146,7 +146,7 @@ class Controller:
         lim = np.minimum(1.0, cfg.lat_accel_max / np.maximum(norm, 1e-9))
         ax = ax * lim + mdl.drag_per_s * s.vx
         ay = ay * lim + mdl.drag_per_s * s.vy
-        c, sn = np.cos(s.yaw), np.sin(s.yaw)
+        c, sn = s.cos_yaw, s.sin_yaw
         ax_b = c * ax + sn * ay
         ay_b = -sn * ax + c * ay
 
@@ -195,7 +195,7 @@ class Controller:
             # On one pair the motor that pushes left yaws right: turning while pushing diverges, so it
             # turns (small differential) until aligned, then pushes along its axis.
             self.recover_go = np.where(np.abs(rerr) < cfg.recover_go_rad, True, np.where(np.abs(rerr) > cfg.recover_turn_rad, False, self.recover_go))
-            axis_x, axis_y = np.cos(s.yaw + pair_angle), np.sin(s.yaw + pair_angle)
+            axis_x, axis_y = np.cos(s.yaw + pair_angle), np.sin(s.yaw + pair_angle)  # noqa: only in recovery
             push = np.maximum(wax * axis_x + way * axis_y, 0.0) / mdl.k_lat
             push = np.where(~self.recover_go | (s.vz < -cfg.recover_sink_limit), 0.0, push)
             mp = mix_pair(mdl, np.maximum(failed, 0), push, rtau, m_max)
@@ -204,10 +204,11 @@ class Controller:
 
         # Anti-windup: integrate only while the motors run and the request fitted.
         run_z = on & ~recover & (np.abs(ez) < cfg.int_zone_m)
-        self.int_z = np.where(run_z, np.clip(self.int_z + cfg.ki_z * ez * dt, -cfg.z_int_max, cfg.z_int_max), np.where(active, self.int_z, 0.0))
-        run_xy = (on & (self.lateral_scale >= 1.0))[:, None]
-        e_xy = np.stack([ex, ey], axis=1)
-        self.int_xy = np.where(run_xy, np.clip(self.int_xy + e_xy * dt, -cfg.xy_int_max, cfg.xy_int_max), np.where(active[:, None], self.int_xy, 0.0))
+        self.int_z = np.where(run_z, np.minimum(np.maximum(self.int_z + cfg.ki_z * ez * dt, -cfg.z_int_max), cfg.z_int_max), self.int_z * active)
+        run_xy = on & (self.lateral_scale >= 1.0)
+        for i, e in enumerate((ex, ey)):
+            grown = np.minimum(np.maximum(self.int_xy[:, i] + e * dt, -cfg.xy_int_max), cfg.xy_int_max)
+            self.int_xy[:, i] = np.where(run_xy, grown, self.int_xy[:, i] * active)
 
         self.motors_on = on
         self.m = np.where(on[:, None], m, 0.0)

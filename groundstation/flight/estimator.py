@@ -52,6 +52,8 @@ class State:
     ay_b: np.ndarray = field(default=None)
     az: np.ndarray = field(default=None)  # measured vertical acceleration
     tof_ok: np.ndarray = field(default=None)
+    cos_yaw: np.ndarray = field(default=None)
+    sin_yaw: np.ndarray = field(default=None)
 
 
 class Estimator:
@@ -61,7 +63,7 @@ class Estimator:
         self.cfg = cfg or EstimatorConfig()
         self.n = n
         z = np.zeros
-        self.s = State(z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), np.zeros(n, bool))
+        self.s = State(z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), np.zeros(n, bool), np.ones(n), z(n))
         self.acc_bias_z = z(n)  # in m/s^2, observer state
         self.gyro_bias_dps = z(n)
         self.acc_bias_xy_g = z((n, 2))
@@ -93,6 +95,7 @@ class Estimator:
         s.wz = np.radians(m.gyro_z_dps - self.gyro_bias_dps)
         s.yaw = s.yaw + s.wz * dt
         c, sn = np.cos(s.yaw), np.sin(s.yaw)
+        s.cos_yaw, s.sin_yaw = c, sn
 
         # Accelerations in SI, biases removed.
         s.ax_b = (m.acc_x_g - self.acc_bias_xy_g[:, 0]) * G

@@ -96,8 +96,7 @@ class PaperDetector:
         mdl, cfg, dt = self.model, self.cfg, self.dt
         m = self.lag.update(thrust_cmd)
         _, ay_nom, az_exp, tau = mdl.forward(m)
-        c, sn = np.cos(s.yaw), np.sin(s.yaw)
-        vy_b = -sn * s.vx + c * s.vy
+        vy_b = -s.sin_yaw * s.vx + s.cos_yaw * s.vy
         pull = dt / cfg.expect_tau_s
         # Expected yaw rate and lateral velocity: Eq. 1 integrated, pulled slowly to the measurement.
         self.wz_exp += dt * (tau - mdl.yaw_drag_per_s * self.wz_exp) + pull * (s.wz - self.wz_exp)
@@ -158,7 +157,7 @@ class BeavisDetector:
         mdl, cfg, dt = self.model, self.cfg, self.dt
         m = self.lag.update(thrust_cmd)
         ax_nom, ay_nom, az_nom, tau = mdl.forward(m)
-        c, sn = np.cos(s.yaw), np.sin(s.yaw)
+        c, sn = s.cos_yaw, s.sin_yaw
         vx_b = c * s.vx + sn * s.vy
         vy_b = -sn * s.vx + c * s.vy
 
@@ -167,34 +166,32 @@ class BeavisDetector:
         innov = s.wz - pred
         g = cfg.yaw_observer_gain
         self.w_hat = pred + g * innov
-        raw = np.stack([
-            innov * (g / dt),
-            s.ax_b - (ax_nom - mdl.drag_per_s * vx_b),
-            s.ay_b - (ay_nom - mdl.drag_per_s * vy_b),
-            s.az - az_nom,
-        ], axis=1)
-        self.r[:, 0] = raw[:, 0]
-        self.r[:, 1:3] += cfg.lateral_filter * (raw[:, 1:3] - self.r[:, 1:3])
-        self.r[:, 3] += cfg.vertical_filter * (raw[:, 3] - self.r[:, 3])
+        r = self.r
+        r[:, 0] = innov * (g / dt)
+        r[:, 1] += cfg.lateral_filter * (s.ax_b - ax_nom + mdl.drag_per_s * vx_b - r[:, 1])
+        r[:, 2] += cfg.lateral_filter * (s.ay_b - ay_nom + mdl.drag_per_s * vy_b - r[:, 2])
+        r[:, 3] += cfg.vertical_filter * (s.az - az_nom - r[:, 3])
 
         # Baselines and noise learn in flight (a fault is found well within baseline_tau).
         learn = flying[:, None]
         dev = self.r - self.base
-        self.base += np.where(learn, (dt / cfg.baseline_tau_s) * dev, 0.0)
-        self.var += np.where(learn, (dt / cfg.noise_tau_s) * (dev * dev - self.var), 0.0)
+        self.base += (learn * (dt / cfg.baseline_tau_s)) * dev
+        self.var += (learn * (dt / cfg.noise_tau_s)) * (dev * dev - self.var)
         var = np.maximum(self.var, self.floor2)
         self.warm = np.where(flying, self.warm + dt, 0.0)
 
-        # GLR of each hypothesis "motor i lost a fraction f in [min_loss, 1] of its thrust".
-        inv_sd = 1.0 / np.sqrt(var)  # (n, 4 channels)
+        # GLR of each hypothesis "motor i lost a fraction f in [min_loss, 1] of its thrust":
+        # h[c] (n, 4 motors) is the normalised residual in channel c if motor i stopped.
+        inv_sd = 1.0 / np.sqrt(var)
         rn = dev * inv_sd
-        h = np.empty((m.shape[0], 4, 4))  # (n, motor, channel): residual of motor i's whole loss
-        h[:, :, :3] = m[:, :, None] * -self.signature[None, :, :]
-        h[:, :, 3] = self._vertical_loss(m, az_nom)
-        h *= inv_sd[:, None, :]
-        hh = np.einsum("nic,nic->ni", h, h)
-        rh = np.einsum("nc,nic->ni", rn, h)
-        f = np.clip(rh / np.maximum(hh, 1e-12), cfg.min_loss, 1.0)
+        sig = self.signature
+        h0 = m * (-sig[:, 0] * inv_sd[:, 0:1])
+        h1 = m * (-sig[:, 1] * inv_sd[:, 1:2])
+        h2 = m * (-sig[:, 2] * inv_sd[:, 2:3])
+        h3 = self._vertical_loss(m, az_nom) * inv_sd[:, 3:4]
+        hh = h0 * h0 + h1 * h1 + h2 * h2 + h3 * h3
+        rh = rn[:, 0:1] * h0 + rn[:, 1:2] * h1 + rn[:, 2:3] * h2 + rn[:, 3:4] * h3
+        f = np.minimum(np.maximum(rh / np.maximum(hh, 1e-12), cfg.min_loss), 1.0)
         llr = f * rh - 0.5 * f * f * hh
         ok = (flying & (self.warm > cfg.baseline_tau_s))[:, None]
         self.cusum = np.where(ok, np.maximum(self.cusum + cfg.evidence_scale * llr, 0.0), 0.0)
@@ -208,12 +205,20 @@ class BeavisDetector:
         return self.status
 
     def _vertical_loss(self, m: np.ndarray, az_nom: np.ndarray) -> np.ndarray:
-        """Change of the nominal a_z if motor i stopped, for each i: (n, 4)."""
+        """Change of the nominal a_z if motor i stopped, for each i: (n, 4). With one motor
+        stopped the four-motor lift term vanishes, leaving the other pair's opposite product and the
+        adjacent term."""
+        m1, m2, m3, m4 = m[:, 0], m[:, 1], m[:, 2], m[:, 3]
+        c, cz = self.model.adjacent_sink_ratio, self.model.cz
+        q1, q2 = m1 + m3, m2 + m4
+        o13, o24 = 4.0 * m1 * m3, 4.0 * m2 * m4
         out = np.empty_like(m)
-        for i in range(4):
-            mi = m.copy()
-            mi[:, i] = 0.0
-            out[:, i] = self.model.forward(mi)[2] - az_nom
+        out[:, 0] = -o24 - c * m3 * q2
+        out[:, 1] = -o13 - c * q1 * m4
+        out[:, 2] = -o24 - c * m1 * q2
+        out[:, 3] = -o13 - c * q1 * m2
+        out *= cz
+        out -= az_nom[:, None]
         return out
 
 

@@ -61,10 +61,11 @@ class NominalModel:
         along q2 with q1 - q2 held (the yaw torque kept)."""
         r1 = np.sqrt(np.maximum(q1 * q1 - s1 * s1, 1e-10))
         r2 = np.sqrt(np.maximum(q2 * q2 - s2 * s2, 1e-10))
+        c3 = 3.0 + self.adjacent_sink_ratio
         c = self.adjacent_sink_ratio
-        v = (3.0 + c) * r1 * r2 - r1 * r1 - r2 * r2 - c * q1 * q2
-        dr1, dr2 = q1 / r1, q2 / r2
-        dv = (3.0 + c) * (dr1 * r2 + r1 * dr2) - 2.0 * (q1 + q2) - c * (q1 + q2)
+        r12 = r1 * r2
+        v = c3 * r12 - r1 * r1 - r2 * r2 - c * q1 * q2
+        dv = c3 * (q1 * r2 / r1 + q2 * r1 / r2) - (2.0 + c) * (q1 + q2)
         return v, dv
 
     def f1(self, q1: np.ndarray, q2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

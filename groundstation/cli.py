@@ -1,0 +1,132 @@
+"""The `beavis-gs` command line: campaigns, benchmarks and the terminal demo flight.
+
+JSON goes to stdout, progress to stderr, so `beavis-gs campaign faults --json | jq` works.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Callable, Sequence
+
+from tqdm import tqdm
+
+CAMPAIGNS = ("speed", "altitude-step", "faults", "lifetime", "balloon")
+DEFAULT_N = {"speed": 20, "altitude-step": 200, "faults": 100, "lifetime": 1, "balloon": 1}
+DEFAULT_WIND = {"speed": 0.0, "altitude-step": 0.5, "faults": 1.0, "lifetime": 0.0, "balloon": 0.0}
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _wind(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a wind speed in m/s, got {text!r}") from None
+    if not (0.0 <= value <= 10.0):
+        raise argparse.ArgumentTypeError(f"wind must be between 0 and 10 m/s, got {value}")
+    return value
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="beavis-gs", description="Ground station for BEAVIS, the balloon-enabled aerial vehicle.")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    c = sub.add_parser("campaign", help="lockstep batch simulation reproducing one of the paper's evaluations")
+    c.add_argument("name", choices=CAMPAIGNS)
+    c.add_argument("--n", type=_positive_int, default=None, help="trials (default keeps each campaign under ~10 s)")
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--wind", type=_wind, default=None, metavar="MPS", help="wind, gusts included, never above this (m/s)")
+    c.add_argument("--diameter-cm", type=float, default=None, help="balloon: the ballast this balloon needs")
+    c.add_argument("--json", action="store_true", help="print the result as one JSON object (the default output)")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    b = sub.add_parser("bench", help="throughput benchmarks, each against its baseline in the same run")
+    b.add_argument("what", choices=("sim",))
+    b.add_argument("--seconds", type=float, default=3.0, help="measuring time per configuration")
+    b.add_argument("--json", action="store_true")
+
+    d = sub.add_parser("demo", help="fly a simulated waypoint mission in the terminal")
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--wind", type=_wind, default=0.5, metavar="MPS")
+    d.add_argument("--json", action="store_true", help="print the summary as JSON")
+    return ap
+
+
+def _progress(label: str, quiet: bool) -> tuple[Callable[[float], None] | None, Callable[[], None]]:
+    if quiet:
+        return None, lambda: None
+    bar = tqdm(total=1000, desc=label, file=sys.stderr, leave=False, bar_format="{desc} {bar} {percentage:3.0f}% {elapsed}")
+
+    def update(fraction: float) -> None:
+        bar.n = int(1000 * min(max(fraction, 0.0), 1.0))
+        bar.refresh()
+
+    return update, bar.close
+
+
+def _campaign(args: argparse.Namespace) -> dict:
+    from groundstation.sim import campaigns
+
+    name = args.name
+    if args.diameter_cm is not None and name != "balloon":
+        raise SystemExit(f"beavis-gs: --diameter-cm applies to the balloon campaign only, not {name!r}")
+    n = args.n or DEFAULT_N[name]
+    wind = DEFAULT_WIND[name] if args.wind is None else args.wind
+    progress, close = _progress(f"campaign {name}", args.quiet)
+    t0 = time.perf_counter()
+    try:
+        if name == "balloon":
+            result = campaigns.balloon(diameter_cm=args.diameter_cm)
+        else:
+            fn = {"speed": campaigns.speed, "altitude-step": campaigns.altitude_step, "faults": campaigns.faults, "lifetime": campaigns.lifetime}[name]
+            result = fn(n=n, seed=args.seed, wind_mps=wind, progress=progress)
+    except ValueError as exc:
+        raise SystemExit(f"beavis-gs: {exc}") from None
+    finally:
+        close()
+    result["campaign"] = name
+    result["wall_s"] = round(time.perf_counter() - t0, 2)
+    return result
+
+
+def _demo(args: argparse.Namespace) -> dict:
+    from groundstation.sim.demo import fly_demo
+
+    progress, close = _progress("flying", False)
+    try:
+        return fly_demo(seed=args.seed, wind_mps=args.wind, progress=progress)
+    finally:
+        close()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    if args.command == "campaign":
+        out = _campaign(args)
+    elif args.command == "bench":
+        from groundstation.sim.bench import bench_sim
+
+        out = bench_sim(min_s=args.seconds)
+    else:
+        out = _demo(args)
+        if not args.json:
+            print(out["report"])
+            return 0 if out["completed"] else 1
+    json.dump(out, sys.stdout)
+    sys.stdout.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

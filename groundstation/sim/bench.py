@@ -1,0 +1,54 @@
+"""`bench sim`: vehicle-steps per second of plant + estimator + controller + fault monitor, batched
+against the same work one vehicle at a time, measured in the same run."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from firmware_bridge.plant import Plant
+from groundstation.flight.core import FlightCore
+from groundstation.sim.campaigns import gusty
+from groundstation.sim.harness import DT
+from groundstation.sim.scenario import take_off_at
+
+
+def _flying_pair(n: int, seed: int) -> tuple[Plant, FlightCore, np.ndarray]:
+    """A batch of n vehicles already airborne and holding (so every part is doing real work)."""
+    plant = Plant(n, seed=seed, wind=gusty(1.0))
+    core = FlightCore(n, seed=seed)
+    pwm = np.zeros((n, 4))
+    for _ in range(int(8.0 / DT)):
+        sample = plant.step(pwm, DT)
+        take_off_at(core, plant.t, 1.5)
+        pwm = core.step(sample)
+    return plant, core, pwm
+
+
+def _rate(pairs: list[tuple[Plant, FlightCore, np.ndarray]], min_s: float) -> float:
+    """Vehicle-steps per second stepping every pair in turn until min_s has passed."""
+    pwms = [p[2] for p in pairs]
+    vehicles = sum(p[0].n for p in pairs)
+    steps = 0
+    t0 = time.perf_counter()
+    while True:
+        for i, (plant, core, _) in enumerate(pairs):
+            pwms[i] = core.step(plant.step(pwms[i], DT))
+        steps += 1
+        elapsed = time.perf_counter() - t0
+        if elapsed >= min_s and steps >= 20:
+            return vehicles * steps / elapsed
+
+
+def bench_sim(min_s: float = 3.0, sizes: tuple[int, ...] = (1, 100, 1000), loop_vehicles: int = 100) -> dict:
+    rates = {str(n): round(_rate([_flying_pair(n, 1)], min_s)) for n in sizes}
+    loop = round(_rate([_flying_pair(1, 100 + i) for i in range(loop_vehicles)], min_s))
+    return {
+        "steps_per_s": rates,
+        "loop_steps_per_s": loop,
+        "ratio_1000_vs_loop": round(rates.get("1000", max(rates.values())) / loop, 1),
+        "loop_vehicles": loop_vehicles,
+        "dt_s": DT,
+        "includes": "plant (motors, aero, wind, battery, sensors) + estimator + controller + beavis fault monitor",
+    }
