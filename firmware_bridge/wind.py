@@ -12,6 +12,16 @@ import numpy as np
 
 
 @dataclass(frozen=True)
+class Gust:
+    """One scripted gust with the 1 - cos profile, the same for every vehicle."""
+
+    start_s: float
+    duration_s: float
+    velocity_mps: tuple[float, float, float]
+    yaw_accel: float = 0.0  # rad/s^2 at the peak
+
+
+@dataclass(frozen=True)
 class WindConfig:
     steady_mps: float = 0.0  # magnitude of the steady wind (random direction per vehicle)
     gust_max_mps: float = 0.0  # peak gust speed on top of the steady wind
@@ -19,6 +29,7 @@ class WindConfig:
     gust_duration_s: tuple[float, float] = (1.5, 5.0)
     gust_yaw_mps2_per_mps: float = 0.05  # peak yaw acceleration (rad/s^2) per m/s of gust
     gust_vertical_ratio: float = 0.1  # vertical gust speed as a fraction of the horizontal
+    scripted: tuple[Gust, ...] = ()
 
 
 class Wind:
@@ -56,13 +67,26 @@ class Wind:
 
     def step(self, t: float) -> None:
         """Update the wind at time t."""
-        if self.cfg.gust_max_mps <= 0:
+        if self.cfg.scripted:
+            self.velocity = self.steady.copy()
+            self.yaw_accel = np.zeros_like(self.yaw_accel)
+            for g in self.cfg.scripted:
+                phase = (t - g.start_s) / g.duration_s
+                if 0.0 < phase < 1.0:
+                    shape = 0.5 * (1.0 - np.cos(2 * np.pi * phase))
+                    self.velocity = self.velocity + shape * np.asarray(g.velocity_mps)
+                    self.yaw_accel = self.yaw_accel + shape * g.yaw_accel
+            if self.cfg.gust_max_mps <= 0:
+                return
+        elif self.cfg.gust_max_mps <= 0:
             return
         phase = (t - self._start) / self._dur
         active = (phase > 0.0) & (phase < 1.0)
         shape = np.where(active, 0.5 * (1.0 - np.cos(2 * np.pi * np.clip(phase, 0.0, 1.0))), 0.0)
-        self.velocity = self.steady + shape[:, None] * self._vec
-        self.yaw_accel = shape * self._yaw
+        base_v = self.velocity if self.cfg.scripted else self.steady
+        base_yaw = self.yaw_accel if self.cfg.scripted else 0.0
+        self.velocity = base_v + shape[:, None] * self._vec
+        self.yaw_accel = base_yaw + shape * self._yaw
         if t >= self._next_check:  # reschedule finished gusts a few times a second, not every step
             self._next_check = t + 0.25
             self._schedule(phase >= 1.0, t)

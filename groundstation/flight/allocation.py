@@ -22,7 +22,7 @@ def mix(
     m_max: float,
     m_floor: np.ndarray | float = 0.0,
     free_yaw: np.ndarray | None = None,
-    iterations: int = 3,
+    iterations: int = 6,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Motor thrusts (N, 4) for body (a_x, a_y), a_z and tau_z, and the fraction of the lateral
     request that fitted (1 = all of it).
@@ -77,7 +77,7 @@ def mix(
     s2 = s2 * scale
     # Where the split had to shrink, the pairs come back down with it (no lift bought for a
     # push that was not made); the lift lost to the smaller split is left to the feedback.
-    cut = scale < 1.0
+    cut = scale < 0.999  # a real cut, not the Newton tolerance on the floor boundary
     if cut.any():
         q2 = np.where(cut, np.minimum(np.maximum(q2_0, np.maximum(np.abs(s2), np.abs(s1) - d)), pair_max), q2)
         q1 = np.where(cut, np.minimum(np.maximum(q2 + d, 0.0), pair_max), q1)

@@ -70,6 +70,7 @@ class Estimator:
         self.acc_bias_z_g = z(n)
         self._rest_time = z(n)
         self._step_count = z(n)
+        self._tof_seen = np.zeros(n, dtype=bool)
         self._step_value = z(n)
         self._flow_scale = self.cfg.flow_thetapix_rad / (self.cfg.flow_counts_per_px * self.cfg.flow_npix * self.cfg.dt)
         p = self.cfg.height_poles_per_s
@@ -107,6 +108,10 @@ class Estimator:
         s.vz = s.vz + (s.az - self.acc_bias_z) * dt
         tof_m = m.zrange_mm * 0.001
         valid = tof_m < TOF_MAX_M
+        first = valid & ~self._tof_seen
+        if first.any():  # the first reading sets the height (the vehicle may already be up)
+            s.z = np.where(first, tof_m + s.terrain, s.z)
+            self._tof_seen |= valid
         innov = tof_m - (s.z - s.terrain)
         inside = valid & (np.abs(innov) < cfg.tof_gate_m)
         outside = valid & ~inside

@@ -129,6 +129,7 @@ class BeavisConfig:
     threshold: float = 60.0  # CUSUM alarm level: no alarm in 1000 gusty flights, see `campaign faults`
     evidence_scale: float = 0.05  # per-step weight of correlated (filtered) samples
     min_loss: float = 0.5
+    freeze_ratio: float = 0.5
 
 
 class BeavisDetector:
@@ -172,8 +173,9 @@ class BeavisDetector:
         r[:, 2] += cfg.lateral_filter * (s.ay_b - ay_nom + mdl.drag_per_s * vy_b - r[:, 2])
         r[:, 3] += cfg.vertical_filter * (s.az - az_nom - r[:, 3])
 
-        # Baselines and noise learn in flight (a fault is found well within baseline_tau).
-        learn = flying[:, None]
+        # Baselines and noise learn in flight, and stop once the evidence for a fault is half-way
+        # to an alarm: a partial loss is slow to prove and must not be learnt as the new normal.
+        learn = (flying & (self.cusum.max(axis=1) < cfg.freeze_ratio * cfg.threshold))[:, None]
         dev = self.r - self.base
         self.base += (learn * (dt / cfg.baseline_tau_s)) * dev
         self.var += (learn * (dt / cfg.noise_tau_s)) * (dev * dev - self.var)

@@ -1,0 +1,89 @@
+"""Campaigns and the CLI: their JSON keys are an interface; small runs must reproduce the
+calibration targets and every result must put the paper's figure beside ours."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from groundstation.sim import campaigns
+
+
+def within(value: float, target: float, tolerance: float) -> bool:
+    return abs(value / target - 1.0) <= tolerance
+
+
+def test_speed_reproduces_the_headline_speed_and_yaw_rate() -> None:
+    r = campaigns.speed(n=4)
+    for key in ("vx_max_mps", "vy_max_mps", "diag_max_mps", "yaw_rate_max_dps", "paper", "geometry"):
+        assert key in r
+    assert within(r["plane_max_mps"], 2.45, 0.10)
+    assert within(r["yaw_rate_max_dps"], 346.0, 0.10)
+    assert r["paper"]["vx_max_mps"] == 1.5 and r["paper"]["diag_max_mps"] == 2.45
+    assert r["spin_recovery_s"] is not None and r["spin_recovery_s"] < r["paper"]["spin_recovery_s"]
+
+
+def test_altitude_step_beats_the_papers_response() -> None:
+    r = campaigns.altitude_step(n=24, seed=1)
+    assert r["n"] == 24 and r["not_back_in_10_s"] == 0
+    assert r["response_p50_s"] <= r["response_p90_s"] <= r["paper"]["response_p90_s"]
+
+
+def test_faults_reports_both_detectors_with_every_key() -> None:
+    r = campaigns.faults(n=12, seed=2, wind_mps=1.0)
+    keys = {"detect_p50_s", "detect_p90_s", "isolation_accuracy", "missed", "false_alarms",
+            "fault_flights", "no_fault_flights", "recovered_fraction"}
+    for name in ("paper", "beavis"):
+        d = r["detectors"][name]
+        assert keys <= d.keys()
+        assert d["fault_flights"] == 12 and d["no_fault_flights"] == 12
+    ours = r["detectors"]["beavis"]
+    assert ours["missed"] == 0 and ours["false_alarms"] == 0
+    assert ours["isolation_accuracy"] == 1.0 and ours["detect_p90_s"] <= 1.5
+    assert "observability" in r and r["paper"]["detect_p90_s"] == 5.5
+
+
+def test_lifetime_orders_the_configurations_like_the_paper() -> None:
+    r = campaigns.lifetime(window_s=40.0)
+    h, f = r["heading"], r["free_heading"]
+    assert set(h) == set(f) == {"0", "25", "50", "75", "100"}
+    assert h["0"] > 120 and f["0"] > 120  # paper: over two hours
+    assert h["100"] < h["25"] < h["0"] and f["100"] < f["25"] < f["0"]
+    assert f["100"] > h["100"]  # free heading is the cheaper way to translate
+    assert r["crazyflie_min"] < h["100"] / 2
+
+
+def test_balloon_sizes_the_papers_vehicle() -> None:
+    r = campaigns.balloon(diameter_cm=61.1)
+    assert 58.0 < r["takeoff_126g_diameter_cm"] < 64.0
+    assert r["payloads"][0]["payload_g"] == 0 and r["payloads"][-1]["payload_g"] == 200
+    assert abs(r["ballast_g"] - 57.4) < 5.0  # Table 1's ballast
+    with pytest.raises(ValueError, match="diameter-cm"):
+        campaigns.balloon(diameter_cm=-3)
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "groundstation.cli", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_cli_prints_one_json_object_on_stdout_and_progress_on_stderr() -> None:
+    out = _cli("campaign", "balloon", "--json", "--diameter-cm", "90")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["campaign"] == "balloon" and data["diameter_cm"] == 90.0
+
+
+@pytest.mark.parametrize("args, message", [
+    (("campaign", "nope"), "invalid choice"),
+    (("campaign", "faults", "--n", "0"), "at least 1"),
+    (("campaign", "faults", "--wind", "fast"), "wind speed"),
+    (("campaign", "speed", "--diameter-cm", "60"), "balloon campaign only"),
+])
+def test_cli_rejects_bad_input_with_a_message_that_names_it(args: tuple[str, ...], message: str) -> None:
+    out = _cli(*args)
+    assert out.returncode != 0
+    assert message in out.stderr
+    assert out.stdout == ""
