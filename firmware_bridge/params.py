@@ -49,12 +49,12 @@ class PlantParams:
     motor_arm_m: float = _p(0.080, "m", "paper Sec. 3.2", "d_separation between the motor pairs")
     motor_alpha_rad: float = _p(math.pi / 2, "rad", "paper Sec. 3.2", "alpha, angle between adjacent arms")
     motor_current_full_a: float = _p(
-        2.2, "A", "paper Sec. 6, calibrated",
+        2.14, "A", "paper Sec. 6, calibrated",
         "battery current of one motor at full PWM (current ~ duty^3); with electronics_current_a a "
         "minimax fit of `campaign lifetime` to the paper's five flight times (docs/MODEL.md)",
     )
     electronics_current_a: float = _p(
-        0.084, "A", "paper Sec. 6, calibrated",
+        0.014, "A", "paper Sec. 6, calibrated",
         "MCU, sensors and radio at 1 Hz telemetry; fitted with motor_current_full_a",
     )
     radio_current_a: float = _p(0.010, "A", "assumption", "extra radio current at 100 Hz telemetry")

@@ -46,14 +46,18 @@ def test_faults_reports_both_detectors_with_every_key() -> None:
     assert "observability" in r and r["paper"]["detect_p90_s"] == 5.5
 
 
-def test_lifetime_orders_the_configurations_like_the_paper() -> None:
-    r = campaigns.lifetime(window_s=40.0)
-    h, f = r["heading"], r["free_heading"]
+def test_lifetime_matches_the_papers_flight_times_within_ten_percent() -> None:
+    """The calibration the issue asks for: 100 % and duty-cycled (25 %) flight times with heading
+    held and free, and the Crazyflie, each within 10 % of the paper; hovering over two hours."""
+    r = campaigns.lifetime()
+    h, f, paper = r["heading"], r["free_heading"], r["paper"]
     assert set(h) == set(f) == {"0", "25", "50", "75", "100"}
-    assert h["0"] > 120 and f["0"] > 120  # paper: over two hours
-    assert h["100"] < h["25"] < h["0"] and f["100"] < f["25"] < f["0"]
-    assert f["100"] > h["100"]  # free heading is the cheaper way to translate
-    assert r["crazyflie_min"] < h["100"] / 2
+    for cap in ("100", "25"):
+        assert within(h[cap], paper["heading"][cap], 0.10), (cap, h[cap])
+        assert within(f[cap], paper["free_heading"][cap], 0.10), (cap, f[cap])
+    assert within(r["crazyflie_min"], paper["crazyflie_min"], 0.10)
+    assert h["0"] > 120 and f["0"] > 120
+    assert h["100"] < h["50"] < h["25"] < h["0"] and f["100"] > h["100"]
 
 
 def test_balloon_sizes_the_papers_vehicle() -> None:

@@ -95,6 +95,8 @@ def mix(
 _PAIR_AFTER_FAILURE = np.array([[1, 2], [2, 3], [3, 0], [0, 1]])
 _PAIR_PUSH = MOTOR_DIRECTIONS[_PAIR_AFTER_FAILURE].sum(axis=1)
 PAIR_PUSH_ANGLE = np.arctan2(_PAIR_PUSH[:, 1], _PAIR_PUSH[:, 0])
+# The first motor of each pair sits 45 deg to the left of the pair's push; its yaw sign.
+MOTOR_YAW_SIGN_OF_LEFT = MOTOR_YAW_SIGN[_PAIR_AFTER_FAILURE[:, 0]]
 
 
 def pair_after_failure(failed: np.ndarray) -> np.ndarray:

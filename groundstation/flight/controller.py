@@ -12,7 +12,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from groundstation.flight.allocation import PAIR_PUSH_ANGLE, mix, mix_pair
+from groundstation.flight.allocation import MOTOR_YAW_SIGN_OF_LEFT, PAIR_PUSH_ANGLE, mix, mix_pair
 from groundstation.flight.estimator import State
 from groundstation.flight.nominal import NominalModel
 
@@ -51,10 +51,10 @@ class ControllerConfig:
     recover_speed: float = 0.4
     recover_sink_limit: float = 0.35  # m/s: ease the pair off when sinking faster
     recover_min_accel: float = 0.08  # m/s^2: a smaller want holds the heading instead of turning
+    recover_near_m: float = 0.6  # within this of the point it no longer turns
     recover_kp_yaw: float = 1.5  # one motor turns it and pushes it 45 deg off: turn slowly
     recover_kd_yaw: float = 2.5
-    recover_tau_max: float = 0.3  # rad/s^2 for small turns ...
-    recover_tau_boost: float = 0.0  # ... up to 3x for a half turn: the wind pushes while it turns
+    recover_tau_max: float = 0.3  # rad/s^2
     recover_brake_share: float = 0.8  # approach no faster than drag can stop it (x this margin)
     recover_speed_gain: float = 1.0  # 1/s
     recover_go_rad: float = 0.17  # aligned within 10 deg: push
@@ -96,6 +96,7 @@ class Controller:
         self.lateral_scale = np.ones(n)
         self.m = np.zeros((n, 4))
         self.recover_go = np.zeros(n, dtype=bool)
+        self.recover_near = np.zeros(n, dtype=bool)
         self.descent_pair = np.ones(n)  # +1: descend on q1 (M1, M3), -1: on q2 (M2, M4)
 
     def step(self, s: State, sp: Setpoints, failed: np.ndarray, t: float) -> np.ndarray:
@@ -187,17 +188,26 @@ class Controller:
             way = cfg.recover_speed_gain * (v_want * dyr - s.vy) + mdl.drag_per_s * s.vy
             want = np.hypot(wax, way)
             pair_angle = PAIR_PUSH_ANGLE[np.maximum(failed, 0)]
+            # Near the point it never turns (every turn pushes it sideways): it damps its yaw rate
+            # and pushes with what the pair's 90 deg cone offers without turning.
+            self.recover_near = np.where(dist < cfg.recover_near_m, True, np.where(dist > 1.5 * cfg.recover_near_m, False, self.recover_near))
             rerr = wrap(np.arctan2(way, wax) - pair_angle - s.yaw)
-            # Small wants are not worth a turn (every turn pushes it sideways): hold the heading.
-            rerr = np.where(want < cfg.recover_min_accel, 0.0, rerr)
-            tau_max = cfg.recover_tau_max * (1.0 + cfg.recover_tau_boost * np.abs(rerr) / np.pi)
-            rtau = np.clip(cfg.recover_kp_yaw * rerr - cfg.recover_kd_yaw * s.wz, -tau_max, tau_max)
-            # On one pair the motor that pushes left yaws right: turning while pushing diverges, so it
-            # turns (small differential) until aligned, then pushes along its axis.
+            rerr = np.where((want < cfg.recover_min_accel) | self.recover_near, 0.0, rerr)
+            rtau = np.clip(cfg.recover_kp_yaw * rerr - cfg.recover_kd_yaw * s.wz, -cfg.recover_tau_max, cfg.recover_tau_max)
+            # Far from it: on one pair the motor that pushes left yaws right, so turning while
+            # pushing diverges; it turns (small differential) until aligned, then pushes along its axis.
             self.recover_go = np.where(np.abs(rerr) < cfg.recover_go_rad, True, np.where(np.abs(rerr) > cfg.recover_turn_rad, False, self.recover_go))
-            axis_x, axis_y = np.cos(s.yaw + pair_angle), np.sin(s.yaw + pair_angle)  # noqa: only in recovery
-            push = np.maximum(wax * axis_x + way * axis_y, 0.0) / mdl.k_lat
-            push = np.where(~self.recover_go | (s.vz < -cfg.recover_sink_limit), 0.0, push)
+            axis = s.yaw + pair_angle
+            axis_x, axis_y = np.cos(axis), np.sin(axis)
+            along = np.maximum(wax * axis_x + way * axis_y, 0.0)
+            across = -wax * axis_y + way * axis_x
+            # In the cone the two motors (45 deg either side of the axis) take the projections of the
+            # wanted force on their own directions; what lies outside the cone is not pushed.
+            cone = np.minimum(np.abs(across), along)
+            push = np.where(self.recover_near, along + cone, along) / mdl.k_lat
+            push = np.where((~self.recover_go & ~self.recover_near) | (s.vz < -cfg.recover_sink_limit), 0.0, push)
+            side = np.where(self.recover_near, np.sign(across) * cone / mdl.k_lat, 0.0)
+            rtau = rtau + mdl.cpsi * side * MOTOR_YAW_SIGN_OF_LEFT[np.maximum(failed, 0)]  # M_left - M_right = side
             mp = mix_pair(mdl, np.maximum(failed, 0), push, rtau, m_max)
             m = np.where(recover[:, None], mp, m)
             on &= ~(recover & (s.sep < cfg.touchdown_sep_m))

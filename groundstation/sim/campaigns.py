@@ -245,7 +245,7 @@ def balloon(altitude_m: float = 10.0, diameter_cm: float | None = None, progress
 # --- lifetime ----------------------------------------------------------------------------------
 
 LIFETIME_CAPS_PCT = (0, 25, 50, 75, 100)
-PATROL_SPEED_MPS = 0.3
+PATROL_SPEED_MPS = 0.4
 CRAZYFLIE_MASS_KG = 0.0291
 LIFETIME_NET_WEIGHT_KG = 0.0001  # endurance flights are trimmed as close to neutral as the ballast allows
 PAPER_LIFETIME_MIN = {"heading": {"100": 16.7, "25": 60.2}, "free_heading": {"100": 22.7, "25": 81.6}, "crazyflie_min": 6.6}
