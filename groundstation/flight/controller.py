@@ -51,12 +51,15 @@ class ControllerConfig:
     recover_speed: float = 0.4
     recover_sink_limit: float = 0.35  # m/s: ease the pair off when sinking faster
     recover_min_accel: float = 0.08  # m/s^2: a smaller want holds the heading instead of turning
-    recover_near_m: float = 0.6  # within this of the point it no longer turns
+    recover_near_m: float = 0.6  # within this of the point it turns only slowly ...
+    recover_near_tau_max: float = 0.08  # rad/s^2: ... towards where the wind wants its push
+    recover_near_min_accel: float = 0.15  # m/s^2: and only for a real push (a wind), not for noise
     recover_kp_yaw: float = 1.5  # one motor turns it and pushes it 45 deg off: turn slowly
     recover_kd_yaw: float = 2.5
     recover_tau_max: float = 0.3  # rad/s^2
     recover_brake_share: float = 0.8  # approach no faster than drag can stop it (x this margin)
     recover_speed_gain: float = 1.0  # 1/s
+    disturbance_tau_s: float = 1.0
     recover_go_rad: float = 0.17  # aligned within 10 deg: push
     recover_turn_rad: float = 0.52  # off by more than 30 deg: stop pushing and turn
 
@@ -97,7 +100,8 @@ class Controller:
         self.m = np.zeros((n, 4))
         self.recover_go = np.zeros(n, dtype=bool)
         self.recover_near = np.zeros(n, dtype=bool)
-        self.descent_pair = np.ones(n)  # +1: descend on q1 (M1, M3), -1: on q2 (M2, M4)
+        self.descent_pair = np.ones(n)
+        self.disturbance = np.zeros((n, 2))  # m/s^2, earth frame: the wind's push  # +1: descend on q1 (M1, M3), -1: on q2 (M2, M4)
 
     def step(self, s: State, sp: Setpoints, failed: np.ndarray, t: float) -> np.ndarray:
         """One control tick. `failed` is the isolated motor per vehicle (-1 none)."""
@@ -138,6 +142,16 @@ class Controller:
         self.carrot += vff * dt
         self.carrot[:, 2] = np.where(descend, np.maximum(self.carrot[:, 2], -0.5), self.carrot[:, 2])
 
+        # Disturbance observer: measured horizontal acceleration less what the last command and the
+        # drag should have given (the wind's push), low-passed.
+        bx, by, _, _ = mdl.forward(self.m)
+        c, sn = s.cos_yaw, s.sin_yaw
+        ex_acc = c * (s.ax_b - bx) - sn * (s.ay_b - by) + mdl.drag_per_s * s.vx
+        ey_acc = sn * (s.ax_b - bx) + c * (s.ay_b - by) + mdl.drag_per_s * s.vy
+        k = dt / cfg.disturbance_tau_s
+        self.disturbance[:, 0] += k * (ex_acc - self.disturbance[:, 0])
+        self.disturbance[:, 1] += k * (ey_acc - self.disturbance[:, 1])
+
         # Lateral PID (earth frame) with drag compensation, then into the body frame.
         ex = self.carrot[:, 0] - s.x
         ey = self.carrot[:, 1] - s.y
@@ -147,7 +161,6 @@ class Controller:
         lim = np.minimum(1.0, cfg.lat_accel_max / np.maximum(norm, 1e-9))
         ax = ax * lim + mdl.drag_per_s * s.vx
         ay = ay * lim + mdl.drag_per_s * s.vy
-        c, sn = s.cos_yaw, s.sin_yaw
         ax_b = c * ax + sn * ay
         ay_b = -sn * ax + c * ay
 
@@ -184,16 +197,19 @@ class Controller:
             # Wanted velocity: towards the point, no faster than drag alone can stop it within the
             # distance left; wanted acceleration: what closes the velocity error.
             v_want = np.minimum(cfg.recover_speed, cfg.recover_brake_share * mdl.drag_per_s * dist) / np.maximum(dist, 1e-6)
-            wax = cfg.recover_speed_gain * (v_want * dxr - s.vx) + mdl.drag_per_s * s.vx
-            way = cfg.recover_speed_gain * (v_want * dyr - s.vy) + mdl.drag_per_s * s.vy
+            # The wind's push is measured (disturbance observer) and cancelled: a balloon sinking for
+            # ten seconds in a breeze otherwise lands metres downwind.
+            wax = cfg.recover_speed_gain * (v_want * dxr - s.vx) + mdl.drag_per_s * s.vx - self.disturbance[:, 0]
+            way = cfg.recover_speed_gain * (v_want * dyr - s.vy) + mdl.drag_per_s * s.vy - self.disturbance[:, 1]
             want = np.hypot(wax, way)
             pair_angle = PAIR_PUSH_ANGLE[np.maximum(failed, 0)]
-            # Near the point it never turns (every turn pushes it sideways): it damps its yaw rate
-            # and pushes with what the pair's 90 deg cone offers without turning.
+            # Near the point it turns only slowly (every turn pushes it sideways) and pushes with what
+            # the pair's 90 deg cone offers meanwhile.
             self.recover_near = np.where(dist < cfg.recover_near_m, True, np.where(dist > 1.5 * cfg.recover_near_m, False, self.recover_near))
             rerr = wrap(np.arctan2(way, wax) - pair_angle - s.yaw)
-            rerr = np.where((want < cfg.recover_min_accel) | self.recover_near, 0.0, rerr)
-            rtau = np.clip(cfg.recover_kp_yaw * rerr - cfg.recover_kd_yaw * s.wz, -cfg.recover_tau_max, cfg.recover_tau_max)
+            rerr = np.where(want < np.where(self.recover_near, cfg.recover_near_min_accel, cfg.recover_min_accel), 0.0, rerr)
+            tau_max = np.where(self.recover_near, cfg.recover_near_tau_max, cfg.recover_tau_max)
+            rtau = np.clip(cfg.recover_kp_yaw * rerr - cfg.recover_kd_yaw * s.wz, -tau_max, tau_max)
             # Far from it: on one pair the motor that pushes left yaws right, so turning while
             # pushing diverges; it turns (small differential) until aligned, then pushes along its axis.
             self.recover_go = np.where(np.abs(rerr) < cfg.recover_go_rad, True, np.where(np.abs(rerr) > cfg.recover_turn_rad, False, self.recover_go))
