@@ -55,10 +55,9 @@ def mix(
         d = np.where(free_yaw, np.abs(s1) - np.abs(s2) + d, d)
     d = np.clip(d, -d_max, d_max)
     tau = model.cpsi * d
-    q1_0, q2_0 = model.f1_inverse(az, tau)
-    q2 = q2_0
+    _, q2_0 = model.f1_inverse(az, tau)
     lo = np.maximum(np.abs(s2), np.abs(s1) - d)
-    q2 = np.maximum(q2, lo) + 0.5 * (np.abs(s1) + np.abs(s2)) * (q2 > 0)
+    q2 = np.maximum(q2_0, lo) + 0.5 * (np.abs(s1) + np.abs(s2)) * (q2_0 > 0)  # Newton from above
     for _ in range(iterations):
         v, dv = model.vertical_split(q2 + d, q2, s1, s2)
         q2 = np.maximum(q2 - (v - a) / np.maximum(dv, 1e-6), lo)

@@ -100,8 +100,8 @@ class Controller:
         self.m = np.zeros((n, 4))
         self.recover_go = np.zeros(n, dtype=bool)
         self.recover_near = np.zeros(n, dtype=bool)
-        self.descent_pair = np.ones(n)
-        self.disturbance = np.zeros((n, 2))  # m/s^2, earth frame: the wind's push  # +1: descend on q1 (M1, M3), -1: on q2 (M2, M4)
+        self.descent_pair = np.ones(n)  # +1: descend on q1 (M1, M3), -1: on q2 (M2, M4)
+        self.disturbance = np.zeros((n, 2))  # m/s^2, earth frame: the wind's push
 
     def step(self, s: State, sp: Setpoints, failed: np.ndarray, t: float) -> np.ndarray:
         """One control tick. `failed` is the isolated motor per vehicle (-1 none)."""
@@ -177,9 +177,8 @@ class Controller:
         # the one whose torque the heading wants, kept until it clearly wants the other (switching
         # on every sign change would overlap the pairs, and four motors together lift).
         short = az < -mdl.cz * d * d
-        if short.any():
-            want = tau  # free heading: the rate damping picks the pair
-            self.descent_pair = np.where(want * self.descent_pair < -cfg.pair_switch_torque, -self.descent_pair, self.descent_pair)
+        if short.any():  # (in free heading the rate damping picks the pair)
+            self.descent_pair = np.where(tau * self.descent_pair < -cfg.pair_switch_torque, -self.descent_pair, self.descent_pair)
             d = np.where(short, self.descent_pair * np.sqrt(np.maximum(-az, 0.0) / mdl.cz), d)
             tau = mdl.cpsi * d
         # STEP 2: lateral within the pairs; altitude and yaw keep priority.
@@ -187,45 +186,8 @@ class Controller:
         free = sp.heading_free & ~short if short.any() else sp.heading_free
         m, self.lateral_scale = mix(mdl, ax_b, ay_b, az, tau, m_max, cfg.thrust_floor_n, free)
 
-        # Fault-tolerant mode: the two adjacent motors left fly it like a blimp. It points the pair's
-        # push at the recovery point (psi_d = bearing less the pair's angle), pushes only to keep up
-        # with a speed that falls with distance, and lets drag brake it: braking with thrust would
-        # mean turning round, which on one pair also pushes it sideways.
         if recover.any():
-            dxr, dyr = sp.recovery[:, 0] - s.x, sp.recovery[:, 1] - s.y
-            dist = np.hypot(dxr, dyr)
-            # Wanted velocity: towards the point, no faster than drag alone can stop it within the
-            # distance left; wanted acceleration: what closes the velocity error.
-            v_want = np.minimum(cfg.recover_speed, cfg.recover_brake_share * mdl.drag_per_s * dist) / np.maximum(dist, 1e-6)
-            # The wind's push is measured (disturbance observer) and cancelled: a balloon sinking for
-            # ten seconds in a breeze otherwise lands metres downwind.
-            wax = cfg.recover_speed_gain * (v_want * dxr - s.vx) + mdl.drag_per_s * s.vx - self.disturbance[:, 0]
-            way = cfg.recover_speed_gain * (v_want * dyr - s.vy) + mdl.drag_per_s * s.vy - self.disturbance[:, 1]
-            want = np.hypot(wax, way)
-            pair_angle = PAIR_PUSH_ANGLE[np.maximum(failed, 0)]
-            # Near the point it turns only slowly (every turn pushes it sideways) and pushes with what
-            # the pair's 90 deg cone offers meanwhile.
-            self.recover_near = np.where(dist < cfg.recover_near_m, True, np.where(dist > 1.5 * cfg.recover_near_m, False, self.recover_near))
-            rerr = wrap(np.arctan2(way, wax) - pair_angle - s.yaw)
-            rerr = np.where(want < np.where(self.recover_near, cfg.recover_near_min_accel, cfg.recover_min_accel), 0.0, rerr)
-            tau_max = np.where(self.recover_near, cfg.recover_near_tau_max, cfg.recover_tau_max)
-            rtau = np.clip(cfg.recover_kp_yaw * rerr - cfg.recover_kd_yaw * s.wz, -tau_max, tau_max)
-            # Far from it: on one pair the motor that pushes left yaws right, so turning while
-            # pushing diverges; it turns (small differential) until aligned, then pushes along its axis.
-            self.recover_go = np.where(np.abs(rerr) < cfg.recover_go_rad, True, np.where(np.abs(rerr) > cfg.recover_turn_rad, False, self.recover_go))
-            axis = s.yaw + pair_angle
-            axis_x, axis_y = np.cos(axis), np.sin(axis)
-            along = np.maximum(wax * axis_x + way * axis_y, 0.0)
-            across = -wax * axis_y + way * axis_x
-            # In the cone the two motors (45 deg either side of the axis) take the projections of the
-            # wanted force on their own directions; what lies outside the cone is not pushed.
-            cone = np.minimum(np.abs(across), along)
-            push = np.where(self.recover_near, along + cone, along) / mdl.k_lat
-            push = np.where((~self.recover_go & ~self.recover_near) | (s.vz < -cfg.recover_sink_limit), 0.0, push)
-            side = np.where(self.recover_near, np.sign(across) * cone / mdl.k_lat, 0.0)
-            rtau = rtau + mdl.cpsi * side * MOTOR_YAW_SIGN_OF_LEFT[np.maximum(failed, 0)]  # M_left - M_right = side
-            mp = mix_pair(mdl, np.maximum(failed, 0), push, rtau, m_max)
-            m = np.where(recover[:, None], mp, m)
+            m = np.where(recover[:, None], self._blimp(s, sp, failed), m)
             on &= ~(recover & (s.sep < cfg.touchdown_sep_m))
 
         # Anti-windup: integrate only while the motors run and the request fitted.
@@ -239,3 +201,44 @@ class Controller:
         self.motors_on = on
         self.m = np.where(on[:, None], m, 0.0)
         return self.m
+
+    def _blimp(self, s: State, sp: Setpoints, failed: np.ndarray) -> np.ndarray:
+        """Fault-tolerant flight on the two adjacent motors left, like a blimp: it points the pair's
+        push at where it wants to go (psi_d = atan2(a_y, a_x) less the pair's angle), pushes only to
+        keep up with a speed that falls with distance, and lets drag brake it: braking with thrust
+        would mean turning round, which on one pair also pushes it sideways."""
+        cfg, mdl = self.cfg, self.model
+        dxr, dyr = sp.recovery[:, 0] - s.x, sp.recovery[:, 1] - s.y
+        dist = np.hypot(dxr, dyr)
+        # Wanted velocity: towards the point, no faster than drag alone can stop it within the
+        # distance left; wanted acceleration: what closes the velocity error.
+        v_want = np.minimum(cfg.recover_speed, cfg.recover_brake_share * mdl.drag_per_s * dist) / np.maximum(dist, 1e-6)
+        # The wind's push is measured (disturbance observer) and cancelled: a balloon sinking for
+        # ten seconds in a breeze otherwise lands metres downwind.
+        wax = cfg.recover_speed_gain * (v_want * dxr - s.vx) + mdl.drag_per_s * s.vx - self.disturbance[:, 0]
+        way = cfg.recover_speed_gain * (v_want * dyr - s.vy) + mdl.drag_per_s * s.vy - self.disturbance[:, 1]
+        want = np.hypot(wax, way)
+        pair_angle = PAIR_PUSH_ANGLE[np.maximum(failed, 0)]
+        # Near the point it turns only slowly (every turn pushes it sideways) and pushes with what
+        # the pair's 90 deg cone offers meanwhile.
+        self.recover_near = np.where(dist < cfg.recover_near_m, True, np.where(dist > 1.5 * cfg.recover_near_m, False, self.recover_near))
+        rerr = wrap(np.arctan2(way, wax) - pair_angle - s.yaw)
+        rerr = np.where(want < np.where(self.recover_near, cfg.recover_near_min_accel, cfg.recover_min_accel), 0.0, rerr)
+        tau_max = np.where(self.recover_near, cfg.recover_near_tau_max, cfg.recover_tau_max)
+        rtau = np.clip(cfg.recover_kp_yaw * rerr - cfg.recover_kd_yaw * s.wz, -tau_max, tau_max)
+        # Far from it: on one pair the motor that pushes left yaws right, so turning while
+        # pushing diverges; it turns (small differential) until aligned, then pushes along its axis.
+        self.recover_go = np.where(np.abs(rerr) < cfg.recover_go_rad, True, np.where(np.abs(rerr) > cfg.recover_turn_rad, False, self.recover_go))
+        axis = s.yaw + pair_angle
+        axis_x, axis_y = np.cos(axis), np.sin(axis)
+        along = np.maximum(wax * axis_x + way * axis_y, 0.0)
+        across = -wax * axis_y + way * axis_x
+        # In the cone the two motors (45 deg either side of the axis) take the projections of the
+        # wanted force on their own directions; what lies outside the cone is not pushed.
+        cone = np.minimum(np.abs(across), along)
+        push = np.where(self.recover_near, along + cone, along) / mdl.k_lat
+        push = np.where((~self.recover_go & ~self.recover_near) | (s.vz < -cfg.recover_sink_limit), 0.0, push)
+        side = np.where(self.recover_near, np.sign(across) * cone / mdl.k_lat, 0.0)
+        rtau = rtau + mdl.cpsi * side * MOTOR_YAW_SIGN_OF_LEFT[np.maximum(failed, 0)]  # M_left - M_right = side
+        return mix_pair(mdl, np.maximum(failed, 0), push, rtau, mdl.thrust_max_n)
+

@@ -90,7 +90,7 @@ class PaperDetector:
         self.az_f = np.zeros(n)
         self.az_exp_f = np.zeros(n)
         self.persist = np.zeros(n)
-        self.yaw_desired = np.zeros(n)
+        self.yaw_desired = np.zeros(n)  # only the printed, always-true |e_psi| > 0 test reads it
 
     def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus:
         mdl, cfg, dt = self.model, self.cfg, self.dt
