@@ -1,0 +1,248 @@
+"""BEAVIS messages on the Crazyflie app channel (CRTP port 13, channel 2): at most 30 bytes, a
+type byte first, little-endian fields.
+
+The host drives the motors with `MotorCommand`s at the control rate; the vehicle answers with
+`VehicleStatus`, and streams the thermal camera as `ThermalFrameChunk`s. `decode` raises
+`ProtocolError`, and only that, on anything malformed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import struct
+import zlib
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from protocols.errors import ProtocolError
+
+MTU = 30
+
+
+class _Message:
+    """Common encode/decode for fixed-layout messages: `TYPE` byte then `_FMT` fields."""
+
+    TYPE: ClassVar[int]
+    _FMT: ClassVar[str]
+
+    def _fields(self) -> tuple:
+        return tuple(getattr(self, f.name) for f in dataclasses.fields(self))  # type: ignore[arg-type]
+
+    def encode(self) -> bytes:
+        self.validate()
+        try:
+            return bytes([self.TYPE]) + struct.pack("<" + self._FMT, *self._fields())
+        except struct.error as exc:
+            raise ProtocolError(f"{type(self).__name__}: {exc}") from None
+
+    @classmethod
+    def _decode(cls, body: bytes) -> "_Message":
+        size = struct.calcsize("<" + cls._FMT)
+        if len(body) != size:
+            raise ProtocolError(f"{cls.__name__} takes {size + 1} bytes, got {len(body) + 1}")
+        msg = cls(*struct.unpack("<" + cls._FMT, body))
+        msg.validate()
+        return msg
+
+    def validate(self) -> None:
+        """Raise ProtocolError if a field is out of range."""
+
+
+def _u16(name: str, value: int) -> None:
+    if not (isinstance(value, int) and 0 <= value <= 0xFFFF):
+        raise ProtocolError(f"{name} must be a u16, got {value!r}")
+
+
+@dataclass(frozen=True)
+class MotorCommand(_Message):
+    """PWM for M1..M4 (u16); `seq` wraps at 65536; flags: see FLAG_*."""
+
+    TYPE: ClassVar[int] = 0x01
+    _FMT: ClassVar[str] = "HB4H"
+    FLAG_EMERGENCY: ClassVar[int] = 0x01
+
+    seq: int
+    flags: int
+    m1: int
+    m2: int
+    m3: int
+    m4: int
+
+    def validate(self) -> None:
+        _u16("seq", self.seq)
+        if not (isinstance(self.flags, int) and 0 <= self.flags <= 0xFF):
+            raise ProtocolError(f"flags must be a u8, got {self.flags!r}")
+        for i, m in enumerate((self.m1, self.m2, self.m3, self.m4), 1):
+            _u16(f"m{i}", m)
+
+    @property
+    def pwm(self) -> tuple[int, int, int, int]:
+        return self.m1, self.m2, self.m3, self.m4
+
+
+@dataclass(frozen=True)
+class Arm(_Message):
+    TYPE: ClassVar[int] = 0x02
+    _FMT: ClassVar[str] = "H"
+    seq: int
+
+    def validate(self) -> None:
+        _u16("seq", self.seq)
+
+
+@dataclass(frozen=True)
+class Disarm(_Message):
+    TYPE: ClassVar[int] = 0x03
+    _FMT: ClassVar[str] = "H"
+    seq: int
+
+    def validate(self) -> None:
+        _u16("seq", self.seq)
+
+
+@dataclass(frozen=True)
+class EmergencyStop(_Message):
+    TYPE: ClassVar[int] = 0x04
+    _FMT: ClassVar[str] = "H"
+    seq: int
+
+    def validate(self) -> None:
+        _u16("seq", self.seq)
+
+
+@dataclass(frozen=True)
+class FaultInject(_Message):
+    """The paper's "wireless command to disable a single motor": motor 1..4 keeps `health` of its
+    thrust (0 = stopped); motor 0 clears every injected fault."""
+
+    TYPE: ClassVar[int] = 0x05
+    _FMT: ClassVar[str] = "Be"
+    motor: int
+    health: float
+
+    def validate(self) -> None:
+        if not (isinstance(self.motor, int) and 0 <= self.motor <= 4):
+            raise ProtocolError(f"motor must be 1..4 (0 clears), got {self.motor!r}")
+        if not (isinstance(self.health, float | int) and math.isfinite(self.health) and 0.0 <= self.health <= 1.0):
+            raise ProtocolError(f"health must be within 0..1, got {self.health!r}")
+
+
+@dataclass(frozen=True)
+class VehicleStatus(_Message):
+    TYPE: ClassVar[int] = 0x10
+    _FMT: ClassVar[str] = "BBBHH"
+    armed: int
+    watchdog_tripped: int
+    motor_enable_mask: int
+    last_seq: int
+    firmware_version: int  # major << 8 | minor
+
+    def validate(self) -> None:
+        for name in ("armed", "watchdog_tripped"):
+            if getattr(self, name) not in (0, 1):
+                raise ProtocolError(f"{name} must be 0 or 1, got {getattr(self, name)!r}")
+        if not (isinstance(self.motor_enable_mask, int) and 0 <= self.motor_enable_mask <= 0x0F):
+            raise ProtocolError(f"motor_enable_mask has four bits, got {self.motor_enable_mask!r}")
+        _u16("last_seq", self.last_seq)
+        _u16("firmware_version", self.firmware_version)
+
+
+THERMAL_SHAPE = (24, 32)  # MLX90640: 24 rows of 32 pixels
+_CHUNK_HEAD = "HBBI"
+CHUNK_PAYLOAD = MTU - 1 - struct.calcsize("<" + _CHUNK_HEAD)  # 21 bytes
+
+
+@dataclass(frozen=True)
+class ThermalFrameChunk:
+    """One slice of a thermal frame: `index` of `count`, `crc` the CRC-32 of the whole frame."""
+
+    TYPE: ClassVar[int] = 0x20
+    frame_id: int
+    index: int
+    count: int
+    crc: int
+    payload: bytes
+
+    def validate(self) -> None:
+        _u16("frame_id", self.frame_id)
+        if not (0 < self.count <= 0xFF and 0 <= self.index < self.count):
+            raise ProtocolError(f"chunk index {self.index} of {self.count} is not a chunk")
+        if not 0 <= self.crc <= 0xFFFFFFFF:
+            raise ProtocolError(f"crc must be a u32, got {self.crc!r}")
+        if not 0 < len(self.payload) <= CHUNK_PAYLOAD:
+            raise ProtocolError(f"a chunk carries 1..{CHUNK_PAYLOAD} bytes, got {len(self.payload)}")
+
+    def encode(self) -> bytes:
+        self.validate()
+        return bytes([self.TYPE]) + struct.pack("<" + _CHUNK_HEAD, self.frame_id, self.index, self.count, self.crc) + bytes(self.payload)
+
+    @classmethod
+    def _decode(cls, body: bytes) -> "ThermalFrameChunk":
+        head = struct.calcsize("<" + _CHUNK_HEAD)
+        if len(body) <= head:
+            raise ProtocolError(f"ThermalFrameChunk needs more than {head + 1} bytes, got {len(body) + 1}")
+        msg = cls(*struct.unpack("<" + _CHUNK_HEAD, body[:head]), bytes(body[head:]))
+        msg.validate()
+        return msg
+
+
+AppMessage = MotorCommand | Arm | Disarm | EmergencyStop | FaultInject | VehicleStatus | ThermalFrameChunk
+_BY_TYPE: dict[int, type] = {c.TYPE: c for c in (MotorCommand, Arm, Disarm, EmergencyStop, FaultInject, VehicleStatus, ThermalFrameChunk)}
+
+
+def decode(data: bytes) -> AppMessage:
+    """One app-channel payload -> its message."""
+    if not 1 <= len(data) <= MTU:
+        raise ProtocolError(f"an app-channel message is 1..{MTU} bytes, got {len(data)}")
+    cls = _BY_TYPE.get(data[0])
+    if cls is None:
+        raise ProtocolError(f"unknown app-channel message type 0x{data[0]:02x}")
+    return cls._decode(bytes(data[1:]))
+
+
+# --- thermal frames ----------------------------------------------------------------------------
+
+def thermal_chunks(frame_id: int, celsius: np.ndarray) -> list[ThermalFrameChunk]:
+    """A 32x24 frame (deg C) as chunks: int16 centi-degrees, row-major, split to the MTU.
+    Centi-degrees cover -327..327 C, beyond the sensor's range, at a resolution well under its
+    +-1 C accuracy."""
+    frame = np.asarray(celsius, dtype=float)
+    if frame.shape != THERMAL_SHAPE or not np.all(np.isfinite(frame)):
+        raise ProtocolError(f"a thermal frame is {THERMAL_SHAPE} finite temperatures, got shape {frame.shape}")
+    raw = np.clip(np.rint(frame * 100.0), -32768, 32767).astype("<i2").tobytes()
+    crc = zlib.crc32(raw)
+    pieces = [raw[i:i + CHUNK_PAYLOAD] for i in range(0, len(raw), CHUNK_PAYLOAD)]
+    return [ThermalFrameChunk(frame_id & 0xFFFF, i, len(pieces), crc, p) for i, p in enumerate(pieces)]
+
+
+class ThermalReassembler:
+    """Collects chunks into frames; a frame is given out only whole and with its CRC right.
+
+    A new frame id abandons the one in progress (counted in `dropped`), as does a bad CRC.
+    """
+
+    def __init__(self) -> None:
+        self.frame_id: int | None = None
+        self.parts: dict[int, bytes] = {}
+        self.count = 0
+        self.crc = 0
+        self.dropped = 0
+
+    def feed(self, chunk: ThermalFrameChunk) -> tuple[int, np.ndarray] | None:
+        if chunk.frame_id != self.frame_id or chunk.count != self.count or chunk.crc != self.crc:
+            if self.parts:
+                self.dropped += 1
+            self.frame_id, self.count, self.crc, self.parts = chunk.frame_id, chunk.count, chunk.crc, {}
+        self.parts[chunk.index] = chunk.payload
+        if len(self.parts) < self.count:
+            return None
+        raw = b"".join(self.parts[i] for i in range(self.count))
+        frame_id = self.frame_id
+        self.frame_id, self.parts = None, {}
+        if zlib.crc32(raw) != self.crc or len(raw) != 2 * THERMAL_SHAPE[0] * THERMAL_SHAPE[1]:
+            self.dropped += 1
+            return None
+        return frame_id, np.frombuffer(raw, dtype="<i2").reshape(THERMAL_SHAPE) / 100.0
