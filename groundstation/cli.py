@@ -56,6 +56,12 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--seconds", type=float, default=3.0, help="measuring time per configuration")
     b.add_argument("--json", action="store_true")
 
+    e = sub.add_parser("sitl", help="the emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
+    e.add_argument("--udp-port", type=int, default=19850, help="0 picks a free port (the URI is printed)")
+    e.add_argument("--loss", type=float, default=0.0, help="packet loss probability, both ways")
+    e.add_argument("--latency-ms", type=float, default=0.0, help="added one-way latency")
+    e.add_argument("--seed", type=int, default=0)
+
     d = sub.add_parser("demo", help="fly a simulated waypoint mission in the terminal")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--wind", type=_wind, default=0.5, metavar="MPS")
@@ -110,8 +116,33 @@ def _demo(args: argparse.Namespace) -> dict:
         close()
 
 
+def _sitl(args: argparse.Namespace) -> int:
+    import signal
+    import threading
+
+    from firmware_bridge.firmware import Firmware
+    from firmware_bridge.udp_server import UdpServer
+
+    if not 0 <= args.udp_port <= 65535:
+        raise SystemExit(f"beavis-gs: --udp-port must be 0..65535, got {args.udp_port}")
+    try:
+        server = UdpServer(Firmware(seed=args.seed), port=args.udp_port, loss=args.loss, latency_ms=args.latency_ms)
+    except (ValueError, OSError) as exc:
+        raise SystemExit(f"beavis-gs: {exc}") from None
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: done.set())
+    server.start()
+    print(server.uri, flush=True)
+    done.wait()
+    server.stop()
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "sitl":
+        return _sitl(args)
     if args.command == "campaign":
         out = _campaign(args)
     elif args.command == "bench":

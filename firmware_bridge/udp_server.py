@@ -1,0 +1,126 @@
+"""CRTP over UDP as cflib's udp driver expects it: one datagram is one CRTP packet (header byte and
+up to 30 payload bytes), no checksum, no handshake; a lone 0xFF (the scan probe) is answered.
+
+The firmware is clocked here in real time (100 Hz); impairments (loss, latency) apply both ways.
+"""
+
+from __future__ import annotations
+
+import heapq
+import random
+import socket
+import threading
+import time
+
+from firmware_bridge.firmware import TICK_S, Firmware
+from protocols import crtp
+from protocols.errors import ProtocolError
+
+
+class UdpServer:
+    """Serves one Firmware to the last client that spoke to it, on 127.0.0.1 by default."""
+
+    def __init__(self, firmware: Firmware, host: str = "127.0.0.1", port: int = 19850,
+                 loss: float = 0.0, latency_ms: float = 0.0, seed: int = 0) -> None:
+        if not 0.0 <= loss < 1.0:
+            raise ValueError(f"loss must be in [0, 1), got {loss}")
+        if latency_ms < 0:
+            raise ValueError(f"latency must not be negative, got {latency_ms} ms")
+        self.fw = firmware
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)  # ride out bursts
+        self.sock.bind((host, port))
+        self.sock.settimeout(0.1)
+        self.host, self.port = self.sock.getsockname()
+        self.loss = loss
+        self.latency_s = latency_ms / 1000.0
+        self.client: tuple[str, int] | None = None
+        self.received = self.sent = self.dropped = self.malformed = 0
+        self._rng = random.Random(seed)
+        self._queue: list[tuple[float, int, bytes]] = []
+        self._seq = 0
+        self._cv = threading.Condition()
+        self._stop = threading.Event()
+        self._threads = [threading.Thread(target=f, name=f"sitl-{f.__name__}", daemon=True)
+                         for f in (self._receive, self._clock, self._send)]
+
+    @property
+    def uri(self) -> str:
+        return f"udp://{self.host}:{self.port}"
+
+    def start(self) -> "UdpServer":
+        for t in self._threads:
+            t.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        with self._cv:
+            self._cv.notify_all()
+        for t in self._threads:
+            t.join(timeout=2.0)
+        self.sock.close()
+
+    def _out(self, port: int, channel: int, payload: bytes) -> None:
+        if self.client is None or self._rng.random() < self.loss:
+            self.dropped += self.client is not None
+            return
+        with self._cv:
+            self._seq += 1
+            heapq.heappush(self._queue, (time.monotonic() + self.latency_s, self._seq, crtp.packet(port, channel, payload)))
+            self._cv.notify()
+
+    def _receive(self) -> None:
+        while not self._stop.is_set():
+            try:
+                data, addr = self.sock.recvfrom(64)
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            self.received += 1
+            if self._rng.random() < self.loss:
+                self.dropped += 1
+                continue
+            self.client = addr
+            if len(data) == 1 and crtp.is_null(data[0]):
+                self._out(crtp.Port.LINK, 3, b"")  # the scan probe: any answer will do
+                continue
+            try:
+                port, channel, payload = crtp.parse(data)
+            except ProtocolError:
+                self.malformed += 1
+                continue
+            for reply in self.fw.handle(port, channel, payload):
+                self._out(*reply)
+
+    def _clock(self) -> None:
+        due = time.monotonic()
+        while not self._stop.is_set():
+            due += TICK_S
+            for reply in self.fw.tick():
+                self._out(*reply)
+            delay = due - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -0.5:  # fell far behind (a paused process): do not try to catch up
+                due = time.monotonic()
+
+    def _send(self) -> None:
+        while not self._stop.is_set():
+            with self._cv:
+                while not self._queue and not self._stop.is_set():
+                    self._cv.wait(0.1)
+                if self._stop.is_set():
+                    return
+                due, _, data = self._queue[0]
+                wait = due - time.monotonic()
+                if wait > 0:
+                    self._cv.wait(wait)
+                    continue
+                heapq.heappop(self._queue)
+            try:
+                self.sock.sendto(data, self.client)
+                self.sent += 1
+            except (OSError, TypeError):
+                pass

@@ -1,0 +1,123 @@
+"""Stock cflib, unmodified, against `beavis-gs sitl` over real UDP on loopback."""
+
+from __future__ import annotations
+
+import random
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+
+import pytest
+
+cflib = pytest.importorskip("cflib")
+import cflib.crtp  # noqa: E402
+from cflib.crazyflie import Crazyflie  # noqa: E402
+from cflib.crazyflie.log import LogConfig  # noqa: E402
+
+from firmware_bridge.firmware import Firmware  # noqa: E402
+from firmware_bridge.udp_server import UdpServer  # noqa: E402
+from protocols import appchannel as app  # noqa: E402
+from protocols import crtp  # noqa: E402
+
+
+@pytest.fixture
+def sitl_uri() -> Iterator[str]:
+    """`beavis-gs sitl` as a child process on a free port; stopped and reaped afterwards."""
+    proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--udp-port", "0"],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        uri = proc.stdout.readline().strip()
+        assert uri.startswith("udp://127.0.0.1:"), uri
+        yield uri
+    finally:
+        proc.terminate()
+        proc.wait(timeout=5)
+
+
+def _connect(uri: str, cache: str) -> Crazyflie:
+    cflib.crtp.init_drivers()
+    cf = Crazyflie(rw_cache=cache)
+    ready = threading.Event()
+    cf.fully_connected.add_callback(lambda _uri: ready.set())
+    cf.open_link(uri)
+    if not ready.wait(10.0):  # cflib itself would wait for ever on a silent peer
+        cf.close_link()
+        pytest.fail(f"no fully_connected from {uri} within 10 s")
+    return cf
+
+
+def test_stock_cflib_connects_reads_tocs_streams_writes_params_and_talks_app(sitl_uri: str, tmp_path) -> None:
+    cf = _connect(sitl_uri, str(tmp_path))
+    try:
+        log_names = {f"{g}.{n}" for g, names in cf.log.toc.toc.items() for n in names}
+        assert {"pm.vbat", "range.zrange", "motion.deltaX", "gyro.z", "acc.z", "motor.m1", "supervisor.info", "beavis.seq"} <= log_names
+        param_names = {f"{g}.{n}" for g, names in cf.param.toc.toc.items() for n in names}
+        assert {"motorPowerSet.enable", "motorPowerSet.m4", "pm.lowVoltage", "pm.criticalLowVoltage", "beavis.watchdogMs"} <= param_names
+        assert cf.param.toc.get_element_by_complete_name("beavis.watchdogMs").is_persistent()
+
+        block = LogConfig("fast", period_in_ms=10)
+        for name in ("gyro.z", "acc.x", "acc.y", "acc.z"):
+            block.add_variable(name, "FP16")
+        for name in ("range.zrange", "motion.deltaX", "motion.deltaY", "motion.squal"):
+            block.add_variable(name)
+        samples: list[dict] = []
+        block.data_received_cb.add_callback(lambda ts, data, conf: samples.append(data))
+        cf.log.add_config(block)
+        block.start()
+        time.sleep(3.0)
+        block.stop()
+        assert len(samples) >= 3.0 * 95, len(samples)
+        assert abs(samples[-1]["acc.z"] - 1.0) < 0.05  # resting on the floor: 1 g
+
+        cf.param.set_value("beavis.watchdogMs", 450)
+        deadline = time.monotonic() + 3.0
+        while time.monotonic() < deadline and cf.param.get_value("beavis.watchdogMs") != "450":
+            time.sleep(0.05)
+        assert cf.param.get_value("beavis.watchdogMs") == "450"
+
+        replies: list[bytes] = []
+        cf.appchannel.packet_received.add_callback(lambda data: replies.append(bytes(data)))
+        cf.appchannel.send_packet(app.Arm(seq=7).encode())
+        deadline = time.monotonic() + 3.0
+        while time.monotonic() < deadline and not replies:
+            time.sleep(0.02)
+        status = app.decode(replies[0])
+        assert isinstance(status, app.VehicleStatus) and status.armed == 1 and status.last_seq == 7
+    finally:
+        cf.close_link()
+
+
+def _echo(sock: socket.socket, addr: tuple, token: bytes) -> int:
+    """1 if the echo comes back; UDP may drop a request in a burst, so ask up to three times."""
+    for _ in range(3):
+        sock.sendto(token, addr)
+        try:
+            while sock.recv(64) != token:  # skip what the garbage provoked (log data, status)
+                pass
+            return 1
+        except TimeoutError:
+            continue
+    return 0
+
+
+def test_garbage_datagrams_never_stop_the_emulator_answering() -> None:
+    """100k random datagrams with valid echo requests interleaved: every echo comes back."""
+    server = UdpServer(Firmware(seed=1), port=0).start()
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.settimeout(0.5)
+    try:
+        rnd = random.Random(7)
+        echoes = 0
+        for k in range(100_000):
+            sock.sendto(rnd.randbytes(rnd.randrange(0, 40)), (server.host, server.port))
+            if k % 1000 == 999:
+                token = crtp.packet(crtp.Port.LINK, crtp.LinkChannel.ECHO, k.to_bytes(4, "little"))
+                echoes += _echo(sock, (server.host, server.port), token)
+        assert echoes == 100
+        assert all(t.is_alive() for t in server._threads)
+    finally:
+        sock.close()
+        server.stop()
