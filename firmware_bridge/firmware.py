@@ -27,6 +27,7 @@ from protocols.logblocks import FORMAT, LogType
 PROTOCOL_VERSION = 11  # log/param TOC v2 (>= 4) and extended param types v2 (>= 11)
 FIRMWARE_VERSION = 0x0100  # BEAVIS app 1.0
 TICK_S = 0.01
+VBAT_FILTER_S = 5.0
 Reply = tuple[int, int, bytes]  # port, channel, payload
 _INT_RANGE = {LogType.U8: (0, 255), LogType.U16: (0, 65535), LogType.U32: (0, 2**32 - 1), LogType.I8: (-128, 127),
               LogType.I16: (-32768, 32767), LogType.I32: (-(2**31), 2**31 - 1)}
@@ -78,6 +79,7 @@ class Firmware:
         self.blocks: dict[int, _Block] = {}
         self.console_out: list[bytes] = [b"BEAVIS emulated firmware 1.0\n"]
         self._commanded = np.zeros(4)  # the last MotorCommand's PWM
+        self.vbat_filtered = float(self.plant.battery.voltage_v[0])
         self._vars = self._log_table()
         self._params = self._param_table()
         self._log_crc = zlib.crc32("".join(f"{v.name}:{int(v.type)}" for v in self._vars).encode())
@@ -107,6 +109,8 @@ class Firmware:
             _Var("beavis.watchdog", u8, lambda: int(self.watchdog_tripped)),
         ]
         v += [_Var(f"motor.m{i + 1}", u16, lambda i=i: int(self.pwm[i])) for i in range(4)]
+        # Simulation only: ground truth for tests. The station never asks for these.
+        v += [_Var(f"sim.{axis}", f, lambda i=i: float(self.plant.pos[0, i])) for i, axis in enumerate("xyz")]
         return v
 
     def _param_table(self) -> list[_Param]:
@@ -125,7 +129,9 @@ class Firmware:
 
     @property
     def pm_state(self) -> int:
-        v = float(self.plant.battery.voltage_v[0])
+        """0 ok, 3 low, 4 shut down, judged on the filtered voltage: full throttle sags a 300 mAh
+        cell by over a volt for as long as it lasts, and that is not an empty battery."""
+        v = self.vbat_filtered
         if v <= self.param("pm.criticalLowVoltage"):
             return 4  # shut down
         return 3 if v <= self.param("pm.lowVoltage") else 0
@@ -296,6 +302,7 @@ class Firmware:
                 wanted = self._commanded
             self.pwm = wanted if self.armed else np.zeros(4)
             self.sample = self.plant.step(self.pwm[None, :], TICK_S)
+            self.vbat_filtered += (float(self.plant.battery.voltage_v[0]) - self.vbat_filtered) * (TICK_S / VBAT_FILTER_S)
             out: list[Reply] = []
             stamp = int(self.ticks * TICK_S * 1000) & 0xFFFFFF
             for block_id, block in self.blocks.items():

@@ -35,6 +35,7 @@ class UdpServer:
         self.loss = loss
         self.latency_s = latency_ms / 1000.0
         self.client: tuple[str, int] | None = None
+        self._cut_until = 0.0
         self.received = self.sent = self.dropped = self.malformed = 0
         self._rng = random.Random(seed)
         self._queue: list[tuple[float, int, bytes]] = []
@@ -43,6 +44,25 @@ class UdpServer:
         self._stop = threading.Event()
         self._threads = [threading.Thread(target=f, name=f"sitl-{f.__name__}", daemon=True)
                          for f in (self._receive, self._clock, self._send)]
+
+    def set_loss(self, loss: float) -> None:
+        if not 0.0 <= loss < 1.0:
+            raise ValueError(f"loss must be in [0, 1), got {loss}")
+        self.loss = loss
+
+    def set_latency_ms(self, latency_ms: float) -> None:
+        if latency_ms < 0:
+            raise ValueError(f"latency must not be negative, got {latency_ms} ms")
+        self.latency_s = latency_ms / 1000.0
+
+    def cut(self, seconds: float) -> None:
+        """Drop everything, both ways, for `seconds` from now."""
+        if seconds < 0:
+            raise ValueError(f"a cut lasts a positive time, got {seconds} s")
+        self._cut_until = time.monotonic() + seconds
+
+    def _lost(self) -> bool:
+        return time.monotonic() < self._cut_until or self._rng.random() < self.loss
 
     @property
     def uri(self) -> str:
@@ -62,7 +82,7 @@ class UdpServer:
         self.sock.close()
 
     def _out(self, port: int, channel: int, payload: bytes) -> None:
-        if self.client is None or self._rng.random() < self.loss:
+        if self.client is None or self._lost():
             self.dropped += self.client is not None
             return
         with self._cv:
@@ -79,7 +99,7 @@ class UdpServer:
             except OSError:
                 return
             self.received += 1
-            if self._rng.random() < self.loss:
+            if self._lost():
                 self.dropped += 1
                 continue
             self.client = addr

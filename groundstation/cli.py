@@ -134,6 +134,23 @@ def _sitl(args: argparse.Namespace) -> int:
         signal.signal(sig, lambda *_: done.set())
     server.start()
     print(server.uri, flush=True)
+
+    def commands() -> None:  # run-time impairments: "loss P", "latency MS", "cut SECONDS"
+        for line in sys.stdin:
+            words = line.split()
+            try:
+                if words[:1] == ["loss"]:
+                    server.set_loss(float(words[1]))
+                elif words[:1] == ["latency"]:
+                    server.set_latency_ms(float(words[1]))
+                elif words[:1] == ["cut"]:
+                    server.cut(float(words[1]))
+                elif words:
+                    print(f"unknown command {words[0]!r}: loss P | latency MS | cut SECONDS", file=sys.stderr, flush=True)
+            except (IndexError, ValueError) as exc:
+                print(f"bad command {line.strip()!r}: {exc}", file=sys.stderr, flush=True)
+
+    threading.Thread(target=commands, daemon=True).start()
     done.wait()
     server.stop()
     return 0

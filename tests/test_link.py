@@ -1,0 +1,85 @@
+"""The host control loop flying the emulated vehicle through the real link (cflib over UDP), in
+real time: the loop the service runs, not a test-only copy."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+pytest.importorskip("cflib")
+from cflib.crazyflie.log import LogConfig  # noqa: E402
+
+from groundstation.bus import Bus  # noqa: E402
+from groundstation.control_loop import ControlLoop  # noqa: E402
+from groundstation.flight.controller import Mode  # noqa: E402
+from groundstation.link import LinkError, VehicleLink  # noqa: E402
+
+
+@pytest.fixture
+def sitl() -> Iterator[subprocess.Popen]:
+    proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--udp-port", "0"],
+                            stdout=subprocess.PIPE, stdin=subprocess.PIPE, text=True)
+    try:
+        proc.uri = proc.stdout.readline().strip()
+        yield proc
+    finally:
+        proc.terminate()
+        proc.wait(timeout=5)
+
+
+def _hover(proc: subprocess.Popen, tmp_path, loss: float) -> np.ndarray:
+    """Take off to 1.5 m, settle, then 60 s of hold; returns the true altitude over those 60 s."""
+    bus = Bus()
+    link = VehicleLink(bus, str(tmp_path))
+    link.open(proc.uri, timeout_s=10.0)
+    loop = ControlLoop(bus, link)
+    truth: list[float] = []
+    record = threading.Event()
+    block = LogConfig("truth", period_in_ms=50)  # the test's own view of the world, not the loop's
+    block.add_variable("sim.z", "float")
+    block.data_received_cb.add_callback(lambda ts, d, c: record.is_set() and truth.append(d["sim.z"]))
+    link.cf.log.add_config(block)
+    block.start()
+    try:
+        link.arm()
+        time.sleep(1.5)  # at rest on the floor: the estimator learns its biases
+        sp = loop.core.setpoints
+        sp.target[0] = (0.0, 0.0, 1.5)
+        sp.mode[0] = Mode.HOLD
+        time.sleep(12.0)
+        if loss:
+            proc.stdin.write(f"loss {loss}\n")
+            proc.stdin.flush()
+        record.set()
+        time.sleep(60.0)
+        record.clear()
+    finally:
+        loop.stop()
+        link.close()
+    assert loop.ticks > 0 and loop.send_errors == 0
+    return np.array(truth)
+
+
+@pytest.mark.parametrize("loss, tolerance", [(0.0, 0.10), (0.10, 0.20)])
+def test_the_host_loop_holds_hover_for_a_minute_over_udp(sitl: subprocess.Popen, tmp_path, loss: float, tolerance: float) -> None:
+    z = _hover(sitl, tmp_path, loss)
+    assert len(z) > 0.5 * 60 * 20  # the truth block itself crosses the lossy link
+    assert np.max(np.abs(z - 1.5)) <= tolerance, (z.min(), z.max())
+
+
+def test_a_silent_peer_times_out_with_a_clear_error(tmp_path) -> None:
+    import socket
+
+    quiet = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    quiet.bind(("127.0.0.1", 0))  # bound, never answers
+    try:
+        with pytest.raises(LinkError, match="no answer within 1.0 s"):
+            VehicleLink(Bus(), str(tmp_path)).open(f"udp://127.0.0.1:{quiet.getsockname()[1]}", timeout_s=1.0)
+    finally:
+        quiet.close()
