@@ -11,6 +11,7 @@ from __future__ import annotations
 import errno
 import struct
 import threading
+import time
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -76,6 +77,9 @@ class Firmware:
         self.last_seq = 0
         self.last_command_tick = -(10**9)
         self.watchdog_tripped = False
+        self.watchdog_tripped_at: float | None = None  # monotonic time the watchdog last stopped the motors
+        self.last_command_at = 0.0
+        self._command_times: list[float] = []  # recent MotorCommand arrivals (for tests of the watchdog)
         self.blocks: dict[int, _Block] = {}
         self.console_out: list[bytes] = [b"BEAVIS emulated firmware 1.0\n"]
         self._commanded = np.zeros(4)  # the last MotorCommand's PWM
@@ -265,6 +269,8 @@ class Firmware:
         if isinstance(msg, app.MotorCommand):
             self.last_seq = msg.seq
             self.last_command_tick = self.ticks
+            self.last_command_at = time.monotonic()
+            self._command_times = self._command_times[-200:] + [self.last_command_at]
             self.watchdog_tripped = False
             if msg.flags & app.MotorCommand.FLAG_EMERGENCY:
                 self.armed = False
@@ -281,6 +287,11 @@ class Firmware:
                 h[0, msg.motor - 1] = msg.health
         return [(Port.PLATFORM, PlatformChannel.APP, self.status().encode())]
 
+    def last_command_at_before(self, t: float) -> float:
+        """Arrival time of the last MotorCommand received before monotonic time t."""
+        with self.lock:
+            return max((x for x in self._command_times if x <= t), default=0.0)
+
     def status(self) -> app.VehicleStatus:
         mask = int(sum(1 << i for i in range(4) if self.plant.motors.health[0, i] > 0))
         return app.VehicleStatus(int(self.armed), int(self.watchdog_tripped), mask, self.last_seq, FIRMWARE_VERSION)
@@ -293,6 +304,7 @@ class Firmware:
             watchdog_ticks = int(self.param("beavis.watchdogMs") / 1000.0 / TICK_S)
             if self.ticks - self.last_command_tick > watchdog_ticks and self._commanded.any():
                 self.watchdog_tripped = True
+                self.watchdog_tripped_at = time.monotonic()
                 self._commanded = np.zeros(4)
             if self.pm_state == 4:
                 self.armed = False

@@ -52,7 +52,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--quiet", action="store_true", help="no progress bar")
 
     b = sub.add_parser("bench", help="throughput benchmarks, each against its baseline in the same run")
-    b.add_argument("what", choices=("sim",))
+    b.add_argument("what", choices=("sim", "link"))
     b.add_argument("--seconds", type=float, default=3.0, help="measuring time per configuration")
     b.add_argument("--json", action="store_true")
 
@@ -163,9 +163,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "campaign":
         out = _campaign(args)
     elif args.command == "bench":
-        from groundstation.sim.bench import bench_sim
+        if args.what == "link":
+            from groundstation.bench_link import bench_link
 
-        out = bench_sim(min_s=args.seconds)
+            out = bench_link(seconds=max(args.seconds, 5.0))
+        else:
+            from groundstation.sim.bench import bench_sim
+
+            out = bench_sim(min_s=args.seconds)
     else:
         out = _demo(args)
         if not args.json:

@@ -16,7 +16,10 @@ from groundstation.bus import Bus
 from protocols import appchannel as app
 from protocols.errors import ProtocolError
 from protocols.logblocks import FAST, SLOW, Layout, LogType
-from protocols.messages import LinkEvent, Telemetry
+from protocols.messages import LinkEvent, LinkHealth, Telemetry
+
+ESB_OVERHEAD_BYTES = 10  # per packet on the radio: preamble, address, packet control, CRC
+RADIO_BPS = 250_000
 
 # cflib's names for the fetch types.
 _CFLIB_TYPE = {LogType.U8: "uint8_t", LogType.U16: "uint16_t", LogType.U32: "uint32_t", LogType.I8: "int8_t",
@@ -31,18 +34,38 @@ class LinkError(RuntimeError):
 class VehicleLink:
     """One vehicle behind cflib; publishes Telemetry and VehicleStatus, sends MotorCommands."""
 
-    def __init__(self, bus: Bus, cache_dir: str | None = None) -> None:
+    def __init__(self, bus: Bus, cache_dir: str | None = None, lost_after_s: float = 0.3,
+                 retry_timeout_s: float = 0.5) -> None:
         self.bus = bus
         self.cache_dir = cache_dir
+        self.lost_after_s = lost_after_s
+        self.retry_timeout_s = retry_timeout_s
         self.cf: Crazyflie | None = None
         self.uri = ""
         self.seq = 0
+        self.connected = False
         self._vbat = 0.0
         self._lock = threading.Lock()
         self._blocks: list[LogConfig] = []
+        self._last_rx = 0.0
+        self._closing = threading.Event()
+        self._supervisor: threading.Thread | None = None
+        self._sent_at: dict[int, int] = {}
+        self._counts = {"up": 0, "down": 0, "up_bytes": 0, "down_bytes": 0, "missing": 0}
+        self._last_ts: int | None = None
+        self._rtt_ms = float("nan")
 
     def open(self, uri: str, timeout_s: float = 10.0) -> None:
-        """Connect, read the TOCs and start the log blocks; LinkError if that takes over timeout_s."""
+        """Connect, read the TOCs and start the log blocks (LinkError past timeout_s); from then on
+        a supervisor notices silence, reports the link lost and reconnects with backoff."""
+        self.uri = uri
+        self._connect(timeout_s)
+        self._closing.clear()
+        self._supervisor = threading.Thread(target=self._supervise, name="link-supervisor", daemon=True)
+        self._supervisor.start()
+
+    def _connect(self, timeout_s: float) -> None:
+        uri = self.uri
         cflib.crtp.init_drivers()
         cf = Crazyflie(rw_cache=self.cache_dir)
         ready, failed = threading.Event(), []
@@ -54,9 +77,44 @@ class VehicleLink:
         if not ready.wait(timeout_s) or failed:
             cf.close_link()
             raise LinkError(f"could not connect to {uri}: {failed[0] if failed else f'no answer within {timeout_s} s'}")
-        self.cf, self.uri = cf, uri
+        self.cf = cf
+        self._last_rx = time.monotonic()
+        self._last_ts = None
         self._blocks = [self._start_block(FAST, 10, self._on_fast), self._start_block(SLOW, 100, self._on_slow)]
+        self.connected = True
         self._event(True, "connected")
+
+    def _supervise(self) -> None:
+        backoff, next_health = 0.1, time.monotonic() + 1.0
+        while not self._closing.wait(0.02):
+            now = time.monotonic()
+            if now >= next_health:
+                next_health += 1.0
+                self._publish_health()
+            if self.connected and now - self._last_rx > self.lost_after_s:
+                self.connected = False
+                self._event(False, f"no telemetry for {now - self._last_rx:.2f} s")
+                self._drop_cf()
+                backoff = 0.1
+            if not self.connected and not self._closing.is_set():
+                try:
+                    self._connect(self.retry_timeout_s)
+                except LinkError:
+                    self._closing.wait(backoff)
+                    backoff = min(2 * backoff, self.retry_timeout_s)
+
+    def _drop_cf(self) -> None:
+        cf, self.cf = self.cf, None
+        if cf is not None:
+            cf.close_link()
+
+    def _publish_health(self) -> None:
+        c, self._counts = self._counts, {"up": 0, "down": 0, "up_bytes": 0, "down_bytes": 0, "missing": 0}
+        expected = c["down"] + c["missing"]  # (the missing count comes from the 100 Hz block's timestamps)
+        radio = (c["up_bytes"] + c["down_bytes"] + ESB_OVERHEAD_BYTES * (c["up"] + c["down"])) * 8
+        self.bus.publish(LinkHealth(time.monotonic_ns(), self.uri, self.connected, c["up"], c["down"], 8 * c["up_bytes"],
+                                    8 * c["down_bytes"], 100.0 * c["missing"] / expected if expected else 0.0,
+                                    self._rtt_ms, radio / RADIO_BPS))
 
     def _start_block(self, layout: Layout, period_ms: int, callback) -> LogConfig:
         block = LogConfig(layout.name, period_in_ms=period_ms)
@@ -69,10 +127,23 @@ class VehicleLink:
 
     def _on_slow(self, ts: int, d: dict) -> None:
         self._vbat = float(d["pm.vbat"])
+        self._counts["down"] += 1
+        self._counts["down_bytes"] += 1 + 4 + SLOW.size
 
     def _on_fast(self, ts: int, d: dict) -> None:
+        now = time.monotonic_ns()
+        self._last_rx = now / 1e9
+        c = self._counts
+        c["down"] += 1
+        c["down_bytes"] += 1 + 4 + FAST.size
+        if self._last_ts is not None:
+            c["missing"] += max(0, round((ts - self._last_ts) / 10.0) - 1)
+        self._last_ts = ts
+        sent = self._sent_at.pop(d["beavis.seq"], None)
+        if sent is not None:
+            self._rtt_ms = (now - sent) / 1e6
         self.bus.publish(Telemetry(
-            time.monotonic_ns(), ts, d["gyro.z"], d["acc.x"], d["acc.y"], d["acc.z"], d["range.zrange"],
+            now, ts, d["gyro.z"], d["acc.x"], d["acc.y"], d["acc.z"], d["range.zrange"],
             d["motion.deltaX"], d["motion.deltaY"], d["motion.squal"], self._vbat, d["beavis.seq"]))
 
     def _on_app(self, data: bytes) -> None:
@@ -98,9 +169,17 @@ class VehicleLink:
             return self.seq
 
     def send_motors(self, pwm, flags: int = 0) -> int:
-        """Send one MotorCommand; returns its sequence number."""
+        """Send one MotorCommand; returns its sequence number. LinkError while the link is down."""
+        if not self.connected:
+            raise LinkError("the link is down")
         seq = self._next_seq()
-        self._send(app.MotorCommand(seq, flags, *(int(p) for p in pwm)))
+        msg = app.MotorCommand(seq, flags, *(int(p) for p in pwm))
+        self._send(msg)
+        if len(self._sent_at) > 512:
+            self._sent_at.clear()
+        self._sent_at[seq] = time.monotonic_ns()
+        self._counts["up"] += 1
+        self._counts["up_bytes"] += 1 + 12
         return seq
 
     def arm(self) -> None:
@@ -110,7 +189,13 @@ class VehicleLink:
         self._send(app.Disarm(self._next_seq()))
 
     def close(self) -> None:
-        cf, self.cf = self.cf, None
-        if cf is not None:
-            cf.close_link()
+        """Stop supervising and close; no thread or socket of ours or cflib's is left behind."""
+        self._closing.set()
+        if self._supervisor is not None:
+            self._supervisor.join(timeout=2.0)
+            self._supervisor = None
+        was = self.cf is not None
+        self._drop_cf()
+        self.connected = False
+        if was:
             self._event(False, "closed")

@@ -64,3 +64,24 @@ class LinkEvent:
     uri: str
     connected: bool
     reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class LinkHealth:
+    """Once a second: traffic both ways, loss and round trip, and the share of a 250 kbps radio.
+
+    The radio share counts each packet's CRTP bytes plus an assumed 10 bytes of Crazyradio ESB
+    framing (preamble, address, control field, CRC) and the acknowledgement that carries the
+    downlink."""
+
+    TOPIC: ClassVar[str] = "/link/health"
+    t_ns: int
+    uri: str
+    connected: bool
+    up_pps: float
+    down_pps: float
+    up_bps: float
+    down_bps: float
+    loss_pct: float
+    rtt_ms: float
+    radio_share: float

@@ -83,3 +83,56 @@ def test_a_silent_peer_times_out_with_a_clear_error(tmp_path) -> None:
             VehicleLink(Bus(), str(tmp_path)).open(f"udp://127.0.0.1:{quiet.getsockname()[1]}", timeout_s=1.0)
     finally:
         quiet.close()
+
+
+def _open_fds() -> int:
+    import os
+
+    return len(os.listdir("/proc/self/fd"))
+
+
+def test_a_two_second_link_cut_stops_the_motors_and_the_link_recovers(tmp_path) -> None:
+    from firmware_bridge.firmware import Firmware
+    from firmware_bridge.udp_server import UdpServer
+    from protocols.messages import LinkEvent
+
+    escaped: list[BaseException] = []
+    old_hook = threading.excepthook
+    threading.excepthook = lambda args: escaped.append(args.exc_value)
+    threads_before, fds_before = threading.active_count(), _open_fds()
+    fw = Firmware(seed=3)
+    server = UdpServer(fw, port=0).start()
+    bus = Bus()
+    events = bus.subscribe(LinkEvent.TOPIC)
+    link = VehicleLink(bus, str(tmp_path))
+    try:
+        link.open(server.uri, timeout_s=10.0)
+        loop = ControlLoop(bus, link)
+        link.arm()
+        time.sleep(1.5)
+        loop.core.setpoints.target[0] = (0.0, 0.0, 1.5)
+        loop.core.setpoints.mode[0] = Mode.HOLD
+        time.sleep(10.0)
+        while not events.queue.empty():
+            events.get()
+        t_cut = time.monotonic()
+        server.cut(2.0)
+        lost = events.get(timeout=2.0)
+        assert not lost.connected and lost.t_ns / 1e9 - t_cut <= 0.5
+        back = events.get(timeout=5.0)
+        assert back.connected and back.t_ns / 1e9 - (t_cut + 2.0) <= 1.0
+        # The vehicle side: motors stopped within the watchdog time + 20 ms of the last command.
+        assert fw.watchdog_tripped_at is not None
+        assert fw.watchdog_tripped_at - fw.last_command_at_before(t_cut) <= 0.300 + 0.020
+        time.sleep(8.0)  # and it flies again: back at its hold height
+        assert abs(float(fw.plant.pos[0, 2]) - 1.5) < 0.15
+        assert fw.watchdog_tripped is False and loop.ticks > 0
+        loop.stop()
+    finally:
+        link.close()
+        server.stop()
+        threading.excepthook = old_hook
+    time.sleep(1.5)  # cflib joins its handler threads with a timeout
+    assert threading.active_count() <= threads_before, [t.name for t in threading.enumerate()]
+    assert _open_fds() <= fds_before
+    assert not escaped, escaped
