@@ -58,6 +58,7 @@ def _parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("sitl", help="the emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
     e.add_argument("--udp-port", type=int, default=19850, help="0 picks a free port (the URI is printed)")
+    e.add_argument("--serial", metavar="PATH", default=None, help="also serve CPX over a pty linked at PATH (e.g. /dev/ttyUSB7)")
     e.add_argument("--loss", type=float, default=0.0, help="packet loss probability, both ways")
     e.add_argument("--latency-ms", type=float, default=0.0, help="added one-way latency")
     e.add_argument("--seed", type=int, default=0)
@@ -125,8 +126,14 @@ def _sitl(args: argparse.Namespace) -> int:
 
     if not 0 <= args.udp_port <= 65535:
         raise SystemExit(f"beavis-gs: --udp-port must be 0..65535, got {args.udp_port}")
+    firmware = Firmware(seed=args.seed)
+    serial_server = None
     try:
-        server = UdpServer(Firmware(seed=args.seed), port=args.udp_port, loss=args.loss, latency_ms=args.latency_ms)
+        server = UdpServer(firmware, port=args.udp_port, loss=args.loss, latency_ms=args.latency_ms)
+        if args.serial:
+            from firmware_bridge.serial_server import SerialServer
+
+            serial_server = SerialServer(firmware, args.serial).start()
     except (ValueError, OSError) as exc:
         raise SystemExit(f"beavis-gs: {exc}") from None
     done = threading.Event()
@@ -134,6 +141,8 @@ def _sitl(args: argparse.Namespace) -> int:
         signal.signal(sig, lambda *_: done.set())
     server.start()
     print(server.uri, flush=True)
+    if serial_server is not None:
+        print(serial_server.uri, flush=True)
 
     def commands() -> None:  # run-time impairments: "loss P", "latency MS", "cut SECONDS"
         for line in sys.stdin:
@@ -153,6 +162,8 @@ def _sitl(args: argparse.Namespace) -> int:
     threading.Thread(target=commands, daemon=True).start()
     done.wait()
     server.stop()
+    if serial_server is not None:
+        serial_server.stop()
     return 0
 
 

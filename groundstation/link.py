@@ -1,4 +1,4 @@
-"""The vehicle link: cflib under the hood (radio://, udp://), with what cflib lacks for a ground
+"""The vehicle link: cflib under the hood (radio://, udp://, serial://), with what cflib lacks for a ground
 station: its own connect timeout (cflib waits for ever on a silent peer), the telemetry log blocks
 set up from protocols.logblocks, typed messages on the bus, and sequenced motor commands.
 """
@@ -66,7 +66,7 @@ class VehicleLink:
 
     def _connect(self, timeout_s: float) -> None:
         uri = self.uri
-        cflib.crtp.init_drivers()
+        cflib.crtp.init_drivers(enable_serial_driver=True)
         cf = Crazyflie(rw_cache=self.cache_dir)
         ready, failed = threading.Event(), []
         cf.fully_connected.add_callback(lambda _uri: ready.set())
