@@ -81,8 +81,11 @@ class Firmware:
         self.last_command_at = 0.0
         self._command_times: list[float] = []  # recent MotorCommand arrivals (for tests of the watchdog)
         self.blocks: dict[int, _Block] = {}
-        self.console_out: list[bytes] = [b"BEAVIS emulated firmware 1.0\n"]
+        self.console_out: list[bytes] = []
+        self._greeted = False
+        self._warned_low = False
         self._commanded = np.zeros(4)  # the last MotorCommand's PWM
+        self._pushes: list[bytes] = []  # param value-updated packets to send
         self.vbat_filtered = float(self.plant.battery.voltage_v[0])
         self._vars = self._log_table()
         self._params = self._param_table()
@@ -131,6 +134,13 @@ class Firmware:
     def param(self, name: str) -> float:
         return next(p.value for p in self._params if p.name == name)
 
+    def _set_param_here(self, name: str, value: float) -> None:
+        """The vehicle changes one of its params: the host hears it (misc value-updated push)."""
+        ident, p = next((i, p) for i, p in enumerate(self._params) if p.name == name)
+        if p.value != value:
+            p.value = value
+            self._pushes.append(struct.pack("<BH", 1, ident) + struct.pack(p.fmt, value))
+
     @property
     def pm_state(self) -> int:
         """0 ok, 3 low, 4 shut down, judged on the filtered voltage: full throttle sags a 300 mAh
@@ -152,6 +162,9 @@ class Firmware:
     def _dispatch(self, port: int, channel: int, d: bytes) -> list[Reply]:
         if port == Port.LINK:
             if channel == LinkChannel.SOURCE:
+                if not self._greeted:  # the boot banner, for the first client to connect
+                    self._greeted = True
+                    self.console_out.append(b"BEAVIS emulated firmware 1.0\n")
                 return [(Port.LINK, LinkChannel.SOURCE, b"Bitcraze Crazyflie")]
             if channel == LinkChannel.ECHO:
                 return [(Port.LINK, LinkChannel.ECHO, d)]
@@ -306,9 +319,14 @@ class Firmware:
                 self.watchdog_tripped = True
                 self.watchdog_tripped_at = time.monotonic()
                 self._commanded = np.zeros(4)
-            if self.pm_state == 4:
+            state = self.pm_state
+            if state == 4:  # critical battery: motors off, the stock motor override too
                 self.armed = False
-            if self.param("motorPowerSet.enable"):  # stock-firmware path: motors from params
+                self._set_param_here("motorPowerSet.enable", 0)
+            if state == 3 and not self._warned_low:
+                self._warned_low = True
+                self.console_out.append(b"WARNING: battery low\n")
+            if self.param("motorPowerSet.enable") and self.armed:  # stock-firmware path: motors from params
                 wanted = np.array([self.param(f"motorPowerSet.m{i}") for i in range(1, 5)], dtype=float)
             else:
                 wanted = self._commanded
@@ -328,6 +346,8 @@ class Firmware:
                 out.append((Port.LOG, 2, bytes([block_id]) + stamp.to_bytes(3, "little") + body))
             while self.console_out:
                 out.append((Port.CONSOLE, 0, self.console_out.pop(0)[:30]))
+            while self._pushes:
+                out.append((Port.PARAM, 3, self._pushes.pop(0)))
             return out
 
     def _value(self, ident: int, fetch: LogType) -> float:

@@ -36,6 +36,7 @@ class UdpServer:
         self.latency_s = latency_ms / 1000.0
         self.client: tuple[str, int] | None = None
         self._cut_until = 0.0
+        self.corrupt = 0.0
         self.received = self.sent = self.dropped = self.malformed = 0
         self._rng = random.Random(seed)
         self._queue: list[tuple[float, int, bytes]] = []
@@ -54,6 +55,19 @@ class UdpServer:
         if latency_ms < 0:
             raise ValueError(f"latency must not be negative, got {latency_ms} ms")
         self.latency_s = latency_ms / 1000.0
+
+    def set_corrupt(self, p: float) -> None:
+        """Flip a random byte in this share of datagrams, both ways."""
+        if not 0.0 <= p <= 1.0:
+            raise ValueError(f"corruption must be in [0, 1], got {p}")
+        self.corrupt = p
+
+    def _mangle(self, data: bytes) -> bytes:
+        if self.corrupt and data and self._rng.random() < self.corrupt:
+            b = bytearray(data)
+            b[self._rng.randrange(len(b))] ^= 1 << self._rng.randrange(8)
+            return bytes(b)
+        return data
 
     def cut(self, seconds: float) -> None:
         """Drop everything, both ways, for `seconds` from now."""
@@ -87,7 +101,7 @@ class UdpServer:
             return
         with self._cv:
             self._seq += 1
-            heapq.heappush(self._queue, (time.monotonic() + self.latency_s, self._seq, crtp.packet(port, channel, payload)))
+            heapq.heappush(self._queue, (time.monotonic() + self.latency_s, self._seq, self._mangle(crtp.packet(port, channel, payload))))
             self._cv.notify()
 
     def _receive(self) -> None:
@@ -103,6 +117,7 @@ class UdpServer:
                 self.dropped += 1
                 continue
             self.client = addr
+            data = self._mangle(data)
             if len(data) == 1 and crtp.is_null(data[0]):
                 self._out(crtp.Port.LINK, 3, b"")  # the scan probe: any answer will do
                 continue

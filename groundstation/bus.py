@@ -8,6 +8,7 @@ drops (the recorder, the UI). One topic carries one message type.
 
 from __future__ import annotations
 
+import asyncio
 import queue
 import threading
 from collections.abc import Callable
@@ -75,6 +76,19 @@ class Bus:
         with self._lock:
             self._queues.setdefault(topic, []).append(sub)
         return sub
+
+    def subscribe_async(self, topic: str, loop: "asyncio.AbstractEventLoop", depth: int = 256) -> "asyncio.Queue":
+        """An asyncio.Queue fed from whatever thread publishes (via call_soon_threadsafe); when
+        it is full the oldest message gives way."""
+        q: asyncio.Queue = asyncio.Queue(maxsize=depth)
+
+        def put(msg: Any) -> None:
+            if q.full():
+                q.get_nowait()
+            q.put_nowait(msg)
+
+        self.on(topic, lambda msg: loop.call_soon_threadsafe(put, msg))
+        return q
 
     def latest(self, topic: str) -> Any | None:
         with self._lock:

@@ -144,7 +144,7 @@ def _sitl(args: argparse.Namespace) -> int:
     if serial_server is not None:
         print(serial_server.uri, flush=True)
 
-    def commands() -> None:  # run-time impairments: "loss P", "latency MS", "cut SECONDS"
+    def commands() -> None:  # run-time impairments: "loss P", "latency MS", "cut SECONDS", "corrupt P"
         for line in sys.stdin:
             words = line.split()
             try:
@@ -154,8 +154,10 @@ def _sitl(args: argparse.Namespace) -> int:
                     server.set_latency_ms(float(words[1]))
                 elif words[:1] == ["cut"]:
                     server.cut(float(words[1]))
+                elif words[:1] == ["corrupt"]:
+                    server.set_corrupt(float(words[1]))
                 elif words:
-                    print(f"unknown command {words[0]!r}: loss P | latency MS | cut SECONDS", file=sys.stderr, flush=True)
+                    print(f"unknown command {words[0]!r}: loss P | latency MS | cut SECONDS | corrupt P", file=sys.stderr, flush=True)
             except (IndexError, ValueError) as exc:
                 print(f"bad command {line.strip()!r}: {exc}", file=sys.stderr, flush=True)
 

@@ -121,3 +121,16 @@ def test_garbage_datagrams_never_stop_the_emulator_answering() -> None:
     finally:
         sock.close()
         server.stop()
+
+
+def test_corruption_flips_one_bit_and_rejects_a_bad_share() -> None:
+    server = UdpServer(Firmware(), port=0)
+    try:
+        server.set_corrupt(1.0)
+        data = bytes(range(20))
+        bad = server._mangle(data)
+        assert sum(bin(a ^ b).count("1") for a, b in zip(data, bad)) == 1
+        with pytest.raises(ValueError, match="corruption"):
+            server.set_corrupt(1.5)
+    finally:
+        server.sock.close()

@@ -1,0 +1,70 @@
+"""The emulated firmware's vehicle-side rules, driven through its CRTP interface."""
+
+from __future__ import annotations
+
+import struct
+
+from firmware_bridge.firmware import Firmware
+from protocols import appchannel as app
+from protocols.crtp import Port
+
+
+def _param_id(fw: Firmware, name: str) -> int:
+    return next(i for i, p in enumerate(fw._params) if p.name == name)
+
+
+def _write(fw: Firmware, name: str, fmt: str, value) -> None:
+    ident = _param_id(fw, name)
+    assert fw.handle(Port.PARAM, 2, struct.pack("<H", ident) + struct.pack(fmt, value))
+
+
+def test_motors_run_only_while_armed_and_stop_with_the_watchdog() -> None:
+    fw = Firmware()
+    fw.handle(Port.PLATFORM, 2, app.MotorCommand(1, 0, 40000, 40000, 40000, 40000).encode())
+    fw.tick()
+    assert not fw.pwm.any()  # not armed
+    fw.handle(Port.PLATFORM, 2, app.Arm(2).encode())
+    fw.handle(Port.PLATFORM, 2, app.MotorCommand(3, 0, 40000, 40000, 40000, 40000).encode())
+    fw.tick()
+    assert fw.pwm.tolist() == [40000] * 4
+    for _ in range(31):  # 310 ms without a command: past the 300 ms watchdog
+        fw.tick()
+    assert fw.watchdog_tripped and not fw.pwm.any()
+
+
+def test_the_stock_firmware_path_drives_motors_from_params() -> None:
+    fw = Firmware()
+    fw.handle(Port.PLATFORM, 2, app.Arm(1).encode())
+    _write(fw, "motorPowerSet.m2", "<H", 30000)
+    _write(fw, "motorPowerSet.enable", "<B", 1)
+    fw.tick()
+    assert fw.pwm.tolist() == [0, 30000, 0, 0]
+
+
+def test_a_critical_battery_stops_the_motors_and_tells_the_host() -> None:
+    fw = Firmware(soc=0.0)  # an empty cell: below the critical voltage
+    fw.vbat_filtered = 2.9
+    fw.handle(Port.PLATFORM, 2, app.Arm(1).encode())
+    _write(fw, "motorPowerSet.enable", "<B", 1)
+    out = fw.tick()
+    assert fw.pm_state == 4 and not fw.armed and not fw.pwm.any()
+    pushes = [p for port, ch, p in out if port == Port.PARAM and ch == 3]
+    assert pushes and pushes[0][0] == 1  # misc value-updated: motorPowerSet.enable is 0 again
+    assert struct.unpack("<H", pushes[0][1:3])[0] == _param_id(fw, "motorPowerSet.enable")
+
+
+def test_errno_replies_for_bad_log_requests() -> None:
+    fw = Firmware()
+    assert fw.handle(Port.LOG, 1, bytes([3, 9, 10])) == [(Port.LOG, 1, bytes([3, 9, 2]))]  # start unknown: ENOENT
+    ident = 0
+    entry = bytes([0x77]) + struct.pack("<H", ident)  # float stored, float fetched (4 bytes)
+    assert fw.handle(Port.LOG, 1, bytes([6, 1]) + entry * 6)[0][2][2] == 0
+    assert fw.handle(Port.LOG, 1, bytes([7, 1]) + entry * 2)[0][2][2] == 7  # 32 bytes > 26: E2BIG
+    assert fw.handle(Port.LOG, 1, bytes([6, 1]) + entry)[0][2][2] == 17  # EEXIST
+    assert fw.handle(Port.LOG, 1, bytes([6, 2]) + struct.pack("<BH", 0x77, 999))[0][2][2] == 2  # no such variable
+
+
+def test_a_read_only_param_takes_no_write() -> None:
+    fw = Firmware()
+    ident = _param_id(fw, "firmware.revision0")
+    assert fw.handle(Port.PARAM, 2, struct.pack("<HI", ident, 7)) == []
