@@ -357,3 +357,19 @@ class Firmware:
             return float(np.clip(x, -65504.0, 65504.0)) if fetch == LogType.FP16 else float(x)
         lo, hi = _INT_RANGE[fetch]
         return int(min(max(int(x), lo), hi))
+
+
+def run_clock(fw: Firmware, stop: threading.Event, outputs: list[Callable[[Reply], None]]) -> None:
+    """Tick the firmware at 100 Hz of wall time until `stop`, handing what it emits to every
+    transport (one clock per vehicle, however many links it is reachable on)."""
+    due = time.monotonic()
+    while not stop.is_set():
+        due += TICK_S
+        for reply in fw.tick():
+            for out in outputs:
+                out(reply)
+        delay = due - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        elif delay < -0.5:  # fell far behind (a paused process): do not try to catch up
+            due = time.monotonic()

@@ -14,7 +14,7 @@ import select
 import threading
 import time
 
-from firmware_bridge.firmware import TICK_S, Firmware
+from firmware_bridge.firmware import Firmware, run_clock
 from protocols import crtp
 from protocols.errors import ProtocolError
 
@@ -95,7 +95,7 @@ class FrameParser:
 class SerialServer:
     """Serves one Firmware on a pty, reachable as `link_path` (a symlink to the pty's slave)."""
 
-    def __init__(self, firmware: Firmware, link_path: str) -> None:
+    def __init__(self, firmware: Firmware, link_path: str, clock: bool = True) -> None:
         if os.path.lexists(link_path):
             raise FileExistsError(f"{link_path} exists: choose a free device name")
         self.fw = firmware
@@ -107,7 +107,9 @@ class SerialServer:
         self.parser = FrameParser()
         self._write_lock = threading.Lock()
         self._stop = threading.Event()
-        self._threads = [threading.Thread(target=f, name=f"sitl-serial-{f.__name__}", daemon=True) for f in (self._read, self._clock)]
+        # Without its own clock it is fed through `emit` by the transport that owns the clock.
+        loops = (self._read, self._clock) if clock else (self._read,)
+        self._threads = [threading.Thread(target=f, name=f"sitl-serial-{f.__name__}", daemon=True) for f in loops]
 
     @property
     def uri(self) -> str:
@@ -162,16 +164,10 @@ class SerialServer:
             for reply in self.fw.handle(port, channel, body):
                 self._write(frame(crtp.packet(*reply)))
 
+    def emit(self, reply: tuple[int, int, bytes]) -> None:
+        """Send one packet to the host (once it has answered the sync)."""
+        if self.parser.synced:
+            self._write(frame(crtp.packet(*reply)))
+
     def _clock(self) -> None:
-        due = time.monotonic()
-        while not self._stop.is_set():
-            due += TICK_S
-            replies = self.fw.tick()
-            if self.parser.synced:
-                for reply in replies:
-                    self._write(frame(crtp.packet(*reply)))
-            delay = due - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            elif delay < -0.5:
-                due = time.monotonic()
+        run_clock(self.fw, self._stop, [self.emit])

@@ -12,7 +12,7 @@ import socket
 import threading
 import time
 
-from firmware_bridge.firmware import TICK_S, Firmware
+from firmware_bridge.firmware import Firmware, run_clock
 from protocols import crtp
 from protocols.errors import ProtocolError
 
@@ -43,6 +43,7 @@ class UdpServer:
         self._seq = 0
         self._cv = threading.Condition()
         self._stop = threading.Event()
+        self.outputs = [lambda reply: self._out(*reply)]  # more transports may hang on this clock
         self._threads = [threading.Thread(target=f, name=f"sitl-{f.__name__}", daemon=True)
                          for f in (self._receive, self._clock, self._send)]
 
@@ -130,16 +131,7 @@ class UdpServer:
                 self._out(*reply)
 
     def _clock(self) -> None:
-        due = time.monotonic()
-        while not self._stop.is_set():
-            due += TICK_S
-            for reply in self.fw.tick():
-                self._out(*reply)
-            delay = due - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            elif delay < -0.5:  # fell far behind (a paused process): do not try to catch up
-                due = time.monotonic()
+        run_clock(self.fw, self._stop, self.outputs)
 
     def _send(self) -> None:
         while not self._stop.is_set():

@@ -133,7 +133,8 @@ def _sitl(args: argparse.Namespace) -> int:
         if args.serial:
             from firmware_bridge.serial_server import SerialServer
 
-            serial_server = SerialServer(firmware, args.serial).start()
+            serial_server = SerialServer(firmware, args.serial, clock=False).start()
+            server.outputs.append(serial_server.emit)  # one vehicle, one clock
     except (ValueError, OSError) as exc:
         raise SystemExit(f"beavis-gs: {exc}") from None
     done = threading.Event()

@@ -84,33 +84,29 @@ class MotorCommand(_Message):
 
 
 @dataclass(frozen=True)
-class Arm(_Message):
+class _SeqCommand(_Message):
+    """A command that carries only its sequence number."""
+
+    _FMT: ClassVar[str] = "H"
+    seq: int
+
+    def validate(self) -> None:
+        _u16("seq", self.seq)
+
+
+@dataclass(frozen=True)
+class Arm(_SeqCommand):
     TYPE: ClassVar[int] = 0x02
-    _FMT: ClassVar[str] = "H"
-    seq: int
-
-    def validate(self) -> None:
-        _u16("seq", self.seq)
 
 
 @dataclass(frozen=True)
-class Disarm(_Message):
+class Disarm(_SeqCommand):
     TYPE: ClassVar[int] = 0x03
-    _FMT: ClassVar[str] = "H"
-    seq: int
-
-    def validate(self) -> None:
-        _u16("seq", self.seq)
 
 
 @dataclass(frozen=True)
-class EmergencyStop(_Message):
+class EmergencyStop(_SeqCommand):
     TYPE: ClassVar[int] = 0x04
-    _FMT: ClassVar[str] = "H"
-    seq: int
-
-    def validate(self) -> None:
-        _u16("seq", self.seq)
 
 
 @dataclass(frozen=True)
