@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 import random
 import select
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -44,12 +46,29 @@ def serial_server() -> Iterator[SerialServer]:
     assert not os.path.lexists(server.link_path)
 
 
-def test_stock_cflib_connects_over_serial_and_streams(serial_server: SerialServer) -> None:
+@pytest.fixture
+def sitl_serial_uri() -> Iterator[str]:
+    """`beavis-gs sitl --serial /dev/ttyUSB<n>` as a child process; its link is gone afterwards."""
+    path = _free_usb_name()
+    proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--udp-port", "0", "--serial", path],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        proc.stdout.readline()  # the UDP URI
+        uri = proc.stdout.readline().strip()
+        assert uri == f"serial://{os.path.basename(path)}", uri
+        yield uri
+    finally:
+        proc.terminate()
+        proc.wait(timeout=5)
+    assert not os.path.lexists(path)
+
+
+def test_stock_cflib_connects_to_sitl_over_serial_and_streams(sitl_serial_uri: str) -> None:
     cflib.crtp.init_drivers(enable_serial_driver=True)
     cf = Crazyflie(rw_cache=tempfile.mkdtemp())
     ready = threading.Event()
     cf.fully_connected.add_callback(lambda _uri: ready.set())
-    cf.open_link(serial_server.uri)
+    cf.open_link(sitl_serial_uri)
     try:
         assert ready.wait(10.0), "no fully_connected over serial"
         assert "range" in cf.log.toc.toc and "beavis" in cf.param.toc.toc
