@@ -35,11 +35,14 @@ class VehicleLink:
     """One vehicle behind cflib; publishes Telemetry and VehicleStatus, sends MotorCommands."""
 
     def __init__(self, bus: Bus, cache_dir: str | None = None, lost_after_s: float = 0.3,
-                 retry_timeout_s: float = 0.5) -> None:
+                 retry_timeout_s: float = 0.4, backoff_max_s: float = 0.25) -> None:
         self.bus = bus
         self.cache_dir = cache_dir
         self.lost_after_s = lost_after_s
+        # An attempt in flight when the link returns, a backoff, then the connect itself: the
+        # worst case back is retry_timeout_s + backoff_max_s + a cached-TOC connect (< 1 s).
         self.retry_timeout_s = retry_timeout_s
+        self.backoff_max_s = backoff_max_s
         self.cf: Crazyflie | None = None
         self.uri = ""
         self.seq = 0
@@ -101,7 +104,7 @@ class VehicleLink:
                     self._connect(self.retry_timeout_s)
                 except LinkError:
                     self._closing.wait(backoff)
-                    backoff = min(2 * backoff, self.retry_timeout_s)
+                    backoff = min(2 * backoff, self.backoff_max_s)
 
     def _drop_cf(self) -> None:
         cf, self.cf = self.cf, None
