@@ -53,6 +53,7 @@ class VehicleLink:
         self._last_rx = 0.0
         self._closing = threading.Event()
         self._supervisor: threading.Thread | None = None
+        self._closers: list[threading.Thread] = []
         self._sent_at: dict[int, int] = {}
         self._counts = {"up": 0, "down": 0, "up_bytes": 0, "down_bytes": 0, "missing": 0}
         self._last_ts: int | None = None
@@ -78,7 +79,7 @@ class VehicleLink:
         cf.appchannel.packet_received.add_callback(self._on_app)
         cf.open_link(uri)
         if not ready.wait(timeout_s) or failed:
-            cf.close_link()
+            self._close_later(cf)
             raise LinkError(f"could not connect to {uri}: {failed[0] if failed else f'no answer within {timeout_s} s'}")
         self.cf = cf
         self._last_rx = time.monotonic()
@@ -106,10 +107,20 @@ class VehicleLink:
                     self._closing.wait(backoff)
                     backoff = min(2 * backoff, self.backoff_max_s)
 
-    def _drop_cf(self) -> None:
+    def _drop_cf(self, wait: bool = False) -> None:
         cf, self.cf = self.cf, None
         if cf is not None:
-            cf.close_link()
+            if wait:
+                cf.close_link()
+            else:
+                self._close_later(cf)
+
+    def _close_later(self, cf: Crazyflie) -> None:
+        """Close a dead connection without waiting: cflib's close joins its packet thread for up
+        to a second, time a reconnect should not lose. close() waits for these."""
+        closer = threading.Thread(target=cf.close_link, name="link-closer", daemon=True)
+        closer.start()
+        self._closers = [t for t in self._closers if t.is_alive()] + [closer]
 
     def _publish_health(self) -> None:
         c, self._counts = self._counts, {"up": 0, "down": 0, "up_bytes": 0, "down_bytes": 0, "missing": 0}
@@ -198,7 +209,10 @@ class VehicleLink:
             self._supervisor.join(timeout=2.0)
             self._supervisor = None
         was = self.cf is not None
-        self._drop_cf()
+        self._drop_cf(wait=True)
+        for closer in self._closers:
+            closer.join(timeout=3.0)
+        self._closers = []
         self.connected = False
         if was:
             self._event(False, "closed")
