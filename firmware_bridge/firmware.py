@@ -314,8 +314,10 @@ class Firmware:
         """Advance 10 ms: safety logic, motors, plant, and the log data that falls due."""
         with self.lock:
             self.ticks += 1
-            watchdog_ticks = int(self.param("beavis.watchdogMs") / 1000.0 / TICK_S)
-            if self.ticks - self.last_command_tick > watchdog_ticks and self._commanded.any():
+            # The watchdog counts whole ticks from the tick a command arrived in: it stops the
+            # motors 290..300 ms after the last command (one tick of resolution, never late).
+            watchdog_ticks = round(self.param("beavis.watchdogMs") / 1000.0 / TICK_S)
+            if self.ticks - self.last_command_tick >= watchdog_ticks and self._commanded.any():
                 self.watchdog_tripped = True
                 self.watchdog_tripped_at = time.monotonic()
                 self._commanded = np.zeros(4)
