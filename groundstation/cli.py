@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from tqdm import tqdm
 
 CAMPAIGNS = ("speed", "altitude-step", "faults", "lifetime", "balloon")
-DEFAULT_N = {"speed": 20, "altitude-step": 200, "faults": 80, "lifetime": 1, "balloon": 1}
+DEFAULT_N = {"speed": 20, "altitude-step": 200, "faults": 50, "lifetime": 1, "balloon": 1}
 DEFAULT_WIND = {"speed": 0.0, "altitude-step": 0.5, "faults": 1.0, "lifetime": 0.0, "balloon": 0.0}
 
 
