@@ -9,6 +9,7 @@ log data due. The transport (UDP, serial) lives elsewhere and only moves bytes.
 from __future__ import annotations
 
 import errno
+from collections import deque
 import struct
 import threading
 import time
@@ -79,7 +80,7 @@ class Firmware:
         self.watchdog_tripped = False
         self.watchdog_tripped_at: float | None = None  # monotonic time the watchdog last stopped the motors
         self.last_command_at = 0.0
-        self._command_times: list[float] = []  # recent MotorCommand arrivals (for tests of the watchdog)
+        self._command_times: deque[float] = deque(maxlen=200)  # recent MotorCommand arrivals (watchdog tests)
         self.blocks: dict[int, _Block] = {}
         self.console_out: list[bytes] = []
         self._greeted = False
@@ -283,7 +284,7 @@ class Firmware:
             self.last_seq = msg.seq
             self.last_command_tick = self.ticks
             self.last_command_at = time.monotonic()
-            self._command_times = self._command_times[-200:] + [self.last_command_at]
+            self._command_times.append(self.last_command_at)
             self.watchdog_tripped = False
             if msg.flags & app.MotorCommand.FLAG_EMERGENCY:
                 self.armed = False

@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_bridge.atmosphere import G0
 from firmware_bridge.battery import Battery
 from firmware_bridge.motors import Motors
 from firmware_bridge.params import PlantParams

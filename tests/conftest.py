@@ -25,6 +25,25 @@ def hover_flight(plant: Plant, core: FlightCore, duration_s: float, height_m: fl
     run(plant, core, duration_s, hook)
 
 
+def connect_cflib(uri: str, cache: str):
+    """Stock cflib to `uri` until fully_connected, with the timeout cflib lacks (it would wait for
+    ever on a silent peer)."""
+    import threading
+
+    import cflib.crtp
+    from cflib.crazyflie import Crazyflie
+
+    cflib.crtp.init_drivers(enable_serial_driver=True)
+    cf = Crazyflie(rw_cache=cache)
+    ready = threading.Event()
+    cf.fully_connected.add_callback(lambda _uri: ready.set())
+    cf.open_link(uri)
+    if not ready.wait(10.0):
+        cf.close_link()
+        pytest.fail(f"no fully_connected from {uri} within 10 s")
+    return cf
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)

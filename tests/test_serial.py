@@ -8,7 +8,6 @@ import select
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from collections.abc import Iterator
 
@@ -16,14 +15,13 @@ import pytest
 
 pytest.importorskip("cflib")
 pytest.importorskip("serial")
-import cflib.crtp  # noqa: E402
-from cflib.crazyflie import Crazyflie  # noqa: E402
 from cflib.crazyflie.log import LogConfig  # noqa: E402
 
 from firmware_bridge.firmware import Firmware  # noqa: E402
 from firmware_bridge.serial_server import SerialServer, _xor  # noqa: E402
 from protocols import appchannel as app  # noqa: E402
 from protocols import crtp  # noqa: E402
+from tests.conftest import connect_cflib  # noqa: E402
 
 pytestmark = pytest.mark.skipif(os.geteuid() != 0, reason="the /dev/ttyUSB<n> link cflib needs takes root")
 
@@ -64,13 +62,8 @@ def sitl_serial_uri() -> Iterator[str]:
 
 
 def test_stock_cflib_connects_to_sitl_over_serial_and_streams(sitl_serial_uri: str) -> None:
-    cflib.crtp.init_drivers(enable_serial_driver=True)
-    cf = Crazyflie(rw_cache=tempfile.mkdtemp())
-    ready = threading.Event()
-    cf.fully_connected.add_callback(lambda _uri: ready.set())
-    cf.open_link(sitl_serial_uri)
+    cf = connect_cflib(sitl_serial_uri, tempfile.mkdtemp())
     try:
-        assert ready.wait(10.0), "no fully_connected over serial"
         assert "range" in cf.log.toc.toc and "beavis" in cf.param.toc.toc
         block = LogConfig("fast", period_in_ms=10)
         block.add_variable("gyro.z", "FP16")

@@ -6,18 +6,16 @@ import random
 import socket
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Iterator
 
 import pytest
 
-cflib = pytest.importorskip("cflib")
-import cflib.crtp  # noqa: E402
-from cflib.crazyflie import Crazyflie  # noqa: E402
+pytest.importorskip("cflib")
 from cflib.crazyflie.log import LogConfig  # noqa: E402
 
 from firmware_bridge.firmware import Firmware  # noqa: E402
+from tests.conftest import connect_cflib  # noqa: E402
 from firmware_bridge.udp_server import UdpServer  # noqa: E402
 from protocols import appchannel as app  # noqa: E402
 from protocols import crtp  # noqa: E402
@@ -37,20 +35,8 @@ def sitl_uri() -> Iterator[str]:
         proc.wait(timeout=5)
 
 
-def _connect(uri: str, cache: str) -> Crazyflie:
-    cflib.crtp.init_drivers()
-    cf = Crazyflie(rw_cache=cache)
-    ready = threading.Event()
-    cf.fully_connected.add_callback(lambda _uri: ready.set())
-    cf.open_link(uri)
-    if not ready.wait(10.0):  # cflib itself would wait for ever on a silent peer
-        cf.close_link()
-        pytest.fail(f"no fully_connected from {uri} within 10 s")
-    return cf
-
-
 def test_stock_cflib_connects_reads_tocs_streams_writes_params_and_talks_app(sitl_uri: str, tmp_path) -> None:
-    cf = _connect(sitl_uri, str(tmp_path))
+    cf = connect_cflib(sitl_uri, str(tmp_path))
     try:
         log_names = {f"{g}.{n}" for g, names in cf.log.toc.toc.items() for n in names}
         assert {"pm.vbat", "range.zrange", "motion.deltaX", "gyro.z", "acc.z", "motor.m1", "supervisor.info", "beavis.seq"} <= log_names

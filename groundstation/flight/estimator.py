@@ -8,7 +8,7 @@ Horizontal position is flow odometry (no absolute reference), heading is integra
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -48,12 +48,12 @@ class State:
     wz: np.ndarray
     sep: np.ndarray  # separation above what is below
     terrain: np.ndarray  # height of what is below, relative to the take-off floor
-    ax_b: np.ndarray = field(default=None)  # measured body specific force, bias removed
-    ay_b: np.ndarray = field(default=None)
-    az: np.ndarray = field(default=None)  # measured vertical acceleration
-    tof_ok: np.ndarray = field(default=None)
-    cos_yaw: np.ndarray = field(default=None)
-    sin_yaw: np.ndarray = field(default=None)
+    ax_b: np.ndarray  # measured body specific force, bias removed
+    ay_b: np.ndarray
+    az: np.ndarray  # measured vertical acceleration
+    tof_ok: np.ndarray
+    cos_yaw: np.ndarray
+    sin_yaw: np.ndarray
 
 
 class Estimator:

@@ -14,10 +14,9 @@ from firmware_bridge.params import PAPER_AXIS_SPEED_MPS, PAPER_PLANE_SPEED_MPS, 
 from firmware_bridge.plant import FaultPlan, Plant
 from firmware_bridge.terrain import Box, Terrain
 from firmware_bridge.wind import WindConfig
-from groundstation.flight.controller import Mode
 from groundstation.flight.core import FlightCore
 from groundstation.sim.harness import DT, run
-from groundstation.sim.scenario import CALIBRATE_S, Geofence, Patrol, percentile, take_off_at
+from groundstation.sim.scenario import Geofence, Patrol, percentile, take_off_at
 
 Progress = Callable[[float], None] | None
 

@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_bridge.plant import Plant
 from groundstation.flight.controller import Mode
 from groundstation.flight.core import FlightCore
 
