@@ -9,18 +9,19 @@ log data due. The transport (UDP, serial) lives elsewhere and only moves bytes.
 from __future__ import annotations
 
 import errno
-from collections import deque
 import struct
 import threading
 import time
 import zlib
+from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from firmware_bridge.plant import FaultPlan, Plant
-from firmware_bridge.wind import WindConfig
+from firmware_bridge.terrain import Box, Terrain
+from firmware_bridge.wind import Gust, WindConfig
 from protocols import appchannel as app
 from protocols.crtp import LinkChannel, PlatformChannel, Port
 from protocols.errors import ProtocolError
@@ -300,6 +301,23 @@ class Firmware:
             else:
                 h[0, msg.motor - 1] = msg.health
         return [(Port.PLATFORM, PlatformChannel.APP, self.status().encode())]
+
+    # --- the emulated world (test rigs; never reachable over the radio) -------------------------
+    def inject_gust(self, vx_mps: float, vy_mps: float, duration_s: float) -> None:
+        """A 1 - cos gust starting now."""
+        with self.lock:
+            w = self.plant.wind
+            w.cfg = replace(w.cfg, scripted=w.cfg.scripted + (Gust(self.plant.t, duration_s, (vx_mps, vy_mps, 0.0)),))
+
+    def inject_obstacle(self, x_min: float, x_max: float, y_min: float, y_max: float, top_m: float, duration_s: float) -> None:
+        """A box under the vehicle's path (the paper's acrylic sheet), from now for duration_s."""
+        with self.lock:
+            t = self.plant.t
+            self.plant.terrain = Terrain(self.plant.terrain.boxes + (Box(x_min, x_max, y_min, y_max, top_m, t, t + duration_s),))
+
+    def truth(self) -> tuple[float, float, float]:
+        with self.lock:
+            return tuple(float(v) for v in self.plant.pos[0])
 
     def last_command_at_before(self, t: float) -> float:
         """Arrival time of the last MotorCommand received before monotonic time t."""

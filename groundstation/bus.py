@@ -47,6 +47,7 @@ class Bus:
         self._callbacks: dict[str, list[Callable[[Any], None]]] = {}
         self._queues: dict[str, list[Subscription]] = {}
         self._latest: dict[str, Any] = {}
+        self._all: list[Callable[[str, Any], None]] = []
 
     def publish(self, msg: Any, topic: str | None = None) -> None:
         topic = topic or type(msg).TOPIC
@@ -57,10 +58,13 @@ class Bus:
             self._latest[topic] = msg
             callbacks = list(self._callbacks.get(topic, ()))
             subs = list(self._queues.get(topic, ()))
+            every = list(self._all)
         for sub in subs:
             sub._put(msg)
         for cb in callbacks:
             cb(msg)
+        for cb in every:
+            cb(topic, msg)
 
     def on(self, topic: str, callback: Callable[[Any], None]) -> None:
         """Run `callback(msg)` in the publisher's thread for every message on `topic`."""
@@ -70,6 +74,20 @@ class Bus:
     def off(self, topic: str, callback: Callable[[Any], None]) -> None:
         with self._lock:
             self._callbacks.get(topic, []).remove(callback)
+
+    def on_every(self, callback: Callable[[str, Any], None]) -> None:
+        """Run `callback(topic, msg)` in the publisher's thread for every message on every topic
+        (the recorder and the bridge out of the flight process; keep it quick)."""
+        with self._lock:
+            self._all.append(callback)
+
+    def off_every(self, callback: Callable[[str, Any], None]) -> None:
+        with self._lock:
+            self._all.remove(callback)
+
+    def topics(self) -> dict[str, type]:
+        with self._lock:
+            return dict(self._types)
 
     def subscribe(self, topic: str, depth: int = 256) -> Subscription:
         sub = Subscription(topic, depth)

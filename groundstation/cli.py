@@ -13,9 +13,9 @@ from collections.abc import Callable, Sequence
 
 from tqdm import tqdm
 
-CAMPAIGNS = ("speed", "altitude-step", "faults", "lifetime", "balloon")
-DEFAULT_N = {"speed": 20, "altitude-step": 200, "faults": 50, "lifetime": 1, "balloon": 1}
-DEFAULT_WIND = {"speed": 0.0, "altitude-step": 0.5, "faults": 1.0, "lifetime": 0.0, "balloon": 0.0}
+CAMPAIGNS = ("speed", "altitude-step", "faults", "lifetime", "balloon", "energy")
+DEFAULT_N = {"speed": 20, "altitude-step": 200, "faults": 50, "lifetime": 1, "balloon": 1, "energy": 3}
+DEFAULT_WIND = {"speed": 0.0, "altitude-step": 0.5, "faults": 1.0, "lifetime": 0.0, "balloon": 0.0, "energy": 0.0}
 
 
 def _positive_int(text: str) -> int:
@@ -36,6 +36,32 @@ def _wind(text: str) -> float:
     if not (0.0 <= value <= 10.0):
         raise argparse.ArgumentTypeError(f"wind must be between 0 and 10 m/s, got {value}")
     return value
+
+
+def _percent(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a percentage, got {text!r}") from None
+    if not (0.0 <= value <= 100.0):
+        raise argparse.ArgumentTypeError(f"must be between 0 and 100, got {value}")
+    return value
+
+
+def _session_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--link", default="sim", help='"sim" (the default) starts the emulated vehicle; else a cflib URI, '
+                   "e.g. radio://0/80/250K/E7E7E7E7E7")
+    p.add_argument("--log-dir", default=None, metavar="DIR", help="write the flight log (MCAP) here")
+    p.add_argument("--detector", default="beavis", choices=("beavis", "paper"), help="rotor-fault detector")
+    p.add_argument("--sim-battery-pct", type=_percent, default=100.0, help="emulated vehicle: charge at power-on")
+    p.add_argument("--sim-seed", type=int, default=0, help="emulated vehicle: noise seed")
+
+
+def _session_config(args: argparse.Namespace):
+    from groundstation.session import SessionConfig
+
+    return SessionConfig(link=args.link, detector=args.detector, seed=args.sim_seed, sim_battery_pct=args.sim_battery_pct,
+                         log_dir=args.log_dir)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -62,6 +88,15 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--loss", type=float, default=0.0, help="packet loss probability, both ways")
     e.add_argument("--latency-ms", type=float, default=0.0, help="added one-way latency")
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--battery-pct", type=_percent, default=100.0, help="state of charge at power-on")
+    e.add_argument("--stdin-control", action="store_true",
+                   help="take commands on stdin and exit when it closes (how the ground station runs its emulator)")
+
+    f = sub.add_parser("fly", help="fly one mission headless through the live session and print a JSON summary")
+    f.add_argument("mission", metavar="MISSION.json")
+    _session_args(f)
+    f.add_argument("--override-energy", action="store_true", help="fly even if the pre-flight check says the battery is short")
+    f.add_argument("--json", action="store_true", help="print the summary as one JSON object (the default output)")
 
     d = sub.add_parser("demo", help="fly a simulated waypoint mission in the terminal")
     d.add_argument("--seed", type=int, default=0)
@@ -96,7 +131,10 @@ def _campaign(args: argparse.Namespace) -> dict:
         if name == "balloon":
             result = campaigns.balloon(diameter_cm=args.diameter_cm)
         else:
-            fn = {"speed": campaigns.speed, "altitude-step": campaigns.altitude_step, "faults": campaigns.faults, "lifetime": campaigns.lifetime}[name]
+            from groundstation.sim.energy_campaign import energy
+
+            fn = {"speed": campaigns.speed, "altitude-step": campaigns.altitude_step, "faults": campaigns.faults, "lifetime": campaigns.lifetime,
+                  "energy": energy}[name]
             result = fn(n=n, seed=args.seed, wind_mps=wind, progress=progress)
     except ValueError as exc:
         raise SystemExit(f"beavis-gs: {exc}") from None
@@ -126,7 +164,7 @@ def _sitl(args: argparse.Namespace) -> int:
 
     if not 0 <= args.udp_port <= 65535:
         raise SystemExit(f"beavis-gs: --udp-port must be 0..65535, got {args.udp_port}")
-    firmware = Firmware(seed=args.seed)
+    firmware = Firmware(seed=args.seed, soc=args.battery_pct / 100.0)
     serial_server = None
     try:
         server = UdpServer(firmware, port=args.udp_port, loss=args.loss, latency_ms=args.latency_ms)
@@ -145,11 +183,20 @@ def _sitl(args: argparse.Namespace) -> int:
     if serial_server is not None:
         print(serial_server.uri, flush=True)
 
-    def commands() -> None:  # run-time impairments: "loss P", "latency MS", "cut SECONDS", "corrupt P"
+    usage = ("loss P | latency MS | cut SECONDS | corrupt P | gust VX VY SECONDS | "
+             "obstacle XMIN XMAX YMIN YMAX TOP SECONDS | truth")
+
+    def commands() -> None:  # run-time impairments and the emulated world (usage above)
         for line in sys.stdin:
             words = line.split()
             try:
-                if words[:1] == ["loss"]:
+                if words[:1] == ["gust"]:
+                    firmware.inject_gust(*(float(w) for w in words[1:4]))
+                elif words[:1] == ["obstacle"]:
+                    firmware.inject_obstacle(*(float(w) for w in words[1:7]))
+                elif words[:1] == ["truth"]:
+                    print("truth " + " ".join(f"{v:.4f}" for v in firmware.truth()), flush=True)
+                elif words[:1] == ["loss"]:
                     server.set_loss(float(words[1]))
                 elif words[:1] == ["latency"]:
                     server.set_latency_ms(float(words[1]))
@@ -158,9 +205,11 @@ def _sitl(args: argparse.Namespace) -> int:
                 elif words[:1] == ["corrupt"]:
                     server.set_corrupt(float(words[1]))
                 elif words:
-                    print(f"unknown command {words[0]!r}: loss P | latency MS | cut SECONDS | corrupt P", file=sys.stderr, flush=True)
-            except (IndexError, ValueError) as exc:
-                print(f"bad command {line.strip()!r}: {exc}", file=sys.stderr, flush=True)
+                    print(f"unknown command {words[0]!r}: {usage}", file=sys.stderr, flush=True)
+            except (IndexError, ValueError, TypeError) as exc:
+                print(f"bad command {line.strip()!r}: {exc} (usage: {usage})", file=sys.stderr, flush=True)
+        if args.stdin_control:
+            done.set()
 
     threading.Thread(target=commands, daemon=True).start()
     done.wait()
@@ -176,6 +225,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _sitl(args)
     if args.command == "campaign":
         out = _campaign(args)
+    elif args.command == "fly":
+        from groundstation.fly import fly
+
+        out = fly(args.mission, _session_config(args), args.override_energy)
     elif args.command == "bench":
         if args.what == "link":
             from groundstation.bench_link import bench_link

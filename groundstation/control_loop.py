@@ -1,48 +1,121 @@
 """The host control loop: each 100 Hz telemetry sample runs the flight core (N = 1) and sends the
 motor command at once, in the thread that delivered the sample (no hand-off, no queue).
 
-This is the loop the service runs; campaigns use the same flight core in lockstep instead.
+This is the loop the service runs; campaigns use the same flight core in lockstep instead. It
+publishes `MotorCommandSent`, `FlightState` (the estimator's State), `Setpoint` and `FaultStatus`;
+others steer it with `command`.
 """
 
 from __future__ import annotations
 
+import threading
 import time
+from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 
 from groundstation.bus import Bus
+from groundstation.flight.controller import Mode
 from groundstation.flight.core import FlightCore
 from groundstation.link import LinkError, VehicleLink
-from protocols.messages import FlightState, MotorCommandSent, Telemetry
+from protocols.messages import FaultStatus, FlightState, MotorCommandSent, Setpoint, Telemetry
 from protocols.telemetry import SensorSample
+
+TICK_S = 0.01
+
+
+@dataclass(frozen=True)
+class Command:
+    """What the flight core is asked to do from the next tick on."""
+
+    mode: Mode
+    target: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    yaw_rad: float | None = 0.0  # None: free heading
+    speed_mps: float = 0.4
+    duty_cap: float = 1.0
+    follow_terrain: bool = False
+    recovery: tuple[float, float, float] | None = None
+    restart: bool = False  # start the setpoint afresh from where the vehicle is (after a float)
+
+
+def apply_command(core: FlightCore, i: int, cmd: Command) -> None:
+    """Write one vehicle's setpoints (the live loop and the lockstep campaigns alike)."""
+    sp = core.setpoints
+    sp.mode[i] = cmd.mode
+    sp.target[i] = cmd.target
+    sp.heading_free[i] = cmd.yaw_rad is None
+    sp.yaw[i] = 0.0 if cmd.yaw_rad is None else cmd.yaw_rad
+    sp.speed[i] = cmd.speed_mps
+    sp.duty_cap[i] = cmd.duty_cap
+    sp.follow_terrain[i] = cmd.follow_terrain
+    if cmd.recovery is not None:
+        sp.recovery[i] = cmd.recovery
+    if cmd.restart:
+        core.controller.was_active[i] = False
 
 
 class ControlLoop:
-    def __init__(self, bus: Bus, link: VehicleLink, core: FlightCore | None = None) -> None:
+    def __init__(self, bus: Bus, link: VehicleLink, core: FlightCore | None = None, detector: str = "beavis") -> None:
         self.bus = bus
         self.link = link
-        self.core = core or FlightCore(1)
+        self.core = core or FlightCore(1, detector=detector)
+        self.detector = detector
         self.ticks = 0
         self.send_errors = 0
+        self.late_ticks = 0  # commands sent more than one tick period after their telemetry
+        self.latency_ns: deque[int] = deque(maxlen=100 * 600)  # the last 10 minutes of ticks
+        self._lock = threading.Lock()
+        self._fault_seen = False
         bus.on(Telemetry.TOPIC, self._tick)
 
     def stop(self) -> None:
         self.bus.off(Telemetry.TOPIC, self._tick)
+
+    def command(self, cmd: Command) -> None:
+        """Thread-safe: takes effect on the next tick."""
+        with self._lock:
+            apply_command(self.core, 0, cmd)
 
     def _tick(self, tm: Telemetry) -> None:
         one = np.ones(1)
         sample = SensorSample(
             one * (tm.t_vehicle_ms / 1000.0), one * tm.gyro_z_dps, one * tm.acc_x_g, one * tm.acc_y_g, one * tm.acc_z_g,
             one * tm.zrange_mm, one * tm.flow_dx, one * tm.flow_dy, one * tm.flow_squal, one * tm.vbat_v)
-        pwm = self.core.step(sample)[0]
+        with self._lock:
+            pwm = self.core.step(sample)[0]
         try:
             seq = self.link.send_motors(pwm)
         except LinkError:
             self.send_errors += 1
             return
         now = time.monotonic_ns()
+        latency = now - tm.t_ns
         self.ticks += 1
-        self.bus.publish(MotorCommandSent(now, seq, tuple(int(p) for p in pwm), now - tm.t_ns))
-        s = self.core.state
+        self.latency_ns.append(latency)
+        if latency > TICK_S * 1e9:
+            self.late_ticks += 1
+        self.bus.publish(MotorCommandSent(now, seq, tuple(int(p) for p in pwm), latency))
+        self._publish(now)
+
+    def _publish(self, now: int) -> None:
+        s, sp, f = self.core.state, self.core.setpoints, self.core.faults
+        mode = Mode(int(sp.mode[0]))
         self.bus.publish(FlightState(now, float(s.x[0]), float(s.y[0]), float(s.z[0]), float(s.vx[0]), float(s.vy[0]),
-                                     float(s.vz[0]), float(s.yaw[0]), float(s.sep[0]), int(self.core.setpoints.mode[0])))
+                                     float(s.vz[0]), float(s.yaw[0]), float(s.sep[0]), int(mode), float(s.wz[0]), float(s.terrain[0])))
+        self.bus.publish(Setpoint(now, mode.name.lower(), tuple(float(v) for v in sp.target[0]),
+                                  None if sp.heading_free[0] else float(sp.yaw[0]), bool(sp.follow_terrain[0]),
+                                  float(sp.speed[0]), float(sp.duty_cap[0])))
+        detected = bool(f.detected[0])
+        if self.ticks % 10 == 0 or detected != self._fault_seen:
+            self._fault_seen = detected
+            self.bus.publish(FaultStatus(
+                now, self.detector, detected, int(f.motor[0]) + 1 if detected else None,
+                float(f.t_detect[0]) if detected else None, float(f.confidence[0]),
+                "fault-tolerant" if mode == Mode.RECOVER else "normal"))
+
+    def latency_stats(self) -> dict:
+        lat = np.array(self.latency_ns, dtype=float) / 1e6
+        pct = (lambda q: round(float(np.percentile(lat, q)), 3)) if lat.size else (lambda q: None)
+        return {"ticks": self.ticks, "send_errors": self.send_errors, "late_ticks": self.late_ticks,
+                "latency_ms": {"p50": pct(50), "p99": pct(99), "max": round(float(lat.max()), 3) if lat.size else None}}

@@ -11,6 +11,7 @@ import time
 import cflib.crtp
 from cflib.crazyflie import Crazyflie
 from cflib.crazyflie.log import LogConfig
+from cflib.crazyflie.param import ParamTocElement
 
 from groundstation.bus import Bus
 from protocols import appchannel as app
@@ -196,11 +197,54 @@ class VehicleLink:
         self._counts["up_bytes"] += 1 + 12
         return seq
 
+    def inject_fault(self, motor: int, health: float) -> None:
+        """The emulated firmware's fault injection: motor 1..4 keeps `health` of its thrust (0 clears all)."""
+        self._send(app.FaultInject(motor, float(health)))
+
+    def params(self) -> dict[str, dict]:
+        """Every parameter in the vehicle's TOC: its last known value, C type and writability."""
+        cf = self.cf
+        if cf is None:
+            raise LinkError("the link is not open")
+        out = {}
+        for group, names in sorted(cf.param.toc.toc.items()):
+            for name, el in sorted(names.items()):
+                value = cf.param.values.get(group, {}).get(name)
+                out[f"{group}.{name}"] = {"value": None if value is None else float(value), "type": el.ctype,
+                                          "writable": el.access == ParamTocElement.RW_ACCESS}
+        return out
+
+    def set_param(self, name: str, value: float, timeout_s: float = 2.0) -> float:
+        """Write a parameter and wait for the vehicle to confirm it; returns the value it took.
+        KeyError for an unknown name, PermissionError for a read-only one, LinkError on no answer."""
+        cf = self.cf
+        if cf is None:
+            raise LinkError("the link is not open")
+        el = cf.param.toc.get_element_by_complete_name(name)
+        if el is None:
+            raise KeyError(name)
+        if el.access != ParamTocElement.RW_ACCESS:
+            raise PermissionError(f"{name} is read-only")
+        group, short = name.split(".", 1)
+        confirmed, got = threading.Event(), []
+        cb = lambda _name, v: (got.append(float(v)), confirmed.set())  # noqa: E731
+        cf.param.add_update_callback(group=group, name=short, cb=cb)
+        try:
+            cf.param.set_value(name, value)
+            if not confirmed.wait(timeout_s):
+                raise LinkError(f"the vehicle did not confirm {name} within {timeout_s} s")
+        finally:
+            cf.param.remove_update_callback(group=group, name=short, cb=cb)
+        return got[-1]
+
     def arm(self) -> None:
         self._send(app.Arm(self._next_seq()))
 
     def disarm(self) -> None:
         self._send(app.Disarm(self._next_seq()))
+
+    def emergency_stop(self) -> None:
+        self._send(app.EmergencyStop(self._next_seq()))
 
     def close(self) -> None:
         """Stop supervising and close; no thread or socket of ours or cflib's is left behind."""

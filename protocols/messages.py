@@ -6,8 +6,12 @@ Times: `t_ns` is the ground station's monotonic clock at publication (the MCAP l
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import types
+import typing
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,6 +59,8 @@ class FlightState:
     yaw: float
     sep: float
     mode: int
+    wz: float = 0.0
+    terrain: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,3 +91,126 @@ class LinkHealth:
     loss_pct: float
     rtt_ms: float
     radio_share: float
+
+
+@dataclass(frozen=True, slots=True)
+class Setpoint:
+    """What the controller was asked to do this tick (mode names: controller.Mode)."""
+
+    TOPIC: ClassVar[str] = "/flight/setpoint"
+    t_ns: int
+    mode: str
+    target: tuple[float, float, float]
+    yaw: float | None  # rad; None = free heading
+    follow_terrain: bool
+    speed_mps: float
+    duty_cap: float
+
+
+@dataclass(frozen=True, slots=True)
+class FaultStatus:
+    """The fault monitor's verdict: 10 Hz, and at once on a detection."""
+
+    TOPIC: ClassVar[str] = "/flight/fault"
+    t_ns: int
+    detector: str
+    detected: bool
+    motor: int | None  # 1..4
+    t_detect_s: float | None  # vehicle time
+    confidence: float
+    mode: str  # "normal" or "fault-tolerant"
+
+
+@dataclass(frozen=True, slots=True)
+class Battery:
+    """The battery as the station sees it: 10 Hz."""
+
+    TOPIC: ClassVar[str] = "/vehicle/battery"
+    t_ns: int
+    vbat_v: float
+    charge_pct: float
+    current_a: float  # estimated from the motor commands (the vehicle measures no current)
+    used_mAh: float
+    remaining_s: float | None  # at the recent consumption and the active duty cap
+    state: str  # "ok", "low", "critical"
+
+
+@dataclass(frozen=True, slots=True)
+class DutyCycle:
+    """Per motor (M1..M4): share of ticks the motor ran and its mean PWM, over 1 s and 10 s: 1 Hz."""
+
+    TOPIC: ClassVar[str] = "/flight/duty_cycle"
+    t_ns: int
+    on_fraction_1s: tuple[float, float, float, float]
+    on_fraction_10s: tuple[float, float, float, float]
+    mean_pwm_1s: tuple[float, float, float, float]
+    mean_pwm_10s: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class MissionStatus:
+    """Where the executor is: 2 Hz and on every change."""
+
+    TOPIC: ClassVar[str] = "/mission/status"
+    t_ns: int
+    mission_id: str | None
+    leg: int  # 0-based index of the waypoint flown to; == of_legs when done
+    of_legs: int
+    state: str  # "idle", "climbing", "flying", "holding", "paused", "done"
+    distance_m: float | None
+    eta_s: float | None
+    energy_ok: bool
+    reached: tuple[float, ...]  # per reached waypoint, its error (m) on arrival
+
+
+@dataclass(frozen=True, slots=True)
+class SessionEvent:
+    """A transition of the flight session, or a notable happening in it (from == to)."""
+
+    TOPIC: ClassVar[str] = "/session/event"
+    t_ns: int
+    from_state: str
+    to_state: str
+    reason: str
+    by: str  # pilot id, or "auto"
+    kind: str = "transition"  # "transition", "fault", "waypoint", "link", "battery", "lease", "geofence"
+    motor: int | None = None  # 1..4 for fault events
+
+
+TOPICS: dict[str, type] = {cls.TOPIC: cls for cls in (Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth,
+                                                      Setpoint, FaultStatus, Battery, DutyCycle, MissionStatus, SessionEvent)}
+
+
+def to_jsonable(msg: Any) -> dict:
+    """A message as JSON-ready fields; non-finite floats become null (JSON has no NaN)."""
+
+    def clean(v: Any) -> Any:
+        if isinstance(v, float):
+            return v if math.isfinite(v) else None
+        if isinstance(v, tuple | list):
+            return [clean(x) for x in v]
+        return v
+
+    return {f.name: clean(getattr(msg, f.name)) for f in dataclasses.fields(msg)}
+
+
+def _schema_of(tp: Any) -> dict:
+    if tp is type(None):
+        return {"type": "null"}
+    origin = typing.get_origin(tp)
+    if origin in (types.UnionType, typing.Union):
+        return {"anyOf": [_schema_of(a) for a in typing.get_args(tp)]}
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return {"type": "array", "items": _schema_of(args[0])}
+        return {"type": "array", "prefixItems": [_schema_of(a) for a in args], "minItems": len(args), "maxItems": len(args)}
+    return {bool: {"type": "boolean"}, int: {"type": "integer"}, float: {"type": ["number", "null"]}, str: {"type": "string"}}.get(
+        tp, {})
+
+
+def json_schema(cls: type) -> dict:
+    """JSON Schema of a message class from its field types (the recorder's and the API's schema)."""
+    hints = typing.get_type_hints(cls)
+    props = {f.name: _schema_of(hints[f.name]) for f in dataclasses.fields(cls)}
+    return {"title": cls.__name__, "type": "object", "properties": props, "required": list(props)}

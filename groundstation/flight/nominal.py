@@ -46,6 +46,11 @@ class NominalModel:
         """Eq. 1's 1/m with the X mounting's 1/sqrt(2): body acceleration per N of (M3 + M4 - M1 - M2)."""
         return 1.0 / (SQRT2 * self.mass_kg)
 
+    @property
+    def max_speed_mps(self) -> float:
+        """Fastest steady speed: two motors at full thrust along a body axis against drag."""
+        return 2.0 * self.thrust_max_n * self.k_lat / self.drag_per_s
+
     # --- Eq. 1 with the CFD vertical ------------------------------------------------------------
     def forward(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """F: motor thrusts (N, 4) -> body (a_x, a_y), a_z and yaw acceleration tau_z, drag excluded."""

@@ -1,0 +1,240 @@
+"""Energy: the battery as the station sees it, the motors' duty cycle, and the pre-flight estimate
+of what a mission needs.
+
+The Crazyflie measures its battery voltage but not its current, so the current is estimated from
+the motor commands the station sends (a motor's draw goes with its duty cubed), and the charge
+is counted from a voltage-derived start. A 1S LiPo's resting voltage curve is flat between 20 and
+80 %, so voltage alone would be a poor fuel gauge in flight.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from groundstation.mission import Mission
+from protocols.messages import Battery, DutyCycle
+from protocols.telemetry import PWM_MAX
+
+# Resting voltage of a typical 1S LiPo against charge (cell datasheets; an assumption).
+_SOC = np.array([0.00, 0.03, 0.06, 0.10, 0.20, 0.30, 0.40, 0.50, 0.60, 0.70, 0.80, 0.90, 1.00])
+_OCV_V = np.array([3.00, 3.30, 3.53, 3.65, 3.72, 3.76, 3.79, 3.82, 3.86, 3.92, 3.98, 4.07, 4.20])
+
+
+def charge_from_voltage(v_rest: float) -> float:
+    """State of charge (0..1) of a resting cell."""
+    return float(np.interp(v_rest, _OCV_V, _SOC))
+
+
+@dataclass(frozen=True)
+class EnergyProfile:
+    """What the station assumes about the vehicle's power (a 300 mAh 1S cell, coreless motors)."""
+
+    capacity_mAh: float = 300.0
+    base_current_a: float = 0.024  # board, sensors and radio at 100 Hz telemetry
+    motor_current_full_a: float = 2.14  # one motor at full PWM (draw ~ duty^3, motor datasheet fit)
+    internal_resistance_ohm: float = 0.2
+    low_pct: float = 20.0  # -> return to the recovery point
+    critical_pct: float = 8.0  # -> descend and disarm
+    reserve_pct: float = 10.0  # the pre-flight check keeps this much for the landing
+    # The mission model: the controller's own setpoint speeds, and coefficients fitted (non-negative
+    # least squares) to lockstep flights of 40 random missions, hover measured on a 60 s hold
+    # (`campaign energy` reports how well they predict, docs/BENCHMARKS.md).
+    climb_speed_mps: float = 0.6
+    descend_speed_mps: float = 0.3
+    brake_accel_mps2: float = 0.3
+    travel_time_factor: float = 0.668  # the vehicle is within the acceptance radius before the setpoint stops
+    rest_time_factor: float = 0.694  # duty-capped rest: it coasts on towards the waypoint
+    waypoint_s: float = 1.454
+    turn_s_per_rad: float = 0.643
+    vertical_s_per_m: float = 0.692
+    hover_motor_current_a: float = 0.727  # all four motors holding at the default 1 g net weight
+    capped_hold_saving: float = 0.27  # a capped-off second of hold saves this share of its draw
+    waypoint_As: float = 3.18  # arriving: braking and settling
+    turn_As_per_rad: float = 4.28
+    climb_As_per_m: float = 7.48
+    lateral_As_per_m: float = 1.26
+
+
+def motor_current_a(pwm: np.ndarray, profile: EnergyProfile) -> float:
+    frac = np.clip(np.asarray(pwm, dtype=float) / PWM_MAX, 0.0, 1.0)
+    return float(profile.motor_current_full_a * np.sum(frac**3))
+
+
+class BatteryMonitor:
+    """Charge, current and remaining time from the voltage and the motor commands."""
+
+    def __init__(self, profile: EnergyProfile | None = None) -> None:
+        self.p = profile or EnergyProfile()
+        self.vbat_v = 0.0
+        self.v_filtered = 0.0
+        self.start_charge = None  # 0..1, set from the first resting voltage
+        self.used_mAh = 0.0
+        self.current_a = 0.0
+        self.duty_cap = 1.0
+        self._t_last: float | None = None
+        self._recent: deque[tuple[float, float]] = deque(maxlen=1000)  # (motor current, motors on) per tick
+
+    def update(self, t_s: float, vbat_v: float, pwm: np.ndarray, duty_cap: float) -> None:
+        """One control tick: the voltage just measured and the PWM just sent."""
+        if vbat_v <= 0.0:
+            return
+        motor = motor_current_a(pwm, self.p)
+        self.current_a = self.p.base_current_a + motor
+        if self.start_charge is None:
+            self.start_charge = charge_from_voltage(vbat_v + self.current_a * self.p.internal_resistance_ohm)
+            self.v_filtered = vbat_v
+        dt = 0.0 if self._t_last is None else min(max(t_s - self._t_last, 0.0), 5.0)
+        self._t_last = t_s
+        self.used_mAh += self.current_a * dt / 3.6
+        self.vbat_v = vbat_v
+        self.v_filtered += (vbat_v - self.v_filtered) * min(1.0, dt / 2.0)
+        self.duty_cap = duty_cap
+        self._recent.append((motor, float(np.any(np.asarray(pwm) > 0))))
+
+    @property
+    def charge_pct(self) -> float:
+        if self.start_charge is None:
+            return 0.0
+        counted = self.start_charge - self.used_mAh / self.p.capacity_mAh
+        # The cell's resting voltage bounds the count from above: a count that drifted high must
+        # not keep an empty cell flying.
+        rest = charge_from_voltage(self.v_filtered + self.current_a * self.p.internal_resistance_ohm)
+        return 100.0 * max(0.0, min(counted, rest + 0.15))
+
+    def remaining_s(self) -> float | None:
+        """At the last 10 s's draw while the motors ran, scaled to the active duty cap."""
+        if not self._recent:
+            return None
+        motor = np.array(self._recent)
+        on = motor[:, 1] > 0
+        motor_on_a = float(motor[on, 0].mean()) if on.any() else 0.0
+        draw = self.p.base_current_a + motor_on_a * (self.duty_cap if on.any() else 0.0)
+        left_mAh = max(0.0, self.charge_pct - self.p.critical_pct) / 100.0 * self.p.capacity_mAh
+        return 3.6 * left_mAh / draw
+
+    @property
+    def state(self) -> str:
+        pct = self.charge_pct
+        if self.start_charge is None or pct > self.p.low_pct:
+            return "ok"
+        return "low" if pct > self.p.critical_pct else "critical"
+
+    def message(self, t_ns: int) -> Battery:
+        rem = self.remaining_s()
+        return Battery(t_ns, round(self.vbat_v, 3), round(self.charge_pct, 2), round(self.current_a, 4), round(self.used_mAh, 3),
+                       None if rem is None else round(rem, 1), self.state)
+
+
+class DutyCycleMeter:
+    """Per motor: share of ticks on and mean PWM over the last 1 s and 10 s (100 Hz ticks)."""
+
+    def __init__(self, rate_hz: float = 100.0) -> None:
+        self.rate = int(rate_hz)
+        self._pwm = np.zeros((10 * self.rate, 4))
+        self._n = 0
+
+    def add(self, pwm: np.ndarray) -> None:
+        self._pwm[self._n % len(self._pwm)] = pwm
+        self._n += 1
+
+    def message(self, t_ns: int) -> DutyCycle:
+        def window(ticks: int) -> tuple[tuple, tuple]:
+            k = min(ticks, self._n)
+            if k == 0:
+                return (0.0,) * 4, (0.0,) * 4
+            idx = (self._n - 1 - np.arange(k)) % len(self._pwm)
+            w = self._pwm[idx]
+            return tuple(round(float(x), 3) for x in (w > 0).mean(axis=0)), tuple(round(float(x), 1) for x in w.mean(axis=0))
+
+        on1, mean1 = window(self.rate)
+        on10, mean10 = window(10 * self.rate)
+        return DutyCycle(t_ns, on1, on10, mean1, mean10)
+
+
+@dataclass(frozen=True)
+class EnergyEstimate:
+    flight_time_s: float
+    energy_mAh: float
+    mean_duty_pct: float
+    available_mAh: float
+    battery_time_s: float  # how long the charge above the reserve lasts at this mission's mean draw
+    feasible: bool
+    message: str
+
+
+def _leg_time_s(dist: float, speed: float, accel: float) -> float:
+    """A setpoint that moves at `speed` and plans to stop with `accel` (the controller's carrot)."""
+    if dist <= 0.0:
+        return 0.0
+    if dist >= speed * speed / (2.0 * accel):
+        return dist / speed + speed / (2.0 * accel)
+    return math.sqrt(2.0 * dist / accel)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def mission_features(mission: Mission, profile: EnergyProfile | None = None,
+                     start: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> dict[str, float]:
+    """What a mission's time and energy depend on: the setpoint's travel time with the motors
+    running, the extra time the duty caps add, holds, turns, climbs and descents, waypoints."""
+    p = profile or EnergyProfile()
+    f = dict.fromkeys(("travel_s", "rest_s", "hold_on_s", "hold_s", "hold_equiv_s", "turn_rad", "climb_m", "descent_m", "waypoints",
+                       "lateral_m"), 0.0)
+    wp0 = mission.waypoints[0]
+    f["travel_s"] += _leg_time_s(wp0.z - start[2], p.climb_speed_mps, p.brake_accel_mps2)
+    f["climb_m"] += max(0.0, wp0.z - start[2])
+    pos, yaw = (start[0], start[1], wp0.z), 0.0
+    for w in mission.waypoints:
+        cap = w.duty_cap_pct / 100.0
+        lateral = math.hypot(w.x - pos[0], w.y - pos[1])
+        dz = w.z - pos[2]
+        t_on = max(_leg_time_s(lateral, w.speed_mps, p.brake_accel_mps2), _leg_time_s(abs(dz), p.climb_speed_mps, p.brake_accel_mps2))
+        f["travel_s"] += t_on
+        f["rest_s"] += t_on * (1.0 / cap - 1.0)
+        f["hold_s"] += w.hold_s
+        f["hold_on_s"] += w.hold_s * cap
+        f["hold_equiv_s"] += w.hold_s * (1.0 - p.capped_hold_saving * (1.0 - cap))
+        f["climb_m"] += max(0.0, dz)
+        f["descent_m"] += max(0.0, -dz)
+        f["lateral_m"] += lateral
+        f["waypoints"] += 1.0
+        if w.heading_deg is not None:
+            f["turn_rad"] += abs(_wrap(math.radians(w.heading_deg) - yaw))
+            yaw = math.radians(w.heading_deg)
+        pos = (w.x, w.y, w.z)
+    if mission.on_complete == "return":
+        back = math.dist(pos[:2], mission.recovery[:2])
+        f["travel_s"] += _leg_time_s(back, 0.4, p.brake_accel_mps2)
+        f["lateral_m"] += back
+        f["waypoints"] += 1.0
+        pos = mission.recovery
+    f["land_m"] = pos[2] if mission.on_complete != "hold" else 0.0
+    return f
+
+
+def estimate_mission(mission: Mission, charge_pct: float, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                     profile: EnergyProfile | None = None) -> EnergyEstimate:
+    """Time and energy to fly the mission from `start` (on the floor) to its end, landing included,
+    against the charge left above the reserve."""
+    p = profile or EnergyProfile()
+    f = mission_features(mission, p, start)
+    land_s = f["land_m"] / p.descend_speed_mps
+    total_s = (p.travel_time_factor * (f["travel_s"] + land_s) + p.rest_time_factor * f["rest_s"] + f["hold_s"]
+               + p.waypoint_s * f["waypoints"] + p.turn_s_per_rad * f["turn_rad"] + p.vertical_s_per_m * (f["climb_m"] + f["descent_m"]))
+    on_s = f["travel_s"] + land_s + f["hold_equiv_s"]
+    motor_as = (p.hover_motor_current_a * on_s + p.waypoint_As * f["waypoints"] + p.turn_As_per_rad * f["turn_rad"]
+                + p.climb_As_per_m * f["climb_m"] + p.lateral_As_per_m * f["lateral_m"])
+    energy = (motor_as + total_s * p.base_current_a) / 3.6
+    available = max(0.0, charge_pct - p.reserve_pct) / 100.0 * p.capacity_mAh
+    draw_a = 3.6 * energy / total_s if total_s > 0 else p.base_current_a
+    battery_s = 3.6 * available / draw_a
+    duty = 100.0 * min(1.0, (f["travel_s"] + land_s + f["hold_on_s"]) / total_s) if total_s > 0 else 0.0
+    msg = (f"needs about {total_s / 60:.1f} min and {energy:.0f} mAh at {duty:.0f}% mean duty; the battery holds about "
+           f"{battery_s / 60:.1f} min ({available:.0f} mAh above the {p.reserve_pct:.0f}% reserve)")
+    return EnergyEstimate(round(total_s, 1), round(energy, 2), round(duty, 1), round(available, 1), round(battery_s, 1), energy <= available, msg)
