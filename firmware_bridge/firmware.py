@@ -315,9 +315,10 @@ class Firmware:
             t = self.plant.t
             self.plant.terrain = Terrain(self.plant.terrain.boxes + (Box(x_min, x_max, y_min, y_max, top_m, t, t + duration_s),))
 
-    def truth(self) -> tuple[float, float, float]:
+    def truth(self) -> tuple[tuple[float, float, float], tuple[int, int, int, int], bool]:
+        """True position, the PWM the motors get, and whether the vehicle is armed."""
         with self.lock:
-            return tuple(float(v) for v in self.plant.pos[0])
+            return tuple(float(v) for v in self.plant.pos[0]), tuple(int(v) for v in self.pwm), self.armed
 
     def last_command_at_before(self, t: float) -> float:
         """Arrival time of the last MotorCommand received before monotonic time t."""

@@ -11,6 +11,7 @@ import asyncio
 import math
 import re
 import secrets
+import sys
 import threading
 import time
 from collections import deque
@@ -95,6 +96,7 @@ class VehicleOut(_Out):
     geofence: FenceOut
     recovery: list[float]
     calibrated: bool
+    flight: FlightOut
     pilot: str | None = None
 
 
@@ -204,6 +206,15 @@ class LinkCutIn(BaseModel):
 
 class TruthOut(BaseModel):
     position_m: list[float]
+    pwm: list[int]
+    armed: bool
+
+
+class FlightOut(_Out):
+    flight_time_s: float | None
+    energy_mAh: float
+    predicted_energy_mAh: float | None
+    predicted_flight_time_s: float | None
 
 
 class LogOut(BaseModel):
@@ -241,7 +252,7 @@ class LoopStatsOut(_Out):
 
 
 # --- the hub: bus traffic from the flight process to the clients -------------------------------
-@dataclass
+@dataclass(eq=False)
 class _Client:
     topics: set[str]
     latest: dict[str, Any] = field(default_factory=dict)
@@ -338,7 +349,11 @@ def create_app(settings: ServeSettings) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         hub.loop = asyncio.get_running_loop()
-        fp = await asyncio.to_thread(FlightProcess, settings.session, hub.from_thread)
+        try:
+            fp = await asyncio.to_thread(FlightProcess, settings.session, hub.from_thread)
+        except (CommandRefused, FlightProcessError) as exc:
+            print(f"beavis-gs: the vehicle is not reachable: {getattr(exc, 'reason', exc)}", file=sys.stderr, flush=True)
+            raise
         state["fp"] = fp
         app.state.vehicle_uri = fp.initial_status["link"]["uri"]
         try:
@@ -563,7 +578,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
     @app.get(f"{v1}/sim/truth", response_model=TruthOut, tags=["emulator"], **common)
     def sim_truth() -> TruthOut:
         """Emulated vehicle only: where the simulated vehicle really is (the station flies on its estimate)."""
-        return TruthOut(position_m=list(call("truth")))
+        return TruthOut(**call("truth"))
 
     # --- logs -----------------------------------------------------------------------------------
     @app.get(f"{v1}/logs", response_model=list[LogOut], tags=["logs"], **common)
@@ -624,14 +639,19 @@ def create_app(settings: ServeSettings) -> FastAPI:
                 client.latest[t] = m
         hub.clients.add(client)
         period = 1.0 / rate_hz
+        # Listen as well as talk: a client that leaves while nothing is due must still end this task.
+        incoming = asyncio.ensure_future(ws.receive())
         try:
             while True:
-                try:
-                    await asyncio.wait_for(client.wake.wait(), timeout=period)
-                except asyncio.TimeoutError:
-                    pass
+                woken = asyncio.ensure_future(client.wake.wait())
+                done, _ = await asyncio.wait({incoming, woken}, timeout=period, return_when=asyncio.FIRST_COMPLETED)
+                woken.cancel()
+                if incoming in done:
+                    if incoming.result()["type"] == "websocket.disconnect":
+                        return
+                    incoming = asyncio.ensure_future(ws.receive())  # (client messages carry nothing yet)
                 client.wake.clear()
-                out = [(t, m) for t, m in client.events]
+                out = list(client.events)
                 client.events.clear()
                 latest, client.latest = client.latest, {}
                 out += list(latest.items())
@@ -640,6 +660,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
         except (WebSocketDisconnect, RuntimeError):
             pass
         finally:
+            incoming.cancel()
             hub.clients.discard(client)
 
     @app.exception_handler(FlightProcessError)

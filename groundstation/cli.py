@@ -92,6 +92,14 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--stdin-control", action="store_true",
                    help="take commands on stdin and exit when it closes (how the ground station runs its emulator)")
 
+    v = sub.add_parser("serve", help="the ground-station service: API, WebSocket stream and the live flight session")
+    _session_args(v)
+    v.add_argument("--host", default="127.0.0.1", help="address to bind (anything but loopback needs --token)")
+    v.add_argument("--port", type=int, default=8000, help="0 picks a free port (the URL is printed)")
+    v.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN on every call and WebSocket")
+    v.add_argument("--data-dir", default=None, metavar="DIR", help="missions (and default logs) live here "
+                   "(default $XDG_DATA_HOME/beavis-gs)")
+
     f = sub.add_parser("fly", help="fly one mission headless through the live session and print a JSON summary")
     f.add_argument("mission", metavar="MISSION.json")
     _session_args(f)
@@ -195,7 +203,8 @@ def _sitl(args: argparse.Namespace) -> int:
                 elif words[:1] == ["obstacle"]:
                     firmware.inject_obstacle(*(float(w) for w in words[1:7]))
                 elif words[:1] == ["truth"]:
-                    print("truth " + " ".join(f"{v:.4f}" for v in firmware.truth()), flush=True)
+                    pos, pwm, armed = firmware.truth()
+                    print("truth " + " ".join(f"{v:.4f}" for v in pos) + " " + " ".join(str(v) for v in pwm) + f" {int(armed)}", flush=True)
                 elif words[:1] == ["loss"]:
                     server.set_loss(float(words[1]))
                 elif words[:1] == ["latency"]:
@@ -223,6 +232,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "sitl":
         return _sitl(args)
+    if args.command == "serve":
+        from groundstation.serve import main_args
+
+        return main_args(args)
     if args.command == "campaign":
         out = _campaign(args)
     elif args.command == "fly":

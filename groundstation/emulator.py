@@ -49,8 +49,8 @@ class Emulator:
             self.proc.stdin.write(command + "\n")
             self.proc.stdin.flush()
 
-    def truth(self) -> tuple[float, float, float]:
-        """The simulated vehicle's true position (for tests and the emulator's own panel)."""
+    def truth(self) -> dict:
+        """The simulated vehicle's true position, motor PWM and arming (for tests and the emulator's panel)."""
         with self._lock:
             while not self._lines.empty():
                 self._lines.get_nowait()
@@ -59,8 +59,8 @@ class Emulator:
             while True:
                 line = self._line(5.0)
                 if line.startswith("truth "):
-                    x, y, z = (float(v) for v in line.split()[1:4])
-                    return x, y, z
+                    w = line.split()[1:]
+                    return {"position_m": [float(v) for v in w[:3]], "pwm": [int(v) for v in w[3:7]], "armed": w[7] == "1"}
 
     def stop(self) -> None:
         if self.proc.poll() is None:

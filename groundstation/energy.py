@@ -39,7 +39,6 @@ class EnergyProfile:
     internal_resistance_ohm: float = 0.2
     low_pct: float = 20.0  # -> return to the recovery point
     critical_pct: float = 8.0  # -> descend and disarm
-    reserve_pct: float = 10.0  # the pre-flight check keeps this much for the landing
     # The mission model: the controller's own setpoint speeds, and coefficients fitted (non-negative
     # least squares) to lockstep flights of 40 random missions, hover measured on a 60 s hold
     # (`campaign energy` reports how well they predict, docs/BENCHMARKS.md).
@@ -161,7 +160,7 @@ class EnergyEstimate:
     energy_mAh: float
     mean_duty_pct: float
     available_mAh: float
-    battery_time_s: float  # how long the charge above the reserve lasts at this mission's mean draw
+    battery_time_s: float  # how long the charge above the low threshold lasts at this mission's mean draw
     feasible: bool
     message: str
 
@@ -221,7 +220,7 @@ def mission_features(mission: Mission, profile: EnergyProfile | None = None,
 def estimate_mission(mission: Mission, charge_pct: float, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
                      profile: EnergyProfile | None = None) -> EnergyEstimate:
     """Time and energy to fly the mission from `start` (on the floor) to its end, landing included,
-    against the charge left above the reserve."""
+    against the charge left above the low-battery threshold."""
     p = profile or EnergyProfile()
     f = mission_features(mission, p, start)
     land_s = f["land_m"] / p.descend_speed_mps
@@ -231,10 +230,11 @@ def estimate_mission(mission: Mission, charge_pct: float, start: tuple[float, fl
     motor_as = (p.hover_motor_current_a * on_s + p.waypoint_As * f["waypoints"] + p.turn_As_per_rad * f["turn_rad"]
                 + p.climb_As_per_m * f["climb_m"] + p.lateral_As_per_m * f["lateral_m"])
     energy = (motor_as + total_s * p.base_current_a) / 3.6
-    available = max(0.0, charge_pct - p.reserve_pct) / 100.0 * p.capacity_mAh
+    # A mission that would reach the low threshold would be cut short by the return failsafe.
+    available = max(0.0, charge_pct - p.low_pct) / 100.0 * p.capacity_mAh
     draw_a = 3.6 * energy / total_s if total_s > 0 else p.base_current_a
     battery_s = 3.6 * available / draw_a
     duty = 100.0 * min(1.0, (f["travel_s"] + land_s + f["hold_on_s"]) / total_s) if total_s > 0 else 0.0
     msg = (f"needs about {total_s / 60:.1f} min and {energy:.0f} mAh at {duty:.0f}% mean duty; the battery holds about "
-           f"{battery_s / 60:.1f} min ({available:.0f} mAh above the {p.reserve_pct:.0f}% reserve)")
+           f"{battery_s / 60:.1f} min ({available:.0f} mAh above the {p.low_pct:.0f}% low-battery return)")
     return EnergyEstimate(round(total_s, 1), round(energy, 2), round(duty, 1), round(available, 1), round(battery_s, 1), energy <= available, msg)

@@ -9,8 +9,10 @@ outlives the server.
 
 from __future__ import annotations
 
+import faulthandler
 import gc
 import multiprocessing as mp
+import signal
 import threading
 from collections.abc import Callable
 from typing import Any
@@ -31,6 +33,7 @@ def _child(cfg: SessionConfig, cmd, topics) -> None:
     from groundstation.bus import Bus
     from groundstation.session import Session
 
+    faulthandler.register(signal.SIGUSR1)
     bus = Bus()
     session = Session(bus, cfg)
     pending: list[tuple[str, Any]] = []

@@ -66,6 +66,7 @@ CALIBRATION_TICKS = 100  # 1 s at rest on the floor before take-off: the estimat
 LANDED_TICKS = 50
 RETURN_SPEED_MPS = 0.4
 RETURN_REACH_M = 0.25
+RECOVERY_REACH_M = 0.5  # fault recovery on two motors: the campaign's "recovered" radius
 
 
 _PARAM_RANGE = {"uint8_t": (0, 255), "uint16_t": (0, 65535), "uint32_t": (0, 2**32 - 1), "int8_t": (-128, 127),
@@ -129,6 +130,7 @@ class Session:
         self._closing = False
         self._last_mission_status: tuple = ()
         self._vehicle_armed = False
+        self._recovery_reached = False
         bus.on(Telemetry.TOPIC, self._on_telemetry)
         bus.on(MotorCommandSent.TOPIC, self._on_motor)
         bus.on(FlightState.TOPIC, self._on_state)
@@ -357,7 +359,7 @@ class Session:
             raise CommandRefused(str(exc), 503) from None
         self._event(self.state, self.state, f"injected {kind} {kw}", "pilot", "fault")
 
-    def truth(self) -> tuple[float, float, float]:
+    def truth(self) -> dict:
         try:
             return self._emulated().truth()
         except EmulatorError as exc:
@@ -390,6 +392,7 @@ class Session:
                 self.faults.append({"motor": f.motor, "t_s": f.t_detect_s, "confidence": round(f.confidence, 3), "detector": f.detector})
                 if self.executor is not None:
                     self.executor.pause()
+                self._recovery_reached = False
                 self._event(self.state, self.state, f"rotor fault: motor {f.motor} (confidence {f.confidence:.2f})", "auto", "fault", f.motor)
                 self._go(S.FAULT_RECOVERY, f"motor {f.motor} failed: flying on the adjacent pair to the recovery point", "auto")
 
@@ -434,6 +437,9 @@ class Session:
                 d = math.dist(self._pos, self.recovery)
                 if d < RETURN_REACH_M:
                     self._land("at the recovery point: landing", "auto")
+            if st == S.FAULT_RECOVERY and not self._recovery_reached and math.dist(self._pos[:2], self.recovery[:2]) < RECOVERY_REACH_M:
+                self._recovery_reached = True
+                self._event(st, st, "recovery point reached", "auto", "fault")
             if self.state in (S.LANDING, S.FAULT_RECOVERY):
                 self._still_ticks = self._still_ticks + 1 if (fs.sep < 0.08 and self._pwm_zero) else 0
                 if self._still_ticks >= LANDED_TICKS:
@@ -520,6 +526,7 @@ class Session:
                 "geofence": {"min": list(self.fence.min), "max": list(self.fence.max)},
                 "recovery": list(self.recovery),
                 "calibrated": self._rest_ticks >= CALIBRATION_TICKS or self.state in AIRBORNE,
+                "flight": self.flight_summary(),
             }
 
     def flight_summary(self) -> dict:

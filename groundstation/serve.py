@@ -1,0 +1,73 @@
+"""`beavis-gs serve`: the ground-station service (API + flight process) under uvicorn."""
+
+from __future__ import annotations
+
+import faulthandler
+import ipaddress
+import signal
+import os
+import socket
+from pathlib import Path
+
+import uvicorn
+
+from groundstation.api import ServeSettings, create_app
+from groundstation.session import SessionConfig
+
+
+def default_data_dir() -> Path:
+    base = os.environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
+    return Path(base) / "beavis-gs"
+
+
+def is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None) -> int:
+    faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
+    if not is_loopback(host) and not token:
+        raise SystemExit(f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
+                         "vehicle (bind 127.0.0.1, or pass --token)")
+    data_dir = data_dir or default_data_dir()
+    if session.log_dir is None:
+        session.log_dir = str(data_dir / "logs")
+    try:
+        sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind((host, port))
+    except OSError as exc:
+        raise SystemExit(f"beavis-gs: cannot listen on {host}:{port}: {exc.strerror}") from None
+    bound = sock.getsockname()[1]
+    app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token))
+    config = uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio", lifespan="on",
+                            timeout_graceful_shutdown=5)
+    server = uvicorn.Server(config)
+    shown = f"[{host}]" if ":" in host else host
+
+    original = server.startup
+
+    async def startup(sockets=None) -> None:  # announce once the vehicle is connected and the socket served
+        await original(sockets=sockets)
+        if server.started:
+            print(f"beavis-gs: serving on http://{shown}:{bound}/ (vehicle {app.state.vehicle_uri}, logs in {session.log_dir})",
+                  flush=True)
+
+    server.startup = startup
+    try:
+        server.run(sockets=[sock])
+    finally:
+        sock.close()
+    return 0 if server.started else 1
+
+
+def main_args(args) -> int:
+    from groundstation.cli import _session_config
+
+    return serve(args.host, args.port, _session_config(args), Path(args.data_dir) if args.data_dir else None, args.token)
+

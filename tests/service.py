@@ -1,0 +1,157 @@
+"""A real `beavis-gs serve` (uvicorn, flight process, emulated vehicle over UDP) for the service
+tests, on a free loopback port, stopped with SIGTERM and checked to leave no process behind."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import httpx
+from websockets.sync.client import connect
+
+MISSION5 = {
+    "name": "five",
+    "geofence": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},
+    "recovery": [0.0, 0.0, 1.0],
+    "waypoints": [
+        {"x": 1.0, "y": 0.0, "z": 1.2, "heading_deg": 0.0, "hold_s": 2.0, "speed_mps": 0.4, "duty_cap_pct": 100.0},
+        {"x": 1.0, "y": 1.0, "z": 1.5, "heading_deg": 90.0, "hold_s": 2.0, "speed_mps": 0.4, "duty_cap_pct": 100.0},
+        {"x": 0.0, "y": 1.0, "z": 1.2, "heading_deg": None, "hold_s": 2.0, "speed_mps": 0.5, "duty_cap_pct": 100.0},
+        {"x": -1.0, "y": 0.0, "z": 1.4, "heading_deg": 180.0, "hold_s": 2.0, "speed_mps": 0.4, "duty_cap_pct": 60.0},
+        {"x": 0.0, "y": 0.0, "z": 1.0, "heading_deg": 0.0, "hold_s": 3.0, "speed_mps": 0.3, "duty_cap_pct": 100.0},
+    ],
+}
+
+
+def _descendants(pid: int) -> set[int]:
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            kids = Path(f"/proc/{p}/task/{p}/children").read_text().split()
+        except OSError:
+            continue
+        for k in map(int, kids):
+            out.add(k)
+            todo.append(k)
+    return out
+
+
+@contextmanager
+def served(tmp_path: Path, *args: str, token: str | None = None):
+    """Yields (base_url, process). On exit: SIGTERM, and every child must be gone."""
+    cmd = [sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", str(tmp_path / "data"),
+           "--log-dir", str(tmp_path / "logs"), *args]
+    if token:
+        cmd += ["--token", token]
+    err_path = tmp_path / "serve.stderr"
+    err = open(err_path, "w")  # a file, not a pipe nobody reads: a full pipe would block the server
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        line = proc.stdout.readline()
+        m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
+        assert m, f"serve printed {line!r}; stderr: {err_path.read_text()[-3000:]}"
+        kids = _descendants(proc.pid)
+        yield f"http://127.0.0.1:{m.group(1)}", proc
+    finally:
+        kids = _descendants(proc.pid) | (kids if "kids" in locals() else set())
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            for pid in [proc.pid, *kids]:  # every thread's stack into the stderr file (faulthandler)
+                try:
+                    os.kill(pid, signal.SIGUSR1)
+                except OSError:
+                    pass
+            time.sleep(1.0)
+            proc.kill()
+            proc.wait()
+            raise AssertionError("serve did not stop within 20 s of SIGTERM:\n" + err_path.read_text()[-6000:]) from None
+        finally:
+            proc.stdout.close()
+            err.close()
+        deadline = time.monotonic() + 5
+        while any(Path(f"/proc/{k}").exists() and "zombie" not in _status(k) for k in kids) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        left = [k for k in kids if Path(f"/proc/{k}").exists() and "zombie" not in _status(k)]
+        assert not left, f"processes left behind: {left}"
+
+
+def _status(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return "zombie"
+
+
+class Pilot:
+    """An HTTP client holding the pilot lease."""
+
+    def __init__(self, url: str, name: str = "tester", token: str | None = None) -> None:
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        self.http = httpx.Client(base_url=url + "/api/v1", headers=headers, timeout=15.0)
+        self.url = url
+        self.token = token
+        r = self.http.post("/lease", json={"pilot": name})
+        assert r.status_code == 200, r.text
+        self.http.headers["X-Lease-Id"] = r.json()["lease_id"]
+
+    def ok(self, method: str, path: str, **kw) -> dict:
+        r = self.http.request(method, path, **kw)
+        assert r.status_code < 300, f"{method} {path}: {r.status_code} {r.text}"
+        return r.json() if r.content else {}
+
+    def status(self) -> dict:
+        return self.ok("GET", "/vehicle")
+
+    def wait_calibrated(self, timeout_s: float = 15.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not self.status()["calibrated"]:
+            assert time.monotonic() < deadline, "never calibrated"
+            time.sleep(0.1)
+
+    def upload(self, mission: dict) -> str:
+        return self.ok("POST", "/missions", json=mission)["id"]
+
+    def truth(self) -> dict:
+        return self.ok("GET", "/sim/truth")
+
+    def stream(self, topics: str, rate_hz: float = 10.0):
+        ws_url = self.url.replace("http://", "ws://") + f"/api/v1/ws?topics={topics}&rate_hz={rate_hz}"
+        headers = {"Authorization": f"Bearer {self.token}"} if self.token else None
+        return connect(ws_url, additional_headers=headers, open_timeout=10)
+
+
+def follow(ws, until, timeout_s: float, on_message=None) -> list[dict]:
+    """Read the stream until `until(msg)` is true; every message seen."""
+    seen = []
+    deadline = time.monotonic() + timeout_s
+    while True:
+        left = deadline - time.monotonic()
+        assert left > 0, f"timed out; last events: {[m['data'].get('reason') for m in seen if m['topic'] == '/session/event'][-8:]}"
+        try:
+            msg = json.loads(ws.recv(timeout=left))
+        except TimeoutError:
+            continue
+        seen.append(msg)
+        if on_message is not None:
+            on_message(msg)
+        if until(msg):
+            return seen
+
+
+def is_event(msg: dict, **want) -> bool:
+    return msg["topic"] == "/session/event" and all(msg["data"].get(k) == v for k, v in want.items())
+
+
+def dist_xy(a, b) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1])
