@@ -16,7 +16,7 @@ import threading
 import time
 from collections import deque
 from contextlib import asynccontextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -24,8 +24,10 @@ from fastapi import Depends, FastAPI, Header, HTTPException, Query, Request, Web
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from pydantic import BaseModel, ConfigDict, Field
 
+from groundstation.bus import Bus
 from groundstation.flight_process import FlightProcess, FlightProcessError
 from groundstation.mission import Mission, MissionError, MissionStore, parse_mission
+from groundstation.recorder import Recorder
 from groundstation.session import CommandRefused, SessionConfig
 from protocols.appchannel import VehicleStatus
 from protocols.messages import TOPICS as BUS_TOPICS
@@ -245,9 +247,12 @@ class TopicOut(BaseModel):
 
 
 class LoopStatsOut(_Out):
+    window_s: float = 0.0
     ticks: int = 0
-    send_errors: int = 0
     late_ticks: int = 0
+    telemetry_gaps: int = 0
+    send_errors: int = 0
+    ticks_total: int = 0
     latency_ms: dict[str, float | None] = {}
 
 
@@ -261,9 +266,11 @@ class _Client:
 
 
 class Hub:
-    """Last value of every topic, the recent session events, and the WebSocket clients."""
+    """Last value of every topic, the recent session events, and the WebSocket clients; the
+    bridged traffic is also published on this process's bus (the recorder listens there)."""
 
     def __init__(self) -> None:
+        self.bus = Bus()
         self.latest: dict[str, Any] = {}
         self.events: deque = deque(maxlen=500)
         self.clients: set[_Client] = set()
@@ -276,6 +283,8 @@ class Hub:
                 self.latest[topic] = msg
                 if topic == "/session/event":
                     self.events.append(msg)
+        for topic, msg in batch:
+            self.bus.publish(msg, topic)
         if self.loop is not None and self.clients:
             self.loop.call_soon_threadsafe(self._dispatch, batch)
 
@@ -349,10 +358,16 @@ def create_app(settings: ServeSettings) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         hub.loop = asyncio.get_running_loop()
+        # The recorder runs here, on the bridged bus, not in the flight process: its encoding and
+        # compression would otherwise compete with the 100 Hz loop for that process's GIL.
+        recorder = Recorder(hub.bus, log_dir) if log_dir is not None else None
+        flight_cfg = replace(settings.session, log_dir=None)
         try:
-            fp = await asyncio.to_thread(FlightProcess, settings.session, hub.from_thread)
+            fp = await asyncio.to_thread(FlightProcess, flight_cfg, hub.from_thread)
         except (CommandRefused, FlightProcessError) as exc:
             print(f"beavis-gs: the vehicle is not reachable: {getattr(exc, 'reason', exc)}", file=sys.stderr, flush=True)
+            if recorder is not None:
+                recorder.close()
             raise
         state["fp"] = fp
         app.state.vehicle_uri = fp.initial_status["link"]["uri"]
@@ -360,6 +375,8 @@ def create_app(settings: ServeSettings) -> FastAPI:
             yield
         finally:
             await asyncio.to_thread(fp.close)
+            if recorder is not None:
+                await asyncio.to_thread(recorder.close)
 
     app = FastAPI(title="beavis-gs", version="0.1.0", lifespan=lifespan, docs_url=None, redoc_url=None,
                   description="Ground station for BEAVIS. Control calls need the pilot lease (header X-Lease-Id); "
@@ -425,8 +442,9 @@ def create_app(settings: ServeSettings) -> FastAPI:
         return [{"topic": t, "schema": json_schema(cls)} for t, cls in sorted(TOPICS.items())]
 
     @app.get(f"{v1}/loop", response_model=LoopStatsOut, tags=["state"], **common)
-    def loop_stats() -> dict:
-        return call("loop_stats")
+    def loop_stats(window_s: Annotated[float, Query(gt=0, le=600)] = 60.0) -> dict:
+        """The 100 Hz loop's health: telemetry-to-command latency over the last window_s."""
+        return call("loop_stats", window_s=window_s)
 
     # --- missions -------------------------------------------------------------------------------
     def _get_mission(mission_id: str) -> Mission:
@@ -518,10 +536,13 @@ def create_app(settings: ServeSettings) -> FastAPI:
                               ("skip", "skip", "On to the next waypoint."), ("return", "return_home", "Fly to the recovery point and land."),
                               ("land", "land", "Descend where it is and disarm on touchdown."),
                               ("emergency_stop", "emergency_stop", "Motors off and disarmed at once: BEAVIS floats.")):
-        def handler(by: str = Depends(pilot), _method: str = method) -> CommandOut:
-            return command(_method, by)
+        def make(method: str = method):  # a closure per command (a default argument would become a query parameter)
+            def handler(by: str = Depends(pilot)) -> CommandOut:
+                return command(method, by)
 
-        handler.__doc__ = doc
+            return handler
+
+        handler = make()
         app.post(f"{v1}/commands/{name}", name=name, **cmd)(handler)
 
     # --- params ---------------------------------------------------------------------------------

@@ -78,8 +78,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--quiet", action="store_true", help="no progress bar")
 
     b = sub.add_parser("bench", help="throughput benchmarks, each against its baseline in the same run")
-    b.add_argument("what", choices=("sim", "link"))
-    b.add_argument("--seconds", type=float, default=3.0, help="measuring time per configuration")
+    b.add_argument("what", choices=("sim", "link", "loop"))
+    b.add_argument("--seconds", type=float, default=None,
+                   help="measuring time per configuration (sim 3, link 10, loop 60 with a third of it as the baseline)")
     b.add_argument("--json", action="store_true")
 
     e = sub.add_parser("sitl", help="the emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
@@ -246,11 +247,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.what == "link":
             from groundstation.bench_link import bench_link
 
-            out = bench_link(seconds=max(args.seconds, 5.0))
+            out = bench_link(seconds=max(args.seconds or 10.0, 5.0))
+        elif args.what == "loop":
+            from groundstation.bench_loop import bench_loop
+
+            out = bench_loop(seconds=max(args.seconds or 60.0, 10.0))
         else:
             from groundstation.sim.bench import bench_sim
 
-            out = bench_sim(min_s=args.seconds)
+            out = bench_sim(min_s=args.seconds or 3.0)
     else:
         out = _demo(args)
         if not args.json:

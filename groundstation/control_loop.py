@@ -64,7 +64,10 @@ class ControlLoop:
         self.ticks = 0
         self.send_errors = 0
         self.late_ticks = 0  # commands sent more than one tick period after their telemetry
-        self.latency_ns: deque[int] = deque(maxlen=100 * 600)  # the last 10 minutes of ticks
+        self.telemetry_gaps = 0  # vehicle ticks whose telemetry never arrived
+        # The last 10 minutes of ticks: (sent at, latency, vehicle samples missing before this one).
+        self.history: deque[tuple[int, int, int]] = deque(maxlen=100 * 600)
+        self._last_vehicle_ms: int | None = None
         self._lock = threading.Lock()
         self._fault_seen = False
         bus.on(Telemetry.TOPIC, self._tick)
@@ -92,7 +95,10 @@ class ControlLoop:
         now = time.monotonic_ns()
         latency = now - tm.t_ns
         self.ticks += 1
-        self.latency_ns.append(latency)
+        gap = 0 if self._last_vehicle_ms is None else max(0, round((tm.t_vehicle_ms - self._last_vehicle_ms) / (TICK_S * 1000)) - 1)
+        self._last_vehicle_ms = tm.t_vehicle_ms
+        self.telemetry_gaps += gap
+        self.history.append((now, latency, gap))
         if latency > TICK_S * 1e9:
             self.late_ticks += 1
         self.bus.publish(MotorCommandSent(now, seq, tuple(int(p) for p in pwm), latency))
@@ -114,8 +120,13 @@ class ControlLoop:
                 float(f.t_detect[0]) if detected else None, float(f.confidence[0]),
                 "fault-tolerant" if mode == Mode.RECOVER else "normal"))
 
-    def latency_stats(self) -> dict:
-        lat = np.array(self.latency_ns, dtype=float) / 1e6
+    def latency_stats(self, window_s: float = 600.0) -> dict:
+        """Telemetry-to-command latency over the last window_s; a late tick is one answered after
+        the next sample was due (10 ms), a gap a vehicle sample that never arrived."""
+        since = time.monotonic_ns() - int(window_s * 1e9)
+        rows = np.array([r for r in list(self.history) if r[0] >= since], dtype=float).reshape(-1, 3)
+        lat = rows[:, 1] / 1e6
         pct = (lambda q: round(float(np.percentile(lat, q)), 3)) if lat.size else (lambda q: None)
-        return {"ticks": self.ticks, "send_errors": self.send_errors, "late_ticks": self.late_ticks,
+        return {"window_s": window_s, "ticks": int(lat.size), "late_ticks": int((lat > TICK_S * 1000).sum()),
+                "telemetry_gaps": int(rows[:, 2].sum()), "send_errors": self.send_errors, "ticks_total": self.ticks,
                 "latency_ms": {"p50": pct(50), "p99": pct(99), "max": round(float(lat.max()), 3) if lat.size else None}}

@@ -12,7 +12,9 @@ from __future__ import annotations
 import faulthandler
 import gc
 import multiprocessing as mp
+import os
 import signal
+import sys
 import threading
 from collections.abc import Callable
 from typing import Any
@@ -29,11 +31,29 @@ class FlightProcessError(RuntimeError):
     """The flight process died or stopped answering."""
 
 
+def _realtime() -> str:
+    """Ask the OS to run this process (and every thread it starts later) ahead of ordinary ones:
+    on a busy 2-core machine the scheduler, not the GIL, decides when a tick runs. Falls back to a
+    higher nice level, or to nothing where neither is permitted; says which it got."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(10))
+        return "SCHED_RR 10"
+    except (AttributeError, PermissionError, OSError):
+        pass
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, -10)
+        return "nice -10"
+    except (AttributeError, PermissionError, OSError):
+        return "normal"
+
+
 def _child(cfg: SessionConfig, cmd, topics) -> None:
+    priority = _realtime()  # first, so that cflib's threads inherit it
     from groundstation.bus import Bus
     from groundstation.session import Session
 
     faulthandler.register(signal.SIGUSR1)
+    sys.setswitchinterval(0.001)  # a thread holding the GIL hands it to a waiting tick within 1 ms
     bus = Bus()
     session = Session(bus, cfg)
     pending: list[tuple[str, Any]] = []
@@ -46,6 +66,10 @@ def _child(cfg: SessionConfig, cmd, topics) -> None:
 
     def forward() -> None:
         nonlocal pending
+        try:  # the bridge may wait; the loop may not (Linux: this sets the calling thread only)
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        except (AttributeError, PermissionError, OSError):
+            pass
         while not stop.wait(BATCH_S):
             with lock:
                 batch, pending = pending, []
@@ -76,7 +100,7 @@ def _child(cfg: SessionConfig, cmd, topics) -> None:
                 return
             try:
                 if method == "loop_stats":
-                    result = session.loop.latency_stats() if session.loop else {}
+                    result = {**(session.loop.latency_stats(**kwargs) if session.loop else {}), "priority": priority}
                 else:
                     result = getattr(session, method)(**kwargs)
                 cmd.send(("ok", result))
