@@ -19,9 +19,9 @@ $(TEST_STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -q -e '.[test]'
 	touch $@ $(STAMP)
 
-# The main job: until the service lands, fly a simulated waypoint mission in the terminal.
+# The main job: the ground-station service on the emulated vehicle (prints its URL).
 run: $(STAMP)
-	$(BIN)/beavis-gs demo
+	$(BIN)/beavis-gs serve
 
 test: $(TEST_STAMP)
 	$(BIN)/python -m pytest

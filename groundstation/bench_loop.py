@@ -28,7 +28,23 @@ def _client(url: str, rate_hz: float, stop: threading.Event, counts: list[int], 
                 continue
 
 
+def machine_stalls(seconds: float = 10.0, period_s: float = 0.001, late_s: float = 0.01) -> dict:
+    """The machine's own scheduling noise, measured before anything else runs: how often a thread
+    that sleeps 1 ms wakes more than 10 ms late. No loop on this machine can do better than this."""
+    late, last = [], time.monotonic()
+    end = last + seconds
+    while last < end:
+        time.sleep(period_s)
+        now = time.monotonic()
+        if now - last > late_s:
+            late.append(now - last)
+        last = now
+    return {"seconds": seconds, "wakeups_over_10ms_per_min": round(60.0 * len(late) / seconds, 1),
+            "worst_ms": round(1000 * max(late), 1) if late else 0.0}
+
+
 def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0) -> dict:
+    noise = machine_stalls()
     tmp = tempfile.mkdtemp(prefix="beavis-bench-")
     proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", tmp],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
@@ -69,6 +85,7 @@ def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0) -
         "ratio_p99_loaded_vs_baseline": round(p99_loaded / p99_idle, 3) if p99_idle else None,
         "target_p99_ms": TARGET_P99_MS,
         "met": bool(p99_loaded is not None and p99_loaded <= TARGET_P99_MS and loaded["late_ticks"] == 0),
+        "machine_noise": noise,
         "state_during": state,
         "note": "latency = telemetry sample received (cflib callback) -> motor command handed to the link, in the flight "
                 "process; the web server runs in its own process",

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import threading
 import time
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +22,7 @@ from protocols.messages import FaultStatus, FlightState, MotorCommandSent, Setpo
 from protocols.telemetry import SensorSample
 
 TICK_S = 0.01
+HISTORY_TICKS = 100 * 600
 
 
 @dataclass(frozen=True)
@@ -65,8 +65,9 @@ class ControlLoop:
         self.send_errors = 0
         self.late_ticks = 0  # commands sent more than one tick period after their telemetry
         self.telemetry_gaps = 0  # vehicle ticks whose telemetry never arrived
-        # The last 10 minutes of ticks: (sent at, latency, vehicle samples missing before this one).
-        self.history: deque[tuple[int, int, int]] = deque(maxlen=100 * 600)
+        # The last 10 minutes of ticks (sent at, latency, vehicle samples missing before it) in
+        # preallocated arrays: 60 000 tuples would make every full garbage collection scan them.
+        self._hist = np.zeros((HISTORY_TICKS, 3), dtype=np.int64)
         self._last_vehicle_ms: int | None = None
         self._lock = threading.Lock()
         self._fault_seen = False
@@ -98,7 +99,7 @@ class ControlLoop:
         gap = 0 if self._last_vehicle_ms is None else max(0, round((tm.t_vehicle_ms - self._last_vehicle_ms) / (TICK_S * 1000)) - 1)
         self._last_vehicle_ms = tm.t_vehicle_ms
         self.telemetry_gaps += gap
-        self.history.append((now, latency, gap))
+        self._hist[self.ticks % HISTORY_TICKS] = (now, latency, gap)
         if latency > TICK_S * 1e9:
             self.late_ticks += 1
         self.bus.publish(MotorCommandSent(now, seq, tuple(int(p) for p in pwm), latency))
@@ -124,9 +125,11 @@ class ControlLoop:
         """Telemetry-to-command latency over the last window_s; a late tick is one answered after
         the next sample was due (10 ms), a gap a vehicle sample that never arrived."""
         since = time.monotonic_ns() - int(window_s * 1e9)
-        rows = np.array([r for r in list(self.history) if r[0] >= since], dtype=float).reshape(-1, 3)
+        rows = self._hist[(self._hist[:, 0] >= since) & (self._hist[:, 0] > 0)]
         lat = rows[:, 1] / 1e6
         pct = (lambda q: round(float(np.percentile(lat, q)), 3)) if lat.size else (lambda q: None)
-        return {"window_s": window_s, "ticks": int(lat.size), "late_ticks": int((lat > TICK_S * 1000).sum()),
+        late = rows[lat > TICK_S * 1000]
+        return {"window_s": window_s, "ticks": int(lat.size), "late_ticks": int(late.shape[0]),
+                "late_ms": [[round((r[0] - since) / 1e9, 2), round(r[1] / 1e6, 1)] for r in late[-10:]],
                 "telemetry_gaps": int(rows[:, 2].sum()), "send_errors": self.send_errors, "ticks_total": self.ticks,
                 "latency_ms": {"p50": pct(50), "p99": pct(99), "max": round(float(lat.max()), 3) if lat.size else None}}

@@ -4,10 +4,21 @@ outlives the station that started it."""
 
 from __future__ import annotations
 
+import os
 import queue
 import subprocess
 import sys
 import threading
+
+
+def _ordinary_priority() -> None:
+    """The emulated vehicle stands for other hardware: it must not inherit the flight process's
+    real-time priority and compete with the loop it serves."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        os.setpriority(os.PRIO_PROCESS, 0, 0)
+    except (AttributeError, PermissionError, OSError):
+        pass
 
 
 class EmulatorError(RuntimeError):
@@ -19,7 +30,7 @@ class Emulator:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "groundstation.cli", "sitl", "--udp-port", "0", "--stdin-control",
              "--seed", str(seed), "--battery-pct", str(battery_pct)],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1, preexec_fn=_ordinary_priority)
         self._lines: queue.Queue[str] = queue.Queue()
         self._lock = threading.Lock()
         threading.Thread(target=self._read, name="emulator-stdout", daemon=True).start()

@@ -10,7 +10,6 @@ is counted from a voltage-derived start. A 1S LiPo's resting voltage curve is fl
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,7 +74,8 @@ class BatteryMonitor:
         self.current_a = 0.0
         self.duty_cap = 1.0
         self._t_last: float | None = None
-        self._recent: deque[tuple[float, float]] = deque(maxlen=1000)  # (motor current, motors on) per tick
+        self._recent = np.zeros((1000, 2))  # (motor current, motors on) of the last 10 s of ticks
+        self._n = 0
 
     def update(self, t_s: float, vbat_v: float, pwm: np.ndarray, duty_cap: float) -> None:
         """One control tick: the voltage just measured and the PWM just sent."""
@@ -92,7 +92,8 @@ class BatteryMonitor:
         self.vbat_v = vbat_v
         self.v_filtered += (vbat_v - self.v_filtered) * min(1.0, dt / 2.0)
         self.duty_cap = duty_cap
-        self._recent.append((motor, float(np.any(np.asarray(pwm) > 0))))
+        self._recent[self._n % len(self._recent)] = (motor, float(np.any(np.asarray(pwm) > 0)))
+        self._n += 1
 
     @property
     def charge_pct(self) -> float:
@@ -106,9 +107,9 @@ class BatteryMonitor:
 
     def remaining_s(self) -> float | None:
         """At the last 10 s's draw while the motors ran, scaled to the active duty cap."""
-        if not self._recent:
+        if self._n == 0:
             return None
-        motor = np.array(self._recent)
+        motor = self._recent[: min(self._n, len(self._recent))]
         on = motor[:, 1] > 0
         motor_on_a = float(motor[on, 0].mean()) if on.any() else 0.0
         draw = self.p.base_current_a + motor_on_a * (self.duty_cap if on.any() else 0.0)

@@ -66,10 +66,8 @@ def _child(cfg: SessionConfig, cmd, topics) -> None:
 
     def forward() -> None:
         nonlocal pending
-        try:  # the bridge may wait; the loop may not (Linux: this sets the calling thread only)
-            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-        except (AttributeError, PermissionError, OSError):
-            pass
+        # (It keeps the process's priority: a lower one would hold the GIL while descheduled and
+        # the loop would wait behind it, a priority inversion.)
         while not stop.wait(BATCH_S):
             with lock:
                 batch, pending = pending, []
