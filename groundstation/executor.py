@@ -56,7 +56,8 @@ class MissionExecutor:
         if self.phase == "climbing":
             self.phase = "flying"
         else:
-            self.skipped.append(self.leg)
+            if self.leg not in self.reached:  # cutting a hold short is not skipping the waypoint
+                self.skipped.append(self.leg)
             self._advance()
 
     def _advance(self) -> None:
@@ -79,8 +80,9 @@ class MissionExecutor:
             err = math.dist(pos, target)
         if self.phase == "flying" and err < r:
             self.phase, self._hold_since = "holding", t_s
-            self.reached.setdefault(self.leg, round(err, 3))
-            event = f"reached waypoint {self.leg + 1}"
+            if self.leg not in self.reached:  # (back at it after a pause: no second arrival)
+                self.reached[self.leg] = round(err, 3)
+                event = f"reached waypoint {self.leg + 1}"
         if self.phase == "holding" and t_s - self._hold_since >= w.hold_s:
             self._advance()
             if self.done:
