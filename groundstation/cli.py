@@ -187,6 +187,8 @@ def _sitl(args: argparse.Namespace) -> int:
     done = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: done.set())
+    if args.stdin_control:  # its parent decides when it stops (stdin closes), not a terminal's Ctrl-C
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     server.start()
     print(server.uri, flush=True)
     if serial_server is not None:

@@ -53,6 +53,7 @@ def _child(cfg: SessionConfig, cmd, topics) -> None:
     from groundstation.session import Session
 
     faulthandler.register(signal.SIGUSR1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a terminal's Ctrl-C reaches the whole group; the server stops us
     sys.setswitchinterval(0.001)  # a thread holding the GIL hands it to a waiting tick within 1 ms
     bus = Bus()
     session = Session(bus, cfg)

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import faulthandler
 import ipaddress
-import signal
 import os
+import signal
 import socket
+from contextlib import contextmanager
 from pathlib import Path
 
 import uvicorn
@@ -59,6 +60,26 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
                   flush=True)
 
     server.startup = startup
+
+    @contextmanager
+    def signals():
+        """Ctrl-C or SIGTERM: a clean shutdown (flight process, emulator, the log's footer); a second
+        one forces it. (uvicorn's own handling re-raises the signal afterwards, which interrupts
+        the shutdown it just did and prints a traceback.)"""
+
+        def stop(*_) -> None:
+            if server.should_exit:
+                server.force_exit = True
+            server.should_exit = True
+
+        old = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield
+        finally:
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
+
+    server.capture_signals = signals
     try:
         server.run(sockets=[sock])
     finally:

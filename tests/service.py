@@ -46,15 +46,16 @@ def _descendants(pid: int) -> set[int]:
 
 
 @contextmanager
-def served(tmp_path: Path, *args: str, token: str | None = None):
-    """Yields (base_url, process). On exit: SIGTERM, and every child must be gone."""
+def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = signal.SIGTERM):
+    """Yields (base_url, process). On exit: `stop` (SIGTERM), and every child must be gone."""
     cmd = [sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", str(tmp_path / "data"),
            "--log-dir", str(tmp_path / "logs"), *args]
     if token:
         cmd += ["--token", token]
     err_path = tmp_path / "serve.stderr"
     err = open(err_path, "w")  # a file, not a pipe nobody reads: a full pipe would block the server
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            start_new_session=True)
     try:
         line = proc.stdout.readline()
         m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
@@ -63,7 +64,10 @@ def served(tmp_path: Path, *args: str, token: str | None = None):
         yield f"http://127.0.0.1:{m.group(1)}", proc
     finally:
         kids = _descendants(proc.pid) | (kids if "kids" in locals() else set())
-        proc.send_signal(signal.SIGTERM)
+        if stop == signal.SIGINT:  # as a terminal's Ctrl-C: to the whole process group
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(stop)
         try:
             proc.wait(timeout=20)
         except subprocess.TimeoutExpired:

@@ -4,12 +4,14 @@ tokens, the pilot lease, mission validation and persistence, and the non-loopbac
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
 
 import httpx
 import pytest
 import schemathesis
+from mcap.reader import make_reader
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from schemathesis import GenerationMode
@@ -91,6 +93,22 @@ def test_illegal_commands_get_409_with_the_reason(tmp_path):
         assert p.http.post("/commands/resume").status_code == 409
 
 
+def test_params_read_and_write_through_the_vehicle(tmp_path):
+    with served(tmp_path) as (url, _):
+        p = Pilot(url)
+        names = {q["name"]: q for q in p.ok("GET", "/params")}
+        assert names["pm.lowVoltage"]["writable"] and not names["firmware.revision0"]["writable"]
+        assert p.ok("PUT", "/params/pm.lowVoltage", json={"value": 3.25})["value"] == 3.25
+        assert p.ok("GET", "/params/pm.lowVoltage")["value"] == 3.25  # confirmed by the vehicle
+        r = p.http.put("/params/firmware.revision0", json={"value": 1})
+        assert r.status_code == 403 and "read-only" in r.json()["detail"]
+        r = p.http.put("/params/beavis.watchdogMs", json={"value": 70000})
+        assert r.status_code == 422 and "uint16_t" in r.json()["detail"]
+        assert p.http.put("/params/no.such", json={"value": 1}).status_code == 404
+        observer = httpx.Client(base_url=url + "/api/v1")
+        assert observer.put("/params/pm.lowVoltage", json={"value": 3.3}).status_code == 403
+
+
 def test_missions_validate_persist_and_round_trip(tmp_path):
     bad = json.loads(json.dumps(MISSION5))
     bad["waypoints"][2]["z"] = 7.5
@@ -123,3 +141,13 @@ def test_refuses_a_non_loopback_bind_without_a_token(tmp_path):
     r = subprocess.run([sys.executable, "-m", "groundstation.cli", "serve", "--host", "0.0.0.0", "--port", "0",
                         "--data-dir", str(tmp_path)], capture_output=True, text=True, timeout=60)
     assert r.returncode != 0 and "--token" in r.stderr
+
+
+def test_ctrl_c_stops_everything_and_finishes_the_log(tmp_path):
+    with served(tmp_path, stop=signal.SIGINT) as (url, _):
+        Pilot(url).wait_calibrated()
+    (log,) = (tmp_path / "logs").glob("*.mcap")
+    with open(log, "rb") as f:
+        summary = make_reader(f, validate_crcs=True).get_summary()
+    assert summary is not None and summary.statistics.message_count > 100  # footer and summary written
+    assert "Traceback" not in (tmp_path / "serve.stderr").read_text()

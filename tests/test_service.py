@@ -41,6 +41,9 @@ def test_five_waypoint_mission_end_to_end(tmp_path):
         assert not p.status()["faults"]
         logs = p.ok("GET", "/logs")
         assert logs and logs[0]["name"].endswith(".mcap")
+        download = p.http.get(f"/logs/{logs[0]['name']}")
+        assert download.status_code == 200 and download.content.startswith(b"\x89MCAP0\r\n")
+        assert p.http.get("/logs/..%2Fpasswd.mcap").status_code == 404
 
 
 def test_rotor_fault_mid_mission_recovers_and_lands(tmp_path):
