@@ -532,18 +532,20 @@ def create_app(settings: ServeSettings) -> FastAPI:
                      override_energy=body.override_energy, by=by)
         return StartOut(ok=True, state=call("status")["state"], detail=check["message"], energy=check)
 
+    def plain(method: str, doc: str):
+        """A command with no body (a closure, since a default argument would become a query parameter)."""
+
+        def handler(by: str = Depends(pilot)) -> CommandOut:
+            return command(method, by)
+
+        handler.__doc__ = doc
+        return handler
+
     for name, method, doc in (("pause", "pause", "Hold where it is; resume continues."), ("resume", "resume", "Continue a paused mission."),
                               ("skip", "skip", "On to the next waypoint."), ("return", "return_home", "Fly to the recovery point and land."),
                               ("land", "land", "Descend where it is and disarm on touchdown."),
                               ("emergency_stop", "emergency_stop", "Motors off and disarmed at once: BEAVIS floats.")):
-        def make(method: str = method):  # a closure per command (a default argument would become a query parameter)
-            def handler(by: str = Depends(pilot)) -> CommandOut:
-                return command(method, by)
-
-            return handler
-
-        handler = make()
-        app.post(f"{v1}/commands/{name}", name=name, **cmd)(handler)
+        app.post(f"{v1}/commands/{name}", name=name, **cmd)(plain(method, doc))
 
     # --- params ---------------------------------------------------------------------------------
     @app.get(f"{v1}/params", response_model=list[ParamOut], tags=["params"], **common)

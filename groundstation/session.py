@@ -24,7 +24,7 @@ from groundstation.emulator import Emulator, EmulatorError
 from groundstation.energy import BatteryMonitor, DutyCycleMeter, EnergyProfile, estimate_mission
 from groundstation.executor import MissionExecutor
 from groundstation.flight.controller import Mode
-from groundstation.link import STATUS_TOPIC, LinkError, VehicleLink
+from groundstation.link import LinkError, VehicleLink
 from groundstation.mission import TOF_MAX_M, TOF_MIN_M, Geofence, Mission
 from groundstation.recorder import Recorder
 from protocols.messages import FaultStatus, FlightState, LinkEvent, MissionStatus, MotorCommandSent, SessionEvent, Telemetry
@@ -116,7 +116,6 @@ class Session:
         self.recovery = (0.0, 0.0, 1.0)
         self.faults: list[dict] = []
         self.flight = _Flight()
-        self.last_refusal = ""
         self._lock = threading.RLock()
         self._pos = (0.0, 0.0, 0.0)
         self._yaw = 0.0
@@ -129,14 +128,12 @@ class Session:
         self._before_loss: SessionState | None = None
         self._closing = False
         self._last_mission_status: tuple = ()
-        self._vehicle_armed = False
         self._recovery_reached = False
         bus.on(Telemetry.TOPIC, self._on_telemetry)
         bus.on(MotorCommandSent.TOPIC, self._on_motor)
         bus.on(FlightState.TOPIC, self._on_state)
         bus.on(FaultStatus.TOPIC, self._on_fault)
         bus.on(LinkEvent.TOPIC, self._on_link)
-        bus.on(STATUS_TOPIC, self._on_vehicle_status)
 
     # --- life cycle ----------------------------------------------------------------------------
     def start(self, timeout_s: float = 20.0) -> None:
@@ -187,8 +184,7 @@ class Session:
     def _need(self, allowed: set[SessionState], what: str) -> None:
         if self.state not in allowed:
             names = ", ".join(sorted(s.value for s in allowed))
-            self.last_refusal = f"{what} is not possible while {self.state.value} (only while {names})"
-            raise CommandRefused(self.last_refusal)
+            raise CommandRefused(f"{what} is not possible while {self.state.value} (only while {names})")
 
     def _command(self, cmd: Command) -> None:
         assert self.loop is not None
@@ -235,7 +231,8 @@ class Session:
             self._go(S.HOLDING, f"take-off to {height_m:.2f} m", by)
 
     def check_mission(self, mission: Mission) -> dict:
-        est = estimate_mission(mission, self.battery.charge_pct, start=(self._pos[0], self._pos[1], 0.0), profile=self.cfg.profile)
+        z = self._pos[2] if self.state in AIRBORNE else 0.0
+        est = estimate_mission(mission, self.battery.charge_pct, start=(self._pos[0], self._pos[1], z), profile=self.cfg.profile)
         return asdict(est)
 
     def start_mission(self, mission: Mission, mission_id: str | None = None, override_energy: bool = False, by: str = "pilot") -> dict:
@@ -368,9 +365,6 @@ class Session:
     # --- from the bus (control-loop and link threads) ---------------------------------------------
     def _on_telemetry(self, tm: Telemetry) -> None:
         self._vbat = tm.vbat_v
-
-    def _on_vehicle_status(self, st) -> None:
-        self._vehicle_armed = bool(st.armed)
 
     def _on_motor(self, m: MotorCommandSent) -> None:
         sp = self.loop.core.setpoints if self.loop else None

@@ -112,3 +112,23 @@ def test_low_charge_returns_and_lands_by_itself(tmp_path):
         assert st["battery"]["state"] in ("low", "critical")
         assert dist_xy(p.truth()["position_m"], MISSION5["recovery"]) <= 0.5
         assert not p.truth()["armed"]
+
+
+def test_critical_charge_lands_where_it_is_and_disarms(tmp_path):
+    mission = copy.deepcopy(MISSION5)
+    mission["recovery"] = [2.5, 0.0, 1.0]  # far enough that the charge runs out on the way
+    with served(tmp_path, "--sim-battery-pct", "9") as (url, _):
+        p = Pilot(url)
+        mid = p.upload(mission)
+        p.wait_calibrated()
+        p.ok("POST", "/commands/arm")
+        with p.stream("/session/event", rate_hz=10) as ws:
+            p.ok("POST", "/commands/start", json={"mission_id": mid, "override_energy": True})
+            follow(ws, lambda m: is_event(m, to_state="returning"), 30)  # low at once
+            follow(ws, lambda m: is_event(m, kind="battery") and "critical" in m["data"]["reason"], 60)
+            follow(ws, lambda m: is_event(m, to_state="landing", reason="battery critical: landing here"), 2)
+            follow(ws, lambda m: is_event(m, to_state="landed"), 60)
+        assert p.status()["battery"]["state"] == "critical" and not p.truth()["armed"]
+        assert dist_xy(p.truth()["position_m"], mission["recovery"]) > 0.5  # it came down where it was
+        r = p.http.post("/commands/arm")
+        assert r.status_code == 409 and "critical" in r.json()["detail"]
