@@ -78,6 +78,7 @@ class FaultOut(_Out):
     t_s: float | None
     confidence: float
     detector: str
+    cleared: bool = False
 
 
 class FenceOut(BaseModel):
@@ -544,7 +545,8 @@ def create_app(settings: ServeSettings) -> FastAPI:
     for name, method, doc in (("pause", "pause", "Hold where it is; resume continues."), ("resume", "resume", "Continue a paused mission."),
                               ("skip", "skip", "On to the next waypoint."), ("return", "return_home", "Fly to the recovery point and land."),
                               ("land", "land", "Descend where it is and disarm on touchdown."),
-                              ("emergency_stop", "emergency_stop", "Motors off and disarmed at once: BEAVIS floats.")):
+                              ("emergency_stop", "emergency_stop", "Motors off and disarmed at once: BEAVIS floats."),
+                              ("clear_faults", "clear_faults", "On the ground, after checking the failed motor: forget the fault.")):
         app.post(f"{v1}/commands/{name}", name=name, **cmd)(plain(method, doc))
 
     # --- params ---------------------------------------------------------------------------------

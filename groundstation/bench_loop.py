@@ -28,23 +28,43 @@ def _client(url: str, rate_hz: float, stop: threading.Event, counts: list[int], 
                 continue
 
 
-def machine_stalls(seconds: float = 10.0, period_s: float = 0.001, late_s: float = 0.01) -> dict:
-    """The machine's own scheduling noise, measured before anything else runs: how often a thread
-    that sleeps 1 ms wakes more than 10 ms late. No loop on this machine can do better than this."""
-    late, last = [], time.monotonic()
-    end = last + seconds
-    while last < end:
-        time.sleep(period_s)
-        now = time.monotonic()
-        if now - last > late_s:
-            late.append(now - last)
-        last = now
-    return {"seconds": seconds, "wakeups_over_10ms_per_min": round(60.0 * len(late) / seconds, 1),
-            "worst_ms": round(1000 * max(late), 1) if late else 0.0}
+class StallProbe:
+    """The machine's own scheduling noise: a thread that sleeps 1 ms and notes every wake-up more
+    than 10 ms late. No loop on this machine can do better than this; a late tick that overlaps
+    one of these stalls was the machine's, not the loop's."""
+
+    def __init__(self, period_s: float = 0.001, late_s: float = 0.01) -> None:
+        self.stalls: list[tuple[float, float]] = []  # (from, to), monotonic s
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(period_s, late_s), daemon=True)
+
+    def _run(self, period_s: float, late_s: float) -> None:
+        last = time.monotonic()
+        while not self._stop.is_set():
+            time.sleep(period_s)
+            now = time.monotonic()
+            if now - last > late_s:
+                self.stalls.append((last, now))
+            last = now
+
+    def __enter__(self) -> "StallProbe":
+        self._thread.start()
+        return self
+
+    def __exit__(self, *_) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def summary(self, t0: float, t1: float, late_ticks: list) -> dict:
+        stalls = [(a, b) for a, b in self.stalls if b >= t0 and a <= t1]
+        # A tick [sent - latency, sent] overlapping a stall (a 5 ms margin for the probe's own wake-up).
+        shared = sum(any(a - 0.005 <= sent and sent - ms / 1000.0 <= b + 0.005 for a, b in stalls) for sent, ms in late_ticks)
+        return {"stalls_over_10ms_per_min": round(60.0 * len(stalls) / (t1 - t0), 1),
+                "worst_stall_ms": round(1000 * max((b - a for a, b in stalls), default=0.0), 1),
+                "late_ticks_during_a_stall": shared}
 
 
 def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0) -> dict:
-    noise = machine_stalls()
     tmp = tempfile.mkdtemp(prefix="beavis-bench-")
     proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", tmp],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
@@ -61,17 +81,23 @@ def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0) -
         http.post("/commands/takeoff", json={"height_m": 1.2}).raise_for_status()
         time.sleep(5.0)  # climbed and settled
         baseline_s = max(10.0, seconds / 3.0)
-        time.sleep(baseline_s)
-        idle = http.get("/loop", params={"window_s": baseline_s}).json()
-        stop, counts = threading.Event(), [0] * clients
-        threads = [threading.Thread(target=_client, args=(url, rate_hz, stop, counts, i), daemon=True) for i in range(clients)]
-        for t in threads:
-            t.start()
-        time.sleep(seconds)
-        loaded = http.get("/loop", params={"window_s": seconds}).json()
-        stop.set()
-        for t in threads:
-            t.join(timeout=5)
+        with StallProbe() as probe:
+            t0 = time.monotonic()
+            time.sleep(baseline_s)
+            idle = http.get("/loop", params={"window_s": baseline_s}).json()
+            t1 = time.monotonic()
+            stop, counts = threading.Event(), [0] * clients
+            threads = [threading.Thread(target=_client, args=(url, rate_hz, stop, counts, i), daemon=True) for i in range(clients)]
+            for t in threads:
+                t.start()
+            time.sleep(seconds)
+            loaded = http.get("/loop", params={"window_s": seconds}).json()
+            t2 = time.monotonic()
+            stop.set()
+            for t in threads:
+                t.join(timeout=5)
+        idle["machine"] = probe.summary(t0, t1, idle.pop("late"))
+        loaded["machine"] = probe.summary(t1, t2, loaded.pop("late"))
         state = http.get("/vehicle").json()["state"]
         http.post("/commands/land")
     finally:
@@ -85,7 +111,8 @@ def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0) -
         "ratio_p99_loaded_vs_baseline": round(p99_loaded / p99_idle, 3) if p99_idle else None,
         "target_p99_ms": TARGET_P99_MS,
         "met": bool(p99_loaded is not None and p99_loaded <= TARGET_P99_MS and loaded["late_ticks"] == 0),
-        "machine_noise": noise,
+        "met_outside_machine_stalls": bool(p99_loaded is not None and p99_loaded <= TARGET_P99_MS
+                                           and loaded["late_ticks"] == loaded["machine"]["late_ticks_during_a_stall"]),
         "state_during": state,
         "note": "latency = telemetry sample received (cflib callback) -> motor command handed to the link, in the flight "
                 "process; the web server runs in its own process",

@@ -81,6 +81,13 @@ class ControlLoop:
         with self._lock:
             apply_command(self.core, 0, cmd)
 
+    def reset_faults(self) -> None:
+        """Forget the fault monitor's verdict and evidence (after the motor was checked on the ground)."""
+        with self._lock:
+            core = self.core
+            core.monitor = type(core.monitor)(core.n, core.model, dt=core.dt)
+            self._fault_seen = False
+
     def _tick(self, tm: Telemetry) -> None:
         one = np.ones(1)
         sample = SensorSample(
@@ -130,6 +137,6 @@ class ControlLoop:
         pct = (lambda q: round(float(np.percentile(lat, q)), 3)) if lat.size else (lambda q: None)
         late = rows[lat > TICK_S * 1000]
         return {"window_s": window_s, "ticks": int(lat.size), "late_ticks": int(late.shape[0]),
-                "late_ms": [[round((r[0] - since) / 1e9, 2), round(r[1] / 1e6, 1)] for r in late[-10:]],
+                "late": [[round(r[0] / 1e9, 4), round(r[1] / 1e6, 1)] for r in late[-200:]],  # [sent at (monotonic s), ms]
                 "telemetry_gaps": int(rows[:, 2].sum()), "send_errors": self.send_errors, "ticks_total": self.ticks,
                 "latency_ms": {"p50": pct(50), "p99": pct(99), "max": round(float(lat.max()), 3) if lat.size else None}}

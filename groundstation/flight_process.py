@@ -22,7 +22,7 @@ from typing import Any
 from groundstation.session import CommandRefused, SessionConfig
 
 # What the API may call on the session (and nothing else).
-METHODS = {"status", "arm", "disarm", "takeoff", "check_mission", "start_mission", "pause", "resume", "skip", "return_home",
+METHODS = {"status", "arm", "disarm", "clear_faults", "takeoff", "check_mission", "start_mission", "pause", "resume", "skip", "return_home",
            "land", "emergency_stop", "params", "set_param", "inject", "truth", "flight_summary", "loop_stats"}
 BATCH_S = 0.02
 

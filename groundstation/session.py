@@ -199,6 +199,9 @@ class Session:
             self._need({S.DISARMED, S.LANDED, S.EMERGENCY_STOPPED}, "arm")
             if self.battery.state == "critical":
                 raise CommandRefused(f"battery critical ({self.battery.charge_pct:.0f}%): charge it before arming")
+            if self.loop.core.faults.detected[0]:
+                motor = int(self.loop.core.faults.motor[0]) + 1
+                raise CommandRefused(f"motor {motor} failed in flight: check it, then clear_faults before arming")
             self.link.arm()
             self._command(Command(Mode.IDLE, recovery=self.recovery))
             self._go(S.ARMED, "armed", by)
@@ -210,6 +213,15 @@ class Session:
             self._command(Command(Mode.IDLE))
             if self.state != S.DISARMED:
                 self._go(S.DISARMED, "disarmed", by)
+
+    def clear_faults(self, by: str = "pilot") -> None:
+        """On the ground, after the failed motor was checked: the fault monitor starts afresh."""
+        with self._lock:
+            self._need({S.DISARMED, S.LANDED, S.EMERGENCY_STOPPED}, "clearing faults")
+            self.loop.reset_faults()
+            for f in self.faults:
+                f["cleared"] = True
+            self._event(self.state, self.state, "rotor faults cleared", by, "fault")
 
     def _check_calibrated(self) -> None:
         if self._rest_ticks < CALIBRATION_TICKS:

@@ -70,6 +70,11 @@ def test_rotor_fault_mid_mission_recovers_and_lands(tmp_path):
         # balloon; where it finally touches down is the physics-limited part, see docs/BENCHMARKS.md).
         assert min(closest) <= 0.5, closest
         assert dist_xy(p.truth()["position_m"], mission["recovery"]) <= 1.0
+        r = p.http.post("/commands/arm")  # not again before the motor is checked
+        assert r.status_code == 409 and "motor 3" in r.json()["detail"]
+        p.ok("POST", "/inject/clear")
+        p.ok("POST", "/commands/clear_faults")
+        assert p.ok("POST", "/commands/arm")["state"] == "armed"
 
 
 def test_link_cut_floats_then_holds_until_the_pilot_resumes(tmp_path):
