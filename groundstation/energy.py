@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from groundstation.mission import Mission
+from groundstation.mission import RETURN_SPEED_MPS, Mission
 from protocols.messages import Battery, DutyCycle
 from protocols.telemetry import PWM_MAX
 
@@ -210,7 +210,7 @@ def mission_features(mission: Mission, profile: EnergyProfile | None = None,
         pos = (w.x, w.y, w.z)
     if mission.on_complete == "return":
         back = math.dist(pos[:2], mission.recovery[:2])
-        f["travel_s"] += _leg_time_s(back, 0.4, p.brake_accel_mps2)
+        f["travel_s"] += _leg_time_s(back, RETURN_SPEED_MPS, p.brake_accel_mps2)
         f["lateral_m"] += back
         f["waypoints"] += 1.0
         pos = mission.recovery

@@ -23,6 +23,7 @@ from groundstation.flight.nominal import NominalModel
 TOF_MIN_M = 0.1  # the VL53L1x's usable range, which altitude hold relies on
 TOF_MAX_M = 4.0
 MAX_SPEED_MPS = round(NominalModel().max_speed_mps, 2)
+RETURN_SPEED_MPS = 0.4  # flying back to the recovery point
 _ID = re.compile(r"^[0-9a-f]{12}$")
 
 

@@ -25,7 +25,7 @@ from groundstation.energy import BatteryMonitor, DutyCycleMeter, EnergyProfile, 
 from groundstation.executor import MissionExecutor
 from groundstation.flight.controller import Mode
 from groundstation.link import LinkError, VehicleLink
-from groundstation.mission import TOF_MAX_M, TOF_MIN_M, Geofence, Mission
+from groundstation.mission import RETURN_SPEED_MPS, TOF_MAX_M, TOF_MIN_M, Geofence, Mission
 from groundstation.recorder import Recorder
 from protocols.messages import FaultStatus, FlightState, LinkEvent, MissionStatus, MotorCommandSent, SessionEvent, Telemetry
 
@@ -64,7 +64,6 @@ TRANSITIONS: dict[SessionState, set[SessionState]] = {
 DEFAULT_FENCE = Geofence(min=(-5.0, -5.0, 0.0), max=(5.0, 5.0, TOF_MAX_M))
 CALIBRATION_TICKS = 100  # 1 s at rest on the floor before take-off: the estimator learns the biases
 LANDED_TICKS = 50
-RETURN_SPEED_MPS = 0.4
 RETURN_REACH_M = 0.25
 RECOVERY_REACH_M = 0.5  # fault recovery on two motors: the campaign's "recovered" radius
 

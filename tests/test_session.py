@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import subprocess
 import sys
 import time
@@ -140,3 +141,43 @@ def test_energy_estimate_grows_with_the_mission_and_refuses_a_short_battery():
     assert e2.flight_time_s > e1.flight_time_s + 100 and e2.energy_mAh > e1.energy_mAh
     assert e1.feasible and not estimate_mission(base, 22.0).feasible
     assert e1.message.startswith("needs about") and "the battery holds about" in e1.message
+
+
+def test_executor_reaches_holds_pauses_and_skips_without_a_vehicle():
+    from groundstation.executor import MissionExecutor
+
+    m = Mission.model_validate(MISSION5)
+    ex = MissionExecutor(m, "x", (0.0, 0.0, 0.0))
+    cmd, ev = ex.tick(0.0, (0.0, 0.0, 0.0))
+    assert ex.phase == "climbing" and cmd.target == (0.0, 0.0, 1.2) and ev is None
+    ex.tick(1.0, (0.0, 0.0, 1.15))
+    assert ex.phase == "flying"
+    cmd, ev = ex.tick(2.0, (1.0, 0.05, 1.2))
+    assert ev == "reached waypoint 1" and ex.phase == "holding" and ex.reached == {0: 0.05}
+    ex.pause()
+    assert ex.tick(3.0, (1.0, 0.0, 1.2)) == (None, None)
+    ex.resume()
+    _, ev = ex.tick(3.1, (1.0, 0.0, 1.2))
+    assert ev is None  # back at a waypoint already reached: no second arrival
+    cmd, _ = ex.tick(6.0, (1.0, 0.0, 1.2))  # hold (2 s) over: on to waypoint 2
+    assert ex.leg == 1 and cmd.target == (1.0, 1.0, 1.5) and cmd.yaw_rad == math.radians(90.0)
+    ex.skip()
+    assert ex.leg == 2 and ex.skipped == [1]
+    cmd, _ = ex.tick(7.0, (0.5, 0.5, 1.3))
+    assert cmd.yaw_rad is None and cmd.speed_mps == 0.5  # free heading
+    ex.skip(), ex.skip()
+    assert ex.leg == 4 and ex.tick(8.0, (0.0, 0.0, 1.0))[1] == "reached waypoint 5"
+    ex.tick(11.5, (0.0, 0.0, 1.0))
+    assert ex.done and ex.target() is None
+
+
+def test_every_session_state_is_reachable_and_every_transition_leads_somewhere_known():
+    from groundstation.session import TRANSITIONS, SessionState
+
+    seen, todo = {SessionState.DISCONNECTED}, [SessionState.DISCONNECTED]
+    while todo:
+        for nxt in TRANSITIONS[todo.pop()]:
+            if nxt not in seen:
+                seen.add(nxt)
+                todo.append(nxt)
+    assert seen == set(SessionState) == set(TRANSITIONS)
