@@ -115,6 +115,16 @@ class LinkHealthOut(_Out):
     radio_share: float | None = None
 
 
+class SessionEventOut(BaseModel):
+    t_ns: int
+    from_state: str
+    to_state: str
+    reason: str
+    by: str
+    kind: str
+    motor: int | None = None
+
+
 class CommandOut(BaseModel):
     ok: bool
     state: str
@@ -417,7 +427,8 @@ def create_app(settings: ServeSettings) -> FastAPI:
 
     @app.get("/", include_in_schema=False)
     def index() -> HTMLResponse:
-        return HTMLResponse((WEB_DIR / "index.html").read_text())
+        page = WEB_DIR / "index.html"  # (a checkout or an editable install has it; a bare wheel may not)
+        return HTMLResponse(page.read_text() if page.exists() else '<p>beavis-gs: see <a href="/openapi.json">/openapi.json</a></p>')
 
     # --- state ----------------------------------------------------------------------------------
     @app.get(f"{v1}/vehicle", response_model=VehicleOut, tags=["state"], **common)
@@ -434,8 +445,9 @@ def create_app(settings: ServeSettings) -> FastAPI:
             return st["link"]
         return to_jsonable(h)
 
-    @app.get(f"{v1}/events", tags=["state"], **common)
+    @app.get(f"{v1}/events", response_model=list[SessionEventOut], tags=["state"], **common)
     def events(limit: Annotated[int, Query(ge=1, le=500)] = 100) -> list[dict]:
+        """The most recent session events (transitions, faults, waypoints, battery, lease), oldest first."""
         return [to_jsonable(e) for e in list(hub.events)[-limit:]]
 
     @app.get(f"{v1}/topics", response_model=list[TopicOut], tags=["state"], **common)
