@@ -382,6 +382,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
             raise
         state["fp"] = fp
         app.state.vehicle_uri = fp.initial_status["link"]["uri"]
+        app.state.vehicle_connected = fp.initial_status["link"]["connected"]
         try:
             yield
         finally:

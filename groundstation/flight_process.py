@@ -25,6 +25,7 @@ from groundstation.session import CommandRefused, SessionConfig
 METHODS = {"status", "arm", "disarm", "clear_faults", "takeoff", "check_mission", "start_mission", "pause", "resume", "skip", "return_home",
            "land", "emergency_stop", "params", "set_param", "inject", "truth", "flight_summary", "loop_stats"}
 BATCH_S = 0.02
+RETRY_S = 2.0  # a vehicle that is not there yet: try again this often (the server keeps serving)
 
 
 class FlightProcessError(RuntimeError):
@@ -82,7 +83,7 @@ def _child(cfg: SessionConfig, cmd, topics) -> None:
     threading.Thread(target=forward, name="bus-bridge", daemon=True).start()
     try:
         try:
-            session.start()
+            session.start(timeout_s=10.0, retry_s=RETRY_S)
             cmd.send(("ok", session.status()))
         except CommandRefused as exc:
             cmd.send(("refused", exc.reason, exc.status))

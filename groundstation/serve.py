@@ -56,7 +56,8 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     async def startup(sockets=None) -> None:  # announce once the vehicle is connected and the socket served
         await original(sockets=sockets)
         if server.started:
-            print(f"beavis-gs: serving on http://{shown}:{bound}/ (vehicle {app.state.vehicle_uri}, logs in {session.log_dir})",
+            waiting = "" if app.state.vehicle_connected else ", not reachable yet: retrying"
+            print(f"beavis-gs: serving on http://{shown}:{bound}/ (vehicle {app.state.vehicle_uri}{waiting}, logs in {session.log_dir})",
                   flush=True)
 
     server.startup = startup

@@ -128,6 +128,8 @@ class Session:
         self._closing = False
         self._last_mission_status: tuple = ()
         self._recovery_reached = False
+        self._closed = threading.Event()
+        self._retry: threading.Thread | None = None
         bus.on(Telemetry.TOPIC, self._on_telemetry)
         bus.on(MotorCommandSent.TOPIC, self._on_motor)
         bus.on(FlightState.TOPIC, self._on_state)
@@ -135,28 +137,49 @@ class Session:
         bus.on(LinkEvent.TOPIC, self._on_link)
 
     # --- life cycle ----------------------------------------------------------------------------
-    def start(self, timeout_s: float = 20.0) -> None:
-        """Connect (starting the emulator for link "sim"); CommandRefused if the vehicle is unreachable."""
+    def start(self, timeout_s: float = 20.0, retry_s: float | None = None) -> None:
+        """Connect (starting the emulator for link "sim"). Unreachable: CommandRefused, or with
+        `retry_s` the session stays disconnected and keeps trying every retry_s in the background
+        (a vehicle switched on after the station, a radio plugged in late)."""
         if self.cfg.log_dir:
             self.recorder = Recorder(self.bus, self.cfg.log_dir)
-        with self._lock:
-            self._go(S.CONNECTING, "connecting to " + self.cfg.link, "auto")
-        uri = self.cfg.link
         try:
-            if uri == "sim":
+            if self.cfg.link == "sim":
                 self.emulator = Emulator(seed=self.cfg.seed, battery_pct=self.cfg.sim_battery_pct)
-                uri = self.emulator.uri
-            self.link.open(uri, timeout_s=timeout_s)
+            self._connect(timeout_s)
         except (LinkError, EmulatorError) as exc:
+            if retry_s is None or self.emulator is not None:
+                raise CommandRefused(str(exc), 503) from None
+            self._retry = threading.Thread(target=self._keep_trying, args=(retry_s, timeout_s), name="session-connect", daemon=True)
+            self._retry.start()
+
+    def _connect(self, timeout_s: float) -> None:
+        uri = self.emulator.uri if self.emulator is not None else self.cfg.link
+        with self._lock:
+            self._go(S.CONNECTING, f"connecting to {uri}", "auto")
+        try:
+            self.link.open(uri, timeout_s=timeout_s)
+        except LinkError as exc:
             with self._lock:
                 self._go(S.DISCONNECTED, str(exc), "auto")
-            raise CommandRefused(str(exc), 503) from None
+            raise
         self.loop = ControlLoop(self.bus, self.link, detector=self.cfg.detector)
         with self._lock:
             self._go(S.DISARMED, f"connected to {uri}", "auto")
 
+    def _keep_trying(self, retry_s: float, timeout_s: float) -> None:
+        while not self._closed.wait(retry_s):
+            try:
+                self._connect(timeout_s)
+                return
+            except LinkError:
+                continue
+
     def close(self) -> None:
         self._closing = True
+        self._closed.set()
+        if self._retry is not None:
+            self._retry.join(timeout=30.0)
         if self.loop is not None:
             self.loop.stop()
         try:
@@ -515,7 +538,7 @@ class Session:
             ex = self.executor
             return {
                 "state": self.state.value,
-                "link": {"connected": self.link.connected, "uri": self.link.uri},
+                "link": {"connected": self.link.connected, "uri": self.link.uri or self.cfg.link},
                 "emulated": self.emulator is not None,
                 "position_m": [round(v, 3) for v in self._pos],
                 "yaw_deg": round(math.degrees(self._yaw), 1),

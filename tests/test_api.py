@@ -151,3 +151,29 @@ def test_ctrl_c_stops_everything_and_finishes_the_log(tmp_path):
         summary = make_reader(f, validate_crcs=True).get_summary()
     assert summary is not None and summary.statistics.message_count > 100  # footer and summary written
     assert "Traceback" not in (tmp_path / "serve.stderr").read_text()
+
+
+def test_a_vehicle_switched_on_after_the_station_is_picked_up(tmp_path):
+    import socket
+    import time
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with served(tmp_path, "--link", f"udp://127.0.0.1:{port}") as (url, proc):
+        p = Pilot(url)
+        assert p.status()["state"] in ("disconnected", "connecting")
+        r = p.http.post("/commands/arm")
+        assert r.status_code == 409
+        vehicle = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--udp-port", str(port)],
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            deadline = time.monotonic() + 20
+            while p.status()["state"] != "disarmed":
+                assert time.monotonic() < deadline, p.status()["state"]
+                time.sleep(0.2)
+            p.wait_calibrated()
+            assert p.ok("POST", "/commands/arm")["state"] == "armed"
+        finally:
+            vehicle.terminate()
+            vehicle.wait(timeout=10)
