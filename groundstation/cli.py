@@ -28,24 +28,23 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def _wind(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a wind speed in m/s, got {text!r}") from None
-    if not (0.0 <= value <= 10.0):
-        raise argparse.ArgumentTypeError(f"wind must be between 0 and 10 m/s, got {value}")
-    return value
+def _bounded(what: str, lo: float, hi: float, unit: str = "") -> Callable[[str], float]:
+    """An argparse type: a number within lo..hi, with an error naming what it is."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if not (lo <= value <= hi):
+            raise argparse.ArgumentTypeError(f"{what} must be between {lo:g} and {hi:g}{unit}, got {value}")
+        return value
+
+    return parse
 
 
-def _percent(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a percentage, got {text!r}") from None
-    if not (0.0 <= value <= 100.0):
-        raise argparse.ArgumentTypeError(f"must be between 0 and 100, got {value}")
-    return value
+_wind = _bounded("a wind speed in m/s", 0.0, 10.0, " m/s")
+_percent = _bounded("a percentage", 0.0, 100.0)
 
 
 def _session_args(p: argparse.ArgumentParser) -> None:

@@ -126,6 +126,13 @@ class Pilot:
     def upload(self, mission: dict) -> str:
         return self.ok("POST", "/missions", json=mission)["id"]
 
+    def ready(self, mission: dict) -> str:
+        """Upload the mission, wait for the calibration at rest, arm; the mission's id."""
+        mid = self.upload(mission)
+        self.wait_calibrated()
+        self.ok("POST", "/commands/arm")
+        return mid
+
     def truth(self) -> dict:
         return self.ok("GET", "/sim/truth")
 

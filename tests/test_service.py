@@ -51,9 +51,7 @@ def test_rotor_fault_mid_mission_recovers_and_lands(tmp_path):
     mission["recovery"] = [0.5, 0.5, 1.0]
     with served(tmp_path) as (url, _):
         p = Pilot(url)
-        mid = p.upload(mission)
-        p.wait_calibrated()
-        p.ok("POST", "/commands/arm")
+        mid = p.ready(mission)
         with p.stream("/session/event,/flight/state", rate_hz=5) as ws:
             p.ok("POST", "/commands/start", json={"mission_id": mid})
             follow(ws, lambda m: is_event(m, reason="reached waypoint 2"), 60)
@@ -80,9 +78,7 @@ def test_rotor_fault_mid_mission_recovers_and_lands(tmp_path):
 def test_link_cut_floats_then_holds_until_the_pilot_resumes(tmp_path):
     with served(tmp_path) as (url, _):
         p = Pilot(url)
-        mid = p.upload(MISSION5)
-        p.wait_calibrated()
-        p.ok("POST", "/commands/arm")
+        mid = p.ready(MISSION5)
         with p.stream("/session/event", rate_hz=10) as ws:
             p.ok("POST", "/commands/start", json={"mission_id": mid})
             follow(ws, lambda m: is_event(m, reason="reached waypoint 1"), 60)
@@ -103,9 +99,7 @@ def test_link_cut_floats_then_holds_until_the_pilot_resumes(tmp_path):
 def test_low_charge_returns_and_lands_by_itself(tmp_path):
     with served(tmp_path, "--sim-battery-pct", "23") as (url, _):
         p = Pilot(url)
-        mid = p.upload(MISSION5)
-        p.wait_calibrated()
-        p.ok("POST", "/commands/arm")
+        mid = p.ready(MISSION5)
         refused = p.http.post("/commands/start", json={"mission_id": mid})
         assert refused.status_code == 409 and "energy" in refused.json()["detail"]
         with p.stream("/session/event", rate_hz=10) as ws:
@@ -124,9 +118,7 @@ def test_critical_charge_lands_where_it_is_and_disarms(tmp_path):
     mission["recovery"] = [2.5, 0.0, 1.0]  # far enough that the charge runs out on the way
     with served(tmp_path, "--sim-battery-pct", "9") as (url, _):
         p = Pilot(url)
-        mid = p.upload(mission)
-        p.wait_calibrated()
-        p.ok("POST", "/commands/arm")
+        mid = p.ready(mission)
         with p.stream("/session/event", rate_hz=10) as ws:
             p.ok("POST", "/commands/start", json={"mission_id": mid, "override_energy": True})
             follow(ws, lambda m: is_event(m, to_state="returning"), 30)  # low at once

@@ -61,9 +61,7 @@ def test_fly_names_a_bad_mission_field(tmp_path):
 def test_pause_resume_skip_and_return(tmp_path):
     with served(tmp_path) as (url, _):
         p = Pilot(url)
-        mid = p.upload(MISSION5)
-        p.wait_calibrated()
-        p.ok("POST", "/commands/arm")
+        mid = p.ready(MISSION5)
         with p.stream("/session/event,/flight/duty_cycle", rate_hz=10) as ws:
             p.ok("POST", "/commands/start", json={"mission_id": mid})
             follow(ws, lambda m: is_event(m, reason="reached waypoint 1"), 60)
@@ -89,9 +87,7 @@ def test_geofence_breach_returns(tmp_path):
                "waypoints": [{"x": 0.8, "y": 0.0, "z": 1.2, "heading_deg": 0.0, "hold_s": 60.0, "speed_mps": 0.4}]}
     with served(tmp_path) as (url, _):
         p = Pilot(url)
-        mid = p.upload(mission)
-        p.wait_calibrated()
-        p.ok("POST", "/commands/arm")
+        mid = p.ready(mission)
         with p.stream("/session/event", rate_hz=10) as ws:
             p.ok("POST", "/commands/start", json={"mission_id": mid})
             follow(ws, lambda m: is_event(m, reason="reached waypoint 1"), 60)
