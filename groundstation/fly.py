@@ -16,7 +16,7 @@ S = SessionState
 _END = {S.LANDED, S.EMERGENCY_STOPPED}
 
 
-def fly(mission_path: str, cfg: SessionConfig, override_energy: bool = False, progress=None) -> dict:
+def fly(mission_path: str, cfg: SessionConfig, override_energy: bool = False) -> dict:
     try:
         mission = parse_mission(Path(mission_path).read_bytes())
     except OSError as exc:
@@ -55,8 +55,6 @@ def fly(mission_path: str, cfg: SessionConfig, override_energy: bool = False, pr
             if time.monotonic() - t0 > limit:
                 print(f"beavis-gs: gave up after {limit:.0f} s in state {st.value}", file=sys.stderr)
                 break
-            if progress is not None and ex is not None:
-                progress(min(1.0, (time.monotonic() - t0) / max(check["flight_time_s"], 1.0)))
             time.sleep(0.1)
         ex = session.executor
         reached = dict(ex.reached) if ex is not None else {}

@@ -125,7 +125,6 @@ class Session:
         self._ticks = 0
         self._pwm_zero = True
         self._before_loss: SessionState | None = None
-        self._closing = False
         self._last_mission_status: tuple = ()
         self._recovery_reached = False
         self._closed = threading.Event()
@@ -176,7 +175,6 @@ class Session:
                 continue
 
     def close(self) -> None:
-        self._closing = True
         self._closed.set()
         if self._retry is not None:
             self._retry.join(timeout=30.0)
@@ -425,7 +423,7 @@ class Session:
                 self._go(S.FAULT_RECOVERY, f"motor {f.motor} failed: flying on the adjacent pair to the recovery point", "auto")
 
     def _on_link(self, ev: LinkEvent) -> None:
-        if self._closing:
+        if self._closed.is_set():
             return
         with self._lock:
             if not ev.connected and self.state not in (S.DISCONNECTED, S.CONNECTING):
