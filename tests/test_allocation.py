@@ -7,8 +7,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from groundstation.flight.allocation import mix, mix_pair, pair_after_failure
-from groundstation.flight.nominal import NominalModel
+from groundstation.flight.allocation import mix, mix_recovery, recovery_motors
+from groundstation.flight.nominal import MOTOR_DIRECTIONS, MOTOR_YAW_SIGN, NominalModel
 
 MODEL = NominalModel()
 M_MAX = MODEL.thrust_max_n
@@ -55,11 +55,45 @@ def test_f1_closed_form_equals_newton_raphson(q1: float, q2: float) -> None:
     np.testing.assert_allclose([n1[0], n2[0]], [c1[0], c2[0]], atol=1e-7)
 
 
-def test_blimp_mode_flies_on_the_adjacent_pair_the_paper_names() -> None:
-    # M1 fails -> M4 off too, fly on M2 + M3 (paper Sec. 5.3); the same rule around the ring.
-    assert pair_after_failure(np.array([0, 1, 2, 3])).tolist() == [[1, 2], [2, 3], [3, 0], [0, 1]]
-    m = mix_pair(MODEL, np.array([0]), np.array([0.1]), np.array([0.2]), M_MAX)
-    assert m[0, 0] == 0.0 and m[0, 3] == 0.0
-    _, _, _, tau = MODEL.forward(m)
-    np.testing.assert_allclose(tau[0], 0.2, atol=1e-9)
-    assert np.isclose(m[0, 1] + m[0, 2], 0.1)
+PHASES = (np.arange(200) + 0.5) / 200  # one period of A's and C's turns beside B
+
+
+def _over_a_period(failed: int, f_body: np.ndarray, tau: float) -> np.ndarray:
+    """The recovery allocation at every phase of one period, (phases, 4)."""
+    k = len(PHASES)
+    return mix_recovery(MODEL, np.full(k, failed), np.tile(f_body, (k, 1)), np.full(k, tau), PHASES)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 3), st.floats(0.0, 0.12), st.floats(-1.0, 1.0))
+def test_recovery_pushes_within_45_deg_of_the_opposite_motor_with_no_torque(failed: int, push: float, lean: float) -> None:
+    """Any push within the cone around B is met on average with no mean torque, the failed motor
+    stays off, and never do its two neighbours (an opposite pair, which sinks hard) run together."""
+    _, ib, _ = recovery_motors(np.array(failed))
+    ub = MOTOR_DIRECTIONS[ib]
+    across = np.array([-ub[1], ub[0]])
+    f_body = push * (ub + lean * across) / np.sqrt(1.0 + lean * lean)
+    m = _over_a_period(failed, f_body, 0.0)
+    assert np.all(m >= 0.0) and np.all(m <= M_MAX + 1e-12)
+    assert np.all(m[:, failed] == 0.0)
+    assert not np.any((m[:, (failed + 1) % 4] > 0) & (m[:, (failed + 3) % 4] > 0))
+    bx, by, _, tau = MODEL.forward(m)
+    mass = 1.0 / (np.sqrt(2.0) * MODEL.k_lat)
+    np.testing.assert_allclose([bx.mean() * mass, by.mean() * mass], f_body, atol=2e-3 * M_MAX + 0.01 * push)
+    assert abs(tau.mean()) <= 0.01 * MODEL.cpsi * M_MAX
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 3), st.floats(0.02, 0.3))
+def test_recovery_turns_the_free_way_without_a_net_push(failed: int, tau: float) -> None:
+    """The turn B's own torque does not make comes from A and C in turn: the yaw acceleration
+    asked for, with no mean push; the other way B turns it and pushes along its direction."""
+    _, ib, _ = recovery_motors(np.array(failed))
+    free = -MOTOR_YAW_SIGN[ib] * tau
+    bx, by, _, got = MODEL.forward(_over_a_period(failed, np.zeros(2), free))
+    np.testing.assert_allclose(got.mean(), free, rtol=0.02)
+    assert np.hypot(bx.mean(), by.mean()) <= 0.02 * tau / MODEL.cpsi * MODEL.k_lat * np.sqrt(2.0)
+    bx, by, _, got = MODEL.forward(_over_a_period(failed, np.zeros(2), -free))
+    np.testing.assert_allclose(got.mean(), -free, rtol=0.02)
+    push = np.array([bx.mean(), by.mean()])
+    np.testing.assert_allclose(push / np.linalg.norm(push), MOTOR_DIRECTIONS[ib], atol=1e-9)

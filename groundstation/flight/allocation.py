@@ -89,31 +89,39 @@ def mix(
     return np.minimum(np.maximum(m, 0.0), m_max), lateral
 
 
-# For each failed motor: the two adjacent motors left running (the paper: M1 fails -> M4 off too,
-# fly on M2 + M3) and the body angle of their combined push.
-_PAIR_AFTER_FAILURE = np.array([[1, 2], [2, 3], [3, 0], [0, 1]])
-_PAIR_PUSH = MOTOR_DIRECTIONS[_PAIR_AFTER_FAILURE].sum(axis=1)
-PAIR_PUSH_ANGLE = np.arctan2(_PAIR_PUSH[:, 1], _PAIR_PUSH[:, 0])
-# The first motor of each pair sits 45 deg to the left of the pair's push; its yaw sign.
-MOTOR_YAW_SIGN_OF_LEFT = MOTOR_YAW_SIGN[_PAIR_AFTER_FAILURE[:, 0]]
+def recovery_motors(failed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For a failed motor (0..3): its two neighbours A and C (opposite each other) and B, the
+    motor opposite the failed one."""
+    return (failed + 1) % 4, (failed + 2) % 4, (failed + 3) % 4
 
 
-def pair_after_failure(failed: np.ndarray) -> np.ndarray:
-    """Indices (N, 2) of the motors that keep flying after `failed` (0..3) and its farther neighbour stop."""
-    return _PAIR_AFTER_FAILURE[failed]
-
-
-def mix_pair(
-    model: NominalModel, failed: np.ndarray, push: np.ndarray, tau: np.ndarray, m_max: float
+def mix_recovery(
+    model: NominalModel, failed: np.ndarray, f_body: np.ndarray, tau: np.ndarray, a_turn: np.ndarray
 ) -> np.ndarray:
-    """Blimp allocation on the remaining adjacent pair: total push (N, along the pair's direction)
-    and yaw acceleration; yaw keeps priority (the paper's M3 = (|a| + tau)/2, M2 = (|a| - tau)/2)."""
-    pair = pair_after_failure(failed)
-    sign = MOTOR_YAW_SIGN[pair[:, 0]]  # the two motors of an adjacent pair turn opposite ways
-    diff = np.clip(sign * tau / model.cpsi, -m_max, m_max)  # M_a - M_b
-    total = np.clip(push, np.abs(diff), 2.0 * m_max - np.abs(diff))
+    """Fault-tolerant allocation: body force (N, 2) in newtons and yaw acceleration on the three
+    motors left, never more than two adjacent ones at a time (A or C with B, the paper's blimp on
+    an adjacent pair; A and C together would be an opposite pair, which sinks hard).
+
+    The neighbours take turns (`a_turn`: A's turn, else C's), so the mean thrusts are what count:
+    B = b, A + C = b - delta with delta = T_B - (T_A + T_C) the torque, and A - C the push across
+    B. Yaw keeps priority; the push is the nearest to the request that leaves the torque. A and C
+    alternating at equal thrust turn the vehicle with no net push, so the turn B does not make
+    is free.
+    """
+    ia, ib, ic = recovery_motors(failed)
+    ua, ub = MOTOR_DIRECTIONS[ia], MOTOR_DIRECTIONS[ib]
+    fa = f_body[:, 0] * ua[:, 0] + f_body[:, 1] * ua[:, 1]
+    fb = f_body[:, 0] * ub[:, 0] + f_body[:, 1] * ub[:, 1]
+    t_max = model.thrust_max_n
+    delta = MOTOR_YAW_SIGN[ib] * tau / model.cpsi
+    b = np.where(np.abs(fa) <= fb - delta, fb, 0.5 * (np.abs(fa) + delta + fb))
+    b = np.clip(b, np.maximum(delta, 0.0), t_max)
+    shared = np.clip(b - delta, 0.0, t_max)
+    across = np.clip(fa, -shared, shared)
+    # A runs for the share (1 + across / shared) / 2 of the time, C for the rest, at `shared`.
+    a_on = a_turn < 0.5 * (1.0 + across / np.maximum(shared, 1e-9))
     m = np.zeros(failed.shape + (4,))
     rows = np.arange(failed.shape[0])
-    m[rows, pair[:, 0]] = 0.5 * (total + diff)
-    m[rows, pair[:, 1]] = 0.5 * (total - diff)
-    return np.clip(m, 0.0, m_max)
+    m[rows, ib] = b
+    m[rows, np.where(a_on, ia, ic)] = shared
+    return m

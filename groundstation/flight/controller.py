@@ -12,9 +12,9 @@ from enum import IntEnum
 
 import numpy as np
 
-from groundstation.flight.allocation import MOTOR_YAW_SIGN_OF_LEFT, PAIR_PUSH_ANGLE, mix, mix_pair
+from groundstation.flight.allocation import mix, mix_recovery, recovery_motors
 from groundstation.flight.estimator import State
-from groundstation.flight.nominal import NominalModel
+from groundstation.flight.nominal import MOTOR_DIRECTIONS, MOTOR_YAW_SIGN, SQRT2, NominalModel
 
 
 class Mode(IntEnum):
@@ -22,7 +22,7 @@ class Mode(IntEnum):
     HOLD = 1  # hold the target position and heading
     GOTO = 2  # fly to the target at the leg's speed limit, then hold it
     DESCEND = 3  # descend in place and stop the motors on touchdown
-    RECOVER = 4  # fault-tolerant: two adjacent motors, steer to the recovery point, land
+    RECOVER = 4  # fault-tolerant: two adjacent motors at a time, steer to the recovery point, land
 
 
 @dataclass(frozen=True)
@@ -48,20 +48,21 @@ class ControllerConfig:
     pair_switch_torque: float = 0.3  # rad/s^2 of opposing yaw request before a descent swaps pairs
     brake_accel: float = 0.3  # m/s^2 the carrot plans to stop with (descent authority is small)
     int_zone_m: float = 0.25  # integrate altitude error only this close to the setpoint
-    recover_speed: float = 0.4
-    recover_sink_limit: float = 0.35  # m/s: ease the pair off when sinking faster
-    recover_min_accel: float = 0.08  # m/s^2: a smaller want holds the heading instead of turning
-    recover_near_m: float = 0.6  # within this of the point it turns only slowly ...
-    recover_near_tau_max: float = 0.08  # rad/s^2: ... towards where the wind wants its push
-    recover_near_min_accel: float = 0.15  # m/s^2: and only for a real push (a wind), not for noise
-    recover_kp_yaw: float = 1.5  # one motor turns it and pushes it 45 deg off: turn slowly
-    recover_kd_yaw: float = 2.5
-    recover_tau_max: float = 0.3  # rad/s^2
-    recover_brake_share: float = 0.8  # approach no faster than drag can stop it (x this margin)
-    recover_speed_gain: float = 1.0  # 1/s
+    recover_speed: float = 0.4  # m/s towards the recovery point ...
+    recover_speed_gain: float = 0.3  # 1/s: ... no faster than drag alone stops it in the distance left
+    recover_kv: float = 0.6  # 1/s: velocity feedback on the push
+    recover_sink_limit: float = 0.35  # m/s: stop pushing when sinking faster (a soft touchdown first)
+    recover_min_accel: float = 0.08  # m/s^2: a smaller steady force holds the heading
+    recover_ref_tau_s: float = 1.0  # low-pass of the steady force the heading follows
+    recover_cone_rad: float = 0.35  # heading error left alone (the no-torque cone is 45 deg)
+    recover_long_turn_rad: float = 1.75  # a costly turn longer than this goes round the free way
+    recover_kp_yaw: float = 1.5  # 1/s: heading error -> yaw rate
+    recover_rate_max: float = 0.6  # rad/s
+    recover_kd_yaw: float = 2.5  # 1/s: yaw rate error -> yaw acceleration
+    recover_tau_max: float = 0.3  # rad/s^2: turning pushes, so turn gently
+    recover_share_period_s: float = 0.2  # A and C take turns beside B within this period
     disturbance_tau_s: float = 1.0
-    recover_go_rad: float = 0.17  # aligned within 10 deg: push
-    recover_turn_rad: float = 0.52  # off by more than 30 deg: stop pushing and turn
+    wind_feedforward: float = 1.0  # share of the measured wind push the lateral loop cancels
 
 
 class Setpoints:
@@ -98,10 +99,10 @@ class Controller:
         self.motors_on = np.zeros(n, dtype=bool)
         self.lateral_scale = np.ones(n)
         self.m = np.zeros((n, 4))
-        self.recover_go = np.zeros(n, dtype=bool)
-        self.recover_near = np.zeros(n, dtype=bool)
         self.descent_pair = np.ones(n)  # +1: descend on q1 (M1, M3), -1: on q2 (M2, M4)
         self.disturbance = np.zeros((n, 2))  # m/s^2, earth frame: the wind's push
+        self.recover_ref = np.zeros((n, 2))  # m/s^2, earth frame: the steady force the heading follows
+        self.recover_turn = np.zeros(n)  # 0..1: whose turn beside B, A's first
 
     def step(self, s: State, sp: Setpoints, failed: np.ndarray, t: float) -> np.ndarray:
         """One control tick. `failed` is the isolated motor per vehicle (-1 none)."""
@@ -159,8 +160,9 @@ class Controller:
         ay = cfg.kp_xy * ey + cfg.kd_xy * (vff[:, 1] - s.vy) + cfg.ki_xy * self.int_xy[:, 1]
         norm = np.hypot(ax, ay)
         lim = np.minimum(1.0, cfg.lat_accel_max / np.maximum(norm, 1e-9))
-        ax = ax * lim + mdl.drag_per_s * s.vx
-        ay = ay * lim + mdl.drag_per_s * s.vy
+        # Drag and the measured wind push are cancelled on top of the feedback.
+        ax = ax * lim + mdl.drag_per_s * s.vx - cfg.wind_feedforward * self.disturbance[:, 0]
+        ay = ay * lim + mdl.drag_per_s * s.vy - cfg.wind_feedforward * self.disturbance[:, 1]
         ax_b = c * ax + sn * ay
         ay_b = -sn * ax + c * ay
 
@@ -203,42 +205,43 @@ class Controller:
         return self.m
 
     def _blimp(self, s: State, sp: Setpoints, failed: np.ndarray) -> np.ndarray:
-        """Fault-tolerant flight on the two adjacent motors left, like a blimp: it points the pair's
-        push at where it wants to go (psi_d = atan2(a_y, a_x) less the pair's angle), pushes only to
-        keep up with a speed that falls with distance, and lets drag brake it: braking with thrust
-        would mean turning round, which on one pair also pushes it sideways."""
-        cfg, mdl = self.cfg, self.model
+        """Fault-tolerant flight: steer to the recovery point on two adjacent motors at a time while
+        the pair's weak downwash lets it sink (the paper's Sec. 5.3, with the heading derived from
+        the wanted acceleration, psi_d = atan2(a_y, a_x), not held).
+
+        The heading that matters is B's, the motor opposite the failed one: with A or C beside it,
+        it pushes anywhere within 45 deg of B's direction without any torque, so the vehicle turns
+        only when the steady force it needs (flying towards the point against the measured wind)
+        leaves that cone. A turn the way B turns it costs a push along B, the other way is free,
+        so a turn of more than `recover_long_turn_rad` the costly way goes round the free way.
+        """
+        cfg, mdl, dt = self.cfg, self.model, self.cfg.dt
+        f = np.maximum(failed, 0)
+        _, ib, _ = recovery_motors(f)
+        ub = MOTOR_DIRECTIONS[ib]
         dxr, dyr = sp.recovery[:, 0] - s.x, sp.recovery[:, 1] - s.y
         dist = np.hypot(dxr, dyr)
-        # Wanted velocity: towards the point, no faster than drag alone can stop it within the
-        # distance left; wanted acceleration: what closes the velocity error.
-        v_want = np.minimum(cfg.recover_speed, cfg.recover_brake_share * mdl.drag_per_s * dist) / np.maximum(dist, 1e-6)
-        # The wind's push is measured (disturbance observer) and cancelled: a balloon sinking for
-        # ten seconds in a breeze otherwise lands metres downwind.
-        wax = cfg.recover_speed_gain * (v_want * dxr - s.vx) + mdl.drag_per_s * s.vx - self.disturbance[:, 0]
-        way = cfg.recover_speed_gain * (v_want * dyr - s.vy) + mdl.drag_per_s * s.vy - self.disturbance[:, 1]
-        want = np.hypot(wax, way)
-        pair_angle = PAIR_PUSH_ANGLE[np.maximum(failed, 0)]
-        # Near the point it turns only slowly (every turn pushes it sideways) and pushes with what
-        # the pair's 90 deg cone offers meanwhile.
-        self.recover_near = np.where(dist < cfg.recover_near_m, True, np.where(dist > 1.5 * cfg.recover_near_m, False, self.recover_near))
-        rerr = wrap(np.arctan2(way, wax) - pair_angle - s.yaw)
-        rerr = np.where(want < np.where(self.recover_near, cfg.recover_near_min_accel, cfg.recover_min_accel), 0.0, rerr)
-        tau_max = np.where(self.recover_near, cfg.recover_near_tau_max, cfg.recover_tau_max)
-        rtau = np.clip(cfg.recover_kp_yaw * rerr - cfg.recover_kd_yaw * s.wz, -tau_max, tau_max)
-        # Far from it: on one pair the motor that pushes left yaws right, so turning while
-        # pushing diverges; it turns (small differential) until aligned, then pushes along its axis.
-        self.recover_go = np.where(np.abs(rerr) < cfg.recover_go_rad, True, np.where(np.abs(rerr) > cfg.recover_turn_rad, False, self.recover_go))
-        axis = s.yaw + pair_angle
-        axis_x, axis_y = np.cos(axis), np.sin(axis)
-        along = np.maximum(wax * axis_x + way * axis_y, 0.0)
-        across = -wax * axis_y + way * axis_x
-        # In the cone the two motors (45 deg either side of the axis) take the projections of the
-        # wanted force on their own directions; what lies outside the cone is not pushed.
-        cone = np.minimum(np.abs(across), along)
-        push = np.where(self.recover_near, along + cone, along) / mdl.k_lat
-        push = np.where((~self.recover_go & ~self.recover_near) | (s.vz < -cfg.recover_sink_limit), 0.0, push)
-        side = np.where(self.recover_near, np.sign(across) * cone / mdl.k_lat, 0.0)
-        rtau = rtau + mdl.cpsi * side * MOTOR_YAW_SIGN_OF_LEFT[np.maximum(failed, 0)]  # M_left - M_right = side
-        return mix_pair(mdl, np.maximum(failed, 0), push, rtau, mdl.thrust_max_n)
-
+        v_scale = np.minimum(cfg.recover_speed, cfg.recover_speed_gain * dist) / np.maximum(dist, 1e-6)
+        vdx, vdy = v_scale * dxr, v_scale * dyr
+        # The steady force for that velocity against the wind (disturbance observer); low-passed,
+        # it sets the heading, so the vehicle's own push does not drag the reference round.
+        fx = mdl.drag_per_s * vdx - self.disturbance[:, 0]
+        fy = mdl.drag_per_s * vdy - self.disturbance[:, 1]
+        self.recover_ref += (dt / cfg.recover_ref_tau_s) * (np.stack([fx, fy], 1) - self.recover_ref)
+        ref_x, ref_y = self.recover_ref[:, 0], self.recover_ref[:, 1]
+        herr = wrap(np.arctan2(ref_y, ref_x) - s.yaw - np.arctan2(ub[:, 1], ub[:, 0]))
+        herr = np.where(np.hypot(ref_x, ref_y) < cfg.recover_min_accel, 0.0, herr)
+        sb = MOTOR_YAW_SIGN[ib]
+        herr = np.where((np.sign(herr) == sb) & (np.abs(herr) > cfg.recover_long_turn_rad), herr - sb * 2.0 * np.pi, herr)
+        herr = np.sign(herr) * np.maximum(np.abs(herr) - cfg.recover_cone_rad, 0.0)
+        w_des = np.clip(cfg.recover_kp_yaw * herr, -cfg.recover_rate_max, cfg.recover_rate_max)
+        tau = np.clip(cfg.recover_kd_yaw * (w_des - s.wz) + mdl.yaw_drag_per_s * s.wz, -cfg.recover_tau_max, cfg.recover_tau_max)
+        # The push: the steady force plus velocity feedback, in the body frame (newtons).
+        wax = fx + cfg.recover_kv * (vdx - s.vx)
+        way = fy + cfg.recover_kv * (vdy - s.vy)
+        mass = 1.0 / (SQRT2 * mdl.k_lat)
+        c, sn = s.cos_yaw, s.sin_yaw
+        f_body = mass * np.stack([c * wax + sn * way, -sn * wax + c * way], 1)
+        f_body[s.vz < -cfg.recover_sink_limit] = 0.0  # sinking too fast: every push sinks it more
+        self.recover_turn = np.remainder(self.recover_turn + dt / cfg.recover_share_period_s, 1.0)
+        return mix_recovery(mdl, f, f_body, tau, self.recover_turn)

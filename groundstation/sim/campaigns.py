@@ -14,6 +14,7 @@ from firmware_bridge.params import PAPER_AXIS_SPEED_MPS, PAPER_PLANE_SPEED_MPS, 
 from firmware_bridge.plant import FaultPlan, Plant
 from firmware_bridge.terrain import Box, Terrain
 from firmware_bridge.wind import WindConfig
+from groundstation.flight.controller import Mode
 from groundstation.flight.core import FlightCore
 from groundstation.sim.harness import DT, run
 from groundstation.sim.scenario import Geofence, Patrol, percentile, take_off_at
@@ -33,8 +34,8 @@ HOVER_HEIGHT_M = 1.5
 RECOVERY_POINT = (0.0, 0.0, 0.0)
 
 
-def _fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Progress) -> dict:
-    """2n flights (n with a motor cut, n without) with one detector driving the fault-tolerant switch."""
+def _fault_scenario(n: int, seed: int) -> tuple[np.ndarray, ...]:
+    """2n flights: which has a fault, its motor and time, hover or patrol, and the waypoints."""
     rng = np.random.default_rng(seed)
     total = 2 * n
     has_fault = np.arange(total) < n
@@ -44,7 +45,51 @@ def _fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Pr
     wp = rng.uniform(-2.0, 2.0, (total, 4, 3))
     wp[:, :, 2] = rng.uniform(1.2, 2.0, (total, 4))
     wp[:, 0] = np.where(hover[:, None], [0.0, 0.0, HOVER_HEIGHT_M], wp[:, 0])
+    return has_fault, motor, t_fault, hover, wp
 
+
+def _landed_near(plant: Plant, breached: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distance from the recovery point, and "recovered" apart from the isolation (the truth)."""
+    dist = np.hypot(plant.pos[:, 0] - RECOVERY_POINT[0], plant.pos[:, 1] - RECOVERY_POINT[1])
+    return dist, plant.on_ground & (dist <= 0.5) & ~breached & (plant.touchdown_speed_mps <= 0.5)
+
+
+def _four_motor_reference(n: int, seed: int, wind_mps: float, progress: Progress) -> dict:
+    """The fault flights again with no fault: at the fault's time the vehicle flies back on all
+    four motors and descends onto the recovery point. The same landing test as a recovery, so the
+    share that passes is what full actuation achieves in the same gusts."""
+    _, _, t_fault, hover, wp = (a[:n] for a in _fault_scenario(n, seed))
+    plant = Plant(n, seed=seed + 1, wind=gusty(wind_mps))
+    core = FlightCore(n, seed=seed + 2)
+    patrol = Patrol(core, wp, hover, start_s=6.0, speed_mps=0.4)
+    fence = Geofence()
+    breached = np.zeros(n, bool)
+    returning = np.zeros(n, bool)
+    sp = core.setpoints
+
+    def hook(t: float, p: Plant, c: FlightCore) -> None:
+        take_off_at(c, t, HOVER_HEIGHT_M)
+        patrol.tick(t)
+        due = ~returning & (t >= t_fault)
+        if due.any():
+            returning[due] = True
+            sp.mode[due] = Mode.GOTO
+            sp.target[due, 2] = c.state.z[due]
+        sp.target[returning, 0], sp.target[returning, 1] = RECOVERY_POINT[0], RECOVERY_POINT[1]  # not the patrol's
+        over = returning & (sp.mode == Mode.GOTO) & (np.hypot(c.state.x - RECOVERY_POINT[0], c.state.y - RECOVERY_POINT[1]) < 0.25)
+        sp.mode[over] = Mode.DESCEND
+        breached[:] |= ~fence.inside(p.pos)
+
+    run(plant, core, FAULT_FLIGHT_S, hook, progress)
+    dist, ok = _landed_near(plant, breached)
+    return {"landed_within_0_5_m_fraction": round(float(ok.mean()), 4), "landing_distance_p50_m": percentile(dist, 50),
+            "landing_distance_p90_m": percentile(dist, 90)}
+
+
+def _fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Progress) -> dict:
+    """2n flights (n with a motor cut, n without) with one detector driving the fault-tolerant switch."""
+    has_fault, motor, t_fault, hover, wp = _fault_scenario(n, seed)
+    total = 2 * n
     plant = Plant(total, seed=seed + 1, wind=gusty(wind_mps), faults=FaultPlan(motor, t_fault, np.zeros(total)))
     core = FlightCore(total, detector=detector, seed=seed + 2)
     core.setpoints.recovery[:] = RECOVERY_POINT
@@ -64,8 +109,8 @@ def _fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Pr
     early = st.detected & (st.t_detect < t_fault)
     dt_detect = np.where(detected_after & has_fault, st.t_detect - t_fault, np.nan)
     correct = detected_after & (st.motor == motor)
-    dist = np.hypot(plant.pos[:, 0] - RECOVERY_POINT[0], plant.pos[:, 1] - RECOVERY_POINT[1])
-    recovered = has_fault & correct & plant.on_ground & (dist <= 0.5) & ~breached & (plant.touchdown_speed_mps <= 0.5)
+    dist, landed_near = _landed_near(plant, breached)
+    recovered = has_fault & correct & landed_near
     nf = int(has_fault.sum())
     n_det = int((detected_after & has_fault).sum())
     return {
@@ -93,9 +138,12 @@ def faults(n: int = 100, seed: int = 0, wind_mps: float = 1.0, progress: Progres
     p = PlantParams()
     hover_frac = math.sqrt(p.net_accel_mps2 / (4 * p.cz)) / p.thrust_max_n
     out = {"detectors": {}}
+    share = (0.4, 0.4, 0.2)  # of the wall time: the two detectors' 2n flights, the reference's n
     for i, name in enumerate(("paper", "beavis")):
-        sub = None if progress is None else (lambda f, i=i: progress((i + f) / 2))
+        sub = None if progress is None else (lambda f, i=i: progress(sum(share[:i]) + share[i] * f))
         out["detectors"][name] = _fault_batch(n, seed, wind_mps, name, sub)
+    sub = None if progress is None else (lambda f: progress(0.8 + 0.2 * f))
+    out["four_motor_reference"] = _four_motor_reference(n, seed, wind_mps, sub)
     out.update({
         "n": n,
         "seed": seed,
@@ -108,6 +156,10 @@ def faults(n: int = 100, seed: int = 0, wind_mps: float = 1.0, progress: Progres
             f"a floor; a cut motor always shows in the residuals"
         ),
         "recovered_means": "correct motor isolated, landed within 0.5 m of the recovery point, never outside the geofence, touchdown <= 0.5 m/s",
+        "four_motor_reference_means": (
+            "the fault flights flown again without the fault: at the fault's time they fly back on all four "
+            "motors and descend onto the recovery point, judged by the same landing test"
+        ),
         "paper": {"detect_p90_s": 5.5},
     })
     return out
