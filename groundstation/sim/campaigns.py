@@ -138,9 +138,8 @@ def faults(n: int = 100, seed: int = 0, wind_mps: float = 1.0, progress: Progres
     p = PlantParams()
     hover_frac = math.sqrt(p.net_accel_mps2 / (4 * p.cz)) / p.thrust_max_n
     out = {"detectors": {}}
-    share = (0.4, 0.4, 0.2)  # of the wall time: the two detectors' 2n flights, the reference's n
-    for i, name in enumerate(("paper", "beavis")):
-        sub = None if progress is None else (lambda f, i=i: progress(sum(share[:i]) + share[i] * f))
+    for i, name in enumerate(("paper", "beavis")):  # 2n flights each, then the reference's n
+        sub = None if progress is None else (lambda f, i=i: progress(0.4 * (i + f)))
         out["detectors"][name] = _fault_batch(n, seed, wind_mps, name, sub)
     sub = None if progress is None else (lambda f: progress(0.8 + 0.2 * f))
     out["four_motor_reference"] = _four_motor_reference(n, seed, wind_mps, sub)
