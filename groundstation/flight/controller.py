@@ -49,7 +49,7 @@ class ControllerConfig:
     brake_accel: float = 0.3  # m/s^2 the carrot plans to stop with (descent authority is small)
     int_zone_m: float = 0.25  # integrate altitude error only this close to the setpoint
     recover_speed: float = 0.4  # m/s towards the recovery point ...
-    recover_speed_gain: float = 0.3  # 1/s: ... no faster than drag alone stops it in the distance left
+    recover_speed_gain: float = 1.0  # 1/s: ... slowing in proportion to the distance left
     recover_kv: float = 0.6  # 1/s: velocity feedback on the push
     recover_sink_limit: float = 0.35  # m/s: stop pushing when sinking faster (a soft touchdown first)
     recover_min_accel: float = 0.08  # m/s^2: a smaller steady force holds the heading
