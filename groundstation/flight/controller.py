@@ -49,7 +49,9 @@ class ControllerConfig:
     brake_accel: float = 0.3  # m/s^2 the carrot plans to stop with (descent authority is small)
     int_zone_m: float = 0.25  # integrate altitude error only this close to the setpoint
     recover_speed: float = 0.4  # m/s towards the recovery point ...
-    recover_speed_gain: float = 1.0  # 1/s: ... slowing in proportion to the distance left
+    recover_speed_gain: float = 0.3  # 1/s: ... no faster than drag alone stops it in the distance left ...
+    recover_sink_floor: float = 0.1  # m/s: ... unless the time left to touchdown at this sink is shorter
+    recover_min_time_s: float = 1.0
     recover_kv: float = 0.6  # 1/s: velocity feedback on the push
     recover_sink_limit: float = 0.35  # m/s: stop pushing when sinking faster (a soft touchdown first)
     recover_min_accel: float = 0.08  # m/s^2: a smaller steady force holds the heading
@@ -221,7 +223,11 @@ class Controller:
         ub = MOTOR_DIRECTIONS[ib]
         dxr, dyr = sp.recovery[:, 0] - s.x, sp.recovery[:, 1] - s.y
         dist = np.hypot(dxr, dyr)
-        v_scale = np.minimum(cfg.recover_speed, cfg.recover_speed_gain * dist) / np.maximum(dist, 1e-6)
+        # Towards the point no faster than drag alone stops it in the distance left, unless the
+        # descent leaves too little time for that: then fast enough to arrive as it touches down.
+        t_left = np.maximum(s.sep, 0.0) / np.maximum(-s.vz, cfg.recover_sink_floor)
+        speed = np.maximum(cfg.recover_speed_gain * dist, dist / np.maximum(t_left, cfg.recover_min_time_s))
+        v_scale = np.minimum(cfg.recover_speed, speed) / np.maximum(dist, 1e-6)
         vdx, vdy = v_scale * dxr, v_scale * dyr
         # The steady force for that velocity against the wind (disturbance observer); low-passed,
         # it sets the heading, so the vehicle's own push does not drag the reference round.
