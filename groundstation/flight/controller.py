@@ -48,7 +48,7 @@ class ControllerConfig:
     pair_switch_torque: float = 0.3  # rad/s^2 of opposing yaw request before a descent swaps pairs
     brake_accel: float = 0.3  # m/s^2 the carrot plans to stop with (descent authority is small)
     int_zone_m: float = 0.25  # integrate altitude error only this close to the setpoint
-    recover_speed: float = 0.4  # m/s towards the recovery point ...
+    recover_speed: float = 0.6  # m/s towards the recovery point ...
     recover_speed_gain: float = 0.3  # 1/s: ... no faster than drag alone stops it in the distance left ...
     recover_sink_floor: float = 0.1  # m/s: ... unless the time left to touchdown at this sink is shorter
     recover_min_time_s: float = 1.0
@@ -56,12 +56,14 @@ class ControllerConfig:
     recover_sink_limit: float = 0.35  # m/s: stop pushing when sinking faster (a soft touchdown first)
     recover_min_accel: float = 0.08  # m/s^2: a smaller steady force holds the heading
     recover_ref_tau_s: float = 1.0  # low-pass of the steady force the heading follows
+    recover_ref_kv: float = 0.6  # 1/s: velocity feedback in that force ...
+    recover_calm_accel: float = 0.2  # m/s^2: ... fading out as the measured wind push grows to this
     recover_cone_rad: float = 0.35  # heading error left alone (the no-torque cone is 45 deg)
     recover_long_turn_rad: float = 1.75  # a costly turn longer than this goes round the free way
     recover_kp_yaw: float = 1.5  # 1/s: heading error -> yaw rate
-    recover_rate_max: float = 0.6  # rad/s
+    recover_rate_max: float = 1.0  # rad/s
     recover_kd_yaw: float = 2.5  # 1/s: yaw rate error -> yaw acceleration
-    recover_tau_max: float = 0.3  # rad/s^2: turning pushes, so turn gently
+    recover_tau_max: float = 0.6  # rad/s^2
     recover_share_period_s: float = 0.2  # A and C take turns beside B within this period
     disturbance_tau_s: float = 1.0
     wind_feedforward: float = 1.0  # share of the measured wind push the lateral loop cancels
@@ -216,6 +218,8 @@ class Controller:
         only when the steady force it needs (flying towards the point against the measured wind)
         leaves that cone. A turn the way B turns it costs a push along B, the other way is free,
         so a turn of more than `recover_long_turn_rad` the costly way goes round the free way.
+        The approach is drag-braked unless the descent leaves too little time; in calm air the
+        closing-speed error also steers (drag alone brakes an overshoot too slowly).
         """
         cfg, mdl, dt = self.cfg, self.model, self.cfg.dt
         f = np.maximum(failed, 0)
@@ -233,7 +237,12 @@ class Controller:
         # it sets the heading, so the vehicle's own push does not drag the reference round.
         fx = mdl.drag_per_s * vdx - self.disturbance[:, 0]
         fy = mdl.drag_per_s * vdy - self.disturbance[:, 1]
-        self.recover_ref += (dt / cfg.recover_ref_tau_s) * (np.stack([fx, fy], 1) - self.recover_ref)
+        # In calm air, plus feedback on the speed of closing on the point (it brakes an overshoot);
+        # it fades out as the wind grows, whose gusts' push is already in the wind term.
+        ux, uy = dxr / np.maximum(dist, 1e-6), dyr / np.maximum(dist, 1e-6)
+        calm = np.maximum(1.0 - np.hypot(self.disturbance[:, 0], self.disturbance[:, 1]) / cfg.recover_calm_accel, 0.0)
+        closing = cfg.recover_ref_kv * calm * ((vdx - s.vx) * ux + (vdy - s.vy) * uy)
+        self.recover_ref += (dt / cfg.recover_ref_tau_s) * (np.stack([fx + closing * ux, fy + closing * uy], 1) - self.recover_ref)
         ref_x, ref_y = self.recover_ref[:, 0], self.recover_ref[:, 1]
         herr = wrap(np.arctan2(ref_y, ref_x) - s.yaw - np.arctan2(ub[:, 1], ub[:, 0]))
         herr = np.where(np.hypot(ref_x, ref_y) < cfg.recover_min_accel, 0.0, herr)
