@@ -227,19 +227,19 @@ class Controller:
         ub = MOTOR_DIRECTIONS[ib]
         dxr, dyr = sp.recovery[:, 0] - s.x, sp.recovery[:, 1] - s.y
         dist = np.hypot(dxr, dyr)
+        ux, uy = dxr / np.maximum(dist, 1e-6), dyr / np.maximum(dist, 1e-6)  # towards the point
         # Towards the point no faster than drag alone stops it in the distance left, unless the
         # descent leaves too little time for that: then fast enough to arrive as it touches down.
         t_left = np.maximum(s.sep, 0.0) / np.maximum(-s.vz, cfg.recover_sink_floor)
         speed = np.maximum(cfg.recover_speed_gain * dist, dist / np.maximum(t_left, cfg.recover_min_time_s))
-        v_scale = np.minimum(cfg.recover_speed, speed) / np.maximum(dist, 1e-6)
-        vdx, vdy = v_scale * dxr, v_scale * dyr
+        v_des = np.minimum(cfg.recover_speed, speed)
+        vdx, vdy = v_des * ux, v_des * uy
         # The steady force for that velocity against the wind (disturbance observer); low-passed,
         # it sets the heading, so the vehicle's own push does not drag the reference round.
         fx = mdl.drag_per_s * vdx - self.disturbance[:, 0]
         fy = mdl.drag_per_s * vdy - self.disturbance[:, 1]
         # In calm air, plus feedback on the speed of closing on the point (it brakes an overshoot);
         # it fades out as the wind grows, whose gusts' push is already in the wind term.
-        ux, uy = dxr / np.maximum(dist, 1e-6), dyr / np.maximum(dist, 1e-6)
         calm = np.maximum(1.0 - np.hypot(self.disturbance[:, 0], self.disturbance[:, 1]) / cfg.recover_calm_accel, 0.0)
         closing = cfg.recover_ref_kv * calm * ((vdx - s.vx) * ux + (vdy - s.vy) * uy)
         self.recover_ref += (dt / cfg.recover_ref_tau_s) * (np.stack([fx + closing * ux, fy + closing * uy], 1) - self.recover_ref)
