@@ -68,7 +68,7 @@ class BatteryMonitor:
     def __init__(self, profile: EnergyProfile | None = None) -> None:
         self.p = profile or EnergyProfile()
         self.vbat_v = 0.0
-        self.v_filtered = 0.0
+        self.v_rest_filtered = 0.0  # the measured voltage plus the estimated sag, low-passed
         self.start_charge = None  # 0..1, set from the first resting voltage
         self.used_mAh = 0.0
         self.current_a = 0.0
@@ -85,12 +85,15 @@ class BatteryMonitor:
         self.current_a = self.p.base_current_a + motor
         if self.start_charge is None:
             self.start_charge = charge_from_voltage(vbat_v + self.current_a * self.p.internal_resistance_ohm)
-            self.v_filtered = vbat_v
+            self.v_rest_filtered = vbat_v + self.current_a * self.p.internal_resistance_ohm
         dt = 0.0 if self._t_last is None else min(max(t_s - self._t_last, 0.0), 5.0)
         self._t_last = t_s
         self.used_mAh += self.current_a * dt / 3.6
         self.vbat_v = vbat_v
-        self.v_filtered += (vbat_v - self.v_filtered) * min(1.0, dt / 2.0)
+        # The sag is added back before filtering: a filtered voltage paired with the present current
+        # would read a cell that just stopped a full-power burst as nearly empty.
+        v_rest = vbat_v + self.current_a * self.p.internal_resistance_ohm
+        self.v_rest_filtered += (v_rest - self.v_rest_filtered) * min(1.0, dt / 2.0)
         self.duty_cap = duty_cap
         self._recent[self._n % len(self._recent)] = (motor, float(np.any(np.asarray(pwm) > 0)))
         self._n += 1
@@ -102,7 +105,7 @@ class BatteryMonitor:
         counted = self.start_charge - self.used_mAh / self.p.capacity_mAh
         # The cell's resting voltage bounds the count from above: a count that drifted high must
         # not keep an empty cell flying.
-        rest = charge_from_voltage(self.v_filtered + self.current_a * self.p.internal_resistance_ohm)
+        rest = charge_from_voltage(self.v_rest_filtered)
         return 100.0 * max(0.0, min(counted, rest + 0.15))
 
     def remaining_s(self) -> float | None:

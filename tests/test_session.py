@@ -119,6 +119,24 @@ def test_battery_monitor_counts_and_thresholds():
     assert abs(b.used_mAh - used_per_s * t / 3.6) / b.used_mAh < 0.01
 
 
+def test_battery_monitor_is_not_fooled_by_the_sag_after_a_burst():
+    """A full cell under full-power bursts, read a few ticks late as telemetry is: never low."""
+    from firmware_bridge.plant import Plant
+
+    plant = Plant(1)
+    b = BatteryMonitor()
+    lagged = [float(plant.battery.voltage_v[0])] * 3
+    lowest = 100.0
+    for k in range(3000):
+        pwm = np.full(4, 65535 if (k // 50) % 2 else 0)  # 0.5 s at full power, 0.5 s off
+        plant.step(pwm[None, :], 0.01)
+        lagged.append(float(plant.battery.voltage_v[0]))
+        b.update(0.01 * k, lagged.pop(0), pwm, 1.0)
+        lowest = min(lowest, b.charge_pct)
+    true_pct = 100.0 * float(plant.battery.soc[0])
+    assert b.state == "ok" and lowest > true_pct - 10.0, (lowest, true_pct)
+
+
 def test_duty_cycle_windows():
     d = DutyCycleMeter()
     for k in range(1000):
