@@ -13,9 +13,9 @@ from collections.abc import Callable, Sequence
 
 from tqdm import tqdm
 
-CAMPAIGNS = ("speed", "altitude-step", "faults", "lifetime", "balloon", "energy")
-DEFAULT_N = {"speed": 20, "altitude-step": 200, "faults": 50, "lifetime": 1, "balloon": 1, "energy": 3}
-DEFAULT_WIND = {"speed": 0.0, "altitude-step": 0.5, "faults": 1.0, "lifetime": 0.0, "balloon": 0.0, "energy": 0.0}
+CAMPAIGNS = ("speed", "altitude-step", "faults", "recovery-bound", "lifetime", "balloon", "energy")
+DEFAULT_N = {"speed": 20, "altitude-step": 200, "faults": 50, "recovery-bound": 50, "lifetime": 1, "balloon": 1, "energy": 3}
+DEFAULT_WIND = {"speed": 0.0, "altitude-step": 0.5, "faults": 1.0, "recovery-bound": 2.0, "lifetime": 0.0, "balloon": 0.0, "energy": 0.0}
 
 
 def _positive_int(text: str) -> int:
@@ -141,7 +141,7 @@ def _campaign(args: argparse.Namespace) -> dict:
         else:
             from groundstation.sim.energy_campaign import energy
 
-            fn = {"speed": campaigns.speed, "altitude-step": campaigns.altitude_step, "faults": campaigns.faults, "lifetime": campaigns.lifetime,
+            fn = {"speed": campaigns.speed, "altitude-step": campaigns.altitude_step, "faults": campaigns.faults, "recovery-bound": campaigns.recovery_bound, "lifetime": campaigns.lifetime,
                   "energy": energy}[name]
             result = fn(n=n, seed=args.seed, wind_mps=wind, progress=progress)
     except ValueError as exc:

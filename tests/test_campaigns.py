@@ -49,6 +49,16 @@ def test_faults_reports_both_detectors_with_every_key() -> None:
     assert ref["landing_distance_p50_m"] <= ref["landing_distance_p90_m"]
 
 
+def test_recovery_bound_flies_the_faults_campaigns_flights_and_free_turns_help() -> None:
+    """The as-flown copy is the `faults` campaign's own fault flights (same figure); instant free
+    turns land at least as many."""
+    r = campaigns.recovery_bound(n=16, seed=2, wind_mps=2.0)
+    same = campaigns._fault_batch(16, 2, 2.0, "beavis", None)["recovered_fraction"]
+    assert r["recovered_fraction"] == same
+    assert r["recovered_fraction"] <= r["free_turn_recovered_fraction"] <= 1.0
+    assert r["free_turn_recovered_fraction"] > 0.5
+
+
 def test_lifetime_matches_the_papers_flight_times_within_ten_percent() -> None:
     """The calibration the issue asks for: 100 % and duty-cycled (25 %) flight times with heading
     held and free, and the Crazyflie, each within 10 % of the paper; hovering over two hours."""

@@ -14,8 +14,10 @@ from firmware_bridge.params import PAPER_AXIS_SPEED_MPS, PAPER_PLANE_SPEED_MPS, 
 from firmware_bridge.plant import FaultPlan, Plant
 from firmware_bridge.terrain import Box, Terrain
 from firmware_bridge.wind import WindConfig
+from groundstation.flight.allocation import recovery_motors
 from groundstation.flight.controller import Mode
 from groundstation.flight.core import FlightCore
+from groundstation.flight.nominal import MOTOR_DIRECTIONS
 from groundstation.sim.harness import DT, run
 from groundstation.sim.scenario import Geofence, Patrol, percentile, take_off_at
 
@@ -162,6 +164,62 @@ def faults(n: int = 100, seed: int = 0, wind_mps: float = 1.0, progress: Progres
         "paper": {"detect_p90_s": 5.5},
     })
     return out
+
+
+def recovery_bound(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress: Progress = None) -> dict:
+    """How much of the recovery shortfall is the cost of turning: the `faults` campaign's fault
+    flights twice in one batch, once as flown and once with instant, free turns.
+
+    In the second copy the harness, not the controller, sets the heading each tick: B (the motor
+    opposite the isolated one) along the steady force the controller's own heading loop asks for,
+    with no yaw rate, and the estimator's heading moved by the same angle. Everything else is the
+    controller's, from its sensors. It is an experiment on the limit of the strategy, not a way to
+    fly: what the free-turn copy misses is out of reach of any heading law on this plant.
+    """
+    _, motor, t_fault, hover, wp = (a[:n] for a in _fault_scenario(n, seed))
+    total = 2 * n
+    twice = np.concatenate
+    plant = Plant(total, seed=seed + 1, wind=gusty(wind_mps),
+                  faults=FaultPlan(twice([motor, motor]), twice([t_fault, t_fault]), np.zeros(total)))
+    core = FlightCore(total, seed=seed + 2)
+    core.setpoints.recovery[:] = RECOVERY_POINT
+    patrol = Patrol(core, twice([wp, wp]), twice([hover, hover]), start_s=6.0, speed_mps=0.4)
+    fence = Geofence()
+    breached = np.zeros(total, bool)
+    free_turns = np.arange(total) >= n
+
+    def hook(t: float, p: Plant, c: FlightCore) -> None:
+        take_off_at(c, t, HOVER_HEIGHT_M)
+        patrol.tick(t)
+        breached[:] |= ~fence.inside(p.pos)
+        turn = free_turns & (c.setpoints.mode == Mode.RECOVER)
+        if turn.any():
+            ref = c.controller.recover_ref[turn]
+            _, ib, _ = recovery_motors(c.faults.motor[turn])
+            want = np.arctan2(ref[:, 1], ref[:, 0]) - np.arctan2(MOTOR_DIRECTIONS[ib, 1], MOTOR_DIRECTIONS[ib, 0])
+            c.estimator.s.yaw[turn] += want - p.psi[turn]
+            p.psi[turn] = want
+            p.wz[turn] = 0.0
+            p.cos_psi, p.sin_psi = np.cos(p.psi), np.sin(p.psi)
+
+    run(plant, core, FAULT_FLIGHT_S, hook, progress)
+    st = core.faults
+    _, landed_near = _landed_near(plant, breached)
+    ok = st.detected & (st.t_detect >= t_fault[np.arange(total) % n]) & (st.motor == twice([motor, motor])) & landed_near
+    as_flown, free = ok[:n], ok[n:]
+
+    def share(x: np.ndarray) -> float | None:
+        return round(float(x.mean()), 4) if x.size else None
+
+    return {
+        "n": n, "seed": seed, "wind_mps": wind_mps,
+        "recovered_fraction": share(as_flown),
+        "free_turn_recovered_fraction": share(free),
+        "free_turn_hover_recovered_fraction": share(free[hover]),
+        "free_turn_patrol_recovered_fraction": share(free[~hover]),
+        "free_turn_means": ("the same fault flights with the heading set each tick to where the controller's heading "
+                            "loop wants it, at no cost in push or time; an upper bound for any heading law on this guidance"),
+    }
 
 
 # --- speed -------------------------------------------------------------------------------------
