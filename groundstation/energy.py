@@ -83,16 +83,16 @@ class BatteryMonitor:
             return
         motor = motor_current_a(pwm, self.p)
         self.current_a = self.p.base_current_a + motor
+        # The sag is added back before filtering: a filtered voltage paired with the present current
+        # would read a cell that just stopped a full-power burst as nearly empty.
+        v_rest = vbat_v + self.current_a * self.p.internal_resistance_ohm
         if self.start_charge is None:
-            self.start_charge = charge_from_voltage(vbat_v + self.current_a * self.p.internal_resistance_ohm)
-            self.v_rest_filtered = vbat_v + self.current_a * self.p.internal_resistance_ohm
+            self.start_charge = charge_from_voltage(v_rest)
+            self.v_rest_filtered = v_rest
         dt = 0.0 if self._t_last is None else min(max(t_s - self._t_last, 0.0), 5.0)
         self._t_last = t_s
         self.used_mAh += self.current_a * dt / 3.6
         self.vbat_v = vbat_v
-        # The sag is added back before filtering: a filtered voltage paired with the present current
-        # would read a cell that just stopped a full-power burst as nearly empty.
-        v_rest = vbat_v + self.current_a * self.p.internal_resistance_ohm
         self.v_rest_filtered += (v_rest - self.v_rest_filtered) * min(1.0, dt / 2.0)
         self.duty_cap = duty_cap
         self._recent[self._n % len(self._recent)] = (motor, float(np.any(np.asarray(pwm) > 0)))

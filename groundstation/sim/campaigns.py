@@ -174,7 +174,7 @@ def recovery_bound(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress:
     opposite the isolated one) along the steady force the controller's own heading loop asks for,
     with no yaw rate, and the estimator's heading moved by the same angle. Everything else is the
     controller's, from its sensors. It is an experiment on the limit of the strategy, not a way to
-    fly: what the free-turn copy misses is out of reach of any heading law on this plant.
+    fly: what the free-turn copy misses is out of reach of any heading law with this guidance.
     """
     _, motor, t_fault, hover, wp = (a[:n] for a in _fault_scenario(n, seed))
     total = 2 * n
