@@ -176,14 +176,12 @@ def recovery_bound(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress:
     controller's, from its sensors. It is an experiment on the limit of the strategy, not a way to
     fly: what the free-turn copy misses is out of reach of any heading law with this guidance.
     """
-    _, motor, t_fault, hover, wp = (a[:n] for a in _fault_scenario(n, seed))
+    _, motor, t_fault, hover, wp = (np.concatenate([a[:n], a[:n]]) for a in _fault_scenario(n, seed))
     total = 2 * n
-    twice = np.concatenate
-    plant = Plant(total, seed=seed + 1, wind=gusty(wind_mps),
-                  faults=FaultPlan(twice([motor, motor]), twice([t_fault, t_fault]), np.zeros(total)))
+    plant = Plant(total, seed=seed + 1, wind=gusty(wind_mps), faults=FaultPlan(motor, t_fault, np.zeros(total)))
     core = FlightCore(total, seed=seed + 2)
     core.setpoints.recovery[:] = RECOVERY_POINT
-    patrol = Patrol(core, twice([wp, wp]), twice([hover, hover]), start_s=6.0, speed_mps=0.4)
+    patrol = Patrol(core, wp, hover, start_s=6.0, speed_mps=0.4)
     fence = Geofence()
     breached = np.zeros(total, bool)
     free_turns = np.arange(total) >= n
@@ -205,8 +203,9 @@ def recovery_bound(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress:
     run(plant, core, FAULT_FLIGHT_S, hook, progress)
     st = core.faults
     _, landed_near = _landed_near(plant, breached)
-    ok = st.detected & (st.t_detect >= t_fault[np.arange(total) % n]) & (st.motor == twice([motor, motor])) & landed_near
+    ok = st.detected & (st.t_detect >= t_fault) & (st.motor == motor) & landed_near
     as_flown, free = ok[:n], ok[n:]
+    hover = hover[:n]
 
     def share(x: np.ndarray) -> float | None:
         return round(float(x.mean()), 4) if x.size else None
