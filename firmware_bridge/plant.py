@@ -129,6 +129,12 @@ class Plant:
         a[:, 1] = (s * fb[:, 0] + c * fb[:, 1]) / self._m - self._cd * rel[:, 1]
         a[:, 2] = self._cz * self.vertical_drive(thrust) - self.p.net_accel_mps2 - self._cdz * rel[:, 2]
         yaw_acc = self._cpsi * (thrust @ MOTOR_YAW_SIGN) - self._dpsi * self.wz + self.wind.yaw_accel + self.external_yaw_accel
+        # Friction holds a vehicle the net force presses onto the floor: it does not slide (the
+        # clamp below alone would still let it creep by a dt^2 each step).
+        resting = self.on_ground & (a[:, 2] <= 0.0)
+        if resting.any():
+            a[resting, :2] = 0.0
+            self.vel[resting, :2] = 0.0
 
         self.vel += a * dt
         self.pos += self.vel * dt

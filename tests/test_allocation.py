@@ -7,7 +7,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from groundstation.flight.allocation import mix, mix_recovery, recovery_motors
+from groundstation.flight.allocation import mix, mix_recovery, mix_spin, recovery_motors
+from groundstation.flight.controller import ControllerConfig
 from groundstation.flight.nominal import MOTOR_DIRECTIONS, MOTOR_YAW_SIGN, NominalModel
 
 MODEL = NominalModel()
@@ -97,3 +98,55 @@ def test_recovery_turns_the_free_way_without_a_net_push(failed: int, tau: float)
     np.testing.assert_allclose(got.mean(), -free, rtol=0.02)
     push = np.array([bx.mean(), by.mean()])
     np.testing.assert_allclose(push / np.linalg.norm(push), MOTOR_DIRECTIONS[ib], atol=1e-9)
+
+
+CFG = ControllerConfig()
+HEADINGS = (np.arange(360) + 0.5) * (2.0 * np.pi / 360)  # one turn of a spinning vehicle
+
+
+def _spin_turn(failed: int, push_earth: np.ndarray, spin_rate: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The spinning allocation at every heading of one turn: thrusts (headings, 4), the mean push in
+    the earth frame (N) and the mean yaw acceleration."""
+    c, s = np.cos(HEADINGS), np.sin(HEADINGS)
+    f_body = np.stack([c * push_earth[0] + s * push_earth[1], -s * push_earth[0] + c * push_earth[1]], 1)
+    k = len(HEADINGS)
+    m = mix_spin(MODEL, np.full(k, failed), f_body, np.full(k, spin_rate), window_rad=CFG.recover_window_rad,
+                 push_gain=CFG.recover_push_gain, spin_ref=CFG.recover_spin_rate, spin_gain=CFG.recover_spin_gain,
+                 spin_max=CFG.recover_spin_max)
+    bx, by, _, tau = MODEL.forward(m)
+    mass = 1.0 / (np.sqrt(2.0) * MODEL.k_lat)
+    push = mass * np.array([(c * bx - s * by).mean(), (s * bx + c * by).mean()])
+    return m, push, tau.mean()
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 3), st.floats(0.004, 0.04), st.floats(-np.pi, np.pi))
+def test_spinning_recovery_pushes_along_the_request_over_a_turn(failed: int, size: float, angle: float) -> None:
+    """Spinning at its rate, the three motors left push, averaged over a turn, along the push asked
+    for in the earth frame, more for a larger request; the failed motor stays off, its two
+    neighbours (an opposite pair, which sinks hard) never run together, and the torque left keeps
+    the vehicle turning the way A and C turn it."""
+    want = size * np.array([np.cos(angle), np.sin(angle)])
+    m, push, tau = _spin_turn(failed, want, CFG.recover_spin_rate)
+    assert np.all(m >= 0.0) and np.all(m <= M_MAX + 1e-12)
+    assert np.all(m[:, failed] == 0.0)
+    assert not np.any((m[:, (failed + 1) % 4] > 0) & (m[:, (failed + 3) % 4] > 0))
+    assert np.dot(push, want) / (np.linalg.norm(push) * size) > np.cos(np.radians(3.0))
+    _, more, _ = _spin_turn(failed, 1.5 * want, CFG.recover_spin_rate)
+    assert np.linalg.norm(more) > np.linalg.norm(push)
+    _, ib, _ = recovery_motors(np.array(failed))
+    assert -MOTOR_YAW_SIGN[ib] * tau > 0.0
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(0, 3))
+def test_spinning_recovery_keeps_the_spin_without_a_push_and_eases_off_above_its_limit(failed: int) -> None:
+    """With nothing to push, a vehicle spinning too slowly is turned up (the way A and C turn it);
+    one spinning faster than the limit gets less of that torque."""
+    _, ib, _ = recovery_motors(np.array(failed))
+    spin_way = -MOTOR_YAW_SIGN[ib]
+    _, _, slow = _spin_turn(failed, np.zeros(2), 0.0)
+    _, _, fast = _spin_turn(failed, np.array([0.02, 0.0]), CFG.recover_spin_max + 0.1)
+    _, _, steady = _spin_turn(failed, np.array([0.02, 0.0]), CFG.recover_spin_rate)
+    assert spin_way * slow > 0.0
+    assert spin_way * fast < spin_way * steady

@@ -50,12 +50,12 @@ def test_faults_reports_both_detectors_with_every_key() -> None:
 
 
 def test_recovery_bound_flies_the_faults_campaigns_flights_and_free_turns_help() -> None:
-    """The as-flown copy is the `faults` campaign's own fault flights (same figure); instant free
-    turns land at least as many."""
+    """The spinning copy is the `faults` campaign's own fault flights (same figure), the blimp
+    copy is them flown heading-held, and instant free turns land at least as many blimps."""
     r = campaigns.recovery_bound(n=16, seed=2, wind_mps=2.0)
-    same = campaigns._fault_batch(16, 2, 2.0, "beavis", None)["recovered_fraction"]
-    assert r["recovered_fraction"] == same
-    assert r["recovered_fraction"] <= r["free_turn_recovered_fraction"] <= 1.0
+    assert r["recovered_fraction"] == campaigns._fault_batch(16, 2, 2.0, "beavis", None)["recovered_fraction"]
+    assert r["blimp_recovered_fraction"] == campaigns._fault_batch(16, 2, 2.0, "beavis", None, spin=False)["recovered_fraction"]
+    assert r["blimp_recovered_fraction"] <= r["free_turn_recovered_fraction"] <= 1.0
     assert r["free_turn_recovered_fraction"] > 0.5
 
 

@@ -64,8 +64,8 @@ def test_rotor_fault_mid_mission_recovers_and_lands(tmp_path):
                    lambda m: m["topic"] == "/flight/state" and closest.append(dist_xy(p.truth()["position_m"], mission["recovery"])))
         st = p.status()
         assert st["state"] == "landed" and st["faults"][0]["motor"] == 3
-        # Reached: within the campaign's 0.5 m on the way down (two adjacent motors steer a sinking
-        # balloon; where it finally touches down is the physics-limited part, see docs/BENCHMARKS.md).
+        # Reached: within the campaign's 0.5 m on the way down (three motors steer a sinking, spinning
+        # balloon; where it touches down is the physics-limited part, see docs/BENCHMARKS.md).
         assert min(closest) <= 0.5, closest
         assert dist_xy(p.truth()["position_m"], mission["recovery"]) <= 1.0
         r = p.http.post("/commands/arm")  # not again before the motor is checked

@@ -125,3 +125,45 @@ def mix_recovery(
     m[rows, ib] = b
     m[rows, np.where(a_on, ia, ic)] = shared
     return m
+
+
+def mix_spin(
+    model: NominalModel,
+    failed: np.ndarray,
+    f_body: np.ndarray,
+    spin_rate: np.ndarray,
+    *,
+    window_rad: float,
+    push_gain: float,
+    spin_ref: float,
+    spin_gain: float,
+    spin_max: float,
+) -> np.ndarray:
+    """Fault-tolerant allocation that turns instead of holding a heading: the body spins the way
+    A and C turn it, and each of the three motors left fires while its direction sweeps within
+    `window_rad` of the wanted push (body force (N, 2) in newtons), harder the closer it is.
+
+    Spinning makes every direction reachable without first turning B towards it, the turn that
+    costs a three-motor vehicle most (see `campaign recovery-bound`). A and C, both turning it the
+    same way, fire twice as often as B, so the push itself keeps the spin going; below `spin_ref`
+    (rad/s, `spin_rate` measured the way A and C turn) the one of A and C nearer the push adds
+    thrust for the spin, above `spin_max` they ease off. A and C are opposite each other and
+    never fire together (an opposite pair sinks hard); adjacent windows overlap only near their edges.
+    """
+    ia, ib, ic = recovery_motors(failed)
+    t_max = model.thrust_max_n
+    size = np.hypot(f_body[:, 0], f_body[:, 1])
+    hx = f_body[:, 0] / np.maximum(size, 1e-12)
+    hy = f_body[:, 1] / np.maximum(size, 1e-12)
+    edge = np.cos(window_rad)
+    rows = np.arange(failed.shape[0])
+    m = np.zeros(failed.shape + (4,))
+    align_a = hx * MOTOR_DIRECTIONS[ia, 0] + hy * MOTOR_DIRECTIONS[ia, 1]
+    for j, align in ((ia, align_a), (ib, hx * MOTOR_DIRECTIONS[ib, 0] + hy * MOTOR_DIRECTIONS[ib, 1]), (ic, -align_a)):
+        m[rows, j] = np.minimum(t_max, push_gain * size * np.clip((align - edge) / (1.0 - edge), 0.0, 1.0))
+    spinner = np.where(align_a >= 0.0, ia, ic)
+    m[rows, spinner] = np.minimum(t_max, m[rows, spinner] + np.clip(spin_gain * (spin_ref - spin_rate), 0.0, t_max))
+    fast = spin_rate > spin_max
+    m[rows[fast], ia[fast]] *= 0.5
+    m[rows[fast], ic[fast]] *= 0.5
+    return m

@@ -1,6 +1,6 @@
 """The host flight controller: the paper's STEP 1 (altitude and yaw -> q1, q2 through F1^-1) and
 STEP 2 (lateral, spread over the pairs), with stabilising (negative) feedback, anti-windup, a
-duty-cycle cap, and the fault-tolerant blimp mode on two adjacent motors.
+duty-cycle cap, and fault-tolerant flight on the three motors left (spinning, or the paper's blimp).
 
 It sees the estimator's State and the fault monitor's verdict, never the simulator.
 """
@@ -12,7 +12,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from groundstation.flight.allocation import mix, mix_recovery, recovery_motors
+from groundstation.flight.allocation import mix, mix_recovery, mix_spin, recovery_motors
 from groundstation.flight.estimator import State
 from groundstation.flight.nominal import MOTOR_DIRECTIONS, MOTOR_YAW_SIGN, SQRT2, NominalModel
 
@@ -22,7 +22,7 @@ class Mode(IntEnum):
     HOLD = 1  # hold the target position and heading
     GOTO = 2  # fly to the target at the leg's speed limit, then hold it
     DESCEND = 3  # descend in place and stop the motors on touchdown
-    RECOVER = 4  # fault-tolerant: two adjacent motors at a time, steer to the recovery point, land
+    RECOVER = 4  # fault-tolerant: the three motors left steer to the recovery point as it sinks, land
 
 
 @dataclass(frozen=True)
@@ -65,6 +65,11 @@ class ControllerConfig:
     recover_kd_yaw: float = 2.5  # 1/s: yaw rate error -> yaw acceleration
     recover_tau_max: float = 0.6  # rad/s^2
     recover_share_period_s: float = 0.2  # A and C take turns beside B within this period
+    recover_window_rad: float = float(np.radians(60.0))  # spinning: a motor fires this close to the push
+    recover_push_gain: float = 2.5  # spinning: thrust per newton of push at the middle of a motor's window
+    recover_spin_rate: float = 2.0  # rad/s: spinning slower than this, A or C adds thrust ...
+    recover_spin_gain: float = 0.4  # N per rad/s: ... this much per rad/s short
+    recover_spin_max: float = 3.0  # rad/s: spinning faster, A and C ease off
     disturbance_tau_s: float = 1.0
     wind_feedforward: float = 1.0  # share of the measured wind push the lateral loop cancels
 
@@ -81,6 +86,7 @@ class Setpoints:
         self.speed = np.full(n, 0.5)  # m/s
         self.duty_cap = np.ones(n)  # 0..1
         self.recovery = np.zeros((n, 3))
+        self.recover_spin = np.ones(n, dtype=bool)  # fault-tolerant flight spins (else the heading-held blimp)
 
 
 def wrap(a: np.ndarray) -> np.ndarray:
@@ -193,7 +199,7 @@ class Controller:
         m, self.lateral_scale = mix(mdl, ax_b, ay_b, az, tau, m_max, cfg.thrust_floor_n, free)
 
         if recover.any():
-            m = np.where(recover[:, None], self._blimp(s, sp, failed), m)
+            m = np.where(recover[:, None], self._recover(s, sp, failed), m)
             on &= ~(recover & (s.sep < cfg.touchdown_sep_m))
 
         # Anti-windup: integrate only while the motors run and the request fitted.
@@ -208,38 +214,62 @@ class Controller:
         self.m = np.where(on[:, None], m, 0.0)
         return self.m
 
-    def _blimp(self, s: State, sp: Setpoints, failed: np.ndarray) -> np.ndarray:
-        """Fault-tolerant flight: steer to the recovery point on two adjacent motors at a time while
-        the pair's weak downwash lets it sink (the paper's Sec. 5.3, with the heading derived from
-        the wanted acceleration, psi_d = atan2(a_y, a_x), not held).
+    def _recover(self, s: State, sp: Setpoints, failed: np.ndarray) -> np.ndarray:
+        """Fault-tolerant flight on the three motors left: steer to the recovery point while the
+        vehicle sinks (nothing left lifts it), spinning (`sp.recover_spin`) or as the paper's
+        blimp with a heading (`_blimp`).
+
+        The approach is drag-braked unless the descent leaves too little time; then it is fast
+        enough to arrive as it touches down.
+        """
+        cfg, mdl = self.cfg, self.model
+        f = np.maximum(failed, 0)
+        dxr, dyr = sp.recovery[:, 0] - s.x, sp.recovery[:, 1] - s.y
+        dist = np.hypot(dxr, dyr)
+        ux, uy = dxr / np.maximum(dist, 1e-6), dyr / np.maximum(dist, 1e-6)  # towards the point
+        t_left = np.maximum(s.sep, 0.0) / np.maximum(-s.vz, cfg.recover_sink_floor)
+        speed = np.maximum(cfg.recover_speed_gain * dist, dist / np.maximum(t_left, cfg.recover_min_time_s))
+        v_des = np.minimum(cfg.recover_speed, speed)
+        vdx, vdy = v_des * ux, v_des * uy
+        # The steady force for that velocity against the wind (disturbance observer) ...
+        fx = mdl.drag_per_s * vdx - self.disturbance[:, 0]
+        fy = mdl.drag_per_s * vdy - self.disturbance[:, 1]
+        # ... plus velocity feedback: the push, in the body frame (newtons).
+        wax = fx + cfg.recover_kv * (vdx - s.vx)
+        way = fy + cfg.recover_kv * (vdy - s.vy)
+        mass = 1.0 / (SQRT2 * mdl.k_lat)
+        c, sn = s.cos_yaw, s.sin_yaw
+        f_body = mass * np.stack([c * wax + sn * way, -sn * wax + c * way], 1)
+        spin = sp.recover_spin
+        m = np.zeros((self.n, 4))
+        if spin.any():
+            _, ib, _ = recovery_motors(f)
+            m = mix_spin(mdl, f, f_body, -MOTOR_YAW_SIGN[ib] * s.wz, window_rad=cfg.recover_window_rad,
+                         push_gain=cfg.recover_push_gain, spin_ref=cfg.recover_spin_rate,
+                         spin_gain=cfg.recover_spin_gain, spin_max=cfg.recover_spin_max)
+        if not spin.all():
+            m = np.where(spin[:, None], m, self._blimp(s, f, f_body, (vdx, vdy), (fx, fy), (ux, uy)))
+        return m
+
+    def _blimp(self, s: State, f: np.ndarray, f_body: np.ndarray, v_des: tuple[np.ndarray, np.ndarray],
+               force: tuple[np.ndarray, np.ndarray], towards: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """The paper's blimp (Sec. 5.3) on B with A or C beside it, the heading derived from the
+        wanted acceleration (psi_d = atan2(a_y, a_x)), not held.
 
         The heading that matters is B's, the motor opposite the failed one: with A or C beside it,
         it pushes anywhere within 45 deg of B's direction without any torque, so the vehicle turns
         only when the steady force it needs (flying towards the point against the measured wind)
         leaves that cone. A turn the way B turns it costs a push along B, the other way is free,
         so a turn of more than `recover_long_turn_rad` the costly way goes round the free way.
-        The approach is drag-braked unless the descent leaves too little time; in calm air the
-        closing-speed error also steers (drag alone brakes an overshoot too slowly).
+        In calm air the closing-speed error also steers (drag alone brakes an overshoot too slowly).
         """
         cfg, mdl, dt = self.cfg, self.model, self.cfg.dt
-        f = np.maximum(failed, 0)
+        (vdx, vdy), (fx, fy), (ux, uy) = v_des, force, towards
         _, ib, _ = recovery_motors(f)
         ub = MOTOR_DIRECTIONS[ib]
-        dxr, dyr = sp.recovery[:, 0] - s.x, sp.recovery[:, 1] - s.y
-        dist = np.hypot(dxr, dyr)
-        ux, uy = dxr / np.maximum(dist, 1e-6), dyr / np.maximum(dist, 1e-6)  # towards the point
-        # Towards the point no faster than drag alone stops it in the distance left, unless the
-        # descent leaves too little time for that: then fast enough to arrive as it touches down.
-        t_left = np.maximum(s.sep, 0.0) / np.maximum(-s.vz, cfg.recover_sink_floor)
-        speed = np.maximum(cfg.recover_speed_gain * dist, dist / np.maximum(t_left, cfg.recover_min_time_s))
-        v_des = np.minimum(cfg.recover_speed, speed)
-        vdx, vdy = v_des * ux, v_des * uy
-        # The steady force for that velocity against the wind (disturbance observer); low-passed,
-        # it sets the heading, so the vehicle's own push does not drag the reference round.
-        fx = mdl.drag_per_s * vdx - self.disturbance[:, 0]
-        fy = mdl.drag_per_s * vdy - self.disturbance[:, 1]
-        # In calm air, plus feedback on the speed of closing on the point (it brakes an overshoot);
-        # it fades out as the wind grows, whose gusts' push is already in the wind term.
+        # The steady force, low-passed, sets the heading, so the vehicle's own push does not drag
+        # the reference round; in calm air plus feedback on the speed of closing on the point (it
+        # brakes an overshoot), fading out as the wind grows, whose gusts' push is in the wind term.
         calm = np.maximum(1.0 - np.hypot(self.disturbance[:, 0], self.disturbance[:, 1]) / cfg.recover_calm_accel, 0.0)
         closing = cfg.recover_ref_kv * calm * ((vdx - s.vx) * ux + (vdy - s.vy) * uy)
         self.recover_ref += (dt / cfg.recover_ref_tau_s) * (np.stack([fx + closing * ux, fy + closing * uy], 1) - self.recover_ref)
@@ -251,12 +281,6 @@ class Controller:
         herr = np.sign(herr) * np.maximum(np.abs(herr) - cfg.recover_cone_rad, 0.0)
         w_des = np.clip(cfg.recover_kp_yaw * herr, -cfg.recover_rate_max, cfg.recover_rate_max)
         tau = np.clip(cfg.recover_kd_yaw * (w_des - s.wz) + mdl.yaw_drag_per_s * s.wz, -cfg.recover_tau_max, cfg.recover_tau_max)
-        # The push: the steady force plus velocity feedback, in the body frame (newtons).
-        wax = fx + cfg.recover_kv * (vdx - s.vx)
-        way = fy + cfg.recover_kv * (vdy - s.vy)
-        mass = 1.0 / (SQRT2 * mdl.k_lat)
-        c, sn = s.cos_yaw, s.sin_yaw
-        f_body = mass * np.stack([c * wax + sn * way, -sn * wax + c * way], 1)
-        f_body[s.vz < -cfg.recover_sink_limit] = 0.0  # sinking too fast: every push sinks it more
+        f_body = np.where((s.vz < -cfg.recover_sink_limit)[:, None], 0.0, f_body)  # sinking too fast: every push sinks it more
         self.recover_turn = np.remainder(self.recover_turn + dt / cfg.recover_share_period_s, 1.0)
         return mix_recovery(mdl, f, f_body, tau, self.recover_turn)

@@ -50,10 +50,28 @@ def _fault_scenario(n: int, seed: int) -> tuple[np.ndarray, ...]:
     return has_fault, motor, t_fault, hover, wp
 
 
-def _landed_near(plant: Plant, breached: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distance from the recovery point, and "recovered" apart from the isolation (the truth)."""
-    dist = np.hypot(plant.pos[:, 0] - RECOVERY_POINT[0], plant.pos[:, 1] - RECOVERY_POINT[1])
-    return dist, plant.on_ground & (dist <= 0.5) & ~breached & (plant.touchdown_speed_mps <= 0.5)
+class _Landings:
+    """Evaluation from the truth: where each vehicle first touched down once it was landing (the
+    recovery ends there: the service disarms on touchdown), where it is at the end of the flight,
+    whether it ever left the geofence, and its hardest ground contact."""
+
+    def __init__(self, n: int) -> None:
+        self.fence = Geofence()
+        self.breached = np.zeros(n, bool)
+        self.at = np.full((n, 2), np.nan)
+
+    def tick(self, plant: Plant, landing: np.ndarray) -> None:
+        self.breached |= ~self.fence.inside(plant.pos)
+        new = landing & plant.on_ground & np.isnan(self.at[:, 0])
+        self.at[new] = plant.pos[new, :2]
+
+    def judge(self, plant: Plant) -> dict[str, np.ndarray]:
+        """Distances from the recovery point and the landing test, at touchdown and at the end."""
+        soft = ~self.breached & (plant.touchdown_speed_mps <= 0.5)
+        dist = np.hypot(self.at[:, 0] - RECOVERY_POINT[0], self.at[:, 1] - RECOVERY_POINT[1])
+        dist_end = np.hypot(plant.pos[:, 0] - RECOVERY_POINT[0], plant.pos[:, 1] - RECOVERY_POINT[1])
+        return {"landed": ~np.isnan(dist), "dist": dist, "ok": soft & (dist <= 0.5),
+                "dist_end": dist_end, "ok_end": soft & plant.on_ground & (dist_end <= 0.5)}
 
 
 def _four_motor_reference(n: int, seed: int, wind_mps: float, progress: Progress) -> dict:
@@ -64,8 +82,7 @@ def _four_motor_reference(n: int, seed: int, wind_mps: float, progress: Progress
     plant = Plant(n, seed=seed + 1, wind=gusty(wind_mps))
     core = FlightCore(n, seed=seed + 2)
     patrol = Patrol(core, wp, hover, start_s=6.0, speed_mps=0.4)
-    fence = Geofence()
-    breached = np.zeros(n, bool)
+    landings = _Landings(n)
     returning = np.zeros(n, bool)
     sp = core.setpoints
 
@@ -80,29 +97,31 @@ def _four_motor_reference(n: int, seed: int, wind_mps: float, progress: Progress
         sp.target[returning, 0], sp.target[returning, 1] = RECOVERY_POINT[0], RECOVERY_POINT[1]  # not the patrol's
         over = returning & (sp.mode == Mode.GOTO) & (np.hypot(c.state.x - RECOVERY_POINT[0], c.state.y - RECOVERY_POINT[1]) < 0.25)
         sp.mode[over] = Mode.DESCEND
-        breached[:] |= ~fence.inside(p.pos)
+        landings.tick(p, returning & (sp.mode == Mode.DESCEND))
 
     run(plant, core, FAULT_FLIGHT_S, hook, progress)
-    dist, ok = _landed_near(plant, breached)
-    return {"landed_within_0_5_m_fraction": round(float(ok.mean()), 4), "landing_distance_p50_m": percentile(dist, 50),
-            "landing_distance_p90_m": percentile(dist, 90)}
+    j = landings.judge(plant)
+    return {"landed_within_0_5_m_fraction": round(float(j["ok"].mean()), 4), "landing_distance_p50_m": percentile(j["dist"], 50),
+            "landing_distance_p90_m": percentile(j["dist"], 90),
+            "within_0_5_m_at_flight_end_fraction": round(float(j["ok_end"].mean()), 4)}
 
 
-def _fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Progress) -> dict:
-    """2n flights (n with a motor cut, n without) with one detector driving the fault-tolerant switch."""
+def _fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Progress, spin: bool = True) -> dict:
+    """2n flights (n with a motor cut, n without) with one detector driving the fault-tolerant
+    switch; the recovery spins, or (`spin=False`) flies the heading-held blimp."""
     has_fault, motor, t_fault, hover, wp = _fault_scenario(n, seed)
     total = 2 * n
     plant = Plant(total, seed=seed + 1, wind=gusty(wind_mps), faults=FaultPlan(motor, t_fault, np.zeros(total)))
     core = FlightCore(total, detector=detector, seed=seed + 2)
     core.setpoints.recovery[:] = RECOVERY_POINT
+    core.setpoints.recover_spin[:] = spin
     patrol = Patrol(core, wp, hover, start_s=6.0, speed_mps=0.4)
-    fence = Geofence()
-    breached = np.zeros(total, bool)
+    landings = _Landings(total)
 
     def hook(t: float, p: Plant, c: FlightCore) -> None:
         take_off_at(c, t, HOVER_HEIGHT_M)
         patrol.tick(t)
-        breached[:] |= ~fence.inside(p.pos)
+        landings.tick(p, c.setpoints.mode == Mode.RECOVER)
 
     run(plant, core, FAULT_FLIGHT_S, hook, progress)
 
@@ -111,8 +130,8 @@ def _fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Pr
     early = st.detected & (st.t_detect < t_fault)
     dt_detect = np.where(detected_after & has_fault, st.t_detect - t_fault, np.nan)
     correct = detected_after & (st.motor == motor)
-    dist, landed_near = _landed_near(plant, breached)
-    recovered = has_fault & correct & landed_near
+    j = landings.judge(plant)
+    recovered = has_fault & correct & j["ok"]
     nf = int(has_fault.sum())
     n_det = int((detected_after & has_fault).sum())
     return {
@@ -125,11 +144,12 @@ def _fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Pr
         "fault_flights": nf,
         "no_fault_flights": total - nf,
         "recovered_fraction": round(float(recovered.sum()) / nf, 4) if nf else None,
+        "recovered_at_flight_end_fraction": round(float((has_fault & correct & j["ok_end"]).sum()) / nf, 4) if nf else None,
         "recovery_failures": {
             "wrong_or_no_isolation": int((has_fault & ~correct).sum()),
-            "far_from_recovery_point": int((has_fault & correct & (dist > 0.5)).sum()),
-            "not_landed": int((has_fault & correct & ~plant.on_ground).sum()),
-            "geofence_breach": int((has_fault & correct & breached).sum()),
+            "far_from_recovery_point": int((has_fault & correct & (j["dist"] > 0.5)).sum()),
+            "not_landed": int((has_fault & correct & ~j["landed"]).sum()),
+            "geofence_breach": int((has_fault & correct & landings.breached).sum()),
             "hard_touchdown": int((has_fault & correct & (plant.touchdown_speed_mps > 0.5)).sum()),
         },
     }
@@ -167,30 +187,32 @@ def faults(n: int = 100, seed: int = 0, wind_mps: float = 1.0, progress: Progres
 
 
 def recovery_bound(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress: Progress = None) -> dict:
-    """How much of the recovery shortfall is the cost of turning: the `faults` campaign's fault
-    flights twice in one batch, once as flown and once with instant, free turns.
+    """How much of the recovery shortfall of the paper's heading-held blimp is the cost of turning,
+    and how the spinning recovery compares: the `faults` campaign's fault flights flown spinning
+    (as `faults` flies them), as the blimp, and as the blimp with instant, free turns.
 
-    In the second copy the harness, not the controller, sets the heading each tick: B (the motor
+    In the free-turn copy the harness, not the controller, sets the heading each tick: B (the motor
     opposite the isolated one) along the steady force the controller's own heading loop asks for,
     with no yaw rate, and the estimator's heading moved by the same angle. Everything else is the
-    controller's, from its sensors. It is an experiment on the limit of the strategy, not a way to
-    fly: what the free-turn copy misses is out of reach of any heading law with this guidance.
+    controller's, from its sensors. It is an experiment on the limit of the heading-held strategy,
+    not a way to fly: what it misses is out of reach of any heading law with this guidance.
     """
     _, motor, t_fault, hover, wp = (np.concatenate([a[:n], a[:n]]) for a in _fault_scenario(n, seed))
     total = 2 * n
     plant = Plant(total, seed=seed + 1, wind=gusty(wind_mps), faults=FaultPlan(motor, t_fault, np.zeros(total)))
     core = FlightCore(total, seed=seed + 2)
     core.setpoints.recovery[:] = RECOVERY_POINT
+    free_turns = np.arange(total) >= n  # the first n spin, the rest fly the blimp with free turns
+    core.setpoints.recover_spin[:] = ~free_turns
     patrol = Patrol(core, wp, hover, start_s=6.0, speed_mps=0.4)
-    fence = Geofence()
-    breached = np.zeros(total, bool)
-    free_turns = np.arange(total) >= n
+    landings = _Landings(total)
 
     def hook(t: float, p: Plant, c: FlightCore) -> None:
         take_off_at(c, t, HOVER_HEIGHT_M)
         patrol.tick(t)
-        breached[:] |= ~fence.inside(p.pos)
-        turn = free_turns & (c.setpoints.mode == Mode.RECOVER)
+        recovering = c.setpoints.mode == Mode.RECOVER
+        landings.tick(p, recovering)
+        turn = free_turns & recovering
         if turn.any():
             ref = c.controller.recover_ref[turn]
             _, ib, _ = recovery_motors(c.faults.motor[turn])
@@ -200,12 +222,12 @@ def recovery_bound(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress:
             p.wz[turn] = 0.0
             p.cos_psi, p.sin_psi = np.cos(p.psi), np.sin(p.psi)
 
-    run(plant, core, FAULT_FLIGHT_S, hook, progress)
+    run(plant, core, FAULT_FLIGHT_S, hook, None if progress is None else (lambda f: progress(0.5 * f)))
     st = core.faults
-    _, landed_near = _landed_near(plant, breached)
-    ok = st.detected & (st.t_detect >= t_fault) & (st.motor == motor) & landed_near
+    ok = st.detected & (st.t_detect >= t_fault) & (st.motor == motor) & landings.judge(plant)["ok"]
     as_flown, free = ok[:n], ok[n:]
     hover = hover[:n]
+    blimp = _fault_batch(n, seed, wind_mps, "beavis", None if progress is None else (lambda f: progress(0.5 + 0.5 * f)), spin=False)
 
     def share(x: np.ndarray) -> float | None:
         return round(float(x.mean()), 4) if x.size else None
@@ -213,11 +235,14 @@ def recovery_bound(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress:
     return {
         "n": n, "seed": seed, "wind_mps": wind_mps,
         "recovered_fraction": share(as_flown),
+        "blimp_recovered_fraction": blimp["recovered_fraction"],
         "free_turn_recovered_fraction": share(free),
         "free_turn_hover_recovered_fraction": share(free[hover]),
         "free_turn_patrol_recovered_fraction": share(free[~hover]),
-        "free_turn_means": ("the same fault flights with the heading set each tick to where the controller's heading "
-                            "loop wants it, at no cost in push or time; an upper bound for any heading law on this guidance"),
+        "recovered_means": "spinning, as `campaign faults` flies them (the same flights, the same figure)",
+        "blimp_means": "the paper's blimp: B's heading held along the force it needs, turning when that leaves the cone",
+        "free_turn_means": ("the blimp with the heading set each tick to where its heading loop wants it, at no cost "
+                            "in push or time; an upper bound for any heading law on this guidance"),
     }
 
 
