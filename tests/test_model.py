@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from firmware_bridge.params import PlantParams
 from firmware_bridge.plant import Plant
+from firmware_bridge.wind import WindConfig
 from groundstation.flight.nominal import NominalModel
 
 FULL = 65535.0
@@ -57,6 +58,19 @@ def test_the_empty_vehicle_sinks_with_its_trim_and_never_spins() -> None:
     a, yaw = _accel([0.0] * 4)
     assert a[2] < 0 and abs(a[2] + PlantParams().net_accel_mps2) < 1e-9
     assert yaw == 0.0
+
+
+def test_friction_holds_a_landed_vehicle_until_an_updraft_beats_its_weight() -> None:
+    """On the floor, motors off, in a 2 m/s breeze: it stays exactly where it landed; an updraft
+    whose drag beats its 1 g of net weight lifts it and the breeze carries it off."""
+    plant = Plant(2, wind=WindConfig(steady_mps=2.0))
+    plant.wind.velocity[1, 2] = 0.2  # the second one also feels an updraft
+    start = plant.pos.copy()
+    assert plant.on_ground.all()
+    for _ in range(3000):
+        plant.step(np.zeros((2, 4)), 0.01)
+    assert np.array_equal(plant.pos[0], start[0])
+    assert np.hypot(*(plant.pos[1, :2] - start[1, :2])) > 1.0
 
 
 @settings(max_examples=200, deadline=None)

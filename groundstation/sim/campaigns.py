@@ -176,7 +176,9 @@ def faults(n: int = 100, seed: int = 0, wind_mps: float = 1.0, progress: Progres
             f"(~{100 * hover_frac:.0f}% thrust each) and the allocation keeps every running motor at or above "
             f"a floor; a cut motor always shows in the residuals"
         ),
-        "recovered_means": "correct motor isolated, landed within 0.5 m of the recovery point, never outside the geofence, touchdown <= 0.5 m/s",
+        "recovered_means": ("correct motor isolated, first touchdown after the switch within 0.5 m of the recovery point, "
+                            "never outside the geofence, no ground contact faster than 0.5 m/s"),
+        "recovered_at_flight_end_means": "the same, but within 0.5 m and on the ground at the end of the 60 s flight",
         "four_motor_reference_means": (
             "the fault flights flown again without the fault: at the fault's time they fly back on all four "
             "motors and descend onto the recovery point, judged by the same landing test"
