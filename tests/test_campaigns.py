@@ -44,6 +44,7 @@ def test_faults_reports_both_detectors_with_every_key() -> None:
     assert ours["missed"] == 0 and ours["false_alarms"] == 0
     assert ours["isolation_accuracy"] == 1.0 and ours["detect_p90_s"] <= 1.5
     assert "observability" in r and r["paper"]["detect_p90_s"] == 5.5
+    assert r["detectors"]["paper"] == campaigns._fault_batch(12, 2, 1.0, "paper", None)  # flown in the second process
     ref = r["four_motor_reference"]
     assert 0.0 <= ref["landed_within_0_5_m_fraction"] <= 1.0
     assert ref["landing_distance_p50_m"] <= ref["landing_distance_p90_m"]

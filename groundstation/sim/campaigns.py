@@ -4,7 +4,11 @@ JSON-ready dict with the paper's figure beside ours under "paper"."""
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from typing import TypeVar
 
 import numpy as np
 
@@ -22,6 +26,8 @@ from groundstation.sim.harness import DT, run
 from groundstation.sim.scenario import Geofence, Patrol, percentile, take_off_at
 
 Progress = Callable[[float], None] | None
+A = TypeVar("A")
+B = TypeVar("B")
 
 
 def gusty(wind_mps: float) -> WindConfig:
@@ -155,16 +161,28 @@ def _fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Pr
     }
 
 
+def _beside(work: Callable[[], A], other: Callable[..., B], *args: object) -> tuple[A, B]:
+    """`work()` here and `other(*args)` in a second process at the same time. The batches are
+    independent and seeded, so the figures are those of running them one after the other, in
+    about half the wall time on two cores (on one core they do run one after the other)."""
+    if len(os.sched_getaffinity(0)) < 2:
+        return work(), other(*args)
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        later = pool.submit(other, *args)
+        return work(), later.result()
+
+
+def _paper_and_reference(n: int, seed: int, wind_mps: float) -> tuple[dict, dict]:
+    return _fault_batch(n, seed, wind_mps, "paper", None), _four_motor_reference(n, seed, wind_mps, None)
+
+
 def faults(n: int = 100, seed: int = 0, wind_mps: float = 1.0, progress: Progress = None) -> dict:
     """Rotor-fault detection, isolation and recovery, the paper's detector beside ours."""
     p = PlantParams()
     hover_frac = math.sqrt(p.net_accel_mps2 / (4 * p.cz)) / p.thrust_max_n
-    out = {"detectors": {}}
-    for i, name in enumerate(("paper", "beavis")):  # 2n flights each, then the reference's n
-        sub = None if progress is None else (lambda f, i=i: progress(0.4 * (i + f)))
-        out["detectors"][name] = _fault_batch(n, seed, wind_mps, name, sub)
-    sub = None if progress is None else (lambda f: progress(0.8 + 0.2 * f))
-    out["four_motor_reference"] = _four_motor_reference(n, seed, wind_mps, sub)
+    sub = None if progress is None else (lambda f: progress(0.6 * f))  # 2n flights here, 3n beside
+    beavis, (paper, reference) = _beside(lambda: _fault_batch(n, seed, wind_mps, "beavis", sub), _paper_and_reference, n, seed, wind_mps)
+    out = {"detectors": {"paper": paper, "beavis": beavis}, "four_motor_reference": reference}
     out.update({
         "n": n,
         "seed": seed,
@@ -224,12 +242,14 @@ def recovery_bound(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress:
             p.wz[turn] = 0.0
             p.cos_psi, p.sin_psi = np.cos(p.psi), np.sin(p.psi)
 
-    run(plant, core, FAULT_FLIGHT_S, hook, None if progress is None else (lambda f: progress(0.5 * f)))
-    st = core.faults
-    ok = st.detected & (st.t_detect >= t_fault) & (st.motor == motor) & landings.judge(plant)["ok"]
+    def fly() -> np.ndarray:
+        run(plant, core, FAULT_FLIGHT_S, hook, progress)
+        st = core.faults
+        return st.detected & (st.t_detect >= t_fault) & (st.motor == motor) & landings.judge(plant)["ok"]
+
+    ok, blimp = _beside(fly, _fault_batch, n, seed, wind_mps, "beavis", None, False)
     as_flown, free = ok[:n], ok[n:]
     hover = hover[:n]
-    blimp = _fault_batch(n, seed, wind_mps, "beavis", None if progress is None else (lambda f: progress(0.5 + 0.5 * f)), spin=False)
 
     def share(x: np.ndarray) -> float | None:
         return round(float(x.mean()), 4) if x.size else None
