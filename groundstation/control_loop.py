@@ -37,6 +37,7 @@ class Command:
     follow_terrain: bool = False
     recovery: tuple[float, float, float] | None = None
     restart: bool = False  # start the setpoint afresh from where the vehicle is (after a float)
+    recover_spin: bool = True  # a rotor-fault recovery spins (else the heading-held blimp); set with `recovery`
 
 
 def apply_command(core: FlightCore, i: int, cmd: Command) -> None:
@@ -51,6 +52,7 @@ def apply_command(core: FlightCore, i: int, cmd: Command) -> None:
     sp.follow_terrain[i] = cmd.follow_terrain
     if cmd.recovery is not None:
         sp.recovery[i] = cmd.recovery
+        sp.recover_spin[i] = cmd.recover_spin
     if cmd.restart:
         core.controller.was_active[i] = False
 

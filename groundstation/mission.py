@@ -80,6 +80,10 @@ class Mission(_Strict):
     waypoints: list[Waypoint] = Field(min_length=1, max_length=500)
     acceptance_radius_m: float = Field(default=0.2, ge=0.05, le=2.0)
     on_complete: Literal["land", "return", "hold"] = "land"
+    fault_recovery: Literal["spin", "blimp"] = Field(
+        default="spin",
+        description="after a rotor fault: spin while steering on the three motors left (lands nearer), or hold a heading as the paper's blimp",
+    )
 
     @field_validator("recovery")
     @classmethod

@@ -13,7 +13,7 @@ import math
 import tempfile
 import threading
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from enum import Enum
 
 import numpy as np
@@ -113,6 +113,7 @@ class Session:
         self.executor: MissionExecutor | None = None
         self.fence = DEFAULT_FENCE
         self.recovery = (0.0, 0.0, 1.0)
+        self.recover_spin = True  # the mission's `fault_recovery`
         self.faults: list[dict] = []
         self.flight = _Flight()
         self._lock = threading.RLock()
@@ -208,7 +209,7 @@ class Session:
 
     def _command(self, cmd: Command) -> None:
         assert self.loop is not None
-        self.loop.command(cmd)
+        self.loop.command(replace(cmd, recover_spin=self.recover_spin))
 
     def _hold_here(self, restart: bool = False) -> None:
         self._command(Command(Mode.HOLD, self._pos, self._yaw, 0.3, 1.0, False, self.recovery, restart))
@@ -258,6 +259,7 @@ class Session:
             self._check_calibrated()
             x, y, _ = self._pos
             self.fence, self.recovery = DEFAULT_FENCE, (x, y, min(1.0, height_m))
+            self.recover_spin = True
             self._command(Command(Mode.HOLD, (x, y, height_m), self._yaw, 0.3, 1.0, False, self.recovery))
             self._start_flight()
             self._go(S.HOLDING, f"take-off to {height_m:.2f} m", by)
@@ -278,6 +280,7 @@ class Session:
             if not check["feasible"] and not override_energy:
                 raise CommandRefused(f"not enough energy: {check['message']}; start with override_energy to fly anyway")
             self.fence, self.recovery = mission.geofence, tuple(mission.recovery)
+            self.recover_spin = mission.fault_recovery == "spin"
             start = (self._pos[0], self._pos[1], self._pos[2])
             self.executor = MissionExecutor(mission, mission_id, start)
             if self.state == S.ARMED:

@@ -125,6 +125,8 @@ def test_missions_validate_persist_and_round_trip(tmp_path):
         typo = json.loads(json.dumps(MISSION5))
         typo["waypoints"][0]["headng_deg"] = 10
         assert p.http.post("/missions", json=typo).status_code == 422
+        r = p.http.post("/missions", json={**MISSION5, "fault_recovery": "parachute"})
+        assert r.status_code == 422 and "fault_recovery" in json.dumps(r.json())
         mid = p.upload(MISSION5)
         exported = p.http.get(f"/missions/{mid}/export")
         assert exported.status_code == 200 and "attachment" in exported.headers["content-disposition"]

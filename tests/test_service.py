@@ -6,7 +6,10 @@ from __future__ import annotations
 import copy
 import math
 import re
+import statistics
 import time
+
+import pytest
 
 from service import MISSION5, Pilot, dist_xy, follow, is_event, served
 
@@ -46,9 +49,13 @@ def test_five_waypoint_mission_end_to_end(tmp_path):
         assert p.http.get("/logs/..%2Fpasswd.mcap").status_code == 404
 
 
-def test_rotor_fault_mid_mission_recovers_and_lands(tmp_path):
+@pytest.mark.parametrize("recovery", ["spin", "blimp"])
+def test_rotor_fault_mid_mission_recovers_and_lands(tmp_path, recovery):
+    """Either recovery the mission picks reaches the point on the way down; spinning turns the
+    vehicle round and round, the blimp holds a heading."""
     mission = copy.deepcopy(MISSION5)
     mission["recovery"] = [0.5, 0.5, 1.0]
+    mission["fault_recovery"] = recovery
     with served(tmp_path) as (url, _):
         p = Pilot(url)
         mid = p.ready(mission)
@@ -60,14 +67,23 @@ def test_rotor_fault_mid_mission_recovers_and_lands(tmp_path):
             assert fault["data"]["motor"] == 3
             follow(ws, lambda m: is_event(m, from_state="mission", to_state="fault_recovery"), 5)
             closest = []  # the true distance to the recovery point, sampled through the recovery
-            follow(ws, lambda m: is_event(m, from_state="fault_recovery", to_state="landed"), 90,
-                   lambda m: m["topic"] == "/flight/state" and closest.append(dist_xy(p.truth()["position_m"], mission["recovery"])))
+            yaw_rate = []  # the estimated yaw rate while airborne
+
+            def sample(m: dict) -> None:
+                if m["topic"] == "/flight/state":
+                    closest.append(dist_xy(p.truth()["position_m"], mission["recovery"]))
+                    if m["data"]["sep"] > 0.15:
+                        yaw_rate.append(abs(m["data"]["wz"]))
+
+            follow(ws, lambda m: is_event(m, from_state="fault_recovery", to_state="landed"), 90, sample)
         st = p.status()
         assert st["state"] == "landed" and st["faults"][0]["motor"] == 3
         # Reached: within the campaign's 0.5 m on the way down (three motors steer a sinking, spinning
         # balloon; where it touches down is the physics-limited part, see docs/BENCHMARKS.md).
         assert min(closest) <= 0.5, closest
         assert dist_xy(p.truth()["position_m"], mission["recovery"]) <= 1.0
+        spun = statistics.median(yaw_rate)
+        assert spun > 1.2 if recovery == "spin" else spun < 0.8, spun
         r = p.http.post("/commands/arm")  # not again before the motor is checked
         assert r.status_code == 409 and "motor 3" in r.json()["detail"]
         p.ok("POST", "/inject/clear")
