@@ -154,7 +154,8 @@ class Plant:
             self.wz[below] *= 0.9
         self.on_ground = below
 
-        current = self.motors.current_a.sum(axis=1) + self.p.electronics_current_a + self.p.radio_current_a * self.radio_active
+        i_m = self.motors.current_a  # summed column by column: a reduction over rows of four costs ten times as much
+        current = i_m[:, 0] + i_m[:, 1] + i_m[:, 2] + i_m[:, 3] + self.p.electronics_current_a + self.p.radio_current_a * self.radio_active
         self.battery.step(current, dt)
         return self.sensors.read(self, dt)
 

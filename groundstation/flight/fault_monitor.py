@@ -53,6 +53,12 @@ class FaultMonitor(Protocol):
     def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus: ...
 
 
+def _row_max(a: np.ndarray) -> np.ndarray:
+    """The largest of each row of an (N, 4) array: `a.max(axis=1)` reduces four elements at a time
+    and costs ten times as much."""
+    return np.maximum(np.maximum(a[:, 0], a[:, 1]), np.maximum(a[:, 2], a[:, 3]))
+
+
 class _MotorLag:
     """The thrust the motors actually give, as the nominal first-order lag predicts it."""
 
@@ -175,7 +181,7 @@ class BeavisDetector:
 
         # Baselines and noise learn in flight, and stop once the evidence for a fault is half-way
         # to an alarm: a partial loss is slow to prove and must not be learnt as the new normal.
-        learn = (flying & (self.cusum.max(axis=1) < cfg.freeze_ratio * cfg.threshold))[:, None]
+        learn = (flying & (_row_max(self.cusum) < cfg.freeze_ratio * cfg.threshold))[:, None]
         dev = self.r - self.base
         self.base += (learn * (dt / cfg.baseline_tau_s)) * dev
         self.var += (learn * (dt / cfg.noise_tau_s)) * (dev * dev - self.var)
@@ -198,10 +204,10 @@ class BeavisDetector:
         ok = (flying & (self.warm > cfg.baseline_tau_s))[:, None]
         self.cusum = np.where(ok, np.maximum(self.cusum + cfg.evidence_scale * llr, 0.0), 0.0)
 
-        best = np.argmax(self.cusum, axis=1)
-        top = self.cusum[np.arange(len(best)), best]
+        top = _row_max(self.cusum)
         alarm = top > cfg.threshold
         if alarm.any():
+            best = np.argmax(self.cusum, axis=1)
             conf = 1.0 / np.exp(np.minimum(self.cusum - top[:, None], 0.0)).sum(axis=1)
             self.status.latch(alarm, best, t, conf)
         return self.status

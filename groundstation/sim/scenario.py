@@ -19,7 +19,9 @@ class Geofence:
     hi: tuple[float, float, float] = (4.0, 4.0, 3.0)
 
     def inside(self, pos: np.ndarray) -> np.ndarray:
-        return np.all((pos >= np.array(self.lo)) & (pos <= np.array(self.hi)), axis=1)
+        (x0, y0, z0), (x1, y1, z1) = self.lo, self.hi  # per axis: np.all over rows of three is slow
+        x, y, z = pos[:, 0], pos[:, 1], pos[:, 2]
+        return (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1) & (z >= z0) & (z <= z1)
 
 
 class Patrol:
