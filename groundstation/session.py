@@ -423,7 +423,8 @@ class Session:
                     self.executor.pause()
                 self._recovery_reached = False
                 self._event(self.state, self.state, f"rotor fault: motor {f.motor} (confidence {f.confidence:.2f})", "auto", "fault", f.motor)
-                self._go(S.FAULT_RECOVERY, f"motor {f.motor} failed: flying on the adjacent pair to the recovery point", "auto")
+                how = "spinning on the three motors left" if self.recover_spin else "on the three motors left, heading held"
+                self._go(S.FAULT_RECOVERY, f"motor {f.motor} failed: {how}, to the recovery point", "auto")
 
     def _on_link(self, ev: LinkEvent) -> None:
         if self._closed.is_set():

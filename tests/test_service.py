@@ -65,7 +65,8 @@ def test_rotor_fault_mid_mission_recovers_and_lands(tmp_path, recovery):
             p.ok("POST", "/inject/motor", json={"motor": 3, "health": 0.0})
             fault = follow(ws, lambda m: is_event(m, kind="fault", to_state="mission") and m["data"]["motor"] is not None, 10)[-1]
             assert fault["data"]["motor"] == 3
-            follow(ws, lambda m: is_event(m, from_state="mission", to_state="fault_recovery"), 5)
+            switch = follow(ws, lambda m: is_event(m, from_state="mission", to_state="fault_recovery"), 5)[-1]
+            assert ("spinning" in switch["data"]["reason"]) == (recovery == "spin"), switch
             closest = []  # the true distance to the recovery point, sampled through the recovery
             yaw_rate = []  # the estimated yaw rate while airborne
 
