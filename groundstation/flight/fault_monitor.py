@@ -53,10 +53,10 @@ class FaultMonitor(Protocol):
     def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus: ...
 
 
-def _row_max(a: np.ndarray) -> np.ndarray:
-    """The largest of each row of an (N, 4) array: `a.max(axis=1)` reduces four elements at a time
-    and costs ten times as much."""
-    return np.maximum(np.maximum(a[:, 0], a[:, 1]), np.maximum(a[:, 2], a[:, 3]))
+def _max4(a: np.ndarray) -> np.ndarray:
+    """The largest of the four rows of a (4, N) array, element by element (exact, and cheaper than
+    a reduction)."""
+    return np.maximum(np.maximum(a[0], a[1]), np.maximum(a[2], a[3]))
 
 
 class _MotorLag:
@@ -139,7 +139,10 @@ class BeavisConfig:
 
 
 class BeavisDetector:
-    """Model-residual CUSUM over the four single-motor-loss hypotheses."""
+    """Model-residual CUSUM over the four single-motor-loss hypotheses.
+
+    Its per-channel and per-motor arrays are kept channel- (motor-) first, (4, N): every operation
+    then runs along the batch axis, several times faster than across rows of four."""
 
     name = "beavis"
 
@@ -150,15 +153,15 @@ class BeavisDetector:
         self.status = FaultStatus.clear(n)
         self.lag = _MotorLag(n, self.model, dt)
         self.w_hat = np.zeros(n)
-        self.r = np.zeros((n, 4))  # yaw, lateral x, lateral y, vertical residuals
-        self.base = np.zeros((n, 4))
-        self.var = np.tile(np.array(self.cfg.noise_floor) ** 2, (n, 1))
-        self.cusum = np.zeros((n, 4))
+        self.r = np.zeros((4, n))  # yaw, lateral x, lateral y, vertical residuals
+        self.base = np.zeros((4, n))
+        self.floor2 = (np.array(self.cfg.noise_floor) ** 2)[:, None]
+        self.var = np.repeat(self.floor2, n, axis=1)
+        self.cusum = np.zeros((4, n))  # per motor
         self.warm = np.zeros(n)
         k = self.model.k_lat * SQRT2
-        # Residual each motor's whole thrust explains, per newton: yaw, body ax, body ay.
-        self.signature = np.stack([self.model.cpsi * MOTOR_YAW_SIGN, k * MOTOR_DIRECTIONS[:, 0], k * MOTOR_DIRECTIONS[:, 1]], axis=1)
-        self.floor2 = np.array(self.cfg.noise_floor) ** 2
+        # Residual each motor's whole thrust explains, per newton, (channel, motor): yaw, body ax, body ay.
+        self.signature = np.stack([self.model.cpsi * MOTOR_YAW_SIGN, k * MOTOR_DIRECTIONS[:, 0], k * MOTOR_DIRECTIONS[:, 1]])[:, :, None]
 
     def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus:
         mdl, cfg, dt = self.model, self.cfg, self.dt
@@ -174,14 +177,14 @@ class BeavisDetector:
         g = cfg.yaw_observer_gain
         self.w_hat = pred + g * innov
         r = self.r
-        r[:, 0] = innov * (g / dt)
-        r[:, 1] += cfg.lateral_filter * (s.ax_b - ax_nom + mdl.drag_per_s * vx_b - r[:, 1])
-        r[:, 2] += cfg.lateral_filter * (s.ay_b - ay_nom + mdl.drag_per_s * vy_b - r[:, 2])
-        r[:, 3] += cfg.vertical_filter * (s.az - az_nom - r[:, 3])
+        r[0] = innov * (g / dt)
+        r[1] += cfg.lateral_filter * (s.ax_b - ax_nom + mdl.drag_per_s * vx_b - r[1])
+        r[2] += cfg.lateral_filter * (s.ay_b - ay_nom + mdl.drag_per_s * vy_b - r[2])
+        r[3] += cfg.vertical_filter * (s.az - az_nom - r[3])
 
         # Baselines and noise learn in flight, and stop once the evidence for a fault is half-way
         # to an alarm: a partial loss is slow to prove and must not be learnt as the new normal.
-        learn = (flying & (_row_max(self.cusum) < cfg.freeze_ratio * cfg.threshold))[:, None]
+        learn = flying & (_max4(self.cusum) < cfg.freeze_ratio * cfg.threshold)
         dev = self.r - self.base
         self.base += (learn * (dt / cfg.baseline_tau_s)) * dev
         self.var += (learn * (dt / cfg.noise_tau_s)) * (dev * dev - self.var)
@@ -189,44 +192,45 @@ class BeavisDetector:
         self.warm = np.where(flying, self.warm + dt, 0.0)
 
         # GLR of each hypothesis "motor i lost a fraction f in [min_loss, 1] of its thrust":
-        # h[c] (n, 4 motors) is the normalised residual in channel c if motor i stopped.
+        # h[c] (4 motors, n) is the normalised residual in channel c if motor i stopped.
         inv_sd = 1.0 / np.sqrt(var)
         rn = dev * inv_sd
         sig = self.signature
-        h0 = m * (-sig[:, 0] * inv_sd[:, 0:1])
-        h1 = m * (-sig[:, 1] * inv_sd[:, 1:2])
-        h2 = m * (-sig[:, 2] * inv_sd[:, 2:3])
-        h3 = self._vertical_loss(m, az_nom) * inv_sd[:, 3:4]
+        mt = np.ascontiguousarray(m.T)
+        h0 = mt * (-sig[0] * inv_sd[0])
+        h1 = mt * (-sig[1] * inv_sd[1])
+        h2 = mt * (-sig[2] * inv_sd[2])
+        h3 = self._vertical_loss(mt, az_nom) * inv_sd[3]
         hh = h0 * h0 + h1 * h1 + h2 * h2 + h3 * h3
-        rh = rn[:, 0:1] * h0 + rn[:, 1:2] * h1 + rn[:, 2:3] * h2 + rn[:, 3:4] * h3
+        rh = rn[0] * h0 + rn[1] * h1 + rn[2] * h2 + rn[3] * h3
         f = np.minimum(np.maximum(rh / np.maximum(hh, 1e-12), cfg.min_loss), 1.0)
         llr = f * rh - 0.5 * f * f * hh
-        ok = (flying & (self.warm > cfg.baseline_tau_s))[:, None]
+        ok = flying & (self.warm > cfg.baseline_tau_s)
         self.cusum = np.where(ok, np.maximum(self.cusum + cfg.evidence_scale * llr, 0.0), 0.0)
 
-        top = _row_max(self.cusum)
+        top = _max4(self.cusum)
         alarm = top > cfg.threshold
         if alarm.any():
-            best = np.argmax(self.cusum, axis=1)
-            conf = 1.0 / np.exp(np.minimum(self.cusum - top[:, None], 0.0)).sum(axis=1)
+            best = np.argmax(self.cusum, axis=0)
+            conf = 1.0 / np.exp(np.minimum(self.cusum - top, 0.0)).sum(axis=0)
             self.status.latch(alarm, best, t, conf)
         return self.status
 
-    def _vertical_loss(self, m: np.ndarray, az_nom: np.ndarray) -> np.ndarray:
-        """Change of the nominal a_z if motor i stopped, for each i: (n, 4). With one motor
-        stopped the four-motor lift term vanishes, leaving the other pair's opposite product and the
-        adjacent term."""
-        m1, m2, m3, m4 = m[:, 0], m[:, 1], m[:, 2], m[:, 3]
+    def _vertical_loss(self, mt: np.ndarray, az_nom: np.ndarray) -> np.ndarray:
+        """Change of the nominal a_z if motor i stopped, for each i, from the thrusts motor-first:
+        (4, n). With one motor stopped the four-motor lift term vanishes, leaving the other pair's
+        opposite product and the adjacent term."""
+        m1, m2, m3, m4 = mt
         c, cz = self.model.adjacent_sink_ratio, self.model.cz
         q1, q2 = m1 + m3, m2 + m4
         o13, o24 = 4.0 * m1 * m3, 4.0 * m2 * m4
-        out = np.empty_like(m)
-        out[:, 0] = -o24 - c * m3 * q2
-        out[:, 1] = -o13 - c * q1 * m4
-        out[:, 2] = -o24 - c * m1 * q2
-        out[:, 3] = -o13 - c * q1 * m2
+        out = np.empty_like(mt)
+        out[0] = -o24 - c * m3 * q2
+        out[1] = -o13 - c * q1 * m4
+        out[2] = -o24 - c * m1 * q2
+        out[3] = -o13 - c * q1 * m2
         out *= cz
-        out -= az_nom[:, None]
+        out -= az_nom
         return out
 
 
