@@ -165,7 +165,8 @@ def _beside(work: Callable[[], A], other: Callable[..., B], *args: object) -> tu
     """`work()` here and `other(*args)` in a second process at the same time. The batches are
     independent and seeded, so the figures are those of running them one after the other, in
     about half the wall time on two cores (on one core they do run one after the other)."""
-    if len(os.sched_getaffinity(0)) < 2:
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if cores < 2:
         return work(), other(*args)
     with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
         later = pool.submit(other, *args)
@@ -173,6 +174,7 @@ def _beside(work: Callable[[], A], other: Callable[..., B], *args: object) -> tu
 
 
 def _paper_and_reference(n: int, seed: int, wind_mps: float) -> tuple[dict, dict]:
+    """The `faults` campaign's other two batches, flown one after the other (in the second process)."""
     return _fault_batch(n, seed, wind_mps, "paper", None), _four_motor_reference(n, seed, wind_mps, None)
 
 
