@@ -48,6 +48,36 @@ def test_each_motor_is_isolated_in_a_scripted_flight(detector: str) -> None:
         assert np.all(st.confidence > 0.9)
 
 
+def test_after_a_rotor_fault_the_spinning_recovery_lands_on_the_point() -> None:
+    """Each motor in turn stops while hovering 1 m off the recovery point in a 0.5 m/s breeze with
+    gusts: the vehicle spins on the three left (1-3 rad/s), comes down softly, and touches down
+    within 0.5 m of the point, its failed motor never running again."""
+    n = 8
+    plant = Plant(n, seed=11, wind=WindConfig(steady_mps=0.5, gust_max_mps=0.5),
+                  faults=FaultPlan(np.arange(n) % 4, np.full(n, 20.0), np.zeros(n)))
+    core = FlightCore(n, seed=11)
+    core.setpoints.recovery[:] = (1.0, 0.0, 0.0)
+    landed_at = np.full((n, 2), np.nan)
+    spin = []
+    failed_ran = np.zeros(n, bool)
+
+    def each(t: float, p: Plant, c: FlightCore) -> None:
+        rec = c.setpoints.mode == Mode.RECOVER
+        new = rec & p.on_ground & np.isnan(landed_at[:, 0])
+        landed_at[new] = p.pos[new, :2]
+        failed_ran[:] |= rec & (c.thrust[np.arange(n), np.maximum(c.faults.motor, 0)] > 0)
+        if rec.any() and t > 25.0:
+            spin.extend(np.abs(p.wz[rec & ~p.on_ground]))
+
+    hover_flight(plant, core, 50.0, each=each)
+    assert core.faults.motor.tolist() == (np.arange(n) % 4).tolist()
+    assert not failed_ran.any()
+    assert 1.0 < np.median(spin) < 3.0
+    dist = np.hypot(landed_at[:, 0] - 1.0, landed_at[:, 1])
+    assert np.all(dist <= 0.5), dist
+    assert plant.touchdown_speed_mps.max() <= 0.5
+
+
 def test_beavis_catches_half_a_motors_thrust_lost() -> None:
     plant = Plant(4, seed=8, faults=FaultPlan(np.arange(4), np.full(4, 20.0), np.full(4, 0.5)))
     core = FlightCore(4, seed=8)
