@@ -25,6 +25,11 @@ class Mode(IntEnum):
     RECOVER = 4  # fault-tolerant: the three motors left steer to the recovery point as it sinks, land
 
 
+# Plain ints to compare the int8 mode array with: numpy converts an IntEnum member anew at every
+# comparison, four times the cost of the comparison itself.
+IDLE, DESCEND, RECOVER = int(Mode.IDLE), int(Mode.DESCEND), int(Mode.RECOVER)
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     dt: float = 0.01
@@ -118,7 +123,7 @@ class Controller:
         """One control tick. `failed` is the isolated motor per vehicle (-1 none)."""
         cfg, mdl, dt = self.cfg, self.model, self.cfg.dt
         mode = sp.mode
-        active = mode != Mode.IDLE
+        active = mode != IDLE
         height = np.where(sp.follow_terrain, s.sep, s.z)
 
         # A vehicle that just became active holds where it is and starts its integrators afresh.
@@ -131,9 +136,9 @@ class Controller:
         self.was_active = active
 
         # Carrot: the setpoint walks to the target at the speed limit; its motion is the velocity feed-forward.
-        recover = mode == Mode.RECOVER
+        recover = mode == RECOVER
         goal = np.where(recover[:, None], sp.recovery, sp.target)
-        descend = (mode == Mode.DESCEND) | recover
+        descend = (mode == DESCEND) | recover
         delta = goal - self.carrot
         dist_xy = np.hypot(delta[:, 0], delta[:, 1])
         speed = np.minimum(np.where(recover, cfg.recover_speed, sp.speed), np.sqrt(2.0 * cfg.brake_accel * dist_xy))
@@ -148,7 +153,7 @@ class Controller:
         # Duty-cycle cap: the motors may run only in the first duty_cap share of each period. While
         # they rest the vehicle coasts and the setpoint waits, so the on-time does not have to catch up.
         on = active & (np.remainder(t + self.duty_phase, cfg.duty_period_s) < sp.duty_cap * cfg.duty_period_s)
-        on &= ~((mode == Mode.DESCEND) & (s.sep < cfg.touchdown_sep_m))
+        on &= ~((mode == DESCEND) & (s.sep < cfg.touchdown_sep_m))
         vff *= on[:, None]
         self.carrot += vff * dt
         self.carrot[:, 2] = np.where(descend, np.maximum(self.carrot[:, 2], -0.5), self.carrot[:, 2])

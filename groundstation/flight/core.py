@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from groundstation.flight.controller import Controller, ControllerConfig, Mode, Setpoints
+from groundstation.flight.controller import IDLE, RECOVER, Controller, ControllerConfig, Mode, Setpoints
 from groundstation.flight.estimator import Estimator, EstimatorConfig, State
 from groundstation.flight.fault_monitor import DETECTORS, FaultMonitor, FaultStatus
 from groundstation.flight.nominal import NominalModel
@@ -47,13 +47,13 @@ class FlightCore:
     def step(self, sample: SensorSample) -> np.ndarray:
         """One 100 Hz tick for every vehicle; returns u16 PWM (N, 4) as floats."""
         sp = self.setpoints
-        idle = sp.mode == Mode.IDLE
+        idle = sp.mode == IDLE
         s = self.estimator.update(sample, at_rest=idle & (sample.zrange_mm < 60))
         flying = self.controller.motors_on & (s.sep > 0.2)
         status = self.monitor.update(s, self.thrust, flying, float(sample.t_s[0]))
         failed = np.where(status.detected, status.motor, -1)
         if self.fault_tolerant:
-            switch = status.detected & (sp.mode != Mode.RECOVER) & (sp.mode != Mode.IDLE)
+            switch = status.detected & (sp.mode != RECOVER) & (sp.mode != IDLE)
             if switch.any():
                 sp.mode[switch] = Mode.RECOVER
         self.thrust = self.controller.step(s, sp, failed, float(sample.t_s[0]))
