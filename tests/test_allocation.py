@@ -110,7 +110,9 @@ def _spin_turn(failed: int, push_earth: np.ndarray, spin_rate: float) -> tuple[n
     c, s = np.cos(HEADINGS), np.sin(HEADINGS)
     f_body = np.stack([c * push_earth[0] + s * push_earth[1], -s * push_earth[0] + c * push_earth[1]], 1)
     k = len(HEADINGS)
-    m = mix_spin(MODEL, np.full(k, failed), f_body, np.full(k, spin_rate), window_rad=CFG.recover_window_rad,
+    _, ib, _ = recovery_motors(np.array(failed))
+    yaw_rate = -MOTOR_YAW_SIGN[ib] * spin_rate  # the way A and C turn it
+    m = mix_spin(MODEL, np.full(k, failed), f_body, np.full(k, yaw_rate), window_rad=CFG.recover_window_rad,
                  push_gain=CFG.recover_push_gain, spin_ref=CFG.recover_spin_rate, spin_gain=CFG.recover_spin_gain,
                  spin_max=CFG.recover_spin_max)
     bx, by, _, tau = MODEL.forward(m)

@@ -131,7 +131,7 @@ def mix_spin(
     model: NominalModel,
     failed: np.ndarray,
     f_body: np.ndarray,
-    spin_rate: np.ndarray,
+    yaw_rate: np.ndarray,
     *,
     window_rad: float,
     push_gain: float,
@@ -146,11 +146,12 @@ def mix_spin(
     Spinning makes every direction reachable without first turning B towards it, the turn that
     costs a three-motor vehicle most (see `campaign recovery-bound`). A and C, both turning it the
     same way, fire twice as often as B, so the push itself keeps the spin going; below `spin_ref`
-    (rad/s, `spin_rate` measured the way A and C turn) the one of A and C nearer the push adds
+    (rad/s, the yaw rate measured the way A and C turn) the one of A and C nearer the push adds
     thrust for the spin, above `spin_max` they ease off. A and C are opposite each other and
     never fire together (an opposite pair sinks hard); adjacent windows overlap only near their edges.
     """
     ia, ib, ic = recovery_motors(failed)
+    spin_rate = -MOTOR_YAW_SIGN[ib] * yaw_rate
     t_max = model.thrust_max_n
     size = np.hypot(f_body[:, 0], f_body[:, 1])
     hx = f_body[:, 0] / np.maximum(size, 1e-12)

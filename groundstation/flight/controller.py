@@ -248,8 +248,7 @@ class Controller:
         spin = sp.recover_spin
         m = np.zeros((self.n, 4))
         if spin.any():
-            _, ib, _ = recovery_motors(f)
-            m = mix_spin(mdl, f, f_body, -MOTOR_YAW_SIGN[ib] * s.wz, window_rad=cfg.recover_window_rad,
+            m = mix_spin(mdl, f, f_body, s.wz, window_rad=cfg.recover_window_rad,
                          push_gain=cfg.recover_push_gain, spin_ref=cfg.recover_spin_rate,
                          spin_gain=cfg.recover_spin_gain, spin_max=cfg.recover_spin_max)
         if not spin.all():

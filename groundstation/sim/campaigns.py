@@ -77,7 +77,7 @@ class _Landings:
         dist = np.hypot(self.at[:, 0] - RECOVERY_POINT[0], self.at[:, 1] - RECOVERY_POINT[1])
         dist_end = np.hypot(plant.pos[:, 0] - RECOVERY_POINT[0], plant.pos[:, 1] - RECOVERY_POINT[1])
         return {"landed": ~np.isnan(dist), "dist": dist, "ok": soft & (dist <= 0.5),
-                "dist_end": dist_end, "ok_end": soft & plant.on_ground & (dist_end <= 0.5)}
+                "ok_end": soft & plant.on_ground & (dist_end <= 0.5)}
 
 
 def _four_motor_reference(n: int, seed: int, wind_mps: float, progress: Progress) -> dict:
