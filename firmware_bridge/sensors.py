@@ -33,7 +33,9 @@ class Sensors:
     def read(self, plant: "Plant", dt: float) -> SensorSample:
         """Sample every sensor once (the ToF refreshes only when its 50 Hz period has elapsed)."""
         p, rng, n = self.p, self.rng, plant.n
-        noise = rng.standard_normal((n, 7))
+        # One independent row per sensor axis (the battery voltage once shared the ToF's row).
+        noise = rng.standard_normal((8, n))
+        n_gyro, n_ax, n_ay, n_az, n_fx, n_fy, n_tof, n_vbat = noise
         c, s = plant.cos_psi, plant.sin_psi
         a = plant.accel
         ax_b = c * a[:, 0] + s * a[:, 1]
@@ -48,7 +50,7 @@ class Sensors:
         if fresh.any():
             self._tof_phase[fresh] -= p.tof_period_s
             sigma = p.tof_std_a_m * np.exp(self._tof_coeff * (np.minimum(height, p.tof_max_m) - 2.5))
-            reading = height + sigma * noise[:, 5]
+            reading = height + sigma * n_tof
             spike = np.flatnonzero(rng.random(n) < p.tof_spike_prob)
             if spike.size:
                 reading[spike] = rng.uniform(0.0, 2.0 * np.maximum(height[spike], 0.5))
@@ -59,22 +61,22 @@ class Sensors:
         # reported and the fraction kept by the sensor for the next sample.
         valid = (height > p.flow_min_height_m) & (height < p.flow_max_height_m)
         scale = p.flow_counts_per_px * p.flow_npix * dt / p.flow_thetapix_rad / np.maximum(height, p.flow_min_height_m)
-        self._flow_residue[:, 0] += scale * vx_b + p.flow_noise_counts * noise[:, 3]
-        self._flow_residue[:, 1] += scale * vy_b + p.flow_noise_counts * noise[:, 4]
+        self._flow_residue[:, 0] += scale * vx_b + p.flow_noise_counts * n_fx
+        self._flow_residue[:, 1] += scale * vy_b + p.flow_noise_counts * n_fy
         counts = np.trunc(self._flow_residue)
         self._flow_residue -= counts
-        counts = np.where(valid[:, None], counts, np.round(3.0 * noise[:, 3:5]))
+        counts = np.where(valid[:, None], counts, np.round(3.0 * noise[4:6].T))
         squal = np.where(valid, 120.0 - 20.0 * height, 0.0)
 
         return SensorSample(
             t_s=np.full(n, plant.t),
-            gyro_z_dps=np.degrees(plant.wz) + self.gyro_bias_dps + p.gyro_noise_dps * noise[:, 0],
-            acc_x_g=ax_b / G0 + self.acc_bias_g[:, 0] + p.acc_noise_g * noise[:, 1],
-            acc_y_g=ay_b / G0 + self.acc_bias_g[:, 1] + p.acc_noise_g * noise[:, 2],
-            acc_z_g=1.0 + a[:, 2] / G0 + self.acc_bias_g[:, 2] + p.acc_noise_g * noise[:, 6],
+            gyro_z_dps=np.degrees(plant.wz) + self.gyro_bias_dps + p.gyro_noise_dps * n_gyro,
+            acc_x_g=ax_b / G0 + self.acc_bias_g[:, 0] + p.acc_noise_g * n_ax,
+            acc_y_g=ay_b / G0 + self.acc_bias_g[:, 1] + p.acc_noise_g * n_ay,
+            acc_z_g=1.0 + a[:, 2] / G0 + self.acc_bias_g[:, 2] + p.acc_noise_g * n_az,
             zrange_mm=self.zrange_mm.copy(),
             flow_dx=counts[:, 0],
             flow_dy=counts[:, 1],
             flow_squal=squal,
-            vbat_v=plant.battery.voltage_v + p.vbat_noise_v * noise[:, 5],
+            vbat_v=plant.battery.voltage_v + p.vbat_noise_v * n_vbat,
         )
