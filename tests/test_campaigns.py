@@ -10,6 +10,7 @@ import sys
 import pytest
 
 from groundstation.sim import campaigns
+from groundstation.sim.bench import bench_sim
 
 
 def within(value: float, target: float, tolerance: float) -> bool:
@@ -105,3 +106,15 @@ def test_cli_rejects_bad_input_with_a_message_that_names_it(args: tuple[str, ...
     assert out.returncode != 0
     assert message in out.stderr
     assert out.stdout == ""
+
+
+def test_bench_sim_reports_its_keys_and_where_a_step_goes() -> None:
+    """The keys of `bench sim --json` (an interface); a tiny run, so no figure is judged, but the
+    parts timed must add up to no more than the whole step."""
+    out = bench_sim(min_s=0.05, sizes=(1, 10), loop_vehicles=2)
+    assert set(out["steps_per_s"]) == {"1", "10"} and min(out["steps_per_s"].values()) > 0
+    assert out["loop_steps_per_s"] > 0 and out["ratio_1000_vs_loop"] > 0
+    for parts in out["ms_per_step_by_part"].values():
+        assert set(parts) == {"plant", "estimator", "fault_monitor", "controller", "total"}
+        assert min(parts.values()) > 0
+        assert sum(v for k, v in parts.items() if k != "total") <= parts["total"] + 0.005  # each rounded to 1 us

@@ -4,6 +4,8 @@ against the same work one vehicle at a time, measured in the same run."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +43,34 @@ def _rate(pairs: list[tuple[Plant, FlightCore, np.ndarray]], min_s: float) -> fl
             return vehicles * steps / elapsed
 
 
+def _ms_per_part(n: int, min_s: float) -> dict[str, float]:
+    """Milliseconds per step spent in each part at N = n, in a run of its own (the timers would
+    otherwise count in the rates above). At N = 1 it is the fixed cost of a step, whatever N."""
+    plant, core, pwm = _flying_pair(n, 1)
+    parts = {"plant": (plant, "step"), "estimator": (core.estimator, "update"),
+             "fault_monitor": (core.monitor, "update"), "controller": (core.controller, "step")}
+    spent = dict.fromkeys(parts, 0.0)
+
+    def timed(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def run(*args: Any, **kwargs: Any) -> Any:
+            t0 = time.perf_counter()
+            out = fn(*args, **kwargs)
+            spent[name] += time.perf_counter() - t0
+            return out
+        return run
+
+    for name, (obj, method) in parts.items():
+        setattr(obj, method, timed(name, getattr(obj, method)))
+    steps = 0
+    t0 = time.perf_counter()
+    while (elapsed := time.perf_counter() - t0) < min_s or steps < 20:
+        pwm = core.step(plant.step(pwm, DT))
+        steps += 1
+    out = {name: round(1e3 * t / steps, 3) for name, t in spent.items()}
+    out["total"] = round(1e3 * elapsed / steps, 3)
+    return out
+
+
 def bench_sim(min_s: float = 3.0, sizes: tuple[int, ...] = (1, 100, 1000), loop_vehicles: int = 100) -> dict:
     rates = {str(n): round(_rate([_flying_pair(n, 1)], min_s)) for n in sizes}
     loop = round(_rate([_flying_pair(1, 100 + i) for i in range(loop_vehicles)], min_s))
@@ -51,4 +81,5 @@ def bench_sim(min_s: float = 3.0, sizes: tuple[int, ...] = (1, 100, 1000), loop_
         "loop_vehicles": loop_vehicles,
         "dt_s": DT,
         "includes": "plant (motors, aero, wind, battery, sensors) + estimator + controller + beavis fault monitor",
+        "ms_per_step_by_part": {str(n): _ms_per_part(n, min_s / 2) for n in (min(sizes), max(sizes))},
     }
