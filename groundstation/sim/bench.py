@@ -46,28 +46,27 @@ def _rate(pairs: list[tuple[Plant, FlightCore, np.ndarray]], min_s: float) -> fl
 def _ms_per_part(n: int, min_s: float) -> dict[str, float]:
     """Milliseconds per step spent in each part at N = n, in a run of its own (the timers would
     otherwise count in the rates above). At N = 1 it is the fixed cost of a step, whatever N."""
-    plant, core, pwm = _flying_pair(n, 1)
+    pair = _flying_pair(n, 1)
+    plant, core, _ = pair
     parts = {"plant": (plant, "step"), "estimator": (core.estimator, "update"),
              "fault_monitor": (core.monitor, "update"), "controller": (core.controller, "step")}
     spent = dict.fromkeys(parts, 0.0)
+    calls = dict.fromkeys(parts, 0)
 
     def timed(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
         def run(*args: Any, **kwargs: Any) -> Any:
             t0 = time.perf_counter()
             out = fn(*args, **kwargs)
             spent[name] += time.perf_counter() - t0
+            calls[name] += 1
             return out
         return run
 
     for name, (obj, method) in parts.items():
         setattr(obj, method, timed(name, getattr(obj, method)))
-    steps = 0
-    t0 = time.perf_counter()
-    while (elapsed := time.perf_counter() - t0) < min_s or steps < 20:
-        pwm = core.step(plant.step(pwm, DT))
-        steps += 1
-    out = {name: round(1e3 * t / steps, 3) for name, t in spent.items()}
-    out["total"] = round(1e3 * elapsed / steps, 3)
+    rate = _rate([pair], min_s)
+    out = {name: round(1e3 * spent[name] / calls[name], 3) for name in parts}
+    out["total"] = round(1e3 * n / rate, 3)
     return out
 
 
