@@ -48,14 +48,15 @@ class Sensors:
         self._tof_phase += dt
         fresh = self._tof_phase >= p.tof_period_s
         if fresh.any():
-            self._tof_phase[fresh] -= p.tof_period_s
+            self._tof_phase -= p.tof_period_s * fresh
             sigma = p.tof_std_a_m * np.exp(self._tof_coeff * (np.minimum(height, p.tof_max_m) - 2.5))
             reading = height + sigma * n_tof
             spike = np.flatnonzero(rng.random(n) < p.tof_spike_prob)
             if spike.size:
-                reading[spike] = rng.uniform(0.0, 2.0 * np.maximum(height[spike], 0.5))
+                # The same draw as rng.uniform(0, high), whose array bound takes a path ten times slower.
+                reading[spike] = 2.0 * np.maximum(height[spike], 0.5) * rng.random(spike.size)
             reading_mm = np.where(height > p.tof_max_m, p.tof_out_of_range_mm, np.maximum(reading, 0.0) * 1000.0)
-            self.zrange_mm = np.where(fresh, np.round(reading_mm), self.zrange_mm)
+            self.zrange_mm = np.where(fresh, np.rint(reading_mm), self.zrange_mm)
 
         # Optical flow: pixels moved since the last sample, counted in tenths (mm_flow.c), whole counts
         # reported and the fraction kept by the sensor for the next sample.
@@ -65,7 +66,7 @@ class Sensors:
         self._flow_residue[:, 1] += scale * vy_b + p.flow_noise_counts * n_fy
         counts = np.trunc(self._flow_residue)
         self._flow_residue -= counts
-        counts = np.where(valid[:, None], counts, np.round(3.0 * noise[4:6].T))
+        counts = np.where(valid[:, None], counts, np.rint(3.0 * noise[4:6].T))
         squal = np.where(valid, 120.0 - 20.0 * height, 0.0)
 
         return SensorSample(

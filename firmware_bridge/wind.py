@@ -82,7 +82,7 @@ class Wind:
             return
         phase = (t - self._start) / self._dur
         active = (phase > 0.0) & (phase < 1.0)
-        shape = np.where(active, 0.5 * (1.0 - np.cos(2 * np.pi * np.clip(phase, 0.0, 1.0))), 0.0)
+        shape = np.where(active, 0.5 * (1.0 - np.cos(2 * np.pi * np.minimum(np.maximum(phase, 0.0), 1.0))), 0.0)
         base_v = self.velocity if self.cfg.scripted else self.steady
         base_yaw = self.yaw_accel if self.cfg.scripted else 0.0
         self.velocity = base_v + shape[:, None] * self._vec

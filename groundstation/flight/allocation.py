@@ -53,7 +53,7 @@ def mix(
     d = tau / model.cpsi
     if free_yaw is not None:
         d = np.where(free_yaw, np.abs(s1) - np.abs(s2) + d, d)
-    d = np.clip(d, -d_max, d_max)
+    d = np.minimum(np.maximum(d, -d_max), d_max)
     tau = model.cpsi * d
     _, q2_0 = model.f1_inverse(az, tau)
     lo = np.maximum(np.abs(s2), np.abs(s1) - d)

@@ -147,7 +147,7 @@ class Controller:
         vff[:, 0] = delta[:, 0] * step_xy / dt
         vff[:, 1] = delta[:, 1] * step_xy / dt
         vz_lim = np.minimum(cfg.climb_speed_max, np.sqrt(2.0 * cfg.brake_accel * np.abs(delta[:, 2]))) * dt
-        dz = np.where(descend, -cfg.descend_speed * dt, np.clip(delta[:, 2], -vz_lim, vz_lim))
+        dz = np.where(descend, -cfg.descend_speed * dt, np.minimum(np.maximum(delta[:, 2], -vz_lim), vz_lim))
         vff[:, 2] = dz / dt
 
         # Duty-cycle cap: the motors may run only in the first duty_cap share of each period. While

@@ -110,7 +110,7 @@ class NominalModel:
     # --- the motor curve -------------------------------------------------------------------------
     def pwm_from_thrust(self, m: np.ndarray) -> np.ndarray:
         """u16 PWM for a thrust (thrust ~ RPM^2, RPM ~ PWM)."""
-        frac = np.sqrt(np.clip(m / self.thrust_max_n, 0.0, 1.0))
+        frac = np.sqrt(np.minimum(np.maximum(m / self.thrust_max_n, 0.0), 1.0))
         return np.rint(frac * PWM_MAX)
 
     def thrust_from_pwm(self, pwm: np.ndarray) -> np.ndarray:
