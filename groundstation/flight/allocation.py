@@ -58,8 +58,9 @@ def mix(
     _, q2_0 = model.f1_inverse(az, tau)
     lo = np.maximum(np.abs(s2), np.abs(s1) - d)
     q2 = np.maximum(q2_0, lo) + 0.5 * (np.abs(s1) + np.abs(s2)) * (q2_0 > 0)  # Newton from above
+    s1_sq, s2_sq = s1 * s1, s2 * s2
     for _ in range(iterations):
-        v, dv = model.vertical_split(q2 + d, q2, s1, s2)
+        v, dv = model.vertical_split(q2 + d, q2, s1_sq, s2_sq)
         q2 = np.maximum(q2 - (v - a) / np.maximum(dv, 1e-6), lo)
     q1 = np.minimum(np.maximum(q2 + d, 0.0), pair_max)
     q2 = np.minimum(q2, pair_max)

@@ -160,7 +160,7 @@ class Controller:
 
         # Disturbance observer: measured horizontal acceleration less what the last command and the
         # drag should have given (the wind's push), low-passed.
-        bx, by, _, _ = mdl.forward(self.m)
+        bx, by = mdl.lateral(*self.m.T)
         c, sn = s.cos_yaw, s.sin_yaw
         ex_acc = c * (s.ax_b - bx) - sn * (s.ay_b - by) + mdl.drag_per_s * s.vx
         ey_acc = sn * (s.ax_b - bx) + c * (s.ay_b - by) + mdl.drag_per_s * s.vy

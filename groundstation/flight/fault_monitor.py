@@ -60,14 +60,16 @@ def _max4(a: np.ndarray) -> np.ndarray:
 
 
 class _MotorLag:
-    """The thrust the motors actually give, as the nominal first-order lag predicts it."""
+    """The thrust the motors actually give, as the nominal first-order lag predicts it, motor-first
+    (4, N)."""
 
     def __init__(self, n: int, model: NominalModel, dt: float) -> None:
-        self.m = np.zeros((n, 4))
+        self.m = np.zeros((4, n))
         self.alpha = 1.0 - np.exp(-2.0 * dt / model.motor_tau_s)  # thrust ~ rpm^2 settles twice as fast
 
     def update(self, cmd: np.ndarray) -> np.ndarray:
-        self.m += (cmd - self.m) * self.alpha
+        """Take the commands (N, 4); return the thrusts (4, N)."""
+        self.m += (cmd.T - self.m) * self.alpha
         return self.m
 
 
@@ -101,7 +103,7 @@ class PaperDetector:
     def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus:
         mdl, cfg, dt = self.model, self.cfg, self.dt
         m = self.lag.update(thrust_cmd)
-        _, ay_nom, az_exp, tau = mdl.forward(m)
+        _, ay_nom, az_exp, tau = mdl.forward_motors(*m)
         vy_b = -s.sin_yaw * s.vx + s.cos_yaw * s.vy
         pull = dt / cfg.expect_tau_s
         # Expected yaw rate and lateral velocity: Eq. 1 integrated, pulled slowly to the measurement.
@@ -166,7 +168,7 @@ class BeavisDetector:
     def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus:
         mdl, cfg, dt = self.model, self.cfg, self.dt
         m = self.lag.update(thrust_cmd)
-        ax_nom, ay_nom, az_nom, tau = mdl.forward(m)
+        ax_nom, ay_nom, az_nom, tau = mdl.forward_motors(*m)
         c, sn = s.cos_yaw, s.sin_yaw
         vx_b = c * s.vx + sn * s.vy
         vy_b = -sn * s.vx + c * s.vy
@@ -196,11 +198,10 @@ class BeavisDetector:
         inv_sd = 1.0 / np.sqrt(var)
         rn = dev * inv_sd
         sig = self.signature
-        mt = np.ascontiguousarray(m.T)
-        h0 = mt * (-sig[0] * inv_sd[0])
-        h1 = mt * (-sig[1] * inv_sd[1])
-        h2 = mt * (-sig[2] * inv_sd[2])
-        h3 = self._vertical_loss(mt, az_nom) * inv_sd[3]
+        h0 = m * (-sig[0] * inv_sd[0])
+        h1 = m * (-sig[1] * inv_sd[1])
+        h2 = m * (-sig[2] * inv_sd[2])
+        h3 = self._vertical_loss(m, az_nom) * inv_sd[3]
         hh = h0 * h0 + h1 * h1 + h2 * h2 + h3 * h3
         rh = rn[0] * h0 + rn[1] * h1 + rn[2] * h2 + rn[3] * h3
         f = np.minimum(np.maximum(rh / np.maximum(hh, 1e-12), cfg.min_loss), 1.0)

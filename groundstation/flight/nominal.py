@@ -54,18 +54,26 @@ class NominalModel:
     # --- Eq. 1 with the CFD vertical ------------------------------------------------------------
     def forward(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """F: motor thrusts (N, 4) -> body (a_x, a_y), a_z and yaw acceleration tau_z, drag excluded."""
-        m1, m2, m3, m4 = m[..., 0], m[..., 1], m[..., 2], m[..., 3]
-        k = self.k_lat
+        return self.forward_motors(m[..., 0], m[..., 1], m[..., 2], m[..., 3])
+
+    def forward_motors(self, m1: np.ndarray, m2: np.ndarray, m3: np.ndarray, m4: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`forward` with the four motors' thrusts apart, e.g. the rows of a motor-first (4, N) array."""
         q1, q2 = m1 + m3, m2 + m4
         root = np.sqrt(np.maximum(m1 * m2 * m3 * m4, 0.0))
         v = 12.0 * root - 4.0 * (m1 * m3 + m2 * m4) - self.adjacent_sink_ratio * (q1 * q2 - 4.0 * root)
-        return k * (m3 + m4 - m1 - m2), k * (m3 + m2 - m1 - m4), self.cz * v, self.cpsi * (q1 - q2)
+        return *self.lateral(m1, m2, m3, m4), self.cz * v, self.cpsi * (q1 - q2)
 
-    def vertical_split(self, q1: np.ndarray, q2: np.ndarray, s1: np.ndarray, s2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """a_z / Cz for pair sums q1, q2 split by M3 - M1 = s1, M4 - M2 = s2, and its derivative
-        along q2 with q1 - q2 held (the yaw torque kept)."""
-        r1 = np.sqrt(np.maximum(q1 * q1 - s1 * s1, 1e-10))
-        r2 = np.sqrt(np.maximum(q2 * q2 - s2 * s2, 1e-10))
+    def lateral(self, m1: np.ndarray, m2: np.ndarray, m3: np.ndarray, m4: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """F's body (a_x, a_y) alone."""
+        k = self.k_lat
+        return k * (m3 + m4 - m1 - m2), k * (m3 + m2 - m1 - m4)
+
+    def vertical_split(self, q1: np.ndarray, q2: np.ndarray, s1_sq: np.ndarray, s2_sq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """a_z / Cz for pair sums q1, q2 split by M3 - M1 = s1, M4 - M2 = s2 (given squared: the
+        mixer's Newton steps hold them), and its derivative along q2 with q1 - q2 held (the yaw
+        torque kept)."""
+        r1 = np.sqrt(np.maximum(q1 * q1 - s1_sq, 1e-10))
+        r2 = np.sqrt(np.maximum(q2 * q2 - s2_sq, 1e-10))
         c3 = 3.0 + self.adjacent_sink_ratio
         c = self.adjacent_sink_ratio
         r12 = r1 * r2
