@@ -28,9 +28,11 @@ def _flying_pair(n: int, seed: int) -> tuple[Plant, FlightCore, np.ndarray]:
     return plant, core, pwm
 
 
-def _rate(pairs: list[tuple[Plant, FlightCore, np.ndarray]], min_s: float) -> float:
-    """Vehicle-steps per second stepping every pair in turn until min_s has passed."""
-    pwms = [p[2] for p in pairs]
+Pairs = list[tuple[Plant, FlightCore, np.ndarray]]
+
+
+def _window(pairs: Pairs, pwms: list[np.ndarray], seconds: float) -> float:
+    """Vehicle-steps per second stepping every pair in turn for `seconds` (at least 20 steps)."""
     vehicles = sum(p[0].n for p in pairs)
     steps = 0
     t0 = time.perf_counter()
@@ -39,8 +41,20 @@ def _rate(pairs: list[tuple[Plant, FlightCore, np.ndarray]], min_s: float) -> fl
             pwms[i] = core.step(plant.step(pwms[i], DT))
         steps += 1
         elapsed = time.perf_counter() - t0
-        if elapsed >= min_s and steps >= 20:
+        if elapsed >= seconds and steps >= 20:
             return vehicles * steps / elapsed
+
+
+def _interleaved(runs: dict[str, Pairs], min_s: float, windows: int = 5) -> dict[str, list[float]]:
+    """The rates of each run over `windows` windows of min_s / windows each, the runs taking turns
+    window by window: a slow spell of the machine (this VM's last seconds) then falls on all of
+    them alike, and the ratios between them stay put."""
+    pwms = {name: [p[2] for p in pairs] for name, pairs in runs.items()}
+    rates: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(windows):
+        for name, pairs in runs.items():
+            rates[name].append(_window(pairs, pwms[name], min_s / windows))
+    return rates
 
 
 def _ms_per_part(n: int, min_s: float) -> dict[str, float]:
@@ -64,19 +78,24 @@ def _ms_per_part(n: int, min_s: float) -> dict[str, float]:
 
     for name, (obj, method) in parts.items():
         setattr(obj, method, timed(name, getattr(obj, method)))
-    rate = _rate([pair], min_s)
+    rate = float(np.median(_interleaved({"pair": [pair]}, min_s)["pair"]))
     out = {name: round(1e3 * spent[name] / calls[name], 3) for name in parts}
     out["total"] = round(1e3 * n / rate, 3)
     return out
 
 
 def bench_sim(min_s: float = 3.0, sizes: tuple[int, ...] = (1, 100, 1000), loop_vehicles: int = 100) -> dict:
-    rates = {str(n): round(_rate([_flying_pair(n, 1)], min_s)) for n in sizes}
-    loop = round(_rate([_flying_pair(1, 100 + i) for i in range(loop_vehicles)], min_s))
+    """Each N and the loop baseline for min_s, in interleaved windows; rates are the medians over
+    the windows, the ratio the median of the windows' ratios."""
+    runs = {str(n): [_flying_pair(n, 1)] for n in sizes}
+    runs["loop"] = [_flying_pair(1, 100 + i) for i in range(loop_vehicles)]
+    rates = _interleaved(runs, min_s)
+    top = "1000" if "1000" in rates else str(max(sizes))
+    loop = rates.pop("loop")
     return {
-        "steps_per_s": rates,
-        "loop_steps_per_s": loop,
-        "ratio_1000_vs_loop": round(rates.get("1000", max(rates.values())) / loop, 1),
+        "steps_per_s": {n: round(float(np.median(r))) for n, r in rates.items()},
+        "loop_steps_per_s": round(float(np.median(loop))),
+        "ratio_1000_vs_loop": round(float(np.median(np.array(rates[top]) / np.array(loop))), 1),
         "loop_vehicles": loop_vehicles,
         "dt_s": DT,
         "includes": "plant (motors, aero, wind, battery, sensors) + estimator + controller + beavis fault monitor",
