@@ -78,9 +78,10 @@ def _ms_per_part(n: int, min_s: float) -> dict[str, float]:
 
     for name, (obj, method) in parts.items():
         setattr(obj, method, timed(name, getattr(obj, method)))
-    rate = float(np.median(_interleaved({"pair": [pair]}, min_s)["pair"]))
+    t0 = time.perf_counter()
+    _window([pair], [pair[2]], min_s)  # the mean over the same steps as the parts'
     out = {name: round(1e3 * spent[name] / calls[name], 3) for name in parts}
-    out["total"] = round(1e3 * n / rate, 3)
+    out["total"] = round(1e3 * (time.perf_counter() - t0) / calls["plant"], 3)
     return out
 
 
