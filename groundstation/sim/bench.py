@@ -47,8 +47,8 @@ def _window(pairs: Pairs, pwms: list[np.ndarray], seconds: float) -> float:
 
 def _interleaved(runs: dict[str, Pairs], min_s: float, windows: int = 5) -> dict[str, list[float]]:
     """The rates of each run over `windows` windows of min_s / windows each, the runs taking turns
-    window by window: a slow spell of the machine (this VM's last seconds) then falls on all of
-    them alike, and the ratios between them stay put."""
+    window by window: a slow spell of the machine (on this VM they last seconds) then falls on all
+    of them alike, and the ratios between them stay put."""
     pwms = {name: [p[2] for p in pairs] for name, pairs in runs.items()}
     rates: dict[str, list[float]] = {name: [] for name in runs}
     for _ in range(windows):
@@ -78,10 +78,9 @@ def _ms_per_part(n: int, min_s: float) -> dict[str, float]:
 
     for name, (obj, method) in parts.items():
         setattr(obj, method, timed(name, getattr(obj, method)))
-    t0 = time.perf_counter()
-    _window([pair], [pair[2]], min_s)  # the mean over the same steps as the parts'
+    rate = _window([pair], [pair[2]], min_s)  # one window: the whole step over the parts' own steps
     out = {name: round(1e3 * spent[name] / calls[name], 3) for name in parts}
-    out["total"] = round(1e3 * (time.perf_counter() - t0) / calls["plant"], 3)
+    out["total"] = round(1e3 * n / rate, 3)
     return out
 
 
