@@ -45,6 +45,7 @@ def _bounded(what: str, lo: float, hi: float, unit: str = "") -> Callable[[str],
 
 _wind = _bounded("a wind speed in m/s", 0.0, 10.0, " m/s")
 _percent = _bounded("a percentage", 0.0, 100.0)
+_link_timeout = _bounded("a link timeout in seconds", 0.05, 10.0, " s")
 
 
 def _session_args(p: argparse.ArgumentParser) -> None:
@@ -54,13 +55,16 @@ def _session_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--detector", default="beavis", choices=("beavis", "paper"), help="rotor-fault detector")
     p.add_argument("--sim-battery-pct", type=_percent, default=100.0, help="emulated vehicle: charge at power-on")
     p.add_argument("--sim-seed", type=int, default=0, help="emulated vehicle: noise seed")
+    p.add_argument("--link-timeout-s", type=_link_timeout, default=0.3, metavar="S",
+                   help="telemetry silence that counts as a lost link (default 0.3 s; the vehicle's watchdog "
+                   "stops its motors after beavis.watchdogMs either way)")
 
 
 def _session_config(args: argparse.Namespace):
     from groundstation.session import SessionConfig
 
     return SessionConfig(link=args.link, detector=args.detector, seed=args.sim_seed, sim_battery_pct=args.sim_battery_pct,
-                         log_dir=args.log_dir)
+                         log_dir=args.log_dir, link_timeout_s=args.link_timeout_s)
 
 
 def _parser() -> argparse.ArgumentParser:

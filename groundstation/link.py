@@ -21,6 +21,7 @@ from protocols.messages import LinkEvent, LinkHealth, Telemetry
 
 ESB_OVERHEAD_BYTES = 10  # per packet on the radio: preamble, address, packet control, CRC
 RADIO_BPS = 250_000
+FROZEN_S = 0.1  # a supervisor poll (20 ms) this late means the process itself was not running
 
 # cflib's names for the fetch types.
 _CFLIB_TYPE = {LogType.U8: "uint8_t", LogType.U16: "uint16_t", LogType.U32: "uint32_t", LogType.I8: "int8_t",
@@ -91,12 +92,18 @@ class VehicleLink:
 
     def _supervise(self) -> None:
         backoff, next_health = 0.1, time.monotonic() + 1.0
+        prev = woke = time.monotonic()  # woke: when this process last came back from being frozen
         while not self._closing.wait(0.02):
             now = time.monotonic()
+            if now - prev > FROZEN_S:
+                woke = now
+            prev = now
             if now >= next_health:
                 next_health += 1.0
                 self._publish_health()
-            if self.connected and now - self._last_rx > self.lost_after_s:
+            # Silence counts only while we were running: after this process was frozen (swapped
+            # out, descheduled, a stalled VM), telemetry queued in the socket has not been read yet.
+            if self.connected and now - max(self._last_rx, woke) > self.lost_after_s:
                 self.connected = False
                 self._event(False, f"no telemetry for {now - self._last_rx:.2f} s")
                 self._drop_cf()

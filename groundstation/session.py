@@ -88,6 +88,7 @@ class SessionConfig:
     seed: int = 0
     sim_battery_pct: float = 100.0
     log_dir: str | None = None
+    link_timeout_s: float = 0.3  # telemetry silence that counts as a lost link
     profile: EnergyProfile = field(default_factory=EnergyProfile)
 
 
@@ -105,7 +106,7 @@ class Session:
         self.cfg = cfg or SessionConfig()
         self.state = S.DISCONNECTED
         self.emulator: Emulator | None = None
-        self.link = VehicleLink(bus, tempfile.mkdtemp(prefix="beavis-toc-"))
+        self.link = VehicleLink(bus, tempfile.mkdtemp(prefix="beavis-toc-"), lost_after_s=self.cfg.link_timeout_s)
         self.loop: ControlLoop | None = None
         self.recorder: Recorder | None = None
         self.battery = BatteryMonitor(self.cfg.profile)

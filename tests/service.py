@@ -45,11 +45,22 @@ def _descendants(pid: int) -> set[int]:
     return out
 
 
+# The VMs these tests run on now and then stop the emulator for longer than the service's default
+# link timeout (0.3 s), and the session then holds until a pilot resumes, as it must. Tests of
+# missions, not of link loss, give the link the stock firmware's own 1 s, so that such a stall is
+# a blip the mission rides through (the watchdog still stops the motors for it).
+RIDE_THROUGH_S = 1.0
+
+
 @contextmanager
-def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = signal.SIGTERM):
-    """Yields (base_url, process). On exit: `stop` (SIGTERM), and every child must be gone."""
+def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = signal.SIGTERM,
+           link_timeout_s: float | None = RIDE_THROUGH_S):
+    """Yields (base_url, process). On exit: `stop` (SIGTERM), and every child must be gone.
+    link_timeout_s=None runs the service's default."""
     cmd = [sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", str(tmp_path / "data"),
            "--log-dir", str(tmp_path / "logs"), *args]
+    if link_timeout_s is not None:
+        cmd += ["--link-timeout-s", str(link_timeout_s)]
     if token:
         cmd += ["--token", token]
     err_path = tmp_path / "serve.stderr"

@@ -136,3 +136,26 @@ def test_a_two_second_link_cut_stops_the_motors_and_the_link_recovers(tmp_path) 
     assert threading.active_count() <= threads_before, [t.name for t in threading.enumerate()]
     assert _open_fds() <= fds_before
     assert not escaped, escaped
+
+
+def test_a_frozen_host_is_not_a_lost_link(sitl: subprocess.Popen, tmp_path) -> None:
+    """The ground station itself stopped for 0.5 s (a stalled VM, swapping): the vehicle kept
+    talking, its telemetry waits in the socket, and the link is not reported lost."""
+    import os
+
+    from protocols.messages import LinkEvent
+
+    bus = Bus()
+    events = bus.subscribe(LinkEvent.TOPIC)
+    link = VehicleLink(bus, str(tmp_path))
+    try:
+        link.open(sitl.uri, timeout_s=10.0)
+        events.get(timeout=1.0)  # "connected"
+        for _ in range(3):
+            time.sleep(1.0)
+            subprocess.run(["sh", "-c", f"kill -STOP {os.getpid()}; sleep 0.5; kill -CONT {os.getpid()}"], check=True)
+        time.sleep(0.5)
+        assert events.queue.empty(), [(e.connected, e.reason) for e in list(events.queue.queue)]
+        assert link.connected
+    finally:
+        link.close()

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 from mcap.reader import make_reader
-from service import MISSION5, Pilot, follow, is_event, served
+from service import MISSION5, RIDE_THROUGH_S, Pilot, follow, is_event, served
 
 from groundstation.energy import BatteryMonitor, DutyCycleMeter, EnergyProfile, estimate_mission
 from groundstation.mission import Mission
@@ -25,7 +25,8 @@ SHORT = {"geofence": {"min": [-2.0, -2.0, 0.0], "max": [2.0, 2.0, 2.5]}, "recove
 def test_fly_prints_the_summary_and_writes_a_readable_log(tmp_path):
     path = tmp_path / "short.json"
     path.write_text(json.dumps(SHORT))
-    r = subprocess.run([sys.executable, "-m", "groundstation.cli", "fly", str(path), "--log-dir", str(tmp_path / "logs"), "--json"],
+    r = subprocess.run([sys.executable, "-m", "groundstation.cli", "fly", str(path), "--log-dir", str(tmp_path / "logs"), "--json",
+                        "--link-timeout-s", str(RIDE_THROUGH_S)],
                        capture_output=True, text=True, timeout=180)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
@@ -73,13 +74,17 @@ def test_pause_resume_skip_and_return(tmp_path):
             p.ok("POST", "/commands/skip")
             follow(ws, lambda m: is_event(m, kind="waypoint") and "skipped to waypoint 4" in m["data"]["reason"], 5)
             follow(ws, lambda m: is_event(m, reason="reached waypoint 4"), 60)
-            duty = follow(ws, lambda m: m["topic"] == "/flight/duty_cycle", 5)[-1]["data"]
+            p.ok("POST", "/inject/link_cut", json={"duration_s": 0.5})  # a dropout shorter than the link timeout
+            seen = follow(ws, lambda m: m["topic"] == "/flight/duty_cycle", 5)
+            duty = seen[-1]["data"]
             assert len(duty["on_fraction_1s"]) == 4 and max(duty["on_fraction_10s"]) > 0.5 and max(duty["mean_pwm_1s"]) > 0
             assert p.ok("POST", "/commands/return")["state"] == "returning"
-            follow(ws, lambda m: is_event(m, from_state="returning", to_state="landing"), 60)
-            follow(ws, lambda m: is_event(m, to_state="landed"), 30)
+            seen += follow(ws, lambda m: is_event(m, from_state="returning", to_state="landing"), 60)
+            seen += follow(ws, lambda m: is_event(m, to_state="landed"), 30)
         st = p.status()
         assert st["mission"]["skipped"] == [3] and [r["waypoint"] for r in st["mission"]["reached"]] == [1, 2, 4]
+        # The watchdog stopped the motors for the dropout; the mission rode through it, no fault.
+        assert not any(is_event(m, to_state="disconnected") for m in seen) and not st["faults"]
 
 
 def test_geofence_breach_returns(tmp_path):
