@@ -21,7 +21,7 @@ from protocols.messages import LinkEvent, LinkHealth, Telemetry
 
 ESB_OVERHEAD_BYTES = 10  # per packet on the radio: preamble, address, packet control, CRC
 RADIO_BPS = 250_000
-FROZEN_S = 0.1  # a supervisor poll (20 ms) this late means the process itself was not running
+FROZEN_S = 0.1  # a supervisor poll (every 20 ms) this late: the process itself was not running
 
 # cflib's names for the fetch types.
 _CFLIB_TYPE = {LogType.U8: "uint8_t", LogType.U16: "uint16_t", LogType.U32: "uint32_t", LogType.I8: "int8_t",
@@ -101,9 +101,9 @@ class VehicleLink:
             if now >= next_health:
                 next_health += 1.0
                 self._publish_health()
-            # Silence counts only while we were running: after this process was frozen (swapped
-            # out, descheduled, a stalled VM), telemetry queued in the socket has not been read yet.
-            if self.connected and now - max(self._last_rx, woke) > self.lost_after_s:
+            # After this process was frozen (swapped out, descheduled, a stalled VM), telemetry
+            # queued in the socket has not been read yet: give it FROZEN_S before judging silence.
+            if self.connected and now - self._last_rx > self.lost_after_s and now - woke > FROZEN_S:
                 self.connected = False
                 self._event(False, f"no telemetry for {now - self._last_rx:.2f} s")
                 self._drop_cf()
