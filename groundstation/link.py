@@ -21,6 +21,7 @@ from protocols.messages import LinkEvent, LinkHealth, Telemetry
 
 ESB_OVERHEAD_BYTES = 10  # per packet on the radio: preamble, address, packet control, CRC
 RADIO_BPS = 250_000
+LOST_AFTER_S = 0.3  # telemetry silence that counts as a lost link (a loss is reported within 0.5 s)
 FROZEN_S = 0.1  # a supervisor poll (every 20 ms) this late: the process itself was not running
 
 # cflib's names for the fetch types.
@@ -36,7 +37,7 @@ class LinkError(RuntimeError):
 class VehicleLink:
     """One vehicle behind cflib; publishes Telemetry and VehicleStatus, sends MotorCommands."""
 
-    def __init__(self, bus: Bus, cache_dir: str | None = None, lost_after_s: float = 0.3,
+    def __init__(self, bus: Bus, cache_dir: str | None = None, lost_after_s: float = LOST_AFTER_S,
                  retry_timeout_s: float = 0.4, backoff_max_s: float = 0.25) -> None:
         self.bus = bus
         self.cache_dir = cache_dir

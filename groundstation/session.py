@@ -24,7 +24,7 @@ from groundstation.emulator import Emulator, EmulatorError
 from groundstation.energy import BatteryMonitor, DutyCycleMeter, EnergyProfile, estimate_mission
 from groundstation.executor import MissionExecutor
 from groundstation.flight.controller import Mode
-from groundstation.link import LinkError, VehicleLink
+from groundstation.link import LOST_AFTER_S, LinkError, VehicleLink
 from groundstation.mission import RETURN_SPEED_MPS, TOF_MAX_M, TOF_MIN_M, Geofence, Mission
 from groundstation.recorder import Recorder
 from protocols.messages import FaultStatus, FlightState, LinkEvent, MissionStatus, MotorCommandSent, SessionEvent, Telemetry
@@ -88,7 +88,7 @@ class SessionConfig:
     seed: int = 0
     sim_battery_pct: float = 100.0
     log_dir: str | None = None
-    link_timeout_s: float = 0.3  # telemetry silence that counts as a lost link
+    link_timeout_s: float = LOST_AFTER_S
     profile: EnergyProfile = field(default_factory=EnergyProfile)
 
 
