@@ -55,7 +55,7 @@ def _session_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--detector", default="beavis", choices=("beavis", "paper"), help="rotor-fault detector")
     p.add_argument("--sim-battery-pct", type=_percent, default=100.0, help="emulated vehicle: charge at power-on")
     p.add_argument("--sim-seed", type=int, default=0, help="emulated vehicle: noise seed")
-    p.add_argument("--link-timeout-s", type=_link_timeout, default=0.3, metavar="S",
+    p.add_argument("--link-timeout-s", type=_link_timeout, metavar="S",
                    help="telemetry silence that counts as a lost link (default 0.3 s; the vehicle's watchdog "
                    "stops its motors after beavis.watchdogMs either way)")
 
@@ -63,8 +63,9 @@ def _session_args(p: argparse.ArgumentParser) -> None:
 def _session_config(args: argparse.Namespace):
     from groundstation.session import SessionConfig
 
+    given = {} if args.link_timeout_s is None else {"link_timeout_s": args.link_timeout_s}  # else the link's default
     return SessionConfig(link=args.link, detector=args.detector, seed=args.sim_seed, sim_battery_pct=args.sim_battery_pct,
-                         log_dir=args.log_dir, link_timeout_s=args.link_timeout_s)
+                         log_dir=args.log_dir, **given)
 
 
 def _parser() -> argparse.ArgumentParser:
