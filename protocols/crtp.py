@@ -40,6 +40,76 @@ class LinkChannel(IntEnum):
     SINK = 2
 
 
+class VersionCommand(IntEnum):
+    """First byte on the platform port's version channel (cflib's VERSION_GET_*)."""
+
+    GET_PROTOCOL = 0
+    GET_FIRMWARE = 1
+
+
+class TocCommand(IntEnum):
+    """First byte on a TOC channel (log and param ports; cflib's CMD_TOC_* / CMD_GET_*_V2)."""
+
+    ELEMENT = 0
+    INFO = 1
+    ITEM_V2 = 2
+    INFO_V2 = 3
+
+
+class LogChannel(IntEnum):
+    TOC = 0
+    SETTINGS = 1
+    LOGDATA = 2
+
+
+class LogCommand(IntEnum):
+    """First byte on the log settings channel (cflib's CMD_*_BLOCK / CMD_*_LOGGING)."""
+
+    CREATE_BLOCK = 0
+    APPEND_BLOCK = 1
+    DELETE_BLOCK = 2
+    START_LOGGING = 3
+    STOP_LOGGING = 4
+    RESET_LOGGING = 5
+    CREATE_BLOCK_V2 = 6
+    APPEND_BLOCK_V2 = 7
+
+
+class ParamChannel(IntEnum):
+    TOC = 0
+    READ = 1
+    WRITE = 2
+    MISC = 3
+
+
+class ParamMisc(IntEnum):
+    """First byte on the param misc channel (cflib's MISC_*)."""
+
+    SETBYNAME = 0
+    VALUE_UPDATED = 1
+    GET_EXTENDED_TYPE = 2
+    PERSISTENT_STORE = 3
+    PERSISTENT_GET_STATE = 4
+    PERSISTENT_CLEAR = 5
+    GET_DEFAULT_VALUE = 6
+    GET_EXTENDED_TYPE_V2 = 7
+    GET_DEFAULT_VALUE_V2 = 8
+
+
+class MemChannel(IntEnum):
+    INFO = 0
+    READ = 1
+    WRITE = 2
+
+
+class MemCommand(IntEnum):
+    """First byte on the memory port's info channel (cflib's CMD_INFO_*)."""
+
+    VER = 0
+    NBR = 1
+    DETAILS = 2
+
+
 def header(port: int, channel: int) -> int:
     """The header byte for a port and channel, link bits set as cflib sets them."""
     if not 0 <= port <= 15:

@@ -33,6 +33,18 @@ class LogType(IntEnum):
 FORMAT = {LogType.U8: "B", LogType.U16: "H", LogType.U32: "I", LogType.I8: "b", LogType.I16: "h",
           LogType.I32: "i", LogType.FLOAT: "f", LogType.FP16: "e"}
 
+# The C type names cflib gives log and param variables.
+CTYPE = {LogType.U8: "uint8_t", LogType.U16: "uint16_t", LogType.U32: "uint32_t", LogType.I8: "int8_t",
+         LogType.I16: "int16_t", LogType.I32: "int32_t", LogType.FLOAT: "float", LogType.FP16: "FP16"}
+
+# What each type can hold (a float's finite range); the firmware saturates to it, the station checks against it.
+VALUE_RANGE: dict[str, tuple[float, float]] = {
+    "uint8_t": (0, 255), "uint16_t": (0, 65535), "uint32_t": (0, 2**32 - 1),
+    "int8_t": (-128, 127), "int16_t": (-32768, 32767), "int32_t": (-(2**31), 2**31 - 1),
+    "float": (-3.4e38, 3.4e38), "FP16": (-65504, 65504),
+}
+FLOAT_CTYPES = frozenset({"float", "double", "FP16"})  # every other C type holds whole numbers only
+
 
 @dataclass(frozen=True)
 class LogVar:

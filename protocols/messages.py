@@ -11,7 +11,9 @@ import math
 import types
 import typing
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
+
+BatteryState = Literal["ok", "low", "critical"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -132,7 +134,21 @@ class Battery:
     current_a: float  # estimated from the motor commands (the vehicle measures no current)
     used_mAh: float
     remaining_s: float | None  # at the recent consumption and the active duty cap
-    state: str  # "ok", "low", "critical"
+    state: BatteryState
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleStatus:
+    """The vehicle's own report on the app channel (it answers every arm, disarm, stop and fault
+    injection): arming, its motor watchdog, which motors run, the last command applied."""
+
+    TOPIC: ClassVar[str] = "/vehicle/status"
+    t_ns: int
+    armed: int  # 0 or 1, as on the wire
+    watchdog_tripped: int
+    motor_enable_mask: int  # bit i: motor i + 1 may run
+    last_seq: int
+    firmware_version: int  # major << 8 | minor
 
 
 @dataclass(frozen=True, slots=True)
@@ -173,12 +189,12 @@ class SessionEvent:
     to_state: str
     reason: str
     by: str  # pilot id, or "auto"
-    kind: str = "transition"  # "transition", "fault", "waypoint", "link", "battery", "lease", "geofence"
+    kind: str  # "transition", "fault", "waypoint", "link", "battery", "lease", "geofence"
     motor: int | None = None  # 1..4 for fault events
 
 
-TOPICS: dict[str, type] = {cls.TOPIC: cls for cls in (Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth,
-                                                      Setpoint, FaultStatus, Battery, DutyCycle, MissionStatus, SessionEvent)}
+TOPICS: dict[str, type] = {cls.TOPIC: cls for cls in (Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth, Setpoint,
+                                                      FaultStatus, Battery, VehicleStatus, DutyCycle, MissionStatus, SessionEvent)}
 
 
 def to_jsonable(msg: Any) -> dict:
@@ -198,6 +214,8 @@ def _schema_of(tp: Any) -> dict:
     if tp is type(None):
         return {"type": "null"}
     origin = typing.get_origin(tp)
+    if origin is Literal:
+        return {"type": "string", "enum": list(typing.get_args(tp))}
     if origin in (types.UnionType, typing.Union):
         return {"anyOf": [_schema_of(a) for a in typing.get_args(tp)]}
     if origin is tuple:

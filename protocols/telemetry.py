@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 PWM_MAX = 65535  # u16 full scale of motor.m1..m4 and of the BEAVIS motor command
+TOF_MIN_M = 0.1  # the VL53L1x's usable range: altitude hold relies on it, a reading at or above the top is none
+TOF_MAX_M = 4.0
 
 
 @dataclass

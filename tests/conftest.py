@@ -9,7 +9,7 @@ import pytest
 
 from firmware_bridge.plant import Plant
 from groundstation.flight.core import FlightCore
-from groundstation.sim.harness import run
+from groundstation.sim.harness import lockstep
 from groundstation.sim.scenario import take_off_at
 
 
@@ -22,7 +22,7 @@ def hover_flight(plant: Plant, core: FlightCore, duration_s: float, height_m: fl
         if each is not None:
             each(t, p, c)
 
-    run(plant, core, duration_s, hook)
+    lockstep(plant, core, duration_s, hook)
 
 
 def connect_cflib(uri: str, cache: str):

@@ -15,7 +15,7 @@ from mcap.reader import make_reader
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from schemathesis import GenerationMode
-from service import MISSION5, Pilot, served
+from tests.service import MISSION5, Pilot, served
 from websockets.exceptions import InvalidStatus
 
 

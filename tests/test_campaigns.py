@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from groundstation.sim import campaigns
-from groundstation.sim.bench import bench_sim
+from groundstation.bench.sim import bench_sim
+from groundstation.sim.campaigns import altitude_step, balloon, faults, lifetime, recovery_bound, speed
 
 
 def within(value: float, target: float, tolerance: float) -> bool:
@@ -18,7 +18,7 @@ def within(value: float, target: float, tolerance: float) -> bool:
 
 
 def test_speed_reproduces_the_headline_speed_and_yaw_rate() -> None:
-    r = campaigns.speed(n=4)
+    r = speed.run(n=4)
     for key in ("vx_max_mps", "vy_max_mps", "diag_max_mps", "yaw_rate_max_dps", "paper", "geometry"):
         assert key in r
     assert within(r["plane_max_mps"], 2.45, 0.10)
@@ -28,13 +28,13 @@ def test_speed_reproduces_the_headline_speed_and_yaw_rate() -> None:
 
 
 def test_altitude_step_beats_the_papers_response() -> None:
-    r = campaigns.altitude_step(n=24, seed=1)
+    r = altitude_step.run(n=24, seed=1)
     assert r["n"] == 24 and r["not_back_in_10_s"] == 0
     assert r["response_p50_s"] <= r["response_p90_s"] <= r["paper"]["response_p90_s"]
 
 
 def test_faults_reports_both_detectors_with_every_key() -> None:
-    r = campaigns.faults(n=12, seed=2, wind_mps=1.0)
+    r = faults.run(n=12, seed=2, wind_mps=1.0)
     keys = {"detect_p50_s", "detect_p90_s", "isolation_accuracy", "missed", "false_alarms",
             "fault_flights", "no_fault_flights", "recovered_fraction"}
     for name in ("paper", "beavis"):
@@ -45,7 +45,7 @@ def test_faults_reports_both_detectors_with_every_key() -> None:
     assert ours["missed"] == 0 and ours["false_alarms"] == 0
     assert ours["isolation_accuracy"] == 1.0 and ours["detect_p90_s"] <= 1.5
     assert "observability" in r and r["paper"]["detect_p90_s"] == 5.5
-    assert r["detectors"]["paper"] == campaigns._fault_batch(12, 2, 1.0, "paper", None)  # flown in the second process
+    assert r["detectors"]["paper"] == faults.fault_batch(12, 2, 1.0, "paper", None)  # flown in the second process
     ref = r["four_motor_reference"]
     assert 0.0 <= ref["landed_within_0_5_m_fraction"] <= 1.0
     assert ref["landing_distance_p50_m"] <= ref["landing_distance_p90_m"]
@@ -54,9 +54,9 @@ def test_faults_reports_both_detectors_with_every_key() -> None:
 def test_recovery_bound_flies_the_faults_campaigns_flights_and_free_turns_help() -> None:
     """The spinning copy is the `faults` campaign's own fault flights (same figure), the blimp
     copy is them flown heading-held, and instant free turns land at least as many blimps."""
-    r = campaigns.recovery_bound(n=16, seed=2, wind_mps=2.0)
-    assert r["recovered_fraction"] == campaigns._fault_batch(16, 2, 2.0, "beavis", None)["recovered_fraction"]
-    assert r["blimp_recovered_fraction"] == campaigns._fault_batch(16, 2, 2.0, "beavis", None, spin=False)["recovered_fraction"]
+    r = recovery_bound.run(n=16, seed=2, wind_mps=2.0)
+    assert r["recovered_fraction"] == faults.fault_batch(16, 2, 2.0, "beavis", None)["recovered_fraction"]
+    assert r["blimp_recovered_fraction"] == faults.fault_batch(16, 2, 2.0, "beavis", None, spin=False)["recovered_fraction"]
     assert r["blimp_recovered_fraction"] <= r["free_turn_recovered_fraction"] <= 1.0
     assert r["free_turn_recovered_fraction"] > 0.5
 
@@ -64,7 +64,7 @@ def test_recovery_bound_flies_the_faults_campaigns_flights_and_free_turns_help()
 def test_lifetime_matches_the_papers_flight_times_within_ten_percent() -> None:
     """The calibration the issue asks for: 100 % and duty-cycled (25 %) flight times with heading
     held and free, and the Crazyflie, each within 10 % of the paper; hovering over two hours."""
-    r = campaigns.lifetime()
+    r = lifetime.run()
     h, f, paper = r["heading"], r["free_heading"], r["paper"]
     assert set(h) == set(f) == {"0", "25", "50", "75", "100"}
     for cap in ("100", "25"):
@@ -76,12 +76,12 @@ def test_lifetime_matches_the_papers_flight_times_within_ten_percent() -> None:
 
 
 def test_balloon_sizes_the_papers_vehicle() -> None:
-    r = campaigns.balloon(diameter_cm=61.1)
+    r = balloon.run(diameter_cm=61.1)
     assert 58.0 < r["takeoff_126g_diameter_cm"] < 64.0
     assert r["payloads"][0]["payload_g"] == 0 and r["payloads"][-1]["payload_g"] == 200
     assert abs(r["ballast_g"] - 57.4) < 5.0  # Table 1's ballast
     with pytest.raises(ValueError, match="diameter-cm"):
-        campaigns.balloon(diameter_cm=-3)
+        balloon.run(diameter_cm=-3)
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:

@@ -10,7 +10,7 @@ from protocols.crtp import Port
 
 
 def _param_id(fw: Firmware, name: str) -> int:
-    return next(i for i, p in enumerate(fw._params) if p.name == name)
+    return next(i for i, p in enumerate(fw.params.items) if p.name == name)
 
 
 def _write(fw: Firmware, name: str, fmt: str, value) -> None:

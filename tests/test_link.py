@@ -16,9 +16,11 @@ pytest.importorskip("cflib")
 from cflib.crazyflie.log import LogConfig  # noqa: E402
 
 from groundstation.bus import Bus  # noqa: E402
-from groundstation.control_loop import ControlLoop  # noqa: E402
+from groundstation.flight.command import Command  # noqa: E402
 from groundstation.flight.controller import Mode  # noqa: E402
-from groundstation.link import LinkError, VehicleLink  # noqa: E402
+from groundstation.link.errors import LinkError  # noqa: E402
+from groundstation.link.vehicle import VehicleLink  # noqa: E402
+from groundstation.session.control_loop import ControlLoop  # noqa: E402
 
 
 @pytest.fixture
@@ -49,9 +51,7 @@ def _hover(proc: subprocess.Popen, tmp_path, loss: float) -> np.ndarray:
     try:
         link.arm()
         time.sleep(1.5)  # at rest on the floor: the estimator learns its biases
-        sp = loop.core.setpoints
-        sp.target[0] = (0.0, 0.0, 1.5)
-        sp.mode[0] = Mode.HOLD
+        loop.command(Command(Mode.HOLD, (0.0, 0.0, 1.5)))
         time.sleep(12.0)
         if loss:
             proc.stdin.write(f"loss {loss}\n")
@@ -110,8 +110,7 @@ def test_a_two_second_link_cut_stops_the_motors_and_the_link_recovers(tmp_path) 
         loop = ControlLoop(bus, link)
         link.arm()
         time.sleep(1.5)
-        loop.core.setpoints.target[0] = (0.0, 0.0, 1.5)
-        loop.core.setpoints.mode[0] = Mode.HOLD
+        loop.command(Command(Mode.HOLD, (0.0, 0.0, 1.5)))
         time.sleep(10.0)
         while not events.queue.empty():
             events.get()

@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from service import MISSION5, Pilot, dist_xy, follow, is_event, served
+from tests.service import MISSION5, Pilot, dist_xy, follow, is_event, served
 
 
 def test_five_waypoint_mission_end_to_end(tmp_path):

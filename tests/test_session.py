@@ -12,10 +12,12 @@ import time
 
 import numpy as np
 from mcap.reader import make_reader
-from service import MISSION5, RIDE_THROUGH_S, Pilot, follow, is_event, served
+from tests.service import MISSION5, RIDE_THROUGH_S, Pilot, follow, is_event, served
 
-from groundstation.energy import BatteryMonitor, DutyCycleMeter, EnergyProfile, estimate_mission
-from groundstation.mission import Mission
+from groundstation.mission.energy import EnergyProfile, estimate_mission
+from groundstation.mission.model import Mission
+from groundstation.session.battery import BatteryMonitor
+from groundstation.session.duty_cycle import DutyCycleMeter
 
 SHORT = {"geofence": {"min": [-2.0, -2.0, 0.0], "max": [2.0, 2.0, 2.5]}, "recovery": [0.0, 0.0, 1.0],
          "waypoints": [{"x": 0.6, "y": 0.0, "z": 1.0, "heading_deg": 0.0, "hold_s": 1.0, "speed_mps": 0.4},
@@ -163,7 +165,7 @@ def test_energy_estimate_grows_with_the_mission_and_refuses_a_short_battery():
 
 
 def test_executor_reaches_holds_pauses_and_skips_without_a_vehicle():
-    from groundstation.executor import MissionExecutor
+    from groundstation.mission.executor import MissionExecutor
 
     m = Mission.model_validate(MISSION5)
     ex = MissionExecutor(m, "x", (0.0, 0.0, 0.0))
@@ -191,7 +193,7 @@ def test_executor_reaches_holds_pauses_and_skips_without_a_vehicle():
 
 
 def test_every_session_state_is_reachable_and_every_transition_leads_somewhere_known():
-    from groundstation.session import TRANSITIONS, SessionState
+    from groundstation.session.states import TRANSITIONS, SessionState
 
     seen, todo = {SessionState.DISCONNECTED}, [SessionState.DISCONNECTED]
     while todo:

@@ -14,7 +14,7 @@ import numpy as np
 
 from groundstation.flight.allocation import mix, mix_recovery, mix_spin, recovery_motors
 from groundstation.flight.estimator import State
-from groundstation.flight.nominal import MOTOR_DIRECTIONS, MOTOR_YAW_SIGN, SQRT2, NominalModel
+from groundstation.flight.nominal import MOTOR_DIRECTIONS, MOTOR_YAW_SIGN, SQRT2, NominalModel, wrap
 
 
 class Mode(IntEnum):
@@ -92,11 +92,6 @@ class Setpoints:
         self.duty_cap = np.ones(n)  # 0..1
         self.recovery = np.zeros((n, 3))
         self.recover_spin = np.ones(n, dtype=bool)  # fault-tolerant flight spins (else the heading-held blimp)
-
-
-def wrap(a: np.ndarray) -> np.ndarray:
-    """Angle to (-pi, pi]."""
-    return np.remainder(a + np.pi, 2.0 * np.pi) - np.pi
 
 
 class Controller:

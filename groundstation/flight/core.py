@@ -7,7 +7,7 @@ import numpy as np
 
 from groundstation.flight.controller import IDLE, RECOVER, Controller, ControllerConfig, Mode, Setpoints
 from groundstation.flight.estimator import Estimator, EstimatorConfig, State
-from groundstation.flight.fault_monitor import DETECTORS, FaultMonitor, FaultStatus
+from groundstation.flight.fault_monitor import DETECTORS, FaultMonitor, FaultVerdict
 from groundstation.flight.nominal import NominalModel
 from protocols.telemetry import SensorSample
 
@@ -41,8 +41,16 @@ class FlightCore:
         self.state: State = self.estimator.s
 
     @property
-    def faults(self) -> FaultStatus:
+    def faults(self) -> FaultVerdict:
         return self.monitor.status
+
+    def reset_faults(self) -> None:
+        """Forget the fault monitor's verdict and evidence (after the motor was checked on the ground)."""
+        self.monitor = type(self.monitor)(self.n, self.model, dt=self.dt)
+
+    def restart(self, i: int) -> None:
+        """Vehicle i starts its setpoint afresh from where it is, integrators cleared (after a float)."""
+        self.controller.was_active[i] = False
 
     def step(self, sample: SensorSample) -> np.ndarray:
         """One 100 Hz tick for every vehicle; returns u16 PWM (N, 4) as floats."""

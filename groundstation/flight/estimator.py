@@ -12,10 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from protocols.telemetry import SensorSample
+from protocols.telemetry import TOF_MAX_M, SensorSample
 
 G = 9.80665
-TOF_MAX_M = 4.0
 
 
 @dataclass(frozen=True)

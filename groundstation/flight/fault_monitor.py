@@ -1,6 +1,6 @@
 """Rotor-fault monitors: which motor stopped (or lost half its thrust or more), when, how sure.
 
-Two detectors behind one interface (`update(state, thrust_cmd, flying, t) -> FaultStatus`):
+Two detectors behind one interface (`update(state, thrust_cmd, flying, t) -> FaultVerdict`):
 - `PaperDetector`: the paper's Algorithm 1 as printed: yaw-rate and vertical-acceleration residuals
   against Eq. 1 above thresholds for a persistence time, the sign of the spin naming the pair and
   the sign of v_y the motor. Two printing slips are kept as they are (`|e_psi| > 0`, always true,
@@ -26,8 +26,8 @@ from groundstation.flight.nominal import MOTOR_DIRECTIONS, MOTOR_YAW_SIGN, SQRT2
 
 
 @dataclass
-class FaultStatus:
-    """Latched verdict per vehicle."""
+class FaultVerdict:
+    """Latched verdict per vehicle (the bus carries one vehicle's as protocols' FaultStatus)."""
 
     detected: np.ndarray  # bool
     motor: np.ndarray  # 0..3, -1 while nothing is detected
@@ -35,7 +35,7 @@ class FaultStatus:
     confidence: np.ndarray  # 0..1
 
     @classmethod
-    def clear(cls, n: int) -> "FaultStatus":
+    def clear(cls, n: int) -> "FaultVerdict":
         return cls(np.zeros(n, bool), np.full(n, -1), np.full(n, np.nan), np.zeros(n))
 
     def latch(self, new: np.ndarray, motor: np.ndarray, t: float, confidence: np.ndarray) -> None:
@@ -48,9 +48,9 @@ class FaultStatus:
 
 
 class FaultMonitor(Protocol):
-    status: FaultStatus
+    status: FaultVerdict
 
-    def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus: ...
+    def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultVerdict: ...
 
 
 def _max4(a: np.ndarray) -> np.ndarray:
@@ -91,7 +91,7 @@ class PaperDetector:
         self.model = model or NominalModel()
         self.cfg = cfg or PaperConfig()
         self.dt = dt
-        self.status = FaultStatus.clear(n)
+        self.status = FaultVerdict.clear(n)
         self.lag = _MotorLag(n, self.model, dt)
         self.wz_exp = np.zeros(n)
         self.vy_exp = np.zeros(n)
@@ -100,7 +100,7 @@ class PaperDetector:
         self.persist = np.zeros(n)
         self.yaw_desired = np.zeros(n)  # only the printed, always-true |e_psi| > 0 test reads it
 
-    def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus:
+    def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultVerdict:
         mdl, cfg, dt = self.model, self.cfg, self.dt
         m = self.lag.update(thrust_cmd)
         _, ay_nom, az_exp, tau = mdl.forward_motors(*m)
@@ -152,7 +152,7 @@ class BeavisDetector:
         self.model = model or NominalModel()
         self.cfg = cfg or BeavisConfig()
         self.dt = dt
-        self.status = FaultStatus.clear(n)
+        self.status = FaultVerdict.clear(n)
         self.lag = _MotorLag(n, self.model, dt)
         self.w_hat = np.zeros(n)
         self.r = np.zeros((4, n))  # yaw, lateral x, lateral y, vertical residuals
@@ -165,7 +165,7 @@ class BeavisDetector:
         # Residual each motor's whole thrust explains, per newton, (channel, motor): yaw, body ax, body ay.
         self.signature = np.stack([self.model.cpsi * MOTOR_YAW_SIGN, k * MOTOR_DIRECTIONS[:, 0], k * MOTOR_DIRECTIONS[:, 1]])[:, :, None]
 
-    def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultStatus:
+    def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultVerdict:
         mdl, cfg, dt = self.model, self.cfg, self.dt
         m = self.lag.update(thrust_cmd)
         ax_nom, ay_nom, az_nom, tau = mdl.forward_motors(*m)

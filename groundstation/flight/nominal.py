@@ -27,6 +27,11 @@ MOTOR_DIRECTIONS = np.array([[-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0], [1.0, -1.0]]
 MOTOR_YAW_SIGN = np.array([1.0, -1.0, 1.0, -1.0])
 
 
+def wrap(a: np.ndarray) -> np.ndarray:
+    """Angle to [-pi, pi) (elementwise; a plain float gives a numpy float)."""
+    return np.remainder(a + np.pi, 2.0 * np.pi) - np.pi
+
+
 @dataclass(frozen=True)
 class NominalModel:
     """Eq. 1 coefficients in SI units."""

@@ -3,25 +3,12 @@ reads the plant's truth (evaluation only: the flight core never sees it)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from groundstation.flight.controller import Mode
 from groundstation.flight.core import FlightCore
 
 CALIBRATE_S = 1.0  # on the floor, disarmed: the estimator learns the gyro and accelerometer biases
-
-
-@dataclass(frozen=True)
-class Geofence:
-    lo: tuple[float, float, float] = (-4.0, -4.0, -0.01)
-    hi: tuple[float, float, float] = (4.0, 4.0, 3.0)
-
-    def inside(self, pos: np.ndarray) -> np.ndarray:
-        (x0, y0, z0), (x1, y1, z1) = self.lo, self.hi  # per axis: np.all over rows of three is slow
-        x, y, z = pos[:, 0], pos[:, 1], pos[:, 2]
-        return (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1) & (z >= z0) & (z <= z1)
 
 
 class Patrol:

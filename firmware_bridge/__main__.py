@@ -1,0 +1,111 @@
+"""`beavis-gs sitl` (also `python -m firmware_bridge`): the emulated BEAVIS firmware, serving CRTP
+over UDP as cflib expects it and, with --serial, as CPX frames on a pty. It prints the URIs to
+connect to; lines on stdin change the link and the simulated world (protocols/emulator.py)."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from protocols import emulator as ctl
+
+PROG = "beavis-gs sitl"
+
+
+def _percent(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a percentage, got {text!r}") from None
+    if not 0.0 <= value <= 100.0:
+        raise argparse.ArgumentTypeError(f"a percentage must be between 0 and 100, got {value}")
+    return value
+
+
+def add_arguments(e: argparse.ArgumentParser) -> None:
+    e.add_argument("--udp-port", type=int, default=19850, help="0 picks a free port (the URI is printed)")
+    e.add_argument("--serial", metavar="PATH", default=None, help="also serve CPX over a pty linked at PATH (e.g. /dev/ttyUSB7)")
+    e.add_argument("--loss", type=float, default=0.0, help="packet loss probability, both ways")
+    e.add_argument("--latency-ms", type=float, default=0.0, help="added one-way latency")
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--battery-pct", type=_percent, default=100.0, help="state of charge at power-on")
+    e.add_argument("--stdin-control", action="store_true",
+                   help="take commands on stdin and exit when it closes (how the ground station runs its emulator)")
+
+
+def _handlers(firmware: Any, server: Any) -> dict[type, Callable[[Any], None]]:
+    """What each control line does (the table `protocols.emulator` parses them into)."""
+    return {
+        ctl.Loss: lambda c: server.set_loss(c.p),
+        ctl.Latency: lambda c: server.set_latency_ms(c.ms),
+        ctl.Cut: lambda c: server.cut(c.seconds),
+        ctl.Corrupt: lambda c: server.set_corrupt(c.p),
+        ctl.Gust: lambda c: firmware.inject_gust(c.vx_mps, c.vy_mps, c.duration_s),
+        ctl.Obstacle: lambda c: firmware.inject_obstacle(c.x_min, c.x_max, c.y_min, c.y_max, c.top_m, c.duration_s),
+        ctl.TruthRequest: lambda c: print(firmware.truth().encode(), flush=True),
+    }
+
+
+def _control(lines: Any, handlers: dict[type, Callable[[Any], None]]) -> None:
+    """Carry out control lines until the input ends; a bad one is reported and skipped."""
+    for line in lines:
+        if not line.split():
+            continue
+        try:
+            cmd = ctl.parse(line)
+            handlers[type(cmd)](cmd)
+        except ValueError as exc:  # a line that does not parse (ProtocolError), or a value the link refuses
+            print(f"bad command {line.strip()!r}: {exc} (usage: {ctl.USAGE})", file=sys.stderr, flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    from firmware_bridge.firmware import Firmware
+    from firmware_bridge.serial_server import SerialServer
+    from firmware_bridge.udp_server import UdpServer
+
+    if not 0 <= args.udp_port <= 65535:
+        raise SystemExit(f"beavis-gs: --udp-port must be 0..65535, got {args.udp_port}")
+    firmware = Firmware(seed=args.seed, soc=args.battery_pct / 100.0)
+    serial_server = None
+    try:
+        server = UdpServer(firmware, port=args.udp_port, loss=args.loss, latency_ms=args.latency_ms)
+        if args.serial:
+            serial_server = SerialServer(firmware, args.serial, clock=False).start()
+            server.outputs.append(serial_server.emit)  # one vehicle, one clock
+    except (ValueError, OSError) as exc:
+        raise SystemExit(f"beavis-gs: {exc}") from None
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: done.set())
+    if args.stdin_control:  # its parent decides when it stops (stdin closes), not a terminal's Ctrl-C
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    server.start()
+    print(server.uri, flush=True)
+    if serial_server is not None:
+        print(serial_server.uri, flush=True)
+
+    def control() -> None:
+        _control(sys.stdin, _handlers(firmware, server))
+        if args.stdin_control:
+            done.set()
+
+    threading.Thread(target=control, daemon=True).start()
+    done.wait()
+    server.stop()
+    if serial_server is not None:
+        serial_server.stop()
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog=PROG, description="The emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

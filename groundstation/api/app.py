@@ -1,0 +1,81 @@
+"""The FastAPI application: the REST and WebSocket API under /api/v1, its lifespan (the recorder
+and the flight process start with it and stop with it), and how refusals become HTTP answers.
+
+The session itself runs in the flight process; this process serves HTTP, records the bridged
+bus, and fans it out to WebSocket clients at the rate each asks for.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import sys
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from dataclasses import replace
+from pathlib import Path
+
+from fastapi import FastAPI, Request
+from fastapi.responses import HTMLResponse, JSONResponse
+
+from groundstation.api.lease import LeaseRefused
+from groundstation.api.routers import commands, emulator, lease, logs, missions, params, state, stream
+from groundstation.api.station import Station
+from groundstation.config import ServeSettings
+from groundstation.recorder import Recorder
+from groundstation.session.process import FlightClient, FlightProcess, FlightProcessError
+from groundstation.session.states import CommandRefused
+
+WEB_DIR = Path(__file__).resolve().parents[2] / "web"
+
+
+def create_app(settings: ServeSettings) -> FastAPI:
+    station = Station(settings)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        # The recorder runs here, on the bridged bus, not in the flight process: its encoding and
+        # compression would otherwise compete with the 100 Hz loop for that process's GIL.
+        recorder = Recorder(station.bus, settings.log_dir) if settings.log_dir is not None else None
+        try:
+            fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive)
+        except (CommandRefused, FlightProcessError) as exc:
+            print(f"beavis-gs: the vehicle is not reachable: {getattr(exc, 'reason', exc)}", file=sys.stderr, flush=True)
+            if recorder is not None:
+                recorder.close()
+            raise
+        station.flight = FlightClient(fp)
+        app.state.vehicle_uri = fp.initial_status.link.uri
+        app.state.vehicle_connected = fp.initial_status.link.connected
+        try:
+            yield
+        finally:
+            await asyncio.to_thread(fp.close)
+            if recorder is not None:
+                await asyncio.to_thread(recorder.close)
+
+    app = FastAPI(title="beavis-gs", version="0.1.0", lifespan=lifespan, docs_url=None, redoc_url=None,
+                  description="Ground station for BEAVIS. Control calls need the pilot lease (header X-Lease-Id); "
+                              "with a token configured every call needs Authorization: Bearer <token>.")
+    app.state.station = station
+
+    @app.get("/", include_in_schema=False)
+    def index() -> HTMLResponse:
+        page = WEB_DIR / "index.html"  # (a checkout or an editable install has it; a bare wheel may not)
+        return HTMLResponse(page.read_text() if page.exists() else '<p>beavis-gs: see <a href="/openapi.json">/openapi.json</a></p>')
+
+    for module in (state, missions, commands, params, emulator, logs, lease, stream):
+        app.include_router(module.api)
+
+    @app.exception_handler(CommandRefused)
+    async def _refused(_request: Request, exc: CommandRefused) -> JSONResponse:
+        return JSONResponse({"detail": exc.reason}, status_code=exc.status)
+
+    @app.exception_handler(LeaseRefused)
+    async def _lease(_request: Request, exc: LeaseRefused) -> JSONResponse:
+        return JSONResponse({"detail": exc.reason}, status_code=exc.status)
+
+    @app.exception_handler(FlightProcessError)
+    async def _flight_gone(_request: Request, exc: FlightProcessError) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=503)
+
+    return app

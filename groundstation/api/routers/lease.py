@@ -1,0 +1,34 @@
+"""The pilot lease: who may command the vehicle. A takeover is published as a session event, so
+the pilot it was taken from hears of it."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import Header, Response
+
+from groundstation.api.deps import StationDep
+from groundstation.api.models import LeaseGrant, LeaseIn, LeaseOut
+from groundstation.api.routers import router
+
+api = router("lease")
+
+
+@api.get("/lease", response_model=LeaseOut)
+def get_lease(station: StationDep) -> LeaseOut:
+    h = station.lease.holder
+    return LeaseOut(held=False) if h is None else LeaseOut(held=True, pilot=h.pilot, since_unix_s=h.since_unix_s)
+
+
+@api.post("/lease", response_model=LeaseGrant)
+def acquire_lease(body: LeaseIn, station: StationDep) -> LeaseGrant:
+    h, previous = station.lease.acquire(body.pilot, body.takeover)
+    if previous is not None:
+        station.note(f"{body.pilot} took the pilot lease over from {previous}", body.pilot, "lease")
+    return LeaseGrant(held=True, pilot=h.pilot, since_unix_s=h.since_unix_s, lease_id=h.lease_id)
+
+
+@api.delete("/lease", status_code=204)
+def release_lease(station: StationDep, x_lease_id: Annotated[str | None, Header()] = None) -> Response:
+    station.lease.release(x_lease_id)
+    return Response(status_code=204)

@@ -1,0 +1,32 @@
+"""The vehicle's parameters, as its TOC lists them; writing one needs the lease and a value its C
+type can hold, and returns what the vehicle confirmed."""
+
+from __future__ import annotations
+
+from fastapi import HTTPException
+
+from groundstation.api.deps import Flight, Pilot
+from groundstation.api.models import ParamIn, ParamOut
+from groundstation.api.routers import router
+from protocols.status import ParamInfo
+
+api = router("params")
+
+
+@api.get("/params", response_model=list[ParamOut])
+def params(flight: Flight) -> list[ParamInfo]:
+    return list(flight.params().values())
+
+
+@api.get("/params/{name}", response_model=ParamOut)
+def get_param(name: str, flight: Flight) -> ParamInfo:
+    known = flight.params()
+    if name not in known:
+        raise HTTPException(404, f"the vehicle has no parameter {name!r}")
+    return known[name]
+
+
+@api.put("/params/{name}", response_model=ParamOut)
+def set_param(name: str, body: ParamIn, flight: Flight, by: Pilot) -> ParamInfo:
+    flight.set_param(name, body.value)
+    return get_param(name, flight)

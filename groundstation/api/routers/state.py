@@ -1,0 +1,44 @@
+"""What the station knows now: the vehicle, the link, the recent events, the topics, the loop."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Annotated, Any
+
+from fastapi import Query
+
+from groundstation.api.deps import Flight, StationDep
+from groundstation.api.models import LinkHealthOut, LoopStatsOut, SessionEventOut, TopicOut, VehicleOut
+from groundstation.api.routers import router
+from protocols.messages import TOPICS, LinkHealth, json_schema, to_jsonable
+
+api = router("state")
+
+
+@api.get("/vehicle", response_model=VehicleOut)
+def vehicle(flight: Flight, station: StationDep) -> dict[str, Any]:
+    holder = station.lease.holder
+    return dataclasses.asdict(flight.status()) | {"pilot": None if holder is None else holder.pilot}
+
+
+@api.get("/link", response_model=LinkHealthOut)
+def link(flight: Flight, station: StationDep) -> Any:
+    health = station.bus.latest(LinkHealth.TOPIC)
+    return flight.status().link if health is None else to_jsonable(health)
+
+
+@api.get("/events", response_model=list[SessionEventOut])
+def events(station: StationDep, limit: Annotated[int, Query(ge=1, le=500)] = 100) -> list[dict[str, Any]]:
+    """The most recent session events (transitions, faults, waypoints, battery, lease), oldest first."""
+    return [to_jsonable(e) for e in list(station.events)[-limit:]]
+
+
+@api.get("/topics", response_model=list[TopicOut])
+def topics() -> list[dict[str, Any]]:
+    return [{"topic": t, "schema": json_schema(cls)} for t, cls in sorted(TOPICS.items())]
+
+
+@api.get("/loop", response_model=LoopStatsOut)
+def loop_stats(flight: Flight, window_s: Annotated[float, Query(gt=0, le=600)] = 60.0) -> Any:
+    """The 100 Hz loop's health: telemetry-to-command latency over the last window_s."""
+    return flight.loop_stats(window_s)

@@ -1,0 +1,65 @@
+"""The topic stream: a WebSocket that sends `{"topic", "data"}` messages of the topics a client
+asks for, each at most at the rate it asks (the newest value), session and link events whole
+and at once. A late joiner gets the last value of each topic straight away."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+
+from groundstation.api.deps import ws_authorized
+from groundstation.api.routers import V1
+from groundstation.api.station import Station
+from protocols.messages import TOPICS, LinkEvent, SessionEvent, to_jsonable
+
+api = APIRouter(prefix=V1)
+EVENT_TOPICS = frozenset({SessionEvent.TOPIC, LinkEvent.TOPIC})  # delivered whole, never decimated
+
+
+def _refusal(topics: str, rate_hz: float) -> str | None:
+    wanted = {t for t in topics.split(",") if t}
+    unknown = wanted - set(TOPICS)
+    if unknown:
+        return f"unknown topics {sorted(unknown)}"
+    if not (math.isfinite(rate_hz) and 1.0 <= rate_hz <= 100.0):
+        return "rate_hz must be within 1..100"
+    return None
+
+
+@api.websocket("/ws")
+async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: str | None = None) -> None:
+    """Messages {"topic", "data"} of the topics asked for (comma-separated; empty: all), each at
+    most rate_hz (1..100); session and link events arrive whole and at once."""
+    if not ws_authorized(ws, token):
+        await ws.close(code=4401, reason="missing or wrong bearer token")
+        return
+    refused = _refusal(topics, rate_hz)
+    if refused:
+        await ws.close(code=4422, reason=refused)
+        return
+    await ws.accept()
+    station: Station = ws.app.state.station
+    loop, wake = asyncio.get_running_loop(), asyncio.Event()
+    sub = station.bus.subscribe_latest({t for t in topics.split(",") if t} or set(TOPICS), whole=EVENT_TOPICS,
+                                       wake=lambda: loop.call_soon_threadsafe(wake.set))
+    # Listen as well as talk: a client that leaves while nothing is due must still end this task.
+    incoming = asyncio.ensure_future(ws.receive())
+    try:
+        while True:
+            woken = asyncio.ensure_future(wake.wait())
+            done, _ = await asyncio.wait({incoming, woken}, timeout=1.0 / rate_hz, return_when=asyncio.FIRST_COMPLETED)
+            woken.cancel()
+            if incoming in done:
+                if incoming.result()["type"] == "websocket.disconnect":
+                    return
+                incoming = asyncio.ensure_future(ws.receive())  # (client messages carry nothing yet)
+            wake.clear()
+            for t, m in sub.take():
+                await ws.send_json({"topic": t, "data": to_jsonable(m)})
+    except (WebSocketDisconnect, RuntimeError):
+        pass
+    finally:
+        incoming.cancel()
+        station.bus.unsubscribe(sub)

@@ -1,0 +1,40 @@
+"""What the API process keeps: its own bus, onto which the flight process's traffic is published as
+it arrives (the recorder and the WebSocket clients subscribe there), the recent session events,
+the pilot lease, the mission store, and the client of the flight session."""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from typing import Any
+
+from groundstation.bus import Bus
+from groundstation.config import ServeSettings
+from groundstation.mission.store import MissionStore
+from groundstation.api.lease import Lease
+from groundstation.session.process import FlightApi
+from protocols.messages import SessionEvent
+
+EVENT_HISTORY = 500
+
+
+class Station:
+    def __init__(self, settings: ServeSettings) -> None:
+        self.settings = settings
+        self.bus = Bus()
+        self.lease = Lease()
+        self.store = MissionStore(settings.data_dir / "missions")
+        self.events: deque[SessionEvent] = deque(maxlen=EVENT_HISTORY)
+        self.flight: FlightApi | None = None  # set once the flight process answers
+        self.bus.on(SessionEvent.TOPIC, self.events.append)
+
+    def receive(self, batch: list[tuple[str, Any]]) -> None:
+        """A batch of the flight process's bus traffic (from the bridge's reader thread)."""
+        for topic, msg in batch:
+            self.bus.publish(msg, topic)
+
+    def note(self, reason: str, by: str, kind: str) -> None:
+        """A session event of the API's own (a lease taken over), in whatever state the session is."""
+        last = self.bus.latest(SessionEvent.TOPIC)
+        state = last.to_state if last else "unknown"
+        self.bus.publish(SessionEvent(time.monotonic_ns(), state, state, reason, by, kind))

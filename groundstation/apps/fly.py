@@ -1,0 +1,101 @@
+"""`beavis-gs fly MISSION.json`: one mission, headless, through the same session the service runs
+(link, control loop, executor, failsafes), with a JSON summary at the end."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from groundstation.bus import Bus, Subscription
+from groundstation.config import SessionConfig
+from groundstation.mission.model import Mission, MissionError, parse_mission
+from groundstation.recorder import Recorder
+from groundstation.session.session import Session
+from groundstation.session.states import CommandRefused, SessionState
+from protocols.messages import SessionEvent
+
+S = SessionState
+_END = {S.LANDED, S.EMERGENCY_STOPPED}
+
+
+def _read(mission_path: str) -> Mission:
+    try:
+        return parse_mission(Path(mission_path).read_bytes())
+    except OSError as exc:
+        raise SystemExit(f"beavis-gs: cannot read {mission_path}: {exc.strerror}") from None
+    except MissionError as exc:
+        raise SystemExit(f"beavis-gs: {mission_path}: {exc}") from None
+
+
+def _take_off(session: Session, mission: Mission, name: str, override_energy: bool) -> float:
+    """Connect, wait for the calibration at rest, arm and start; the time limit of the flight (s)."""
+    try:
+        session.start()
+    except CommandRefused as exc:
+        raise SystemExit(f"beavis-gs: {exc.reason}") from None
+    deadline = time.monotonic() + 10.0
+    while not session.status().calibrated:
+        if time.monotonic() > deadline:
+            raise SystemExit("beavis-gs: the vehicle never came to rest for its calibration")
+        time.sleep(0.05)
+    try:
+        session.arm(by="fly")
+        check = session.start_mission(mission, name, override_energy, by="fly")
+    except CommandRefused as exc:
+        raise SystemExit(f"beavis-gs: {exc.reason}") from None
+    print(f"pre-flight: {check.message}", file=sys.stderr, flush=True)
+    return 2.0 * check.flight_time_s + 120.0
+
+
+def _follow(session: Session, events: Subscription, limit_s: float) -> None:
+    """Print the session's events until the flight ends (landed, stopped, or holding after the last waypoint)."""
+    t0 = time.monotonic()
+    while True:
+        for ev in events.drain():
+            print(f"[{ev.to_state}] {ev.reason}", file=sys.stderr, flush=True)
+        ex = session.executor
+        if session.state in _END or (session.state == S.HOLDING and ex is not None and ex.done):
+            return
+        if time.monotonic() - t0 > limit_s:
+            print(f"beavis-gs: gave up after {limit_s:.0f} s in state {session.state.value}", file=sys.stderr)
+            return
+        time.sleep(0.1)
+
+
+def _summary(session: Session, mission: Mission, recorder: Recorder | None) -> dict[str, Any]:
+    ex = session.executor
+    reached = dict(ex.reached) if ex is not None else {}
+    flight = session.flight_summary()
+    faults = [{"motor": f.motor, "t_s": f.t_s, "confidence": f.confidence} for f in session.faults]
+    n = len(mission.waypoints)
+    return {
+        "completed": bool(ex is not None and ex.done and len(reached) == n and not faults and session.state in (S.LANDED, S.HOLDING)),
+        "waypoints_reached": len(reached),
+        "waypoints": n,
+        "max_waypoint_error_m": max(reached.values()) if reached else None,
+        "flight_time_s": flight.flight_time_s,
+        "energy_mAh": flight.energy_mAh,
+        "predicted_energy_mAh": flight.predicted_energy_mAh,
+        "predicted_flight_time_s": flight.predicted_flight_time_s,
+        "faults": faults,
+        "final_state": session.state.value,
+        "log_file": str(recorder.path) if recorder else None,
+    }
+
+
+def fly(mission_path: str, cfg: SessionConfig, override_energy: bool = False) -> dict[str, Any]:
+    mission = _read(mission_path)
+    bus = Bus()
+    recorder = Recorder(bus, cfg.log_dir) if cfg.log_dir else None
+    session = Session(bus, cfg)
+    events = bus.subscribe(SessionEvent.TOPIC, depth=10_000)
+    try:
+        limit_s = _take_off(session, mission, Path(mission_path).stem, override_energy)
+        _follow(session, events, limit_s)
+        return _summary(session, mission, recorder)
+    finally:
+        session.close()
+        if recorder is not None:
+            recorder.close()

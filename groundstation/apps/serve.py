@@ -1,0 +1,85 @@
+"""`beavis-gs serve`: the ground-station service (API + flight process) under uvicorn."""
+
+from __future__ import annotations
+
+import faulthandler
+import signal
+import socket
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import uvicorn
+from fastapi import FastAPI
+
+from groundstation.api.app import create_app
+from groundstation.config import ServeSettings, SessionConfig, default_data_dir, is_loopback
+
+
+def _listen(host: str, port: int) -> socket.socket:
+    """The listening socket, bound before uvicorn starts, so that port 0's choice can be printed."""
+    try:
+        sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind((host, port))
+    except OSError as exc:
+        raise SystemExit(f"beavis-gs: cannot listen on {host}:{port}: {exc.strerror}") from None
+    return sock
+
+
+def _announce(server: uvicorn.Server, app: FastAPI, url: str, log_dir: str | None) -> None:
+    """Print the URL once the vehicle answered and the socket is served (scripts wait for that line)."""
+    original = server.startup
+
+    async def startup(sockets: list[socket.socket] | None = None) -> None:
+        await original(sockets=sockets)
+        if server.started:
+            waiting = "" if app.state.vehicle_connected else ", not reachable yet: retrying"
+            print(f"beavis-gs: serving on {url} (vehicle {app.state.vehicle_uri}{waiting}, logs in {log_dir})", flush=True)
+
+    server.startup = startup  # type: ignore[method-assign]
+
+
+def _clean_signals(server: uvicorn.Server) -> None:
+    """Ctrl-C or SIGTERM: a clean shutdown (flight process, emulator, the log's footer); a second
+    one forces it. (uvicorn's own handling re-raises the signal afterwards, which interrupts the
+    shutdown it just did and prints a traceback.)"""
+
+    @contextmanager
+    def signals() -> Iterator[None]:
+        def stop(*_: Any) -> None:
+            if server.should_exit:
+                server.force_exit = True
+            server.should_exit = True
+
+        old = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield
+        finally:
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
+
+    server.capture_signals = signals  # type: ignore[method-assign]
+
+
+def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None) -> int:
+    faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
+    if not is_loopback(host) and not token:
+        raise SystemExit(f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
+                         "vehicle (bind 127.0.0.1, or pass --token)")
+    data_dir = data_dir or default_data_dir()
+    if session.log_dir is None:
+        session.log_dir = str(data_dir / "logs")
+    sock = _listen(host, port)
+    app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token))
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio", lifespan="on",
+                                           timeout_graceful_shutdown=5))
+    shown = f"[{host}]" if ":" in host else host
+    _announce(server, app, f"http://{shown}:{sock.getsockname()[1]}/", session.log_dir)
+    _clean_signals(server)
+    try:
+        server.run(sockets=[sock])
+    finally:
+        sock.close()
+    return 0 if server.started else 1

@@ -1,0 +1,52 @@
+"""What a station run is configured with: the flight session's settings (`serve` and `fly` alike),
+the service's own, and where missions and logs live on disk."""
+
+from __future__ import annotations
+
+import ipaddress
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from groundstation.mission.energy import EnergyProfile
+
+# Telemetry silence that counts as a lost link: a loss is reported within 0.5 s (the stock
+# firmware's radio gives up after 1 s); the vehicle's watchdog stops its motors either way.
+LINK_TIMEOUT_S = 0.3
+
+
+@dataclass
+class SessionConfig:
+    link: str = "sim"  # "sim" starts the emulated firmware; anything else is a cflib URI
+    detector: str = "beavis"
+    seed: int = 0  # emulated vehicle: noise seed
+    sim_battery_pct: float = 100.0  # emulated vehicle: charge at power-on
+    log_dir: str | None = None  # the flight log (MCAP) goes here; None records nothing
+    link_timeout_s: float = LINK_TIMEOUT_S
+    profile: EnergyProfile = field(default_factory=EnergyProfile)
+
+
+@dataclass
+class ServeSettings:
+    session: SessionConfig
+    data_dir: Path  # missions live in data_dir/missions
+    token: str | None = None  # every call and the WebSocket need `Authorization: Bearer <token>`
+
+    @property
+    def log_dir(self) -> Path | None:
+        return Path(self.session.log_dir) if self.session.log_dir else None
+
+
+def default_data_dir() -> Path:
+    """$XDG_DATA_HOME/beavis-gs (~/.local/share/beavis-gs)."""
+    base = os.environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
+    return Path(base) / "beavis-gs"
+
+
+def is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False

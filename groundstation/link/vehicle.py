@@ -1,0 +1,246 @@
+"""The vehicle link: cflib under the hood (radio://, udp://, serial://), with what cflib lacks for a ground
+station: its own connect timeout (cflib waits for ever on a silent peer), the telemetry log blocks
+set up from protocols.logblocks, typed messages on the bus, and sequenced motor commands.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import cflib.crtp
+from cflib.crazyflie import Crazyflie
+from cflib.crazyflie.log import LogConfig
+
+from groundstation.bus import Bus
+from groundstation.config import LINK_TIMEOUT_S
+from groundstation.link import params
+from groundstation.link.errors import LinkError
+from protocols import appchannel as app
+from protocols.errors import ProtocolError
+from protocols.logblocks import CTYPE, FAST, SLOW, Layout
+from protocols.messages import LinkEvent, LinkHealth, Telemetry, VehicleStatus
+from protocols.status import ParamInfo
+
+ESB_OVERHEAD_BYTES = 10  # per packet on the radio: preamble, address, packet control, CRC
+RADIO_BPS = 250_000
+FROZEN_S = 0.1  # a supervisor poll (every 20 ms) this late: the process itself was not running
+HEALTH_PERIOD_S = 1.0
+
+
+class VehicleLink:
+    """One vehicle behind cflib; publishes Telemetry and VehicleStatus, sends MotorCommands."""
+
+    def __init__(self, bus: Bus, cache_dir: str | None = None, lost_after_s: float = LINK_TIMEOUT_S,
+                 retry_timeout_s: float = 0.4, backoff_max_s: float = 0.25) -> None:
+        self.bus = bus
+        self.cache_dir = cache_dir
+        self.lost_after_s = lost_after_s
+        # An attempt in flight when the link returns, a backoff, then the connect itself: the
+        # worst case back is retry_timeout_s + backoff_max_s + a cached-TOC connect (< 1 s).
+        self.retry_timeout_s = retry_timeout_s
+        self.backoff_max_s = backoff_max_s
+        self.cf: Crazyflie | None = None
+        self.uri = ""
+        self.seq = 0
+        self.connected = False
+        self._vbat = 0.0
+        self._lock = threading.Lock()
+        self._blocks: list[LogConfig] = []
+        self._last_rx = 0.0
+        self._closing = threading.Event()
+        self._supervisor: threading.Thread | None = None
+        self._closers: list[threading.Thread] = []
+        self._sent_at: dict[int, int] = {}
+        self._counts = {"up": 0, "down": 0, "up_bytes": 0, "down_bytes": 0, "missing": 0}
+        self._last_ts: int | None = None
+        self._rtt_ms = float("nan")
+
+    def open(self, uri: str, timeout_s: float = 10.0) -> None:
+        """Connect, read the TOCs and start the log blocks (LinkError past timeout_s); from then on
+        a supervisor notices silence, reports the link lost and reconnects with backoff."""
+        self.uri = uri
+        self._connect(timeout_s)
+        self._closing.clear()
+        self._supervisor = threading.Thread(target=self._supervise, name="link-supervisor", daemon=True)
+        self._supervisor.start()
+
+    def _connect(self, timeout_s: float) -> None:
+        uri = self.uri
+        cflib.crtp.init_drivers(enable_serial_driver=True)
+        cf = Crazyflie(rw_cache=self.cache_dir)
+        ready, failed = threading.Event(), []
+        cf.fully_connected.add_callback(lambda _uri: ready.set())
+        cf.connection_failed.add_callback(lambda _uri, msg: (failed.append(msg), ready.set()))
+        cf.connection_lost.add_callback(lambda _uri, msg: self._event(False, f"lost: {msg}"))
+        cf.appchannel.packet_received.add_callback(self._on_app)
+        cf.open_link(uri)
+        if not ready.wait(timeout_s) or failed:
+            self._close_later(cf)
+            raise LinkError(f"could not connect to {uri}: {failed[0] if failed else f'no answer within {timeout_s} s'}")
+        self.cf = cf
+        self._last_rx = time.monotonic()
+        self._last_ts = None
+        self._blocks = [self._start_block(FAST, 10, self._on_fast), self._start_block(SLOW, 100, self._on_slow)]
+        self.connected = True
+        self._event(True, "connected")
+
+    def _supervise(self) -> None:
+        backoff, next_health = 0.1, time.monotonic() + 1.0
+        prev = woke = time.monotonic()  # woke: when this process last came back from being frozen
+        while not self._closing.wait(0.02):
+            now = time.monotonic()
+            if now - prev > FROZEN_S:
+                woke = now
+            prev = now
+            if now >= next_health:
+                next_health += 1.0
+                self._publish_health()
+            # After this process was frozen (swapped out, descheduled, a stalled VM), telemetry
+            # queued in the socket has not been read yet: give it FROZEN_S before judging silence.
+            if self.connected and now - self._last_rx > self.lost_after_s and now - woke > FROZEN_S:
+                self.connected = False
+                self._event(False, f"no telemetry for {now - self._last_rx:.2f} s")
+                self._drop_cf()
+                backoff = 0.1
+            if not self.connected and not self._closing.is_set():
+                try:
+                    self._connect(self.retry_timeout_s)
+                except LinkError:
+                    self._closing.wait(backoff)
+                    backoff = min(2 * backoff, self.backoff_max_s)
+
+    def _drop_cf(self, wait: bool = False) -> None:
+        cf, self.cf = self.cf, None
+        if cf is not None:
+            if wait:
+                cf.close_link()
+            else:
+                self._close_later(cf)
+
+    def _close_later(self, cf: Crazyflie) -> None:
+        """Close a dead connection without waiting: cflib's close joins its packet thread for up
+        to a second, time a reconnect should not lose. close() waits for these."""
+        closer = threading.Thread(target=cf.close_link, name="link-closer", daemon=True)
+        closer.start()
+        self._closers = [t for t in self._closers if t.is_alive()] + [closer]
+
+    def _publish_health(self) -> None:
+        c, self._counts = self._counts, {"up": 0, "down": 0, "up_bytes": 0, "down_bytes": 0, "missing": 0}
+        expected = c["down"] + c["missing"]  # (the missing count comes from the 100 Hz block's timestamps)
+        radio = (c["up_bytes"] + c["down_bytes"] + ESB_OVERHEAD_BYTES * (c["up"] + c["down"])) * 8
+        self.bus.publish(LinkHealth(time.monotonic_ns(), self.uri, self.connected, c["up"], c["down"], 8 * c["up_bytes"],
+                                    8 * c["down_bytes"], 100.0 * c["missing"] / expected if expected else 0.0,
+                                    self._rtt_ms, radio / RADIO_BPS))
+
+    def _start_block(self, layout: Layout, period_ms: int, callback) -> LogConfig:
+        block = LogConfig(layout.name, period_in_ms=period_ms)
+        for v in layout.variables:
+            block.add_variable(v.name, CTYPE[v.fetch])
+        block.data_received_cb.add_callback(lambda ts, data, _conf: callback(ts, data))
+        self.cf.log.add_config(block)
+        block.start()
+        return block
+
+    def _on_slow(self, ts: int, d: dict) -> None:
+        self._vbat = float(d["pm.vbat"])
+        self._counts["down"] += 1
+        self._counts["down_bytes"] += 1 + 4 + SLOW.size
+
+    def _on_fast(self, ts: int, d: dict) -> None:
+        now = time.monotonic_ns()
+        self._last_rx = now / 1e9
+        c = self._counts
+        c["down"] += 1
+        c["down_bytes"] += 1 + 4 + FAST.size
+        if self._last_ts is not None:
+            c["missing"] += max(0, round((ts - self._last_ts) / 10.0) - 1)
+        self._last_ts = ts
+        sent = self._sent_at.pop(d["beavis.seq"], None)
+        if sent is not None:
+            self._rtt_ms = (now - sent) / 1e6
+        self.bus.publish(Telemetry(
+            now, ts, d["gyro.z"], d["acc.x"], d["acc.y"], d["acc.z"], d["range.zrange"],
+            d["motion.deltaX"], d["motion.deltaY"], d["motion.squal"], self._vbat, d["beavis.seq"]))
+
+    def _on_app(self, data: bytes) -> None:
+        try:
+            msg = app.decode(bytes(data))
+        except ProtocolError:
+            return
+        if isinstance(msg, app.VehicleStatus):
+            self.bus.publish(VehicleStatus(time.monotonic_ns(), msg.armed, msg.watchdog_tripped, msg.motor_enable_mask,
+                                           msg.last_seq, msg.firmware_version))
+
+    def _event(self, connected: bool, reason: str) -> None:
+        self.bus.publish(LinkEvent(time.monotonic_ns(), self.uri, connected, reason))
+
+    def _send(self, msg) -> None:
+        cf = self.cf
+        if cf is None:
+            raise LinkError("the link is not open")
+        cf.appchannel.send_packet(msg.encode())
+
+    def _next_seq(self) -> int:
+        with self._lock:
+            self.seq = (self.seq + 1) & 0xFFFF
+            return self.seq
+
+    def send_motors(self, pwm, flags: int = 0) -> int:
+        """Send one MotorCommand; returns its sequence number. LinkError while the link is down."""
+        if not self.connected:
+            raise LinkError("the link is down")
+        seq = self._next_seq()
+        msg = app.MotorCommand(seq, flags, *(int(p) for p in pwm))
+        self._send(msg)
+        if len(self._sent_at) > 512:
+            self._sent_at.clear()
+        self._sent_at[seq] = time.monotonic_ns()
+        self._counts["up"] += 1
+        self._counts["up_bytes"] += 1 + 12
+        return seq
+
+    def inject_fault(self, motor: int, health: float) -> None:
+        """The emulated firmware's fault injection: motor 1..4 keeps `health` of its thrust (0 clears all)."""
+        self._send(app.FaultInject(motor, float(health)))
+
+    def _open_cf(self) -> Crazyflie:
+        cf = self.cf
+        if cf is None:
+            raise LinkError("the link is not open")
+        return cf
+
+    def params(self) -> dict[str, ParamInfo]:
+        """Every parameter in the vehicle's TOC: its last known value, C type and writability."""
+        return params.read_all(self._open_cf())
+
+    def set_param(self, name: str, value: float, timeout_s: float = 2.0) -> float:
+        """Write a parameter and wait for the vehicle to confirm it; returns the value it took
+        (params.ParamRefused for an unknown, read-only or out-of-range one, LinkError on no answer)."""
+        return params.write(self._open_cf(), name, value, timeout_s)
+
+    def arm(self) -> None:
+        self._send(app.Arm(self._next_seq()))
+
+    def disarm(self) -> None:
+        self._send(app.Disarm(self._next_seq()))
+
+    def emergency_stop(self) -> None:
+        self._send(app.EmergencyStop(self._next_seq()))
+
+    def close(self) -> None:
+        """Stop supervising and close; no thread or socket of ours or cflib's is left behind."""
+        self._closing.set()
+        if self._supervisor is not None:
+            self._supervisor.join(timeout=2.0)
+            self._supervisor = None
+        was = self.cf is not None
+        self._drop_cf(wait=True)
+        for closer in self._closers:
+            closer.join(timeout=3.0)
+        self._closers = []
+        self.connected = False
+        if was:
+            self._event(False, "closed")

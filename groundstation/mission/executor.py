@@ -1,0 +1,99 @@
+"""The mission executor: climbs to the first waypoint's height, then flies the waypoints in order
+(reach within the acceptance radius, hold, next), with pause, resume and skip.
+
+It turns the estimated position into the next Command; the session decides what happens after
+the last waypoint and when the executor runs at all.
+"""
+
+from __future__ import annotations
+
+import math
+
+from groundstation.flight.command import Command
+from groundstation.flight.controller import Mode
+from groundstation.mission.model import Mission
+
+Vec3 = tuple[float, float, float]
+
+
+class MissionExecutor:
+    def __init__(self, mission: Mission, mission_id: str | None, start: Vec3) -> None:
+        self.mission = mission
+        self.mission_id = mission_id
+        self.leg = 0
+        self.phase = "climbing"  # climbing, flying, holding, paused, done
+        self._resume_phase = "flying"
+        self._start = start
+        self._hold_since: float | None = None
+        self.reached: dict[int, float] = {}  # waypoint index -> error on first arrival (m)
+        self.skipped: list[int] = []
+
+    @property
+    def done(self) -> bool:
+        return self.phase == "done"
+
+    def target(self) -> Vec3 | None:
+        if self.done:
+            return None
+        if self.phase == "climbing":
+            return (self._start[0], self._start[1], self.mission.waypoints[0].z)
+        w = self.mission.waypoints[self.leg]
+        return (w.x, w.y, w.z)
+
+    def pause(self) -> None:
+        if self.phase not in ("paused", "done"):
+            self._resume_phase, self.phase = self.phase, "paused"
+            self._hold_since = None
+
+    def resume(self) -> None:
+        if self.phase == "paused":
+            self.phase = "flying" if self._resume_phase == "holding" else self._resume_phase
+
+    def skip(self) -> None:
+        """On to the next waypoint (the one flown to is not counted as reached)."""
+        if self.done:
+            return
+        if self.phase == "climbing":
+            self.phase = "flying"
+        else:
+            if self.leg not in self.reached:  # cutting a hold short is not skipping the waypoint
+                self.skipped.append(self.leg)
+            self._advance()
+
+    def _advance(self) -> None:
+        self.leg += 1
+        self._hold_since = None
+        self.phase = "done" if self.leg >= len(self.mission.waypoints) else ("flying" if self.phase != "paused" else "paused")
+
+    def tick(self, t_s: float, pos: Vec3) -> tuple[Command | None, str | None]:
+        """The command for now, and the name of an event that just happened ("reached N")."""
+        target = self.target()
+        if target is None or self.phase == "paused":
+            return None, None
+        w = self.mission.waypoints[self.leg]
+        err = math.dist(pos, target)
+        event = None
+        r = self.mission.acceptance_radius_m
+        if self.phase == "climbing" and abs(pos[2] - target[2]) < r:
+            self.phase = "flying"
+            target = (w.x, w.y, w.z)
+            err = math.dist(pos, target)
+        if self.phase == "flying" and err < r:
+            self.phase, self._hold_since = "holding", t_s
+            if self.leg not in self.reached:  # (back at it after a pause: no second arrival)
+                self.reached[self.leg] = round(err, 3)
+                event = f"reached waypoint {self.leg + 1}"
+        if self.phase == "holding" and t_s - self._hold_since >= w.hold_s:
+            self._advance()
+            if self.done:
+                return None, event
+            w = self.mission.waypoints[self.leg]
+            target = (w.x, w.y, w.z)
+        heading = None if w.heading_deg is None else math.radians(w.heading_deg)
+        cmd = Command(Mode.GOTO, target, yaw_rad=heading, speed_mps=w.speed_mps, duty_cap=w.duty_cap_pct / 100.0,
+                      follow_terrain=w.follow_terrain)
+        return cmd, event
+
+    def distance_m(self, pos: Vec3) -> float | None:
+        target = self.target()
+        return None if target is None else round(math.dist(pos, target), 3)

@@ -1,0 +1,118 @@
+"""The host control loop: each 100 Hz telemetry sample runs the flight core (N = 1) and sends the
+motor command at once, in the thread that delivered the sample (no hand-off, no queue).
+
+This is the loop the service runs; campaigns use the same flight core in lockstep instead. It
+publishes `MotorCommandSent`, `FlightState` (the estimator's State), `Setpoint` and `FaultStatus`;
+the session steers it with `command`.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from groundstation.bus import Bus, Interval
+from groundstation.flight.command import Command, apply_command
+from groundstation.flight.controller import Mode
+from groundstation.flight.core import FlightCore
+from groundstation.link.vehicle import LinkError, VehicleLink
+from protocols.messages import FaultStatus, FlightState, MotorCommandSent, Setpoint, Telemetry
+from protocols.status import LoopStats
+from protocols.telemetry import SensorSample
+
+TICK_S = 0.01
+HISTORY_TICKS = 100 * 600
+FAULT_RATE_HZ = 10.0  # FaultStatus between changes (a change goes out at once)
+
+
+class ControlLoop:
+    def __init__(self, bus: Bus, link: VehicleLink, core: FlightCore | None = None, detector: str = "beavis") -> None:
+        self.bus = bus
+        self.link = link
+        self.core = core or FlightCore(1, detector=detector)
+        self.detector = detector
+        self.ticks = 0
+        self.send_errors = 0
+        self.late_ticks = 0  # commands sent more than one tick period after their telemetry
+        self.telemetry_gaps = 0  # vehicle ticks whose telemetry never arrived
+        # The last 10 minutes of ticks (sent at, latency, vehicle samples missing before it) in
+        # preallocated arrays: 60 000 tuples would make every full garbage collection scan them.
+        self._hist = np.zeros((HISTORY_TICKS, 3), dtype=np.int64)
+        self._last_vehicle_ms: int | None = None
+        self._lock = threading.Lock()
+        self._fault_seen = False
+        self._fault_every = Interval(1.0 / FAULT_RATE_HZ)
+        self._subscription = bus.on(Telemetry.TOPIC, self._tick)
+
+    def stop(self) -> None:
+        self.bus.off(Telemetry.TOPIC, self._subscription)
+
+    def command(self, cmd: Command) -> None:
+        """Thread-safe: takes effect on the next tick."""
+        with self._lock:
+            apply_command(self.core, 0, cmd)
+
+    def reset_faults(self) -> None:
+        """Forget the fault monitor's verdict and evidence (after the motor was checked on the ground)."""
+        with self._lock:
+            self.core.reset_faults()
+            self._fault_seen = False
+
+    def _tick(self, tm: Telemetry) -> None:
+        one = np.ones(1)
+        sample = SensorSample(
+            one * (tm.t_vehicle_ms / 1000.0), one * tm.gyro_z_dps, one * tm.acc_x_g, one * tm.acc_y_g, one * tm.acc_z_g,
+            one * tm.zrange_mm, one * tm.flow_dx, one * tm.flow_dy, one * tm.flow_squal, one * tm.vbat_v)
+        with self._lock:
+            pwm = self.core.step(sample)[0]
+        try:
+            seq = self.link.send_motors(pwm)
+        except LinkError:
+            self.send_errors += 1
+            return
+        now = time.monotonic_ns()
+        latency = now - tm.t_ns
+        self.ticks += 1
+        gap = 0 if self._last_vehicle_ms is None else max(0, round((tm.t_vehicle_ms - self._last_vehicle_ms) / (TICK_S * 1000)) - 1)
+        self._last_vehicle_ms = tm.t_vehicle_ms
+        self.telemetry_gaps += gap
+        self._hist[self.ticks % HISTORY_TICKS] = (now, latency, gap)
+        if latency > TICK_S * 1e9:
+            self.late_ticks += 1
+        self.bus.publish(MotorCommandSent(now, seq, tuple(int(p) for p in pwm), latency))
+        self._publish(now)
+
+    def _publish(self, now: int) -> None:
+        s, sp, f = self.core.state, self.core.setpoints, self.core.faults
+        mode = Mode(int(sp.mode[0]))
+        self.bus.publish(FlightState(now, float(s.x[0]), float(s.y[0]), float(s.z[0]), float(s.vx[0]), float(s.vy[0]),
+                                     float(s.vz[0]), float(s.yaw[0]), float(s.sep[0]), int(mode), float(s.wz[0]), float(s.terrain[0])))
+        self.bus.publish(Setpoint(now, mode.name.lower(), tuple(float(v) for v in sp.target[0]),
+                                  None if sp.heading_free[0] else float(sp.yaw[0]), bool(sp.follow_terrain[0]),
+                                  float(sp.speed[0]), float(sp.duty_cap[0])))
+        detected = bool(f.detected[0])
+        if self._fault_every.due(now) or detected != self._fault_seen:
+            self._fault_seen = detected
+            self.bus.publish(FaultStatus(
+                now, self.detector, detected, int(f.motor[0]) + 1 if detected else None,
+                float(f.t_detect[0]) if detected else None, float(f.confidence[0]),
+                "fault-tolerant" if mode == Mode.RECOVER else "normal"))
+
+    def latency_stats(self, window_s: float = 600.0) -> LoopStats:
+        """Telemetry-to-command latency over the last window_s; a late tick is one answered after
+        the next sample was due (10 ms), a gap a vehicle sample that never arrived."""
+        since = time.monotonic_ns() - int(window_s * 1e9)
+        rows = self._hist[(self._hist[:, 0] >= since) & (self._hist[:, 0] > 0)]
+        lat = rows[:, 1] / 1e6
+        late = rows[lat > TICK_S * 1000]
+
+        def pct(q: float) -> float | None:
+            return round(float(np.percentile(lat, q)), 3) if lat.size else None
+
+        return LoopStats(
+            window_s=window_s, ticks=int(lat.size), late_ticks=int(late.shape[0]),
+            late=tuple((round(r[0] / 1e9, 4), round(r[1] / 1e6, 1)) for r in late[-200:]),
+            telemetry_gaps=int(rows[:, 2].sum()), send_errors=self.send_errors, ticks_total=self.ticks,
+            latency_ms={"p50": pct(50), "p99": pct(99), "max": round(float(lat.max()), 3) if lat.size else None})

@@ -1,0 +1,299 @@
+"""The flight session in a process of its own, so the web server can never starve the 100 Hz loop.
+
+In one CPython process uvicorn's event loop and the control loop share the GIL and a busy web
+server delays ticks by whole milliseconds; here the link, control loop and session run in a child
+process (spawned, so no state is inherited), commanded over one pipe and streaming every bus
+message back over another in 20 ms batches. The child exits when its pipe closes, so it never
+outlives the server.
+
+`FlightApi` is the boundary: what the API may ask of the session, typed. The session implements
+it in the child, `FlightClient` implements it in the parent by calling across; the type checker
+holds both to it, so a renamed method is an error before anything runs.
+"""
+
+from __future__ import annotations
+
+import faulthandler
+import gc
+import multiprocessing as mp
+import os
+import signal
+import sys
+import threading
+from collections import deque
+from collections.abc import Callable
+from dataclasses import replace
+from multiprocessing.connection import Connection
+from typing import Any, Protocol
+
+from groundstation.config import SessionConfig
+from groundstation.mission.energy import EnergyEstimate
+from groundstation.mission.model import Mission
+from groundstation.session.states import CommandRefused
+from protocols.emulator import Injection, SimTruth
+from protocols.status import FlightSummary, LoopStats, ParamInfo, VehicleSnapshot
+
+BATCH_S = 0.02
+BRIDGE_DEPTH = 20_000  # bus messages held for the API process (about 40 s of traffic) before the oldest go
+RETRY_S = 2.0  # a vehicle that is not there yet: try again this often (the server keeps serving)
+
+
+class FlightApi(Protocol):
+    """What the API process may ask of the flight session (and nothing else)."""
+
+    def status(self) -> VehicleSnapshot: ...
+    def flight_summary(self) -> FlightSummary: ...
+    def loop_stats(self, window_s: float = 60.0) -> LoopStats: ...
+    def arm(self, by: str = "pilot") -> None: ...
+    def disarm(self, by: str = "pilot") -> None: ...
+    def clear_faults(self, by: str = "pilot") -> None: ...
+    def takeoff(self, height_m: float, by: str = "pilot") -> None: ...
+    def check_mission(self, mission: Mission) -> EnergyEstimate: ...
+    def start_mission(self, mission: Mission, mission_id: str | None = None, override_energy: bool = False,
+                      by: str = "pilot") -> EnergyEstimate: ...
+    def pause(self, by: str = "pilot") -> None: ...
+    def resume(self, by: str = "pilot") -> None: ...
+    def skip(self, by: str = "pilot") -> None: ...
+    def return_home(self, by: str = "pilot") -> None: ...
+    def land(self, by: str = "pilot") -> None: ...
+    def emergency_stop(self, by: str = "pilot") -> None: ...
+    def params(self) -> dict[str, ParamInfo]: ...
+    def set_param(self, name: str, value: float) -> float: ...
+    def inject(self, what: Injection) -> None: ...
+    def truth(self) -> SimTruth: ...
+
+
+METHODS = frozenset(name for name in vars(FlightApi) if not name.startswith("_"))
+
+
+class FlightProcessError(RuntimeError):
+    """The flight process died or stopped answering."""
+
+
+def _realtime() -> str:
+    """Ask the OS to run this process (and every thread it starts later) ahead of ordinary ones:
+    on a busy 2-core machine the scheduler, not the GIL, decides when a tick runs. Falls back to a
+    higher nice level, or to nothing where neither is permitted; says which it got."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(10))
+        return "SCHED_RR 10"
+    except (AttributeError, PermissionError, OSError):
+        pass
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, -10)
+        return "nice -10"
+    except (AttributeError, PermissionError, OSError):
+        return "normal"
+
+
+class _Bridge:
+    """Every bus message, collected in the publishers' threads and sent on in batches; if the API
+    process stops reading, the oldest give way and are counted."""
+
+    def __init__(self, out: Connection) -> None:
+        self.out = out
+        self.pending: deque[tuple[str, Any]] = deque(maxlen=BRIDGE_DEPTH)
+        self.dropped = 0
+        self.stop = threading.Event()
+        self._lock = threading.Lock()
+
+    def collect(self, topic: str, msg: Any) -> None:
+        with self._lock:
+            if len(self.pending) == BRIDGE_DEPTH:
+                self.dropped += 1
+            self.pending.append((topic, msg))
+
+    def forward(self) -> None:
+        # (It keeps the process's priority: a lower one would hold the GIL while descheduled and
+        # the loop would wait behind it, a priority inversion.)
+        while not self.stop.wait(BATCH_S):
+            with self._lock:
+                batch = list(self.pending)
+                self.pending.clear()
+            if batch:
+                try:
+                    self.out.send(batch)
+                except (OSError, ValueError):
+                    return
+
+
+def _serve(api: FlightApi, cmd: Connection, extra: Callable[[LoopStats], LoopStats]) -> None:
+    """Answer calls until the pipe closes or says close."""
+    while True:
+        try:
+            method, args, kwargs = cmd.recv()
+        except (EOFError, OSError):
+            return
+        if method == "close":
+            cmd.send(("ok", None))
+            return
+        try:
+            if method not in METHODS:
+                raise ValueError(f"not a session method: {method}")
+            result = getattr(api, method)(*args, **kwargs)
+            cmd.send(("ok", extra(result) if isinstance(result, LoopStats) else result))
+        except CommandRefused as exc:
+            cmd.send(("refused", exc.reason, exc.status))
+        except Exception as exc:  # noqa: BLE001 - reported to the caller, the flight goes on
+            cmd.send(("error", f"{type(exc).__name__}: {exc}"))
+
+
+def _child(cfg: SessionConfig, cmd: Connection, topics: Connection) -> None:
+    priority = _realtime()  # first, so that cflib's threads inherit it
+    from groundstation.bus import Bus
+    from groundstation.session.session import Session
+
+    faulthandler.register(signal.SIGUSR1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a terminal's Ctrl-C reaches the whole group; the server stops us
+    sys.setswitchinterval(0.001)  # a thread holding the GIL hands it to a waiting tick within 1 ms
+    bus = Bus()
+    session = Session(bus, cfg)
+    bridge = _Bridge(topics)
+    bus.on_every(bridge.collect)
+    threading.Thread(target=bridge.forward, name="bus-bridge", daemon=True).start()
+    try:
+        try:
+            session.start(timeout_s=10.0, retry_s=RETRY_S)
+            cmd.send(("ok", session.status()))
+        except CommandRefused as exc:
+            cmd.send(("refused", exc.reason, exc.status))
+            return
+        gc.collect()
+        gc.freeze()  # what exists now never needs scanning again: shorter collector pauses in flight
+        api: FlightApi = session
+        _serve(api, cmd, lambda stats: replace(stats, priority=priority, bridge_dropped=bridge.dropped))
+    finally:
+        bridge.stop.set()
+        session.close()
+
+
+class FlightProcess:
+    """Handle on the child process: `call` runs a FlightApi method there; `on_batch` receives the
+    bus traffic (lists of (topic, message)) in a reader thread."""
+
+    def __init__(self, cfg: SessionConfig, on_batch: Callable[[list[tuple[str, Any]]], None], start_timeout_s: float = 60.0) -> None:
+        ctx = mp.get_context("spawn")
+        self._cmd, child_cmd = ctx.Pipe()
+        topics_in, topics_out = ctx.Pipe(duplex=False)
+        self.proc = ctx.Process(target=_child, args=(cfg, child_cmd, topics_out), name="beavis-flight", daemon=True)
+        self.proc.start()
+        child_cmd.close()
+        topics_out.close()
+        self._topics = topics_in
+        self._lock = threading.Lock()
+        self._on_batch = on_batch
+        self._reader = threading.Thread(target=self._read, name="bus-bridge-reader", daemon=True)
+        self._reader.start()
+        self.initial_status: VehicleSnapshot = self._reply(start_timeout_s)
+
+    def _read(self) -> None:
+        while True:
+            try:
+                batch = self._topics.recv()
+            except (EOFError, OSError):
+                return
+            self._on_batch(batch)
+
+    def _reply(self, timeout_s: float) -> Any:
+        if not self._cmd.poll(timeout_s):
+            raise FlightProcessError(f"the flight process did not answer within {timeout_s} s")
+        try:
+            reply = self._cmd.recv()
+        except (EOFError, OSError):
+            raise FlightProcessError(f"the flight process has exited ({self.proc.exitcode})") from None
+        if reply[0] == "refused":
+            raise CommandRefused(reply[1], reply[2])
+        if reply[0] == "error":
+            raise FlightProcessError(reply[1])
+        return reply[1]
+
+    def call(self, method: Callable[..., Any], *args: Any, timeout_s: float = 10.0, **kwargs: Any) -> Any:
+        """Run FlightApi `method` (e.g. FlightApi.arm) in the flight process with these arguments."""
+        with self._lock:
+            if not self.proc.is_alive():
+                raise FlightProcessError(f"the flight process has exited ({self.proc.exitcode})")
+            try:
+                self._cmd.send((method.__name__, args, kwargs))
+            except (OSError, ValueError):
+                raise FlightProcessError("the flight process is gone") from None
+            return self._reply(timeout_s)
+
+    def close(self) -> None:
+        with self._lock:
+            try:
+                self._cmd.send(("close", (), {}))
+                self._cmd.poll(10.0)
+            except (OSError, ValueError):
+                pass
+            self._cmd.close()
+        self.proc.join(timeout=10.0)
+        if self.proc.is_alive():
+            self.proc.terminate()
+            self.proc.join(timeout=5.0)
+        self._reader.join(timeout=2.0)
+        self._topics.close()
+
+
+class FlightClient:
+    """The flight session as the API process sees it: every FlightApi method, run in the child."""
+
+    def __init__(self, proc: FlightProcess) -> None:
+        self._p = proc
+
+    def status(self) -> VehicleSnapshot:
+        return self._p.call(FlightApi.status)  # type: ignore[no-any-return]
+
+    def flight_summary(self) -> FlightSummary:
+        return self._p.call(FlightApi.flight_summary)  # type: ignore[no-any-return]
+
+    def loop_stats(self, window_s: float = 60.0) -> LoopStats:
+        return self._p.call(FlightApi.loop_stats, window_s)  # type: ignore[no-any-return]
+
+    def arm(self, by: str = "pilot") -> None:
+        self._p.call(FlightApi.arm, by)
+
+    def disarm(self, by: str = "pilot") -> None:
+        self._p.call(FlightApi.disarm, by)
+
+    def clear_faults(self, by: str = "pilot") -> None:
+        self._p.call(FlightApi.clear_faults, by)
+
+    def takeoff(self, height_m: float, by: str = "pilot") -> None:
+        self._p.call(FlightApi.takeoff, height_m, by)
+
+    def check_mission(self, mission: Mission) -> EnergyEstimate:
+        return self._p.call(FlightApi.check_mission, mission)  # type: ignore[no-any-return]
+
+    def start_mission(self, mission: Mission, mission_id: str | None = None, override_energy: bool = False,
+                      by: str = "pilot") -> EnergyEstimate:
+        return self._p.call(FlightApi.start_mission, mission, mission_id, override_energy, by)  # type: ignore[no-any-return]
+
+    def pause(self, by: str = "pilot") -> None:
+        self._p.call(FlightApi.pause, by)
+
+    def resume(self, by: str = "pilot") -> None:
+        self._p.call(FlightApi.resume, by)
+
+    def skip(self, by: str = "pilot") -> None:
+        self._p.call(FlightApi.skip, by)
+
+    def return_home(self, by: str = "pilot") -> None:
+        self._p.call(FlightApi.return_home, by)
+
+    def land(self, by: str = "pilot") -> None:
+        self._p.call(FlightApi.land, by)
+
+    def emergency_stop(self, by: str = "pilot") -> None:
+        self._p.call(FlightApi.emergency_stop, by)
+
+    def params(self) -> dict[str, ParamInfo]:
+        return self._p.call(FlightApi.params)  # type: ignore[no-any-return]
+
+    def set_param(self, name: str, value: float) -> float:
+        return self._p.call(FlightApi.set_param, name, value)  # type: ignore[no-any-return]
+
+    def inject(self, what: Injection) -> None:
+        self._p.call(FlightApi.inject, what)
+
+    def truth(self) -> SimTruth:
+        return self._p.call(FlightApi.truth)  # type: ignore[no-any-return]
