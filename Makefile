@@ -1,11 +1,12 @@
-# The two commands a newcomer needs. Both create .venv on first use.
+# The two commands a newcomer needs (run, test) and the contributor's loop (lint, fast). Each
+# creates .venv on first use.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 
-.PHONY: run test clean
+.PHONY: run test lint fast clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -23,8 +24,17 @@ $(TEST_STAMP): pyproject.toml | $(BIN)/python
 run: $(STAMP)
 	$(BIN)/beavis-gs serve
 
-test: $(TEST_STAMP)
+# Lint and types first: a finding fails the suite like a failing test.
+test: lint
 	$(BIN)/python -m pytest
 
+lint: $(TEST_STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/mypy
+
+# The fast loop: everything that does not fly in real time (under 2 minutes).
+fast: lint
+	$(BIN)/python -m pytest -m "not realtime"
+
 clean:
-	rm -rf $(VENV) .pytest_cache build *.egg-info
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache build *.egg-info

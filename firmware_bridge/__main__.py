@@ -28,13 +28,18 @@ def _percent(text: str) -> float:
 
 def add_arguments(e: argparse.ArgumentParser) -> None:
     e.add_argument("--udp-port", type=int, default=19850, help="0 picks a free port (the URI is printed)")
-    e.add_argument("--serial", metavar="PATH", default=None, help="also serve CPX over a pty linked at PATH (e.g. /dev/ttyUSB7)")
+    e.add_argument(
+        "--serial", metavar="PATH", default=None, help="also serve CPX over a pty linked at PATH (e.g. /dev/ttyUSB7)"
+    )
     e.add_argument("--loss", type=float, default=0.0, help="packet loss probability, both ways")
     e.add_argument("--latency-ms", type=float, default=0.0, help="added one-way latency")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--battery-pct", type=_percent, default=100.0, help="state of charge at power-on")
-    e.add_argument("--stdin-control", action="store_true",
-                   help="take commands on stdin and exit when it closes (how the ground station runs its emulator)")
+    e.add_argument(
+        "--stdin-control",
+        action="store_true",
+        help="take commands on stdin and exit when it closes (how the ground station runs its emulator)",
+    )
 
 
 def _handlers(firmware: Any, server: Any) -> dict[type, Callable[[Any], None]]:
@@ -102,7 +107,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog=PROG, description="The emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
+    parser = argparse.ArgumentParser(
+        prog=PROG, description="The emulated BEAVIS firmware, serving CRTP over UDP as cflib expects"
+    )
     add_arguments(parser)
     return run(parser.parse_args(argv))
 

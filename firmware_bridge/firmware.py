@@ -16,6 +16,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 
@@ -92,14 +93,22 @@ class Firmware:
             LogVariable("acc.y", f, lambda: float(s().acc_y_g[0])),
             LogVariable("acc.z", f, lambda: float(s().acc_z_g[0])),
             LogVariable("stateEstimate.z", f, lambda: float(min(s().zrange_mm[0], 4000)) / 1000.0),
-            LogVariable("supervisor.info", u16, lambda: (1 if not self.watchdog_tripped else 0) | (2 if self.armed else 0)),
+            LogVariable(
+                "supervisor.info", u16, lambda: (1 if not self.watchdog_tripped else 0) | (2 if self.armed else 0)
+            ),
             LogVariable("beavis.seq", u16, lambda: self.last_seq),
             LogVariable("beavis.watchdog", u8, lambda: int(self.watchdog_tripped)),
         ]
-        v += [LogVariable(f"motor.m{i + 1}", u16, lambda i=i: int(self.pwm[i])) for i in range(4)]
+        v += [LogVariable(f"motor.m{i + 1}", u16, partial(self._motor_pwm, i)) for i in range(4)]
         # Simulation only: ground truth for tests. The station never asks for these.
-        v += [LogVariable(f"sim.{axis}", f, lambda i=i: float(self.plant.pos[0, i])) for i, axis in enumerate("xyz")]
+        v += [LogVariable(f"sim.{axis}", f, partial(self._true_position, i)) for i, axis in enumerate("xyz")]
         return v
+
+    def _motor_pwm(self, i: int) -> float:
+        return int(self.pwm[i])
+
+    def _true_position(self, axis: int) -> float:
+        return float(self.plant.pos[0, axis])
 
     def _param_table(self) -> list[Param]:
         p = self.plant.p
@@ -163,11 +172,15 @@ class Firmware:
             w = self.plant.wind
             w.cfg = replace(w.cfg, scripted=w.cfg.scripted + (Gust(self.plant.t, duration_s, (vx_mps, vy_mps, 0.0)),))
 
-    def inject_obstacle(self, x_min: float, x_max: float, y_min: float, y_max: float, top_m: float, duration_s: float) -> None:
+    def inject_obstacle(
+        self, x_min: float, x_max: float, y_min: float, y_max: float, top_m: float, duration_s: float
+    ) -> None:
         """A box under the vehicle's path (the paper's acrylic sheet), from now for duration_s."""
         with self.lock:
             t = self.plant.t
-            self.plant.terrain = Terrain(self.plant.terrain.boxes + (Box(x_min, x_max, y_min, y_max, top_m, t, t + duration_s),))
+            self.plant.terrain = Terrain(
+                self.plant.terrain.boxes + (Box(x_min, x_max, y_min, y_max, top_m, t, t + duration_s),)
+            )
 
     def truth(self) -> SimTruth:
         """True position, the PWM the motors get, and whether the vehicle is armed."""
@@ -195,7 +208,9 @@ class Firmware:
                 wanted = self._commanded
             self.pwm = wanted if self.armed else np.zeros(4)
             self.sample = self.plant.step(self.pwm[None, :], TICK_S)
-            self.vbat_filtered += (float(self.plant.battery.voltage_v[0]) - self.vbat_filtered) * (TICK_S / VBAT_FILTER_S)
+            self.vbat_filtered += (float(self.plant.battery.voltage_v[0]) - self.vbat_filtered) * (
+                TICK_S / VBAT_FILTER_S
+            )
             out = self.log.tick(int(self.ticks * TICK_S * 1000))
             out += self.console.drain()
             out += [(Port.PARAM, ParamChannel.MISC, push) for push in self.params.pushes]

@@ -15,17 +15,20 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 from firmware_bridge.atmosphere import G0, helium_density, helium_lift_kg_per_m3, isa, sphere_diameter_m
 
+T = TypeVar("T")
 PAPER_PLANE_SPEED_MPS = 2.45
 PAPER_AXIS_SPEED_MPS = 1.5
 PAPER_YAW_RATE_DPS = 346.0
 PAPER_SPIN_RECOVERY_S = 8.0
 
 
-def _p(default: float, unit: str, source: str, note: str = "") -> float:
-    return field(default=default, metadata={"unit": unit, "source": source, "note": note})
+def _p(default: T, unit: str, source: str, note: str = "") -> T:
+    field_: T = field(default=default, metadata={"unit": unit, "source": source, "note": note})
+    return field_
 
 
 @dataclass(frozen=True)
@@ -83,7 +86,9 @@ class PlantParams:
     acc_bias_g: float = _p(0.003, "g", "assumption", "per-vehicle bias, 1 sigma")
     tof_period_s: float = _p(0.02, "s", "paper Sec. 3.1", "VL53L1x at 50 Hz")
     tof_max_m: float = _p(4.0, "m", "paper Sec. 3.1")
-    tof_out_of_range_mm: int = _p(8190, "mm", "assumption", "no-target reading, above the firmware's 5000 mm outlier limit")
+    tof_out_of_range_mm: int = _p(
+        8190, "mm", "assumption", "no-target reading, above the firmware's 5000 mm outlier limit"
+    )
     tof_std_a_m: float = _p(0.0025, "m", "firmware", "zranger2.c: 2.5 mm at 2.5 m ...")
     tof_std_b_m: float = _p(0.2, "m", "firmware", "... growing exponentially to 0.2 m at 4 m")
     tof_spike_prob: float = _p(0.003, "-", "assumption", "chance of a single wild reading per sample")
@@ -145,13 +150,10 @@ class PlantParams:
         """Cz (m/s^2 per N^2): all four motors at full thrust give climb_accel_max (Eq. 1: 4 Cz T^2)."""
         return self.climb_accel_max_mps2 / (4.0 * self.thrust_max_n**2)
 
-    def with_(self, **changes: float) -> "PlantParams":
+    def with_(self, **changes: Any) -> PlantParams:
         """A copy with some parameters changed."""
         return dataclasses.replace(self, **changes)
 
     def provenance(self) -> list[dict[str, object]]:
         """One row a parameter: name, value, unit, source, note."""
-        return [
-            {"name": f.name, "value": getattr(self, f.name), **f.metadata}
-            for f in dataclasses.fields(self)
-        ]
+        return [{"name": f.name, "value": getattr(self, f.name), **f.metadata} for f in dataclasses.fields(self)]

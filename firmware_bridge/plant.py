@@ -47,7 +47,7 @@ class FaultPlan:
     health: np.ndarray
 
     @classmethod
-    def none(cls, n: int) -> "FaultPlan":
+    def none(cls, n: int) -> FaultPlan:
         return cls(np.full(n, -1), np.full(n, np.inf), np.ones(n))
 
 
@@ -89,7 +89,7 @@ class Plant:
         self.touchdown_speed_mps = np.zeros(n)  # fastest vertical speed at any ground contact
         self.on_ground = self.pos[:, 2] <= self.floor_m
         self.radio_active = np.ones(n, dtype=bool)  # 100 Hz telemetry (else 1 Hz, radio current negligible)
-        self.sensors = Sensors(self, self.rng)
+        self.sensors = Sensors(self.p, n, self.rng)
         p = self.p
         self._m = p.effective_mass_kg
         self._cd = p.drag_per_s
@@ -128,7 +128,8 @@ class Plant:
         a[:, 0] = (c * fb[:, 0] - s * fb[:, 1]) / self._m - self._cd * rel[:, 0]
         a[:, 1] = (s * fb[:, 0] + c * fb[:, 1]) / self._m - self._cd * rel[:, 1]
         a[:, 2] = self._cz * self.vertical_drive(thrust) - self.p.net_accel_mps2 - self._cdz * rel[:, 2]
-        yaw_acc = self._cpsi * (thrust @ MOTOR_YAW_SIGN) - self._dpsi * self.wz + self.wind.yaw_accel + self.external_yaw_accel
+        yaw_acc = (self._cpsi * (thrust @ MOTOR_YAW_SIGN) - self._dpsi * self.wz + self.wind.yaw_accel
+                   + self.external_yaw_accel)
         # Friction holds a vehicle the net force presses onto the floor: it does not slide (the
         # clamp below alone would still let it creep by a dt^2 each step).
         resting = self.on_ground & (a[:, 2] <= 0.0)
@@ -147,7 +148,9 @@ class Plant:
             self.floor_m = self.terrain.height(self.pos[:, 0], self.pos[:, 1], self.t)
         below = self.pos[:, 2] <= self.floor_m
         if below.any():
-            self.touchdown_speed_mps = np.where(below & ~self.on_ground, np.maximum(self.touchdown_speed_mps, -self.vel[:, 2]), self.touchdown_speed_mps)
+            self.touchdown_speed_mps = np.where(
+                below & ~self.on_ground, np.maximum(self.touchdown_speed_mps, -self.vel[:, 2]), self.touchdown_speed_mps
+            )
             self.pos[:, 2] = np.where(below, self.floor_m, self.pos[:, 2])
             self.vel[below] = np.where(self.vel[below] > 0, self.vel[below], 0.0) * np.array([0.0, 0.0, 1.0])
             a[below] = 0.0
@@ -155,7 +158,14 @@ class Plant:
         self.on_ground = below
 
         i_m = self.motors.current_a  # summed column by column: a reduction over rows of four costs ten times as much
-        current = i_m[:, 0] + i_m[:, 1] + i_m[:, 2] + i_m[:, 3] + self.p.electronics_current_a + self.p.radio_current_a * self.radio_active
+        current = (
+            i_m[:, 0]
+            + i_m[:, 1]
+            + i_m[:, 2]
+            + i_m[:, 3]
+            + self.p.electronics_current_a
+            + self.p.radio_current_a * self.radio_active
+        )
         self.battery.step(current, dt)
         return self.sensors.read(self, dt)
 

@@ -5,22 +5,42 @@ and the battery voltage."""
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from firmware_bridge.atmosphere import G0
+from firmware_bridge.params import PlantParams
 from protocols.telemetry import SensorSample
 
-if TYPE_CHECKING:
-    from firmware_bridge.plant import Plant
+
+class _Cell(Protocol):
+    @property
+    def voltage_v(self) -> np.ndarray: ...
+
+
+class Body(Protocol):
+    """What the sensors see of the vehicles (the plant): their motion, what is below, the cell."""
+
+    p: PlantParams
+    n: int
+    t: float
+    pos: np.ndarray  # (N, 3) m
+    vel: np.ndarray  # (N, 3) m/s
+    accel: np.ndarray  # (N, 3) m/s^2
+    wz: np.ndarray  # rad/s
+    cos_psi: np.ndarray
+    sin_psi: np.ndarray
+    floor_m: np.ndarray  # height of what is below
+
+    @property
+    def battery(self) -> _Cell: ...
 
 
 class Sensors:
     """Per-vehicle sensor state: turn-on biases, the ToF sample being held, flow sub-count residue."""
 
-    def __init__(self, plant: "Plant", rng: np.random.Generator) -> None:
-        p, n = plant.p, plant.n
+    def __init__(self, p: PlantParams, n: int, rng: np.random.Generator) -> None:
         self.p = p
         self.rng = rng
         self.gyro_bias_dps = rng.normal(0.0, p.gyro_bias_dps, n)
@@ -30,7 +50,7 @@ class Sensors:
         self._flow_residue = np.zeros((n, 2))
         self._tof_coeff = math.log(p.tof_std_b_m / p.tof_std_a_m) / 1.5  # zranger2.c expCoeff
 
-    def read(self, plant: "Plant", dt: float) -> SensorSample:
+    def read(self, plant: Body, dt: float) -> SensorSample:
         """Sample every sensor once (the ToF refreshes only when its 50 Hz period has elapsed)."""
         p, rng, n = self.p, self.rng, plant.n
         # One independent row per sensor axis (the battery voltage once shared the ToF's row).

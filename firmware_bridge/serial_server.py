@@ -67,7 +67,7 @@ class FrameParser:
         return out
 
     def _frames(self) -> list[tuple[int, bytes]]:
-        out = []
+        out: list[tuple[int, bytes]] = []
         while True:
             start = self.buf.find(0xFF)
             if start < 0:
@@ -115,7 +115,7 @@ class SerialServer:
     def uri(self) -> str:
         return f"serial://{os.path.basename(self.link_path)}"
 
-    def start(self) -> "SerialServer":
+    def start(self) -> SerialServer:
         for t in self._threads:
             t.start()
         return self

@@ -83,7 +83,7 @@ class UdpServer:
     def uri(self) -> str:
         return f"udp://{self.host}:{self.port}"
 
-    def start(self) -> "UdpServer":
+    def start(self) -> UdpServer:
         for t in self._threads:
             t.start()
         return self
@@ -102,7 +102,10 @@ class UdpServer:
             return
         with self._cv:
             self._seq += 1
-            heapq.heappush(self._queue, (time.monotonic() + self.latency_s, self._seq, self._mangle(crtp.packet(port, channel, payload))))
+            heapq.heappush(
+                self._queue,
+                (time.monotonic() + self.latency_s, self._seq, self._mangle(crtp.packet(port, channel, payload))),
+            )
             self._cv.notify()
 
     def _receive(self) -> None:
@@ -146,8 +149,11 @@ class UdpServer:
                     self._cv.wait(wait)
                     continue
                 heapq.heappop(self._queue)
+            client = self.client
+            if client is None:
+                continue
             try:
-                self.sock.sendto(data, self.client)
+                self.sock.sendto(data, client)
                 self.sent += 1
-            except (OSError, TypeError):
+            except OSError:
                 pass

@@ -71,9 +71,9 @@ class Wind:
             self.velocity = self.steady.copy()
             self.yaw_accel = np.zeros_like(self.yaw_accel)
             for g in self.cfg.scripted:
-                phase = (t - g.start_s) / g.duration_s
-                if 0.0 < phase < 1.0:
-                    shape = 0.5 * (1.0 - np.cos(2 * np.pi * phase))
+                g_phase = (t - g.start_s) / g.duration_s
+                if 0.0 < g_phase < 1.0:
+                    shape = 0.5 * (1.0 - np.cos(2 * np.pi * g_phase))
                     self.velocity = self.velocity + shape * np.asarray(g.velocity_mps)
                     self.yaw_accel = self.yaw_accel + shape * g.yaw_accel
             if self.cfg.gust_max_mps <= 0:
@@ -84,9 +84,9 @@ class Wind:
         active = (phase > 0.0) & (phase < 1.0)
         shape = np.where(active, 0.5 * (1.0 - np.cos(2 * np.pi * np.minimum(np.maximum(phase, 0.0), 1.0))), 0.0)
         base_v = self.velocity if self.cfg.scripted else self.steady
-        base_yaw = self.yaw_accel if self.cfg.scripted else 0.0
+        base_yaw: np.ndarray | float = self.yaw_accel if self.cfg.scripted else 0.0
         self.velocity = base_v + shape[:, None] * self._vec
         self.yaw_accel = base_yaw + shape * self._yaw
         if t >= self._next_check:  # reschedule finished gusts a few times a second, not every step
             self._next_check = t + 0.25
-            self._schedule(phase >= 1.0, t)
+            self._schedule(np.asarray(phase >= 1.0), t)

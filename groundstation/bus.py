@@ -200,7 +200,10 @@ class Bus:
                 q.get_nowait()
             q.put_nowait(msg)
 
-        self.on(topic, lambda msg: loop.call_soon_threadsafe(put, msg))
+        def hand_over(msg: Any) -> None:
+            loop.call_soon_threadsafe(put, msg)
+
+        self.on(topic, hand_over)
         return q
 
     def latest(self, topic: str) -> Any | None:

@@ -56,14 +56,25 @@ def _session_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--detector", default="beavis", choices=("beavis", "paper"), help="rotor-fault detector")
     p.add_argument("--sim-battery-pct", type=_percent, default=100.0, help="emulated vehicle: charge at power-on")
     p.add_argument("--sim-seed", type=int, default=0, help="emulated vehicle: noise seed")
-    p.add_argument("--link-timeout-s", type=_link_timeout, default=LINK_TIMEOUT_S, metavar="S",
-                   help=f"telemetry silence that counts as a lost link (default {LINK_TIMEOUT_S} s; the vehicle's watchdog "
-                   "stops its motors after beavis.watchdogMs either way)")
+    p.add_argument(
+        "--link-timeout-s",
+        type=_link_timeout,
+        default=LINK_TIMEOUT_S,
+        metavar="S",
+        help=f"telemetry silence that counts as a lost link (default {LINK_TIMEOUT_S} s; the vehicle's watchdog "
+        "stops its motors after beavis.watchdogMs either way)",
+    )
 
 
 def _session_config(args: argparse.Namespace) -> SessionConfig:
-    return SessionConfig(link=args.link, detector=args.detector, seed=args.sim_seed, sim_battery_pct=args.sim_battery_pct,
-                         log_dir=args.log_dir, link_timeout_s=args.link_timeout_s)
+    return SessionConfig(
+        link=args.link,
+        detector=args.detector,
+        seed=args.sim_seed,
+        sim_battery_pct=args.sim_battery_pct,
+        log_dir=args.log_dir,
+        link_timeout_s=args.link_timeout_s,
+    )
 
 
 def _add_campaign(sub: Any) -> None:
@@ -71,7 +82,9 @@ def _add_campaign(sub: Any) -> None:
     c.add_argument("name", choices=tuple(CAMPAIGNS))
     c.add_argument("--n", type=_positive_int, default=None, help="trials (default keeps each campaign under ~10 s)")
     c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--wind", type=_wind, default=None, metavar="MPS", help="wind, gusts included, never above this (m/s)")
+    c.add_argument(
+        "--wind", type=_wind, default=None, metavar="MPS", help="wind, gusts included, never above this (m/s)"
+    )
     c.add_argument("--diameter-cm", type=float, default=None, help="balloon: the ballast this balloon needs")
     c.add_argument("--json", action="store_true", help="print the result as one JSON object (the default output)")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -83,26 +96,40 @@ def _add_service(sub: Any) -> None:
     v.add_argument("--host", default="127.0.0.1", help="address to bind (anything but loopback needs --token)")
     v.add_argument("--port", type=int, default=8000, help="0 picks a free port (the URL is printed)")
     v.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN on every call and WebSocket")
-    v.add_argument("--data-dir", default=None, metavar="DIR", help="missions (and default logs) live here "
-                   "(default $XDG_DATA_HOME/beavis-gs)")
+    v.add_argument(
+        "--data-dir",
+        default=None,
+        metavar="DIR",
+        help="missions (and default logs) live here (default $XDG_DATA_HOME/beavis-gs)",
+    )
 
     f = sub.add_parser("fly", help="fly one mission headless through the live session and print a JSON summary")
     f.add_argument("mission", metavar="MISSION.json")
     _session_args(f)
-    f.add_argument("--override-energy", action="store_true", help="fly even if the pre-flight check says the battery is short")
+    f.add_argument(
+        "--override-energy", action="store_true", help="fly even if the pre-flight check says the battery is short"
+    )
     f.add_argument("--json", action="store_true", help="print the summary as one JSON object (the default output)")
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="beavis-gs", description="Ground station for BEAVIS, the balloon-enabled aerial vehicle.")
+    ap = argparse.ArgumentParser(
+        prog="beavis-gs", description="Ground station for BEAVIS, the balloon-enabled aerial vehicle."
+    )
     sub = ap.add_subparsers(dest="command", required=True)
     _add_campaign(sub)
     b = sub.add_parser("bench", help="throughput benchmarks, each against its baseline in the same run")
     b.add_argument("what", choices=("sim", "link", "loop"))
-    b.add_argument("--seconds", type=float, default=None,
-                   help="measuring time per configuration (sim 3, link 10, loop 60 with a third of it as the baseline)")
+    b.add_argument(
+        "--seconds",
+        type=float,
+        default=None,
+        help="measuring time per configuration (sim 3, link 10, loop 60 with a third of it as the baseline)",
+    )
     b.add_argument("--json", action="store_true")
-    sitl.add_arguments(sub.add_parser("sitl", help="the emulated BEAVIS firmware, serving CRTP over UDP as cflib expects"))
+    sitl.add_arguments(
+        sub.add_parser("sitl", help="the emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
+    )
     _add_service(sub)
     d = sub.add_parser("demo", help="fly a simulated waypoint mission in the terminal")
     d.add_argument("--seed", type=int, default=0)
@@ -116,7 +143,9 @@ def _progress(label: str, quiet: bool) -> tuple[Callable[[float], None] | None, 
         return None, lambda: None
     from tqdm import tqdm
 
-    bar = tqdm(total=1000, desc=label, file=sys.stderr, leave=False, bar_format="{desc} {bar} {percentage:3.0f}% {elapsed}")
+    bar = tqdm(
+        total=1000, desc=label, file=sys.stderr, leave=False, bar_format="{desc} {bar} {percentage:3.0f}% {elapsed}"
+    )
 
     def update(fraction: float) -> None:
         bar.n = int(1000 * min(max(fraction, 0.0), 1.0))
@@ -133,8 +162,11 @@ def _campaign(args: argparse.Namespace) -> dict[str, Any]:
         raise SystemExit(f"beavis-gs: --diameter-cm applies to the balloon campaign only, not {name!r}")
     progress, close = _progress(f"campaign {name}", args.quiet)
     wind = spec.default_wind_mps if args.wind is None else args.wind
-    kwargs = ({"diameter_cm": args.diameter_cm} if name == "balloon"
-              else {"n": args.n or spec.default_n, "seed": args.seed, "wind_mps": wind, "progress": progress})
+    kwargs = (
+        {"diameter_cm": args.diameter_cm}
+        if name == "balloon"
+        else {"n": args.n or spec.default_n, "seed": args.seed, "wind_mps": wind, "progress": progress}
+    )
     t0 = time.perf_counter()
     try:
         result = campaigns.run(name, **kwargs)
@@ -184,7 +216,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "serve":
         from groundstation.apps.serve import serve
 
-        return serve(args.host, args.port, _session_config(args), Path(args.data_dir) if args.data_dir else None, args.token)
+        return serve(
+            args.host, args.port, _session_config(args), Path(args.data_dir) if args.data_dir else None, args.token
+        )
     out = {"campaign": _campaign, "bench": _bench, "fly": _fly, "demo": _demo}[args.command](args)
     if args.command == "demo" and not args.json:
         print(out["report"])

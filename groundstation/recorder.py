@@ -51,7 +51,9 @@ class Recorder:
         ch = self._channels.get(topic)
         if ch is None:
             cls = type(msg)
-            schema = self._writer.register_schema(f"beavis.{cls.__name__}", "jsonschema", json.dumps(json_schema(cls)).encode())
+            schema = self._writer.register_schema(
+                f"beavis.{cls.__name__}", "jsonschema", json.dumps(json_schema(cls)).encode()
+            )
             ch = self._channels[topic] = self._writer.register_channel(topic, "json", schema)
         return ch
 
@@ -64,8 +66,13 @@ class Recorder:
             topic, msg, wall_ns = item
             ch = self._channel(topic, msg)
             seq[topic] = seq.get(topic, 0) + 1
-            self._writer.add_message(ch, log_time=wall_ns, publish_time=wall_ns, sequence=seq[topic],
-                                     data=json.dumps(to_jsonable(msg)).encode())
+            self._writer.add_message(
+                ch,
+                log_time=wall_ns,
+                publish_time=wall_ns,
+                sequence=seq[topic],
+                data=json.dumps(to_jsonable(msg)).encode(),
+            )
             self.written += 1
 
     def close(self) -> None:

@@ -13,7 +13,7 @@ import math
 import struct
 import zlib
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -39,7 +39,7 @@ class _Message:
             raise ProtocolError(f"{type(self).__name__}: {exc}") from None
 
     @classmethod
-    def _decode(cls, body: bytes) -> "_Message":
+    def _decode(cls, body: bytes) -> _Message:
         size = struct.calcsize("<" + cls._FMT)
         if len(body) != size:
             raise ProtocolError(f"{cls.__name__} takes {size + 1} bytes, got {len(body) + 1}")
@@ -173,20 +173,24 @@ class ThermalFrameChunk:
 
     def encode(self) -> bytes:
         self.validate()
-        return bytes([self.TYPE]) + struct.pack("<" + _CHUNK_HEAD, self.frame_id, self.index, self.count, self.crc) + bytes(self.payload)
+        head = struct.pack("<" + _CHUNK_HEAD, self.frame_id, self.index, self.count, self.crc)
+        return bytes([self.TYPE]) + head + bytes(self.payload)
 
     @classmethod
-    def _decode(cls, body: bytes) -> "ThermalFrameChunk":
+    def _decode(cls, body: bytes) -> ThermalFrameChunk:
         head = struct.calcsize("<" + _CHUNK_HEAD)
         if len(body) <= head:
             raise ProtocolError(f"ThermalFrameChunk needs more than {head + 1} bytes, got {len(body) + 1}")
-        msg = cls(*struct.unpack("<" + _CHUNK_HEAD, body[:head]), bytes(body[head:]))
+        frame_id, index, count, crc = struct.unpack("<" + _CHUNK_HEAD, body[:head])
+        msg = cls(frame_id, index, count, crc, bytes(body[head:]))
         msg.validate()
         return msg
 
 
 AppMessage = MotorCommand | Arm | Disarm | EmergencyStop | FaultInject | VehicleStatus | ThermalFrameChunk
-_BY_TYPE: dict[int, type] = {c.TYPE: c for c in (MotorCommand, Arm, Disarm, EmergencyStop, FaultInject, VehicleStatus, ThermalFrameChunk)}
+_BY_TYPE: dict[int, Any] = {
+    c.TYPE: c for c in (MotorCommand, Arm, Disarm, EmergencyStop, FaultInject, VehicleStatus, ThermalFrameChunk)
+}
 
 
 def decode(data: bytes) -> AppMessage:
@@ -201,6 +205,7 @@ def decode(data: bytes) -> AppMessage:
 
 # --- thermal frames ----------------------------------------------------------------------------
 
+
 def thermal_chunks(frame_id: int, celsius: np.ndarray) -> list[ThermalFrameChunk]:
     """A 32x24 frame (deg C) as chunks: int16 centi-degrees, row-major, split to the MTU.
     Centi-degrees cover -327..327 C, beyond the sensor's range, at a resolution well under its
@@ -210,7 +215,7 @@ def thermal_chunks(frame_id: int, celsius: np.ndarray) -> list[ThermalFrameChunk
         raise ProtocolError(f"a thermal frame is {THERMAL_SHAPE} finite temperatures, got shape {frame.shape}")
     raw = np.clip(np.rint(frame * 100.0), -32768, 32767).astype("<i2").tobytes()
     crc = zlib.crc32(raw)
-    pieces = [raw[i:i + CHUNK_PAYLOAD] for i in range(0, len(raw), CHUNK_PAYLOAD)]
+    pieces = [raw[i : i + CHUNK_PAYLOAD] for i in range(0, len(raw), CHUNK_PAYLOAD)]
     return [ThermalFrameChunk(frame_id & 0xFFFF, i, len(pieces), crc, p) for i, p in enumerate(pieces)]
 
 

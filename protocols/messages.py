@@ -193,8 +193,23 @@ class SessionEvent:
     motor: int | None = None  # 1..4 for fault events
 
 
-TOPICS: dict[str, type] = {cls.TOPIC: cls for cls in (Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth, Setpoint,
-                                                      FaultStatus, Battery, VehicleStatus, DutyCycle, MissionStatus, SessionEvent)}
+TOPICS: dict[str, type] = {
+    cls.TOPIC: cls
+    for cls in (
+        Telemetry,
+        MotorCommandSent,
+        FlightState,
+        LinkEvent,
+        LinkHealth,
+        Setpoint,
+        FaultStatus,
+        Battery,
+        VehicleStatus,
+        DutyCycle,
+        MissionStatus,
+        SessionEvent,
+    )
+}
 
 
 def to_jsonable(msg: Any) -> dict:
@@ -210,7 +225,11 @@ def to_jsonable(msg: Any) -> dict:
     return {f.name: clean(getattr(msg, f.name)) for f in dataclasses.fields(msg)}
 
 
-def _schema_of(tp: Any) -> dict:
+_SCALARS: dict[Any, dict[str, Any]] = {
+    bool: {"type": "boolean"}, int: {"type": "integer"}, float: {"type": ["number", "null"]}, str: {"type": "string"}}
+
+
+def _schema_of(tp: Any) -> dict[str, Any]:
     if tp is type(None):
         return {"type": "null"}
     origin = typing.get_origin(tp)
@@ -222,9 +241,9 @@ def _schema_of(tp: Any) -> dict:
         args = typing.get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
             return {"type": "array", "items": _schema_of(args[0])}
-        return {"type": "array", "prefixItems": [_schema_of(a) for a in args], "minItems": len(args), "maxItems": len(args)}
-    return {bool: {"type": "boolean"}, int: {"type": "integer"}, float: {"type": ["number", "null"]}, str: {"type": "string"}}.get(
-        tp, {})
+        items = [_schema_of(a) for a in args]
+        return {"type": "array", "prefixItems": items, "minItems": len(args), "maxItems": len(args)}
+    return _SCALARS.get(tp, {})
 
 
 def json_schema(cls: type) -> dict:

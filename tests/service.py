@@ -11,13 +11,15 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import httpx
 from websockets.sync.client import connect
 
-MISSION5 = {
+MISSION5: dict[str, Any] = {
     "name": "five",
     "geofence": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},
     "recovery": [0.0, 0.0, 1.0],
@@ -29,6 +31,37 @@ MISSION5 = {
         {"x": 0.0, "y": 0.0, "z": 1.0, "heading_deg": 0.0, "hold_s": 3.0, "speed_mps": 0.3, "duty_cap_pct": 100.0},
     ],
 }
+
+
+class Sitl:
+    """`beavis-gs sitl` as a child process on a free port: the URIs it printed, and its control stdin."""
+
+    def __init__(self, *args: str, uris: int = 1) -> None:
+        self.proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--udp-port", "0", *args],
+                                     stdout=subprocess.PIPE, stdin=subprocess.PIPE, text=True)
+        assert self.proc.stdout is not None and self.proc.stdin is not None
+        self._stdin = self.proc.stdin
+        self.uris = [self.proc.stdout.readline().strip() for _ in range(uris)]
+        self.uri = self.uris[0]
+
+    def send(self, line: str) -> None:
+        """A control line (protocols/emulator.py), e.g. "loss 0.1"."""
+        self._stdin.write(line + "\n")
+        self._stdin.flush()
+
+    def stop(self) -> None:
+        self.proc.terminate()
+        self.proc.wait(timeout=5)
+
+
+@contextmanager
+def sitl(*args: str, uris: int = 1) -> Iterator[Sitl]:
+    """A running emulated vehicle, stopped and reaped afterwards."""
+    vehicle = Sitl(*args, uris=uris)
+    try:
+        yield vehicle
+    finally:
+        vehicle.stop()
 
 
 def _descendants(pid: int) -> set[int]:
@@ -65,9 +98,16 @@ def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = sig
         cmd += ["--token", token]
     err_path = tmp_path / "serve.stderr"
     err = open(err_path, "w")  # a file, not a pipe nobody reads: a full pipe would block the server
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=err,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        start_new_session=True,
+    )
     try:
+        assert proc.stdout is not None
         line = proc.stdout.readline()
         m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
         assert m, f"serve printed {line!r}; stderr: {err_path.read_text()[-3000:]}"
@@ -90,12 +130,18 @@ def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = sig
             time.sleep(1.0)
             proc.kill()
             proc.wait()
-            raise AssertionError("serve did not stop within 20 s of SIGTERM:\n" + err_path.read_text()[-6000:]) from None
+            raise AssertionError(
+                "serve did not stop within 20 s of SIGTERM:\n" + err_path.read_text()[-6000:]
+            ) from None
         finally:
-            proc.stdout.close()
+            if proc.stdout is not None:
+                proc.stdout.close()
             err.close()
         deadline = time.monotonic() + 5
-        while any(Path(f"/proc/{k}").exists() and "zombie" not in _status(k) for k in kids) and time.monotonic() < deadline:
+        while (
+            any(Path(f"/proc/{k}").exists() and "zombie" not in _status(k) for k in kids)
+            and time.monotonic() < deadline
+        ):
             time.sleep(0.1)
         left = [k for k in kids if Path(f"/proc/{k}").exists() and "zombie" not in _status(k)]
         assert not left, f"processes left behind: {left}"
@@ -155,11 +201,13 @@ class Pilot:
 
 def follow(ws, until, timeout_s: float, on_message=None) -> list[dict]:
     """Read the stream until `until(msg)` is true; every message seen."""
-    seen = []
+    seen: list[dict[str, Any]] = []
     deadline = time.monotonic() + timeout_s
     while True:
         left = deadline - time.monotonic()
-        assert left > 0, f"timed out; last events: {[m['data'].get('reason') for m in seen if m['topic'] == '/session/event'][-8:]}"
+        assert left > 0, (
+            f"timed out; last events: {[m['data'].get('reason') for m in seen if m['topic'] == '/session/event'][-8:]}"
+        )
         try:
             msg = json.loads(ws.recv(timeout=left))
         except TimeoutError:

@@ -38,7 +38,7 @@ def test_mixer_inverts_the_nominal_model_for_any_feasible_request(m1: float, m2:
 def test_an_infeasible_lateral_request_is_scaled_and_yaw_is_kept(ax: float, ay: float, az: float, tau: float) -> None:
     """Lateral gives way: the push keeps its direction, the motors stay in range, and yaw is met."""
     a = [np.array([v]) for v in (ax, ay, az, tau)]
-    got, lateral = mix(MODEL, *a, M_MAX, FLOOR)
+    got, lateral = mix(MODEL, a[0], a[1], a[2], a[3], M_MAX, FLOOR)
     assert np.all(got >= 0.0) and np.all(got <= M_MAX + 1e-12)
     gx, gy, _, gt = MODEL.forward(got)
     assert 0.0 <= lateral[0] <= 1.0
@@ -67,7 +67,9 @@ def _over_a_period(failed: int, f_body: np.ndarray, tau: float) -> np.ndarray:
 
 @settings(max_examples=200, deadline=None)
 @given(st.integers(0, 3), st.floats(0.0, 0.12), st.floats(-1.0, 1.0))
-def test_recovery_pushes_within_45_deg_of_the_opposite_motor_with_no_torque(failed: int, push: float, lean: float) -> None:
+def test_recovery_pushes_within_45_deg_of_the_opposite_motor_with_no_torque(
+    failed: int, push: float, lean: float
+) -> None:
     """Any push within the cone around B is met on average with no mean torque, the failed motor
     stays off, and never do its two neighbours (an opposite pair, which sinks hard) run together."""
     _, ib, _ = recovery_motors(np.array(failed))
@@ -112,9 +114,17 @@ def _spin_turn(failed: int, push_earth: np.ndarray, spin_rate: float) -> tuple[n
     k = len(HEADINGS)
     _, ib, _ = recovery_motors(np.array(failed))
     yaw_rate = -MOTOR_YAW_SIGN[ib] * spin_rate  # the way A and C turn it
-    m = mix_spin(MODEL, np.full(k, failed), f_body, np.full(k, yaw_rate), window_rad=CFG.recover_window_rad,
-                 push_gain=CFG.recover_push_gain, spin_ref=CFG.recover_spin_rate, spin_gain=CFG.recover_spin_gain,
-                 spin_max=CFG.recover_spin_max)
+    m = mix_spin(
+        MODEL,
+        np.full(k, failed),
+        f_body,
+        np.full(k, yaw_rate),
+        window_rad=CFG.recover_window_rad,
+        push_gain=CFG.recover_push_gain,
+        spin_ref=CFG.recover_spin_rate,
+        spin_gain=CFG.recover_spin_gain,
+        spin_max=CFG.recover_spin_max,
+    )
     bx, by, _, tau = MODEL.forward(m)
     mass = 1.0 / (np.sqrt(2.0) * MODEL.k_lat)
     push = mass * np.array([(c * bx - s * by).mean(), (s * bx + c * by).mean()])

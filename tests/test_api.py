@@ -11,12 +11,15 @@ import sys
 import httpx
 import pytest
 import schemathesis
-from mcap.reader import make_reader
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from mcap.reader import make_reader
 from schemathesis import GenerationMode
-from tests.service import MISSION5, Pilot, served
 from websockets.exceptions import InvalidStatus
+
+from tests.service import MISSION5, Pilot, served
+
+pytestmark = pytest.mark.realtime
 
 
 def test_every_operation_answers_bad_and_random_input_without_a_5xx(tmp_path):
@@ -151,7 +154,8 @@ def test_ctrl_c_stops_everything_and_finishes_the_log(tmp_path):
     (log,) = (tmp_path / "logs").glob("*.mcap")
     with open(log, "rb") as f:
         summary = make_reader(f, validate_crcs=True).get_summary()
-    assert summary is not None and summary.statistics.message_count > 100  # footer and summary written
+    assert summary is not None and summary.statistics is not None
+    assert summary.statistics.message_count > 100  # footer and summary written
     assert "Traceback" not in (tmp_path / "serve.stderr").read_text()
 
 

@@ -56,7 +56,10 @@ def test_recovery_bound_flies_the_faults_campaigns_flights_and_free_turns_help()
     copy is them flown heading-held, and instant free turns land at least as many blimps."""
     r = recovery_bound.run(n=16, seed=2, wind_mps=2.0)
     assert r["recovered_fraction"] == faults.fault_batch(16, 2, 2.0, "beavis", None)["recovered_fraction"]
-    assert r["blimp_recovered_fraction"] == faults.fault_batch(16, 2, 2.0, "beavis", None, spin=False)["recovered_fraction"]
+    assert (
+        r["blimp_recovered_fraction"]
+        == faults.fault_batch(16, 2, 2.0, "beavis", None, spin=False)["recovered_fraction"]
+    )
     assert r["blimp_recovered_fraction"] <= r["free_turn_recovered_fraction"] <= 1.0
     assert r["free_turn_recovered_fraction"] > 0.5
 
@@ -85,7 +88,9 @@ def test_balloon_sizes_the_papers_vehicle() -> None:
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "groundstation.cli", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "groundstation.cli", *args], capture_output=True, text=True, timeout=120
+    )
 
 
 def test_cli_prints_one_json_object_on_stdout_and_progress_on_stderr() -> None:
@@ -95,13 +100,16 @@ def test_cli_prints_one_json_object_on_stdout_and_progress_on_stderr() -> None:
     assert data["campaign"] == "balloon" and data["diameter_cm"] == 90.0
 
 
-@pytest.mark.parametrize("args, message", [
-    (("campaign", "nope"), "invalid choice"),
-    (("campaign", "faults", "--n", "0"), "at least 1"),
-    (("campaign", "faults", "--wind", "fast"), "wind speed"),
-    (("campaign", "speed", "--diameter-cm", "60"), "balloon campaign only"),
-    (("fly", "mission.json", "--link-timeout-s", "0"), "link timeout in seconds must be between"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (("campaign", "nope"), "invalid choice"),
+        (("campaign", "faults", "--n", "0"), "at least 1"),
+        (("campaign", "faults", "--wind", "fast"), "wind speed"),
+        (("campaign", "speed", "--diameter-cm", "60"), "balloon campaign only"),
+        (("fly", "mission.json", "--link-timeout-s", "0"), "link timeout in seconds must be between"),
+    ],
+)
 def test_cli_rejects_bad_input_with_a_message_that_names_it(args: tuple[str, ...], message: str) -> None:
     out = _cli(*args)
     assert out.returncode != 0

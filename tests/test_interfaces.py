@@ -60,9 +60,12 @@ def test_the_api_schema_only_grows(tmp_path: Path) -> None:
 
 
 def test_the_check_catches_a_loss() -> None:
-    before = {"paths": {"/a": {"get": {"parameters": [{"name": "x", "in": "query"}]}}},
+    before: dict[str, Any] = {"paths": {"/a": {"get": {"parameters": [{"name": "x", "in": "query"}]}}},
               "schemas": {"M": {"required": ["a", "b"], "properties": {"a": {"type": "integer"}}}}}
-    after = {"paths": {"/a": {"get": {"parameters": []}}}, "schemas": {"M": {"required": ["a"], "properties": {"a": {"type": "string"}}}}}
+    after = {
+        "paths": {"/a": {"get": {"parameters": []}}},
+        "schemas": {"M": {"required": ["a"], "properties": {"a": {"type": "string"}}}},
+    }
     assert len(losses(before, after)) == 3
     assert losses(before, before) == [] and losses(before, {**before, "extra": 1}) == []
     grown = {**before, "schemas": {"M": {**before["schemas"]["M"], "required": ["a", "b", "c"]}}}

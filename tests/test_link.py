@@ -4,48 +4,49 @@ real time: the loop the service runs, not a test-only copy."""
 from __future__ import annotations
 
 import subprocess
-import sys
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
+from cflib.crazyflie.log import LogConfig
 
-pytest.importorskip("cflib")
-from cflib.crazyflie.log import LogConfig  # noqa: E402
+from groundstation.bus import Bus
+from groundstation.flight.command import Command
+from groundstation.flight.controller import Mode
+from groundstation.link.errors import LinkError
+from groundstation.link.vehicle import VehicleLink
+from groundstation.session.control_loop import ControlLoop
+from tests.service import Sitl, sitl
 
-from groundstation.bus import Bus  # noqa: E402
-from groundstation.flight.command import Command  # noqa: E402
-from groundstation.flight.controller import Mode  # noqa: E402
-from groundstation.link.errors import LinkError  # noqa: E402
-from groundstation.link.vehicle import VehicleLink  # noqa: E402
-from groundstation.session.control_loop import ControlLoop  # noqa: E402
+pytestmark = pytest.mark.realtime
 
 
 @pytest.fixture
-def sitl() -> Iterator[subprocess.Popen]:
-    proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--udp-port", "0"],
-                            stdout=subprocess.PIPE, stdin=subprocess.PIPE, text=True)
-    try:
-        proc.uri = proc.stdout.readline().strip()
-        yield proc
-    finally:
-        proc.terminate()
-        proc.wait(timeout=5)
+def vehicle() -> Iterator[Sitl]:
+    with sitl() as v:
+        yield v
 
 
-def _hover(proc: subprocess.Popen, tmp_path, loss: float) -> np.ndarray:
+def _hover(vehicle: Sitl, tmp_path: Path, loss: float) -> np.ndarray:
     """Take off to 1.5 m, settle, then 60 s of hold; returns the true altitude over those 60 s."""
     bus = Bus()
     link = VehicleLink(bus, str(tmp_path))
-    link.open(proc.uri, timeout_s=10.0)
+    link.open(vehicle.uri, timeout_s=10.0)
     loop = ControlLoop(bus, link)
     truth: list[float] = []
     record = threading.Event()
     block = LogConfig("truth", period_in_ms=50)  # the test's own view of the world, not the loop's
     block.add_variable("sim.z", "float")
-    block.data_received_cb.add_callback(lambda ts, d, c: record.is_set() and truth.append(d["sim.z"]))
+
+    def on_truth(_ts: int, d: dict[str, float], _conf: LogConfig) -> None:
+        if record.is_set():
+            truth.append(d["sim.z"])
+
+    block.data_received_cb.add_callback(on_truth)
+    assert link.cf is not None
     link.cf.log.add_config(block)
     block.start()
     try:
@@ -54,8 +55,7 @@ def _hover(proc: subprocess.Popen, tmp_path, loss: float) -> np.ndarray:
         loop.command(Command(Mode.HOLD, (0.0, 0.0, 1.5)))
         time.sleep(12.0)
         if loss:
-            proc.stdin.write(f"loss {loss}\n")
-            proc.stdin.flush()
+            vehicle.send(f"loss {loss}")
         record.set()
         time.sleep(60.0)
         record.clear()
@@ -67,8 +67,10 @@ def _hover(proc: subprocess.Popen, tmp_path, loss: float) -> np.ndarray:
 
 
 @pytest.mark.parametrize("loss, tolerance", [(0.0, 0.10), (0.10, 0.20)])
-def test_the_host_loop_holds_hover_for_a_minute_over_udp(sitl: subprocess.Popen, tmp_path, loss: float, tolerance: float) -> None:
-    z = _hover(sitl, tmp_path, loss)
+def test_the_host_loop_holds_hover_for_a_minute_over_udp(
+    vehicle: Sitl, tmp_path: Path, loss: float, tolerance: float
+) -> None:
+    z = _hover(vehicle, tmp_path, loss)
     assert len(z) > 0.5 * 60 * 20  # the truth block itself crosses the lossy link
     assert np.max(np.abs(z - 1.5)) <= tolerance, (z.min(), z.max())
 
@@ -98,7 +100,7 @@ def test_a_two_second_link_cut_stops_the_motors_and_the_link_recovers(tmp_path) 
 
     escaped: list[BaseException] = []
     old_hook = threading.excepthook
-    threading.excepthook = lambda args: escaped.append(args.exc_value)
+    threading.excepthook = lambda args: escaped.append(args.exc_value or args.exc_type())
     threads_before, fds_before = threading.active_count(), _open_fds()
     fw = Firmware(seed=3)
     server = UdpServer(fw, port=0).start()
@@ -137,7 +139,7 @@ def test_a_two_second_link_cut_stops_the_motors_and_the_link_recovers(tmp_path) 
     assert not escaped, escaped
 
 
-def test_a_frozen_host_is_not_a_lost_link(sitl: subprocess.Popen, tmp_path) -> None:
+def test_a_frozen_host_is_not_a_lost_link(vehicle: Sitl, tmp_path: Path) -> None:
     """The ground station itself stopped for 0.5 s (a stalled VM, swapping): the vehicle kept
     talking, its telemetry waits in the socket, and the link is not reported lost."""
     import os
@@ -148,7 +150,7 @@ def test_a_frozen_host_is_not_a_lost_link(sitl: subprocess.Popen, tmp_path) -> N
     events = bus.subscribe(LinkEvent.TOPIC)
     link = VehicleLink(bus, str(tmp_path))
     try:
-        link.open(sitl.uri, timeout_s=10.0)
+        link.open(vehicle.uri, timeout_s=10.0)
         events.get(timeout=1.0)  # "connected"
         for _ in range(3):
             time.sleep(1.0)

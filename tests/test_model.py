@@ -49,7 +49,9 @@ def test_each_motor_pushes_along_its_diagonal_and_pairs_turn_opposite_ways() -> 
         pwm[motor] = FULL
         a, yaw = _accel(pwm)
         assert np.sign(a[0]) == sx and np.sign(a[1]) == sy
-        assert abs(a[0]) > 0.3 and np.isclose(abs(a[0]), abs(a[1]), rtol=1e-3)  # along the diagonal (it turns a hair meanwhile)
+        assert abs(a[0]) > 0.3 and np.isclose(
+            abs(a[0]), abs(a[1]), rtol=1e-3
+        )  # along the diagonal (it turns a hair meanwhile)
         # q1 = M1 + M3 turns +yaw, q2 = M2 + M4 turns -yaw (Eq. 1).
         assert np.sign(yaw) == (1 if motor in (0, 2) else -1)
 
@@ -86,7 +88,14 @@ def test_nominal_model_is_eq1_where_step1_uses_it(a: float, b: float) -> None:
 
 
 def test_plant_parameters_all_carry_unit_and_provenance() -> None:
-    allowed = {"paper Table 1", "paper Sec. 3.1", "paper Sec. 3.2", "paper Sec. 6, calibrated", "firmware", "assumption"}
+    allowed = {
+        "paper Table 1",
+        "paper Sec. 3.1",
+        "paper Sec. 3.2",
+        "paper Sec. 6, calibrated",
+        "firmware",
+        "assumption",
+    }
     rows = PlantParams().provenance()
     assert rows
     for row in rows:

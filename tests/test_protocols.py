@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from protocols import appchannel as app
 from protocols import crtp
+from protocols import emulator as ctl
 from protocols.errors import ProtocolError
 from protocols.logblocks import FAST, SLOW, LogType
 
@@ -41,9 +42,13 @@ def test_thermal_frames_survive_chunking(frame_id: int, seed: int) -> None:
     chunks = app.thermal_chunks(frame_id, frame)
     assert all(len(c.encode()) <= app.MTU for c in chunks)
     r = app.ThermalReassembler()
-    out = [r.feed(app.decode(c.encode())) for c in chunks]
+    decoded = [app.decode(c.encode()) for c in chunks]
+    assert all(isinstance(c, app.ThermalFrameChunk) for c in decoded)
+    out = [r.feed(c) for c in decoded if isinstance(c, app.ThermalFrameChunk)]
     assert all(o is None for o in out[:-1])
-    got_id, got = out[-1]
+    last = out[-1]
+    assert last is not None
+    got_id, got = last
     assert got_id == frame_id and np.allclose(got, frame, atol=0.005)
 
 
@@ -61,10 +66,26 @@ def test_a_frame_with_a_lost_or_corrupt_chunk_is_never_shown() -> None:
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.floats(-2000, 2000), st.floats(-8, 8), st.integers(0, 65535), st.integers(-32768, 32767), st.integers(0, 255), u16)
+@given(
+    st.floats(-2000, 2000),
+    st.floats(-8, 8),
+    st.integers(0, 65535),
+    st.integers(-32768, 32767),
+    st.integers(0, 255),
+    u16,
+)
 def test_fast_log_block_round_trips_within_fp16(gz: float, acc: float, zr: int, dx: int, squal: int, seq: int) -> None:
-    values = {"gyro.z": gz, "acc.x": acc, "acc.y": -acc, "acc.z": 1.0, "range.zrange": zr, "motion.deltaX": dx,
-              "motion.deltaY": -dx if dx > -32768 else 0, "motion.squal": squal, "beavis.seq": seq}
+    values = {
+        "gyro.z": gz,
+        "acc.x": acc,
+        "acc.y": -acc,
+        "acc.z": 1.0,
+        "range.zrange": zr,
+        "motion.deltaX": dx,
+        "motion.deltaY": -dx if dx > -32768 else 0,
+        "motion.squal": squal,
+        "beavis.seq": seq,
+    }
     data = FAST.encode(3, 123456, values)
     assert len(data) <= 30 and FAST.size <= 26
     block, ts, got = FAST.decode(data)
@@ -90,14 +111,17 @@ def test_crtp_headers_as_cflib_builds_them() -> None:
         crtp.header(16, 0)
 
 
-@pytest.mark.parametrize("bad, message", [
-    (b"", "1..30 bytes"),
-    (b"\x7f\x00", "unknown app-channel message type 0x7f"),
-    (b"\x01\x00", "MotorCommand takes 12 bytes"),
-    (bytes([0x05, 9]) + np.float16(0.5).tobytes(), "motor must be 1..4"),
-    (bytes([0x05, 1]) + np.float16(np.nan).tobytes(), "health must be within 0..1"),
-    (bytes([0x20, 0, 0, 5, 5, 0, 0, 0, 0, 1]), "chunk index 5 of 5"),
-])
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        (b"", "1..30 bytes"),
+        (b"\x7f\x00", "unknown app-channel message type 0x7f"),
+        (b"\x01\x00", "MotorCommand takes 12 bytes"),
+        (bytes([0x05, 9]) + np.float16(0.5).tobytes(), "motor must be 1..4"),
+        (bytes([0x05, 1]) + np.float16(np.nan).tobytes(), "health must be within 0..1"),
+        (bytes([0x20, 0, 0, 5, 5, 0, 0, 0, 0, 1]), "chunk index 5 of 5"),
+    ],
+)
 def test_malformed_app_messages_name_the_problem(bad: bytes, message: str) -> None:
     with pytest.raises(ProtocolError, match=message):
         app.decode(bad)
@@ -137,3 +161,39 @@ def test_fuzz_random_bytes_raise_only_protocol_error_and_never_hang() -> None:
 def test_property_fuzz_app_decoder(data: bytes) -> None:
     _only_protocol_errors(app.decode, data)
     _only_protocol_errors(FAST.decode, data)
+
+
+CONTROL_LINES = [ctl.Loss(0.1), ctl.Latency(25.0), ctl.Cut(2.0), ctl.Corrupt(0.5), ctl.Gust(1.5, -0.5, 3.0),
+                 ctl.Obstacle(-1.0, 1.0, -0.5, 0.5, 1.0, 10.0), ctl.TruthRequest()]
+
+
+@pytest.mark.parametrize("cmd", CONTROL_LINES)
+def test_emulator_control_lines_round_trip(cmd: ctl.SimCommand) -> None:
+    assert ctl.parse(ctl.encode(cmd)) == cmd
+
+
+@pytest.mark.parametrize("line, message", [
+    ("", "empty"), ("warp 9", "unknown command 'warp'"), ("gust 1 2", "takes 3 number"),
+    ("loss lots", "expected numbers"), ("cut nan", "finite"), ("truth 1", "takes 0 number"),
+])
+def test_a_bad_control_line_names_the_problem(line: str, message: str) -> None:
+    with pytest.raises(ProtocolError, match=message):
+        ctl.parse(line)
+
+
+def test_the_truth_line_round_trips_and_garbage_is_refused() -> None:
+    truth = ctl.SimTruth((0.25, -1.5, 1.2), (0, 100, 65535, 7), True)
+    assert ctl.SimTruth.decode(truth.encode()) == truth
+    for bad in ("truth 1 2 3 4 5 6 7 2", "truth a b c 1 2 3 4 1", "truth", "nothing 1 2 3 4 5 6 7 1"):
+        with pytest.raises(ProtocolError):
+            ctl.SimTruth.decode(bad)
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.text(max_size=80))
+def test_property_fuzz_control_lines_raise_only_protocol_error(line: str) -> None:
+    for decode in (ctl.parse, ctl.SimTruth.decode):
+        try:
+            decode(line)
+        except ProtocolError:
+            pass

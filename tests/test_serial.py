@@ -5,25 +5,22 @@ from __future__ import annotations
 import os
 import random
 import select
-import subprocess
-import sys
 import tempfile
 import time
 from collections.abc import Iterator
 
 import pytest
+from cflib.crazyflie.log import LogConfig
 
-pytest.importorskip("cflib")
-pytest.importorskip("serial")
-from cflib.crazyflie.log import LogConfig  # noqa: E402
+from firmware_bridge.firmware import Firmware
+from firmware_bridge.serial_server import SerialServer, _xor
+from protocols import appchannel as app
+from protocols import crtp
+from tests.conftest import connect_cflib
+from tests.service import sitl
 
-from firmware_bridge.firmware import Firmware  # noqa: E402
-from firmware_bridge.serial_server import SerialServer, _xor  # noqa: E402
-from protocols import appchannel as app  # noqa: E402
-from protocols import crtp  # noqa: E402
-from tests.conftest import connect_cflib  # noqa: E402
-
-pytestmark = pytest.mark.skipif(os.geteuid() != 0, reason="the /dev/ttyUSB<n> link cflib needs takes root")
+pytestmark = [pytest.mark.realtime,
+              pytest.mark.skipif(os.geteuid() != 0, reason="the /dev/ttyUSB<n> link cflib needs takes root")]
 
 
 def _free_usb_name() -> str:
@@ -48,16 +45,9 @@ def serial_server() -> Iterator[SerialServer]:
 def sitl_serial_uri() -> Iterator[str]:
     """`beavis-gs sitl --serial /dev/ttyUSB<n>` as a child process; its link is gone afterwards."""
     path = _free_usb_name()
-    proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--udp-port", "0", "--serial", path],
-                            stdout=subprocess.PIPE, text=True)
-    try:
-        proc.stdout.readline()  # the UDP URI
-        uri = proc.stdout.readline().strip()
-        assert uri == f"serial://{os.path.basename(path)}", uri
-        yield uri
-    finally:
-        proc.terminate()
-        proc.wait(timeout=5)
+    with sitl("--serial", path, uris=2) as vehicle:  # the UDP URI, then the serial one
+        assert vehicle.uris[1] == f"serial://{os.path.basename(path)}", vehicle.uris
+        yield vehicle.uris[1]
     assert not os.path.lexists(path)
 
 
@@ -86,7 +76,8 @@ def test_stock_cflib_connects_to_sitl_over_serial_and_streams(sitl_serial_uri: s
         deadline = time.monotonic() + 3.0
         while time.monotonic() < deadline and not replies:
             time.sleep(0.02)
-        assert app.decode(replies[0]).last_seq == 9
+        status = app.decode(replies[0])
+        assert isinstance(status, app.VehicleStatus) and status.last_seq == 9
     finally:
         cf.close_link()
 

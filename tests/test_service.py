@@ -13,6 +13,8 @@ import pytest
 
 from tests.service import MISSION5, Pilot, dist_xy, follow, is_event, served
 
+pytestmark = pytest.mark.realtime
+
 
 def test_five_waypoint_mission_end_to_end(tmp_path):
     with served(tmp_path) as (url, _):
@@ -27,7 +29,11 @@ def test_five_waypoint_mission_end_to_end(tmp_path):
             errors = {}
 
             def check(msg):
-                m = re.match(r"reached waypoint (\d)", msg["data"].get("reason", "")) if msg["topic"] == "/session/event" else None
+                m = (
+                    re.match(r"reached waypoint (\d)", msg["data"].get("reason", ""))
+                    if msg["topic"] == "/session/event"
+                    else None
+                )
                 if m:
                     i = int(m.group(1)) - 1
                     wp = MISSION5["waypoints"][i]
@@ -63,7 +69,9 @@ def test_rotor_fault_mid_mission_recovers_and_lands(tmp_path, recovery):
             p.ok("POST", "/commands/start", json={"mission_id": mid})
             follow(ws, lambda m: is_event(m, reason="reached waypoint 2"), 60)
             p.ok("POST", "/inject/motor", json={"motor": 3, "health": 0.0})
-            fault = follow(ws, lambda m: is_event(m, kind="fault", to_state="mission") and m["data"]["motor"] is not None, 10)[-1]
+            fault = follow(
+                ws, lambda m: is_event(m, kind="fault", to_state="mission") and m["data"]["motor"] is not None, 10
+            )[-1]
             assert fault["data"]["motor"] == 3
             switch = follow(ws, lambda m: is_event(m, from_state="mission", to_state="fault_recovery"), 5)[-1]
             assert ("spinning" in switch["data"]["reason"]) == (recovery == "spin"), switch

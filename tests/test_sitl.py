@@ -4,44 +4,52 @@ from __future__ import annotations
 
 import random
 import socket
-import subprocess
-import sys
 import time
 from collections.abc import Iterator
 
 import pytest
+from cflib.crazyflie.log import LogConfig
 
-pytest.importorskip("cflib")
-from cflib.crazyflie.log import LogConfig  # noqa: E402
+from firmware_bridge.firmware import Firmware
+from firmware_bridge.udp_server import UdpServer
+from protocols import appchannel as app
+from protocols import crtp
+from tests.conftest import connect_cflib
+from tests.service import sitl
 
-from firmware_bridge.firmware import Firmware  # noqa: E402
-from tests.conftest import connect_cflib  # noqa: E402
-from firmware_bridge.udp_server import UdpServer  # noqa: E402
-from protocols import appchannel as app  # noqa: E402
-from protocols import crtp  # noqa: E402
+pytestmark = pytest.mark.realtime
 
 
 @pytest.fixture
 def sitl_uri() -> Iterator[str]:
     """`beavis-gs sitl` as a child process on a free port; stopped and reaped afterwards."""
-    proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--udp-port", "0"],
-                            stdout=subprocess.PIPE, text=True)
-    try:
-        uri = proc.stdout.readline().strip()
-        assert uri.startswith("udp://127.0.0.1:"), uri
-        yield uri
-    finally:
-        proc.terminate()
-        proc.wait(timeout=5)
+    with sitl() as vehicle:
+        assert vehicle.uri.startswith("udp://127.0.0.1:"), vehicle.uri
+        yield vehicle.uri
 
 
 def test_stock_cflib_connects_reads_tocs_streams_writes_params_and_talks_app(sitl_uri: str, tmp_path) -> None:
     cf = connect_cflib(sitl_uri, str(tmp_path))
     try:
         log_names = {f"{g}.{n}" for g, names in cf.log.toc.toc.items() for n in names}
-        assert {"pm.vbat", "range.zrange", "motion.deltaX", "gyro.z", "acc.z", "motor.m1", "supervisor.info", "beavis.seq"} <= log_names
+        assert {
+            "pm.vbat",
+            "range.zrange",
+            "motion.deltaX",
+            "gyro.z",
+            "acc.z",
+            "motor.m1",
+            "supervisor.info",
+            "beavis.seq",
+        } <= log_names
         param_names = {f"{g}.{n}" for g, names in cf.param.toc.toc.items() for n in names}
-        assert {"motorPowerSet.enable", "motorPowerSet.m4", "pm.lowVoltage", "pm.criticalLowVoltage", "beavis.watchdogMs"} <= param_names
+        assert {
+            "motorPowerSet.enable",
+            "motorPowerSet.m4",
+            "pm.lowVoltage",
+            "pm.criticalLowVoltage",
+            "beavis.watchdogMs",
+        } <= param_names
         assert cf.param.toc.get_element_by_complete_name("beavis.watchdogMs").is_persistent()
 
         block = LogConfig("fast", period_in_ms=10)
@@ -115,7 +123,7 @@ def test_corruption_flips_one_bit_and_rejects_a_bad_share() -> None:
         server.set_corrupt(1.0)
         data = bytes(range(20))
         bad = server._mangle(data)
-        assert sum(bin(a ^ b).count("1") for a, b in zip(data, bad)) == 1
+        assert sum(bin(a ^ b).count("1") for a, b in zip(data, bad, strict=False)) == 1
         with pytest.raises(ValueError, match="corruption"):
             server.set_corrupt(1.5)
     finally:

@@ -43,11 +43,16 @@ class LogPort:
 
     def __init__(self, variables: Sequence[LogVariable]) -> None:
         self.variables = list(variables)
-        self.toc = Toc(Port.LOG, [(v.name, int(v.type)) for v in self.variables], bytes([self.MAX_BLOCKS, self.MAX_VARIABLES]))
+        self.toc = Toc(
+            Port.LOG, [(v.name, int(v.type)) for v in self.variables], bytes([self.MAX_BLOCKS, self.MAX_VARIABLES])
+        )
         self.blocks: dict[int, _Block] = {}
         self._commands: dict[int, Callable[[int, int, bytes], list[Reply]]] = {
-            LogCommand.CREATE_BLOCK_V2: self._add, LogCommand.APPEND_BLOCK_V2: self._add,
-            LogCommand.START_LOGGING: self._start, LogCommand.STOP_LOGGING: self._stop, LogCommand.DELETE_BLOCK: self._delete,
+            LogCommand.CREATE_BLOCK_V2: self._add,
+            LogCommand.APPEND_BLOCK_V2: self._add,
+            LogCommand.START_LOGGING: self._start,
+            LogCommand.STOP_LOGGING: self._stop,
+            LogCommand.DELETE_BLOCK: self._delete,
         }
 
     def handle(self, channel: int, payload: bytes) -> list[Reply]:
@@ -82,7 +87,7 @@ class LogPort:
             return [self._reply(cmd, block_id, errno.EINVAL)]
         new = []
         for k in range(0, len(entries), 3):
-            fetch, ident = entries[k] & 0x0F, struct.unpack("<H", entries[k + 1:k + 3])[0]
+            fetch, ident = entries[k] & 0x0F, struct.unpack("<H", entries[k + 1 : k + 3])[0]
             if ident >= len(self.variables) or fetch not in FORMAT:
                 return [self._reply(cmd, block_id, errno.ENOENT)]
             new.append((ident, LogType(fetch)))
@@ -130,7 +135,9 @@ class LogPort:
                 continue
             block.countdown = block.period_ticks
             body = b"".join(struct.pack("<" + FORMAT[t], self._value(i, t)) for i, t in block.variables)
-            out.append((Port.LOG, LogChannel.LOGDATA, bytes([block_id]) + (stamp_ms & 0xFFFFFF).to_bytes(3, "little") + body))
+            out.append(
+                (Port.LOG, LogChannel.LOGDATA, bytes([block_id]) + (stamp_ms & 0xFFFFFF).to_bytes(3, "little") + body)
+            )
         return out
 
     def _value(self, ident: int, fetch: LogType) -> float:

@@ -16,7 +16,9 @@ class PlatformPort:
 
     def handle(self, channel: int, payload: bytes) -> list[Reply]:
         if channel == PlatformChannel.VERSION and payload[:1] == bytes([VersionCommand.GET_PROTOCOL]):
-            return [(Port.PLATFORM, PlatformChannel.VERSION, bytes([VersionCommand.GET_PROTOCOL, self.protocol_version]))]
+            return [
+                (Port.PLATFORM, PlatformChannel.VERSION, bytes([VersionCommand.GET_PROTOCOL, self.protocol_version]))
+            ]
         if channel == PlatformChannel.APP:
             return self.app(payload)
         return []

@@ -39,7 +39,9 @@ def create_app(settings: ServeSettings) -> FastAPI:
         try:
             fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive)
         except (CommandRefused, FlightProcessError) as exc:
-            print(f"beavis-gs: the vehicle is not reachable: {getattr(exc, 'reason', exc)}", file=sys.stderr, flush=True)
+            print(
+                f"beavis-gs: the vehicle is not reachable: {getattr(exc, 'reason', exc)}", file=sys.stderr, flush=True
+            )
             if recorder is not None:
                 recorder.close()
             raise
@@ -53,29 +55,37 @@ def create_app(settings: ServeSettings) -> FastAPI:
             if recorder is not None:
                 await asyncio.to_thread(recorder.close)
 
-    app = FastAPI(title="beavis-gs", version="0.1.0", lifespan=lifespan, docs_url=None, redoc_url=None,
-                  description="Ground station for BEAVIS. Control calls need the pilot lease (header X-Lease-Id); "
-                              "with a token configured every call needs Authorization: Bearer <token>.")
+    app = FastAPI(
+        title="beavis-gs",
+        version="0.1.0",
+        lifespan=lifespan,
+        docs_url=None,
+        redoc_url=None,
+        description="Ground station for BEAVIS. Control calls need the pilot lease (header X-Lease-Id); "
+        "with a token configured every call needs Authorization: Bearer <token>.",
+    )
     app.state.station = station
 
     @app.get("/", include_in_schema=False)
     def index() -> HTMLResponse:
         page = WEB_DIR / "index.html"  # (a checkout or an editable install has it; a bare wheel may not)
-        return HTMLResponse(page.read_text() if page.exists() else '<p>beavis-gs: see <a href="/openapi.json">/openapi.json</a></p>')
+        return HTMLResponse(
+            page.read_text() if page.exists() else '<p>beavis-gs: see <a href="/openapi.json">/openapi.json</a></p>'
+        )
 
     for module in (state, missions, commands, params, emulator, logs, lease, stream):
         app.include_router(module.api)
-
-    @app.exception_handler(CommandRefused)
-    async def _refused(_request: Request, exc: CommandRefused) -> JSONResponse:
-        return JSONResponse({"detail": exc.reason}, status_code=exc.status)
-
-    @app.exception_handler(LeaseRefused)
-    async def _lease(_request: Request, exc: LeaseRefused) -> JSONResponse:
-        return JSONResponse({"detail": exc.reason}, status_code=exc.status)
-
-    @app.exception_handler(FlightProcessError)
-    async def _flight_gone(_request: Request, exc: FlightProcessError) -> JSONResponse:
-        return JSONResponse({"detail": str(exc)}, status_code=503)
-
+    app.add_exception_handler(CommandRefused, _refused)
+    app.add_exception_handler(LeaseRefused, _refused)
+    app.add_exception_handler(FlightProcessError, _flight_gone)
     return app
+
+
+async def _refused(_request: Request, exc: Exception) -> JSONResponse:
+    """A command the session or the lease refused: its reason, with the status it names."""
+    assert isinstance(exc, CommandRefused | LeaseRefused)
+    return JSONResponse({"detail": exc.reason}, status_code=exc.status)
+
+
+async def _flight_gone(_request: Request, exc: Exception) -> JSONResponse:
+    return JSONResponse({"detail": str(exc)}, status_code=503)

@@ -64,7 +64,9 @@ def model_of(cls: type, name: str, *, base: type[BaseModel] = BaseModel, optiona
             fields[f.name] = (tp, f.default_factory())  # (pydantic copies a mutable default for each instance)
         else:
             fields[f.name] = (tp, ...)
-    doc = cls.__doc__ if cls.__doc__ and not cls.__doc__.startswith(cls.__name__ + "(") else None  # (not dataclass's own)
+    doc = (
+        cls.__doc__ if cls.__doc__ and not cls.__doc__.startswith(cls.__name__ + "(") else None
+    )  # (not dataclass's own)
     model = create_model(name, __base__=base, __doc__=doc, **fields, **extra)
     _MODELS[cls] = model
     return model
@@ -80,13 +82,20 @@ FenceOut = model_of(status.Box, "FenceOut")
 FlightOut = model_of(status.FlightSummary, "FlightOut", base=Out)
 VehicleOut = model_of(status.VehicleSnapshot, "VehicleOut", base=Out, pilot=(str | None, None))
 # Before the first health report only `connected` and `uri` are known.
-LinkHealthOut = model_of(messages.LinkHealth, "LinkHealthOut", base=Out,
-                         optional=[f.name for f in dataclasses.fields(messages.LinkHealth) if f.name not in ("connected", "uri")])
+LinkHealthOut = model_of(
+    messages.LinkHealth,
+    "LinkHealthOut",
+    base=Out,
+    optional=[f.name for f in dataclasses.fields(messages.LinkHealth) if f.name not in ("connected", "uri")],
+)
 SessionEventOut = model_of(messages.SessionEvent, "SessionEventOut")
 LoopStatsOut = model_of(status.LoopStats, "LoopStatsOut", base=Out)
 EnergyOut = model_of(EnergyEstimate, "EnergyOut")
 ParamOut = model_of(status.ParamInfo, "ParamOut")
 TruthOut = model_of(SimTruth, "TruthOut")
+# (Generated classes are values to a type checker, not types: their lists are spelt once, here.)
+SessionEventList = list[SessionEventOut]  # type: ignore[valid-type]
+ParamList = list[ParamOut]  # type: ignore[valid-type]
 
 
 # --- the API's own ------------------------------------------------------------------------------

@@ -8,10 +8,10 @@ import time
 from collections import deque
 from typing import Any
 
+from groundstation.api.lease import Lease
 from groundstation.bus import Bus
 from groundstation.config import ServeSettings
 from groundstation.mission.store import MissionStore
-from groundstation.api.lease import Lease
 from groundstation.session.process import FlightApi
 from protocols.messages import SessionEvent
 

@@ -23,10 +23,18 @@ DEMO_WAYPOINTS = (
 )
 REACH_M = 0.15
 TIMEOUT_S = 240.0
-DEMO_MISSION = Mission.model_validate({
-    "name": "demo", "geofence": {"min": [-3, -3, 0], "max": [3, 3, 3]}, "recovery": [0, 0, 1.0], "acceptance_radius_m": REACH_M,
-    "waypoints": [{"x": x, "y": y, "z": z, "heading_deg": h, "hold_s": hold, "speed_mps": v} for x, y, z, h, hold, v in DEMO_WAYPOINTS],
-})
+DEMO_MISSION = Mission.model_validate(
+    {
+        "name": "demo",
+        "geofence": {"min": [-3, -3, 0], "max": [3, 3, 3]},
+        "recovery": [0, 0, 1.0],
+        "acceptance_radius_m": REACH_M,
+        "waypoints": [
+            {"x": x, "y": y, "z": z, "heading_deg": h, "hold_s": hold, "speed_mps": v}
+            for x, y, z, h, hold, v in DEMO_WAYPOINTS
+        ],
+    }
+)
 
 
 def _report(summary: dict[str, Any], errors: dict[int, float]) -> str:
@@ -51,7 +59,9 @@ def fly_demo(seed: int = 0, wind_mps: float = 0.5, progress: Callable[[float], N
         w = DEMO_MISSION.waypoints[i]
         errors[i] = math.dist(true_pos, (w.x, w.y, w.z))
 
-    run = fly_mission(DEMO_MISSION, seed=seed, wind=gusty(wind_mps), timeout_s=TIMEOUT_S, on_event=reached, progress=progress)
+    run = fly_mission(
+        DEMO_MISSION, seed=seed, wind=gusty(wind_mps), timeout_s=TIMEOUT_S, on_event=reached, progress=progress
+    )
     summary: dict[str, Any] = {
         "completed": run.landed and len(errors) == len(DEMO_WAYPOINTS),
         "waypoints_reached": len(errors),

@@ -71,7 +71,9 @@ def _summary(session: Session, mission: Mission, recorder: Recorder | None) -> d
     faults = [{"motor": f.motor, "t_s": f.t_s, "confidence": f.confidence} for f in session.faults]
     n = len(mission.waypoints)
     return {
-        "completed": bool(ex is not None and ex.done and len(reached) == n and not faults and session.state in (S.LANDED, S.HOLDING)),
+        "completed": bool(
+            ex is not None and ex.done and len(reached) == n and not faults and session.state in (S.LANDED, S.HOLDING)
+        ),
         "waypoints_reached": len(reached),
         "waypoints": n,
         "max_waypoint_error_m": max(reached.values()) if reached else None,

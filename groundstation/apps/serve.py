@@ -36,7 +36,9 @@ def _announce(server: uvicorn.Server, app: FastAPI, url: str, log_dir: str | Non
         await original(sockets=sockets)
         if server.started:
             waiting = "" if app.state.vehicle_connected else ", not reachable yet: retrying"
-            print(f"beavis-gs: serving on {url} (vehicle {app.state.vehicle_uri}{waiting}, logs in {log_dir})", flush=True)
+            print(
+                f"beavis-gs: serving on {url} (vehicle {app.state.vehicle_uri}{waiting}, logs in {log_dir})", flush=True
+            )
 
     server.startup = startup  # type: ignore[method-assign]
 
@@ -66,15 +68,25 @@ def _clean_signals(server: uvicorn.Server) -> None:
 def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None) -> int:
     faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
     if not is_loopback(host) and not token:
-        raise SystemExit(f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
-                         "vehicle (bind 127.0.0.1, or pass --token)")
+        raise SystemExit(
+            f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
+            "vehicle (bind 127.0.0.1, or pass --token)"
+        )
     data_dir = data_dir or default_data_dir()
     if session.log_dir is None:
         session.log_dir = str(data_dir / "logs")
     sock = _listen(host, port)
     app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token))
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio", lifespan="on",
-                                           timeout_graceful_shutdown=5))
+    server = uvicorn.Server(
+        uvicorn.Config(
+            app,
+            log_level="warning",
+            access_log=False,
+            ws="websockets-sansio",
+            lifespan="on",
+            timeout_graceful_shutdown=5,
+        )
+    )
     shown = f"[{host}]" if ":" in host else host
     _announce(server, app, f"http://{shown}:{sock.getsockname()[1]}/", session.log_dir)
     _clean_signals(server)

@@ -46,12 +46,21 @@ def bench_link(seconds: float = 10.0) -> dict[str, Any]:
         return round(float(np.mean([getattr(r, field) for r in rows])), 1)
 
     return {
-        "up_pps": mean("up_pps"), "down_pps": mean("down_pps"), "up_bps": mean("up_bps"), "down_bps": mean("down_bps"),
-        "loss_pct": mean("loss_pct"), "rtt_ms_p50": round(float(np.nanmedian([r.rtt_ms for r in rows])), 2),
+        "up_pps": mean("up_pps"),
+        "down_pps": mean("down_pps"),
+        "up_bps": mean("up_bps"),
+        "down_bps": mean("down_bps"),
+        "loss_pct": mean("loss_pct"),
+        "rtt_ms_p50": round(float(np.nanmedian([r.rtt_ms for r in rows])), 2),
         "radio_share": round(float(np.mean([r.radio_share for r in rows])), 4),
-        "radio_bps": RADIO_BPS, "esb_overhead_bytes_per_packet": ESB_OVERHEAD_BYTES,
-        "tick_latency_ms": {"p50": round(float(np.percentile(latency, 50)), 3), "p99": round(float(np.percentile(latency, 99)), 3),
-                            "max": round(float(np.max(latency)), 3)},
+        "radio_bps": RADIO_BPS,
+        "esb_overhead_bytes_per_packet": ESB_OVERHEAD_BYTES,
+        "tick_latency_ms": {
+            "p50": round(float(np.percentile(latency, 50)), 3),
+            "p99": round(float(np.percentile(latency, 99)), 3),
+            "max": round(float(np.max(latency)), 3),
+        },
         "seconds": len(rows),
-        "note": "telemetry 100 Hz (22 B) + 10 Hz (19 B) down, MotorCommand 100 Hz (13 B) up; the radio share adds the assumed ESB framing per packet",
+        "note": "telemetry 100 Hz (22 B) + 10 Hz (19 B) down, MotorCommand 100 Hz (13 B) up; "
+                "the radio share adds the assumed ESB framing per packet",
     }

@@ -11,6 +11,7 @@ import sys
 import tempfile
 import threading
 import time
+from typing import Any
 
 import httpx
 from websockets.sync.client import connect
@@ -47,7 +48,7 @@ class StallProbe:
                 self.stalls.append((last, now))
             last = now
 
-    def __enter__(self) -> "StallProbe":
+    def __enter__(self) -> StallProbe:
         self._thread.start()
         return self
 
@@ -58,46 +59,71 @@ class StallProbe:
     def summary(self, t0: float, t1: float, late_ticks: list) -> dict:
         stalls = [(a, b) for a, b in self.stalls if b >= t0 and a <= t1]
         # A tick [sent - latency, sent] overlapping a stall (a 5 ms margin for the probe's own wake-up).
-        shared = sum(any(a - 0.005 <= sent and sent - ms / 1000.0 <= b + 0.005 for a, b in stalls) for sent, ms in late_ticks)
-        return {"stalls_over_10ms_per_min": round(60.0 * len(stalls) / (t1 - t0), 1),
-                "worst_stall_ms": round(1000 * max((b - a for a, b in stalls), default=0.0), 1),
-                "late_ticks_during_a_stall": shared}
+        shared = sum(
+            any(a - 0.005 <= sent and sent - ms / 1000.0 <= b + 0.005 for a, b in stalls) for sent, ms in late_ticks
+        )
+        return {
+            "stalls_over_10ms_per_min": round(60.0 * len(stalls) / (t1 - t0), 1),
+            "worst_stall_ms": round(1000 * max((b - a for a, b in stalls), default=0.0), 1),
+            "late_ticks_during_a_stall": shared,
+        }
 
 
-def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0) -> dict:
+def _serve() -> tuple[subprocess.Popen[str], str]:
+    """`beavis-gs serve` on a free port, and its URL."""
     tmp = tempfile.mkdtemp(prefix="beavis-bench-")
     proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", tmp],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    assert proc.stdout is not None
+    m = re.search(r"http://127\.0\.0\.1:(\d+)/", proc.stdout.readline())
+    if not m:
+        proc.terminate()
+        raise SystemExit("beavis-gs: bench loop: the service did not start")
+    return proc, f"http://127.0.0.1:{m.group(1)}"
+
+
+def _hover(http: httpx.Client) -> None:
+    """Take the lease, calibrate, arm, take off to 1.2 m and settle."""
+    http.headers["X-Lease-Id"] = http.post("/lease", json={"pilot": "bench"}).json()["lease_id"]
+    while not http.get("/vehicle").json()["calibrated"]:
+        time.sleep(0.1)
+    http.post("/commands/arm").raise_for_status()
+    http.post("/commands/takeoff", json={"height_m": 1.2}).raise_for_status()
+    time.sleep(5.0)  # climbed and settled
+
+
+def _measure(http: httpx.Client, url: str, seconds: float, clients: int, rate_hz: float) -> tuple[dict[str, Any], ...]:
+    """The loop's stats with no clients for a third of `seconds` (at least 10 s), then with the
+    clients streaming for `seconds`; each with the machine's own stalls over the same window."""
+    baseline_s = max(10.0, seconds / 3.0)
+    with StallProbe() as probe:
+        t0 = time.monotonic()
+        time.sleep(baseline_s)
+        idle = http.get("/loop", params={"window_s": baseline_s}).json()
+        t1 = time.monotonic()
+        stop, counts = threading.Event(), [0] * clients
+        threads = [threading.Thread(target=_client, args=(url, rate_hz, stop, counts, i), daemon=True)
+                   for i in range(clients)]
+        for t in threads:
+            t.start()
+        time.sleep(seconds)
+        loaded = http.get("/loop", params={"window_s": seconds}).json()
+        t2 = time.monotonic()
+        stop.set()
+        for t in threads:
+            t.join(timeout=5)
+    idle["machine"] = probe.summary(t0, t1, idle.pop("late"))
+    loaded["machine"] = probe.summary(t1, t2, loaded.pop("late"))
+    loaded["ws_messages_per_s_per_client"] = [round(c / seconds, 1) for c in counts]
+    return idle, loaded
+
+
+def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0) -> dict[str, Any]:
+    proc, url = _serve()
     try:
-        m = re.search(r"http://127\.0\.0\.1:(\d+)/", proc.stdout.readline())
-        if not m:
-            raise SystemExit("beavis-gs: bench loop: the service did not start")
-        url = f"http://127.0.0.1:{m.group(1)}"
         http = httpx.Client(base_url=url + "/api/v1", timeout=15)
-        http.headers["X-Lease-Id"] = http.post("/lease", json={"pilot": "bench"}).json()["lease_id"]
-        while not http.get("/vehicle").json()["calibrated"]:
-            time.sleep(0.1)
-        http.post("/commands/arm").raise_for_status()
-        http.post("/commands/takeoff", json={"height_m": 1.2}).raise_for_status()
-        time.sleep(5.0)  # climbed and settled
-        baseline_s = max(10.0, seconds / 3.0)
-        with StallProbe() as probe:
-            t0 = time.monotonic()
-            time.sleep(baseline_s)
-            idle = http.get("/loop", params={"window_s": baseline_s}).json()
-            t1 = time.monotonic()
-            stop, counts = threading.Event(), [0] * clients
-            threads = [threading.Thread(target=_client, args=(url, rate_hz, stop, counts, i), daemon=True) for i in range(clients)]
-            for t in threads:
-                t.start()
-            time.sleep(seconds)
-            loaded = http.get("/loop", params={"window_s": seconds}).json()
-            t2 = time.monotonic()
-            stop.set()
-            for t in threads:
-                t.join(timeout=5)
-        idle["machine"] = probe.summary(t0, t1, idle.pop("late"))
-        loaded["machine"] = probe.summary(t1, t2, loaded.pop("late"))
+        _hover(http)
+        idle, loaded = _measure(http, url, seconds, clients, rate_hz)
         state = http.get("/vehicle").json()["state"]
         http.post("/commands/land")
     finally:
@@ -106,14 +132,13 @@ def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0) -
     p99_idle, p99_loaded = idle["latency_ms"]["p99"], loaded["latency_ms"]["p99"]
     return {
         "baseline": {**idle, "ws_clients": 0},
-        "loaded": {**loaded, "ws_clients": clients, "ws_rate_hz": rate_hz,
-                   "ws_messages_per_s_per_client": [round(c / seconds, 1) for c in counts]},
+        "loaded": {**loaded, "ws_clients": clients, "ws_rate_hz": rate_hz},
         "ratio_p99_loaded_vs_baseline": round(p99_loaded / p99_idle, 3) if p99_idle else None,
         "target_p99_ms": TARGET_P99_MS,
         "met": bool(p99_loaded is not None and p99_loaded <= TARGET_P99_MS and loaded["late_ticks"] == 0),
         "met_outside_machine_stalls": bool(p99_loaded is not None and p99_loaded <= TARGET_P99_MS
                                            and loaded["late_ticks"] == loaded["machine"]["late_ticks_during_a_stall"]),
         "state_during": state,
-        "note": "latency = telemetry sample received (cflib callback) -> motor command handed to the link, in the flight "
-                "process; the web server runs in its own process",
+        "note": "latency = telemetry sample received (cflib callback) -> motor command handed to the link, in the "
+                "flight process; the web server runs in its own process",
     }

@@ -36,42 +36,13 @@ def mix(
     cheaper "translation only").
     """
     a = az / model.cz
-    # Yaw torque costs lift (Eq. 1: -Cz d^2): at the requested a_z no pair can exceed 2 M_max
-    # only while |d| <= (-P + sqrt(5 P^2 - 4 a)) / 2, P = 2 M_max (from q_hi = P). Beyond that
-    # the torque is cut, not the altitude.
     pair_max = 2.0 * m_max
-    d_max = np.minimum(pair_max, 0.5 * (-pair_max + np.sqrt(np.maximum(5.0 * pair_max**2 - 4.0 * a, pair_max**2))))
-    half = 0.5 / model.k_lat
-    s1 = half * (ax_b + ay_b)
-    s2 = half * (ax_b - ay_b)
     # A pair has most room for a split at q = M_max (M_max - floor): ask no more than that, or the
     # pairs are driven to full to make room and all four motors at full lift it away.
-    split_max = m_max - m_floor
-    pre = np.minimum(1.0, split_max / np.maximum(np.maximum(np.abs(s1), np.abs(s2)), 1e-12))
-    s1 = s1 * pre
-    s2 = s2 * pre
-    d = tau / model.cpsi
-    if free_yaw is not None:
-        d = np.where(free_yaw, np.abs(s1) - np.abs(s2) + d, d)
-    d = np.minimum(np.maximum(d, -d_max), d_max)
-    tau = model.cpsi * d
-    _, q2_0 = model.f1_inverse(az, tau)
-    lo = np.maximum(np.abs(s2), np.abs(s1) - d)
-    q2 = np.maximum(q2_0, lo) + 0.5 * (np.abs(s1) + np.abs(s2)) * (q2_0 > 0)  # Newton from above
-    s1_sq, s2_sq = s1 * s1, s2 * s2
-    for _ in range(iterations):
-        v, dv = model.vertical_split(q2 + d, q2, s1_sq, s2_sq)
-        q2 = np.maximum(q2 - (v - a) / np.maximum(dv, 1e-6), lo)
-    q1 = np.minimum(np.maximum(q2 + d, 0.0), pair_max)
-    q2 = np.minimum(q2, pair_max)
-    # Room for |s| in each pair: both motors within [floor, m_max] (floor only where it fits). Where
-    # the lateral request does not fit it is scaled down (pairs kept: altitude and yaw first).
-    f1 = np.minimum(m_floor, 0.5 * q1)
-    f2 = np.minimum(m_floor, 0.5 * q2)
-    room1 = np.minimum(q1 - 2.0 * f1, pair_max - q1)
-    room2 = np.minimum(q2 - 2.0 * f2, pair_max - q2)
-    need = np.maximum(np.abs(s1) / np.maximum(room1, 1e-12), np.abs(s2) / np.maximum(room2, 1e-12))
-    scale = 1.0 / np.maximum(need, 1.0)
+    s1, s2, pre = _split(model, ax_b, ay_b, m_max - m_floor)
+    d = _pair_difference(model, a, tau, s1, s2, pair_max, free_yaw)
+    q1, q2, q2_0 = _pair_sums(model, az, a, d, s1, s2, pair_max, iterations)
+    scale = _fit(q1, q2, s1, s2, m_floor, pair_max)
     lateral = pre * scale
     s1 = s1 * scale
     s2 = s2 * scale
@@ -88,6 +59,71 @@ def mix(
     m[..., 3] = q2 + s2
     m *= 0.5
     return np.minimum(np.maximum(m, 0.0), m_max), lateral
+
+
+def _split(model: NominalModel, ax_b: np.ndarray, ay_b: np.ndarray,
+           split_max: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each pair's split for the lateral request (M3 - M1 and M4 - M2, halved), no more than
+    `split_max`; (s1, s2, the share of the request kept)."""
+    half = 0.5 / model.k_lat
+    s1 = half * (ax_b + ay_b)
+    s2 = half * (ax_b - ay_b)
+    pre = np.minimum(1.0, split_max / np.maximum(np.maximum(np.abs(s1), np.abs(s2)), 1e-12))
+    return s1 * pre, s2 * pre, pre
+
+
+def _pair_difference(
+    model: NominalModel,
+    a: np.ndarray,
+    tau: np.ndarray,
+    s1: np.ndarray,
+    s2: np.ndarray,
+    pair_max: float,
+    free_yaw: np.ndarray | None,
+) -> np.ndarray:
+    """d = q1 - q2 for the yaw torque. Yaw torque costs lift (Eq. 1: -Cz d^2): at the requested
+    a_z no pair can exceed 2 M_max only while |d| <= (-P + sqrt(5 P^2 - 4 a)) / 2, P = 2 M_max
+    (from q_hi = P); beyond that the torque is cut, not the altitude."""
+    d_max = np.minimum(pair_max, 0.5 * (-pair_max + np.sqrt(np.maximum(5.0 * pair_max**2 - 4.0 * a, pair_max**2))))
+    d = tau / model.cpsi
+    if free_yaw is not None:
+        d = np.where(free_yaw, np.abs(s1) - np.abs(s2) + d, d)
+    return np.minimum(np.maximum(d, -d_max), d_max)
+
+
+def _pair_sums(
+    model: NominalModel,
+    az: np.ndarray,
+    a: np.ndarray,
+    d: np.ndarray,
+    s1: np.ndarray,
+    s2: np.ndarray,
+    pair_max: float,
+    iterations: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q1 and q2 that give a_z with the pairs split: F1^-1, then Newton steps on q2 from above,
+    d held; (q1, q2, F1^-1's q2)."""
+    _, q2_0 = model.f1_inverse(az, model.cpsi * d)
+    lo = np.maximum(np.abs(s2), np.abs(s1) - d)
+    q2 = np.maximum(q2_0, lo) + 0.5 * (np.abs(s1) + np.abs(s2)) * (q2_0 > 0)  # Newton from above
+    s1_sq, s2_sq = s1 * s1, s2 * s2
+    for _ in range(iterations):
+        v, dv = model.vertical_split(q2 + d, q2, s1_sq, s2_sq)
+        q2 = np.maximum(q2 - (v - a) / np.maximum(dv, 1e-6), lo)
+    return np.minimum(np.maximum(q2 + d, 0.0), pair_max), np.minimum(q2, pair_max), q2_0
+
+
+def _fit(
+    q1: np.ndarray, q2: np.ndarray, s1: np.ndarray, s2: np.ndarray, m_floor: np.ndarray | float, pair_max: float
+) -> np.ndarray:
+    """The share of the split that fits: room for |s| in each pair keeps both motors within
+    [floor, m_max] (floor only where it fits); altitude and yaw come first."""
+    f1 = np.minimum(m_floor, 0.5 * q1)
+    f2 = np.minimum(m_floor, 0.5 * q2)
+    room1 = np.minimum(q1 - 2.0 * f1, pair_max - q1)
+    room2 = np.minimum(q2 - 2.0 * f2, pair_max - q2)
+    need = np.maximum(np.abs(s1) / np.maximum(room1, 1e-12), np.abs(s2) / np.maximum(room2, 1e-12))
+    return 1.0 / np.maximum(need, 1.0)
 
 
 def recovery_motors(failed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

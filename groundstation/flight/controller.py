@@ -97,7 +97,9 @@ class Setpoints:
 class Controller:
     """Controller for N vehicles; `step` returns motor thrusts (N, 4) in newtons."""
 
-    def __init__(self, n: int, model: NominalModel | None = None, cfg: ControllerConfig | None = None, seed: int = 0) -> None:
+    def __init__(
+        self, n: int, model: NominalModel | None = None, cfg: ControllerConfig | None = None, seed: int = 0
+    ) -> None:
         self.model = model or NominalModel()
         self.cfg = cfg or ControllerConfig()
         self.n = n
@@ -116,7 +118,7 @@ class Controller:
 
     def step(self, s: State, sp: Setpoints, failed: np.ndarray, t: float) -> np.ndarray:
         """One control tick. `failed` is the isolated motor per vehicle (-1 none)."""
-        cfg, mdl, dt = self.cfg, self.model, self.cfg.dt
+        cfg = self.cfg
         mode = sp.mode
         active = mode != IDLE
         height = np.where(sp.follow_terrain, s.sep, s.z)
@@ -130,8 +132,27 @@ class Controller:
             self.int_xy[start] = 0.0
         self.was_active = active
 
-        # Carrot: the setpoint walks to the target at the speed limit; its motion is the velocity feed-forward.
         recover = mode == RECOVER
+        vff, on = self._walk_carrot(s, sp, t, active, recover)
+        self._observe_disturbance(s)
+        ex, ey = self.carrot[:, 0] - s.x, self.carrot[:, 1] - s.y
+        ax_b, ay_b = self._lateral(s, ex, ey, vff)
+        ez = self.carrot[:, 2] - height
+        m, self.lateral_scale = self._allocate(s, sp, ez, vff, ax_b, ay_b)
+        if recover.any():
+            m = np.where(recover[:, None], self._recover(s, sp, failed), m)
+            on &= ~(recover & (s.sep < cfg.touchdown_sep_m))
+        self._integrate(on, active, recover, ex, ey, ez)
+        self.motors_on = on
+        self.m = np.where(on[:, None], m, 0.0)
+        return self.m
+
+    def _walk_carrot(
+        self, s: State, sp: Setpoints, t: float, active: np.ndarray, recover: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The carrot, the setpoint that walks to the target at the speed limit (its motion is the
+        velocity feed-forward), gated by the duty-cycle cap; (feed-forward velocity, motors on)."""
+        cfg, dt, mode = self.cfg, self.cfg.dt, sp.mode
         goal = np.where(recover[:, None], sp.recovery, sp.target)
         descend = (mode == DESCEND) | recover
         delta = goal - self.carrot
@@ -152,20 +173,23 @@ class Controller:
         vff *= on[:, None]
         self.carrot += vff * dt
         self.carrot[:, 2] = np.where(descend, np.maximum(self.carrot[:, 2], -0.5), self.carrot[:, 2])
+        return vff, on
 
-        # Disturbance observer: measured horizontal acceleration less what the last command and the
-        # drag should have given (the wind's push), low-passed.
+    def _observe_disturbance(self, s: State) -> None:
+        """The wind's push: measured horizontal acceleration less what the last command and the drag
+        should have given, low-passed."""
+        mdl = self.model
         bx, by = mdl.lateral(*self.m.T)
         c, sn = s.cos_yaw, s.sin_yaw
         ex_acc = c * (s.ax_b - bx) - sn * (s.ay_b - by) + mdl.drag_per_s * s.vx
         ey_acc = sn * (s.ax_b - bx) + c * (s.ay_b - by) + mdl.drag_per_s * s.vy
-        k = dt / cfg.disturbance_tau_s
+        k = self.cfg.dt / self.cfg.disturbance_tau_s
         self.disturbance[:, 0] += k * (ex_acc - self.disturbance[:, 0])
         self.disturbance[:, 1] += k * (ey_acc - self.disturbance[:, 1])
 
-        # Lateral PID (earth frame) with drag compensation, then into the body frame.
-        ex = self.carrot[:, 0] - s.x
-        ey = self.carrot[:, 1] - s.y
+    def _lateral(self, s: State, ex: np.ndarray, ey: np.ndarray, vff: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lateral PID (earth frame) with drag compensation, into the body frame."""
+        cfg, mdl = self.cfg, self.model
         ax = cfg.kp_xy * ex + cfg.kd_xy * (vff[:, 0] - s.vx) + cfg.ki_xy * self.int_xy[:, 0]
         ay = cfg.kp_xy * ey + cfg.kd_xy * (vff[:, 1] - s.vy) + cfg.ki_xy * self.int_xy[:, 1]
         norm = np.hypot(ax, ay)
@@ -173,12 +197,18 @@ class Controller:
         # Drag and the measured wind push are cancelled on top of the feedback.
         ax = ax * lim + mdl.drag_per_s * s.vx - cfg.wind_feedforward * self.disturbance[:, 0]
         ay = ay * lim + mdl.drag_per_s * s.vy - cfg.wind_feedforward * self.disturbance[:, 1]
-        ax_b = c * ax + sn * ay
-        ay_b = -sn * ax + c * ay
+        c, sn = s.cos_yaw, s.sin_yaw
+        return c * ax + sn * ay, -sn * ax + c * ay
 
-        # STEP 1: altitude and yaw -> (a_z, tau_z) -> (q1, q2).
-        ez = self.carrot[:, 2] - height
-        az = cfg.kp_z * ez + cfg.kd_z * (vff[:, 2] - s.vz) + self.int_z + mdl.drag_per_s * mdl.vertical_drag_ratio * s.vz
+    def _allocate(
+        self, s: State, sp: Setpoints, ez: np.ndarray, vff: np.ndarray, ax_b: np.ndarray, ay_b: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """STEP 1 (altitude and yaw -> (a_z, tau_z) -> (q1, q2)), then STEP 2 (lateral within the
+        pairs, altitude and yaw keeping priority); (motor thrusts, lateral scale)."""
+        cfg, mdl = self.cfg, self.model
+        az = (
+            cfg.kp_z * ez + cfg.kd_z * (vff[:, 2] - s.vz) + self.int_z + mdl.drag_per_s * mdl.vertical_drag_ratio * s.vz
+        )
         yaw_err = wrap(sp.yaw - s.yaw)
         tau = cfg.kp_yaw * yaw_err - cfg.kd_yaw * s.wz + mdl.yaw_drag_per_s * s.wz
         # Free heading: no heading setpoint, only rate damping; the mixer lets each pair carry its own
@@ -190,29 +220,26 @@ class Controller:
         # on every sign change would overlap the pairs, and four motors together lift).
         short = az < -mdl.cz * d * d
         if short.any():  # (in free heading the rate damping picks the pair)
-            self.descent_pair = np.where(tau * self.descent_pair < -cfg.pair_switch_torque, -self.descent_pair, self.descent_pair)
+            self.descent_pair = np.where(
+                tau * self.descent_pair < -cfg.pair_switch_torque, -self.descent_pair, self.descent_pair
+            )
             d = np.where(short, self.descent_pair * np.sqrt(np.maximum(-az, 0.0) / mdl.cz), d)
             tau = mdl.cpsi * d
-        # STEP 2: lateral within the pairs; altitude and yaw keep priority.
-        m_max = mdl.thrust_max_n
         free = sp.heading_free & ~short if short.any() else sp.heading_free
-        m, self.lateral_scale = mix(mdl, ax_b, ay_b, az, tau, m_max, cfg.thrust_floor_n, free)
+        return mix(mdl, ax_b, ay_b, az, tau, mdl.thrust_max_n, cfg.thrust_floor_n, free)
 
-        if recover.any():
-            m = np.where(recover[:, None], self._recover(s, sp, failed), m)
-            on &= ~(recover & (s.sep < cfg.touchdown_sep_m))
-
-        # Anti-windup: integrate only while the motors run and the request fitted.
+    def _integrate(
+        self, on: np.ndarray, active: np.ndarray, recover: np.ndarray, ex: np.ndarray, ey: np.ndarray, ez: np.ndarray
+    ) -> None:
+        """Anti-windup: integrate only while the motors run and the request fitted."""
+        cfg, dt = self.cfg, self.cfg.dt
         run_z = on & ~recover & (np.abs(ez) < cfg.int_zone_m)
-        self.int_z = np.where(run_z, np.minimum(np.maximum(self.int_z + cfg.ki_z * ez * dt, -cfg.z_int_max), cfg.z_int_max), self.int_z * active)
+        grown_z = np.minimum(np.maximum(self.int_z + cfg.ki_z * ez * dt, -cfg.z_int_max), cfg.z_int_max)
+        self.int_z = np.where(run_z, grown_z, self.int_z * active)
         run_xy = on & (self.lateral_scale >= 1.0)
         for i, e in enumerate((ex, ey)):
             grown = np.minimum(np.maximum(self.int_xy[:, i] + e * dt, -cfg.xy_int_max), cfg.xy_int_max)
             self.int_xy[:, i] = np.where(run_xy, grown, self.int_xy[:, i] * active)
-
-        self.motors_on = on
-        self.m = np.where(on[:, None], m, 0.0)
-        return self.m
 
     def _recover(self, s: State, sp: Setpoints, failed: np.ndarray) -> np.ndarray:
         """Fault-tolerant flight on the three motors left: steer to the recovery point while the
@@ -243,15 +270,30 @@ class Controller:
         spin = sp.recover_spin
         m = np.zeros((self.n, 4))
         if spin.any():
-            m = mix_spin(mdl, f, f_body, s.wz, window_rad=cfg.recover_window_rad,
-                         push_gain=cfg.recover_push_gain, spin_ref=cfg.recover_spin_rate,
-                         spin_gain=cfg.recover_spin_gain, spin_max=cfg.recover_spin_max)
+            m = mix_spin(
+                mdl,
+                f,
+                f_body,
+                s.wz,
+                window_rad=cfg.recover_window_rad,
+                push_gain=cfg.recover_push_gain,
+                spin_ref=cfg.recover_spin_rate,
+                spin_gain=cfg.recover_spin_gain,
+                spin_max=cfg.recover_spin_max,
+            )
         if not spin.all():
             m = np.where(spin[:, None], m, self._blimp(s, f, f_body, (vdx, vdy), (fx, fy), (ux, uy)))
         return m
 
-    def _blimp(self, s: State, f: np.ndarray, f_body: np.ndarray, v_des: tuple[np.ndarray, np.ndarray],
-               force: tuple[np.ndarray, np.ndarray], towards: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    def _blimp(
+        self,
+        s: State,
+        f: np.ndarray,
+        f_body: np.ndarray,
+        v_des: tuple[np.ndarray, np.ndarray],
+        force: tuple[np.ndarray, np.ndarray],
+        towards: tuple[np.ndarray, np.ndarray],
+    ) -> np.ndarray:
         """The paper's blimp (Sec. 5.3) on B with A or C beside it, the heading derived from the
         wanted acceleration (psi_d = atan2(a_y, a_x)), not held.
 
@@ -271,15 +313,23 @@ class Controller:
         # brakes an overshoot), fading out as the wind grows, whose gusts' push is in the wind term.
         calm = np.maximum(1.0 - np.hypot(self.disturbance[:, 0], self.disturbance[:, 1]) / cfg.recover_calm_accel, 0.0)
         closing = cfg.recover_ref_kv * calm * ((vdx - s.vx) * ux + (vdy - s.vy) * uy)
-        self.recover_ref += (dt / cfg.recover_ref_tau_s) * (np.stack([fx + closing * ux, fy + closing * uy], 1) - self.recover_ref)
+        self.recover_ref += (dt / cfg.recover_ref_tau_s) * (
+            np.stack([fx + closing * ux, fy + closing * uy], 1) - self.recover_ref
+        )
         ref_x, ref_y = self.recover_ref[:, 0], self.recover_ref[:, 1]
         herr = wrap(np.arctan2(ref_y, ref_x) - s.yaw - np.arctan2(ub[:, 1], ub[:, 0]))
         herr = np.where(np.hypot(ref_x, ref_y) < cfg.recover_min_accel, 0.0, herr)
         sb = MOTOR_YAW_SIGN[ib]
-        herr = np.where((np.sign(herr) == sb) & (np.abs(herr) > cfg.recover_long_turn_rad), herr - sb * 2.0 * np.pi, herr)
+        herr = np.where(
+            (np.sign(herr) == sb) & (np.abs(herr) > cfg.recover_long_turn_rad), herr - sb * 2.0 * np.pi, herr
+        )
         herr = np.sign(herr) * np.maximum(np.abs(herr) - cfg.recover_cone_rad, 0.0)
         w_des = np.clip(cfg.recover_kp_yaw * herr, -cfg.recover_rate_max, cfg.recover_rate_max)
-        tau = np.clip(cfg.recover_kd_yaw * (w_des - s.wz) + mdl.yaw_drag_per_s * s.wz, -cfg.recover_tau_max, cfg.recover_tau_max)
-        f_body = np.where((s.vz < -cfg.recover_sink_limit)[:, None], 0.0, f_body)  # sinking too fast: every push sinks it more
+        tau = np.clip(
+            cfg.recover_kd_yaw * (w_des - s.wz) + mdl.yaw_drag_per_s * s.wz, -cfg.recover_tau_max, cfg.recover_tau_max
+        )
+        f_body = np.where(
+            (s.vz < -cfg.recover_sink_limit)[:, None], 0.0, f_body
+        )  # sinking too fast: every push sinks it more
         self.recover_turn = np.remainder(self.recover_turn + dt / cfg.recover_share_period_s, 1.0)
         return mix_recovery(mdl, f, f_body, tau, self.recover_turn)

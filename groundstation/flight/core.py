@@ -33,7 +33,8 @@ class FlightCore:
         self.model = model or NominalModel()
         self.estimator = Estimator(n, EstimatorConfig(dt=dt))
         self.controller = Controller(n, self.model, controller or ControllerConfig(dt=dt), seed=seed)
-        self.monitor: FaultMonitor = DETECTORS[detector](n, self.model, dt=dt)
+        self._detector = DETECTORS[detector]
+        self.monitor: FaultMonitor = self._detector(n, self.model, dt=dt)
         self.setpoints = Setpoints(n)
         self.fault_tolerant = fault_tolerant
         self.thrust = np.zeros((n, 4))
@@ -46,7 +47,7 @@ class FlightCore:
 
     def reset_faults(self) -> None:
         """Forget the fault monitor's verdict and evidence (after the motor was checked on the ground)."""
-        self.monitor = type(self.monitor)(self.n, self.model, dt=self.dt)
+        self.monitor = self._detector(self.n, self.model, dt=self.dt)
 
     def restart(self, i: int) -> None:
         """Vehicle i starts its setpoint afresh from where it is, integrators cleared (after a float)."""

@@ -62,7 +62,24 @@ class Estimator:
         self.cfg = cfg or EstimatorConfig()
         self.n = n
         z = np.zeros
-        self.s = State(z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), np.zeros(n, bool), np.ones(n), z(n))
+        self.s = State(
+            z(n),
+            z(n),
+            z(n),
+            z(n),
+            z(n),
+            z(n),
+            z(n),
+            z(n),
+            z(n),
+            z(n),
+            z(n),
+            z(n),
+            z(n),
+            np.zeros(n, bool),
+            np.ones(n),
+            z(n),
+        )
         self.acc_bias_z = z(n)  # in m/s^2, observer state
         self.gyro_bias_dps = z(n)
         self.acc_bias_xy_g = z((n, 2))
@@ -79,17 +96,8 @@ class Estimator:
     def update(self, m: SensorSample, at_rest: np.ndarray) -> State:
         """Fuse one sample. `at_rest` marks vehicles known to sit still (disarmed on the floor):
         their gyro and accelerometer biases are re-learnt and their motion is held at zero."""
-        cfg, s, dt = self.cfg, self.s, self.cfg.dt
-
-        if at_rest.any():
-            self._rest_time = np.where(at_rest, self._rest_time + dt, 0.0)
-            w = np.where(at_rest, dt / np.minimum(self._rest_time + dt, cfg.rest_tau_s), 0.0)
-            self.gyro_bias_dps += w * (m.gyro_z_dps - self.gyro_bias_dps)
-            self.acc_bias_xy_g[:, 0] += w * (m.acc_x_g - self.acc_bias_xy_g[:, 0])
-            self.acc_bias_xy_g[:, 1] += w * (m.acc_y_g - self.acc_bias_xy_g[:, 1])
-            self.acc_bias_z_g += w * (m.acc_z_g - 1.0 - self.acc_bias_z_g)
-        else:
-            self._rest_time[:] = 0.0
+        s, dt = self.s, self.cfg.dt
+        self._learn_biases(m, at_rest)
 
         # Heading: integrated gyro.
         s.wz = np.radians(m.gyro_z_dps - self.gyro_bias_dps)
@@ -102,7 +110,26 @@ class Estimator:
         s.ay_b = (m.acc_y_g - self.acc_bias_xy_g[:, 1]) * G
         s.az = (m.acc_z_g - 1.0 - self.acc_bias_z_g) * G
 
-        # Height: predict with the accelerometer, correct with the ToF unless it spikes or steps.
+        self._height(m)
+        self._horizontal(m, at_rest)
+        return s
+
+    def _learn_biases(self, m: SensorSample, at_rest: np.ndarray) -> None:
+        """Vehicles at rest re-learn their gyro and accelerometer biases (a running mean over rest_tau_s)."""
+        cfg, dt = self.cfg, self.cfg.dt
+        if at_rest.any():
+            self._rest_time = np.where(at_rest, self._rest_time + dt, 0.0)
+            w = np.where(at_rest, dt / np.minimum(self._rest_time + dt, cfg.rest_tau_s), 0.0)
+            self.gyro_bias_dps += w * (m.gyro_z_dps - self.gyro_bias_dps)
+            self.acc_bias_xy_g[:, 0] += w * (m.acc_x_g - self.acc_bias_xy_g[:, 0])
+            self.acc_bias_xy_g[:, 1] += w * (m.acc_y_g - self.acc_bias_xy_g[:, 1])
+            self.acc_bias_z_g += w * (m.acc_z_g - 1.0 - self.acc_bias_z_g)
+        else:
+            self._rest_time[:] = 0.0
+
+    def _height(self, m: SensorSample) -> None:
+        """Predict with the accelerometer, correct with the ToF unless it spikes or steps."""
+        cfg, s, dt = self.cfg, self.s, self.cfg.dt
         s.z = s.z + s.vz * dt
         s.vz = s.vz + (s.az - self.acc_bias_z) * dt
         tof_m = m.zrange_mm * 0.001
@@ -129,7 +156,10 @@ class Estimator:
         s.sep = s.z - s.terrain
         s.tof_ok = valid
 
-        # Horizontal: inertial velocity pulled towards the flow velocity, integrated to position.
+    def _horizontal(self, m: SensorSample, at_rest: np.ndarray) -> None:
+        """Inertial velocity pulled towards the flow velocity, integrated to position."""
+        cfg, s, dt = self.cfg, self.s, self.cfg.dt
+        c, sn = s.cos_yaw, s.sin_yaw
         ax_e = c * s.ax_b - sn * s.ay_b
         ay_e = sn * s.ax_b + c * s.ay_b
         s.vx = s.vx + ax_e * dt
@@ -149,4 +179,3 @@ class Estimator:
             s.vz = np.where(at_rest, 0.0, s.vz)
         s.x = s.x + s.vx * dt
         s.y = s.y + s.vy * dt
-        return s

@@ -35,7 +35,7 @@ class FaultVerdict:
     confidence: np.ndarray  # 0..1
 
     @classmethod
-    def clear(cls, n: int) -> "FaultVerdict":
+    def clear(cls, n: int) -> FaultVerdict:
         return cls(np.zeros(n, bool), np.full(n, -1), np.full(n, np.nan), np.zeros(n))
 
     def latch(self, new: np.ndarray, motor: np.ndarray, t: float, confidence: np.ndarray) -> None:
@@ -87,7 +87,9 @@ class PaperDetector:
 
     name = "paper"
 
-    def __init__(self, n: int, model: NominalModel | None = None, cfg: PaperConfig | None = None, dt: float = 0.01) -> None:
+    def __init__(
+        self, n: int, model: NominalModel | None = None, cfg: PaperConfig | None = None, dt: float = 0.01
+    ) -> None:
         self.model = model or NominalModel()
         self.cfg = cfg or PaperConfig()
         self.dt = dt
@@ -148,7 +150,9 @@ class BeavisDetector:
 
     name = "beavis"
 
-    def __init__(self, n: int, model: NominalModel | None = None, cfg: BeavisConfig | None = None, dt: float = 0.01) -> None:
+    def __init__(
+        self, n: int, model: NominalModel | None = None, cfg: BeavisConfig | None = None, dt: float = 0.01
+    ) -> None:
         self.model = model or NominalModel()
         self.cfg = cfg or BeavisConfig()
         self.dt = dt
@@ -163,7 +167,9 @@ class BeavisDetector:
         self.warm = np.zeros(n)
         k = self.model.k_lat * SQRT2
         # Residual each motor's whole thrust explains, per newton, (channel, motor): yaw, body ax, body ay.
-        self.signature = np.stack([self.model.cpsi * MOTOR_YAW_SIGN, k * MOTOR_DIRECTIONS[:, 0], k * MOTOR_DIRECTIONS[:, 1]])[:, :, None]
+        self.signature = np.stack(
+            [self.model.cpsi * MOTOR_YAW_SIGN, k * MOTOR_DIRECTIONS[:, 0], k * MOTOR_DIRECTIONS[:, 1]]
+        )[:, :, None]
 
     def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultVerdict:
         mdl, cfg, dt = self.model, self.cfg, self.dt

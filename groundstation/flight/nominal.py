@@ -17,17 +17,19 @@ M1 pushes (-x,-y), M2 (-x,+y), M3 (+x,+y), M4 (+x,-y).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
 from protocols.telemetry import PWM_MAX
 
 SQRT2 = float(np.sqrt(2.0))
+AngleT = TypeVar("AngleT", float, np.ndarray)
 MOTOR_DIRECTIONS = np.array([[-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0], [1.0, -1.0]]) / SQRT2
 MOTOR_YAW_SIGN = np.array([1.0, -1.0, 1.0, -1.0])
 
 
-def wrap(a: np.ndarray) -> np.ndarray:
+def wrap(a: AngleT) -> AngleT:
     """Angle to [-pi, pi) (elementwise; a plain float gives a numpy float)."""
     return np.remainder(a + np.pi, 2.0 * np.pi) - np.pi
 
@@ -61,7 +63,9 @@ class NominalModel:
         """F: motor thrusts (N, 4) -> body (a_x, a_y), a_z and yaw acceleration tau_z, drag excluded."""
         return self.forward_motors(m[..., 0], m[..., 1], m[..., 2], m[..., 3])
 
-    def forward_motors(self, m1: np.ndarray, m2: np.ndarray, m3: np.ndarray, m4: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def forward_motors(
+        self, m1: np.ndarray, m2: np.ndarray, m3: np.ndarray, m4: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """`forward` with the four motors' thrusts apart, e.g. the rows of a motor-first (4, N) array."""
         q1, q2 = m1 + m3, m2 + m4
         root = np.sqrt(np.maximum(m1 * m2 * m3 * m4, 0.0))
@@ -73,7 +77,9 @@ class NominalModel:
         k = self.k_lat
         return k * (m3 + m4 - m1 - m2), k * (m3 + m2 - m1 - m4)
 
-    def vertical_split(self, q1: np.ndarray, q2: np.ndarray, s1_sq: np.ndarray, s2_sq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def vertical_split(
+        self, q1: np.ndarray, q2: np.ndarray, s1_sq: np.ndarray, s2_sq: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """a_z / Cz for pair sums q1, q2 split by M3 - M1 = s1, M4 - M2 = s2 (given squared: the
         mixer's Newton steps hold them), and its derivative along q2 with q1 - q2 held (the yaw
         torque kept)."""

@@ -31,7 +31,9 @@ def read_all(cf: Crazyflie) -> dict[str, ParamInfo]:
         for name, el in sorted(names.items()):
             value = cf.param.values.get(group, {}).get(name)
             full = f"{group}.{name}"
-            out[full] = ParamInfo(full, None if value is None else float(value), el.ctype, el.access == ParamTocElement.RW_ACCESS)
+            out[full] = ParamInfo(
+                full, None if value is None else float(value), el.ctype, el.access == ParamTocElement.RW_ACCESS
+            )
     return out
 
 

@@ -71,9 +71,15 @@ class VehicleLink:
         uri = self.uri
         cflib.crtp.init_drivers(enable_serial_driver=True)
         cf = Crazyflie(rw_cache=self.cache_dir)
-        ready, failed = threading.Event(), []
+        ready = threading.Event()
+        failed: list[str] = []
         cf.fully_connected.add_callback(lambda _uri: ready.set())
-        cf.connection_failed.add_callback(lambda _uri, msg: (failed.append(msg), ready.set()))
+
+        def on_failed(_uri: str, msg: str) -> None:
+            failed.append(msg)
+            ready.set()
+
+        cf.connection_failed.add_callback(on_failed)
         cf.connection_lost.add_callback(lambda _uri, msg: self._event(False, f"lost: {msg}"))
         cf.appchannel.packet_received.add_callback(self._on_app)
         cf.open_link(uri)
@@ -83,7 +89,7 @@ class VehicleLink:
         self.cf = cf
         self._last_rx = time.monotonic()
         self._last_ts = None
-        self._blocks = [self._start_block(FAST, 10, self._on_fast), self._start_block(SLOW, 100, self._on_slow)]
+        self._blocks = [self._start_block(cf, FAST, 10, self._on_fast), self._start_block(cf, SLOW, 100, self._on_slow)]
         self.connected = True
         self._event(True, "connected")
 
@@ -131,25 +137,38 @@ class VehicleLink:
         c, self._counts = self._counts, {"up": 0, "down": 0, "up_bytes": 0, "down_bytes": 0, "missing": 0}
         expected = c["down"] + c["missing"]  # (the missing count comes from the 100 Hz block's timestamps)
         radio = (c["up_bytes"] + c["down_bytes"] + ESB_OVERHEAD_BYTES * (c["up"] + c["down"])) * 8
-        self.bus.publish(LinkHealth(time.monotonic_ns(), self.uri, self.connected, c["up"], c["down"], 8 * c["up_bytes"],
-                                    8 * c["down_bytes"], 100.0 * c["missing"] / expected if expected else 0.0,
-                                    self._rtt_ms, radio / RADIO_BPS))
+        self.bus.publish(
+            LinkHealth(
+                time.monotonic_ns(),
+                self.uri,
+                self.connected,
+                c["up"],
+                c["down"],
+                8 * c["up_bytes"],
+                8 * c["down_bytes"],
+                100.0 * c["missing"] / expected if expected else 0.0,
+                self._rtt_ms,
+                radio / RADIO_BPS,
+            )
+        )
 
-    def _start_block(self, layout: Layout, period_ms: int, callback) -> LogConfig:
+    @staticmethod
+    def _start_block(cf: Crazyflie, layout: Layout, period_ms: int,
+                     callback: Callable[[int, dict[str, Any]], None]) -> LogConfig:
         block = LogConfig(layout.name, period_in_ms=period_ms)
         for v in layout.variables:
             block.add_variable(v.name, CTYPE[v.fetch])
         block.data_received_cb.add_callback(lambda ts, data, _conf: callback(ts, data))
-        self.cf.log.add_config(block)
+        cf.log.add_config(block)
         block.start()
         return block
 
-    def _on_slow(self, ts: int, d: dict) -> None:
+    def _on_slow(self, ts: int, d: dict[str, Any]) -> None:
         self._vbat = float(d["pm.vbat"])
         self._counts["down"] += 1
         self._counts["down_bytes"] += 1 + 4 + SLOW.size
 
-    def _on_fast(self, ts: int, d: dict) -> None:
+    def _on_fast(self, ts: int, d: dict[str, Any]) -> None:
         now = time.monotonic_ns()
         self._last_rx = now / 1e9
         c = self._counts
@@ -161,9 +180,22 @@ class VehicleLink:
         sent = self._sent_at.pop(d["beavis.seq"], None)
         if sent is not None:
             self._rtt_ms = (now - sent) / 1e6
-        self.bus.publish(Telemetry(
-            now, ts, d["gyro.z"], d["acc.x"], d["acc.y"], d["acc.z"], d["range.zrange"],
-            d["motion.deltaX"], d["motion.deltaY"], d["motion.squal"], self._vbat, d["beavis.seq"]))
+        self.bus.publish(
+            Telemetry(
+                now,
+                ts,
+                d["gyro.z"],
+                d["acc.x"],
+                d["acc.y"],
+                d["acc.z"],
+                d["range.zrange"],
+                d["motion.deltaX"],
+                d["motion.deltaY"],
+                d["motion.squal"],
+                self._vbat,
+                d["beavis.seq"],
+            )
+        )
 
     def _on_app(self, data: bytes) -> None:
         try:
@@ -171,8 +203,16 @@ class VehicleLink:
         except ProtocolError:
             return
         if isinstance(msg, app.VehicleStatus):
-            self.bus.publish(VehicleStatus(time.monotonic_ns(), msg.armed, msg.watchdog_tripped, msg.motor_enable_mask,
-                                           msg.last_seq, msg.firmware_version))
+            self.bus.publish(
+                VehicleStatus(
+                    time.monotonic_ns(),
+                    msg.armed,
+                    msg.watchdog_tripped,
+                    msg.motor_enable_mask,
+                    msg.last_seq,
+                    msg.firmware_version,
+                )
+            )
 
     def _event(self, connected: bool, reason: str) -> None:
         self.bus.publish(LinkEvent(time.monotonic_ns(), self.uri, connected, reason))

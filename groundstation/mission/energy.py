@@ -17,6 +17,7 @@ from groundstation.flight.nominal import wrap
 from groundstation.mission.model import RETURN_SPEED_MPS, Mission
 from protocols.telemetry import PWM_MAX
 
+
 @dataclass(frozen=True)
 class EnergyProfile:
     """What the station assumes about the vehicle's power (a 300 mAh 1S cell, coreless motors)."""
@@ -76,8 +77,21 @@ def mission_features(mission: Mission, profile: EnergyProfile | None = None,
     """What a mission's time and energy depend on: the setpoint's travel time with the motors
     running, the extra time the duty caps add, holds, turns, climbs and descents, waypoints."""
     p = profile or EnergyProfile()
-    f = dict.fromkeys(("travel_s", "rest_s", "hold_on_s", "hold_s", "hold_equiv_s", "turn_rad", "climb_m", "descent_m", "waypoints",
-                       "lateral_m"), 0.0)
+    f = dict.fromkeys(
+        (
+            "travel_s",
+            "rest_s",
+            "hold_on_s",
+            "hold_s",
+            "hold_equiv_s",
+            "turn_rad",
+            "climb_m",
+            "descent_m",
+            "waypoints",
+            "lateral_m",
+        ),
+        0.0,
+    )
     wp0 = mission.waypoints[0]
     f["travel_s"] += _leg_time_s(wp0.z - start[2], p.climb_speed_mps, p.brake_accel_mps2)
     f["climb_m"] += max(0.0, wp0.z - start[2])
@@ -86,7 +100,10 @@ def mission_features(mission: Mission, profile: EnergyProfile | None = None,
         cap = w.duty_cap_pct / 100.0
         lateral = math.hypot(w.x - pos[0], w.y - pos[1])
         dz = w.z - pos[2]
-        t_on = max(_leg_time_s(lateral, w.speed_mps, p.brake_accel_mps2), _leg_time_s(abs(dz), p.climb_speed_mps, p.brake_accel_mps2))
+        t_on = max(
+            _leg_time_s(lateral, w.speed_mps, p.brake_accel_mps2),
+            _leg_time_s(abs(dz), p.climb_speed_mps, p.brake_accel_mps2),
+        )
         f["travel_s"] += t_on
         f["rest_s"] += t_on * (1.0 / cap - 1.0)
         f["hold_s"] += w.hold_s
@@ -110,24 +127,49 @@ def mission_features(mission: Mission, profile: EnergyProfile | None = None,
     return f
 
 
-def estimate_mission(mission: Mission, charge_pct: float, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                     profile: EnergyProfile | None = None) -> EnergyEstimate:
+def estimate_mission(
+    mission: Mission,
+    charge_pct: float,
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    profile: EnergyProfile | None = None,
+) -> EnergyEstimate:
     """Time and energy to fly the mission from `start` (on the floor) to its end, landing included,
     against the charge left above the low-battery threshold."""
     p = profile or EnergyProfile()
     f = mission_features(mission, p, start)
     land_s = f["land_m"] / p.descend_speed_mps
-    total_s = (p.travel_time_factor * (f["travel_s"] + land_s) + p.rest_time_factor * f["rest_s"] + f["hold_s"]
-               + p.waypoint_s * f["waypoints"] + p.turn_s_per_rad * f["turn_rad"] + p.vertical_s_per_m * (f["climb_m"] + f["descent_m"]))
+    total_s = (
+        p.travel_time_factor * (f["travel_s"] + land_s)
+        + p.rest_time_factor * f["rest_s"]
+        + f["hold_s"]
+        + p.waypoint_s * f["waypoints"]
+        + p.turn_s_per_rad * f["turn_rad"]
+        + p.vertical_s_per_m * (f["climb_m"] + f["descent_m"])
+    )
     on_s = f["travel_s"] + land_s + f["hold_equiv_s"]
-    motor_as = (p.hover_motor_current_a * on_s + p.waypoint_As * f["waypoints"] + p.turn_As_per_rad * f["turn_rad"]
-                + p.climb_As_per_m * f["climb_m"] + p.lateral_As_per_m * f["lateral_m"])
+    motor_as = (
+        p.hover_motor_current_a * on_s
+        + p.waypoint_As * f["waypoints"]
+        + p.turn_As_per_rad * f["turn_rad"]
+        + p.climb_As_per_m * f["climb_m"]
+        + p.lateral_As_per_m * f["lateral_m"]
+    )
     energy = (motor_as + total_s * p.base_current_a) / 3.6
     # A mission that would reach the low threshold would be cut short by the return failsafe.
     available = max(0.0, charge_pct - p.low_pct) / 100.0 * p.capacity_mAh
     draw_a = 3.6 * energy / total_s if total_s > 0 else p.base_current_a
     battery_s = 3.6 * available / draw_a
     duty = 100.0 * min(1.0, (f["travel_s"] + land_s + f["hold_on_s"]) / total_s) if total_s > 0 else 0.0
-    msg = (f"needs about {total_s / 60:.1f} min and {energy:.0f} mAh at {duty:.0f}% mean duty; the battery holds about "
-           f"{battery_s / 60:.1f} min ({available:.0f} mAh above the {p.low_pct:.0f}% low-battery return)")
-    return EnergyEstimate(round(total_s, 1), round(energy, 2), round(duty, 1), round(available, 1), round(battery_s, 1), energy <= available, msg)
+    msg = (
+        f"needs about {total_s / 60:.1f} min and {energy:.0f} mAh at {duty:.0f}% mean duty; the battery holds about "
+        f"{battery_s / 60:.1f} min ({available:.0f} mAh above the {p.low_pct:.0f}% low-battery return)"
+    )
+    return EnergyEstimate(
+        round(total_s, 1),
+        round(energy, 2),
+        round(duty, 1),
+        round(available, 1),
+        round(battery_s, 1),
+        energy <= available,
+        msg,
+    )

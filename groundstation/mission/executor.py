@@ -63,7 +63,9 @@ class MissionExecutor:
     def _advance(self) -> None:
         self.leg += 1
         self._hold_since = None
-        self.phase = "done" if self.leg >= len(self.mission.waypoints) else ("flying" if self.phase != "paused" else "paused")
+        self.phase = (
+            "done" if self.leg >= len(self.mission.waypoints) else ("flying" if self.phase != "paused" else "paused")
+        )
 
     def tick(self, t_s: float, pos: Vec3) -> tuple[Command | None, str | None]:
         """The command for now, and the name of an event that just happened ("reached N")."""
@@ -83,15 +85,21 @@ class MissionExecutor:
             if self.leg not in self.reached:  # (back at it after a pause: no second arrival)
                 self.reached[self.leg] = round(err, 3)
                 event = f"reached waypoint {self.leg + 1}"
-        if self.phase == "holding" and t_s - self._hold_since >= w.hold_s:
+        if self.phase == "holding" and self._hold_since is not None and t_s - self._hold_since >= w.hold_s:
             self._advance()
             if self.done:
                 return None, event
             w = self.mission.waypoints[self.leg]
             target = (w.x, w.y, w.z)
         heading = None if w.heading_deg is None else math.radians(w.heading_deg)
-        cmd = Command(Mode.GOTO, target, yaw_rad=heading, speed_mps=w.speed_mps, duty_cap=w.duty_cap_pct / 100.0,
-                      follow_terrain=w.follow_terrain)
+        cmd = Command(
+            Mode.GOTO,
+            target,
+            yaw_rad=heading,
+            speed_mps=w.speed_mps,
+            duty_cap=w.duty_cap_pct / 100.0,
+            follow_terrain=w.follow_terrain,
+        )
         return cmd, event
 
     def distance_m(self, pos: Vec3) -> float | None:

@@ -11,7 +11,6 @@ import math
 from typing import Literal
 
 import numpy as np
-
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from groundstation.flight.nominal import NominalModel
@@ -36,7 +35,7 @@ class Geofence(_Strict):
     max: Vec3
 
     @model_validator(mode="after")
-    def _ordered(self) -> "Geofence":
+    def _ordered(self) -> Geofence:
         for axis, lo, hi in zip("xyz", self.min, self.max, strict=True):
             if not lo < hi:
                 raise ValueError(f"geofence min.{axis} ({lo}) must be below max.{axis} ({hi})")
@@ -65,7 +64,9 @@ class Geofence(_Strict):
 class Waypoint(_Strict):
     x: float
     y: float
-    z: float = Field(ge=TOF_MIN_M, le=TOF_MAX_M, description="height above the take-off floor (m), within the ToF's range")
+    z: float = Field(
+        ge=TOF_MIN_M, le=TOF_MAX_M, description="height above the take-off floor (m), within the ToF's range"
+    )
     heading_deg: float | None = Field(default=None, description="heading to hold; null flies free heading (cheaper)")
     hold_s: float = Field(default=0.0, ge=0.0, le=3600.0)
     speed_mps: float = Field(default=0.4, gt=0.0, le=MAX_SPEED_MPS)
@@ -82,7 +83,8 @@ class Mission(_Strict):
     on_complete: Literal["land", "return", "hold"] = "land"
     fault_recovery: Literal["spin", "blimp"] = Field(
         default="spin",
-        description="after a rotor fault: spin while steering on the three motors left (lands nearer), or hold a heading as the paper's blimp",
+        description="after a rotor fault: spin while steering on the three motors left (lands nearer), "
+        "or hold a heading as the paper's blimp",
     )
 
     @field_validator("recovery")
@@ -93,7 +95,7 @@ class Mission(_Strict):
         return v
 
     @model_validator(mode="after")
-    def _inside_fence(self) -> "Mission":
+    def _inside_fence(self) -> Mission:
         if not self.geofence.contains(self.recovery):
             raise ValueError(f"recovery {list(self.recovery)} lies outside the geofence")
         for i, w in enumerate(self.waypoints):

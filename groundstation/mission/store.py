@@ -31,7 +31,7 @@ class MissionStore:
 
     def list(self) -> list[tuple[str, Mission | None, str]]:
         """(id, mission or None if the file no longer validates, error) for every stored file."""
-        out = []
+        out: list[tuple[str, Mission | None, str]] = []
         for path in sorted(self.dir.glob("*.json")):
             if not _ID.match(path.stem):
                 continue

@@ -94,8 +94,15 @@ class BatteryMonitor:
 
     def message(self, t_ns: int) -> Battery:
         rem = self.remaining_s()
-        return Battery(t_ns, round(self.vbat_v, 3), round(self.charge_pct, 2), round(self.current_a, 4), round(self.used_mAh, 3),
-                       None if rem is None else round(rem, 1), self.state)
+        return Battery(
+            t_ns,
+            round(self.vbat_v, 3),
+            round(self.charge_pct, 2),
+            round(self.current_a, 4),
+            round(self.used_mAh, 3),
+            None if rem is None else round(rem, 1),
+            self.state,
+        )
 
 
 class BatteryMeter:

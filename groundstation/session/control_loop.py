@@ -75,30 +75,63 @@ class ControlLoop:
         now = time.monotonic_ns()
         latency = now - tm.t_ns
         self.ticks += 1
-        gap = 0 if self._last_vehicle_ms is None else max(0, round((tm.t_vehicle_ms - self._last_vehicle_ms) / (TICK_S * 1000)) - 1)
+        gap = (
+            0
+            if self._last_vehicle_ms is None
+            else max(0, round((tm.t_vehicle_ms - self._last_vehicle_ms) / (TICK_S * 1000)) - 1)
+        )
         self._last_vehicle_ms = tm.t_vehicle_ms
         self.telemetry_gaps += gap
         self._hist[self.ticks % HISTORY_TICKS] = (now, latency, gap)
         if latency > TICK_S * 1e9:
             self.late_ticks += 1
-        self.bus.publish(MotorCommandSent(now, seq, tuple(int(p) for p in pwm), latency))
+        self.bus.publish(MotorCommandSent(now, seq, (int(pwm[0]), int(pwm[1]), int(pwm[2]), int(pwm[3])), latency))
         self._publish(now)
 
     def _publish(self, now: int) -> None:
         s, sp, f = self.core.state, self.core.setpoints, self.core.faults
         mode = Mode(int(sp.mode[0]))
-        self.bus.publish(FlightState(now, float(s.x[0]), float(s.y[0]), float(s.z[0]), float(s.vx[0]), float(s.vy[0]),
-                                     float(s.vz[0]), float(s.yaw[0]), float(s.sep[0]), int(mode), float(s.wz[0]), float(s.terrain[0])))
-        self.bus.publish(Setpoint(now, mode.name.lower(), tuple(float(v) for v in sp.target[0]),
-                                  None if sp.heading_free[0] else float(sp.yaw[0]), bool(sp.follow_terrain[0]),
-                                  float(sp.speed[0]), float(sp.duty_cap[0])))
+        self.bus.publish(
+            FlightState(
+                now,
+                float(s.x[0]),
+                float(s.y[0]),
+                float(s.z[0]),
+                float(s.vx[0]),
+                float(s.vy[0]),
+                float(s.vz[0]),
+                float(s.yaw[0]),
+                float(s.sep[0]),
+                int(mode),
+                float(s.wz[0]),
+                float(s.terrain[0]),
+            )
+        )
+        self.bus.publish(
+            Setpoint(
+                now,
+                mode.name.lower(),
+                (float(sp.target[0, 0]), float(sp.target[0, 1]), float(sp.target[0, 2])),
+                None if sp.heading_free[0] else float(sp.yaw[0]),
+                bool(sp.follow_terrain[0]),
+                float(sp.speed[0]),
+                float(sp.duty_cap[0]),
+            )
+        )
         detected = bool(f.detected[0])
         if self._fault_every.due(now) or detected != self._fault_seen:
             self._fault_seen = detected
-            self.bus.publish(FaultStatus(
-                now, self.detector, detected, int(f.motor[0]) + 1 if detected else None,
-                float(f.t_detect[0]) if detected else None, float(f.confidence[0]),
-                "fault-tolerant" if mode == Mode.RECOVER else "normal"))
+            self.bus.publish(
+                FaultStatus(
+                    now,
+                    self.detector,
+                    detected,
+                    int(f.motor[0]) + 1 if detected else None,
+                    float(f.t_detect[0]) if detected else None,
+                    float(f.confidence[0]),
+                    "fault-tolerant" if mode == Mode.RECOVER else "normal",
+                )
+            )
 
     def latency_stats(self, window_s: float = 600.0) -> LoopStats:
         """Telemetry-to-command latency over the last window_s; a late tick is one answered after
@@ -112,7 +145,12 @@ class ControlLoop:
             return round(float(np.percentile(lat, q)), 3) if lat.size else None
 
         return LoopStats(
-            window_s=window_s, ticks=int(lat.size), late_ticks=int(late.shape[0]),
-            late=tuple((round(r[0] / 1e9, 4), round(r[1] / 1e6, 1)) for r in late[-200:]),
-            telemetry_gaps=int(rows[:, 2].sum()), send_errors=self.send_errors, ticks_total=self.ticks,
-            latency_ms={"p50": pct(50), "p99": pct(99), "max": round(float(lat.max()), 3) if lat.size else None})
+            window_s=window_s,
+            ticks=int(lat.size),
+            late_ticks=int(late.shape[0]),
+            late=tuple((round(float(r[0]) / 1e9, 4), round(float(r[1]) / 1e6, 1)) for r in late[-200:]),
+            telemetry_gaps=int(rows[:, 2].sum()),
+            send_errors=self.send_errors,
+            ticks_total=self.ticks,
+            latency_ms={"p50": pct(50), "p99": pct(99), "max": round(float(lat.max()), 3) if lat.size else None},
+        )

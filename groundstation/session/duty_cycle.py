@@ -30,7 +30,9 @@ class DutyCycleMeter:
                 return (0.0,) * 4, (0.0,) * 4
             idx = (self._n - 1 - np.arange(k)) % len(self._pwm)
             w = self._pwm[idx]
-            return tuple(round(float(x), 3) for x in (w > 0).mean(axis=0)), tuple(round(float(x), 1) for x in w.mean(axis=0))
+            return tuple(round(float(x), 3) for x in (w > 0).mean(axis=0)), tuple(
+                round(float(x), 1) for x in w.mean(axis=0)
+            )
 
         on1, mean1 = window(self.rate)
         on10, mean10 = window(10 * self.rate)

@@ -29,8 +29,14 @@ def failsafe(state: SessionState, pos: Vec3, battery: Battery, fence: Geofence) 
     if breach:
         return Failsafe("geofence", f"geofence breach: {breach}", "return", "geofence breach: returning")
     if battery.state == "critical" and state in (S.HOLDING, S.MISSION, S.RETURNING):
-        return Failsafe("battery", f"battery critical ({battery.charge_pct:.1f}%)", "land", "battery critical: landing here")
+        return Failsafe(
+            "battery", f"battery critical ({battery.charge_pct:.1f}%)", "land", "battery critical: landing here"
+        )
     if battery.state == "low" and state in (S.HOLDING, S.MISSION):
-        return Failsafe("battery", f"battery low ({battery.charge_pct:.1f}%)", "return",
-                        "battery low: returning to the recovery point")
+        return Failsafe(
+            "battery",
+            f"battery low ({battery.charge_pct:.1f}%)",
+            "return",
+            "battery low: returning to the recovery point",
+        )
     return None

@@ -171,7 +171,8 @@ class FlightProcess:
     """Handle on the child process: `call` runs a FlightApi method there; `on_batch` receives the
     bus traffic (lists of (topic, message)) in a reader thread."""
 
-    def __init__(self, cfg: SessionConfig, on_batch: Callable[[list[tuple[str, Any]]], None], start_timeout_s: float = 60.0) -> None:
+    def __init__(self, cfg: SessionConfig, on_batch: Callable[[list[tuple[str, Any]]], None],
+                 start_timeout_s: float = 60.0) -> None:
         ctx = mp.get_context("spawn")
         self._cmd, child_cmd = ctx.Pipe()
         topics_in, topics_out = ctx.Pipe(duplex=False)
@@ -241,13 +242,13 @@ class FlightClient:
         self._p = proc
 
     def status(self) -> VehicleSnapshot:
-        return self._p.call(FlightApi.status)  # type: ignore[no-any-return]
+        return self._p.call(FlightApi.status)
 
     def flight_summary(self) -> FlightSummary:
-        return self._p.call(FlightApi.flight_summary)  # type: ignore[no-any-return]
+        return self._p.call(FlightApi.flight_summary)
 
     def loop_stats(self, window_s: float = 60.0) -> LoopStats:
-        return self._p.call(FlightApi.loop_stats, window_s)  # type: ignore[no-any-return]
+        return self._p.call(FlightApi.loop_stats, window_s)
 
     def arm(self, by: str = "pilot") -> None:
         self._p.call(FlightApi.arm, by)
@@ -262,11 +263,12 @@ class FlightClient:
         self._p.call(FlightApi.takeoff, height_m, by)
 
     def check_mission(self, mission: Mission) -> EnergyEstimate:
-        return self._p.call(FlightApi.check_mission, mission)  # type: ignore[no-any-return]
+        return self._p.call(FlightApi.check_mission, mission)
 
-    def start_mission(self, mission: Mission, mission_id: str | None = None, override_energy: bool = False,
-                      by: str = "pilot") -> EnergyEstimate:
-        return self._p.call(FlightApi.start_mission, mission, mission_id, override_energy, by)  # type: ignore[no-any-return]
+    def start_mission(
+        self, mission: Mission, mission_id: str | None = None, override_energy: bool = False, by: str = "pilot"
+    ) -> EnergyEstimate:
+        return self._p.call(FlightApi.start_mission, mission, mission_id, override_energy, by)
 
     def pause(self, by: str = "pilot") -> None:
         self._p.call(FlightApi.pause, by)
@@ -287,13 +289,13 @@ class FlightClient:
         self._p.call(FlightApi.emergency_stop, by)
 
     def params(self) -> dict[str, ParamInfo]:
-        return self._p.call(FlightApi.params)  # type: ignore[no-any-return]
+        return self._p.call(FlightApi.params)
 
     def set_param(self, name: str, value: float) -> float:
-        return self._p.call(FlightApi.set_param, name, value)  # type: ignore[no-any-return]
+        return self._p.call(FlightApi.set_param, name, value)
 
     def inject(self, what: Injection) -> None:
         self._p.call(FlightApi.inject, what)
 
     def truth(self) -> SimTruth:
-        return self._p.call(FlightApi.truth)  # type: ignore[no-any-return]
+        return self._p.call(FlightApi.truth)

@@ -30,9 +30,24 @@ from groundstation.session.battery import BatteryMeter
 from groundstation.session.control_loop import ControlLoop
 from groundstation.session.duty_cycle import DutyMeter
 from groundstation.session.failsafe import failsafe
-from groundstation.session.states import AIRBORNE, ON_THE_GROUND, CommandRefused, SessionState, check_transition, require
+from groundstation.session.states import (
+    AIRBORNE,
+    ON_THE_GROUND,
+    CommandRefused,
+    SessionState,
+    check_transition,
+    require,
+)
 from protocols import emulator as sim
-from protocols.messages import Battery, FaultStatus, FlightState, LinkEvent, MissionStatus, MotorCommandSent, SessionEvent
+from protocols.messages import (
+    Battery,
+    FaultStatus,
+    FlightState,
+    LinkEvent,
+    MissionStatus,
+    MotorCommandSent,
+    SessionEvent,
+)
 from protocols.status import (
     Box,
     FaultRecord,
@@ -116,7 +131,9 @@ class Session:
         except (LinkError, EmulatorError) as exc:
             if retry_s is None or self.emulator is not None:
                 raise CommandRefused(str(exc), 503) from None
-            self._retry = threading.Thread(target=self._keep_trying, args=(retry_s, timeout_s), name="session-connect", daemon=True)
+            self._retry = threading.Thread(
+                target=self._keep_trying, args=(retry_s, timeout_s), name="session-connect", daemon=True
+            )
             self._retry.start()
 
     def _connect(self, timeout_s: float) -> None:
@@ -159,8 +176,15 @@ class Session:
         frm, self.state = self.state, to
         self._event(frm, to, reason, by)
 
-    def _event(self, frm: SessionState, to: SessionState, reason: str, by: str, kind: str = "transition",
-               motor: int | None = None) -> None:
+    def _event(
+        self,
+        frm: SessionState,
+        to: SessionState,
+        reason: str,
+        by: str,
+        kind: str = "transition",
+        motor: int | None = None,
+    ) -> None:
         self.bus.publish(SessionEvent(time.monotonic_ns(), frm.value, to.value, reason, by, kind, motor))
 
     def _note(self, reason: str, by: str, kind: str, motor: int | None = None) -> None:
@@ -172,8 +196,16 @@ class Session:
         self.loop.command(replace(cmd, recover_spin=self.recover_spin))
 
     def _hold(self, target: Vec3 | None = None, restart: bool = False) -> None:
-        self._command(Command(Mode.HOLD, target or self._pos, yaw_rad=self._yaw, speed_mps=0.3, recovery=self.recovery,
-                              restart=restart))
+        self._command(
+            Command(
+                Mode.HOLD,
+                target or self._pos,
+                yaw_rad=self._yaw,
+                speed_mps=0.3,
+                recovery=self.recovery,
+                restart=restart,
+            )
+        )
 
     def _idle(self, recovery: Vec3 | None = None) -> None:
         self._command(Command(Mode.IDLE, recovery=recovery))
@@ -194,7 +226,9 @@ class Session:
                 raise CommandRefused(f"battery critical ({self.battery.charge_pct:.0f}%): charge it before arming")
             failed = next((f for f in self.faults if not f.cleared), None)
             if failed is not None:
-                raise CommandRefused(f"motor {failed.motor} failed in flight: check it, then clear_faults before arming")
+                raise CommandRefused(
+                    f"motor {failed.motor} failed in flight: check it, then clear_faults before arming"
+                )
             self.link.arm()
             self._idle(recovery=self.recovery)
             self._go(S.ARMED, "armed", by)
@@ -218,8 +252,10 @@ class Session:
 
     def _check_calibrated(self) -> None:
         if self._rest_ticks < CALIBRATION_TICKS:
-            raise CommandRefused(f"still calibrating on the floor ({self._rest_ticks / 100:.1f} of {CALIBRATION_TICKS / 100:.1f} s); "
-                                 "try again in a moment")
+            raise CommandRefused(
+                f"still calibrating on the floor ({self._rest_ticks / 100:.1f} of {CALIBRATION_TICKS / 100:.1f} s); "
+                "try again in a moment"
+            )
 
     def _start_flight(self) -> None:
         self.flight = _Flight(takeoff_t=time.monotonic(), used_at_takeoff_mAh=self.battery.used_mAh)
@@ -240,20 +276,25 @@ class Session:
     def check_mission(self, mission: Mission) -> EnergyEstimate:
         """The pre-flight energy check of `mission` flown from here, against the battery as it is now."""
         z = self._pos[2] if self.state in AIRBORNE else 0.0
-        return estimate_mission(mission, self.battery.charge_pct, start=(self._pos[0], self._pos[1], z), profile=self.cfg.profile)
+        return estimate_mission(
+            mission, self.battery.charge_pct, start=(self._pos[0], self._pos[1], z), profile=self.cfg.profile
+        )
 
-    def start_mission(self, mission: Mission, mission_id: str | None = None, override_energy: bool = False,
-                      by: str = "pilot") -> EnergyEstimate:
+    def start_mission(
+        self, mission: Mission, mission_id: str | None = None, override_energy: bool = False, by: str = "pilot"
+    ) -> EnergyEstimate:
         with self._lock:
             require(self.state, {S.ARMED, S.HOLDING}, "starting a mission")
             if self.state == S.ARMED:
                 self._check_calibrated()
             if not mission.geofence.contains(self._pos, margin=0.05):
-                raise CommandRefused(f"the vehicle at {tuple(round(v, 2) for v in self._pos)} is outside the mission's geofence")
+                raise CommandRefused(
+                    f"the vehicle at {tuple(round(v, 2) for v in self._pos)} is outside the mission's geofence"
+                )
             check = self.check_mission(mission)
             if not check.feasible and not override_energy:
                 raise CommandRefused(f"not enough energy: {check.message}; start with override_energy to fly anyway")
-            self.fence, self.recovery = mission.geofence, tuple(mission.recovery)
+            self.fence, self.recovery = mission.geofence, mission.recovery
             self.recover_spin = mission.fault_recovery == "spin"
             self.executor = MissionExecutor(mission, mission_id, self._pos)
             if self.state == S.ARMED:
@@ -296,7 +337,9 @@ class Session:
     def _return(self, reason: str, by: str) -> None:
         if self.executor is not None:
             self.executor.pause()
-        self._command(Command(Mode.GOTO, self.recovery, yaw_rad=self._yaw, speed_mps=RETURN_SPEED_MPS, recovery=self.recovery))
+        self._command(
+            Command(Mode.GOTO, self.recovery, yaw_rad=self._yaw, speed_mps=RETURN_SPEED_MPS, recovery=self.recovery)
+        )
         self._go(S.RETURNING, reason, by)
 
     def land(self, by: str = "pilot") -> None:
@@ -396,7 +439,8 @@ class Session:
                 self._link_back(prev)
 
     def _link_back(self, prev: SessionState) -> None:
-        """The link is back after a loss in state `prev`: hold where it is, go on recovering, or on the ground disarm."""
+        """The link is back after a loss in state `prev`: hold where it is, go on recovering, or (on the
+        ground) disarm."""
         self._rest_ticks = 0
         if prev in (S.HOLDING, S.MISSION, S.RETURNING, S.LANDING):
             self._hold(restart=True)
@@ -422,7 +466,11 @@ class Session:
                 self._mission_tick(fs)
             elif st == S.RETURNING and math.dist(self._pos, self.recovery) < RETURN_REACH_M:
                 self._land("at the recovery point: landing", "auto")
-            if st == S.FAULT_RECOVERY and not self._recovery_reached and math.dist(self._pos[:2], self.recovery[:2]) < RECOVERY_REACH_M:
+            if (
+                st == S.FAULT_RECOVERY
+                and not self._recovery_reached
+                and math.dist(self._pos[:2], self.recovery[:2]) < RECOVERY_REACH_M
+            ):
                 self._recovery_reached = True
                 self._note("recovery point reached", "auto", "fault")
             if self.state in (S.LANDING, S.FAULT_RECOVERY):
@@ -476,17 +524,36 @@ class Session:
             left = None
             if self.flight.predicted and self.flight.takeoff_t is not None:
                 left = max(0.0, self.flight.predicted.flight_time_s - (time.monotonic() - self.flight.takeoff_t))
-            self.bus.publish(MissionStatus(t_ns, ex.mission_id, ex.leg, len(ex.mission.waypoints), ex.phase, ex.distance_m(self._pos),
-                                           None if left is None else round(left, 1), self.battery.state == "ok",
-                                           tuple(ex.reached[i] for i in sorted(ex.reached))))
+            self.bus.publish(
+                MissionStatus(
+                    t_ns,
+                    ex.mission_id,
+                    ex.leg,
+                    len(ex.mission.waypoints),
+                    ex.phase,
+                    ex.distance_m(self._pos),
+                    None if left is None else round(left, 1),
+                    self.battery.state == "ok",
+                    tuple(ex.reached[i] for i in sorted(ex.reached)),
+                )
+            )
 
     # --- read-outs ------------------------------------------------------------------------------
     def status(self) -> VehicleSnapshot:
         with self._lock:
             ex = self.executor
-            mission = None if ex is None else MissionProgress(
-                ex.mission_id, ex.leg, len(ex.mission.waypoints), ex.phase,
-                tuple(Reached(i + 1, e) for i, e in sorted(ex.reached.items())), tuple(i + 1 for i in ex.skipped))
+            mission = (
+                None
+                if ex is None
+                else MissionProgress(
+                    ex.mission_id,
+                    ex.leg,
+                    len(ex.mission.waypoints),
+                    ex.phase,
+                    tuple(Reached(i + 1, e) for i, e in sorted(ex.reached.items())),
+                    tuple(i + 1 for i in ex.skipped),
+                )
+            )
             return VehicleSnapshot(
                 state=self.state.value,
                 link=LinkState(self.link.connected, self.link.uri or self.cfg.link),

@@ -55,9 +55,16 @@ class MissionRun:
     touchdown_mps: float  # hardest ground contact
 
 
-def fly_mission(mission: Mission, *, seed: int = 0, wind: WindConfig | None = None, profile: EnergyProfile | None = None,
-                timeout_s: float = 400.0, on_event: Callable[[str, np.ndarray], None] | None = None,
-                progress: Callable[[float], None] | None = None) -> MissionRun:
+def fly_mission(
+    mission: Mission,
+    *,
+    seed: int = 0,
+    wind: WindConfig | None = None,
+    profile: EnergyProfile | None = None,
+    timeout_s: float = 400.0,
+    on_event: Callable[[str, np.ndarray], None] | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> MissionRun:
     """One vehicle flies `mission` through the service's own executor: calibrate at rest, climb,
     the waypoints, then descend where it is. `on_event(event, true_position)` hears each
     waypoint reached."""
@@ -95,6 +102,13 @@ def fly_mission(mission: Mission, *, seed: int = 0, wind: WindConfig | None = No
             progress(k / steps)
     flight_s = (t_land or plant.t) - (t_start or 0.0)
     f = core.faults
-    return MissionRun(flight_s, (motor_as + profile.base_current_a * flight_s) / 3.6, t_land is not None, dict(ex.reached),
-                      [(int(f.motor[0]) + 1, float(f.t_detect[0]))] if f.detected[0] else [],
-                      float(plant.battery.voltage_v[0]), float(plant.battery.used_ah[0] * 1000.0), float(plant.touchdown_speed_mps[0]))
+    return MissionRun(
+        flight_s,
+        (motor_as + profile.base_current_a * flight_s) / 3.6,
+        t_land is not None,
+        dict(ex.reached),
+        [(int(f.motor[0]) + 1, float(f.t_detect[0]))] if f.detected[0] else [],
+        float(plant.battery.voltage_v[0]),
+        float(plant.battery.used_ah[0] * 1000.0),
+        float(plant.touchdown_speed_mps[0]),
+    )

@@ -20,11 +20,21 @@ def logs(station: StationDep) -> list[LogOut]:
     log_dir = station.settings.log_dir
     if log_dir is None or not log_dir.exists():
         return []
-    return [LogOut(name=p.name, size_bytes=p.stat().st_size, modified_unix_s=p.stat().st_mtime) for p in sorted(log_dir.glob("*.mcap"))]
+    return [
+        LogOut(name=p.name, size_bytes=p.stat().st_size, modified_unix_s=p.stat().st_mtime)
+        for p in sorted(log_dir.glob("*.mcap"))
+    ]
 
 
-@api.get("/logs/{name}", response_class=FileResponse,
-         responses={200: {"content": {"application/octet-stream": {}}, "description": "the MCAP file"}, 404: {"model": Problem}, **ERRORS})
+@api.get(
+    "/logs/{name}",
+    response_class=FileResponse,
+    responses={
+        200: {"content": {"application/octet-stream": {}}, "description": "the MCAP file"},
+        404: {"model": Problem},
+        **ERRORS,
+    },
+)
 def log_file(name: str, station: StationDep) -> FileResponse:
     log_dir = station.settings.log_dir
     if log_dir is None or not _LOG_NAME.match(name) or not (log_dir / name).is_file():

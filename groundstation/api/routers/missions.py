@@ -27,8 +27,12 @@ def stored(station: Station, mission_id: str) -> Mission:
 
 @api.get("/missions", response_model=list[MissionListItem])
 def list_missions(station: StationDep) -> list[MissionListItem]:
-    return [MissionListItem(id=i, name=m.name if m else "", waypoints=len(m.waypoints) if m else 0, valid=m is not None, error=e)
-            for i, m, e in station.store.list()]
+    return [
+        MissionListItem(
+            id=i, name=m.name if m else "", waypoints=len(m.waypoints) if m else 0, valid=m is not None, error=e
+        )
+        for i, m, e in station.store.list()
+    ]
 
 
 @api.post("/missions", response_model=MissionRecord, status_code=201)
@@ -36,8 +40,14 @@ def create_mission(mission: Mission, station: StationDep) -> MissionRecord:
     return MissionRecord(id=station.store.create(mission), mission=mission)
 
 
-@api.post("/missions/import", response_model=MissionRecord, status_code=201,
-          openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": Mission.model_json_schema()}}}})
+@api.post(
+    "/missions/import",
+    response_model=MissionRecord,
+    status_code=201,
+    openapi_extra={
+        "requestBody": {"required": True, "content": {"application/json": {"schema": Mission.model_json_schema()}}}
+    },
+)
 async def import_mission(request: Request, station: StationDep) -> MissionRecord:
     """A mission file as the request body, checked as strictly as any other; stored under a new id."""
     body = await request.body()
@@ -53,12 +63,18 @@ def get_mission(mission_id: str, station: StationDep) -> Mission:
     return stored(station, mission_id)
 
 
-@api.get("/missions/{mission_id}/export", response_class=Response,
-         responses={200: {"content": {"application/json": {}}, "description": "the mission file"}, **ERRORS})
+@api.get(
+    "/missions/{mission_id}/export",
+    response_class=Response,
+    responses={200: {"content": {"application/json": {}}, "description": "the mission file"}, **ERRORS},
+)
 def export_mission(mission_id: str, station: StationDep) -> Response:
     m = stored(station, mission_id)
-    return Response(m.model_dump_json(indent=2), media_type="application/json",
-                    headers={"Content-Disposition": f'attachment; filename="mission-{mission_id}.json"'})
+    return Response(
+        m.model_dump_json(indent=2),
+        media_type="application/json",
+        headers={"Content-Disposition": f'attachment; filename="mission-{mission_id}.json"'},
+    )
 
 
 @api.put("/missions/{mission_id}", response_model=MissionRecord)

@@ -6,14 +6,14 @@ from __future__ import annotations
 from fastapi import HTTPException
 
 from groundstation.api.deps import Flight, Pilot
-from groundstation.api.models import ParamIn, ParamOut
+from groundstation.api.models import ParamIn, ParamList, ParamOut
 from groundstation.api.routers import router
 from protocols.status import ParamInfo
 
 api = router("params")
 
 
-@api.get("/params", response_model=list[ParamOut])
+@api.get("/params", response_model=ParamList)
 def params(flight: Flight) -> list[ParamInfo]:
     return list(flight.params().values())
 

@@ -8,7 +8,7 @@ from typing import Annotated, Any
 from fastapi import Query
 
 from groundstation.api.deps import Flight, StationDep
-from groundstation.api.models import LinkHealthOut, LoopStatsOut, SessionEventOut, TopicOut, VehicleOut
+from groundstation.api.models import LinkHealthOut, LoopStatsOut, SessionEventList, TopicOut, VehicleOut
 from groundstation.api.routers import router
 from protocols.messages import TOPICS, LinkHealth, json_schema, to_jsonable
 
@@ -27,7 +27,7 @@ def link(flight: Flight, station: StationDep) -> Any:
     return flight.status().link if health is None else to_jsonable(health)
 
 
-@api.get("/events", response_model=list[SessionEventOut])
+@api.get("/events", response_model=SessionEventList)
 def events(station: StationDep, limit: Annotated[int, Query(ge=1, le=500)] = 100) -> list[dict[str, Any]]:
     """The most recent session events (transitions, faults, waypoints, battery, lease), oldest first."""
     return [to_jsonable(e) for e in list(station.events)[-limit:]]

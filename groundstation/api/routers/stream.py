@@ -42,8 +42,12 @@ async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: 
     await ws.accept()
     station: Station = ws.app.state.station
     loop, wake = asyncio.get_running_loop(), asyncio.Event()
-    sub = station.bus.subscribe_latest({t for t in topics.split(",") if t} or set(TOPICS), whole=EVENT_TOPICS,
-                                       wake=lambda: loop.call_soon_threadsafe(wake.set))
+
+    def wake_up() -> None:  # (in the publisher's thread)
+        loop.call_soon_threadsafe(wake.set)
+
+    wanted = {t for t in topics.split(",") if t} or set(TOPICS)
+    sub = station.bus.subscribe_latest(wanted, whole=EVENT_TOPICS, wake=wake_up)
     # Listen as well as talk: a client that leaves while nothing is due must still end this task.
     incoming = asyncio.ensure_future(ws.receive())
     try:

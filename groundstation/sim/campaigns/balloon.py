@@ -17,14 +17,22 @@ def run(altitude_m: float = 10.0, diameter_cm: float | None = None) -> dict:
     for payload_g in range(0, 201, 20):
         mass = platform_kg + payload_g / 1000.0
         vol = mass / lift
-        rows.append({"payload_g": payload_g, "helium_l": round(vol * 1000.0, 1), "diameter_cm": round(sphere_diameter_m(vol) * 100.0, 1)})
+        rows.append(
+            {
+                "payload_g": payload_g,
+                "helium_l": round(vol * 1000.0, 1),
+                "diameter_cm": round(sphere_diameter_m(vol) * 100.0, 1),
+            }
+        )
     out: dict = {
         "altitude_m": altitude_m,
         "helium_lift_g_per_l": round(lift, 4),
         "platform_g": round(platform_kg * 1000.0, 1),
         "payloads": rows,
         "takeoff_126g_diameter_cm": round(sphere_diameter_m(p.takeoff_mass_kg / lift) * 100.0, 1),
-        "paper": {"note": "Table 1's 126.2 g take-off needs about 61 cm; the text's 55 cm lifts ~91 g and its 90 cm ~400 g"},
+        "paper": {
+            "note": "Table 1's 126.2 g take-off needs about 61 cm; the text's 55 cm lifts ~91 g and its 90 cm ~400 g"
+        },
     }
     if diameter_cm is not None:
         if not (1.0 <= diameter_cm <= 1000.0):
@@ -36,5 +44,3 @@ def run(altitude_m: float = 10.0, diameter_cm: float | None = None) -> dict:
         if lifted < platform_kg:
             out["note"] = "this balloon cannot lift the platform: no ballast makes it neutral"
     return out
-
-

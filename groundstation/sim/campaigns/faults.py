@@ -5,6 +5,7 @@ recovery; and the same flights flown back and landed on four motors for referenc
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -19,7 +20,9 @@ from groundstation.sim.scenario import Patrol, percentile, take_off_at
 
 FAULT_FLIGHT_S = 60.0
 RECOVERY_POINT = (0.0, 0.0, 0.0)
-FLIGHT_FENCE = Geofence(min=(-4.0, -4.0, -0.01), max=(4.0, 4.0, 3.0))  # judged on the truth: ever outside it fails a landing
+FLIGHT_FENCE = Geofence(
+    min=(-4.0, -4.0, -0.01), max=(4.0, 4.0, 3.0)
+)  # judged on the truth: ever outside it fails a landing
 
 
 def fault_scenario(n: int, seed: int) -> tuple[np.ndarray, ...]:
@@ -55,8 +58,12 @@ class Landings:
         soft = ~self.breached & (plant.touchdown_speed_mps <= 0.5)
         dist = np.hypot(self.at[:, 0] - RECOVERY_POINT[0], self.at[:, 1] - RECOVERY_POINT[1])
         dist_end = np.hypot(plant.pos[:, 0] - RECOVERY_POINT[0], plant.pos[:, 1] - RECOVERY_POINT[1])
-        return {"landed": ~np.isnan(dist), "dist": dist, "ok": soft & (dist <= 0.5),
-                "ok_end": soft & plant.on_ground & (dist_end <= 0.5)}
+        return {
+            "landed": ~np.isnan(dist),
+            "dist": dist,
+            "ok": soft & (dist <= 0.5),
+            "ok_end": soft & plant.on_ground & (dist_end <= 0.5),
+        }
 
 
 def _four_motor_reference(n: int, seed: int, wind_mps: float, progress: Progress) -> dict:
@@ -80,15 +87,22 @@ def _four_motor_reference(n: int, seed: int, wind_mps: float, progress: Progress
             sp.mode[due] = Mode.GOTO
             sp.target[due, 2] = c.state.z[due]
         sp.target[returning, 0], sp.target[returning, 1] = RECOVERY_POINT[0], RECOVERY_POINT[1]  # not the patrol's
-        over = returning & (sp.mode == Mode.GOTO) & (np.hypot(c.state.x - RECOVERY_POINT[0], c.state.y - RECOVERY_POINT[1]) < 0.25)
+        over = (
+            returning
+            & (sp.mode == Mode.GOTO)
+            & (np.hypot(c.state.x - RECOVERY_POINT[0], c.state.y - RECOVERY_POINT[1]) < 0.25)
+        )
         sp.mode[over] = Mode.DESCEND
         landings.tick(p, returning & (sp.mode == Mode.DESCEND))
 
     lockstep(plant, core, FAULT_FLIGHT_S, hook, progress)
     j = landings.judge(plant)
-    return {"landed_within_0_5_m_fraction": round(float(j["ok"].mean()), 4), "landing_distance_p50_m": percentile(j["dist"], 50),
-            "landing_distance_p90_m": percentile(j["dist"], 90),
-            "within_0_5_m_at_flight_end_fraction": round(float(j["ok_end"].mean()), 4)}
+    return {
+        "landed_within_0_5_m_fraction": round(float(j["ok"].mean()), 4),
+        "landing_distance_p50_m": percentile(j["dist"], 50),
+        "landing_distance_p90_m": percentile(j["dist"], 90),
+        "within_0_5_m_at_flight_end_fraction": round(float(j["ok_end"].mean()), 4),
+    }
 
 
 def fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Progress, spin: bool = True) -> dict:
@@ -129,7 +143,9 @@ def fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Pro
         "fault_flights": nf,
         "no_fault_flights": total - nf,
         "recovered_fraction": round(float(recovered.sum()) / nf, 4) if nf else None,
-        "recovered_at_flight_end_fraction": round(float((has_fault & correct & j["ok_end"]).sum()) / nf, 4) if nf else None,
+        "recovered_at_flight_end_fraction": round(float((has_fault & correct & j["ok_end"]).sum()) / nf, 4)
+        if nf
+        else None,
         "recovery_failures": {
             "wrong_or_no_isolation": int((has_fault & ~correct).sum()),
             "far_from_recovery_point": int((has_fault & correct & (j["dist"] > 0.5)).sum()),
@@ -138,7 +154,6 @@ def fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Pro
             "hard_touchdown": int((has_fault & correct & (plant.touchdown_speed_mps > 0.5)).sum()),
         },
     }
-
 
 
 def _paper_and_reference(n: int, seed: int, wind_mps: float) -> tuple[dict, dict]:
@@ -151,28 +166,34 @@ def run(n: int = 100, seed: int = 0, wind_mps: float = 1.0, progress: Progress =
     p = PlantParams()
     hover_frac = math.sqrt(p.net_accel_mps2 / (4 * p.cz)) / p.thrust_max_n
     sub = None if progress is None else (lambda f: progress(0.6 * f))  # 2n flights here, 3n beside
-    beavis, (paper, reference) = beside(lambda: fault_batch(n, seed, wind_mps, "beavis", sub), _paper_and_reference, n, seed, wind_mps)
-    out = {"detectors": {"paper": paper, "beavis": beavis}, "four_motor_reference": reference}
-    out.update({
-        "n": n,
-        "seed": seed,
-        "wind_mps": wind_mps,
-        "flight_s": FAULT_FLIGHT_S,
-        "fault": "one random motor stops at a random time in [10, 40] s, half the flights hovering, half on a waypoint loop",
-        "observability": (
-            f"trim: the balloon is {p.net_weight_kg * 1000:.1f} g heavy, so hover runs all four motors "
-            f"(~{100 * hover_frac:.0f}% thrust each) and the allocation keeps every running motor at or above "
-            f"a floor; a cut motor always shows in the residuals"
-        ),
-        "recovered_means": ("correct motor isolated, first touchdown after the switch within 0.5 m of the recovery point, "
-                            "never outside the geofence, no ground contact faster than 0.5 m/s"),
-        "recovered_at_flight_end_means": "the same, but within 0.5 m and on the ground at the end of the 60 s flight",
-        "four_motor_reference_means": (
-            "the fault flights flown again without the fault: at the fault's time they fly back on all four "
-            "motors and descend onto the recovery point, judged by the same landing test"
-        ),
-        "paper": {"detect_p90_s": 5.5},
-    })
+    beavis, (paper, reference) = beside(
+        lambda: fault_batch(n, seed, wind_mps, "beavis", sub), _paper_and_reference, n, seed, wind_mps
+    )
+    out: dict[str, Any] = {"detectors": {"paper": paper, "beavis": beavis}, "four_motor_reference": reference}
+    out.update(
+        {
+            "n": n,
+            "seed": seed,
+            "wind_mps": wind_mps,
+            "flight_s": FAULT_FLIGHT_S,
+            "fault": "one random motor stops at a random time in [10, 40] s, half the flights hovering, "
+            "half on a waypoint loop",
+            "observability": (
+                f"trim: the balloon is {p.net_weight_kg * 1000:.1f} g heavy, so hover runs all four motors "
+                f"(~{100 * hover_frac:.0f}% thrust each) and the allocation keeps every running motor at or above "
+                f"a floor; a cut motor always shows in the residuals"
+            ),
+            "recovered_means": (
+                "correct motor isolated, first touchdown after the switch within 0.5 m of the recovery point, "
+                "never outside the geofence, no ground contact faster than 0.5 m/s"
+            ),
+            "recovered_at_flight_end_means": "the same, but within 0.5 m and on the ground at the end of the "
+            "60 s flight",
+            "four_motor_reference_means": (
+                "the fault flights flown again without the fault: at the fault's time they fly back on all four "
+                "motors and descend onto the recovery point, judged by the same landing test"
+            ),
+            "paper": {"detect_p90_s": 5.5},
+        }
+    )
     return out
-
-

@@ -20,7 +20,11 @@ LIFETIME_CAPS_PCT = (0, 25, 50, 75, 100)
 PATROL_SPEED_MPS = 0.4
 CRAZYFLIE_MASS_KG = 0.0291
 LIFETIME_NET_WEIGHT_KG = 0.0001  # endurance flights are trimmed as close to neutral as the ballast allows
-PAPER_LIFETIME_MIN = {"heading": {"100": 16.7, "25": 60.2}, "free_heading": {"100": 22.7, "25": 81.6}, "crazyflie_min": 6.6}
+PAPER_LIFETIME_MIN = {
+    "heading": {"100": 16.7, "25": 60.2},
+    "free_heading": {"100": 22.7, "25": 81.6},
+    "crazyflie_min": 6.6,
+}
 
 
 def discharge_minutes(current_a: float, p: PlantParams, soc: float = 1.0) -> float:
@@ -59,7 +63,9 @@ def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = N
     plant.radio_active = (caps > 0) | ~free
     core = FlightCore(k, seed=seed + 1)
     wp = np.tile(np.array([[[-2.0, -2.0, HOVER_HEIGHT_M], [2.0, 2.0, HOVER_HEIGHT_M]]]), (k, 1, 1))
-    patrol = Patrol(core, wp, np.zeros(k, bool), start_s=6.0, speed_mps=PATROL_SPEED_MPS, heading_free=free, duty_cap=1.0)
+    patrol = Patrol(
+        core, wp, np.zeros(k, bool), start_s=6.0, speed_mps=PATROL_SPEED_MPS, heading_free=free, duty_cap=1.0
+    )
     t_measure = 10.0
     used_before = np.zeros(k)
 
@@ -76,17 +82,26 @@ def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = N
     labels = [str(c) for c in LIFETIME_CAPS_PCT]
     half = len(labels)
     cf_min = round(discharge_minutes(crazyflie_current_a(p), p), 1)
-    heading = dict(zip(labels, minutes[:half]))
-    free_heading = dict(zip(labels, minutes[half:]))
+    heading = dict(zip(labels, minutes[:half], strict=False))
+    free_heading = dict(zip(labels, minutes[half:], strict=False))
     return {
         "heading": heading,
         "free_heading": free_heading,
         "crazyflie_min": cf_min,
-        "mean_current_ma": {"heading": dict(zip(labels, np.round(mean_a[:half] * 1000, 1).tolist())),
-                            "free_heading": dict(zip(labels, np.round(mean_a[half:] * 1000, 1).tolist()))},
-        "patrol_laps": {"heading": dict(zip(labels, patrol.laps[:half].tolist())), "free_heading": dict(zip(labels, patrol.laps[half:].tolist()))},
-        "workload": f"diagonal patrol (-2,-2) <-> (2,2) at {PATROL_SPEED_MPS} m/s and 1.5 m, motors gated to the cap in 2 s windows; "
-                    f"consumption measured over {window_s:.0f} s, then the battery discharged to {p.critical_voltage_v} V at that current",
-        "ratio_vs_crazyflie": {"heading_100": round(heading["100"] / cf_min, 2), "free_heading_25": round(free_heading["25"] / cf_min, 2)},
+        "mean_current_ma": {
+            "heading": dict(zip(labels, np.round(mean_a[:half] * 1000, 1).tolist(), strict=False)),
+            "free_heading": dict(zip(labels, np.round(mean_a[half:] * 1000, 1).tolist(), strict=False)),
+        },
+        "patrol_laps": {
+            "heading": dict(zip(labels, patrol.laps[:half].tolist(), strict=False)),
+            "free_heading": dict(zip(labels, patrol.laps[half:].tolist(), strict=False)),
+        },
+        "workload": f"diagonal patrol (-2,-2) <-> (2,2) at {PATROL_SPEED_MPS} m/s and 1.5 m, motors gated to the cap "
+        f"in 2 s windows; consumption measured over {window_s:.0f} s, then the battery discharged to "
+        f"{p.critical_voltage_v} V at that current",
+        "ratio_vs_crazyflie": {
+            "heading_100": round(heading["100"] / cf_min, 2),
+            "free_heading_25": round(free_heading["25"] / cf_min, 2),
+        },
         "paper": {**PAPER_LIFETIME_MIN, "heading_0_min_over": 120, "free_heading_0_min_over": 120},
     }

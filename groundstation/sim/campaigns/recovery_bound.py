@@ -45,13 +45,7 @@ def run(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress: Progress =
         landings.tick(p, recovering)
         turn = free_turns & recovering
         if turn.any():
-            ref = c.controller.recover_ref[turn]
-            _, ib, _ = recovery_motors(c.faults.motor[turn])
-            want = np.arctan2(ref[:, 1], ref[:, 0]) - np.arctan2(MOTOR_DIRECTIONS[ib, 1], MOTOR_DIRECTIONS[ib, 0])
-            c.estimator.s.yaw[turn] += want - p.psi[turn]
-            p.psi[turn] = want
-            p.wz[turn] = 0.0
-            p.cos_psi, p.sin_psi = np.cos(p.psi), np.sin(p.psi)
+            _turn_for_free(p, c, turn)
 
     def fly() -> np.ndarray:
         lockstep(plant, core, FAULT_FLIGHT_S, hook, progress)
@@ -73,9 +67,20 @@ def run(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress: Progress =
         "free_turn_hover_recovered_fraction": share(free[hover]),
         "free_turn_patrol_recovered_fraction": share(free[~hover]),
         "recovered_means": "spinning, as `campaign faults` flies them (the same flights, the same figure)",
-        "blimp_means": "the paper's blimp: B's heading held along the force it needs, turning when that leaves the cone",
+        "blimp_means": "the paper's blimp: B's heading held along the force it needs, turning when that leaves "
+                       "the cone",
         "free_turn_means": ("the blimp with the heading set each tick to where its heading loop wants it, at no cost "
                             "in push or time; an upper bound for any heading law on this guidance"),
     }
 
 
+def _turn_for_free(p: Plant, c: FlightCore, turn: np.ndarray) -> None:
+    """The vehicles in `turn` face at once where their heading loop wants B (the motor opposite the
+    isolated one), with no yaw rate; their estimated heading moves by the same angle."""
+    ref = c.controller.recover_ref[turn]
+    _, ib, _ = recovery_motors(c.faults.motor[turn])
+    want = np.arctan2(ref[:, 1], ref[:, 0]) - np.arctan2(MOTOR_DIRECTIONS[ib, 1], MOTOR_DIRECTIONS[ib, 0])
+    c.estimator.s.yaw[turn] += want - p.psi[turn]
+    p.psi[turn] = want
+    p.wz[turn] = 0.0
+    p.cos_psi, p.sin_psi = np.cos(p.psi), np.sin(p.psi)

@@ -11,8 +11,7 @@ from firmware_bridge.params import PAPER_AXIS_SPEED_MPS, PAPER_PLANE_SPEED_MPS, 
 from firmware_bridge.plant import Plant
 from groundstation.flight.core import FlightCore
 from groundstation.sim.campaigns.common import HOVER_HEIGHT_M, Progress, gusty
-from groundstation.sim.harness import DT
-from groundstation.sim.harness import lockstep
+from groundstation.sim.harness import DT, lockstep
 from groundstation.sim.scenario import percentile, take_off_at
 
 
@@ -63,9 +62,14 @@ def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = N
             "measured ratio (diagonal 1.63 x axis) fits no geometry with symmetric drag, so the plant "
             "matches the headline 2.45 m/s as its fastest in-plane speed."
         ),
-        "spin_recovery_means": "p90 over trials of the time until the yaw rate stays below 5 deg/s after a 50 deg/s spin, heading held",
-        "paper": {"vx_max_mps": PAPER_AXIS_SPEED_MPS, "vy_max_mps": PAPER_AXIS_SPEED_MPS, "diag_max_mps": PAPER_PLANE_SPEED_MPS,
-                  "plane_max_mps": PAPER_PLANE_SPEED_MPS, "yaw_rate_max_dps": PAPER_YAW_RATE_DPS, "spin_recovery_s": 8.0},
+        "spin_recovery_means": "p90 over trials of the time until the yaw rate stays below 5 deg/s after a "
+        "50 deg/s spin, heading held",
+        "paper": {
+            "vx_max_mps": PAPER_AXIS_SPEED_MPS,
+            "vy_max_mps": PAPER_AXIS_SPEED_MPS,
+            "diag_max_mps": PAPER_PLANE_SPEED_MPS,
+            "plane_max_mps": PAPER_PLANE_SPEED_MPS,
+            "yaw_rate_max_dps": PAPER_YAW_RATE_DPS,
+            "spin_recovery_s": 8.0,
+        },
     }
-
-
