@@ -8,10 +8,14 @@ import argparse
 import signal
 import sys
 import threading
-from collections.abc import Callable, Sequence
-from typing import Any
+from collections.abc import Callable, Iterable, Sequence
+from typing import TYPE_CHECKING, Any
 
 from protocols import emulator as ctl
+
+if TYPE_CHECKING:  # (imported when it runs: the parser alone must stay light for `beavis-gs --help`)
+    from firmware_bridge.firmware import Firmware
+    from firmware_bridge.udp_server import UdpServer
 
 PROG = "beavis-gs sitl"
 
@@ -42,7 +46,7 @@ def add_arguments(e: argparse.ArgumentParser) -> None:
     )
 
 
-def _handlers(firmware: Any, server: Any) -> dict[type, Callable[[Any], None]]:
+def _handlers(firmware: Firmware, server: UdpServer) -> dict[type, Callable[[Any], None]]:
     """What each control line does (the table `protocols.emulator` parses them into)."""
     return {
         ctl.Loss: lambda c: server.set_loss(c.p),
@@ -55,7 +59,7 @@ def _handlers(firmware: Any, server: Any) -> dict[type, Callable[[Any], None]]:
     }
 
 
-def _control(lines: Any, handlers: dict[type, Callable[[Any], None]]) -> None:
+def _control(lines: Iterable[str], handlers: dict[type, Callable[[Any], None]]) -> None:
     """Carry out control lines until the input ends; a bad one is reported and skipped."""
     for line in lines:
         if not line.split():

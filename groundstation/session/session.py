@@ -93,6 +93,7 @@ class Session:
         self.emulator: Emulator | None = None
         self.link = VehicleLink(bus, tempfile.mkdtemp(prefix="beavis-toc-"), lost_after_s=self.cfg.link_timeout_s)
         self.loop: ControlLoop | None = None
+        # They live on the bus: the session hears the battery as everyone does, on /vehicle/battery.
         self.meters = (BatteryMeter(bus, self.cfg.profile), DutyMeter(bus))
         self.executor: MissionExecutor | None = None
         self.fence = DEFAULT_FENCE
