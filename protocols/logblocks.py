@@ -92,45 +92,36 @@ class Layout:
         if len(payload) != 4 + self.size:
             raise ProtocolError(f"log block {self.name} data is {4 + self.size} bytes, got {len(payload)}")
         values = struct.unpack(self.fmt, payload[4:])
-        for v, x in zip(self.variables, values, strict=False):
+        for v, x in zip(self.variables, values, strict=True):
             if v.fetch in (LogType.FLOAT, LogType.FP16) and not math.isfinite(x):
                 raise ProtocolError(f"log block {self.name}: {v.name} is {x}")
-        return (
-            payload[0],
-            int.from_bytes(payload[1:4], "little"),
-            {v.name: x for v, x in zip(self.variables, values, strict=False)},
-        )
+        named = {v.name: x for v, x in zip(self.variables, values, strict=True)}
+        return payload[0], int.from_bytes(payload[1:4], "little"), named
 
 
 F, H = LogType.FLOAT, LogType.FP16
 
 # 100 Hz: everything the estimator, the controller and the fault monitor read (17 bytes).
-FAST = Layout(
-    "beavis_fast",
-    (
-        LogVar("gyro.z", F, H),
-        LogVar("acc.x", F, H),
-        LogVar("acc.y", F, H),
-        LogVar("acc.z", F, H),
-        LogVar("range.zrange", LogType.U16, LogType.U16),
-        LogVar("motion.deltaX", LogType.I16, LogType.I16),
-        LogVar("motion.deltaY", LogType.I16, LogType.I16),
-        LogVar("motion.squal", LogType.U8, LogType.U8),
-        LogVar("beavis.seq", LogType.U16, LogType.U16),  # last MotorCommand applied: round-trip time
-    ),
-)
+FAST = Layout("beavis_fast", (
+    LogVar("gyro.z", F, H),
+    LogVar("acc.x", F, H),
+    LogVar("acc.y", F, H),
+    LogVar("acc.z", F, H),
+    LogVar("range.zrange", LogType.U16, LogType.U16),
+    LogVar("motion.deltaX", LogType.I16, LogType.I16),
+    LogVar("motion.deltaY", LogType.I16, LogType.I16),
+    LogVar("motion.squal", LogType.U8, LogType.U8),
+    LogVar("beavis.seq", LogType.U16, LogType.U16),  # last MotorCommand applied: round-trip time
+))
 
 # 10 Hz: battery, state, the motor PWM echo (14 bytes).
-SLOW = Layout(
-    "beavis_slow",
-    (
-        LogVar("pm.vbat", F, H),
-        LogVar("pm.state", LogType.I8, LogType.I8),
-        LogVar("pm.batteryLevel", LogType.U8, LogType.U8),
-        LogVar("motor.m1", LogType.U16, LogType.U16),
-        LogVar("motor.m2", LogType.U16, LogType.U16),
-        LogVar("motor.m3", LogType.U16, LogType.U16),
-        LogVar("motor.m4", LogType.U16, LogType.U16),
-        LogVar("supervisor.info", LogType.U16, LogType.U16),
-    ),
-)
+SLOW = Layout("beavis_slow", (
+    LogVar("pm.vbat", F, H),
+    LogVar("pm.state", LogType.I8, LogType.I8),
+    LogVar("pm.batteryLevel", LogType.U8, LogType.U8),
+    LogVar("motor.m1", LogType.U16, LogType.U16),
+    LogVar("motor.m2", LogType.U16, LogType.U16),
+    LogVar("motor.m3", LogType.U16, LogType.U16),
+    LogVar("motor.m4", LogType.U16, LogType.U16),
+    LogVar("supervisor.info", LogType.U16, LogType.U16),
+))

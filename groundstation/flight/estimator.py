@@ -62,24 +62,8 @@ class Estimator:
         self.cfg = cfg or EstimatorConfig()
         self.n = n
         z = np.zeros
-        self.s = State(
-            z(n),
-            z(n),
-            z(n),
-            z(n),
-            z(n),
-            z(n),
-            z(n),
-            z(n),
-            z(n),
-            z(n),
-            z(n),
-            z(n),
-            z(n),
-            np.zeros(n, bool),
-            np.ones(n),
-            z(n),
-        )
+        self.s = State(z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n), z(n),
+                       np.zeros(n, bool), np.ones(n), z(n))
         self.acc_bias_z = z(n)  # in m/s^2, observer state
         self.gyro_bias_dps = z(n)
         self.acc_bias_xy_g = z((n, 2))

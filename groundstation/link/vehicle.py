@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import cflib.crtp
@@ -94,7 +94,7 @@ class VehicleLink:
         self._event(True, "connected")
 
     def _supervise(self) -> None:
-        backoff, next_health = 0.1, time.monotonic() + 1.0
+        backoff, next_health = 0.1, time.monotonic() + HEALTH_PERIOD_S
         prev = woke = time.monotonic()  # woke: when this process last came back from being frozen
         while not self._closing.wait(0.02):
             now = time.monotonic()
@@ -102,7 +102,7 @@ class VehicleLink:
                 woke = now
             prev = now
             if now >= next_health:
-                next_health += 1.0
+                next_health += HEALTH_PERIOD_S
                 self._publish_health()
             # After this process was frozen (swapped out, descheduled, a stalled VM), telemetry
             # queued in the socket has not been read yet: give it FROZEN_S before judging silence.
@@ -137,20 +137,9 @@ class VehicleLink:
         c, self._counts = self._counts, {"up": 0, "down": 0, "up_bytes": 0, "down_bytes": 0, "missing": 0}
         expected = c["down"] + c["missing"]  # (the missing count comes from the 100 Hz block's timestamps)
         radio = (c["up_bytes"] + c["down_bytes"] + ESB_OVERHEAD_BYTES * (c["up"] + c["down"])) * 8
-        self.bus.publish(
-            LinkHealth(
-                time.monotonic_ns(),
-                self.uri,
-                self.connected,
-                c["up"],
-                c["down"],
-                8 * c["up_bytes"],
-                8 * c["down_bytes"],
-                100.0 * c["missing"] / expected if expected else 0.0,
-                self._rtt_ms,
-                radio / RADIO_BPS,
-            )
-        )
+        loss_pct = 100.0 * c["missing"] / expected if expected else 0.0
+        self.bus.publish(LinkHealth(time.monotonic_ns(), self.uri, self.connected, c["up"], c["down"],
+                                    8 * c["up_bytes"], 8 * c["down_bytes"], loss_pct, self._rtt_ms, radio / RADIO_BPS))
 
     @staticmethod
     def _start_block(cf: Crazyflie, layout: Layout, period_ms: int,
@@ -180,22 +169,9 @@ class VehicleLink:
         sent = self._sent_at.pop(d["beavis.seq"], None)
         if sent is not None:
             self._rtt_ms = (now - sent) / 1e6
-        self.bus.publish(
-            Telemetry(
-                now,
-                ts,
-                d["gyro.z"],
-                d["acc.x"],
-                d["acc.y"],
-                d["acc.z"],
-                d["range.zrange"],
-                d["motion.deltaX"],
-                d["motion.deltaY"],
-                d["motion.squal"],
-                self._vbat,
-                d["beavis.seq"],
-            )
-        )
+        self.bus.publish(Telemetry(now, ts, d["gyro.z"], d["acc.x"], d["acc.y"], d["acc.z"], d["range.zrange"],
+                                   d["motion.deltaX"], d["motion.deltaY"], d["motion.squal"], self._vbat,
+                                   d["beavis.seq"]))
 
     def _on_app(self, data: bytes) -> None:
         try:
@@ -203,21 +179,13 @@ class VehicleLink:
         except ProtocolError:
             return
         if isinstance(msg, app.VehicleStatus):
-            self.bus.publish(
-                VehicleStatus(
-                    time.monotonic_ns(),
-                    msg.armed,
-                    msg.watchdog_tripped,
-                    msg.motor_enable_mask,
-                    msg.last_seq,
-                    msg.firmware_version,
-                )
-            )
+            self.bus.publish(VehicleStatus(time.monotonic_ns(), msg.armed, msg.watchdog_tripped, msg.motor_enable_mask,
+                                           msg.last_seq, msg.firmware_version))
 
     def _event(self, connected: bool, reason: str) -> None:
         self.bus.publish(LinkEvent(time.monotonic_ns(), self.uri, connected, reason))
 
-    def _send(self, msg) -> None:
+    def _send(self, msg: app.AppMessage) -> None:
         cf = self.cf
         if cf is None:
             raise LinkError("the link is not open")
@@ -228,7 +196,7 @@ class VehicleLink:
             self.seq = (self.seq + 1) & 0xFFFF
             return self.seq
 
-    def send_motors(self, pwm, flags: int = 0) -> int:
+    def send_motors(self, pwm: Sequence[float], flags: int = 0) -> int:
         """Send one MotorCommand; returns its sequence number. LinkError while the link is down."""
         if not self.connected:
             raise LinkError("the link is down")

@@ -77,21 +77,8 @@ def mission_features(mission: Mission, profile: EnergyProfile | None = None,
     """What a mission's time and energy depend on: the setpoint's travel time with the motors
     running, the extra time the duty caps add, holds, turns, climbs and descents, waypoints."""
     p = profile or EnergyProfile()
-    f = dict.fromkeys(
-        (
-            "travel_s",
-            "rest_s",
-            "hold_on_s",
-            "hold_s",
-            "hold_equiv_s",
-            "turn_rad",
-            "climb_m",
-            "descent_m",
-            "waypoints",
-            "lateral_m",
-        ),
-        0.0,
-    )
+    f = dict.fromkeys(("travel_s", "rest_s", "hold_on_s", "hold_s", "hold_equiv_s", "turn_rad", "climb_m", "descent_m",
+                       "waypoints", "lateral_m"), 0.0)
     wp0 = mission.waypoints[0]
     f["travel_s"] += _leg_time_s(wp0.z - start[2], p.climb_speed_mps, p.brake_accel_mps2)
     f["climb_m"] += max(0.0, wp0.z - start[2])
@@ -127,12 +114,8 @@ def mission_features(mission: Mission, profile: EnergyProfile | None = None,
     return f
 
 
-def estimate_mission(
-    mission: Mission,
-    charge_pct: float,
-    start: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    profile: EnergyProfile | None = None,
-) -> EnergyEstimate:
+def estimate_mission(mission: Mission, charge_pct: float, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                     profile: EnergyProfile | None = None) -> EnergyEstimate:
     """Time and energy to fly the mission from `start` (on the floor) to its end, landing included,
     against the charge left above the low-battery threshold."""
     p = profile or EnergyProfile()
@@ -164,12 +147,5 @@ def estimate_mission(
         f"needs about {total_s / 60:.1f} min and {energy:.0f} mAh at {duty:.0f}% mean duty; the battery holds about "
         f"{battery_s / 60:.1f} min ({available:.0f} mAh above the {p.low_pct:.0f}% low-battery return)"
     )
-    return EnergyEstimate(
-        round(total_s, 1),
-        round(energy, 2),
-        round(duty, 1),
-        round(available, 1),
-        round(battery_s, 1),
-        energy <= available,
-        msg,
-    )
+    return EnergyEstimate(round(total_s, 1), round(energy, 2), round(duty, 1), round(available, 1), round(battery_s, 1),
+                          energy <= available, msg)

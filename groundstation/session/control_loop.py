@@ -75,11 +75,8 @@ class ControlLoop:
         now = time.monotonic_ns()
         latency = now - tm.t_ns
         self.ticks += 1
-        gap = (
-            0
-            if self._last_vehicle_ms is None
-            else max(0, round((tm.t_vehicle_ms - self._last_vehicle_ms) / (TICK_S * 1000)) - 1)
-        )
+        last = self._last_vehicle_ms
+        gap = 0 if last is None else max(0, round((tm.t_vehicle_ms - last) / (TICK_S * 1000)) - 1)
         self._last_vehicle_ms = tm.t_vehicle_ms
         self.telemetry_gaps += gap
         self._hist[self.ticks % HISTORY_TICKS] = (now, latency, gap)
@@ -91,47 +88,19 @@ class ControlLoop:
     def _publish(self, now: int) -> None:
         s, sp, f = self.core.state, self.core.setpoints, self.core.faults
         mode = Mode(int(sp.mode[0]))
-        self.bus.publish(
-            FlightState(
-                now,
-                float(s.x[0]),
-                float(s.y[0]),
-                float(s.z[0]),
-                float(s.vx[0]),
-                float(s.vy[0]),
-                float(s.vz[0]),
-                float(s.yaw[0]),
-                float(s.sep[0]),
-                int(mode),
-                float(s.wz[0]),
-                float(s.terrain[0]),
-            )
-        )
-        self.bus.publish(
-            Setpoint(
-                now,
-                mode.name.lower(),
-                (float(sp.target[0, 0]), float(sp.target[0, 1]), float(sp.target[0, 2])),
-                None if sp.heading_free[0] else float(sp.yaw[0]),
-                bool(sp.follow_terrain[0]),
-                float(sp.speed[0]),
-                float(sp.duty_cap[0]),
-            )
-        )
+        self.bus.publish(FlightState(now, float(s.x[0]), float(s.y[0]), float(s.z[0]), float(s.vx[0]), float(s.vy[0]),
+                                     float(s.vz[0]), float(s.yaw[0]), float(s.sep[0]), int(mode), float(s.wz[0]),
+                                     float(s.terrain[0])))
+        target = (float(sp.target[0, 0]), float(sp.target[0, 1]), float(sp.target[0, 2]))
+        self.bus.publish(Setpoint(now, mode.name.lower(), target, None if sp.heading_free[0] else float(sp.yaw[0]),
+                                  bool(sp.follow_terrain[0]), float(sp.speed[0]), float(sp.duty_cap[0])))
         detected = bool(f.detected[0])
         if self._fault_every.due(now) or detected != self._fault_seen:
             self._fault_seen = detected
-            self.bus.publish(
-                FaultStatus(
-                    now,
-                    self.detector,
-                    detected,
-                    int(f.motor[0]) + 1 if detected else None,
-                    float(f.t_detect[0]) if detected else None,
-                    float(f.confidence[0]),
-                    "fault-tolerant" if mode == Mode.RECOVER else "normal",
-                )
-            )
+            self.bus.publish(FaultStatus(
+                now, self.detector, detected, int(f.motor[0]) + 1 if detected else None,
+                float(f.t_detect[0]) if detected else None, float(f.confidence[0]),
+                "fault-tolerant" if mode == Mode.RECOVER else "normal"))
 
     def latency_stats(self, window_s: float = 600.0) -> LoopStats:
         """Telemetry-to-command latency over the last window_s; a late tick is one answered after

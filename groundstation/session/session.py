@@ -39,6 +39,7 @@ from groundstation.session.states import (
     require,
 )
 from protocols import emulator as sim
+from protocols import status as report
 from protocols.messages import (
     Battery,
     FaultStatus,
@@ -47,17 +48,6 @@ from protocols.messages import (
     MissionStatus,
     MotorCommandSent,
     SessionEvent,
-)
-from protocols.status import (
-    Box,
-    FaultRecord,
-    FlightSummary,
-    LinkState,
-    LoopStats,
-    MissionProgress,
-    ParamInfo,
-    Reached,
-    VehicleSnapshot,
 )
 from protocols.telemetry import TOF_MAX_M, TOF_MIN_M
 
@@ -99,7 +89,7 @@ class Session:
         self.fence = DEFAULT_FENCE
         self.recovery: Vec3 = (0.0, 0.0, 1.0)
         self.recover_spin = True  # the mission's `fault_recovery`
-        self.faults: list[FaultRecord] = []
+        self.faults: list[report.FaultRecord] = []
         self.flight = _Flight()
         self.battery = _UNKNOWN_BATTERY
         self._lock = threading.RLock()
@@ -177,15 +167,8 @@ class Session:
         frm, self.state = self.state, to
         self._event(frm, to, reason, by)
 
-    def _event(
-        self,
-        frm: SessionState,
-        to: SessionState,
-        reason: str,
-        by: str,
-        kind: str = "transition",
-        motor: int | None = None,
-    ) -> None:
+    def _event(self, frm: SessionState, to: SessionState, reason: str, by: str, kind: str = "transition",
+               motor: int | None = None) -> None:
         self.bus.publish(SessionEvent(time.monotonic_ns(), frm.value, to.value, reason, by, kind, motor))
 
     def _note(self, reason: str, by: str, kind: str, motor: int | None = None) -> None:
@@ -197,16 +180,8 @@ class Session:
         self.loop.command(replace(cmd, recover_spin=self.recover_spin))
 
     def _hold(self, target: Vec3 | None = None, restart: bool = False) -> None:
-        self._command(
-            Command(
-                Mode.HOLD,
-                target or self._pos,
-                yaw_rad=self._yaw,
-                speed_mps=0.3,
-                recovery=self.recovery,
-                restart=restart,
-            )
-        )
+        self._command(Command(Mode.HOLD, target or self._pos, yaw_rad=self._yaw, speed_mps=0.3, recovery=self.recovery,
+                              restart=restart))
 
     def _idle(self, recovery: Vec3 | None = None) -> None:
         self._command(Command(Mode.IDLE, recovery=recovery))
@@ -365,7 +340,7 @@ class Session:
             self._go(S.EMERGENCY_STOPPED, "emergency stop: motors off, disarmed", by)
 
     # --- the vehicle's params and the emulated world --------------------------------------------
-    def params(self) -> dict[str, ParamInfo]:
+    def params(self) -> dict[str, report.ParamInfo]:
         try:
             return self.link.params()
         except LinkError as exc:
@@ -402,8 +377,8 @@ class Session:
         except EmulatorError as exc:
             raise CommandRefused(str(exc), 503) from None
 
-    def loop_stats(self, window_s: float = 60.0) -> LoopStats:
-        return self.loop.latency_stats(window_s) if self.loop is not None else LoopStats(window_s=window_s)
+    def loop_stats(self, window_s: float = 60.0) -> report.LoopStats:
+        return self.loop.latency_stats(window_s) if self.loop is not None else report.LoopStats(window_s=window_s)
 
     # --- from the bus (control-loop and link threads) ---------------------------------------------
     def _on_battery(self, b: Battery) -> None:
@@ -418,7 +393,7 @@ class Session:
         with self._lock:
             if self.state not in AIRBORNE - {S.FAULT_RECOVERY} or (self.faults and self.faults[-1].t_s == f.t_detect_s):
                 return
-            self.faults.append(FaultRecord(f.motor, f.t_detect_s, round(f.confidence, 3), f.detector))
+            self.faults.append(report.FaultRecord(f.motor, f.t_detect_s, round(f.confidence, 3), f.detector))
             if self.executor is not None:
                 self.executor.pause()
             self._recovery_reached = False
@@ -467,11 +442,8 @@ class Session:
                 self._mission_tick(fs)
             elif st == S.RETURNING and math.dist(self._pos, self.recovery) < RETURN_REACH_M:
                 self._land("at the recovery point: landing", "auto")
-            if (
-                st == S.FAULT_RECOVERY
-                and not self._recovery_reached
-                and math.dist(self._pos[:2], self.recovery[:2]) < RECOVERY_REACH_M
-            ):
+            near = math.dist(self._pos[:2], self.recovery[:2]) < RECOVERY_REACH_M
+            if st == S.FAULT_RECOVERY and not self._recovery_reached and near:
                 self._recovery_reached = True
                 self._note("recovery point reached", "auto", "fault")
             if self.state in (S.LANDING, S.FAULT_RECOVERY):
@@ -525,39 +497,22 @@ class Session:
             left = None
             if self.flight.predicted and self.flight.takeoff_t is not None:
                 left = max(0.0, self.flight.predicted.flight_time_s - (time.monotonic() - self.flight.takeoff_t))
-            self.bus.publish(
-                MissionStatus(
-                    t_ns,
-                    ex.mission_id,
-                    ex.leg,
-                    len(ex.mission.waypoints),
-                    ex.phase,
-                    ex.distance_m(self._pos),
-                    None if left is None else round(left, 1),
-                    self.battery.state == "ok",
-                    tuple(ex.reached[i] for i in sorted(ex.reached)),
-                )
-            )
+            self.bus.publish(MissionStatus(t_ns, ex.mission_id, ex.leg, len(ex.mission.waypoints), ex.phase,
+                                           ex.distance_m(self._pos), None if left is None else round(left, 1),
+                                           self.battery.state == "ok",
+                                           tuple(ex.reached[i] for i in sorted(ex.reached))))
 
     # --- read-outs ------------------------------------------------------------------------------
-    def status(self) -> VehicleSnapshot:
+    def status(self) -> report.VehicleSnapshot:
         with self._lock:
             ex = self.executor
-            mission = (
-                None
-                if ex is None
-                else MissionProgress(
-                    ex.mission_id,
-                    ex.leg,
-                    len(ex.mission.waypoints),
-                    ex.phase,
-                    tuple(Reached(i + 1, e) for i, e in sorted(ex.reached.items())),
-                    tuple(i + 1 for i in ex.skipped),
-                )
-            )
-            return VehicleSnapshot(
+            mission = None if ex is None else report.MissionProgress(
+                ex.mission_id, ex.leg, len(ex.mission.waypoints), ex.phase,
+                tuple(report.Reached(i + 1, e) for i, e in sorted(ex.reached.items())),
+                tuple(i + 1 for i in ex.skipped))
+            return report.VehicleSnapshot(
                 state=self.state.value,
-                link=LinkState(self.link.connected, self.link.uri or self.cfg.link),
+                link=report.LinkState(self.link.connected, self.link.uri or self.cfg.link),
                 emulated=self.emulator is not None,
                 position_m=tuple(round(v, 3) for v in self._pos),
                 yaw_deg=round(math.degrees(self._yaw), 1),
@@ -565,16 +520,16 @@ class Session:
                 battery=self.battery,
                 mission=mission,
                 faults=tuple(self.faults),
-                geofence=Box(tuple(self.fence.min), tuple(self.fence.max)),
+                geofence=report.Box(tuple(self.fence.min), tuple(self.fence.max)),
                 recovery=tuple(self.recovery),
                 calibrated=self._rest_ticks >= CALIBRATION_TICKS or self.state in AIRBORNE,
                 flight=self.flight_summary(),
             )
 
-    def flight_summary(self) -> FlightSummary:
+    def flight_summary(self) -> report.FlightSummary:
         f = self.flight
         end = f.landed_t or time.monotonic()
-        return FlightSummary(
+        return report.FlightSummary(
             flight_time_s=None if f.takeoff_t is None else round(end - f.takeoff_t, 1),
             energy_mAh=round(self.battery.used_mAh - f.used_at_takeoff_mAh, 2),
             predicted_energy_mAh=None if f.predicted is None else f.predicted.energy_mAh,
