@@ -16,7 +16,7 @@ def open_circuit_voltage(soc: np.ndarray) -> np.ndarray:
     return np.interp(soc, SOC_POINTS, OCV_POINTS_V)
 
 
-class Battery:
+class LipoCell:
     """Charge and terminal voltage of N cells."""
 
     def __init__(self, p: PlantParams, n: int, soc: float | np.ndarray = 1.0) -> None:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_bridge.battery import Battery
+from firmware_bridge.battery import LipoCell
 from firmware_bridge.motors import Motors
 from firmware_bridge.params import PlantParams
 from firmware_bridge.sensors import Sensors
@@ -78,7 +78,7 @@ class Plant:
         self.wz = np.zeros(n)
         self.cos_psi, self.sin_psi = np.cos(self.psi), np.sin(self.psi)
         self.motors = Motors(self.p, n)
-        self.battery = Battery(self.p, n, soc)
+        self.battery = LipoCell(self.p, n, soc)
         self.wind = Wind(wind or WindConfig(), n, self.rng)
         self.terrain = terrain or Terrain()
         self.floor_m = self.terrain.height(self.pos[:, 0], self.pos[:, 1], 0.0)

@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from firmware_bridge.atmosphere import G0
-from firmware_bridge.battery import Battery
+from firmware_bridge.battery import LipoCell
 from firmware_bridge.params import PlantParams
 from firmware_bridge.plant import Plant
 from groundstation.flight.core import FlightCore
@@ -29,7 +29,7 @@ PAPER_LIFETIME_MIN = {
 
 def discharge_minutes(current_a: float, p: PlantParams, soc: float = 1.0) -> float:
     """Minutes until the loaded cell voltage falls to the critical level at a steady current."""
-    battery = Battery(p, 1, soc)
+    battery = LipoCell(p, 1, soc)
     draw = np.array([current_a])
     t, dt = 0.0, 1.0
     while t < 48 * 3600.0:
