@@ -118,7 +118,8 @@ class _Bridge:
 
 
 def _serve(api: FlightApi, cmd: Connection, extra: Callable[[LoopStats], LoopStats]) -> None:
-    """Answer calls until the pipe closes or says close."""
+    """Answer calls until the pipe closes or says close; `extra` completes the loop's stats with what
+    only this process knows (its scheduling priority, the bridge's drops)."""
     while True:
         try:
             method, args, kwargs = cmd.recv()
