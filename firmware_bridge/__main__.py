@@ -11,6 +11,7 @@ import threading
 from collections.abc import Callable, Iterable, Sequence
 from typing import TYPE_CHECKING, Any
 
+from firmware_bridge.terrain import Box
 from protocols import emulator as ctl
 
 if TYPE_CHECKING:  # (imported when it runs: the parser alone must stay light for `beavis-gs --help`)
@@ -39,6 +40,7 @@ def add_arguments(e: argparse.ArgumentParser) -> None:
     e.add_argument("--latency-ms", type=float, default=0.0, help="added one-way latency")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--battery-pct", type=_percent, default=100.0, help="state of charge at power-on")
+    e.add_argument("--thermal", choices=("on", "off"), default="on", help="the downward MLX90640 thermal camera")
     e.add_argument(
         "--stdin-control",
         action="store_true",
@@ -54,7 +56,8 @@ def _handlers(firmware: Firmware, server: UdpServer) -> dict[type, Callable[[Any
         ctl.Cut: lambda c: server.cut(c.seconds),
         ctl.Corrupt: lambda c: server.set_corrupt(c.p),
         ctl.Gust: lambda c: firmware.inject_gust(c.vx_mps, c.vy_mps, c.duration_s),
-        ctl.Obstacle: lambda c: firmware.inject_obstacle(c.x_min, c.x_max, c.y_min, c.y_max, c.top_m, c.duration_s),
+        ctl.Obstacle: lambda c: firmware.inject_obstacle(
+            Box(c.x_min, c.x_max, c.y_min, c.y_max, c.top_m, 0.0, c.duration_s, c.temp_c)),
         ctl.TruthRequest: lambda c: print(firmware.truth().encode(), flush=True),
     }
 
@@ -78,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0 <= args.udp_port <= 65535:
         raise SystemExit(f"beavis-gs: --udp-port must be 0..65535, got {args.udp_port}")
-    firmware = Firmware(seed=args.seed, soc=args.battery_pct / 100.0)
+    firmware = Firmware(seed=args.seed, soc=args.battery_pct / 100.0, thermal=args.thermal == "on")
     serial_server = None
     try:
         server = UdpServer(firmware, port=args.udp_port, loss=args.loss, latency_ms=args.latency_ms)

@@ -29,6 +29,7 @@ from firmware_bridge.ports.mem import MemPort
 from firmware_bridge.ports.param import EXTENDED, READ_ONLY, Param, ParamPort, Params
 from firmware_bridge.ports.platform import PlatformPort
 from firmware_bridge.terrain import Box, Terrain
+from firmware_bridge.thermal import ThermalCamera, ThermalCameraParams
 from firmware_bridge.wind import Gust, WindConfig
 from protocols import appchannel as app
 from protocols.crtp import ParamChannel, PlatformChannel, Port
@@ -41,12 +42,13 @@ FIRMWARE_VERSION = 0x0100  # BEAVIS app 1.0
 TICK_S = 0.01
 VBAT_FILTER_S = 5.0
 PM_OK, PM_LOW, PM_SHUTDOWN = 0, 3, 4  # pm.state as the firmware reports it
+THERMAL_CHUNKS_PER_TICK = 2  # a 37-chunk frame goes out in 19 of the 25 ticks before the next
 
 
 class Firmware:
     """State of one emulated vehicle; thread-safe (`handle` from the transport, `tick` from the clock)."""
 
-    def __init__(self, seed: int = 0, wind: WindConfig | None = None, soc: float = 1.0) -> None:
+    def __init__(self, seed: int = 0, wind: WindConfig | None = None, soc: float = 1.0, thermal: bool = True) -> None:
         self.lock = threading.Lock()
         self.plant = Plant(1, seed=seed, wind=wind, soc=soc, faults=FaultPlan.none(1))
         self.sample = self.plant.step(np.zeros((1, 4)), TICK_S)
@@ -62,6 +64,11 @@ class Firmware:
         self._warned_low = False
         self._commanded = np.zeros(4)  # the last MotorCommand's PWM
         self.vbat_filtered = float(self.plant.battery.voltage_v[0])
+        # The camera draws its noise from its own generator: the plant's stream stays the lockstep campaigns'.
+        self.camera = ThermalCamera(np.random.default_rng([seed, 90640])) if thermal else None
+        self._thermal_every = round(1.0 / (ThermalCameraParams().rate_hz * TICK_S))
+        self._thermal_out: deque[bytes] = deque()
+        self.thermal_frames = 0
         self.params = Params(self._param_table())
         self.console = ConsolePort()
         self.log = LogPort(self._log_table())
@@ -172,15 +179,13 @@ class Firmware:
             w = self.plant.wind
             w.cfg = replace(w.cfg, scripted=w.cfg.scripted + (Gust(self.plant.t, duration_s, (vx_mps, vy_mps, 0.0)),))
 
-    def inject_obstacle(
-        self, x_min: float, x_max: float, y_min: float, y_max: float, top_m: float, duration_s: float
-    ) -> None:
-        """A box under the vehicle's path (the paper's acrylic sheet), from now for duration_s."""
+    def inject_obstacle(self, box: Box) -> None:
+        """A box under the vehicle's path (the paper's acrylic sheet, a warm roof); its appearing and
+        removal times count from now."""
         with self.lock:
             t = self.plant.t
-            self.plant.terrain = Terrain(
-                self.plant.terrain.boxes + (Box(x_min, x_max, y_min, y_max, top_m, t, t + duration_s),)
-            )
+            placed = replace(box, appears_s=t + box.appears_s, removed_s=t + box.removed_s)
+            self.plant.terrain = Terrain(self.plant.terrain.boxes + (placed,), self.plant.terrain.floor_c)
 
     def truth(self) -> SimTruth:
         """True position, the PWM the motors get, and whether the vehicle is armed."""
@@ -212,10 +217,20 @@ class Firmware:
                 TICK_S / VBAT_FILTER_S
             )
             out = self.log.tick(int(self.ticks * TICK_S * 1000))
+            out += self._thermal()
             out += self.console.drain()
             out += [(Port.PARAM, ParamChannel.MISC, push) for push in self.params.pushes]
             self.params.pushes.clear()
             return out
+
+    def _thermal(self) -> list[Reply]:
+        """A frame every 1 / rate_hz, its chunks spread over the ticks that follow (no burst)."""
+        if self.camera is not None and self.ticks % self._thermal_every == 0:
+            frame = self.camera.capture(self.plant.pos[0], float(self.plant.psi[0]), self.plant.terrain, self.plant.t)
+            self._thermal_out.extend(c.encode() for c in app.thermal_chunks(self.thermal_frames, frame))
+            self.thermal_frames += 1
+        n = min(len(self._thermal_out), THERMAL_CHUNKS_PER_TICK)
+        return [(Port.PLATFORM, PlatformChannel.APP, self._thermal_out.popleft()) for _ in range(n)]
 
     def _safety(self) -> None:
         """The watchdog and the battery: what stops the motors whatever the host says."""

@@ -1,11 +1,14 @@
-"""The floor height map under the vehicles: a flat floor at z = 0 plus boxes (furniture, roofs, the
-paper's acrylic sheet) that may appear at a given time."""
+"""The floor under the vehicles: a flat floor at z = 0 plus boxes (furniture, roofs, the paper's
+acrylic sheet) that may appear and go at given times. Heights for the ToF, surface temperatures
+for the thermal camera: one map, so what the range finder sees is what the camera sees."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+
+ROOM_C = 21.0  # the floor, and any box whose temperature is not given
 
 
 @dataclass(frozen=True)
@@ -14,21 +17,42 @@ class Box:
     x_max: float
     y_min: float
     y_max: float
-    top_m: float  # height of the box's top above the floor
+    top_m: float  # height of the box's top above the floor (0: a flat patch, a warm spot on the floor)
     appears_s: float = 0.0  # time the box is put in place
     removed_s: float = float("inf")
+    temp_c: float | None = None  # its top's surface temperature; None: the room's
+
+    def there(self, t: float) -> bool:
+        return self.appears_s <= t < self.removed_s
+
+    def covers(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return (x >= self.x_min) & (x <= self.x_max) & (y >= self.y_min) & (y <= self.y_max)
 
 
 class Terrain:
-    """Height of whatever is under (x, y) at time t."""
+    """Height of whatever is under (x, y) at time t, and what a downward camera sees from above."""
 
-    def __init__(self, boxes: list[Box] | tuple[Box, ...] = ()) -> None:
+    def __init__(self, boxes: list[Box] | tuple[Box, ...] = (), floor_c: float = ROOM_C) -> None:
         self.boxes = tuple(boxes)
+        self.floor_c = floor_c
 
     def height(self, x: np.ndarray, y: np.ndarray, t: float) -> np.ndarray:
         h = np.zeros_like(x)
         for b in self.boxes:
-            if b.appears_s <= t < b.removed_s:
-                inside = (x >= b.x_min) & (x <= b.x_max) & (y >= b.y_min) & (y <= b.y_max)
-                h = np.where(inside, np.maximum(h, b.top_m), h)
+            if b.there(t):
+                h = np.where(b.covers(x, y), np.maximum(h, b.top_m), h)
         return h
+
+    def seen_from_above(self, origin: np.ndarray, rays: np.ndarray, t: float) -> np.ndarray:
+        """The surface temperature (C) each downward ray (K, 3) from `origin` meets first: the
+        highest box top it crosses inside the box, else the floor (box sides are not modelled)."""
+        temp = np.full(len(rays), self.floor_c)
+        best = np.full(len(rays), -np.inf)  # the height of the surface each ray has met so far
+        for b in self.boxes:
+            if not b.there(t) or b.top_m > origin[2]:
+                continue
+            s = (origin[2] - b.top_m) / -rays[:, 2]
+            hit = b.covers(origin[0] + s * rays[:, 0], origin[1] + s * rays[:, 1]) & (b.top_m > best)
+            best = np.where(hit, b.top_m, best)
+            temp = np.where(hit, self.floor_c if b.temp_c is None else b.temp_c, temp)
+        return temp

@@ -56,6 +56,8 @@ def _session_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--detector", default="beavis", choices=("beavis", "paper"), help="rotor-fault detector")
     p.add_argument("--sim-battery-pct", type=_percent, default=100.0, help="emulated vehicle: charge at power-on")
     p.add_argument("--sim-seed", type=int, default=0, help="emulated vehicle: noise seed")
+    p.add_argument("--sim-thermal", choices=("on", "off"), default="on",
+                   help="emulated vehicle: the downward thermal camera")
     p.add_argument(
         "--link-timeout-s",
         type=_link_timeout,
@@ -67,14 +69,9 @@ def _session_args(p: argparse.ArgumentParser) -> None:
 
 
 def _session_config(args: argparse.Namespace) -> SessionConfig:
-    return SessionConfig(
-        link=args.link,
-        detector=args.detector,
-        seed=args.sim_seed,
-        sim_battery_pct=args.sim_battery_pct,
-        log_dir=args.log_dir,
-        link_timeout_s=args.link_timeout_s,
-    )
+    return SessionConfig(link=args.link, detector=args.detector, seed=args.sim_seed,
+                         sim_battery_pct=args.sim_battery_pct, sim_thermal=args.sim_thermal == "on",
+                         log_dir=args.log_dir, link_timeout_s=args.link_timeout_s)
 
 
 def _add_campaign(sub: Any) -> None:

@@ -21,6 +21,7 @@ class SessionConfig:
     detector: str = "beavis"
     seed: int = 0  # emulated vehicle: noise seed
     sim_battery_pct: float = 100.0  # emulated vehicle: charge at power-on
+    sim_thermal: bool = True  # emulated vehicle: it carries the downward thermal camera
     log_dir: str | None = None  # the flight log (MCAP) goes here; None records nothing
     link_timeout_s: float = LINK_TIMEOUT_S
     profile: EnergyProfile = field(default_factory=EnergyProfile)

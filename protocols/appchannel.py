@@ -206,17 +206,34 @@ def decode(data: bytes) -> AppMessage:
 # --- thermal frames ----------------------------------------------------------------------------
 
 
+_FRAME_HEAD = "<hH"  # the frame's coldest pixel (centi-degrees C), the step of one code (milli-degrees C)
+THERMAL_FRAME_BYTES = struct.calcsize(_FRAME_HEAD) + THERMAL_SHAPE[0] * THERMAL_SHAPE[1]  # 772: 37 chunks
+THERMAL_MAX_STEP_C = 0.5  # the coarsest code step, reached when a frame spans 127.5 C (the sensor is good to +-1 C)
+
+
 def thermal_chunks(frame_id: int, celsius: np.ndarray) -> list[ThermalFrameChunk]:
-    """A 32x24 frame (deg C) as chunks: int16 centi-degrees, row-major, split to the MTU.
-    Centi-degrees cover -327..327 C, beyond the sensor's range, at a resolution well under its
-    +-1 C accuracy."""
+    """A 32x24 frame (deg C) as chunks. One byte a pixel, row-major: each pixel's code counts
+    steps up from the frame's coldest pixel, the step the frame's range over 255 (0.16 C for a
+    40 C range), never coarser than THERMAL_MAX_STEP_C: a wider range is clipped at its top.
+    37 chunks a frame instead of the 74 of int16 pixels, so 4 frames/s take a fifth of a 250 kbps
+    radio (docs/BENCHMARKS.md), at a resolution well under the sensor's +-1 C."""
     frame = np.asarray(celsius, dtype=float)
     if frame.shape != THERMAL_SHAPE or not np.all(np.isfinite(frame)):
         raise ProtocolError(f"a thermal frame is {THERMAL_SHAPE} finite temperatures, got shape {frame.shape}")
-    raw = np.clip(np.rint(frame * 100.0), -32768, 32767).astype("<i2").tobytes()
+    lo_cc = int(np.clip(np.floor(frame.min() * 100.0), -32768, 32767))
+    span_c = float(frame.max()) - lo_cc / 100.0
+    step_mc = int(min(max(np.ceil(span_c / 255.0 * 1000.0), 1), THERMAL_MAX_STEP_C * 1000))
+    codes = np.clip(np.rint((frame - lo_cc / 100.0) / (step_mc / 1000.0)), 0, 255).astype(np.uint8)
+    raw = struct.pack(_FRAME_HEAD, lo_cc, step_mc) + codes.tobytes()
     crc = zlib.crc32(raw)
     pieces = [raw[i : i + CHUNK_PAYLOAD] for i in range(0, len(raw), CHUNK_PAYLOAD)]
     return [ThermalFrameChunk(frame_id & 0xFFFF, i, len(pieces), crc, p) for i, p in enumerate(pieces)]
+
+
+def _thermal_frame(raw: bytes) -> np.ndarray:
+    lo_cc, step_mc = struct.unpack_from(_FRAME_HEAD, raw)
+    codes = np.frombuffer(raw, dtype=np.uint8, offset=struct.calcsize(_FRAME_HEAD)).reshape(THERMAL_SHAPE)
+    return lo_cc / 100.0 + codes * (step_mc / 1000.0)
 
 
 class ThermalReassembler:
@@ -243,7 +260,7 @@ class ThermalReassembler:
         raw = b"".join(self.parts[i] for i in range(self.count))
         frame_id = self.frame_id
         self.frame_id, self.parts = None, {}
-        if zlib.crc32(raw) != self.crc or len(raw) != 2 * THERMAL_SHAPE[0] * THERMAL_SHAPE[1]:
+        if zlib.crc32(raw) != self.crc or len(raw) != THERMAL_FRAME_BYTES:
             self.dropped += 1
             return None
-        return frame_id, np.frombuffer(raw, dtype="<i2").reshape(THERMAL_SHAPE) / 100.0
+        return frame_id, _thermal_frame(raw)

@@ -68,13 +68,14 @@ class Obstacle:
     """A box on the floor (a table, a roof, the paper's acrylic sheet) from now for a while."""
 
     WORD: ClassVar[str] = "obstacle"
-    USAGE: ClassVar[str] = "XMIN XMAX YMIN YMAX TOP SECONDS"
+    USAGE: ClassVar[str] = "XMIN XMAX YMIN YMAX TOP SECONDS [CELSIUS]"
     x_min: float
     x_max: float
     y_min: float
     y_max: float
     top_m: float
     duration_s: float
+    temp_c: float | None = None  # its top's temperature (the thermal camera sees it); None: the room's
 
 
 @dataclass(frozen=True)
@@ -91,8 +92,9 @@ USAGE = " | ".join(f"{c.WORD} {c.USAGE}".strip() for c in COMMANDS.values())
 
 
 def encode(cmd: SimCommand) -> str:
-    """One command as its line (no newline)."""
-    return " ".join([cmd.WORD, *(str(getattr(cmd, f.name)) for f in dataclasses.fields(cmd))])
+    """One command as its line (no newline); an optional value left unset is left out."""
+    values = [getattr(cmd, f.name) for f in dataclasses.fields(cmd)]
+    return " ".join([cmd.WORD, *(str(v) for v in values if v is not None)])
 
 
 def _numbers(words: list[str], what: str) -> list[float]:
@@ -114,8 +116,10 @@ def parse(line: str) -> SimCommand:
     if cls is None:
         raise ProtocolError(f"unknown command {words[0]!r}")
     fields = dataclasses.fields(cls)
-    if len(words) - 1 != len(fields):
-        raise ProtocolError(f"{cls.WORD} takes {len(fields)} number(s) ({cls.USAGE or 'none'}), got {len(words) - 1}")
+    required = sum(f.default is dataclasses.MISSING for f in fields)
+    if not required <= len(words) - 1 <= len(fields):
+        count = str(required) if required == len(fields) else f"{required} or {len(fields)}"
+        raise ProtocolError(f"{cls.WORD} takes {count} number(s) ({cls.USAGE or 'none'}), got {len(words) - 1}")
     return cls(*_numbers(words[1:], cls.WORD))
 
 

@@ -152,6 +152,23 @@ class VehicleStatus:
 
 
 @dataclass(frozen=True, slots=True)
+class ThermalFrame:
+    """The downward thermal camera's newest whole frame (MLX90640: 32 x 24 pixels, deg C), as the
+    vehicle sends it (4 Hz): reassembled from app-channel chunks and given out only whole and with
+    its CRC right; a frame that lost a chunk or failed its CRC is counted in `dropped`, never shown."""
+
+    TOPIC: ClassVar[str] = "/camera/thermal"
+    t_ns: int
+    frame_id: int  # the vehicle's, u16 (wraps)
+    width: int
+    height: int
+    celsius: tuple[float, ...]  # row-major: row 0 ahead of the vehicle, column 0 on its left
+    min_c: float
+    max_c: float
+    dropped: int  # frames lost so far on this connection
+
+
+@dataclass(frozen=True, slots=True)
 class DutyCycle:
     """Per motor (M1..M4): share of ticks the motor ran and its mean PWM, over 1 s and 10 s: 1 Hz."""
 
@@ -193,23 +210,9 @@ class SessionEvent:
     motor: int | None = None  # 1..4 for fault events
 
 
-TOPICS: dict[str, type] = {
-    cls.TOPIC: cls
-    for cls in (
-        Telemetry,
-        MotorCommandSent,
-        FlightState,
-        LinkEvent,
-        LinkHealth,
-        Setpoint,
-        FaultStatus,
-        Battery,
-        VehicleStatus,
-        DutyCycle,
-        MissionStatus,
-        SessionEvent,
-    )
-}
+TOPICS: dict[str, type] = {cls.TOPIC: cls for cls in (
+    Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth, Setpoint, FaultStatus, Battery, VehicleStatus,
+    ThermalFrame, DutyCycle, MissionStatus, SessionEvent)}
 
 
 def to_jsonable(msg: Any) -> dict:

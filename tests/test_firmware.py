@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import struct
 
+import numpy as np
+
 from firmware_bridge.firmware import Firmware
+from firmware_bridge.terrain import Box, Terrain
 from protocols import appchannel as app
 from protocols.crtp import Port
 
@@ -68,3 +71,38 @@ def test_a_read_only_param_takes_no_write() -> None:
     fw = Firmware()
     ident = _param_id(fw, "firmware.revision0")
     assert fw.handle(Port.PARAM, 2, struct.pack("<HI", ident, 7)) == []
+
+
+def _thermal_chunks(replies: list[tuple[int, int, bytes]]) -> list[app.ThermalFrameChunk]:
+    msgs = [app.decode(p) for port, ch, p in replies if port == Port.PLATFORM and ch == 2]
+    return [m for m in msgs if isinstance(m, app.ThermalFrameChunk)]
+
+
+def test_the_thermal_camera_sends_4_frames_a_second_a_few_chunks_a_tick() -> None:
+    fw = Firmware(seed=1)
+    r = app.ThermalReassembler()
+    frames, most = [], 0
+    for _ in range(320):  # 3.2 s: the 12th frame, taken at 3 s, is out 19 ticks later
+        chunks = _thermal_chunks(fw.tick())
+        most = max(most, len(chunks))
+        frames += [f for f in (r.feed(c) for c in chunks) if f is not None]
+    assert len(frames) == 12 and most <= 2 and r.dropped == 0
+    assert [f[0] for f in frames] == list(range(12))
+    assert all(abs(float(np.median(f[1])) - 21.0) < 0.5 for f in frames)  # the room's floor
+    assert not any(_thermal_chunks(Firmware(seed=1, thermal=False).tick()) for _ in range(100))
+
+
+def test_the_camera_sees_a_warm_patch_where_it_lies_and_a_roof_nearer() -> None:
+    camera = Firmware(seed=2).camera
+    assert camera is not None
+    ahead = Terrain([Box(0.2, 0.6, -0.2, 0.2, 0.0, temp_c=45.0)])  # on the floor, ahead of the vehicle
+    frame = camera.capture(np.array([0.0, 0.0, 1.5]), 0.0, ahead, 1.0)
+    hot = frame > 33.0
+    rows, cols = np.nonzero(hot)
+    assert 6 <= rows.min() and rows.max() <= 9 and 14 <= cols.min() and cols.max() <= 17  # front half, centred
+    turned = camera.capture(np.array([0.0, 0.0, 1.5]), np.pi / 2, ahead, 1.0)  # nose to +y: the patch is on the right
+    assert np.nonzero(turned > 33.0)[1].min() >= 16
+    # A roof 1 m up, the same size, is nearer the camera and fills more pixels.
+    roof = camera.capture(np.array([0.0, 0.0, 1.5]), 0.0, Terrain([Box(0.2, 0.6, -0.2, 0.2, 1.0, temp_c=45.0)]), 1.0)
+    assert (roof > 33.0).sum() > 2 * hot.sum()
+    assert np.std(frame[:, :10]) < 0.7  # far from the patch, the sensor's noise alone (0.5 C)

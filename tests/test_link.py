@@ -160,3 +160,18 @@ def test_a_frozen_host_is_not_a_lost_link(vehicle: Sitl, tmp_path: Path) -> None
         assert link.connected
     finally:
         link.close()
+
+
+def test_bench_link_reports_the_cameras_share_of_the_radio_beside_a_vehicle_without_one() -> None:
+    """The keys of `bench link --json` (an interface), and the budget: with the thermal camera the
+    radio carries at most half of 250 kbps, 4 frames a second arrive whole, and the 100 Hz loop
+    loses no sample (a count of packets and samples, not a timing)."""
+    from groundstation.bench.link import bench_link
+
+    out = bench_link(seconds=5.0)
+    for key in ("up_pps", "down_pps", "radio_share", "loss_pct", "rtt_ms_p50", "tick_latency_ms", "seconds",
+                "thermal_fps", "thermal_dropped", "loop_telemetry_gaps", "without_thermal", "thermal_radio_share"):
+        assert key in out
+    assert out["radio_share"] <= 0.5 and out["thermal_radio_share"] > 0.1 and out["without_thermal"]["thermal_fps"] == 0
+    assert out["thermal_fps"] >= 3.5 and out["thermal_dropped"] == 0
+    assert out["loop_telemetry_gaps"] == 0 and out["loss_pct"] == 0.0

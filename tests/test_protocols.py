@@ -36,11 +36,13 @@ def test_app_messages_round_trip_within_the_mtu(msg: app.AppMessage) -> None:
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.integers(0, 0xFFFF), st.integers(0, 2**32 - 1))
-def test_thermal_frames_survive_chunking(frame_id: int, seed: int) -> None:
-    frame = np.random.default_rng(seed).uniform(-20.0, 120.0, app.THERMAL_SHAPE)
+@given(st.integers(0, 0xFFFF), st.integers(0, 2**32 - 1), st.floats(-40.0, 200.0), st.floats(0.0, 127.5))
+def test_thermal_frames_survive_chunking(frame_id: int, seed: int, coldest: float, span: float) -> None:
+    """Within half a code step (at most 0.25 C: finer than the sensor's +-1 C) for any frame of up
+    to a 127.5 C range, in 37 chunks."""
+    frame = coldest + np.random.default_rng(seed).uniform(0.0, 1.0, app.THERMAL_SHAPE) * span
     chunks = app.thermal_chunks(frame_id, frame)
-    assert all(len(c.encode()) <= app.MTU for c in chunks)
+    assert len(chunks) == 37 and all(len(c.encode()) <= app.MTU for c in chunks)
     r = app.ThermalReassembler()
     decoded = [app.decode(c.encode()) for c in chunks]
     assert all(isinstance(c, app.ThermalFrameChunk) for c in decoded)
@@ -49,7 +51,18 @@ def test_thermal_frames_survive_chunking(frame_id: int, seed: int) -> None:
     last = out[-1]
     assert last is not None
     got_id, got = last
-    assert got_id == frame_id and np.allclose(got, frame, atol=0.005)
+    step = max(span / 255.0, 0.001)
+    assert got_id == frame_id and np.max(np.abs(got - frame)) <= step / 2 + 0.011  # (+ the 0.01 C of the floor)
+
+
+def test_a_frame_wider_than_the_code_range_keeps_its_cold_end_and_clips_its_top() -> None:
+    frame = np.full(app.THERMAL_SHAPE, 20.0)
+    frame[0, 0] = 300.0  # a soldering iron in view
+    r = app.ThermalReassembler()
+    out = [r.feed(c) for c in app.thermal_chunks(1, frame)][-1]
+    assert out is not None
+    _, got = out
+    assert np.all(np.abs(got[1:] - 20.0) <= 0.01) and got[0, 0] == pytest.approx(20.0 + 255 * app.THERMAL_MAX_STEP_C)
 
 
 def test_a_frame_with_a_lost_or_corrupt_chunk_is_never_shown() -> None:

@@ -7,6 +7,7 @@ import socket
 import time
 from collections.abc import Iterator
 
+import numpy as np
 import pytest
 from cflib.crazyflie.log import LogConfig
 
@@ -128,3 +129,37 @@ def test_corruption_flips_one_bit_and_rejects_a_bad_share() -> None:
             server.set_corrupt(1.5)
     finally:
         server.sock.close()
+
+
+def test_thermal_frames_cross_the_link_whole_and_show_what_lies_below(tmp_path) -> None:
+    """Through cflib to the station's link: 4 frames a second, the floor at room temperature, then
+    a warm patch put under the vehicle; with datagrams corrupted, frames are lost and counted but
+    none is shown wrong."""
+    from groundstation.bus import Bus
+    from groundstation.link.vehicle import VehicleLink
+    from protocols.messages import ThermalFrame
+
+    bus = Bus()
+    frames = bus.subscribe(ThermalFrame.TOPIC, depth=1000)
+    with sitl() as vehicle:
+        link = VehicleLink(bus, str(tmp_path), lost_after_s=2.0)
+        link.open(vehicle.uri, timeout_s=10.0)
+        try:
+            time.sleep(0.5)
+            frames.drain()
+            time.sleep(3.0)
+            floor = frames.drain()
+            vehicle.send("obstacle -0.5 0.5 -0.5 0.5 0 60 45")  # a 45 C patch on the floor, under the vehicle
+            time.sleep(1.0)
+            warm = frames.drain()
+            vehicle.send("corrupt 0.05")
+            time.sleep(4.0)
+            corrupted = frames.drain()
+        finally:
+            link.close()
+    assert 11 <= len(floor) <= 13 and floor[-1].dropped == 0  # 4 Hz
+    for f in floor:
+        assert (f.width, f.height, len(f.celsius)) == (32, 24, 768) and 18.0 < f.min_c and f.max_c < 24.0
+    assert 40.0 < float(np.median(warm[-1].celsius)) < 50.0  # on the floor, it sees nothing but the patch
+    assert corrupted and corrupted[-1].dropped > 0
+    assert all(40.0 < f.min_c and f.max_c < 50.0 for f in corrupted)  # no frame shown with a wrong pixel

@@ -16,14 +16,16 @@ from groundstation.flight.controller import Mode
 from groundstation.link.emulator import Emulator
 from groundstation.link.vehicle import ESB_OVERHEAD_BYTES, RADIO_BPS, VehicleLink
 from groundstation.session.control_loop import ControlLoop
-from protocols.messages import LinkHealth, MotorCommandSent
+from protocols.messages import LinkHealth, MotorCommandSent, ThermalFrame
 
 
-def bench_link(seconds: float = 10.0) -> dict[str, Any]:
-    emulator = Emulator(seed=4)
+def _hover(seconds: float, thermal: bool) -> dict[str, Any]:
+    """Hold a hover at 1.5 m for `seconds` over the real link; what the link and the loop saw."""
+    emulator = Emulator(seed=4, thermal=thermal)
     bus = Bus()
     health = bus.subscribe(LinkHealth.TOPIC, depth=1000)
     sent = bus.subscribe(MotorCommandSent.TOPIC, depth=100_000)
+    frames = bus.subscribe(ThermalFrame.TOPIC, depth=10_000)
     link = VehicleLink(bus, tempfile.mkdtemp())
     try:
         link.open(emulator.uri)
@@ -34,33 +36,46 @@ def bench_link(seconds: float = 10.0) -> dict[str, Any]:
         time.sleep(3.0)
         health.drain()
         sent.drain()
+        first = frames.drain()[-1:]
+        gaps_before = loop.telemetry_gaps
         time.sleep(seconds)
         loop.stop()
+        gaps = loop.telemetry_gaps - gaps_before
     finally:
         link.close()
         emulator.stop()
     rows = [h for h in health.drain() if h.connected]
     latency = [m.tick_latency_ns / 1e6 for m in sent.drain()]
+    got = frames.drain()
 
     def mean(field: str) -> float:
         return round(float(np.mean([getattr(r, field) for r in rows])), 1)
 
     return {
-        "up_pps": mean("up_pps"),
-        "down_pps": mean("down_pps"),
-        "up_bps": mean("up_bps"),
-        "down_bps": mean("down_bps"),
-        "loss_pct": mean("loss_pct"),
-        "rtt_ms_p50": round(float(np.nanmedian([r.rtt_ms for r in rows])), 2),
+        "up_pps": mean("up_pps"), "down_pps": mean("down_pps"), "up_bps": mean("up_bps"), "down_bps": mean("down_bps"),
+        "loss_pct": mean("loss_pct"), "rtt_ms_p50": round(float(np.nanmedian([r.rtt_ms for r in rows])), 2),
         "radio_share": round(float(np.mean([r.radio_share for r in rows])), 4),
+        "tick_latency_ms": {"p50": round(float(np.percentile(latency, 50)), 3),
+                            "p99": round(float(np.percentile(latency, 99)), 3),
+                            "max": round(float(np.max(latency)), 3)},
+        "loop_telemetry_gaps": gaps,
+        "thermal_fps": round(len(got) / seconds, 2),
+        "thermal_dropped": (got[-1].dropped - (first[0].dropped if first else 0)) if got else 0,
+        "seconds": len(rows),
+    }
+
+
+def bench_link(seconds: float = 10.0) -> dict[str, Any]:
+    """The vehicle as it flies (thermal camera on), and the same hover without the camera as the
+    baseline, in one run: what the camera costs the radio, and that the loop loses no sample."""
+    bare = _hover(seconds, thermal=False)
+    out = _hover(seconds, thermal=True)
+    return {
+        **out,
         "radio_bps": RADIO_BPS,
         "esb_overhead_bytes_per_packet": ESB_OVERHEAD_BYTES,
-        "tick_latency_ms": {
-            "p50": round(float(np.percentile(latency, 50)), 3),
-            "p99": round(float(np.percentile(latency, 99)), 3),
-            "max": round(float(np.max(latency)), 3),
-        },
-        "seconds": len(rows),
-        "note": "telemetry 100 Hz (22 B) + 10 Hz (19 B) down, MotorCommand 100 Hz (13 B) up; "
-                "the radio share adds the assumed ESB framing per packet",
+        "without_thermal": bare,
+        "thermal_radio_share": round(out["radio_share"] - bare["radio_share"], 4),
+        "note": "telemetry 100 Hz (22 B) + 10 Hz (19 B) down, MotorCommand 100 Hz (13 B) up, thermal frames 4 Hz "
+                "(37 chunks of 31 B) down; the radio share adds the assumed ESB framing per packet",
     }

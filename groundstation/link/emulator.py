@@ -30,10 +30,11 @@ class EmulatorError(RuntimeError):
 
 
 class Emulator:
-    def __init__(self, seed: int = 0, battery_pct: float = 100.0, start_timeout_s: float = 20.0) -> None:
+    def __init__(self, seed: int = 0, battery_pct: float = 100.0, thermal: bool = True,
+                 start_timeout_s: float = 20.0) -> None:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "firmware_bridge", "--udp-port", "0", "--stdin-control",
-             "--seed", str(seed), "--battery-pct", str(battery_pct)],
+             "--seed", str(seed), "--battery-pct", str(battery_pct), "--thermal", "on" if thermal else "off"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1, preexec_fn=_ordinary_priority)
         self._lines: queue.Queue[str] = queue.Queue()
         self._lock = threading.Lock()

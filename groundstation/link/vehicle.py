@@ -21,7 +21,7 @@ from groundstation.link.errors import LinkError
 from protocols import appchannel as app
 from protocols.errors import ProtocolError
 from protocols.logblocks import CTYPE, FAST, SLOW, Layout
-from protocols.messages import LinkEvent, LinkHealth, Telemetry, VehicleStatus
+from protocols.messages import LinkEvent, LinkHealth, Telemetry, ThermalFrame, VehicleStatus
 from protocols.status import ParamInfo
 
 ESB_OVERHEAD_BYTES = 10  # per packet on the radio: preamble, address, packet control, CRC
@@ -57,6 +57,7 @@ class VehicleLink:
         self._counts = {"up": 0, "down": 0, "up_bytes": 0, "down_bytes": 0, "missing": 0}
         self._last_ts: int | None = None
         self._rtt_ms = float("nan")
+        self._thermal = app.ThermalReassembler()
 
     def open(self, uri: str, timeout_s: float = 10.0) -> None:
         """Connect, read the TOCs and start the log blocks (LinkError past timeout_s); from then on
@@ -89,6 +90,7 @@ class VehicleLink:
         self.cf = cf
         self._last_rx = time.monotonic()
         self._last_ts = None
+        self._thermal = app.ThermalReassembler()  # (a frame half-sent before a reconnect is not this one's)
         self._blocks = [self._start_block(cf, FAST, 10, self._on_fast), self._start_block(cf, SLOW, 100, self._on_slow)]
         self.connected = True
         self._event(True, "connected")
@@ -174,13 +176,27 @@ class VehicleLink:
                                    d["beavis.seq"]))
 
     def _on_app(self, data: bytes) -> None:
+        self._counts["down"] += 1
+        self._counts["down_bytes"] += 1 + len(data)
         try:
             msg = app.decode(bytes(data))
         except ProtocolError:
             return
-        if isinstance(msg, app.VehicleStatus):
+        if isinstance(msg, app.ThermalFrameChunk):
+            self._on_thermal(msg)
+        elif isinstance(msg, app.VehicleStatus):
             self.bus.publish(VehicleStatus(time.monotonic_ns(), msg.armed, msg.watchdog_tripped, msg.motor_enable_mask,
                                            msg.last_seq, msg.firmware_version))
+
+    def _on_thermal(self, chunk: app.ThermalFrameChunk) -> None:
+        whole = self._thermal.feed(chunk)
+        if whole is None:
+            return
+        frame_id, celsius = whole
+        rows, cols = celsius.shape
+        pixels = tuple(round(float(v), 2) for v in celsius.flat)
+        self.bus.publish(ThermalFrame(time.monotonic_ns(), frame_id, cols, rows, pixels, round(float(celsius.min()), 2),
+                                      round(float(celsius.max()), 2), self._thermal.dropped))
 
     def _event(self, connected: bool, reason: str) -> None:
         self.bus.publish(LinkEvent(time.monotonic_ns(), self.uri, connected, reason))

@@ -117,7 +117,8 @@ class Session:
         (a vehicle switched on after the station, a radio plugged in late)."""
         try:
             if self.cfg.link == "sim":
-                self.emulator = Emulator(seed=self.cfg.seed, battery_pct=self.cfg.sim_battery_pct)
+                cfg = self.cfg
+                self.emulator = Emulator(seed=cfg.seed, battery_pct=cfg.sim_battery_pct, thermal=cfg.sim_thermal)
             self._connect(timeout_s)
         except (LinkError, EmulatorError) as exc:
             if retry_s is None or self.emulator is not None:
