@@ -24,9 +24,13 @@ $(TEST_STAMP): pyproject.toml | $(BIN)/python
 run: $(STAMP)
 	$(BIN)/beavis-gs serve
 
-# Lint and types first: a finding fails the suite like a failing test.
-test: lint
+# Lint and types first: a finding fails the suite like a failing test. The UI tests drive Debian's
+# Chromium, installed here when it is missing (CI runs as root on a clean machine).
+test: lint /usr/bin/chromium
 	$(BIN)/python -m pytest
+
+/usr/bin/chromium:
+	apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium
 
 lint: $(TEST_STAMP)
 	$(BIN)/ruff check .

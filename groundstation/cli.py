@@ -92,7 +92,9 @@ def _add_service(sub: Any) -> None:
     _session_args(v)
     v.add_argument("--host", default="127.0.0.1", help="address to bind (anything but loopback needs --token)")
     v.add_argument("--port", type=int, default=8000, help="0 picks a free port (the URL is printed)")
-    v.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN on every call and WebSocket")
+    v.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN on every call and WebSocket "
+                   "(a browser opens the UI as /?token=TOKEN)")
+    v.add_argument("--open", action="store_true", help="also open the browser at the station's URL")
     v.add_argument(
         "--data-dir",
         default=None,
@@ -213,9 +215,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "serve":
         from groundstation.apps.serve import serve
 
-        return serve(
-            args.host, args.port, _session_config(args), Path(args.data_dir) if args.data_dir else None, args.token
-        )
+        data_dir = Path(args.data_dir) if args.data_dir else None
+        return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open)
     out = {"campaign": _campaign, "bench": _bench, "fly": _fly, "demo": _demo}[args.command](args)
     if args.command == "demo" and not args.json:
         print(out["report"])

@@ -32,6 +32,7 @@ class ServeSettings:
     session: SessionConfig
     data_dir: Path  # missions live in data_dir/missions
     token: str | None = None  # every call and the WebSocket need `Authorization: Bearer <token>`
+    api_url: str | None = None  # where this service answers (the browser UI calls it); None: no UI
 
     @property
     def log_dir(self) -> Path | None:

@@ -12,10 +12,9 @@ import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from dataclasses import replace
-from pathlib import Path
 
 from fastapi import FastAPI, Request
-from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.responses import JSONResponse
 
 from groundstation.api.lease import LeaseRefused
 from groundstation.api.routers import commands, emulator, lease, logs, missions, params, state, stream
@@ -24,8 +23,7 @@ from groundstation.config import ServeSettings
 from groundstation.recorder import Recorder
 from groundstation.session.process import FlightClient, FlightProcess, FlightProcessError
 from groundstation.session.states import CommandRefused
-
-WEB_DIR = Path(__file__).resolve().parents[2] / "web"
+from groundstation.ui import relay
 
 
 def create_app(settings: ServeSettings) -> FastAPI:
@@ -48,9 +46,17 @@ def create_app(settings: ServeSettings) -> FastAPI:
         station.flight = FlightClient(fp)
         app.state.vehicle_uri = fp.initial_status.link.uri
         app.state.vehicle_connected = fp.initial_status.link.connected
+        view = None
+        if settings.api_url is not None:  # (the UI is the API's client: it needs the API's address)
+            from groundstation.ui.view import StationView
+
+            view = StationView(station, settings.api_url, settings.token, fp.initial_status.emulated)
+            app.state.viser_port = view.port
         try:
             yield
         finally:
+            if view is not None:
+                await asyncio.to_thread(view.stop)
             await asyncio.to_thread(fp.close)
             if recorder is not None:
                 await asyncio.to_thread(recorder.close)
@@ -65,14 +71,8 @@ def create_app(settings: ServeSettings) -> FastAPI:
         "with a token configured every call needs Authorization: Bearer <token>.",
     )
     app.state.station = station
-
-    @app.get("/", include_in_schema=False)
-    def index() -> HTMLResponse:
-        page = WEB_DIR / "index.html"  # (a checkout or an editable install has it; a bare wheel may not)
-        return HTMLResponse(
-            page.read_text() if page.exists() else '<p>beavis-gs: see <a href="/openapi.json">/openapi.json</a></p>'
-        )
-
+    app.state.viser_port = None
+    app.include_router(relay.page)
     for module in (state, missions, commands, params, emulator, logs, lease, stream):
         app.include_router(module.api)
     app.add_exception_handler(CommandRefused, _refused)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import faulthandler
 import signal
 import socket
+import webbrowser
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -28,17 +29,19 @@ def _listen(host: str, port: int) -> socket.socket:
     return sock
 
 
-def _announce(server: uvicorn.Server, app: FastAPI, url: str, log_dir: str | None) -> None:
-    """Print the URL once the vehicle answered and the socket is served (scripts wait for that line)."""
+def _announce(server: uvicorn.Server, app: FastAPI, url: str, log_dir: str | None, open_browser: bool) -> None:
+    """Print the URL once the vehicle answered and the socket is served (scripts wait for that line);
+    with `open_browser`, open the user's browser there, so it starts like a desktop app."""
     original = server.startup
 
     async def startup(sockets: list[socket.socket] | None = None) -> None:
         await original(sockets=sockets)
         if server.started:
             waiting = "" if app.state.vehicle_connected else ", not reachable yet: retrying"
-            print(
-                f"beavis-gs: serving on {url} (vehicle {app.state.vehicle_uri}{waiting}, logs in {log_dir})", flush=True
-            )
+            print(f"beavis-gs: serving on {url} (vehicle {app.state.vehicle_uri}{waiting}, logs in {log_dir})",
+                  flush=True)
+            if open_browser:
+                webbrowser.open(url)
 
     server.startup = startup  # type: ignore[method-assign]
 
@@ -65,7 +68,8 @@ def _clean_signals(server: uvicorn.Server) -> None:
     server.capture_signals = signals  # type: ignore[method-assign]
 
 
-def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None) -> int:
+def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None,
+          open_browser: bool = False) -> int:
     faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
     if not is_loopback(host) and not token:
         raise SystemExit(
@@ -76,19 +80,14 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     if session.log_dir is None:
         session.log_dir = str(data_dir / "logs")
     sock = _listen(host, port)
-    app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token))
-    server = uvicorn.Server(
-        uvicorn.Config(
-            app,
-            log_level="warning",
-            access_log=False,
-            ws="websockets-sansio",
-            lifespan="on",
-            timeout_graceful_shutdown=5,
-        )
-    )
     shown = f"[{host}]" if ":" in host else host
-    _announce(server, app, f"http://{shown}:{sock.getsockname()[1]}/", session.log_dir)
+    url = f"http://{shown}:{sock.getsockname()[1]}/"
+    # The UI calls the API as any client would: over loopback when the service listens on every address.
+    local = url if host not in ("0.0.0.0", "::") else f"http://127.0.0.1:{sock.getsockname()[1]}/"
+    app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token, api_url=local.rstrip("/")))
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio",
+                                           lifespan="on", timeout_graceful_shutdown=5))
+    _announce(server, app, url, session.log_dir, open_browser)
     _clean_signals(server)
     try:
         server.run(sockets=[sock])

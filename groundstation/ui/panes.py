@@ -1,0 +1,263 @@
+"""One browser's panes and controls: battery, altitude, duty cycle, thermal camera, faults, link,
+mission, events and (emulated vehicle only) fault injection, with the pilot lease and an
+EMERGENCY STOP always at the top. Controls act through the REST API (`client.ApiClient`) with
+this browser's own lease; an observer sees everything and its controls stay disabled."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import partial
+from typing import Any
+
+import cv2
+import numpy as np
+import viser
+
+from groundstation.ui.client import ApiClient, Refused
+from protocols.messages import (
+    Battery,
+    DutyCycle,
+    FaultStatus,
+    LinkEvent,
+    LinkHealth,
+    MissionStatus,
+    SessionEvent,
+    ThermalFrame,
+)
+from protocols.status import VehicleSnapshot
+
+THERMAL_SCALE = 8  # 32 x 24 -> 256 x 192 on screen
+NO_THERMAL_S = 3.0  # no frame for this long: "no thermal camera"
+STATE_COLOUR = {"ok": "green", "low": "orange", "critical": "red"}
+
+
+@dataclass
+class Now:
+    """What the panes draw, gathered once per refresh for every browser."""
+
+    snapshot: VehicleSnapshot | None = None
+    pilot: str | None = None  # who holds the lease
+    battery: Battery | None = None
+    duty: DutyCycle | None = None
+    fault: FaultStatus | None = None
+    health: LinkHealth | None = None
+    link_event: LinkEvent | None = None
+    mission: MissionStatus | None = None
+    thermal: ThermalFrame | None = None
+    thermal_age_s: float = math.inf
+    altitude: tuple[np.ndarray, ...] = ()  # (t, separation, height, setpoint) over the last 60 s
+    events: list[SessionEvent] = field(default_factory=list)  # newest last
+
+
+def thermal_image(frame: ThermalFrame) -> np.ndarray:
+    """The frame colour-mapped (inferno, its own min to max) and upscaled, RGB."""
+    c = np.asarray(frame.celsius, dtype=np.float32).reshape(frame.height, frame.width)
+    span = max(frame.max_c - frame.min_c, 1e-3)
+    grey = np.clip((c - frame.min_c) / span * 255.0, 0, 255).astype(np.uint8)
+    bgr = cv2.applyColorMap(grey, cv2.COLORMAP_INFERNO)
+    big = cv2.resize(bgr, (frame.width * THERMAL_SCALE, frame.height * THERMAL_SCALE), interpolation=cv2.INTER_CUBIC)
+    return big[:, :, ::-1].copy()
+
+
+class Console:
+    """The panes of one connected browser."""
+
+    def __init__(self, client: viser.ClientHandle, api: ApiClient, emulated: bool) -> None:
+        self.client, self.api = client, api
+        gui = client.gui
+        self.stop = gui.add_button("EMERGENCY STOP", color="red", hint="motors off and disarmed at once: BEAVIS floats")
+        self.stop.on_click(lambda _: self._do("POST", "/commands/emergency_stop"))
+        self.lease = gui.add_markdown("observing")
+        self.take = gui.add_button("Take control", hint="take the pilot lease (the pilot who holds it is told)")
+        self.take.on_click(lambda _: self._attempt(self.api.take_over))
+        self.follow = gui.add_checkbox("Camera follows the vehicle", initial_value=False)
+        self.controls: list[Any] = [self.stop]
+        self._seen_t_ns = time.monotonic_ns()  # events before this browser came are history, not news
+        self._alarmed: int | None = None
+        self._build_panes(gui, emulated)
+
+    # --- construction ----------------------------------------------------------------------
+    def _build_panes(self, gui: Any, emulated: bool) -> None:
+        with gui.add_folder("Battery"):
+            self.battery = gui.add_markdown("no battery report yet")
+        with gui.add_folder("Altitude"):
+            zero = np.zeros(1)
+            series = ({"label": "t (s)"}, {"label": "separation (m)", "stroke": "red"},
+                      {"label": "height (m)", "stroke": "blue"},
+                      {"label": "setpoint (m)", "stroke": "orange", "dash": [5, 5]})
+            self.altitude = gui.add_uplot((zero, zero, zero, zero), series, scales={"x": {"time": False}}, aspect=2.0)
+        with gui.add_folder("Duty cycle"):
+            self.duty_bars = [gui.add_progress_bar(0.0, color="teal") for _ in range(4)]
+            self.duty = gui.add_markdown("")
+        with gui.add_folder("Thermal camera"):
+            self.thermal = gui.add_image(np.zeros((24 * THERMAL_SCALE, 32 * THERMAL_SCALE, 3), np.uint8), format="jpeg")
+            self.thermal_text = gui.add_markdown("no thermal camera")
+        with gui.add_folder("Faults"):
+            self.faults = gui.add_markdown("")
+        with gui.add_folder("Link"):
+            self.link = gui.add_markdown("")
+        with gui.add_folder("Mission"):
+            self._build_mission(gui)
+        with gui.add_folder("Events"):
+            self.events = gui.add_markdown("")
+        if emulated:
+            with gui.add_folder("Inject (simulator)", expand_by_default=False):
+                self._build_inject(gui)
+
+    def _button(self, gui: Any, label: str, action: Callable[[], Any], hint: str | None = None) -> None:
+        b = gui.add_button(label, hint=hint)
+        b.on_click(lambda _: self._attempt(action))
+        self.controls.append(b)
+
+    def _build_mission(self, gui: Any) -> None:
+        self.mission = gui.add_markdown("no mission")
+        self.height = gui.add_number("take-off height (m)", initial_value=1.2, min=0.1, max=4.0, step=0.1)
+        self.controls.append(self.height)
+        for label, path in (("Arm", "arm"), ("Pause", "pause"), ("Resume", "resume"), ("Skip", "skip"),
+                            ("Return", "return"), ("Land", "land")):
+            self._button(gui, label, partial(self._post, f"/commands/{path}"))
+        self._button(gui, "Take off", lambda: self._post("/commands/takeoff", height_m=self.height.value))
+        self._button(gui, "Disarm", self._disarm, "in the air, asks first: the vehicle would float away")
+
+    def _build_inject(self, gui: Any) -> None:
+        self.fail_motor = gui.add_dropdown("motor", ("1", "2", "3", "4"))
+        self.controls.append(self.fail_motor)
+        self._button(gui, "Fail motor", lambda: self._post("/inject/motor", motor=int(self.fail_motor.value)))
+        self._button(gui, "Motors healthy", lambda: self._post("/inject/clear"))
+        self._button(gui, "Gust 1.5 m/s", lambda: self._post("/inject/gust", vx_mps=1.5, vy_mps=0.0))
+        self._button(gui, "Cut the link 1 s", lambda: self._post("/inject/link_cut", duration_s=1.0))
+
+    def _post(self, path: str, **body: Any) -> Any:
+        return self.api.call("POST", path, json=body) if body else self.api.call("POST", path)
+
+    # --- actions ---------------------------------------------------------------------------
+    def _attempt(self, action: Callable[[], Any]) -> None:
+        """Carry out a control's action; a refusal is shown, never swallowed."""
+        try:
+            action()
+        except Refused as exc:
+            self.client.add_notification("Refused", exc.reason, color="red", auto_close_seconds=8.0)
+
+    def _do(self, method: str, path: str) -> None:
+        self._attempt(lambda: self.api.call(method, path))
+
+    def _disarm(self) -> None:
+        state = self.api.call("GET", "/vehicle")["state"]
+        if state in ("holding", "mission", "returning", "landing", "fault_recovery"):
+            with self.client.gui.add_modal("Disarm in the air?") as modal:
+                self.client.gui.add_markdown(f"The vehicle is **{state}**: disarming stops the motors and it floats.")
+                sure = self.client.gui.add_button("Disarm anyway", color="red")
+                back = self.client.gui.add_button("Cancel")
+
+            def disarm_anyway(_: Any) -> None:
+                modal.close()
+                self._do("POST", "/commands/disarm")
+
+            sure.on_click(disarm_anyway)
+            back.on_click(lambda _: modal.close())
+            return
+        self.api.call("POST", "/commands/disarm")
+
+    # --- drawing ---------------------------------------------------------------------------
+    def draw(self, now: Now, vehicle: np.ndarray) -> None:
+        mine = now.pilot is not None and now.pilot == self.api.pilot and self.api.is_pilot
+        self.lease.content = "**pilot** (you hold the lease)" if mine else (
+            f"observing: **{now.pilot}** holds the lease" if now.pilot else "observing: nobody holds the lease")
+        self.take.visible = not mine
+        for c in self.controls:
+            c.disabled = not mine
+        self._draw_battery(now)
+        self._draw_duty(now)
+        self._draw_thermal(now)
+        self._draw_faults(now)
+        self._draw_link(now)
+        self._draw_mission(now)
+        self._draw_events(now)
+        if now.altitude:
+            self.altitude.data = now.altitude
+        if self.follow.value:  # keep the user's view of it, moved with it
+            cam = self.client.camera
+            cam.position, cam.look_at = cam.position - cam.look_at + vehicle, vehicle
+
+    def _draw_battery(self, now: Now) -> None:
+        b = now.battery
+        if b is None:
+            return
+        left = "" if b.remaining_s is None else f" · **{b.remaining_s / 60:.0f} min** left at this duty"
+        colour = STATE_COLOUR.get(b.state, "black")
+        self.battery.content = (f"**{b.vbat_v:.2f} V** · **{b.charge_pct:.0f} %**{left}  \n"
+                                f"<span style='color:{colour}'>■ {b.state.upper()}</span> · "
+                                f"{b.current_a * 1000:.0f} mA · {b.used_mAh:.1f} mAh used")
+
+    def _draw_duty(self, now: Now) -> None:
+        d = now.duty
+        if d is None:
+            return
+        for bar, share in zip(self.duty_bars, d.on_fraction_10s, strict=True):
+            bar.value = 100.0 * share
+        mean = 100.0 * sum(d.on_fraction_10s) / 4
+        left = None if now.battery is None else now.battery.remaining_s
+        endurance = "" if left is None else f" · endurance {left / 60:.0f} min"
+        shares = " / ".join(f"{100 * s:.0f}" for s in d.on_fraction_10s)
+        self.duty.content = f"M1..M4 on {shares} % (10 s) · mean {mean:.0f} %{endurance}"
+
+    def _draw_thermal(self, now: Now) -> None:
+        f = now.thermal
+        if f is None or now.thermal_age_s > NO_THERMAL_S:
+            stale = f"no frame for {now.thermal_age_s:.0f} s"
+            self.thermal_text.content = "**no thermal camera**" if f is None else stale
+            return
+        self.thermal.image = thermal_image(f)
+        self.thermal_text.content = (f"min **{f.min_c:.1f} °C** · max **{f.max_c:.1f} °C** · frame {f.frame_id} · "
+                                     f"{f.dropped} dropped")
+
+    def _draw_faults(self, now: Now) -> None:
+        f = now.fault
+        failed = f.motor if f is not None and f.detected else None
+        motors = " · ".join(f"M{i} {'**FAILED**' if failed == i else 'ok'}" for i in range(1, 5))
+        mode = "fault-tolerant" if f is not None and f.mode == "fault-tolerant" else "normal"
+        self.faults.content = f"{motors}  \nmode: **{mode}**" + ("" if f is None else f" · detector {f.detector}")
+        if failed is not None and self._alarmed != failed:
+            self._alarmed = failed
+            self.client.add_notification(f"ROTOR FAULT: motor {failed}",
+                                         f"confidence {f.confidence:.2f}: flying on the three motors left" if f else "",
+                                         color="red", with_close_button=True)
+        elif failed is None:
+            self._alarmed = None
+
+    def _draw_link(self, now: Now) -> None:
+        h, ev = now.health, now.link_event
+        newer = ev is not None and (h is None or ev.t_ns > h.t_ns)  # a loss is an event at once, health comes at 1 Hz
+        connected = ev.connected if newer and ev is not None else (h.connected if h else False)
+        uri = h.uri if h else (ev.uri if ev else "")
+        text = f"{uri} · **{'connected' if connected else 'LOST'}**"
+        if h is not None:
+            rtt = "" if math.isnan(h.rtt_ms) else f" · RTT {h.rtt_ms:.0f} ms"
+            text += (f"  \nloss {h.loss_pct:.1f} %{rtt} · up {h.up_bps / 1000:.1f} / down {h.down_bps / 1000:.1f} kbps"
+                     f" · {100 * h.radio_share:.0f} % of 250 kbps")
+        self.link.content = text
+
+    def _draw_mission(self, now: Now) -> None:
+        m, snap = now.mission, now.snapshot
+        state = snap.state if snap else "unknown"
+        if m is None or m.mission_id is None and m.of_legs == 0:
+            self.mission.content = f"state **{state}** · no mission"
+            return
+        eta = "" if m.eta_s is None else f" · ETA {m.eta_s:.0f} s"
+        leg = min(m.leg + 1, m.of_legs)
+        self.mission.content = (f"state **{state}** · mission {m.mission_id or ''}: waypoint {leg} of {m.of_legs} "
+                                f"({m.state}){eta} · reached {len(m.reached)}")
+
+    def _draw_events(self, now: Now) -> None:
+        for ev in (e for e in now.events if e.t_ns > self._seen_t_ns):
+            if ev.kind != "transition" or ev.to_state in ("disconnected", "fault_recovery", "emergency_stopped"):
+                self.client.add_notification(ev.kind, ev.reason, auto_close_seconds=6.0,
+                                             color="red" if ev.kind in ("fault", "battery", "geofence") else None)
+            self._seen_t_ns = ev.t_ns
+        wall = time.time() - time.monotonic_ns() / 1e9  # (event times are the monotonic clock's)
+        self.events.content = "  \n".join(
+            f"`{time.strftime('%H:%M:%S', time.localtime(wall + e.t_ns / 1e9))}` **{e.kind}** {e.reason}"
+            for e in reversed(now.events[-15:]))

@@ -1,0 +1,89 @@
+"""One URL: the API serves viser's page at `/` and relays its WebSocket to the viser server, which
+listens on loopback only (viser has no ASGI app of its own; STACK-NOTES). The bearer token guards
+both: a browser brings it once as `?token=` and keeps it as a same-site cookie, since a page's
+WebSocket can carry no header and viser's client drops the query from its socket's URL."""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+from typing import Annotated
+
+import viser
+import websockets
+from fastapi import APIRouter, Cookie, HTTPException, Query, Request, WebSocket
+from fastapi.responses import HTMLResponse
+from websockets.asyncio.client import ClientConnection
+
+from groundstation.api.deps import authorized
+from groundstation.api.station import Station
+
+COOKIE = "beavis_token"
+PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"  # the whole client, inlined
+MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # viser's own limit
+
+page = APIRouter(include_in_schema=False)
+
+
+def _allowed(station: Station, token: str | None) -> bool:
+    return authorized(station, f"Bearer {token}" if token else None)
+
+
+@page.get("/")
+def index(request: Request, token: Annotated[str | None, Query()] = None,
+          beavis_token: Annotated[str | None, Cookie()] = None) -> HTMLResponse:
+    station: Station = request.app.state.station
+    given = token or beavis_token
+    if not _allowed(station, given):
+        raise HTTPException(401, "missing or wrong token: open this page as /?token=TOKEN")
+    response = HTMLResponse(PAGE.read_text())
+    if token and station.settings.token is not None:
+        response.set_cookie(COOKIE, token, httponly=True, samesite="strict")
+    return response
+
+
+@page.websocket("/")
+async def relay(ws: WebSocket) -> None:
+    station: Station = ws.app.state.station
+    if not _allowed(station, ws.cookies.get(COOKIE)):
+        await ws.close(code=4401, reason="missing or wrong token")
+        return
+    port = ws.app.state.viser_port
+    offered = [p.strip() for p in ws.headers.get("sec-websocket-protocol", "").split(",") if p.strip()]
+    protocol = next((p for p in offered if p.startswith("viser-v")), None)
+    if port is None or protocol is None:
+        await ws.close(code=4404, reason="no 3D view here")
+        return
+    await ws.accept(subprotocol=protocol)
+    async with websockets.connect(f"ws://127.0.0.1:{port}/", subprotocols=[websockets.Subprotocol(protocol)],
+                                  max_size=MAX_MESSAGE_BYTES, compression=None) as upstream:
+        await _pump(ws, upstream)
+
+
+async def _pump(ws: WebSocket, upstream: ClientConnection) -> None:
+    """Both directions until either side closes."""
+
+    async def down() -> None:
+        async for message in upstream:
+            if isinstance(message, bytes):
+                await ws.send_bytes(message)
+            else:
+                await ws.send_text(message)
+
+    async def up() -> None:
+        while True:
+            message = await ws.receive()
+            if message["type"] == "websocket.disconnect":
+                return
+            if message.get("bytes") is not None:
+                await upstream.send(message["bytes"])
+            elif message.get("text") is not None:
+                await upstream.send(message["text"])
+
+    tasks = [asyncio.ensure_future(down()), asyncio.ensure_future(up())]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for t in tasks:
+            t.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)

@@ -1,0 +1,94 @@
+"""The 3D scene every browser shares: the room (ground grid, geofence, recovery point), the vehicle
+at its estimated pose (the balloon, the body with its four motors coloured by thrust and a failed
+one in red, the heading arrow, the ToF ray down to what lies below), the setpoint, a trail of the
+last 60 s, and with the emulated vehicle a faint ghost at the simulator's true position.
+
+It draws what the bus says, nothing more: `draw` takes the newest messages and the snapshot."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+import viser
+
+from protocols.emulator import SimTruth
+from protocols.messages import FaultStatus, FlightState, MotorCommandSent, Setpoint
+from protocols.status import VehicleSnapshot
+from protocols.telemetry import PWM_MAX
+
+TRAIL_S = 60.0
+TRAIL_HZ = 5.0
+ARM_M = 0.08  # body centre to a motor (the paper's d_separation)
+MOTOR_DIRS = np.array([[-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0], [1.0, -1.0]]) / math.sqrt(2.0)  # M1..M4 (Eq. 1)
+FAILED = (220, 30, 30)
+
+
+def _yaw_wxyz(yaw: float) -> tuple[float, float, float, float]:
+    return (math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0))
+
+
+def _thrust_colour(pwm: int) -> tuple[int, int, int]:
+    """Grey at rest, through green to orange at full power."""
+    f = min(max(pwm / PWM_MAX, 0.0), 1.0)
+    return (int(90 + 165 * f), int(90 + 110 * (1 - abs(2 * f - 1))), int(90 * (1 - f)))
+
+
+class Scene:
+    def __init__(self, server: viser.ViserServer, balloon_diameter_m: float) -> None:
+        s = server.scene
+        s.set_up_direction("+z")
+        s.add_grid("/world/grid", width=10.0, height=10.0, cell_size=0.5, section_size=1.0, position=(0.0, 0.0, 0.0))
+        self.fence = s.add_box("/world/geofence", color=(60, 120, 220), dimensions=(1.0, 1.0, 1.0), wireframe=True)
+        self.recovery = s.add_cylinder("/world/recovery", radius=0.15, height=0.01, color=(60, 180, 90))
+        s.add_label("/world/recovery/label", "recovery", position=(0.0, 0.0, 0.05))
+        self.vehicle = s.add_frame("/vehicle", show_axes=False)
+        r = balloon_diameter_m / 2.0
+        s.add_icosphere("/vehicle/balloon", radius=r, color=(150, 190, 235), opacity=0.85,
+                        position=(0.0, 0.0, 0.12 + r))
+        s.add_box("/vehicle/body", color=(50, 50, 60), dimensions=(0.09, 0.09, 0.03))
+        self.motors = [s.add_cylinder(f"/vehicle/m{i + 1}", radius=0.018, height=0.03, color=_thrust_colour(0),
+                                      position=(ARM_M * d[0], ARM_M * d[1], 0.0)) for i, d in enumerate(MOTOR_DIRS)]
+        ahead = np.array([[[0.0, 0.0, 0.0], [0.3, 0.0, 0.0]]])
+        s.add_line_segments("/vehicle/heading", ahead, (240, 180, 0), thickness=0.012)
+        self.tof = s.add_line_segments("/tof", np.zeros((1, 2, 3)), (255, 60, 60), thickness=0.004)
+        self.setpoint = s.add_icosphere("/setpoint", radius=0.05, color=(240, 180, 0), opacity=0.6)
+        self.trail = s.add_line_segments("/trail", np.zeros((1, 2, 3)), (120, 120, 255), thickness=0.008)
+        self.ghost = s.add_icosphere("/ghost", radius=r, color=(255, 120, 255), opacity=0.15, visible=False)
+        self.ghost_label = s.add_label("/ghost/label", "simulator truth", position=(0.0, 0.0, r + 0.1), visible=False)
+        self._trail: deque[tuple[float, float, float]] = deque(maxlen=int(TRAIL_S * TRAIL_HZ))
+        self.position = np.zeros(3)
+
+    def add_trail_point(self, fs: FlightState) -> None:
+        self._trail.append((fs.x, fs.y, fs.z))
+
+    def draw_pose(self, fs: FlightState | None, sp: Setpoint | None) -> None:
+        """At the pose rate (30 Hz)."""
+        if fs is not None:
+            self.position = np.array([fs.x, fs.y, fs.z])
+            self.vehicle.position = self.position
+            self.vehicle.wxyz = _yaw_wxyz(fs.yaw)
+            self.tof.points = np.array([[[fs.x, fs.y, fs.z], [fs.x, fs.y, fs.z - max(fs.sep, 0.0)]]])
+        if sp is not None:
+            self.setpoint.position = np.array(sp.target)
+
+    def draw_state(self, cmd: MotorCommandSent | None, fault: FaultStatus | None, snap: VehicleSnapshot | None,
+                   truth: SimTruth | None) -> None:
+        """At the pane rate (10 Hz): motors, the room as the session has it, the trail, the ghost."""
+        failed = fault.motor if fault is not None and fault.detected else None
+        for i, motor in enumerate(self.motors):
+            motor.color = FAILED if failed == i + 1 else _thrust_colour(cmd.pwm[i] if cmd is not None else 0)
+        if snap is not None:
+            lo, hi = np.array(snap.geofence.min), np.array(snap.geofence.max)
+            size = hi - lo
+            self.fence.dimensions = (float(size[0]), float(size[1]), float(size[2]))
+            self.fence.position = (lo + hi) / 2.0
+            self.recovery.position = (snap.recovery[0], snap.recovery[1], 0.005)
+        if len(self._trail) >= 2:
+            pts = np.array(self._trail)
+            self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
+        self.ghost.visible = self.ghost_label.visible = truth is not None
+        if truth is not None:
+            r = float(self.ghost.radius)
+            self.ghost.position = (truth.position_m[0], truth.position_m[1], truth.position_m[2] + 0.12 + r)

@@ -1,0 +1,135 @@
+"""The browser UI: viser on loopback behind the API (relay.py gives it the station's one URL), in
+the API process, fed from that process's bus like every other consumer. The pose is drawn at
+30 Hz, the panes at 10 Hz, from latest values; nothing here reaches the flight process but the
+API's calls (and, for the emulated vehicle's ghost, the truth it serves)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import threading
+import time
+from collections import deque
+from typing import Any
+
+import numpy as np
+import viser
+
+from groundstation.api.station import Station
+from groundstation.bus import Interval
+from groundstation.ui.client import ApiClient
+from groundstation.ui.panes import Console, Now
+from groundstation.ui.scene import TRAIL_HZ, Scene
+from protocols.emulator import SimTruth
+from protocols.messages import (
+    Battery,
+    DutyCycle,
+    FaultStatus,
+    FlightState,
+    LinkEvent,
+    LinkHealth,
+    MissionStatus,
+    MotorCommandSent,
+    Setpoint,
+    ThermalFrame,
+)
+
+POSE_HZ = 30.0
+PANE_HZ = 10.0
+PLOT_S = 60.0
+PLOT_HZ = 10.0
+BALLOON_DIAMETER_M = 0.61  # Table 1's 126.2 g at take-off needs about 61 cm of helium (campaign balloon)
+
+
+class StationView:
+    def __init__(self, station: Station, api_url: str, token: str | None, emulated: bool) -> None:
+        self.station, self.api_url, self.token, self.emulated = station, api_url, token, emulated
+        # viser prints a banner whatever `verbose` says, and stdout is the station's (scripts read its URL line).
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server = viser.ViserServer(host="127.0.0.1", port=0, label="beavis-gs", verbose=False)
+        self.server.request_share_url = lambda verbose=True: None  # type: ignore[method-assign]  # no tunnel, ever
+        self.server.gui.configure_theme(show_share_button=False, show_logo=False, titlebar_content=None)
+        self.server.initial_camera.position = (4.0, -4.0, 3.0)
+        self.server.initial_camera.look_at = (0.0, 0.0, 1.0)
+        self.scene = Scene(self.server, BALLOON_DIAMETER_M)
+        self.consoles: dict[int, Console] = {}
+        self._lock = threading.Lock()
+        self._altitude: deque[tuple[float, float, float, float]] = deque(maxlen=int(PLOT_S * PLOT_HZ))
+        self._truth: SimTruth | None = None
+        self._stop = threading.Event()
+        bus = station.bus
+        bus.on(FlightState.TOPIC, self._sample, interval_s=1.0 / PLOT_HZ)
+        bus.on(FlightState.TOPIC, self.scene.add_trail_point, interval_s=1.0 / TRAIL_HZ)
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+        self._thread = threading.Thread(target=self._run, name="ui", daemon=True)
+        self._thread.start()
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        console = Console(client, ApiClient(self.api_url, self.token), self.emulated)
+        with self._lock:
+            self.consoles[client.client_id] = console
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            console = self.consoles.pop(client.client_id, None)
+        if console is not None:
+            console.api.close()
+
+    def _sample(self, fs: FlightState) -> None:
+        sp = self.station.bus.latest(Setpoint.TOPIC)
+        self._altitude.append((fs.t_ns / 1e9, fs.sep, fs.z, sp.target[2] if sp is not None else float("nan")))
+
+    def _now(self) -> Now:
+        bus, flight = self.station.bus, self.station.flight
+        thermal = bus.latest(ThermalFrame.TOPIC)
+        series = np.array(self._altitude) if self._altitude else np.zeros((1, 4))
+        holder = self.station.lease.holder
+        return Now(
+            snapshot=flight.status() if flight is not None else None, pilot=holder.pilot if holder else None,
+            battery=bus.latest(Battery.TOPIC), duty=bus.latest(DutyCycle.TOPIC), fault=bus.latest(FaultStatus.TOPIC),
+            health=bus.latest(LinkHealth.TOPIC), link_event=bus.latest(LinkEvent.TOPIC),
+            mission=bus.latest(MissionStatus.TOPIC),
+            thermal=thermal, thermal_age_s=(time.monotonic_ns() - thermal.t_ns) / 1e9 if thermal else float("inf"),
+            altitude=tuple(np.ascontiguousarray(series[:, i] - (series[-1, 0] if i == 0 else 0.0)) for i in range(4)),
+            events=list(self.station.events))
+
+    def _refresh(self) -> None:
+        """The panes and the slower parts of the scene (10 Hz)."""
+        now = self._now()
+        flight = self.station.flight
+        if self.emulated and flight is not None:
+            self._truth = _quietly(flight.truth)
+        self.scene.draw_state(self.station.bus.latest(MotorCommandSent.TOPIC), now.fault, now.snapshot, self._truth)
+        with self._lock:
+            consoles = list(self.consoles.values())
+        for console in consoles:
+            console.draw(now, self.scene.position)
+
+    def _run(self) -> None:
+        panes = Interval(1.0 / PANE_HZ)
+        while not self._stop.wait(1.0 / POSE_HZ):
+            bus = self.station.bus
+            self.scene.draw_pose(bus.latest(FlightState.TOPIC), bus.latest(Setpoint.TOPIC))
+            if panes.due(time.monotonic_ns()):
+                _quietly(self._refresh)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        with self._lock:
+            for console in self.consoles.values():
+                console.api.close()
+        self.server.stop()
+
+
+def _quietly(fn: Any) -> Any:
+    """A refresh that fails (the flight process restarting, a browser gone mid-draw) draws next time."""
+    try:
+        return fn()
+    except Exception:  # noqa: BLE001 - the UI must outlive any one frame
+        return None
