@@ -5,10 +5,13 @@ from __future__ import annotations
 
 import time
 
+import cv2
 import httpx
 import numpy as np
 import pytest
+from playwright.sync_api import Page
 
+from groundstation.ui.panes import THERMAL_SCALE
 from tests.browser import chromium, eventually, screenshot
 from tests.service import Pilot, served
 
@@ -17,6 +20,21 @@ pytestmark = pytest.mark.realtime
 
 def _state(api: Pilot) -> str:
     return str(api.status()["state"])
+
+
+def _hottest_near_the_middle(page: Page) -> bool:
+    """The thermal pane's image (inferno: the hottest pixel is the brightest) has its hottest pixel
+    near its middle, where the camera looks straight down."""
+    images = page.locator("img")
+    thermal = [images.nth(i) for i in range(images.count())
+               if images.nth(i).evaluate("e => e.naturalWidth") == 32 * THERMAL_SCALE]
+    assert len(thermal) == 1, f"{len(thermal)} thermal images on the page"
+    thermal[0].scroll_into_view_if_needed()
+    pixels = cv2.imdecode(np.frombuffer(thermal[0].screenshot(), np.uint8), cv2.IMREAD_GRAYSCALE)
+    assert pixels is not None, "the thermal pane's screenshot is not an image"
+    h, w = pixels.shape
+    y, x = np.unravel_index(int(np.argmax(cv2.GaussianBlur(pixels, (9, 9), 0))), pixels.shape)
+    return abs(x - w / 2) < w / 5 and abs(y - h / 2) < h / 5 and int(pixels.max()) > 200
 
 
 @pytest.mark.timeout(300)
@@ -43,6 +61,8 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         assert battery.inner_text() != before  # the battery drains in flight, and the pane says so
         assert page.locator(".uplot").first.screenshot() != plot_before  # the altitude plot moves
         page.get_by_text("Inject (simulator)").click()
+        page.get_by_role("button", name="Warm patch below (45 °C)").click()
+        eventually(lambda: _hottest_near_the_middle(page), 10, "the warm patch under the vehicle in the thermal pane")
         page.get_by_role("button", name="Fail motor").click()
         t_fault = time.monotonic()
         alarm = page.get_by_text("ROTOR FAULT: motor 1")
@@ -70,4 +90,72 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path) -> None:
         eventually(lambda: arm_first.is_disabled(), 5, "the first page back to observing")
         events = httpx.get(url + "/api/v1/events").json()
         assert any(e["kind"] == "lease" and "took the pilot lease over" in e["reason"] for e in events)
+    assert browser.outside == []
+
+
+def _project(p: tuple[float, float, float], width: int = 1400, height: int = 900) -> tuple[float, float]:
+    """Where a world point is on the page, seen from the view's initial camera (4, -4, 3) looking at
+    (0, 0, 1), +z up, 75 degrees of vertical field (viser's default)."""
+    cam, look = np.array([4.0, -4.0, 3.0]), np.array([0.0, 0.0, 1.0])
+    f = (look - cam) / np.linalg.norm(look - cam)
+    r = np.cross(f, [0.0, 0.0, 1.0])
+    r /= np.linalg.norm(r)
+    u = np.cross(r, f)
+    d = np.asarray(p) - cam
+    t = np.tan(np.radians(75.0) / 2)
+    return width / 2 + (d @ r) / (d @ f) / t * height / 2, height / 2 - (d @ u) / (d @ f) / t * height / 2
+
+
+def _mission(url: str) -> dict:
+    listed = httpx.get(url + "/api/v1/missions").json()
+    assert len(listed) == 1, listed
+    return httpx.get(url + f"/api/v1/missions/{listed[0]['id']}").json()
+
+
+@pytest.mark.timeout(300)
+def test_waypoints_are_planned_in_3d_and_the_mission_flies_from_the_page(tmp_path) -> None:
+    with served(tmp_path) as (url, _), chromium() as browser:
+        page = browser.page(url)
+        page.mouse.click(*_project((1.0, 1.0, 0.0)))  # a click on the floor adds a waypoint there
+        eventually(lambda: len(httpx.get(url + "/api/v1/missions").json()) == 1, 5, "the planned mission stored")
+        w = _mission(url)["waypoints"][0]
+        assert abs(w["x"] - 1.0) < 0.1 and abs(w["y"] - 1.0) < 0.1 and w["z"] == 1.2
+        page.mouse.click(*_project((0.0, 1.0, 0.0)))
+        eventually(lambda: len(_mission(url)["waypoints"]) == 2, 5, "a second waypoint")
+        # A drag of the first one's upward handle (its arrow head, 0.45 m up) lifts it.
+        time.sleep(1.5)  # (the page draws the redrawn gizmos)
+        x, y = _project((w["x"], w["y"], w["z"] + 0.45))
+        page.mouse.move(x, y)
+        time.sleep(0.3)
+        page.mouse.down()
+        for k in range(10):
+            page.mouse.move(x, y - 4 * (k + 1))
+            time.sleep(0.05)
+        page.mouse.up()
+        eventually(lambda: _mission(url)["waypoints"][0]["z"] > 1.3, 5, "the first waypoint lifted by its gizmo")
+        page.mouse.click(*_project((-3.5, -1.0, 0.0)))  # outside the geofence (+-3 m): refused, and said so
+        eventually(lambda: page.get_by_text("lies outside the geofence").count() > 0, 5, "the 422 shown")
+        assert len(_mission(url)["waypoints"]) == 2
+        assert page.get_by_text("feasible").count() > 0  # the energy check of the edited mission
+        page.get_by_role("button", name="Take control").click()  # planning needed no lease; flying does
+        eventually(lambda: not page.get_by_role("button", name="Arm", exact=True).is_disabled(), 5, "in control")
+        eventually(lambda: httpx.get(url + "/api/v1/vehicle").json()["calibrated"], 15, "calibrated")
+        page.get_by_role("button", name="Arm", exact=True).click()
+        eventually(lambda: httpx.get(url + "/api/v1/vehicle").json()["state"] == "armed", 5, "armed")
+        page.get_by_role("button", name="Start mission").click()
+        landed = lambda: httpx.get(url + "/api/v1/vehicle").json()["state"] == "landed"  # noqa: E731
+        eventually(landed, 150, "the mission flown and landed")
+        status = httpx.get(url + "/api/v1/vehicle").json()
+        assert status["mission"]["phase"] == "done" and [r["waypoint"] for r in status["mission"]["reached"]] == [1, 2]
+        screenshot(page, "ui-mission-flown")  # the trail along the path
+    assert browser.outside == []
+
+
+@pytest.mark.timeout(180)
+def test_a_vehicle_at_low_charge_shows_it_in_the_battery_pane_and_says_so(tmp_path) -> None:
+    with served(tmp_path, "--sim-battery-pct", "15") as (url, _), chromium() as browser:
+        page = browser.page(url)
+        eventually(lambda: page.get_by_text("LOW").count() > 0, 15, "the low state in the battery pane")
+        eventually(lambda: page.get_by_text("Battery low").count() > 0, 5, "the low-battery notification")
+        screenshot(page, "ui-low-battery")
     assert browser.outside == []

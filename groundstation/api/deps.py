@@ -28,8 +28,13 @@ def authorized(station: Station, authorization: str | None) -> bool:
     return scheme.lower() == "bearer" and secrets.compare_digest(given.strip().encode(), token.encode())
 
 
-def auth(station: StationDep, authorization: Annotated[str | None, Header()] = None) -> None:
-    if not authorized(station, authorization):
+BROWSER_COOKIE = "beavis_token"  # what a browser that opened /?token= carries instead of the header
+
+
+def auth(request: Request, station: StationDep, authorization: Annotated[str | None, Header()] = None) -> None:
+    """The bearer token, or the browser's cookie of it (a download link can set no header)."""
+    cookie = request.cookies.get(BROWSER_COOKIE)
+    if not authorized(station, authorization) and not (cookie and authorized(station, f"Bearer {cookie}")):
         raise HTTPException(401, "missing or wrong bearer token", headers={"WWW-Authenticate": "Bearer"})
 
 

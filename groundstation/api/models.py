@@ -163,6 +163,8 @@ class ObstacleIn(BaseModel):
     y_max: float = Field(ge=-50, le=50)
     top_m: float = Field(ge=0.0, le=3.0)
     duration_s: float = Field(default=10.0, ge=0.1, le=3600.0)
+    temp_c: float | None = Field(default=None, ge=-40.0, le=300.0,
+                                 description="its top's temperature, as the thermal camera sees it (null: the room's)")
 
 
 class LinkCutIn(BaseModel):

@@ -10,13 +10,15 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
-from typing import Any
+from typing import Any, Literal
 
 import cv2
 import numpy as np
 import viser
 
+from groundstation.bus import Interval
 from groundstation.ui.client import ApiClient, Refused
+from groundstation.ui.editor import MissionEditor
 from protocols.messages import (
     Battery,
     DutyCycle,
@@ -31,7 +33,8 @@ from protocols.status import VehicleSnapshot
 
 THERMAL_SCALE = 8  # 32 x 24 -> 256 x 192 on screen
 NO_THERMAL_S = 3.0  # no frame for this long: "no thermal camera"
-STATE_COLOUR = {"ok": "green", "low": "orange", "critical": "red"}
+STORED_EVERY_S = 2.0
+STATE_COLOUR: dict[str, Literal["green", "orange", "red"]] = {"ok": "green", "low": "orange", "critical": "red"}
 
 
 @dataclass
@@ -65,6 +68,8 @@ def thermal_image(frame: ThermalFrame) -> np.ndarray:
 class Console:
     """The panes of one connected browser."""
 
+    editor: MissionEditor
+
     def __init__(self, client: viser.ClientHandle, api: ApiClient, emulated: bool) -> None:
         self.client, self.api = client, api
         gui = client.gui
@@ -76,7 +81,10 @@ class Console:
         self.follow = gui.add_checkbox("Camera follows the vehicle", initial_value=False)
         self.controls: list[Any] = [self.stop]
         self._seen_t_ns = time.monotonic_ns()  # events before this browser came are history, not news
+        self._stored_ids: dict[str, str] = {}
+        self._stored_every = Interval(STORED_EVERY_S)
         self._alarmed: int | None = None
+        self._battery_state = "ok"
         self._build_panes(gui, emulated)
 
     # --- construction ----------------------------------------------------------------------
@@ -114,6 +122,17 @@ class Console:
 
     def _build_mission(self, gui: Any) -> None:
         self.mission = gui.add_markdown("no mission")
+        self.stored = gui.add_dropdown("stored missions", ("(none)",))
+        self.stored.on_update(lambda _: self._attempt(self._load_stored))
+        new = gui.add_button("New mission", hint="plan a new one: click on the ground to add waypoints")
+        new.on_click(lambda _: self.editor.new())
+        upload = gui.add_upload_button("Import a mission file", mime_type="application/json")
+        upload.on_upload(lambda _: self._attempt(lambda: self._import(upload.value.content)))
+        self.export = gui.add_markdown("")
+        self.editor = MissionEditor(self.client, self.api, self._refused)
+        self.override = gui.add_checkbox("fly even if the energy check says no", initial_value=False)
+        self.controls.append(self.override)
+        self._button(gui, "Start mission", self._start)
         self.height = gui.add_number("take-off height (m)", initial_value=1.2, min=0.1, max=4.0, step=0.1)
         self.controls.append(self.height)
         for label, path in (("Arm", "arm"), ("Pause", "pause"), ("Resume", "resume"), ("Skip", "skip"),
@@ -129,9 +148,46 @@ class Console:
         self._button(gui, "Motors healthy", lambda: self._post("/inject/clear"))
         self._button(gui, "Gust 1.5 m/s", lambda: self._post("/inject/gust", vx_mps=1.5, vy_mps=0.0))
         self._button(gui, "Cut the link 1 s", lambda: self._post("/inject/link_cut", duration_s=1.0))
+        self._button(gui, "Warm patch below (45 °C)", self._warm_patch,
+                     "a 0.5 m square at 45 °C under the vehicle for a minute: what the thermal camera sees")
+
+    def _warm_patch(self) -> None:
+        x, y, _ = self.api.call("GET", "/vehicle")["position_m"]
+        self._post("/inject/obstacle", x_min=x - 0.25, x_max=x + 0.25, y_min=y - 0.25, y_max=y + 0.25, top_m=0.0,
+                   duration_s=60.0, temp_c=45.0)
 
     def _post(self, path: str, **body: Any) -> Any:
         return self.api.call("POST", path, json=body) if body else self.api.call("POST", path)
+
+    def _refused(self, title: str, reason: str) -> None:
+        self.client.add_notification(title, reason, color="red", auto_close_seconds=8.0)
+
+    def _load_stored(self) -> None:
+        mission_id = self._stored_ids.get(self.stored.value)
+        if mission_id is not None and mission_id != self.editor.mission_id:
+            self.editor.load(mission_id)
+
+    def _import(self, content: bytes) -> None:
+        record = self.api.call("POST", "/missions/import", content=content,
+                               headers={"Content-Type": "application/json"})
+        self.editor.load(record["id"])
+
+    def _start(self) -> None:
+        if self.editor.mission_id is None:
+            raise Refused("no mission to start: plan one (click on the ground) or pick a stored one", 409)
+        self.api.call("POST", "/commands/start", json={"mission_id": self.editor.mission_id,
+                                                       "override_energy": bool(self.override.value)})
+
+    def _refresh_stored(self) -> None:
+        """The stored missions in the dropdown (every few seconds: it is a call to the API)."""
+        listed = self.api.call("GET", "/missions")
+        self._stored_ids = {f"{m['name'] or 'unnamed'} · {m['id']}": m["id"] for m in listed if m["valid"]}
+        current = next((k for k, v in self._stored_ids.items() if v == self.editor.mission_id), "(none)")
+        self.stored.options = ("(none)", *self._stored_ids)
+        if self.stored.value != current:
+            self.stored.value = current
+        mid = self.editor.mission_id
+        self.export.content = "" if mid is None else f"[export the mission file](/api/v1/missions/{mid}/export)"
 
     # --- actions ---------------------------------------------------------------------------
     def _attempt(self, action: Callable[[], Any]) -> None:
@@ -176,6 +232,8 @@ class Console:
         self._draw_link(now)
         self._draw_mission(now)
         self._draw_events(now)
+        if self._stored_every.due(time.monotonic_ns()):
+            self._attempt(self._refresh_stored)
         if now.altitude:
             self.altitude.data = now.altitude
         if self.follow.value:  # keep the user's view of it, moved with it
@@ -186,6 +244,11 @@ class Console:
         b = now.battery
         if b is None:
             return
+        if b.state != self._battery_state:
+            self._battery_state = b.state
+            if b.state != "ok":
+                self.client.add_notification(f"Battery {b.state}", f"{b.charge_pct:.0f} % left ({b.vbat_v:.2f} V)",
+                                             color=STATE_COLOUR[b.state], with_close_button=True)
         left = "" if b.remaining_s is None else f" · **{b.remaining_s / 60:.0f} min** left at this duty"
         colour = STATE_COLOUR.get(b.state, "black")
         self.battery.content = (f"**{b.vbat_v:.2f} V** · **{b.charge_pct:.0f} %**{left}  \n"

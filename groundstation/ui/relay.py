@@ -15,10 +15,9 @@ from fastapi import APIRouter, Cookie, HTTPException, Query, Request, WebSocket
 from fastapi.responses import HTMLResponse
 from websockets.asyncio.client import ClientConnection
 
-from groundstation.api.deps import authorized
+from groundstation.api.deps import BROWSER_COOKIE, authorized
 from groundstation.api.station import Station
 
-COOKIE = "beavis_token"
 PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"  # the whole client, inlined
 MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # viser's own limit
 
@@ -38,14 +37,14 @@ def index(request: Request, token: Annotated[str | None, Query()] = None,
         raise HTTPException(401, "missing or wrong token: open this page as /?token=TOKEN")
     response = HTMLResponse(PAGE.read_text())
     if token and station.settings.token is not None:
-        response.set_cookie(COOKIE, token, httponly=True, samesite="strict")
+        response.set_cookie(BROWSER_COOKIE, token, httponly=True, samesite="strict")
     return response
 
 
 @page.websocket("/")
 async def relay(ws: WebSocket) -> None:
     station: Station = ws.app.state.station
-    if not _allowed(station, ws.cookies.get(COOKIE)):
+    if not _allowed(station, ws.cookies.get(BROWSER_COOKIE)):
         await ws.close(code=4401, reason="missing or wrong token")
         return
     port = ws.app.state.viser_port

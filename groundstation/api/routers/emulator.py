@@ -36,10 +36,12 @@ def inject_gust(body: GustIn, flight: Flight, by: Pilot) -> CommandOut:
 
 @api.post("/inject/obstacle", response_model=CommandOut)
 def inject_obstacle(body: ObstacleIn, flight: Flight, by: Pilot) -> CommandOut:
-    """Emulated vehicle only: a box on the floor (a table, a roof) from now for duration_s."""
+    """Emulated vehicle only: a box on the floor (a table, a roof; top_m 0: a patch on the floor) from now for
+    duration_s, at temp_c for the thermal camera."""
     if body.x_min >= body.x_max or body.y_min >= body.y_max:
         raise HTTPException(422, "obstacle x_min/y_min must be below x_max/y_max")
-    flight.inject(sim.Obstacle(body.x_min, body.x_max, body.y_min, body.y_max, body.top_m, body.duration_s))
+    flight.inject(sim.Obstacle(body.x_min, body.x_max, body.y_min, body.y_max, body.top_m, body.duration_s,
+                               body.temp_c))
     return done(flight, "injected obstacle")
 
 
