@@ -52,6 +52,17 @@ class Box:
 
 
 @dataclass(frozen=True)
+class TerrainBox:
+    """Something on the floor that the station knows of (on the emulated vehicle: what was
+    injected), drawn in the 3D view: its extent from the floor up, and its top's temperature."""
+
+    min: tuple[float, ...]
+    max: tuple[float, ...]
+    temp_c: float | None  # None: the room's
+    remaining_s: float  # until it is taken away
+
+
+@dataclass(frozen=True)
 class FlightSummary:
     """The current (or last) flight, from take-off to touchdown."""
 
@@ -76,6 +87,7 @@ class VehicleSnapshot:
     recovery: tuple[float, ...]
     calibrated: bool
     flight: FlightSummary
+    terrain: tuple[TerrainBox, ...] = ()
 
 
 @dataclass(frozen=True)

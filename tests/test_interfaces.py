@@ -38,12 +38,13 @@ def request_schemas(spec: dict[str, Any]) -> set[str]:
 
 def losses(before: Any, after: Any, path: str = "", sent: frozenset[str] = frozenset()) -> list[str]:
     """Everything of `before` that `after` no longer has: dict keys recursively, parameters by
-    name, any other value equal; a response's required fields may grow (the server promises more),
-    a request's (the `sent` schemas) may not (a client that worked would be refused)."""
+    name, any other value equal but the prose (`description`); a response's required fields may grow
+    (the server promises more), a request's (the `sent` schemas) may not (a client that worked would
+    be refused)."""
     if isinstance(before, dict):
         if not isinstance(after, dict):
             return [f"{path}: no longer an object"]
-        return [loss for k, v in before.items()
+        return [loss for k, v in before.items() if k != "description"
                 for loss in ([f"{path}.{k}: removed"] if k not in after else losses(v, after[k], f"{path}.{k}", sent))]
     if isinstance(before, list) and path.endswith(".parameters"):
         return losses({p["name"]: p for p in before}, {p["name"]: p for p in after}, path, sent)

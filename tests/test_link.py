@@ -96,7 +96,7 @@ def _open_fds() -> int:
 def test_a_two_second_link_cut_stops_the_motors_and_the_link_recovers(tmp_path) -> None:
     from firmware_bridge.firmware import Firmware
     from firmware_bridge.udp_server import UdpServer
-    from protocols.messages import LinkEvent
+    from protocols.messages import LinkEvent, LinkHealth
 
     escaped: list[BaseException] = []
     old_hook = threading.excepthook
@@ -106,6 +106,7 @@ def test_a_two_second_link_cut_stops_the_motors_and_the_link_recovers(tmp_path) 
     server = UdpServer(fw, port=0).start()
     bus = Bus()
     events = bus.subscribe(LinkEvent.TOPIC)
+    health = bus.subscribe(LinkHealth.TOPIC)
     link = VehicleLink(bus, str(tmp_path))
     try:
         link.open(server.uri, timeout_s=10.0)
@@ -120,6 +121,9 @@ def test_a_two_second_link_cut_stops_the_motors_and_the_link_recovers(tmp_path) 
         server.cut(2.0)
         lost = events.get(timeout=2.0)
         assert not lost.connected and lost.t_ns / 1e9 - t_cut <= 0.5
+        while (h := health.get(timeout=2.0)).connected:
+            pass
+        assert h.t_ns == lost.t_ns  # health reports the loss with the event, not at its next 1 s report
         back = events.get(timeout=5.0)
         assert back.connected and back.t_ns / 1e9 - (t_cut + 2.0) <= 1.0
         # The vehicle side: motors stopped within the watchdog time + 20 ms of the last command.

@@ -111,6 +111,7 @@ def test_link_cut_floats_then_holds_until_the_pilot_resumes(tmp_path):
             follow(ws, lambda m: is_event(m, to_state="disconnected"), 3)
             time.sleep(0.2)
             assert p.status()["state"] == "disconnected" and not p.status()["link"]["connected"]
+            assert not p.ok("GET", "/link")["connected"]  # link health says so too, not a second later
             assert p.truth()["pwm"] == [0, 0, 0, 0]  # the vehicle's watchdog stopped the motors: it floats
             follow(ws, lambda m: is_event(m, from_state="disconnected", to_state="holding"), 6)
             time.sleep(3.0)

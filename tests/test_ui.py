@@ -3,6 +3,7 @@ draws, the pilot flies from the panes, observers only watch, and nothing leaves 
 
 from __future__ import annotations
 
+import re
 import time
 
 import cv2
@@ -63,6 +64,7 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         page.get_by_text("Inject (simulator)").click()
         page.get_by_role("button", name="Warm patch below (45 °C)").click()
         eventually(lambda: _hottest_near_the_middle(page), 10, "the warm patch under the vehicle in the thermal pane")
+        assert [box["temp_c"] for box in api.status()["terrain"]] == [45.0]  # in the station's world, drawn
         page.get_by_role("button", name="Fail motor").click()
         t_fault = time.monotonic()
         alarm = page.get_by_text("ROTOR FAULT: motor 1")
@@ -90,7 +92,30 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path) -> None:
         eventually(lambda: arm_first.is_disabled(), 5, "the first page back to observing")
         events = httpx.get(url + "/api/v1/events").json()
         assert any(e["kind"] == "lease" and "took the pilot lease over" in e["reason"] for e in events)
+        for page in (first, second):
+            for folder in ("Parameters", "beavis", "motorPowerSet", "Logs"):
+                page.get_by_text(folder, exact=True).click()
+        watchdog = second.get_by_label("watchdogMs")
+        watchdog.fill("400")
+        watchdog.press("Enter")
+        eventually(lambda: _param(url, "beavis.watchdogMs") == 400, 5, "a parameter written from the page")
+        eventually(lambda: first.get_by_label("watchdogMs").input_value() == "400", 5, "the observer seeing it")
+        assert first.get_by_label("watchdogMs").is_disabled()
+        enable = second.get_by_label("enable")
+        enable.fill("300")  # a uint8_t: the API's range check refuses it, and the page says so
+        enable.press("Enter")
+        eventually(lambda: second.get_by_text("Parameter motorPowerSet.enable not set").count() > 0, 5, "the 422")
+        eventually(lambda: enable.input_value() == "0", 5, "the field back at the vehicle's value")
+        assert _param(url, "motorPowerSet.enable") == 0
+        link = second.get_by_role("link", name=re.compile(r"^beavis-.*\.mcap$")).first
+        eventually(lambda: link.count() > 0, 5, "the flight being recorded listed in Logs")
+        log = second.request.get(url + str(link.get_attribute("href")))  # with the page's cookie, as a click would
+        assert log.status == 200 and log.body()[:8] == b"\x89MCAP0\r\n"
     assert browser.outside == []
+
+
+def _param(url: str, name: str) -> float:
+    return float(httpx.get(f"{url}/api/v1/params/{name}").json()["value"])
 
 
 def _project(p: tuple[float, float, float], width: int = 1400, height: int = 900) -> tuple[float, float]:

@@ -79,6 +79,7 @@ ReachedOut = model_of(status.Reached, "ReachedOut")
 MissionProgressOut = model_of(status.MissionProgress, "MissionProgressOut", base=Out)
 FaultOut = model_of(status.FaultRecord, "FaultOut", base=Out)
 FenceOut = model_of(status.Box, "FenceOut")
+TerrainBoxOut = model_of(status.TerrainBox, "TerrainBoxOut", base=Out)
 FlightOut = model_of(status.FlightSummary, "FlightOut", base=Out)
 VehicleOut = model_of(status.VehicleSnapshot, "VehicleOut", base=Out, pilot=(str | None, None))
 # Before the first health report only `connected` and `uri` are known.

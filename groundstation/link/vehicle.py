@@ -8,6 +8,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import Any
 
 import cflib.crtp
@@ -57,6 +58,7 @@ class VehicleLink:
         self._counts = {"up": 0, "down": 0, "up_bytes": 0, "down_bytes": 0, "missing": 0}
         self._last_ts: int | None = None
         self._rtt_ms = float("nan")
+        self._health: LinkHealth | None = None
         self._thermal = app.ThermalReassembler()
 
     def open(self, uri: str, timeout_s: float = 10.0) -> None:
@@ -140,8 +142,9 @@ class VehicleLink:
         expected = c["down"] + c["missing"]  # (the missing count comes from the 100 Hz block's timestamps)
         radio = (c["up_bytes"] + c["down_bytes"] + ESB_OVERHEAD_BYTES * (c["up"] + c["down"])) * 8
         loss_pct = 100.0 * c["missing"] / expected if expected else 0.0
-        self.bus.publish(LinkHealth(time.monotonic_ns(), self.uri, self.connected, c["up"], c["down"],
-                                    8 * c["up_bytes"], 8 * c["down_bytes"], loss_pct, self._rtt_ms, radio / RADIO_BPS))
+        self._health = LinkHealth(time.monotonic_ns(), self.uri, self.connected, c["up"], c["down"],
+                                  8 * c["up_bytes"], 8 * c["down_bytes"], loss_pct, self._rtt_ms, radio / RADIO_BPS)
+        self.bus.publish(self._health)
 
     @staticmethod
     def _start_block(cf: Crazyflie, layout: Layout, period_ms: int,
@@ -199,7 +202,11 @@ class VehicleLink:
                                       round(float(celsius.max()), 2), self._thermal.dropped))
 
     def _event(self, connected: bool, reason: str) -> None:
-        self.bus.publish(LinkEvent(time.monotonic_ns(), self.uri, connected, reason))
+        now = time.monotonic_ns()
+        self.bus.publish(LinkEvent(now, self.uri, connected, reason))
+        if self._health is not None:  # a loss is news now, not at the next report: the rates stay the last second's
+            self._health = replace(self._health, t_ns=now, uri=self.uri, connected=connected)
+            self.bus.publish(self._health)
 
     def _send(self, msg: app.AppMessage) -> None:
         cf = self.cf

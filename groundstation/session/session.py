@@ -90,6 +90,7 @@ class Session:
         self.recovery: Vec3 = (0.0, 0.0, 1.0)
         self.recover_spin = True  # the mission's `fault_recovery`
         self.faults: list[report.FaultRecord] = []
+        self._terrain: list[tuple[sim.Obstacle, float]] = []  # injected obstacles and when (monotonic s) they go
         self.flight = _Flight()
         self.battery = _UNKNOWN_BATTERY
         self._lock = threading.RLock()
@@ -370,6 +371,9 @@ class Session:
                 emu.send(what)
         except (LinkError, EmulatorError) as exc:
             raise CommandRefused(str(exc), 503) from None
+        if isinstance(what, sim.Obstacle):
+            with self._lock:
+                self._terrain.append((what, time.monotonic() + what.duration_s))
         self._note(f"injected {_INJECTION_KIND[type(what)]} {vars(what)}", "pilot", "fault")
 
     def truth(self) -> sim.SimTruth:
@@ -525,7 +529,14 @@ class Session:
                 recovery=tuple(self.recovery),
                 calibrated=self._rest_ticks >= CALIBRATION_TICKS or self.state in AIRBORNE,
                 flight=self.flight_summary(),
+                terrain=self._known_terrain(),
             )
+
+    def _known_terrain(self) -> tuple[report.TerrainBox, ...]:
+        now = time.monotonic()
+        self._terrain = [(o, until) for o, until in self._terrain if until > now]
+        return tuple(report.TerrainBox((o.x_min, o.y_min, 0.0), (o.x_max, o.y_max, o.top_m), o.temp_c,
+                                       round(until - now, 1)) for o, until in self._terrain)
 
     def flight_summary(self) -> report.FlightSummary:
         f = self.flight

@@ -19,6 +19,7 @@ import viser
 from groundstation.bus import Interval
 from groundstation.ui.client import ApiClient, Refused
 from groundstation.ui.editor import MissionEditor
+from groundstation.ui.parameters import ParametersPane
 from protocols.messages import (
     Battery,
     DutyCycle,
@@ -111,6 +112,9 @@ class Console:
             self._build_mission(gui)
         with gui.add_folder("Events"):
             self.events = gui.add_markdown("")
+        self.params = ParametersPane(gui, self.api, self._refused)
+        with gui.add_folder("Logs", expand_by_default=False):
+            self.logs = gui.add_markdown("no flight recorded yet")
         if emulated:
             with gui.add_folder("Inject (simulator)", expand_by_default=False):
                 self._build_inject(gui)
@@ -148,13 +152,16 @@ class Console:
         self._button(gui, "Motors healthy", lambda: self._post("/inject/clear"))
         self._button(gui, "Gust 1.5 m/s", lambda: self._post("/inject/gust", vx_mps=1.5, vy_mps=0.0))
         self._button(gui, "Cut the link 1 s", lambda: self._post("/inject/link_cut", duration_s=1.0))
-        self._button(gui, "Warm patch below (45 °C)", self._warm_patch,
+        self._button(gui, "Box below (0.3 m)", lambda: self._below(0.3, None),
+                     "a 0.5 m square box 0.3 m high under the vehicle for a minute: what the ToF sees")
+        self._button(gui, "Warm patch below (45 °C)", lambda: self._below(0.0, 45.0),
                      "a 0.5 m square at 45 °C under the vehicle for a minute: what the thermal camera sees")
 
-    def _warm_patch(self) -> None:
+    def _below(self, top_m: float, temp_c: float | None) -> None:
+        """A 0.5 m square under the vehicle for a minute."""
         x, y, _ = self.api.call("GET", "/vehicle")["position_m"]
-        self._post("/inject/obstacle", x_min=x - 0.25, x_max=x + 0.25, y_min=y - 0.25, y_max=y + 0.25, top_m=0.0,
-                   duration_s=60.0, temp_c=45.0)
+        self._post("/inject/obstacle", x_min=x - 0.25, x_max=x + 0.25, y_min=y - 0.25, y_max=y + 0.25, top_m=top_m,
+                   duration_s=60.0, temp_c=temp_c)
 
     def _post(self, path: str, **body: Any) -> Any:
         return self.api.call("POST", path, json=body) if body else self.api.call("POST", path)
@@ -188,6 +195,14 @@ class Console:
             self.stored.value = current
         mid = self.editor.mission_id
         self.export.content = "" if mid is None else f"[export the mission file](/api/v1/missions/{mid}/export)"
+
+    def _refresh_logs(self) -> None:
+        """The recorded flights, newest first, each a download link (the browser's cookie is its token)."""
+        logs = sorted(self.api.call("GET", "/logs"), key=lambda log: -log["modified_unix_s"])
+        self.logs.content = "  \n".join(
+            f"[{log['name']}](/api/v1/logs/{log['name']}) · {log['size_bytes'] / 1e6:.2f} MB · "
+            f"{time.strftime('%Y-%m-%d %H:%M', time.localtime(log['modified_unix_s']))}" for log in logs
+        ) or "no flight recorded yet"
 
     # --- actions ---------------------------------------------------------------------------
     def _attempt(self, action: Callable[[], Any]) -> None:
@@ -223,7 +238,7 @@ class Console:
         self.lease.content = "**pilot** (you hold the lease)" if mine else (
             f"observing: **{now.pilot}** holds the lease" if now.pilot else "observing: nobody holds the lease")
         self.take.visible = not mine
-        for c in self.controls:
+        for c in (*self.controls, *self.params.writable):
             c.disabled = not mine
         self._draw_battery(now)
         self._draw_duty(now)
@@ -233,7 +248,8 @@ class Console:
         self._draw_mission(now)
         self._draw_events(now)
         if self._stored_every.due(time.monotonic_ns()):
-            self._attempt(self._refresh_stored)
+            for refresh in (self._refresh_stored, self.params.refresh, self._refresh_logs):
+                self._attempt(refresh)
         if now.altitude:
             self.altitude.data = now.altitude
         if self.follow.value:  # keep the user's view of it, moved with it
@@ -292,9 +308,8 @@ class Console:
             self._alarmed = None
 
     def _draw_link(self, now: Now) -> None:
-        h, ev = now.health, now.link_event
-        newer = ev is not None and (h is None or ev.t_ns > h.t_ns)  # a loss is an event at once, health comes at 1 Hz
-        connected = ev.connected if newer and ev is not None else (h.connected if h else False)
+        h, ev = now.health, now.link_event  # (the event: before the first health report)
+        connected = h.connected if h else (ev.connected if ev else False)
         uri = h.uri if h else (ev.uri if ev else "")
         text = f"{uri} · **{'connected' if connected else 'LOST'}**"
         if h is not None:

@@ -1,4 +1,5 @@
-"""The 3D scene every browser shares: the room (ground grid, geofence, recovery point), the vehicle
+"""The 3D scene every browser shares: the room (ground grid, geofence, recovery point, the terrain
+boxes the station knows of, coloured by their temperature), the vehicle
 at its estimated pose (the balloon, the body with its four motors coloured by thrust and a failed
 one in red, the heading arrow, the ToF ray down to what lies below), the setpoint, a trail of the
 last 60 s, and with the emulated vehicle a faint ghost at the simulator's true position.
@@ -15,7 +16,7 @@ import viser
 
 from protocols.emulator import SimTruth
 from protocols.messages import FaultStatus, FlightState, MotorCommandSent, Setpoint
-from protocols.status import VehicleSnapshot
+from protocols.status import TerrainBox, VehicleSnapshot
 from protocols.telemetry import PWM_MAX
 
 TRAIL_S = 60.0
@@ -23,6 +24,7 @@ TRAIL_HZ = 5.0
 ARM_M = 0.08  # body centre to a motor (the paper's d_separation)
 MOTOR_DIRS = np.array([[-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0], [1.0, -1.0]]) / math.sqrt(2.0)  # M1..M4 (Eq. 1)
 FAILED = (220, 30, 30)
+ROOM_C = 21.0
 
 
 def _yaw_wxyz(yaw: float) -> tuple[float, float, float, float]:
@@ -33,6 +35,15 @@ def _thrust_colour(pwm: int) -> tuple[int, int, int]:
     """Grey at rest, through green to orange at full power."""
     f = min(max(pwm / PWM_MAX, 0.0), 1.0)
     return (int(90 + 165 * f), int(90 + 110 * (1 - abs(2 * f - 1))), int(90 * (1 - f)))
+
+
+def _temperature_colour(temp_c: float | None) -> tuple[int, int, int]:
+    """Sand at room temperature, to red at 30 degC above it and blue at 30 degC below."""
+    room = np.array([170.0, 160.0, 135.0])
+    f = 0.0 if temp_c is None else min(max((temp_c - ROOM_C) / 30.0, -1.0), 1.0)
+    end = np.array([240.0, 60.0, 20.0]) if f > 0 else np.array([40.0, 110.0, 240.0])
+    r, g, b = (room + abs(f) * (end - room)).astype(int)
+    return (int(r), int(g), int(b))
 
 
 class Scene:
@@ -59,6 +70,8 @@ class Scene:
         self.ghost_label = s.add_label("/ghost/label", "simulator truth", position=(0.0, 0.0, r + 0.1), visible=False)
         self._trail: deque[tuple[float, float, float]] = deque(maxlen=int(TRAIL_S * TRAIL_HZ))
         self.position = np.zeros(3)
+        self._scene = s
+        self._boxes: list[viser.BoxHandle] = []
 
     def add_trail_point(self, fs: FlightState) -> None:
         self._trail.append((fs.x, fs.y, fs.z))
@@ -85,6 +98,7 @@ class Scene:
             self.fence.dimensions = (float(size[0]), float(size[1]), float(size[2]))
             self.fence.position = (lo + hi) / 2.0
             self.recovery.position = (snap.recovery[0], snap.recovery[1], 0.005)
+            self._draw_terrain(snap.terrain)
         if len(self._trail) >= 2:
             pts = np.array(self._trail)
             self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
@@ -92,3 +106,17 @@ class Scene:
         if truth is not None:
             r = float(self.ghost.radius)
             self.ghost.position = (truth.position_m[0], truth.position_m[1], truth.position_m[2] + 0.12 + r)
+
+    def _draw_terrain(self, boxes: tuple[TerrainBox, ...]) -> None:
+        while len(self._boxes) > len(boxes):
+            self._boxes.pop().remove()
+        for i, box in enumerate(boxes):
+            lo, hi = np.array(box.min), np.array(box.max)
+            size = np.maximum(hi - lo, 0.005)  # (a flat patch on the floor still shows)
+            dims = (float(size[0]), float(size[1]), float(size[2]))
+            colour = _temperature_colour(box.temp_c)
+            if i == len(self._boxes):
+                self._boxes.append(self._scene.add_box(f"/world/terrain/{i}", colour, dims, position=(lo + hi) / 2.0))
+            else:
+                self._boxes[i].dimensions, self._boxes[i].color = dims, colour
+                self._boxes[i].position = (lo + hi) / 2.0
