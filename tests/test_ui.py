@@ -19,6 +19,12 @@ from tests.service import Pilot, served
 pytestmark = pytest.mark.realtime
 
 
+# The element is inside the viewport and nothing covers its middle.
+ON_TOP = """e => { const r = e.getBoundingClientRect();
+    return r.top >= 0 && r.bottom <= innerHeight && document.elementFromPoint((r.left + r.right) / 2,
+        (r.top + r.bottom) / 2) === e; }"""
+
+
 def _state(api: Pilot) -> str:
     return str(api.status()["state"])
 
@@ -72,7 +78,10 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         assert time.monotonic() - t_fault <= 2.0  # detection (p90 0.6 s in campaign faults) plus the pane's refresh
         assert page.get_by_text("M1 FAILED").is_visible()
         screenshot(page, "ui-fault")
-        page.get_by_role("button", name="EMERGENCY STOP").click()
+        page.get_by_role("button", name="Motors healthy").scroll_into_view_if_needed()  # the panel scrolled down
+        stop = page.locator("#beavis-estop")  # still on screen, and on top
+        assert stop.is_visible() and stop.evaluate(ON_TOP), "the emergency stop is not on screen"
+        stop.click()
         eventually(lambda: _state(api) == "emergency_stopped", 5, "the emergency stop from the page")
     assert browser.outside == []
 
@@ -86,7 +95,10 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path) -> None:
         arm_second = second.get_by_role("button", name="Arm", exact=True)
         eventually(lambda: not arm_first.is_disabled(), 5, "the first page in control")
         eventually(lambda: second.get_by_text("holds the lease").count() > 0, 5, "the second page observing")
-        assert arm_second.is_disabled() and second.get_by_role("button", name="EMERGENCY STOP").is_disabled()
+        panel_stop = second.locator("button:not(#beavis-estop)", has_text="EMERGENCY STOP")
+        assert arm_second.is_disabled() and panel_stop.is_disabled()
+        eventually(lambda: second.locator("#beavis-estop").is_disabled(), 2, "the always-visible stop disabled too")
+        assert not first.locator("#beavis-estop").is_disabled()
         second.get_by_role("button", name="Take control").click()
         eventually(lambda: not arm_second.is_disabled(), 5, "the second page in control after taking over")
         eventually(lambda: arm_first.is_disabled(), 5, "the first page back to observing")

@@ -15,10 +15,12 @@ from fastapi import APIRouter, Cookie, HTTPException, Query, Request, WebSocket
 from fastapi.responses import HTMLResponse
 from websockets.asyncio.client import ClientConnection
 
+import web
 from groundstation.api.deps import BROWSER_COOKIE, authorized
 from groundstation.api.station import Station
 
 PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"  # the whole client, inlined
+OVERLAY = Path(web.__file__).resolve().parent / "overlay.html"  # the always-visible emergency stop
 MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # viser's own limit
 
 page = APIRouter(include_in_schema=False)
@@ -35,10 +37,16 @@ def index(request: Request, token: Annotated[str | None, Query()] = None,
     given = token or beavis_token
     if not _allowed(station, given):
         raise HTTPException(401, "missing or wrong token: open this page as /?token=TOKEN")
-    response = HTMLResponse(PAGE.read_text())
+    response = HTMLResponse(_page())
     if token and station.settings.token is not None:
         response.set_cookie(BROWSER_COOKIE, token, httponly=True, samesite="strict")
     return response
+
+
+def _page() -> str:
+    html = PAGE.read_text()
+    at = html.rfind("</body>")
+    return html[:at] + OVERLAY.read_text() + html[at:] if at >= 0 else html + OVERLAY.read_text()
 
 
 @page.websocket("/")
