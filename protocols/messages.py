@@ -124,6 +124,20 @@ class FaultStatus:
 
 
 @dataclass(frozen=True, slots=True)
+class FaultResiduals:
+    """Every fault detector's statistics against its alarm thresholds (10 Hz), the one acted on and
+    those watching in shadow: what the Faults pane plots, and what a log keeps to tune them by."""
+
+    TOPIC: ClassVar[str] = "/flight/fault_residuals"
+    t_ns: int
+    active: str  # the detector whose verdict flies the vehicle
+    detectors: tuple[str, ...]  # which detector each statistic is of
+    names: tuple[str, ...]  # the statistic, its unit named
+    values: tuple[float, ...]
+    thresholds: tuple[float, ...]  # an alarm needs value > threshold
+
+
+@dataclass(frozen=True, slots=True)
 class Battery:
     """The battery as the station sees it: 10 Hz."""
 
@@ -211,8 +225,8 @@ class SessionEvent:
 
 
 TOPICS: dict[str, type] = {cls.TOPIC: cls for cls in (
-    Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth, Setpoint, FaultStatus, Battery, VehicleStatus,
-    ThermalFrame, DutyCycle, MissionStatus, SessionEvent)}
+    Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth, Setpoint, FaultStatus, FaultResiduals, Battery,
+    VehicleStatus, ThermalFrame, DutyCycle, MissionStatus, SessionEvent)}
 
 
 def to_jsonable(msg: Any) -> dict:

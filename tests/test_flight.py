@@ -32,6 +32,47 @@ def test_hold_in_still_air_keeps_altitude_and_heading() -> None:
     assert not core.faults.detected.any()
 
 
+def test_a_shadow_detector_watches_the_same_flight_and_changes_nothing() -> None:
+    """The live station runs the paper's detector beside ours, for the pilot to compare: the flight
+    is the same to the last PWM step as without it, and its residuals rise well past their hover
+    levels after the fault (it does not alarm: ours acts first, and the spin to the recovery point
+    breaks the paper's persistence test)."""
+    plants = [Plant(4, seed=7, faults=FaultPlan(np.arange(4), np.full(4, 20.0), np.zeros(4))) for _ in range(2)]
+    alone, watched = FlightCore(4, seed=7), FlightCore(4, seed=7, shadows=("paper",))
+    peaks = {"hover": np.zeros(3), "fault": np.zeros(3)}
+
+    def each(t: float, p: Plant, c: FlightCore) -> None:
+        phase = "hover" if 12.0 < t < 20.0 else "fault" if 20.0 < t < 22.0 else None
+        if phase:
+            ratios = [np.max(v / threshold) for _, v, threshold in c.shadows[0].statistics()]
+            np.maximum(peaks[phase], ratios, out=peaks[phase])
+
+    hover_flight(plants[0], alone, 30.0)
+    hover_flight(plants[1], watched, 30.0, each=each)
+    assert np.array_equal(alone.pwm, watched.pwm)
+    assert watched.shadows[0].name == "paper"
+    hover, fault = peaks["hover"], peaks["fault"]  # (|e_wz|, |e_az|, persistence) over their thresholds
+    assert hover[0] < 1.0 < fault[0] and fault[1] > 2.0 * hover[1], peaks
+    beavis = watched.monitor.statistics()
+    assert [name for name, _, _ in beavis] == ["CUSUM M1", "CUSUM M2", "CUSUM M3", "CUSUM M4"]
+    assert all(v[i] > threshold for i, (_, v, threshold) in enumerate(beavis))  # each vehicle's failed motor
+
+
+def test_the_faults_pane_plots_each_statistic_over_its_threshold() -> None:
+    from groundstation.ui.faults import residual_series
+    from protocols.messages import FaultResiduals
+
+    def row(t_s: float, cusum: float) -> FaultResiduals:
+        return FaultResiduals(int(t_s * 1e9), "beavis", ("beavis", "beavis", "paper"),
+                              ("CUSUM M1", "CUSUM M2", "|e_wz|"), (cusum, 0.0, 0.3), (60.0, 60.0, 0.15))
+
+    series = residual_series([row(10.0, 30.0), row(10.1, 90.0)])
+    assert list(series) == ["beavis", "paper"]
+    names, (t, m1, m2) = series["beavis"]
+    assert names == ("CUSUM M1", "CUSUM M2") and np.allclose(t, [-0.1, 0.0]) and np.allclose(m1, [0.5, 1.5])
+    assert np.allclose(series["paper"][1][1], [2.0, 2.0]) and residual_series([]) == {}
+
+
 @pytest.mark.parametrize("detector", ["beavis", "paper"])
 def test_each_motor_is_isolated_in_a_scripted_flight(detector: str) -> None:
     """Vehicle i loses motor i at 20 s in hover; the detector names the right motor."""

@@ -77,6 +77,10 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         eventually(lambda: alarm.count() > 0, 10, "the rotor-fault alarm")
         assert time.monotonic() - t_fault <= 2.0  # detection (p90 0.6 s in campaign faults) plus the pane's refresh
         assert page.get_by_text("M1 FAILED").is_visible()
+        assert page.get_by_text("beavis (acting)").count() == 1 and page.get_by_text("paper (shadow)").count() == 1
+        eventually(lambda: any(line.startswith("beavis: CUSUM M1") and line.endswith("over")
+                               for line in page.get_by_text("beavis: CUSUM M1").inner_text().splitlines()),
+                   2, "the failed motor's CUSUM shown over its threshold")
         screenshot(page, "ui-fault")
         page.get_by_role("button", name="Motors healthy").scroll_into_view_if_needed()  # the panel scrolled down
         stop = page.locator("#beavis-estop")  # still on screen, and on top

@@ -25,16 +25,22 @@ class FlightCore:
         dt: float = 0.01,
         fault_tolerant: bool = True,
         seed: int = 0,
+        shadows: tuple[str, ...] = (),
     ) -> None:
-        if detector not in DETECTORS:
-            raise ValueError(f"unknown detector {detector!r}; choose one of {sorted(DETECTORS)}")
+        """`shadows`: detectors that watch the same flight without acting on it (a live vehicle
+        runs every detector, so the pilot sees each one's evidence; a campaign runs none)."""
+        for name in (detector, *shadows):
+            if name not in DETECTORS:
+                raise ValueError(f"unknown detector {name!r}; choose one of {sorted(DETECTORS)}")
         self.n = n
         self.dt = dt
         self.model = model or NominalModel()
         self.estimator = Estimator(n, EstimatorConfig(dt=dt))
         self.controller = Controller(n, self.model, controller or ControllerConfig(dt=dt), seed=seed)
-        self._detector = DETECTORS[detector]
-        self.monitor: FaultMonitor = self._detector(n, self.model, dt=dt)
+        self._detectors = (detector, *shadows)
+        self.monitor: FaultMonitor
+        self.shadows: list[FaultMonitor]
+        self.reset_faults()
         self.setpoints = Setpoints(n)
         self.fault_tolerant = fault_tolerant
         self.thrust = np.zeros((n, 4))
@@ -47,7 +53,7 @@ class FlightCore:
 
     def reset_faults(self) -> None:
         """Forget the fault monitor's verdict and evidence (after the motor was checked on the ground)."""
-        self.monitor = self._detector(self.n, self.model, dt=self.dt)
+        self.monitor, *self.shadows = (DETECTORS[name](self.n, self.model, dt=self.dt) for name in self._detectors)
 
     def restart(self, i: int) -> None:
         """Vehicle i starts its setpoint afresh from where it is, integrators cleared (after a float)."""
@@ -60,6 +66,8 @@ class FlightCore:
         s = self.estimator.update(sample, at_rest=idle & (sample.zrange_mm < 60))
         flying = self.controller.motors_on & (s.sep > 0.2)
         status = self.monitor.update(s, self.thrust, flying, float(sample.t_s[0]))
+        for shadow in self.shadows:
+            shadow.update(s, self.thrust, flying, float(sample.t_s[0]))
         failed = np.where(status.detected, status.motor, -1)
         if self.fault_tolerant:
             switch = status.detected & (sp.mode != RECOVER) & (sp.mode != IDLE)

@@ -47,10 +47,18 @@ class FaultVerdict:
             self.confidence = np.where(new, confidence, self.confidence)
 
 
+Statistic = tuple[str, np.ndarray, float]  # name (its unit named), value per vehicle, alarm threshold
+
+
 class FaultMonitor(Protocol):
+    name: str
     status: FaultVerdict
 
     def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultVerdict: ...
+
+    def statistics(self) -> list[Statistic]:
+        """What the detector compares with its thresholds, as of the last update (for a pilot to see)."""
+        ...
 
 
 def _max4(a: np.ndarray) -> np.ndarray:
@@ -100,6 +108,8 @@ class PaperDetector:
         self.az_f = np.zeros(n)
         self.az_exp_f = np.zeros(n)
         self.persist = np.zeros(n)
+        self.e_wz = np.zeros(n)
+        self.e_az = np.zeros(n)
         self.yaw_desired = np.zeros(n)  # only the printed, always-true |e_psi| > 0 test reads it
 
     def update(self, s: State, thrust_cmd: np.ndarray, flying: np.ndarray, t: float) -> FaultVerdict:
@@ -116,8 +126,8 @@ class PaperDetector:
         self.az_exp_f += a * (az_exp - self.az_exp_f)
 
         e_psi = s.yaw - self.yaw_desired
-        e_wz = s.wz - self.wz_exp
-        e_az = self.az_f - self.az_exp_f
+        e_wz = self.e_wz = s.wz - self.wz_exp
+        e_az = self.e_az = self.az_f - self.az_exp_f
         anomalous = flying & (np.abs(e_psi) > 0) & (np.abs(e_wz) > cfg.k_wz) & (np.abs(e_az) > cfg.k_az)
         self.persist = np.where(anomalous, self.persist + dt, 0.0)
         due = self.persist >= cfg.persistence_s
@@ -126,6 +136,11 @@ class PaperDetector:
         motor = np.where(q1_pair, np.where(vy_b > 0, 0, 2), np.where(vy_b > 0, 3, 1))
         self.status.latch(due & moved, motor, t, np.ones_like(s.wz))
         return self.status
+
+    def statistics(self) -> list[Statistic]:
+        cfg = self.cfg
+        return [("|e_wz| (rad/s)", np.abs(self.e_wz), cfg.k_wz), ("|e_az| (m/s2)", np.abs(self.e_az), cfg.k_az),
+                ("both for (s)", self.persist, cfg.persistence_s)]
 
 
 @dataclass(frozen=True)
@@ -222,6 +237,9 @@ class BeavisDetector:
             conf = 1.0 / np.exp(np.minimum(self.cusum - top, 0.0)).sum(axis=0)
             self.status.latch(alarm, best, t, conf)
         return self.status
+
+    def statistics(self) -> list[Statistic]:
+        return [(f"CUSUM M{i + 1}", self.cusum[i], self.cfg.threshold) for i in range(4)]
 
     def _vertical_loss(self, mt: np.ndarray, az_nom: np.ndarray) -> np.ndarray:
         """Change of the nominal a_z if motor i stopped, for each i, from the thrusts motor-first:

@@ -17,8 +17,9 @@ from groundstation.bus import Bus, Interval
 from groundstation.flight.command import Command, apply_command
 from groundstation.flight.controller import Mode
 from groundstation.flight.core import FlightCore
+from groundstation.flight.fault_monitor import DETECTORS
 from groundstation.link.vehicle import LinkError, VehicleLink
-from protocols.messages import FaultStatus, FlightState, MotorCommandSent, Setpoint, Telemetry
+from protocols.messages import FaultResiduals, FaultStatus, FlightState, MotorCommandSent, Setpoint, Telemetry
 from protocols.status import LoopStats
 from protocols.telemetry import SensorSample
 
@@ -31,7 +32,7 @@ class ControlLoop:
     def __init__(self, bus: Bus, link: VehicleLink, core: FlightCore | None = None, detector: str = "beavis") -> None:
         self.bus = bus
         self.link = link
-        self.core = core or FlightCore(1, detector=detector)
+        self.core = core or FlightCore(1, detector=detector, shadows=tuple(d for d in DETECTORS if d != detector))
         self.detector = detector
         self.ticks = 0
         self.send_errors = 0
@@ -101,6 +102,10 @@ class ControlLoop:
                 now, self.detector, detected, int(f.motor[0]) + 1 if detected else None,
                 float(f.t_detect[0]) if detected else None, float(f.confidence[0]),
                 "fault-tolerant" if mode == Mode.RECOVER else "normal"))
+            stats = [(m.name, name, float(v[0]), threshold)
+                     for m in (self.core.monitor, *self.core.shadows) for name, v, threshold in m.statistics()]
+            detectors, names, values, thresholds = zip(*stats, strict=True)
+            self.bus.publish(FaultResiduals(now, self.detector, detectors, names, values, thresholds))
 
     def latency_stats(self, window_s: float = 600.0) -> LoopStats:
         """Telemetry-to-command latency over the last window_s; a late tick is one answered after

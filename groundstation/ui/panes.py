@@ -19,10 +19,12 @@ import viser
 from groundstation.bus import Interval
 from groundstation.ui.client import ApiClient, Refused
 from groundstation.ui.editor import MissionEditor
+from groundstation.ui.faults import FaultsPane
 from groundstation.ui.parameters import ParametersPane
 from protocols.messages import (
     Battery,
     DutyCycle,
+    FaultResiduals,
     FaultStatus,
     LinkEvent,
     LinkHealth,
@@ -53,6 +55,8 @@ class Now:
     thermal: ThermalFrame | None = None
     thermal_age_s: float = math.inf
     altitude: tuple[np.ndarray, ...] = ()  # (t, separation, height, setpoint) over the last 60 s
+    residuals: FaultResiduals | None = None
+    residual_series: dict[str, tuple[tuple[str, ...], tuple[np.ndarray, ...]]] = field(default_factory=dict)
     events: list[SessionEvent] = field(default_factory=list)  # newest last
 
 
@@ -84,7 +88,6 @@ class Console:
         self._seen_t_ns = time.monotonic_ns()  # events before this browser came are history, not news
         self._stored_ids: dict[str, str] = {}
         self._stored_every = Interval(STORED_EVERY_S)
-        self._alarmed: int | None = None
         self._battery_state = "ok"
         self._build_panes(gui, emulated)
 
@@ -104,8 +107,7 @@ class Console:
         with gui.add_folder("Thermal camera"):
             self.thermal = gui.add_image(np.zeros((24 * THERMAL_SCALE, 32 * THERMAL_SCALE, 3), np.uint8), format="jpeg")
             self.thermal_text = gui.add_markdown("no thermal camera")
-        with gui.add_folder("Faults"):
-            self.faults = gui.add_markdown("")
+        self.faults = FaultsPane(gui, self.client)
         with gui.add_folder("Link"):
             self.link = gui.add_markdown("")
         with gui.add_folder("Mission"):
@@ -243,7 +245,7 @@ class Console:
         self._draw_battery(now)
         self._draw_duty(now)
         self._draw_thermal(now)
-        self._draw_faults(now)
+        self.faults.draw(now.fault, now.residuals, now.residual_series)
         self._draw_link(now)
         self._draw_mission(now)
         self._draw_events(now)
@@ -292,20 +294,6 @@ class Console:
         self.thermal.image = thermal_image(f)
         self.thermal_text.content = (f"min **{f.min_c:.1f} °C** · max **{f.max_c:.1f} °C** · frame {f.frame_id} · "
                                      f"{f.dropped} dropped")
-
-    def _draw_faults(self, now: Now) -> None:
-        f = now.fault
-        failed = f.motor if f is not None and f.detected else None
-        motors = " · ".join(f"M{i} {'**FAILED**' if failed == i else 'ok'}" for i in range(1, 5))
-        mode = "fault-tolerant" if f is not None and f.mode == "fault-tolerant" else "normal"
-        self.faults.content = f"{motors}  \nmode: **{mode}**" + ("" if f is None else f" · detector {f.detector}")
-        if failed is not None and self._alarmed != failed:
-            self._alarmed = failed
-            self.client.add_notification(f"ROTOR FAULT: motor {failed}",
-                                         f"confidence {f.confidence:.2f}: flying on the three motors left" if f else "",
-                                         color="red", with_close_button=True)
-        elif failed is None:
-            self._alarmed = None
 
     def _draw_link(self, now: Now) -> None:
         h, ev = now.health, now.link_event  # (the event: before the first health report)

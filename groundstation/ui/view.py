@@ -18,12 +18,14 @@ import viser
 from groundstation.api.station import Station
 from groundstation.bus import Interval
 from groundstation.ui.client import ApiClient
+from groundstation.ui.faults import RESIDUALS_S, residual_series
 from groundstation.ui.panes import Console, Now
 from groundstation.ui.scene import TRAIL_HZ, Scene
 from protocols.emulator import SimTruth
 from protocols.messages import (
     Battery,
     DutyCycle,
+    FaultResiduals,
     FaultStatus,
     FlightState,
     LinkEvent,
@@ -55,11 +57,13 @@ class StationView:
         self.consoles: dict[int, Console] = {}
         self._lock = threading.Lock()
         self._altitude: deque[tuple[float, float, float, float]] = deque(maxlen=int(PLOT_S * PLOT_HZ))
+        self._residuals: deque[FaultResiduals] = deque(maxlen=int(RESIDUALS_S * PLOT_HZ))
         self._truth: SimTruth | None = None
         self._stop = threading.Event()
         bus = station.bus
         bus.on(FlightState.TOPIC, self._sample, interval_s=1.0 / PLOT_HZ)
         bus.on(FlightState.TOPIC, self.scene.add_trail_point, interval_s=1.0 / TRAIL_HZ)
+        bus.on(FaultResiduals.TOPIC, self._residuals.append)  # (10 Hz as published)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
         self._thread = threading.Thread(target=self._run, name="ui", daemon=True)
@@ -96,6 +100,7 @@ class StationView:
             mission=bus.latest(MissionStatus.TOPIC),
             thermal=thermal, thermal_age_s=(time.monotonic_ns() - thermal.t_ns) / 1e9 if thermal else float("inf"),
             altitude=tuple(np.ascontiguousarray(series[:, i] - (series[-1, 0] if i == 0 else 0.0)) for i in range(4)),
+            residuals=bus.latest(FaultResiduals.TOPIC), residual_series=residual_series(self._residuals),
             events=list(self.station.events))
 
     def _refresh(self) -> None:
