@@ -118,13 +118,15 @@ def _parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
     _add_campaign(sub)
     b = sub.add_parser("bench", help="throughput benchmarks, each against its baseline in the same run")
-    b.add_argument("what", choices=("sim", "link", "loop"))
+    b.add_argument("what", choices=("sim", "link", "loop", "ui"))
     b.add_argument(
         "--seconds",
         type=float,
         default=None,
-        help="measuring time per configuration (sim 3, link 10, loop 60 with a third of it as the baseline)",
+        help="measuring time per configuration (sim 3, link 10, loop 60 with a third of it as the baseline, "
+        "ui 20 for the baseline and 20 with the browsers)",
     )
+    b.add_argument("--browsers", type=int, default=3, help="bench ui: headless Chromium pages to open (default 3)")
     b.add_argument("--json", action="store_true")
     sitl.add_arguments(
         sub.add_parser("sitl", help="the emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
@@ -187,6 +189,10 @@ def _bench(args: argparse.Namespace) -> dict[str, Any]:
         from groundstation.bench.loop import bench_loop
 
         return bench_loop(seconds=max(args.seconds or 60.0, 10.0))
+    if args.what == "ui":
+        from groundstation.bench.ui import bench_ui
+
+        return bench_ui(browsers=max(args.browsers, 1), seconds=max(args.seconds or 20.0, 5.0))
     from groundstation.bench.sim import bench_sim
 
     return bench_sim(min_s=args.seconds or 3.0)

@@ -1,5 +1,5 @@
-"""Debian's Chromium, headless, driven by Playwright (the Python package; its own browser download is
-never used): pages of the station's one URL, every request off loopback refused and counted."""
+"""The browser tests' Chromium (groundstation.bench.chromium: Debian's, headless, loopback only),
+screenshots kept as artifacts, and waiting for what a page shows."""
 
 from __future__ import annotations
 
@@ -7,15 +7,13 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from urllib.parse import urlparse
 
 import cv2
 import numpy as np
-from playwright.sync_api import Browser, Page, Route, sync_playwright
+from playwright.sync_api import Browser, Page, sync_playwright
 
-CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+from groundstation.bench.chromium import launch, open_page
+
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"  # screenshots kept after the run (not in git)
 
 
@@ -24,31 +22,16 @@ class Chromium:
         self.browser = browser
         self.outside: list[str] = []  # requests that tried to leave the machine
 
-    def _guard(self, route: Route) -> None:
-        url = route.request.url
-        host = urlparse(url).hostname
-        if url.startswith(("blob:", "data:")) or host in ("127.0.0.1", "localhost", "::1"):
-            route.continue_()
-        else:
-            self.outside.append(url)
-            route.abort()
-
     def page(self, url: str) -> Page:
         """A new page of the station, its 3D canvas up and settled."""
-        context = self.browser.new_context(viewport={"width": 1400, "height": 900})
-        context.route("**/*", self._guard)
-        page = context.new_page()
-        page.goto(url)
-        page.wait_for_selector("canvas", timeout=60_000)
-        page.get_by_text("Battery").first.wait_for(timeout=60_000)
-        time.sleep(3.0)  # WebGL in software draws its first frames
+        page: Page = open_page(self.browser, url, self.outside)
         return page
 
 
 @contextmanager
 def chromium() -> Iterator[Chromium]:
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        browser = launch(pw)
         try:
             yield Chromium(browser)
         finally:

@@ -3,7 +3,10 @@ draws, the pilot flies from the panes, observers only watch, and nothing leaves 
 
 from __future__ import annotations
 
+import json
 import re
+import subprocess
+import sys
 import time
 
 import cv2
@@ -200,3 +203,19 @@ def test_a_vehicle_at_low_charge_shows_it_in_the_battery_pane_and_says_so(tmp_pa
         eventually(lambda: page.get_by_text("Battery low").count() > 0, 5, "the low-battery notification")
         screenshot(page, "ui-low-battery")
     assert browser.outside == []
+
+
+@pytest.mark.timeout(300)
+def test_bench_ui_measures_what_a_page_receives() -> None:
+    """The benchmark's figures come from real pages (every pose matched to its telemetry sample in
+    the flight log); its targets are checked by running it, not here."""
+    out = subprocess.run([sys.executable, "-m", "groundstation.cli", "bench", "ui", "--json", "--browsers", "1",
+                          "--seconds", "5"], capture_output=True, text=True, timeout=280)
+    assert out.returncode == 0, out.stderr[-2000:]
+    got = json.loads(out.stdout)
+    for key in ("pose_hz_p50", "pane_hz_p50", "latency_ms_p50", "latency_ms_p95", "loop_p99_ms_baseline",
+                "loop_p99_ms_loaded"):
+        assert got[key] > 0, key
+    matched, received = (int(v) for v in got["poses_matched"].split("/"))
+    assert got["browsers"] == 1 and received > 50 and matched == received
+    assert got["requests_off_loopback"] == []

@@ -69,20 +69,21 @@ class StallProbe:
         }
 
 
-def _serve() -> tuple[subprocess.Popen[str], str]:
-    """`beavis-gs serve` on a free port, and its URL."""
-    tmp = tempfile.mkdtemp(prefix="beavis-bench-")
+def start_service(data_dir: str | None = None) -> tuple[subprocess.Popen[str], str]:
+    """`beavis-gs serve` on a free port (its data and logs in `data_dir`, a new temporary one by
+    default), and its URL."""
+    tmp = data_dir or tempfile.mkdtemp(prefix="beavis-bench-")
     proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", tmp],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     assert proc.stdout is not None
     m = re.search(r"http://127\.0\.0\.1:(\d+)/", proc.stdout.readline())
     if not m:
         proc.terminate()
-        raise SystemExit("beavis-gs: bench loop: the service did not start")
+        raise SystemExit("beavis-gs: bench: the service did not start")
     return proc, f"http://127.0.0.1:{m.group(1)}"
 
 
-def _hover(http: httpx.Client) -> None:
+def hover(http: httpx.Client) -> None:
     """Take the lease, calibrate, arm, take off to 1.2 m and settle."""
     http.headers["X-Lease-Id"] = http.post("/lease", json={"pilot": "bench"}).json()["lease_id"]
     while not http.get("/vehicle").json()["calibrated"]:
@@ -119,10 +120,10 @@ def _measure(http: httpx.Client, url: str, seconds: float, clients: int, rate_hz
 
 
 def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0) -> dict[str, Any]:
-    proc, url = _serve()
+    proc, url = start_service()
     try:
         http = httpx.Client(base_url=url + "/api/v1", timeout=15)
-        _hover(http)
+        hover(http)
         idle, loaded = _measure(http, url, seconds, clients, rate_hz)
         state = http.get("/vehicle").json()["state"]
         http.post("/commands/land")

@@ -12,6 +12,7 @@ import numpy as np
 from protocols.messages import FaultResiduals, FaultStatus
 
 RESIDUALS_S = 30.0
+RESIDUALS_HZ = 10.0  # as the control loop publishes them
 COLOURS = ("#1f77b4", "#2ca02c", "#9467bd", "#8c564b")
 
 

@@ -16,7 +16,6 @@ import cv2
 import numpy as np
 import viser
 
-from groundstation.bus import Interval
 from groundstation.ui.client import ApiClient, Refused
 from groundstation.ui.editor import MissionEditor
 from groundstation.ui.faults import FaultsPane
@@ -36,7 +35,6 @@ from protocols.status import VehicleSnapshot
 
 THERMAL_SCALE = 8  # 32 x 24 -> 256 x 192 on screen
 NO_THERMAL_S = 3.0  # no frame for this long: "no thermal camera"
-STORED_EVERY_S = 2.0
 STATE_COLOUR: dict[str, Literal["green", "orange", "red"]] = {"ok": "green", "low": "orange", "critical": "red"}
 
 
@@ -54,6 +52,7 @@ class Now:
     mission: MissionStatus | None = None
     thermal: ThermalFrame | None = None
     thermal_age_s: float = math.inf
+    thermal_rgb: np.ndarray | None = None  # the frame as drawn (once for every browser)
     altitude: tuple[np.ndarray, ...] = ()  # (t, separation, height, setpoint) over the last 60 s
     residuals: FaultResiduals | None = None
     residual_series: dict[str, tuple[tuple[str, ...], tuple[np.ndarray, ...]]] = field(default_factory=dict)
@@ -87,8 +86,8 @@ class Console:
         self.controls: list[Any] = [self.stop]
         self._seen_t_ns = time.monotonic_ns()  # events before this browser came are history, not news
         self._stored_ids: dict[str, str] = {}
-        self._stored_every = Interval(STORED_EVERY_S)
         self._battery_state = "ok"
+        self._thermal_id: int | None = None
         self._build_panes(gui, emulated)
 
     # --- construction ----------------------------------------------------------------------
@@ -198,6 +197,12 @@ class Console:
         mid = self.editor.mission_id
         self.export.content = "" if mid is None else f"[export the mission file](/api/v1/missions/{mid}/export)"
 
+    def refresh_lists(self) -> None:
+        """What is read from the API rather than the bus: stored missions, parameters, logs
+        (every few seconds, on a thread of their own: a slow call never holds up the panes)."""
+        for refresh in (self._refresh_stored, self.params.refresh, self._refresh_logs):
+            self._attempt(refresh)
+
     def _refresh_logs(self) -> None:
         """The recorded flights, newest first, each a download link (the browser's cookie is its token)."""
         logs = sorted(self.api.call("GET", "/logs"), key=lambda log: -log["modified_unix_s"])
@@ -249,9 +254,6 @@ class Console:
         self._draw_link(now)
         self._draw_mission(now)
         self._draw_events(now)
-        if self._stored_every.due(time.monotonic_ns()):
-            for refresh in (self._refresh_stored, self.params.refresh, self._refresh_logs):
-                self._attempt(refresh)
         if now.altitude:
             self.altitude.data = now.altitude
         if self.follow.value:  # keep the user's view of it, moved with it
@@ -291,7 +293,9 @@ class Console:
             stale = f"no frame for {now.thermal_age_s:.0f} s"
             self.thermal_text.content = "**no thermal camera**" if f is None else stale
             return
-        self.thermal.image = thermal_image(f)
+        if f.frame_id != self._thermal_id and now.thermal_rgb is not None:  # (a new frame: 4 a second)
+            self._thermal_id = f.frame_id
+            self.thermal.image = now.thermal_rgb
         self.thermal_text.content = (f"min **{f.min_c:.1f} °C** · max **{f.max_c:.1f} °C** · frame {f.frame_id} · "
                                      f"{f.dropped} dropped")
 

@@ -77,7 +77,7 @@ class Scene:
         self._trail.append((fs.x, fs.y, fs.z))
 
     def draw_pose(self, fs: FlightState | None, sp: Setpoint | None) -> None:
-        """At the pose rate (30 Hz)."""
+        """At the pose rate (view.POSE_HZ)."""
         if fs is not None:
             self.position = np.array([fs.x, fs.y, fs.z])
             self.vehicle.position = self.position
@@ -88,7 +88,7 @@ class Scene:
 
     def draw_state(self, cmd: MotorCommandSent | None, fault: FaultStatus | None, snap: VehicleSnapshot | None,
                    truth: SimTruth | None) -> None:
-        """At the pane rate (10 Hz): motors, the room as the session has it, the trail, the ghost."""
+        """At the pane rate (view.PANE_HZ): motors, the room as the session has it, the trail, the ghost."""
         failed = fault.motor if fault is not None and fault.detected else None
         for i, motor in enumerate(self.motors):
             motor.color = FAILED if failed == i + 1 else _thrust_colour(cmd.pwm[i] if cmd is not None else 0)

@@ -1,7 +1,8 @@
 """The browser UI: viser on loopback behind the API (relay.py gives it the station's one URL), in
-the API process, fed from that process's bus like every other consumer. The pose is drawn at
-30 Hz, the panes at 10 Hz, from latest values; nothing here reaches the flight process but the
-API's calls (and, for the emulated vehicle's ghost, the truth it serves)."""
+the API process, fed from that process's bus like every other consumer. The pose, the panes and
+the lists read from the API (missions, parameters, logs) are drawn on threads of their own, each
+on a fixed schedule from latest values; nothing here reaches the flight process but the API's
+calls (and, for the emulated vehicle's ghost, the truth it serves)."""
 
 from __future__ import annotations
 
@@ -16,10 +17,9 @@ import numpy as np
 import viser
 
 from groundstation.api.station import Station
-from groundstation.bus import Interval
 from groundstation.ui.client import ApiClient
-from groundstation.ui.faults import RESIDUALS_S, residual_series
-from groundstation.ui.panes import Console, Now
+from groundstation.ui.faults import RESIDUALS_HZ, RESIDUALS_S, residual_series
+from groundstation.ui.panes import Console, Now, thermal_image
 from groundstation.ui.scene import TRAIL_HZ, Scene
 from protocols.emulator import SimTruth
 from protocols.messages import (
@@ -36,10 +36,12 @@ from protocols.messages import (
     ThermalFrame,
 )
 
-POSE_HZ = 30.0
-PANE_HZ = 10.0
+# Drawn above the 30 Hz (pose) and 10 Hz (panes) a page must receive, for a late frame's sake.
+POSE_HZ = 40.0
+PANE_HZ = 12.5
 PLOT_S = 60.0
-PLOT_HZ = 10.0
+PLOT_HZ = PANE_HZ  # (the altitude plot gains a sample at every refresh)
+LISTS_HZ = 0.5  # stored missions, parameters and logs: API calls, not bus messages
 BALLOON_DIAMETER_M = 0.61  # Table 1's 126.2 g at take-off needs about 61 cm of helium (campaign balloon)
 
 
@@ -57,17 +59,23 @@ class StationView:
         self.consoles: dict[int, Console] = {}
         self._lock = threading.Lock()
         self._altitude: deque[tuple[float, float, float, float]] = deque(maxlen=int(PLOT_S * PLOT_HZ))
-        self._residuals: deque[FaultResiduals] = deque(maxlen=int(RESIDUALS_S * PLOT_HZ))
+        self._residuals: deque[FaultResiduals] = deque(maxlen=int(RESIDUALS_S * RESIDUALS_HZ))
         self._truth: SimTruth | None = None
+        self._thermal: tuple[int, np.ndarray] | None = None  # (frame id, as drawn)
         self._stop = threading.Event()
         bus = station.bus
         bus.on(FlightState.TOPIC, self._sample, interval_s=1.0 / PLOT_HZ)
         bus.on(FlightState.TOPIC, self.scene.add_trail_point, interval_s=1.0 / TRAIL_HZ)
-        bus.on(FaultResiduals.TOPIC, self._residuals.append)  # (10 Hz as published)
+        bus.on(FaultResiduals.TOPIC, self._residuals.append)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
-        self._thread = threading.Thread(target=self._run, name="ui", daemon=True)
-        self._thread.start()
+        self._threads = [threading.Thread(target=self._every, args=(POSE_HZ, self._pose), name="ui-pose", daemon=True),
+                         threading.Thread(target=self._every, args=(PANE_HZ, self._refresh), name="ui-panes",
+                                          daemon=True),  # (a slow pane refresh never holds up the pose)
+                         threading.Thread(target=self._every, args=(LISTS_HZ, self._refresh_lists), name="ui-lists",
+                                          daemon=True)]
+        for t in self._threads:
+            t.start()
 
     @property
     def port(self) -> int:
@@ -91,6 +99,8 @@ class StationView:
     def _now(self) -> Now:
         bus, flight = self.station.bus, self.station.flight
         thermal = bus.latest(ThermalFrame.TOPIC)
+        if thermal is not None and (self._thermal is None or self._thermal[0] != thermal.frame_id):
+            self._thermal = (thermal.frame_id, thermal_image(thermal))
         series = np.array(self._altitude) if self._altitude else np.zeros((1, 4))
         holder = self.station.lease.holder
         return Now(
@@ -99,12 +109,13 @@ class StationView:
             health=bus.latest(LinkHealth.TOPIC), link_event=bus.latest(LinkEvent.TOPIC),
             mission=bus.latest(MissionStatus.TOPIC),
             thermal=thermal, thermal_age_s=(time.monotonic_ns() - thermal.t_ns) / 1e9 if thermal else float("inf"),
+            thermal_rgb=self._thermal[1] if self._thermal else None,
             altitude=tuple(np.ascontiguousarray(series[:, i] - (series[-1, 0] if i == 0 else 0.0)) for i in range(4)),
             residuals=bus.latest(FaultResiduals.TOPIC), residual_series=residual_series(self._residuals),
             events=list(self.station.events))
 
     def _refresh(self) -> None:
-        """The panes and the slower parts of the scene (10 Hz)."""
+        """The panes and the slower parts of the scene (PANE_HZ)."""
         now = self._now()
         flight = self.station.flight
         if self.emulated and flight is not None:
@@ -115,17 +126,33 @@ class StationView:
         for console in consoles:
             console.draw(now, self.scene.position)
 
-    def _run(self) -> None:
-        panes = Interval(1.0 / PANE_HZ)
-        while not self._stop.wait(1.0 / POSE_HZ):
-            bus = self.station.bus
-            self.scene.draw_pose(bus.latest(FlightState.TOPIC), bus.latest(Setpoint.TOPIC))
-            if panes.due(time.monotonic_ns()):
-                _quietly(self._refresh)
+    def _pose(self) -> None:
+        bus = self.station.bus
+        self.scene.draw_pose(bus.latest(FlightState.TOPIC), bus.latest(Setpoint.TOPIC))
+
+    def _refresh_lists(self) -> None:
+        with self._lock:
+            consoles = list(self.consoles.values())
+        for console in consoles:
+            console.refresh_lists()
+
+    def _every(self, hz: float, draw: Any) -> None:
+        """`draw` at `hz` on a fixed schedule (a slow draw delays the next, never the rate after)."""
+        period = 1.0 / hz
+        due = time.monotonic()
+        while True:
+            due += period
+            now = time.monotonic()
+            if due < now - period:  # more than a period behind: start the schedule again
+                due = now
+            if self._stop.wait(max(0.0, due - now)):
+                return
+            _quietly(draw)
 
     def stop(self) -> None:
         self._stop.set()
-        self._thread.join(timeout=5.0)
+        for t in self._threads:
+            t.join(timeout=5.0)
         with self._lock:
             for console in self.consoles.values():
                 console.api.close()

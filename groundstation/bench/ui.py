@@ -1,0 +1,171 @@
+"""`bench ui`: what B headless Chromium pages of a real `beavis-gs serve` receive, and what they
+cost the flight. The vehicle holds a hover; the 100 Hz loop is measured with no browser (the
+baseline), then with B pages open, over the same length of time.
+
+- pose and pane rates: the viser messages each page's WebSocket delivers (the vehicle's position;
+  the altitude plot's data), counted as Playwright hands them over;
+- latency: from a telemetry sample's arrival at the host (the cflib callback, in the flight
+  process) to a page receiving the pose computed from it. The pose is found in the flight's MCAP
+  log (read back with CRC checks) by its exact position; the arrival is the tick's command time
+  less its loop latency. Both clocks are this machine's CLOCK_MONOTONIC. Playwright's own
+  delivery (browser -> driver -> here) is counted in, so the figure is an upper bound."""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import msgspec
+import numpy as np
+import zstandard
+from mcap.reader import make_reader
+
+from groundstation.bench.chromium import launch, open_page
+from groundstation.bench.loop import hover, start_service
+
+TARGET_LATENCY_P95_MS = 100.0
+TARGET_LOOP_RATIO = 1.5
+TARGET_POSE_HZ = 30.0
+TARGET_PANE_HZ = 10.0
+VEHICLE_NODE = "/vehicle"
+ALTITUDE_SERIES = "separation (m)"  # the altitude plot, told apart from the others by a series' label
+
+
+def viser_messages(frame: bytes) -> list[dict[str, Any]]:
+    """The messages in one server-to-browser frame of viser's wire format (two little-endian
+    lengths, zstd-compressed msgpack, then raw buffers): only the msgpack part is read."""
+    size, packed = int.from_bytes(frame[:8], "little"), int.from_bytes(frame[8:16], "little")
+    inner = zstandard.ZstdDecompressor().decompress(frame[16:16 + packed], max_output_size=size)
+    messages: list[dict[str, Any]] = msgspec.msgpack.decode(inner)["messages"]
+    return messages
+
+
+class PageProbe:
+    """One page's received poses (monotonic ns, position) and altitude-plot updates."""
+
+    def __init__(self) -> None:
+        self.poses: list[tuple[int, tuple[float, ...]]] = []
+        self.panes: list[int] = []
+        self._plot: str | None = None
+
+    def attach(self, page: Any) -> None:
+        page.on("websocket", lambda ws: ws.on("framereceived", self.frame))
+
+    def frame(self, payload: bytes | str) -> None:
+        t = time.monotonic_ns()
+        if isinstance(payload, str):
+            return
+        for m in viser_messages(payload):
+            kind = m.get("type")
+            if kind == "SetPositionMessage" and m.get("name") == VEHICLE_NODE:
+                self.poses.append((t, tuple(m["position"])))
+            elif kind == "GuiUplotMessage" and any(s.get("label") == ALTITUDE_SERIES for s in m["props"]["series"]):
+                self._plot = m["uuid"]
+            elif kind == "GuiUpdateMessage" and m.get("uuid") == self._plot and "data" in m.get("updates", {}):
+                self.panes.append(t)
+
+    def clear(self) -> None:
+        self.poses.clear()
+        self.panes.clear()
+
+
+def _arrivals(log_dir: Path) -> dict[tuple[float, ...], int]:
+    """Position -> the arrival (monotonic ns) of the telemetry sample it was estimated from."""
+    states: dict[int, tuple[float, ...]] = {}
+    latency: dict[int, int] = {}
+    for path in log_dir.glob("*.mcap"):
+        with open(path, "rb") as f:
+            for _, channel, message in make_reader(f, validate_crcs=True).iter_messages(
+                    topics=["/flight/state", "/flight/motor_command"]):
+                m = json.loads(message.data)
+                if channel.topic == "/flight/state":
+                    states[m["t_ns"]] = (m["x"], m["y"], m["z"])
+                else:
+                    latency[m["t_ns"]] = m["tick_latency_ns"]
+    return {pos: t - latency[t] for t, pos in states.items() if t in latency}
+
+
+def _rate(times_ns: list[int]) -> float:
+    """Messages per second between the first and the last received."""
+    return (len(times_ns) - 1) / ((times_ns[-1] - times_ns[0]) / 1e9) if len(times_ns) > 1 else 0.0
+
+
+def _percentile(values: list[float], q: float) -> float | None:
+    return round(float(np.percentile(values, q)), 2) if values else None
+
+
+def _loop_p99(http: httpx.Client, seconds: float) -> tuple[float | None, int]:
+    stats = http.get("/loop", params={"window_s": seconds}).json()
+    return stats["latency_ms"]["p99"], stats["late_ticks"]
+
+
+def _with_browsers(url: str, browsers: int, seconds: float, http: httpx.Client) -> tuple[list[PageProbe], dict]:
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        raise SystemExit("beavis-gs: bench ui needs Playwright: pip install 'beavis-gs[test]'") from None
+
+    probes = [PageProbe() for _ in range(browsers)]
+    outside: list[str] = []
+    with sync_playwright() as pw:
+        browser = launch(pw)
+        try:
+            pages = [open_page(browser, url, outside, on_page=probe.attach) for probe in probes]
+            pages[0].wait_for_timeout(2000)
+            for probe in probes:
+                probe.clear()
+            pages[0].wait_for_timeout(seconds * 1000)  # (Playwright hands events over while it waits)
+            p99, late = _loop_p99(http, seconds)
+        finally:
+            browser.close()
+    return probes, {"p99": p99, "late_ticks": late, "requests_off_loopback": outside}
+
+
+def bench_ui(browsers: int = 3, seconds: float = 20.0) -> dict[str, Any]:
+    data_dir = Path(tempfile.mkdtemp(prefix="beavis-bench-ui-"))
+    proc, url = start_service(str(data_dir))
+    try:
+        http = httpx.Client(base_url=url + "/api/v1", timeout=15)
+        hover(http)
+        time.sleep(seconds)
+        baseline_p99, baseline_late = _loop_p99(http, seconds)
+        probes, loaded = _with_browsers(url, browsers, seconds, http)
+        http.post("/commands/land")
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    arrivals = _arrivals(data_dir / "logs")
+    latencies = [(t - arrivals[pos]) / 1e6 for p in probes for t, pos in p.poses if pos in arrivals]
+    received = sum(len(p.poses) for p in probes)
+    pose_hz = [_rate([t for t, _ in p.poses]) for p in probes]
+    pane_hz = [_rate(p.panes) for p in probes]
+    out: dict[str, Any] = {
+        "browsers": browsers,
+        "seconds": seconds,
+        "pose_hz_p50": _percentile(pose_hz, 50),
+        "pane_hz_p50": _percentile(pane_hz, 50),
+        "pose_hz_min": round(min(pose_hz), 2),
+        "pane_hz_min": round(min(pane_hz), 2),
+        "latency_ms_p50": _percentile(latencies, 50),
+        "latency_ms_p95": _percentile(latencies, 95),
+        "latency_ms_max": _percentile(latencies, 100),
+        "poses_matched": f"{len(latencies)}/{received}",
+        "loop_p99_ms_baseline": baseline_p99,
+        "loop_p99_ms_loaded": loaded["p99"],
+        "loop_late_ticks_baseline": baseline_late,
+        "loop_late_ticks_loaded": loaded["late_ticks"],
+        "requests_off_loopback": loaded["requests_off_loopback"],
+    }
+    ratio = out["loop_p99_ms_loaded"] / baseline_p99 if baseline_p99 and loaded["p99"] is not None else None
+    out["ratio_loop_p99_loaded_vs_baseline"] = None if ratio is None else round(ratio, 3)
+    out["targets"] = {"latency_ms_p95": TARGET_LATENCY_P95_MS, "loop_p99_ratio": TARGET_LOOP_RATIO,
+                      "pose_hz": TARGET_POSE_HZ, "pane_hz": TARGET_PANE_HZ}
+    out["met"] = bool(
+        latencies and out["latency_ms_p95"] <= TARGET_LATENCY_P95_MS and ratio is not None
+        and ratio <= TARGET_LOOP_RATIO and min(pose_hz) >= TARGET_POSE_HZ and min(pane_hz) >= TARGET_PANE_HZ
+        and not out["requests_off_loopback"])
+    return out
