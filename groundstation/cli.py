@@ -95,6 +95,8 @@ def _add_service(sub: Any) -> None:
     v.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN on every call and WebSocket "
                    "(a browser opens the UI as /?token=TOKEN)")
     v.add_argument("--open", action="store_true", help="also open the browser at the station's URL")
+    v.add_argument("--balloon-diameter-cm", type=_bounded("a diameter in cm", 20.0, 300.0, " cm"), default=61.0,
+                   help="the balloon as the 3D view draws it (default 61: the paper's 126.2 g take-off weight)")
     v.add_argument(
         "--data-dir",
         default=None,
@@ -222,7 +224,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         from groundstation.apps.serve import serve
 
         data_dir = Path(args.data_dir) if args.data_dir else None
-        return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open)
+        return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open,
+                     args.balloon_diameter_cm / 100.0)
     out = {"campaign": _campaign, "bench": _bench, "fly": _fly, "demo": _demo}[args.command](args)
     if args.command == "demo" and not args.json:
         print(out["report"])

@@ -33,6 +33,7 @@ class ServeSettings:
     data_dir: Path  # missions live in data_dir/missions
     token: str | None = None  # every call and the WebSocket need `Authorization: Bearer <token>`
     api_url: str | None = None  # where this service answers (the browser UI calls it); None: no UI
+    balloon_diameter_m: float = 0.61  # drawn in the 3D view (Table 1's 126.2 g at take-off needs about 61 cm)
 
     @property
     def log_dir(self) -> Path | None:

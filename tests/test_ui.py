@@ -74,6 +74,8 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         page.get_by_role("button", name="Warm patch below (45 °C)").click()
         eventually(lambda: _hottest_near_the_middle(page), 10, "the warm patch under the vehicle in the thermal pane")
         assert [box["temp_c"] for box in api.status()["terrain"]] == [45.0]  # in the station's world, drawn
+        page.get_by_text("Battery", exact=True).first.scroll_into_view_if_needed()
+        screenshot(page, "ui-flying")  # the panes at the top of the panel, the warm patch below the vehicle
         page.get_by_role("button", name="Fail motor").click()
         t_fault = time.monotonic()
         alarm = page.get_by_text("ROTOR FAULT: motor 1")

@@ -50,7 +50,8 @@ def create_app(settings: ServeSettings) -> FastAPI:
         if settings.api_url is not None:  # (the UI is the API's client: it needs the API's address)
             from groundstation.ui.view import StationView
 
-            view = StationView(station, settings.api_url, settings.token, fp.initial_status.emulated)
+            view = StationView(station, settings.api_url, settings.token, fp.initial_status.emulated,
+                               settings.balloon_diameter_m)
             app.state.viser_port = view.port
         try:
             yield

@@ -69,7 +69,7 @@ def _clean_signals(server: uvicorn.Server) -> None:
 
 
 def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None,
-          open_browser: bool = False) -> int:
+          open_browser: bool = False, balloon_diameter_m: float = 0.61) -> int:
     faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
     if not is_loopback(host) and not token:
         raise SystemExit(
@@ -84,7 +84,8 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     url = f"http://{shown}:{sock.getsockname()[1]}/"
     # The UI calls the API as any client would: over loopback when the service listens on every address.
     local = url if host not in ("0.0.0.0", "::") else f"http://127.0.0.1:{sock.getsockname()[1]}/"
-    app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token, api_url=local.rstrip("/")))
+    app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token, api_url=local.rstrip("/"),
+                                     balloon_diameter_m=balloon_diameter_m))
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio",
                                            lifespan="on", timeout_graceful_shutdown=5))
     _announce(server, app, url, session.log_dir, open_browser)

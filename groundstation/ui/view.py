@@ -42,11 +42,11 @@ PANE_HZ = 12.5
 PLOT_S = 60.0
 PLOT_HZ = PANE_HZ  # (the altitude plot gains a sample at every refresh)
 LISTS_HZ = 0.5  # stored missions, parameters and logs: API calls, not bus messages
-BALLOON_DIAMETER_M = 0.61  # Table 1's 126.2 g at take-off needs about 61 cm of helium (campaign balloon)
 
 
 class StationView:
-    def __init__(self, station: Station, api_url: str, token: str | None, emulated: bool) -> None:
+    def __init__(self, station: Station, api_url: str, token: str | None, emulated: bool,
+                 balloon_diameter_m: float) -> None:
         self.station, self.api_url, self.token, self.emulated = station, api_url, token, emulated
         # viser prints a banner whatever `verbose` says, and stdout is the station's (scripts read its URL line).
         with contextlib.redirect_stdout(io.StringIO()):
@@ -55,7 +55,7 @@ class StationView:
         self.server.gui.configure_theme(show_share_button=False, show_logo=False, titlebar_content=None)
         self.server.initial_camera.position = (4.0, -4.0, 3.0)
         self.server.initial_camera.look_at = (0.0, 0.0, 1.0)
-        self.scene = Scene(self.server, BALLOON_DIAMETER_M)
+        self.scene = Scene(self.server, balloon_diameter_m)
         self.consoles: dict[int, Console] = {}
         self._lock = threading.Lock()
         self._altitude: deque[tuple[float, float, float, float]] = deque(maxlen=int(PLOT_S * PLOT_HZ))
