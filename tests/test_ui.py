@@ -152,6 +152,14 @@ def _project(p: tuple[float, float, float], width: int = 1400, height: int = 900
     return width / 2 + (d @ r) / (d @ f) / t * height / 2, height / 2 - (d @ u) / (d @ f) / t * height / 2
 
 
+def _trail_near(shot: np.ndarray, p: tuple[float, float, float], radius_px: int = 30) -> bool:
+    """Pixels of the trail's colour (scene.py: RGB 70, 70, 230) around where p is on the page."""
+    x, y = (int(round(v)) for v in _project(p))
+    patch = shot[max(y - radius_px, 0):y + radius_px, max(x - radius_px, 0):x + radius_px].astype(int)
+    b, g, r = patch[..., 0], patch[..., 1], patch[..., 2]  # (OpenCV's order)
+    return int(((abs(r - 70) < 25) & (abs(g - 70) < 25) & (b > 190)).sum()) >= 10
+
+
 def _mission(url: str) -> dict:
     listed = httpx.get(url + "/api/v1/missions").json()
     assert len(listed) == 1, listed
@@ -193,7 +201,11 @@ def test_waypoints_are_planned_in_3d_and_the_mission_flies_from_the_page(tmp_pat
         eventually(landed, 150, "the mission flown and landed")
         status = httpx.get(url + "/api/v1/vehicle").json()
         assert status["mission"]["phase"] == "done" and [r["waypoint"] for r in status["mission"]["reached"]] == [1, 2]
-        screenshot(page, "ui-mission-flown")  # the trail along the path
+        shot = screenshot(page, "ui-mission-flown")
+        lifted = _mission(url)["waypoints"][0]["z"]
+        assert _trail_near(shot, (0.5, 1.0, (lifted + 1.2) / 2))  # the trail along the leg from 1 to 2
+        assert _trail_near(shot, (0.0, 0.0, 0.6))  # and up from the take-off point
+        assert not _trail_near(shot, (-1.5, -1.5, 1.2))  # nowhere it did not fly
     assert browser.outside == []
 
 
@@ -221,3 +233,13 @@ def test_bench_ui_measures_what_a_page_receives() -> None:
     matched, received = (int(v) for v in got["poses_matched"].split("/"))
     assert got["browsers"] == 1 and received > 50 and matched == received
     assert got["requests_off_loopback"] == []
+
+
+def test_serve_open_starts_the_users_browser_at_its_url(tmp_path, monkeypatch) -> None:
+    opened = tmp_path / "opened"
+    browser = tmp_path / "browser"  # stands for the user's browser: Python's webbrowser runs $BROWSER
+    browser.write_text(f'#!/bin/sh\necho "$1" > {opened}\n')
+    browser.chmod(0o755)
+    monkeypatch.setenv("BROWSER", str(browser))
+    with served(tmp_path, "--open") as (url, _):
+        eventually(lambda: opened.exists() and opened.read_text().strip() == url + "/", 15, "the browser opened")
