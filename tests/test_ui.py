@@ -76,6 +76,11 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         assert [box["temp_c"] for box in api.status()["terrain"]] == [45.0]  # in the station's world, drawn
         page.get_by_text("Battery", exact=True).first.scroll_into_view_if_needed()
         screenshot(page, "ui-flying")  # the panes at the top of the panel, the warm patch below the vehicle
+        page.get_by_role("button", name="Disarm", exact=True).click()  # in the air: it asks first
+        page.get_by_text("Disarm in the air?").wait_for(timeout=5000)
+        page.get_by_role("button", name="Cancel").click()
+        time.sleep(0.5)
+        assert _state(api) == "holding"
         page.get_by_role("button", name="Fail motor").click()
         t_fault = time.monotonic()
         alarm = page.get_by_text("ROTOR FAULT: motor 1")
