@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from firmware_bridge import __main__ as sitl
-from groundstation.config import LINK_TIMEOUT_S, SessionConfig
+from groundstation.config import LINK_TIMEOUT_S, SessionConfig, default_data_dir
 from groundstation.sim.campaigns import CAMPAIGNS
 
 
@@ -87,6 +87,20 @@ def _add_campaign(sub: Any) -> None:
     c.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _add_logs(sub: Any) -> None:
+    lg = sub.add_parser("logs", help="the recorded flights: list, check, recover")
+    cmds = lg.add_subparsers(dest="logs_command", required=True)
+    ls = cmds.add_parser("list", help="the MCAP files of a log directory, finished or not (JSON)")
+    ls.add_argument("--log-dir", default=str(default_data_dir() / "logs"), metavar="DIR")
+    ck = cmds.add_parser("check", help="read a file whole with CRC checks against its summary (JSON)")
+    ck.add_argument("file", metavar="FILE")
+    rc = cmds.add_parser("recover", help="copy what an unfinished file holds into a new finished one "
+                         "(the original is never changed); prints the new file's path")
+    rc.add_argument("file", metavar="FILE")
+    rc.add_argument("-o", "--output", default=None, metavar="OUT",
+                    help="the new file (default: FILE's name with .recovered.mcap, beside it)")
+
+
 def _add_service(sub: Any) -> None:
     v = sub.add_parser("serve", help="the ground-station service: API, WebSocket stream and the live flight session")
     _session_args(v)
@@ -134,6 +148,7 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_parser("sitl", help="the emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
     )
     _add_service(sub)
+    _add_logs(sub)
     d = sub.add_parser("demo", help="fly a simulated waypoint mission in the terminal")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--wind", type=_wind, default=0.5, metavar="MPS")
@@ -226,6 +241,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         data_dir = Path(args.data_dir) if args.data_dir else None
         return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open,
                      args.balloon_diameter_cm / 100.0)
+    if args.command == "logs":
+        from groundstation.apps import logs
+
+        return logs.run(args)
     out = {"campaign": _campaign, "bench": _bench, "fly": _fly, "demo": _demo}[args.command](args)
     if args.command == "demo" and not args.json:
         print(out["report"])

@@ -6,9 +6,15 @@ from __future__ import annotations
 import ipaddress
 import os
 from dataclasses import dataclass, field
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from groundstation.mission.energy import EnergyProfile
+
+try:
+    VERSION = version("beavis-gs")  # the installed package's, as pyproject.toml gives it
+except PackageNotFoundError:  # (run from a checkout that was never installed)
+    VERSION = "unknown"
 
 # Telemetry silence that counts as a lost link: a loss is reported within 0.5 s (the stock
 # firmware's radio gives up after 1 s); the vehicle's watchdog stops its motors either way.

@@ -224,9 +224,23 @@ class SessionEvent:
     motor: int | None = None  # 1..4 for fault events
 
 
+@dataclass(frozen=True, slots=True)
+class RecorderStatus:
+    """The flight recorder's account of itself (1 Hz): what it writes to, what it wrote and what it
+    had to drop (its queue full), and why it stopped, if it did (a full disk, say)."""
+
+    TOPIC: ClassVar[str] = "/recorder/status"
+    t_ns: int
+    file: str  # the file now written ("" once stopped)
+    files: tuple[str, ...]  # every file this run wrote, oldest first
+    written: int
+    dropped: int
+    error: str | None  # set once recording stopped; the flight goes on
+
+
 TOPICS: dict[str, type] = {cls.TOPIC: cls for cls in (
     Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth, Setpoint, FaultStatus, FaultResiduals, Battery,
-    VehicleStatus, ThermalFrame, DutyCycle, MissionStatus, SessionEvent)}
+    VehicleStatus, ThermalFrame, DutyCycle, MissionStatus, SessionEvent, RecorderStatus)}
 
 
 def to_jsonable(msg: Any) -> dict:

@@ -133,6 +133,8 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path) -> None:
         eventually(lambda: second.get_by_text("Parameter motorPowerSet.enable not set").count() > 0, 5, "the 422")
         eventually(lambda: enable.input_value() == "0", 5, "the field back at the vehicle's value")
         assert _param(url, "motorPowerSet.enable") == 0
+        eventually(lambda: second.get_by_text(re.compile(r"recording to beavis-.*-ground\.mcap")).count() > 0, 5,
+                   "what the recorder writes to, in the Logs pane")
         link = second.get_by_role("link", name=re.compile(r"^beavis-.*\.mcap$")).first
         eventually(lambda: link.count() > 0, 5, "the flight being recorded listed in Logs")
         log = second.request.get(url + str(link.get_attribute("href")))  # with the page's cookie, as a click would

@@ -12,6 +12,7 @@ import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from dataclasses import replace
+from functools import partial
 
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
@@ -19,11 +20,26 @@ from fastapi.responses import JSONResponse
 from groundstation.api.lease import LeaseRefused
 from groundstation.api.routers import commands, emulator, lease, logs, missions, params, state, stream
 from groundstation.api.station import Station
-from groundstation.config import ServeSettings
+from groundstation.config import VERSION, ServeSettings
 from groundstation.recorder import Recorder
 from groundstation.session.process import FlightClient, FlightProcess, FlightProcessError
 from groundstation.session.states import CommandRefused
 from groundstation.ui import relay
+
+
+def log_metadata(station: Station) -> dict[str, dict[str, str]]:
+    """What every log file records of the station and, once it is up, of the link and the vehicle."""
+    meta = {"station": {"software": "beavis-gs", "version": VERSION}}
+    flight = station.flight
+    if flight is not None:
+        status = flight.status()
+        meta["link"] = {"uri": status.link.uri, "emulated": str(status.emulated).lower()}
+        meta["parameters"] = {p.name: "" if p.value is None else repr(p.value) for p in flight.params().values()}
+    return meta
+
+
+def mission_metadata(station: Station, mission_id: str) -> dict[str, str]:
+    return {"id": mission_id, "mission": station.store.get(mission_id).model_dump_json()}
 
 
 def create_app(settings: ServeSettings) -> FastAPI:
@@ -33,7 +49,8 @@ def create_app(settings: ServeSettings) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         # The recorder runs here, on the bridged bus, not in the flight process: its encoding and
         # compression would otherwise compete with the 100 Hz loop for that process's GIL.
-        recorder = Recorder(station.bus, settings.log_dir) if settings.log_dir is not None else None
+        recorder = Recorder(station.bus, settings.log_dir, metadata=partial(log_metadata, station),
+                            mission=partial(mission_metadata, station)) if settings.log_dir is not None else None
         try:
             fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive)
         except (CommandRefused, FlightProcessError) as exc:
@@ -64,7 +81,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
 
     app = FastAPI(
         title="beavis-gs",
-        version="0.1.0",
+        version=VERSION,
         lifespan=lifespan,
         docs_url=None,
         redoc_url=None,

@@ -83,7 +83,7 @@ def _summary(session: Session, mission: Mission, recorder: Recorder | None) -> d
         "predicted_flight_time_s": flight.predicted_flight_time_s,
         "faults": faults,
         "final_state": session.state.value,
-        "log_file": str(recorder.path) if recorder else None,
+        "log_file": str((recorder.flights or recorder.files)[-1]) if recorder else None,
     }
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import faulthandler
 import signal
 import socket
+import sys
 import webbrowser
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -15,6 +16,7 @@ import uvicorn
 from fastapi import FastAPI
 
 from groundstation.api.app import create_app
+from groundstation.apps.logs import unfinished_notice
 from groundstation.config import ServeSettings, SessionConfig, default_data_dir, is_loopback
 
 
@@ -79,6 +81,9 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     data_dir = data_dir or default_data_dir()
     if session.log_dir is None:
         session.log_dir = str(data_dir / "logs")
+    notice = unfinished_notice(Path(session.log_dir))
+    if notice:
+        print(notice, file=sys.stderr, flush=True)
     sock = _listen(host, port)
     shown = f"[{host}]" if ":" in host else host
     url = f"http://{shown}:{sock.getsockname()[1]}/"

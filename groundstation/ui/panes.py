@@ -10,6 +10,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
+from pathlib import Path
 from typing import Any, Literal
 
 import cv2
@@ -28,6 +29,7 @@ from protocols.messages import (
     LinkEvent,
     LinkHealth,
     MissionStatus,
+    RecorderStatus,
     SessionEvent,
     ThermalFrame,
 )
@@ -55,6 +57,7 @@ class Now:
     thermal_rgb: np.ndarray | None = None  # the frame as drawn (once for every browser)
     altitude: tuple[np.ndarray, ...] = ()  # (t, separation, height, setpoint) over the last 60 s
     residuals: FaultResiduals | None = None
+    recorder: RecorderStatus | None = None
     residual_series: dict[str, tuple[tuple[str, ...], tuple[np.ndarray, ...]]] = field(default_factory=dict)
     events: list[SessionEvent] = field(default_factory=list)  # newest last
 
@@ -115,6 +118,7 @@ class Console:
             self.events = gui.add_markdown("")
         self.params = ParametersPane(gui, self.api, self._refused)
         with gui.add_folder("Logs", expand_by_default=False):
+            self.recording = gui.add_markdown("")
             self.logs = gui.add_markdown("no flight recorded yet")
         if emulated:
             with gui.add_folder("Inject (simulator)", expand_by_default=False):
@@ -254,6 +258,7 @@ class Console:
         self._draw_link(now)
         self._draw_mission(now)
         self._draw_events(now)
+        self._draw_recording(now.recorder)
         if now.altitude:
             self.altitude.data = now.altitude
         if self.follow.value:  # keep the user's view of it, moved with it
@@ -321,11 +326,21 @@ class Console:
         self.mission.content = (f"state **{state}** · mission {m.mission_id or ''}: waypoint {leg} of {m.of_legs} "
                                 f"({m.state}){eta} · reached {len(m.reached)}")
 
+    def _draw_recording(self, r: RecorderStatus | None) -> None:
+        if r is None:
+            self.recording.content = "not recording"
+        elif r.error:
+            self.recording.content = f"<span style='color:red'>**■ {r.error}**</span>"
+        else:
+            dropped = f" · **{r.dropped} dropped**" if r.dropped else ""
+            self.recording.content = f"recording to `{Path(r.file).name}` · {r.written} messages{dropped}"
+
     def _draw_events(self, now: Now) -> None:
         for ev in (e for e in now.events if e.t_ns > self._seen_t_ns):
             if ev.kind != "transition" or ev.to_state in ("disconnected", "fault_recovery", "emergency_stopped"):
                 self.client.add_notification(ev.kind, ev.reason, auto_close_seconds=6.0,
-                                             color="red" if ev.kind in ("fault", "battery", "geofence") else None)
+                                             color="red" if ev.kind in ("fault", "battery", "geofence", "recorder")
+                                             else None)
             self._seen_t_ns = ev.t_ns
         wall = time.time() - time.monotonic_ns() / 1e9  # (event times are the monotonic clock's)
         self.events.content = "  \n".join(

@@ -32,6 +32,7 @@ from protocols.messages import (
     LinkHealth,
     MissionStatus,
     MotorCommandSent,
+    RecorderStatus,
     Setpoint,
     ThermalFrame,
 )
@@ -112,6 +113,7 @@ class StationView:
             thermal_rgb=self._thermal[1] if self._thermal else None,
             altitude=tuple(np.ascontiguousarray(series[:, i] - (series[-1, 0] if i == 0 else 0.0)) for i in range(4)),
             residuals=bus.latest(FaultResiduals.TOPIC), residual_series=residual_series(self._residuals),
+            recorder=bus.latest(RecorderStatus.TOPIC),
             events=list(self.station.events))
 
     def _refresh(self) -> None:

@@ -1,0 +1,161 @@
+"""The flight recorder: a file per flight, wall-clock log times, chunks closed each second, the
+recovery of a killed station's files, and a full disk that stops the recording, not the flight."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+from mcap.reader import make_reader
+
+from groundstation.bus import Bus
+from groundstation.recorder import Recorder
+from groundstation.recorder.check import LogError, looks_finished, recover, verify
+from protocols.messages import Battery, RecorderStatus, SessionEvent
+from tests.service import served
+
+
+def _event(frm: str, to: str) -> SessionEvent:
+    return SessionEvent(time.monotonic_ns(), frm, to, f"{frm} -> {to}", "pilot", "transition")
+
+
+def _battery(v: float) -> Battery:
+    return Battery(time.monotonic_ns(), v, 80.0, 0.1, 10.0, 600.0, "ok")
+
+
+def _messages(path: Path) -> list[tuple[str, dict, int]]:
+    with open(path, "rb") as f:
+        return [(ch.topic, json.loads(m.data), m.log_time)
+                for _, ch, m in make_reader(f, validate_crcs=True).iter_messages(log_time_order=False)]
+
+
+def test_a_flight_gets_its_own_file_from_arming_to_touchdown(tmp_path: Path) -> None:
+    bus = Bus()
+    rec = Recorder(bus, tmp_path, metadata=lambda: {"station": {"version": "test"}})
+    wall_before = time.time_ns()
+    bus.publish(_battery(4.1))  # on the ground
+    bus.publish(_event("disarmed", "armed"))
+    bus.publish(_battery(4.0))  # in the flight
+    bus.publish(_event("landing", "landed"))
+    bus.publish(_battery(3.9))  # on the ground again
+    time.sleep(0.5)
+    rec.close()
+    ground, flight = rec.files
+    assert rec.flights == [flight] and "ground" in ground.name and "flight" in flight.name
+    on_ground = [m["vbat_v"] for topic, m, _ in _messages(ground) if topic == Battery.TOPIC]
+    in_flight = [(topic, m) for topic, m, _ in _messages(flight) if topic != RecorderStatus.TOPIC]
+    assert on_ground == [4.1, 3.9]
+    assert [m.get("to_state", m.get("vbat_v")) for _, m in in_flight] == ["armed", 4.0, "landed"]
+    for path in (ground, flight):
+        check = verify(path)
+        assert check.metadata["station"] == {"version": "test"}
+        assert wall_before - 10**9 < (check.start_ns or 0) <= (check.end_ns or 0) < time.time_ns()  # real dates
+
+
+def test_bad_files_are_named_and_nothing_is_overwritten(tmp_path: Path) -> None:
+    text = tmp_path / "notes.mcap"
+    text.write_text("not a log")
+    with pytest.raises(LogError, match="not an MCAP file"):
+        verify(text)
+    with pytest.raises(LogError, match="not an MCAP file"):
+        recover(text)
+    bus = Bus()
+    rec = Recorder(bus, tmp_path)
+    bus.publish(_battery(4.0))
+    rec.close()
+    good = rec.files[0]
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    with pytest.raises(LogError, match="cut.mcap"):
+        verify(cut)
+    assert not looks_finished(cut) and looks_finished(good)
+    taken = tmp_path / "taken.mcap"
+    taken.write_bytes(b"mine")
+    with pytest.raises(LogError, match="exists already"):
+        recover(cut, taken)
+    assert taken.read_bytes() == b"mine"
+    r = subprocess.run([sys.executable, "-m", "groundstation.cli", "logs", "recover", str(text)],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and "not an MCAP file" in r.stderr and r.stdout == ""
+
+
+FULL_DISK = textwrap.dedent("""
+    import resource, signal, sys, threading, time
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG instead
+    resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+    from groundstation.bus import Bus
+    from groundstation.recorder import Recorder
+    from protocols.messages import Battery, SessionEvent
+    bus = Bus()
+    events = bus.subscribe(SessionEvent.TOPIC)
+    rec = Recorder(bus, sys.argv[1])
+    worst = 0.0
+    t_end = time.monotonic() + 6.0
+    while time.monotonic() < t_end:  # the "control loop": publishes at 100 Hz, never waits
+        t0 = time.monotonic()
+        for _ in range(20):
+            bus.publish(Battery(time.monotonic_ns(), 4.0, 80.0, 0.1, 10.0, 600.0, "ok"))
+        worst = max(worst, time.monotonic() - t0)
+        time.sleep(0.01)
+    alarm = [e.reason for e in list(events.queue.queue) if e.kind == "recorder"]
+    print(rec.error)
+    print(alarm)
+    print(worst)
+    rec.close()
+""")
+
+
+def test_a_full_disk_stops_the_recording_with_an_alarm_never_the_flight(tmp_path: Path) -> None:
+    r = subprocess.run([sys.executable, "-c", FULL_DISK, str(tmp_path)], capture_output=True, text=True,
+                       timeout=60, cwd=Path(__file__).resolve().parent.parent)
+    assert r.returncode == 0, r.stderr[-2000:]
+    error, alarm, worst = r.stdout.splitlines()
+    assert error.startswith("recording stopped: cannot write beavis-") and "ground.mcap" in error
+    assert error in alarm
+    assert float(worst) < 0.5  # publishing went on as before (a lenient bound: this is not a benchmark)
+
+
+@pytest.mark.realtime
+@pytest.mark.timeout(240)
+def test_a_station_killed_mid_flight_loses_at_most_a_second(tmp_path: Path) -> None:
+    from tests.service import Pilot
+
+    with served(tmp_path, stop=signal.SIGKILL) as (url, proc):
+        p = Pilot(url)
+        p.wait_calibrated()
+        p.ok("POST", "/commands/arm")
+        p.ok("POST", "/commands/takeoff", json={"height_m": 1.0})
+        time.sleep(6.0)
+        killed_ns = time.time_ns()
+        os.killpg(proc.pid, signal.SIGKILL)  # the whole station at once: API, recorder, flight process
+        proc.wait(timeout=10)
+    logs = tmp_path / "logs"
+    (flight,) = logs.glob("*-flight.mcap")
+    assert not looks_finished(flight)
+    with served(tmp_path) as (url, _):  # the next start says so
+        httpx.get(url + "/api/v1/vehicle")
+    assert "left unfinished" in (tmp_path / "serve.stderr").read_text() and flight.name in (
+        tmp_path / "serve.stderr").read_text()
+    before = hashlib.sha256(flight.read_bytes()).hexdigest()
+    r = subprocess.run([sys.executable, "-m", "groundstation.cli", "logs", "recover", str(flight)],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    made = Path(r.stdout.strip())
+    assert made == flight.with_name(flight.name.replace(".mcap", ".recovered.mcap"))
+    assert hashlib.sha256(flight.read_bytes()).hexdigest() == before  # the original untouched
+    check = verify(made)
+    assert check.per_topic["/vehicle/telemetry"] > 300 and check.end_ns is not None
+    assert killed_ns - check.end_ns <= 1e9, (killed_ns - check.end_ns) / 1e9  # the open chunk, no more, lost
+    listed = subprocess.run([sys.executable, "-m", "groundstation.cli", "logs", "list", "--log-dir", str(logs)],
+                            capture_output=True, text=True, timeout=60)
+    finished = {f["name"]: f["finished"] for f in json.loads(listed.stdout)}
+    assert finished[flight.name] is False and finished[made.name] is True
