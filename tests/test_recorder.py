@@ -154,6 +154,7 @@ def test_a_station_killed_mid_flight_loses_at_most_a_second(tmp_path: Path) -> N
     assert hashlib.sha256(flight.read_bytes()).hexdigest() == before  # the original untouched
     check = verify(made)
     assert check.per_topic["/vehicle/telemetry"] > 300 and check.end_ns is not None
+    assert {"station", "link", "parameters"} <= set(check.metadata)  # the metadata recovered too
     assert killed_ns - check.end_ns <= 1e9, (killed_ns - check.end_ns) / 1e9  # the open chunk, no more, lost
     listed = subprocess.run([sys.executable, "-m", "groundstation.cli", "logs", "list", "--log-dir", str(logs)],
                             capture_output=True, text=True, timeout=60)

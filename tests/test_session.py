@@ -67,6 +67,11 @@ def test_fly_prints_the_summary_and_writes_a_readable_log(tmp_path):
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             json.loads(message.data)
         summary = reader.get_summary()
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    assert {"station", "link", "parameters"} <= set(metadata) and "pm.lowVoltage" in metadata["parameters"]
+    (mission,) = [v for k, v in metadata.items() if k.startswith("mission ")]  # the flight's file: its mission
+    flown = [(w["x"], w["y"], w["z"]) for w in json.loads(mission["mission"])["waypoints"]]
+    assert flown == [(w["x"], w["y"], w["z"]) for w in SHORT["waypoints"]]
     assert summary is not None and summary.statistics is not None
     assert summary.statistics.message_count == sum(counts.values())
     for topic in (

@@ -12,7 +12,6 @@ import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from dataclasses import replace
-from functools import partial
 
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
@@ -22,24 +21,10 @@ from groundstation.api.routers import commands, emulator, lease, logs, missions,
 from groundstation.api.station import Station
 from groundstation.config import VERSION, ServeSettings
 from groundstation.recorder import Recorder
+from groundstation.recorder.metadata import mission_metadata, station_metadata
 from groundstation.session.process import FlightClient, FlightProcess, FlightProcessError
 from groundstation.session.states import CommandRefused
 from groundstation.ui import relay
-
-
-def log_metadata(station: Station) -> dict[str, dict[str, str]]:
-    """What every log file records of the station and, once it is up, of the link and the vehicle."""
-    meta = {"station": {"software": "beavis-gs", "version": VERSION}}
-    flight = station.flight
-    if flight is not None:
-        status = flight.status()
-        meta["link"] = {"uri": status.link.uri, "emulated": str(status.emulated).lower()}
-        meta["parameters"] = {p.name: "" if p.value is None else repr(p.value) for p in flight.params().values()}
-    return meta
-
-
-def mission_metadata(station: Station, mission_id: str) -> dict[str, str]:
-    return {"id": mission_id, "mission": station.store.get(mission_id).model_dump_json()}
 
 
 def create_app(settings: ServeSettings) -> FastAPI:
@@ -49,8 +34,10 @@ def create_app(settings: ServeSettings) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         # The recorder runs here, on the bridged bus, not in the flight process: its encoding and
         # compression would otherwise compete with the 100 Hz loop for that process's GIL.
-        recorder = Recorder(station.bus, settings.log_dir, metadata=partial(log_metadata, station),
-                            mission=partial(mission_metadata, station)) if settings.log_dir is not None else None
+        recorder = Recorder(
+            station.bus, settings.log_dir, metadata=lambda: station_metadata(station.flight),
+            mission=lambda mid: mission_metadata(mid, station.store.get(mid).model_dump_json()),
+        ) if settings.log_dir is not None else None
         try:
             fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive)
         except (CommandRefused, FlightProcessError) as exc:

@@ -12,6 +12,7 @@ from groundstation.bus import Bus, Subscription
 from groundstation.config import SessionConfig
 from groundstation.mission.model import Mission, MissionError, parse_mission
 from groundstation.recorder import Recorder
+from groundstation.recorder.metadata import mission_metadata, station_metadata
 from groundstation.session.session import Session
 from groundstation.session.states import CommandRefused, SessionState
 from protocols.messages import SessionEvent
@@ -90,8 +91,9 @@ def _summary(session: Session, mission: Mission, recorder: Recorder | None) -> d
 def fly(mission_path: str, cfg: SessionConfig, override_energy: bool = False) -> dict[str, Any]:
     mission = _read(mission_path)
     bus = Bus()
-    recorder = Recorder(bus, cfg.log_dir) if cfg.log_dir else None
-    session = Session(bus, cfg)
+    session = Session(bus, cfg)  # (it publishes nothing before start: the recorder misses nothing)
+    recorder = Recorder(bus, cfg.log_dir, metadata=lambda: station_metadata(session),
+                        mission=lambda mid: mission_metadata(mid, mission.model_dump_json())) if cfg.log_dir else None
     events = bus.subscribe(SessionEvent.TOPIC, depth=10_000)
     try:
         limit_s = _take_off(session, mission, Path(mission_path).stem, override_energy)

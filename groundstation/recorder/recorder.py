@@ -21,12 +21,12 @@ from typing import Any
 
 from groundstation.bus import Bus
 from groundstation.recorder.logfile import LogClock, LogFile, unused_path
+from groundstation.recorder.metadata import Metadata
 from groundstation.session.states import SessionState as S
 from protocols.messages import MissionStatus, RecorderStatus, SessionEvent
 
 FLIGHT_ENDS = frozenset({S.DISARMED.value, S.LANDED.value, S.EMERGENCY_STOPPED.value})
 STATUS_S = 1.0
-Metadata = dict[str, dict[str, str]]
 
 
 class Recorder:
