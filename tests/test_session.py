@@ -13,6 +13,7 @@ from typing import Any
 
 import pytest
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoders
 
 from tests.service import MISSION5, RIDE_THROUGH_S, Pilot, follow, is_event, served
 
@@ -61,11 +62,25 @@ def test_fly_prints_the_summary_and_writes_a_readable_log(tmp_path):
     assert out["max_waypoint_error_m"] <= 0.2  # the acceptance radius, on the estimate
     assert "[landed]" in r.stderr and "pre-flight: needs about" in r.stderr
     counts: dict[str, int] = {}
+    schemas: dict[str, str] = {}
+    states: dict[int, tuple[float, float, float]] = {}
+    transforms: dict[int, tuple[float, float, float]] = {}
     with open(out["log_file"], "rb") as f:
-        reader = make_reader(f, validate_crcs=True)
+        reader = make_reader(f, validate_crcs=True, decoder_factories=[ProtobufDecoders()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(
+                topics=["/tf", "/scene", "/camera/thermal/image", "/log"]):
+            schemas[channel.topic] = schema.name if schema else ""
+            if channel.topic == "/tf":
+                t = decoded.translation
+                transforms[message.log_time] = (t.x, t.y, t.z)
+            elif channel.topic == "/camera/thermal/image":
+                assert (decoded.width, decoded.height, decoded.encoding, len(decoded.data)) == (32, 24, "rgb8", 2304)
         for _schema, channel, message in reader.iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            json.loads(message.data)
+            if channel.message_encoding == "json":
+                m = json.loads(message.data)
+                if channel.topic == "/flight/state":
+                    states[message.log_time] = (m["x"], m["y"], m["z"])
         summary = reader.get_summary()
         metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
     assert {"station", "link", "parameters"} <= set(metadata) and "pm.lowVoltage" in metadata["parameters"]
@@ -88,6 +103,9 @@ def test_fly_prints_the_summary_and_writes_a_readable_log(tmp_path):
     ):
         assert counts.get(topic, 0) > 0, topic
     assert counts["/vehicle/telemetry"] >= 90 * out["flight_time_s"]
+    assert schemas == {"/tf": "foxglove.FrameTransform", "/scene": "foxglove.SceneUpdate",
+                       "/camera/thermal/image": "foxglove.RawImage", "/log": "foxglove.Log"}
+    assert transforms == states  # each pose once in our JSON and once as Foxglove's transform, alike
 
 
 def test_fly_names_a_bad_mission_field(tmp_path):

@@ -37,6 +37,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
         recorder = Recorder(
             station.bus, settings.log_dir, metadata=lambda: station_metadata(station.flight),
             mission=lambda mid: mission_metadata(mid, station.store.get(mid).model_dump_json()),
+            balloon_diameter_m=settings.balloon_diameter_m,
         ) if settings.log_dir is not None else None
         try:
             fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive)

@@ -56,17 +56,30 @@ class LogFile:
         self._chunk_opened: float | None = None  # monotonic s of the open chunk's first message
         self.messages = 0
 
-    def add(self, topic: str, msg: Any) -> None:
+    def add(self, topic: str, msg: Any) -> int:
+        """One of our messages, as JSON; returns its log time."""
         ch = self._channels.get(topic)
         if ch is None:
             cls = type(msg)
             schema = self._writer.register_schema(f"beavis.{cls.__name__}", "jsonschema",
                                                   json.dumps(json_schema(cls)).encode())
             ch = self._channels[topic] = self._writer.register_channel(topic, "json", schema)
-        seq = self._sequence[topic] = self._sequence.get(topic, 0) + 1
         log_time = self.clock.wall_ns(msg.t_ns)
-        self._writer.add_message(ch, log_time=log_time, publish_time=log_time, sequence=seq,
-                                 data=json.dumps(to_jsonable(msg)).encode())
+        self._put(topic, ch, log_time, json.dumps(to_jsonable(msg)).encode())
+        return log_time
+
+    def add_foxglove(self, topic: str, msg: Any, log_time: int) -> None:
+        """One of foxglove-sdk's typed messages, protobuf-encoded under its well-known schema."""
+        ch = self._channels.get(topic)
+        if ch is None:
+            s = msg.get_schema()
+            schema = self._writer.register_schema(s.name, s.encoding, s.data)
+            ch = self._channels[topic] = self._writer.register_channel(topic, "protobuf", schema)
+        self._put(topic, ch, log_time, msg.encode())
+
+    def _put(self, topic: str, channel: int, log_time: int, data: bytes) -> None:
+        seq = self._sequence[topic] = self._sequence.get(topic, 0) + 1
+        self._writer.add_message(channel, log_time=log_time, publish_time=log_time, sequence=seq, data=data)
         self.messages += 1
         if self._chunk_opened is None:
             self._chunk_opened = time.monotonic()

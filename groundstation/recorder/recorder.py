@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from groundstation.bus import Bus
+from groundstation.recorder.foxglove import FoxgloveView
 from groundstation.recorder.logfile import LogClock, LogFile, unused_path
 from groundstation.recorder.metadata import Metadata
 from groundstation.session.states import SessionState as S
@@ -32,7 +33,7 @@ STATUS_S = 1.0
 class Recorder:
     def __init__(self, bus: Bus, log_dir: str | Path, depth: int = 100_000,
                  metadata: Callable[[], Metadata] | None = None,
-                 mission: Callable[[str], dict[str, str]] | None = None) -> None:
+                 mission: Callable[[str], dict[str, str]] | None = None, balloon_diameter_m: float = 0.61) -> None:
         """`metadata()`: what each new file records about the station and the vehicle;
         `mission(id)`: the mission a flight starts, recorded in its file. Both are called on the
         writer thread; a failure leaves them out, never the file."""
@@ -43,6 +44,7 @@ class Recorder:
         self._metadata = metadata
         self._mission = mission
         self._missions_noted: set[str] = set()
+        self.view = FoxgloveView(balloon_diameter_m)
         self.ground = self._open("ground")
         self.flight: LogFile | None = None
         self.files: list[Path] = [self.ground.path]
@@ -106,7 +108,10 @@ class Recorder:
             self.files.append(self.flight.path)
             self.flights.append(self.flight.path)
             self._missions_noted = set()
-        (self.flight or self.ground).add(topic, msg)
+        log = self.flight or self.ground
+        log_time = log.add(topic, msg)
+        for ftopic, fmsg in self.view.convert(msg, log_time):
+            log.add_foxglove(ftopic, fmsg, log_time)
         self.written += 1
         mission_id = msg.mission_id if isinstance(msg, MissionStatus) else None
         if self.flight is not None and mission_id and mission_id not in self._missions_noted:
@@ -124,6 +129,8 @@ class Recorder:
         except Exception:  # noqa: BLE001 - as for the metadata
             return
         log.add_metadata(f"mission {mission_id}", data)
+        if "mission" in data:
+            self.view.set_mission(data["mission"])
 
     def _stop_recording(self, exc: OSError) -> None:
         self.error = f"recording stopped: cannot write {self.path.name}: {exc.strerror or exc}"

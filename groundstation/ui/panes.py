@@ -13,7 +13,6 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Literal
 
-import cv2
 import numpy as np
 import viser
 
@@ -60,16 +59,6 @@ class Now:
     recorder: RecorderStatus | None = None
     residual_series: dict[str, tuple[tuple[str, ...], tuple[np.ndarray, ...]]] = field(default_factory=dict)
     events: list[SessionEvent] = field(default_factory=list)  # newest last
-
-
-def thermal_image(frame: ThermalFrame) -> np.ndarray:
-    """The frame colour-mapped (inferno, its own min to max) and upscaled, RGB."""
-    c = np.asarray(frame.celsius, dtype=np.float32).reshape(frame.height, frame.width)
-    span = max(frame.max_c - frame.min_c, 1e-3)
-    grey = np.clip((c - frame.min_c) / span * 255.0, 0, 255).astype(np.uint8)
-    bgr = cv2.applyColorMap(grey, cv2.COLORMAP_INFERNO)
-    big = cv2.resize(bgr, (frame.width * THERMAL_SCALE, frame.height * THERMAL_SCALE), interpolation=cv2.INTER_CUBIC)
-    return big[:, :, ::-1].copy()
 
 
 class Console:

@@ -17,9 +17,10 @@ import numpy as np
 import viser
 
 from groundstation.api.station import Station
+from groundstation.thermal import thermal_rgb
 from groundstation.ui.client import ApiClient
 from groundstation.ui.faults import RESIDUALS_HZ, RESIDUALS_S, residual_series
-from groundstation.ui.panes import Console, Now, thermal_image
+from groundstation.ui.panes import THERMAL_SCALE, Console, Now
 from groundstation.ui.scene import TRAIL_HZ, Scene
 from protocols.emulator import SimTruth
 from protocols.messages import (
@@ -101,7 +102,7 @@ class StationView:
         bus, flight = self.station.bus, self.station.flight
         thermal = bus.latest(ThermalFrame.TOPIC)
         if thermal is not None and (self._thermal is None or self._thermal[0] != thermal.frame_id):
-            self._thermal = (thermal.frame_id, thermal_image(thermal))
+            self._thermal = (thermal.frame_id, thermal_rgb(thermal, THERMAL_SCALE))
         series = np.array(self._altitude) if self._altitude else np.zeros((1, 4))
         holder = self.station.lease.holder
         return Now(

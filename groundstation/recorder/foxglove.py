@@ -1,0 +1,132 @@
+"""The flight in Foxglove's well-known messages (foxglove-sdk's typed ones, protobuf-encoded with
+their standard schema names), beside our own JSON topics, so that Foxglove and Lichtblick show it
+with no set-up:
+
+- `/tf` (`foxglove.FrameTransform`): room -> beavis, the estimated pose;
+- `/scene` (`foxglove.SceneUpdate`, 2 Hz): the balloon and the body (locked to `beavis`), the
+  trail of the last 60 s, and the mission's waypoints, path, geofence and recovery point;
+- `/camera/thermal/image` (`foxglove.RawImage`, rgb8): the thermal frame colour-mapped (the raw
+  temperatures stay on `/camera/thermal`);
+- `/log` (`foxglove.Log`): the session's events as log lines.
+
+Written for the recorder; the live Foxglove bridge shows the same."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import deque
+from typing import Any
+
+import foxglove.messages as fm
+
+from groundstation.bus import Interval
+from groundstation.thermal import thermal_rgb
+from protocols.messages import FlightState, SessionEvent, ThermalFrame
+
+TF, SCENE, THERMAL_IMAGE, LOG = "/tf", "/scene", "/camera/thermal/image", "/log"
+WORLD, VEHICLE = "room", "beavis"
+SCENE_HZ = 2.0
+TRAIL_S, TRAIL_HZ = 60.0, 5.0
+WARNING_KINDS = frozenset({"fault", "battery", "geofence", "link", "recorder"})
+
+
+def _stamp(wall_ns: int) -> fm.Timestamp:
+    return fm.Timestamp(sec=wall_ns // 1_000_000_000, nsec=wall_ns % 1_000_000_000)
+
+
+def _yaw(yaw: float) -> fm.Quaternion:
+    return fm.Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+
+
+def _pose(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> fm.Pose:
+    return fm.Pose(position=fm.Vector3(x=x, y=y, z=z), orientation=_yaw(0.0))
+
+
+def _colour(r: float, g: float, b: float, a: float = 1.0) -> fm.Color:
+    return fm.Color(r=r, g=g, b=b, a=a)
+
+
+def _points(points: Any) -> list[fm.Point3]:
+    return [fm.Point3(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in points]
+
+
+def _box_edges(lo: list[float], hi: list[float]) -> list[fm.Point3]:
+    """The twelve edges of an axis-aligned box, as a line list."""
+    corners = [(x, y, z) for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    edges = [(a, b) for i, a in enumerate(corners) for b in corners[i + 1:]
+             if sum(u != v for u, v in zip(a, b, strict=True)) == 1]
+    return _points([p for edge in edges for p in edge])
+
+
+class FoxgloveView:
+    """Turns bus messages into Foxglove messages; keeps what a scene needs (the trail, the mission)."""
+
+    def __init__(self, balloon_diameter_m: float = 0.61) -> None:
+        self.balloon_m = balloon_diameter_m
+        self._trail: deque[tuple[float, float, float]] = deque(maxlen=int(TRAIL_S * TRAIL_HZ))
+        self._trail_every = Interval(1.0 / TRAIL_HZ)
+        self._scene_every = Interval(1.0 / SCENE_HZ)
+        self._mission: dict[str, Any] | None = None
+
+    def set_mission(self, mission_json: str) -> None:
+        self._mission = json.loads(mission_json)
+
+    def convert(self, msg: Any, wall_ns: int) -> list[tuple[str, Any]]:
+        if isinstance(msg, FlightState):
+            return self._flight_state(msg, wall_ns)
+        if isinstance(msg, ThermalFrame):
+            rgb = thermal_rgb(msg)
+            return [(THERMAL_IMAGE, fm.RawImage(timestamp=_stamp(wall_ns), frame_id="thermal", width=msg.width,
+                                                height=msg.height, encoding="rgb8", step=3 * msg.width,
+                                                data=rgb.tobytes()))]
+        if isinstance(msg, SessionEvent):
+            level = fm.LogLevel.Warning if msg.kind in WARNING_KINDS else fm.LogLevel.Info
+            text = msg.reason if msg.from_state == msg.to_state else f"{msg.from_state} -> {msg.to_state}: {msg.reason}"
+            return [(LOG, fm.Log(timestamp=_stamp(wall_ns), level=level, message=text, name=f"session.{msg.kind}",
+                                 file="", line=0))]
+        return []
+
+    def _flight_state(self, fs: FlightState, wall_ns: int) -> list[tuple[str, Any]]:
+        out: list[tuple[str, Any]] = [(TF, fm.FrameTransform(
+            timestamp=_stamp(wall_ns), parent_frame_id=WORLD, child_frame_id=VEHICLE,
+            translation=fm.Vector3(x=fs.x, y=fs.y, z=fs.z), rotation=_yaw(fs.yaw)))]
+        if self._trail_every.due(fs.t_ns):
+            self._trail.append((fs.x, fs.y, fs.z))
+        if self._scene_every.due(fs.t_ns):
+            out.append((SCENE, fm.SceneUpdate(entities=self._entities(_stamp(wall_ns)))))
+        return out
+
+    def _entities(self, t: fm.Timestamp) -> list[fm.SceneEntity]:
+        r = self.balloon_m / 2.0
+        vehicle = fm.SceneEntity(
+            timestamp=t, frame_id=VEHICLE, id="vehicle", frame_locked=True,
+            spheres=[fm.SpherePrimitive(pose=_pose(z=0.12 + r), size=fm.Vector3(x=2 * r, y=2 * r, z=2 * r),
+                                        color=_colour(0.6, 0.75, 0.92, 0.8))],
+            cubes=[fm.CubePrimitive(pose=_pose(), size=fm.Vector3(x=0.09, y=0.09, z=0.03),
+                                    color=_colour(0.2, 0.2, 0.24))])
+        entities = [vehicle]
+        if len(self._trail) >= 2:
+            entities.append(fm.SceneEntity(timestamp=t, frame_id=WORLD, id="trail", lines=[fm.LinePrimitive(
+                type=fm.LinePrimitiveLineType.LineStrip, pose=_pose(), thickness=0.015, scale_invariant=False,
+                points=_points(self._trail), color=_colour(0.27, 0.27, 0.9))]))
+        if self._mission is not None:
+            entities.append(self._plan(t, self._mission))
+        return entities
+
+    @staticmethod
+    def _plan(t: fm.Timestamp, mission: dict[str, Any]) -> fm.SceneEntity:
+        wps = [(w["x"], w["y"], w["z"]) for w in mission.get("waypoints", [])]
+        fence = mission["geofence"]
+        rec = mission["recovery"]
+        ball = fm.Vector3(x=0.14, y=0.14, z=0.14)
+        return fm.SceneEntity(
+            timestamp=t, frame_id=WORLD, id="mission",
+            spheres=[*(fm.SpherePrimitive(pose=_pose(*w), size=ball, color=_colour(0.16, 0.43, 0.9)) for w in wps),
+                     fm.SpherePrimitive(pose=_pose(rec[0], rec[1], 0.0), size=fm.Vector3(x=0.3, y=0.3, z=0.02),
+                                        color=_colour(0.24, 0.7, 0.35))],
+            lines=[fm.LinePrimitive(type=fm.LinePrimitiveLineType.LineStrip, pose=_pose(), thickness=0.01,
+                                    scale_invariant=False, points=_points(wps), color=_colour(0.16, 0.43, 0.9)),
+                   fm.LinePrimitive(type=fm.LinePrimitiveLineType.LineList, pose=_pose(), thickness=0.01,
+                                    scale_invariant=False, points=_box_edges(fence["min"], fence["max"]),
+                                    color=_colour(0.24, 0.47, 0.86))])
