@@ -13,6 +13,8 @@ import typing
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
+from protocols.errors import ProtocolError
+
 BatteryState = Literal["ok", "low", "critical"]
 
 
@@ -254,6 +256,26 @@ def to_jsonable(msg: Any) -> dict:
         return v
 
     return {f.name: clean(getattr(msg, f.name)) for f in dataclasses.fields(msg)}
+
+
+def from_jsonable(cls: type, data: dict[str, Any]) -> Any:
+    """The message `to_jsonable` made `data` from: arrays back to tuples, and a null where the
+    field is a plain float back to NaN. ProtocolError if the fields are not the class's."""
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    if set(data) != set(names):
+        raise ProtocolError(f"{cls.__name__}: expected fields {names}, got {sorted(data)}")
+    return cls(**{name: _restore(hints[name], data[name]) for name in names})
+
+
+def _restore(tp: Any, v: Any) -> Any:
+    if v is None:
+        return math.nan if tp is float else None
+    if isinstance(v, list):
+        args = typing.get_args(tp) if typing.get_origin(tp) is tuple else ()
+        items = [args[0]] * len(v) if len(args) == 2 and args[1] is Ellipsis else list(args) or [Any] * len(v)
+        return tuple(_restore(a, x) for a, x in zip(items, v, strict=False))
+    return v
 
 
 _SCALARS: dict[Any, dict[str, Any]] = {

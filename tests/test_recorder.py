@@ -35,7 +35,8 @@ def _battery(v: float) -> Battery:
 def _messages(path: Path) -> list[tuple[str, dict, int]]:
     with open(path, "rb") as f:
         return [(ch.topic, json.loads(m.data), m.log_time)
-                for _, ch, m in make_reader(f, validate_crcs=True).iter_messages(log_time_order=False)]
+                for _, ch, m in make_reader(f, validate_crcs=True).iter_messages(log_time_order=False)
+                if ch.message_encoding == "json"]  # (ours; the Foxglove views are protobuf)
 
 
 def test_a_flight_gets_its_own_file_from_arming_to_touchdown(tmp_path: Path) -> None:
@@ -160,3 +161,32 @@ def test_a_station_killed_mid_flight_loses_at_most_a_second(tmp_path: Path) -> N
                             capture_output=True, text=True, timeout=60)
     finished = {f["name"]: f["finished"] for f in json.loads(listed.stdout)}
     assert finished[flight.name] is False and finished[made.name] is True
+
+
+@pytest.mark.realtime
+@pytest.mark.timeout(180)
+def test_every_message_of_a_real_flight_decodes_back_to_what_was_published(tmp_path: Path) -> None:
+    from groundstation.apps.fly import fly
+    from groundstation.config import SessionConfig
+    from protocols.messages import TOPICS, from_jsonable
+    from tests.test_session import SHORT
+
+    mission = tmp_path / "short.json"
+    mission.write_text(json.dumps(SHORT))
+    bus = Bus()
+    published: dict[str, list[tuple[int, str]]] = {}
+    bus.on_every(lambda topic, msg: published.setdefault(topic, []).append((msg.t_ns, repr(msg))))  # (NaN == NaN)
+    out = fly(str(mission), SessionConfig(log_dir=str(tmp_path / "logs")), bus=bus)
+    assert out["completed"]
+    recorded: dict[str, list[tuple[int, str]]] = {}
+    for path in (tmp_path / "logs").glob("*.mcap"):  # the ground's (before and after), the flight's
+        verify(path)
+        for topic, data, _ in _messages(path):
+            if topic in TOPICS:  # (not the Foxglove views derived from them)
+                msg = from_jsonable(TOPICS[topic], data)
+                recorded.setdefault(topic, []).append((msg.t_ns, repr(msg)))
+    published.pop(RecorderStatus.TOPIC)  # (its own last report may come after it stopped)
+    recorded.pop(RecorderStatus.TOPIC)
+    assert set(recorded) == set(published) and len(published) >= 12
+    for topic, sent in published.items():
+        assert sorted(recorded[topic]) == sorted(sent), topic

@@ -88,9 +88,10 @@ def _summary(session: Session, mission: Mission, recorder: Recorder | None) -> d
     }
 
 
-def fly(mission_path: str, cfg: SessionConfig, override_energy: bool = False) -> dict[str, Any]:
+def fly(mission_path: str, cfg: SessionConfig, override_energy: bool = False, bus: Bus | None = None) -> dict[str, Any]:
+    """`bus`: the one to fly on (a caller that listens to every topic), a new one by default."""
     mission = _read(mission_path)
-    bus = Bus()
+    bus = bus or Bus()
     session = Session(bus, cfg)  # (it publishes nothing before start: the recorder misses nothing)
     recorder = Recorder(bus, cfg.log_dir, metadata=lambda: station_metadata(session),
                         mission=lambda mid: mission_metadata(mid, mission.model_dump_json())) if cfg.log_dir else None
