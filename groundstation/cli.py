@@ -134,7 +134,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
     _add_campaign(sub)
     b = sub.add_parser("bench", help="throughput benchmarks, each against its baseline in the same run")
-    b.add_argument("what", choices=("sim", "link", "loop", "ui"))
+    b.add_argument("what", choices=("sim", "link", "loop", "ui", "recorder"))
     b.add_argument(
         "--seconds",
         type=float,
@@ -206,6 +206,10 @@ def _bench(args: argparse.Namespace) -> dict[str, Any]:
         from groundstation.bench.loop import bench_loop
 
         return bench_loop(seconds=max(args.seconds or 60.0, 10.0))
+    if args.what == "recorder":
+        from groundstation.bench.recorder import bench_recorder
+
+        return bench_recorder()
     if args.what == "ui":
         from groundstation.bench.ui import bench_ui
 

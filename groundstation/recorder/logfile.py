@@ -13,7 +13,7 @@ from typing import Any
 
 from mcap.writer import CompressionType, Writer
 
-from protocols.messages import json_schema, to_jsonable
+from protocols.messages import encode_json, json_schema
 
 PROFILE = ""  # (no registered MCAP profile fits JSON messages of our own)
 LIBRARY = "beavis-gs"
@@ -65,7 +65,7 @@ class LogFile:
                                                   json.dumps(json_schema(cls)).encode())
             ch = self._channels[topic] = self._writer.register_channel(topic, "json", schema)
         log_time = self.clock.wall_ns(msg.t_ns)
-        self._put(topic, ch, log_time, json.dumps(to_jsonable(msg)).encode())
+        self._put(topic, ch, log_time, encode_json(msg))
         return log_time
 
     def add_foxglove(self, topic: str, msg: Any, log_time: int) -> None:

@@ -28,6 +28,7 @@ from protocols.messages import MissionStatus, RecorderStatus, SessionEvent
 
 FLIGHT_ENDS = frozenset({S.DISARMED.value, S.LANDED.value, S.EMERGENCY_STOPPED.value})
 STATUS_S = 1.0
+BATCH = 256  # messages the writer takes from the queue at once
 
 
 class Recorder:
@@ -81,22 +82,35 @@ class Recorder:
     def _run(self) -> None:
         next_status = time.monotonic()
         while True:
-            try:
-                got = [self._queue.get(timeout=0.2)]
-            except queue.Empty:
-                got = []  # (nothing came: the chunk still closes on time, the status still goes out)
-            if None in got:
-                return
+            got = self._take()
+            closing = None in got
             if self.error is None:
                 try:
-                    for topic, msg in got:  # type: ignore[misc]  # (None was handled above)
-                        self._write(topic, msg)
+                    for item in got:
+                        if item is not None:
+                            self._write(*item)
                     (self.flight or self.ground).tick()
                 except OSError as exc:
                     self._stop_recording(exc)
+            if closing:
+                return
             if time.monotonic() >= next_status:
                 next_status += STATUS_S
                 self._publish_status()
+
+    def _take(self) -> list[tuple[str, Any] | None]:
+        """What the queue holds, up to BATCH, waiting up to 0.2 s for the first (when nothing
+        comes, the chunk still closes on time and the status still goes out)."""
+        try:
+            got = [self._queue.get(timeout=0.2)]
+        except queue.Empty:
+            return []
+        try:
+            while len(got) < BATCH:
+                got.append(self._queue.get_nowait())
+        except queue.Empty:
+            pass
+        return got
 
     def _write(self, topic: str, msg: Any) -> None:
         event = msg if isinstance(msg, SessionEvent) else None
