@@ -85,10 +85,12 @@ def _add_campaign(sub: Any) -> None:
     c.add_argument("--diameter-cm", type=float, default=None, help="balloon: the ballast this balloon needs")
     c.add_argument("--json", action="store_true", help="print the result as one JSON object (the default output)")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
+    c.add_argument("--report", default=None, metavar="FILE.html", help="also write the result as a self-contained "
+                   "HTML report: its distributions drawn as the paper's figures are, the paper's figure marked")
 
 
 def _add_logs(sub: Any) -> None:
-    lg = sub.add_parser("logs", help="the recorded flights: list, check, recover")
+    lg = sub.add_parser("logs", help="the recorded flights: list, check, recover, export")
     cmds = lg.add_subparsers(dest="logs_command", required=True)
     ls = cmds.add_parser("list", help="the MCAP files of a log directory, finished or not (JSON)")
     ls.add_argument("--log-dir", default=str(default_data_dir() / "logs"), metavar="DIR")
@@ -99,6 +101,21 @@ def _add_logs(sub: Any) -> None:
     rc.add_argument("file", metavar="FILE")
     rc.add_argument("-o", "--output", default=None, metavar="OUT",
                     help="the new file (default: FILE's name with .recovered.mcap, beside it)")
+    ex = cmds.add_parser("export", help="a time range and some topics of a log, to MCAP or CSV (zipped when several "
+                         "topics); prints the new file's path")
+    ex.add_argument("name", metavar="NAME", help="a log of the log directory, as `logs list` names it")
+    ex.add_argument("--log-dir", default=str(default_data_dir() / "logs"), metavar="DIR")
+    ex.add_argument("--topics", default=None, metavar="T1,T2", help="comma-separated topics (default: all)")
+    ex.add_argument("--start", type=float, default=None, metavar="S", help="from S seconds after the log's start")
+    ex.add_argument("--end", type=float, default=None, metavar="S", help="to S seconds after the log's start")
+    ex.add_argument("--format", choices=("mcap", "csv"), default="mcap")
+    ex.add_argument("-o", "--output", default=None, metavar="OUT",
+                    help="the new file, which must not exist (default: beside the log, named for what was taken)")
+    rp = cmds.add_parser("report", help="a flight's log as one self-contained HTML report (plots, phases, summary); "
+                         "prints the new file's path")
+    rp.add_argument("file", metavar="FILE")
+    rp.add_argument("-o", "--output", default=None, metavar="OUT.html",
+                    help="the new file, which must not exist (default: FILE's stem + .report.html, beside it)")
 
 
 def _add_service(sub: Any) -> None:
@@ -109,6 +126,13 @@ def _add_service(sub: Any) -> None:
     v.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN on every call and WebSocket "
                    "(a browser opens the UI as /?token=TOKEN)")
     v.add_argument("--open", action="store_true", help="also open the browser at the station's URL")
+    v.add_argument("--foxglove-port", type=int, default=None, metavar="PORT",
+                   help="also serve the live topics to Foxglove or Lichtblick over the Foxglove WebSocket protocol "
+                   "(read-only; 0 picks a free port; the ws:// URL is printed). Off by default")
+    v.add_argument("--foxglove-host", default="127.0.0.1", metavar="HOST",
+                   help="address the Foxglove bridge binds (default 127.0.0.1, whatever --host is). The Foxglove "
+                   "protocol has NO authentication: --token does not protect it, and anything but loopback is "
+                   "refused without --token; anyone who reaches the port can watch the flight")
     v.add_argument("--balloon-diameter-cm", type=_bounded("a diameter in cm", 20.0, 300.0, " cm"), default=61.0,
                    help="the balloon as the 3D view draws it (default 61: the paper's 126.2 g take-off weight)")
     v.add_argument(
@@ -143,6 +167,8 @@ def _parser() -> argparse.ArgumentParser:
         "ui 20 for the baseline and 20 with the browsers)",
     )
     b.add_argument("--browsers", type=int, default=3, help="bench ui: headless Chromium pages to open (default 3)")
+    b.add_argument("--foxglove", action="store_true", help="bench loop: serve with the live Foxglove bridge, and add "
+                   "a phase with a Foxglove client subscribed to every channel")
     b.add_argument("--json", action="store_true")
     sitl.add_arguments(
         sub.add_parser("sitl", help="the emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
@@ -178,6 +204,9 @@ def _campaign(args: argparse.Namespace) -> dict[str, Any]:
     name, spec = args.name, CAMPAIGNS[args.name]
     if args.diameter_cm is not None and name != "balloon":
         raise SystemExit(f"beavis-gs: --diameter-cm applies to the balloon campaign only, not {name!r}")
+    report = Path(args.report) if args.report else None
+    if report is not None and not report.parent.is_dir():
+        raise SystemExit(f"beavis-gs: --report {report}: no such directory {report.parent}")
     progress, close = _progress(f"campaign {name}", args.quiet)
     wind = spec.default_wind_mps if args.wind is None else args.wind
     kwargs = (
@@ -194,7 +223,19 @@ def _campaign(args: argparse.Namespace) -> dict[str, Any]:
         close()
     result["campaign"] = name
     result["wall_s"] = round(time.perf_counter() - t0, 2)
+    if report is not None:
+        _campaign_report(result, report)
     return result
+
+
+def _campaign_report(result: dict[str, Any], path: Path) -> None:
+    from groundstation.sim.report import write_campaign_report
+
+    try:
+        write_campaign_report(result, path)
+    except OSError as exc:
+        raise SystemExit(f"beavis-gs: --report {path}: cannot write it: {exc.strerror}") from None
+    print(f"beavis-gs: campaign report written to {path}", file=sys.stderr)
 
 
 def _bench(args: argparse.Namespace) -> dict[str, Any]:
@@ -205,7 +246,7 @@ def _bench(args: argparse.Namespace) -> dict[str, Any]:
     if args.what == "loop":
         from groundstation.bench.loop import bench_loop
 
-        return bench_loop(seconds=max(args.seconds or 60.0, 10.0))
+        return bench_loop(seconds=max(args.seconds or 60.0, 10.0), foxglove=args.foxglove)
     if args.what == "recorder":
         from groundstation.bench.recorder import bench_recorder
 
@@ -244,7 +285,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         data_dir = Path(args.data_dir) if args.data_dir else None
         return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open,
-                     args.balloon_diameter_cm / 100.0)
+                     args.balloon_diameter_cm / 100.0, foxglove_port=args.foxglove_port,
+                     foxglove_host=args.foxglove_host)
     if args.command == "logs":
         from groundstation.apps import logs
 

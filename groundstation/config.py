@@ -40,6 +40,10 @@ class ServeSettings:
     token: str | None = None  # every call and the WebSocket need `Authorization: Bearer <token>`
     api_url: str | None = None  # where this service answers (the browser UI calls it); None: no UI
     balloon_diameter_m: float = 0.61  # drawn in the 3D view (Table 1's 126.2 g at take-off needs about 61 cm)
+    # The live Foxglove bridge (recorder/live.py): off with None, 0 picks a free port. The Foxglove
+    # protocol has no authentication (the token does not reach it): loopback unless --token.
+    foxglove_port: int | None = None
+    foxglove_host: str = "127.0.0.1"
 
     @property
     def log_dir(self) -> Path | None:

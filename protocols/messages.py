@@ -25,6 +25,7 @@ class Telemetry:
     """The 100 Hz log block: the raw sensors the flight core reads (one vehicle)."""
 
     TOPIC: ClassVar[str] = "/vehicle/telemetry"
+    UNITS: ClassVar[dict[str, str]] = {"flow_dx": "px", "flow_dy": "px"}
     t_ns: int
     t_vehicle_ms: int
     gyro_z_dps: float
@@ -44,6 +45,7 @@ class MotorCommandSent:
     """What the control loop sent, and how long after the telemetry that caused it."""
 
     TOPIC: ClassVar[str] = "/flight/motor_command"
+    UNITS: ClassVar[dict[str, str]] = {"pwm": "PWM/65535"}
     t_ns: int
     seq: int
     pwm: tuple[int, int, int, int]
@@ -55,6 +57,8 @@ class FlightState:
     """The estimator's state and the controller's mode (one vehicle)."""
 
     TOPIC: ClassVar[str] = "/flight/state"
+    UNITS: ClassVar[dict[str, str]] = {"x": "m", "y": "m", "z": "m", "vx": "m/s", "vy": "m/s", "vz": "m/s",
+                                       "yaw": "rad", "sep": "m", "wz": "rad/s", "terrain": "m"}
     t_ns: int
     x: float
     y: float
@@ -87,6 +91,7 @@ class LinkHealth:
     downlink."""
 
     TOPIC: ClassVar[str] = "/link/health"
+    UNITS: ClassVar[dict[str, str]] = {"radio_share": "fraction"}
     t_ns: int
     uri: str
     connected: bool
@@ -104,6 +109,7 @@ class Setpoint:
     """What the controller was asked to do this tick (mode names: controller.Mode)."""
 
     TOPIC: ClassVar[str] = "/flight/setpoint"
+    UNITS: ClassVar[dict[str, str]] = {"target": "m", "yaw": "rad", "duty_cap": "fraction"}
     t_ns: int
     mode: str
     target: tuple[float, float, float]
@@ -176,6 +182,7 @@ class ThermalFrame:
     its CRC right; a frame that lost a chunk or failed its CRC is counted in `dropped`, never shown."""
 
     TOPIC: ClassVar[str] = "/camera/thermal"
+    UNITS: ClassVar[dict[str, str]] = {"celsius": "degC"}
     t_ns: int
     frame_id: int  # the vehicle's, u16 (wraps)
     width: int
@@ -191,6 +198,8 @@ class DutyCycle:
     """Per motor (M1..M4): share of ticks the motor ran and its mean PWM, over 1 s and 10 s: 1 Hz."""
 
     TOPIC: ClassVar[str] = "/flight/duty_cycle"
+    UNITS: ClassVar[dict[str, str]] = {"on_fraction_1s": "fraction", "on_fraction_10s": "fraction",
+                                       "mean_pwm_1s": "PWM/65535", "mean_pwm_10s": "PWM/65535"}
     t_ns: int
     on_fraction_1s: tuple[float, float, float, float]
     on_fraction_10s: tuple[float, float, float, float]
@@ -203,6 +212,7 @@ class MissionStatus:
     """Where the executor is: 2 Hz and on every change."""
 
     TOPIC: ClassVar[str] = "/mission/status"
+    UNITS: ClassVar[dict[str, str]] = {"reached": "m"}
     t_ns: int
     mission_id: str | None
     leg: int  # 0-based index of the waypoint flown to; == of_legs when done
@@ -258,6 +268,21 @@ def to_jsonable(msg: Any) -> dict:
         return v
 
     return {f.name: clean(getattr(msg, f.name)) for f in dataclasses.fields(msg)}
+
+
+# The unit a field's name ends in (SI fields are named without one; their class's UNITS says).
+_SUFFIX_UNITS = {"_ns": "ns", "_ms": "ms", "_s": "s", "_mm": "mm", "_m": "m", "_mps": "m/s", "_dps": "deg/s",
+                 "_g": "g", "_v": "V", "_a": "A", "_mAh": "mAh", "_pct": "%", "_c": "degC", "_bps": "bit/s",
+                 "_pps": "packets/s"}
+
+
+def unit_of(cls: type, name: str) -> str | None:
+    """The unit of a message field, for export headers and plots; None for counts, flags and names."""
+    units: dict[str, str] = getattr(cls, "UNITS", {})
+    if name in units:
+        return units[name]
+    suffix = "_" + name.rsplit("_", 1)[-1] if "_" in name else ""
+    return _SUFFIX_UNITS.get(suffix)
 
 
 _ENCODER = msgspec.json.Encoder()

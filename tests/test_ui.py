@@ -139,6 +139,10 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path) -> None:
         eventually(lambda: link.count() > 0, 5, "the flight being recorded listed in Logs")
         log = second.request.get(url + str(link.get_attribute("href")))  # with the page's cookie, as a click would
         assert log.status == 200 and log.body()[:8] == b"\x89MCAP0\r\n"
+        name = str(link.get_attribute("href")).rsplit("/", 1)[1]
+        for label, href in (("report", f"/api/v1/logs/{name}/report"),
+                            ("CSV", f"/api/v1/logs/{name}/export?format=csv")):
+            assert second.get_by_role("link", name=label).first.get_attribute("href") == href
     assert browser.outside == []
 
 

@@ -21,6 +21,7 @@ from groundstation.api.routers import commands, emulator, lease, logs, missions,
 from groundstation.api.station import Station
 from groundstation.config import VERSION, ServeSettings
 from groundstation.recorder import Recorder
+from groundstation.recorder.live import BridgeError, LiveBridge
 from groundstation.recorder.metadata import mission_metadata, station_metadata
 from groundstation.session.process import FlightClient, FlightProcess, FlightProcessError
 from groundstation.session.states import CommandRefused
@@ -39,12 +40,25 @@ def create_app(settings: ServeSettings) -> FastAPI:
             mission=lambda mid: mission_metadata(mid, station.store.get(mid).model_dump_json()),
             balloon_diameter_m=settings.balloon_diameter_m,
         ) if settings.log_dir is not None else None
+        try:  # the live Foxglove bridge, beside the recorder on the same bus (and, like it, off the loop's process)
+            bridge = LiveBridge(
+                station.bus, settings.foxglove_host, settings.foxglove_port, settings.balloon_diameter_m,
+                mission_json=lambda mid: station.store.get(mid).model_dump_json(),
+            ) if settings.foxglove_port is not None else None
+        except BridgeError as exc:
+            print(f"beavis-gs: {exc}", file=sys.stderr, flush=True)
+            if recorder is not None:
+                recorder.close()
+            raise
+        app.state.foxglove_url = bridge.url if bridge is not None else None
         try:
             fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive)
         except (CommandRefused, FlightProcessError) as exc:
             print(
                 f"beavis-gs: the vehicle is not reachable: {getattr(exc, 'reason', exc)}", file=sys.stderr, flush=True
             )
+            if bridge is not None:
+                bridge.close()
             if recorder is not None:
                 recorder.close()
             raise
@@ -64,6 +78,8 @@ def create_app(settings: ServeSettings) -> FastAPI:
             if view is not None:
                 await asyncio.to_thread(view.stop)
             await asyncio.to_thread(fp.close)
+            if bridge is not None:
+                await asyncio.to_thread(bridge.close)
             if recorder is not None:
                 await asyncio.to_thread(recorder.close)
 
@@ -78,6 +94,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
     )
     app.state.station = station
     app.state.viser_port = None
+    app.state.foxglove_url = None
     app.include_router(relay.page)
     for module in (state, missions, commands, params, emulator, logs, lease, stream):
         app.include_router(module.api)

@@ -1,4 +1,4 @@
-"""`beavis-gs logs list|recover|check`: the recorded flights from the command line. Every command
+"""`beavis-gs logs list|check|recover|export|report`: the recorded flights from the command line. Every command
 names the problem with a file and exits non-zero on it; none ever changes or replaces a log."""
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from groundstation.recorder.check import LogError, looks_finished, recover, verify
+from groundstation.recorder.export import Selection, default_name, export, log_in, plan
 
 
 def list_logs(log_dir: Path) -> list[dict[str, Any]]:
@@ -24,6 +25,52 @@ def check(path: Path) -> dict[str, Any]:
     c = verify(path)
     return {"file": str(path), "messages": c.messages, "per_topic": c.per_topic, "start_ns": c.start_ns,
             "end_ns": c.end_ns, "metadata": sorted(c.metadata)}
+
+
+def export_log(args: Any) -> Path:
+    """`logs export`: the selection written to a new file (never over one); a failed write leaves
+    no partial file behind."""
+    log_dir = Path(args.log_dir)
+    sel = Selection(tuple(t for t in args.topics.split(",") if t) if args.topics is not None else None,
+                    args.start, args.end)
+    p = plan(log_in(log_dir, args.name), sel, args.format)
+    out = Path(args.output) if args.output else p.source.with_name(default_name(p))
+    try:
+        f = open(out, "xb")
+    except FileExistsError:
+        raise LogError(f"{out} exists already: name another output (-o), nothing was overwritten") from None
+    except OSError as exc:
+        raise LogError(f"{out}: cannot write it: {exc.strerror}") from None
+    try:
+        with f:
+            export(p, f)
+    except BaseException as exc:
+        out.unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise LogError(f"{out}: writing it failed ({exc.strerror}); nothing was left behind") from None
+        raise
+    return out
+
+
+def report_log(args: Any) -> Path:
+    """`logs report`: the flight report of FILE written to a new file (never over one), beside
+    FILE unless named."""
+    from groundstation.recorder.report import flight_report, report_name
+
+    src = Path(args.file)
+    out = Path(args.output) if args.output else report_name(src)
+    if out.exists():
+        raise LogError(f"{out} exists already: name another output (-o), nothing was overwritten")
+    page = flight_report(src)  # (before the file is made: a bad log leaves nothing behind)
+    try:
+        with open(out, "x", encoding="utf-8") as f:
+            f.write(page)
+    except FileExistsError:
+        raise LogError(f"{out} exists already: name another output (-o), nothing was overwritten") from None
+    except OSError as exc:
+        out.unlink(missing_ok=True)
+        raise LogError(f"{out}: cannot write it: {exc.strerror}") from None
+    return out
 
 
 def unfinished_notice(log_dir: Path) -> str | None:
@@ -44,6 +91,12 @@ def run(args: Any) -> int:
             out: Any = list_logs(Path(args.log_dir))
         elif args.logs_command == "check":
             out = check(Path(args.file))
+        elif args.logs_command == "export":
+            print(export_log(args))  # (the one line on stdout: scripts read it)
+            return 0
+        elif args.logs_command == "report":
+            print(report_log(args))  # (the one line on stdout: scripts read it)
+            return 0
         else:
             made, _ = recover(Path(args.file), Path(args.output) if args.output else None)
             print(made)  # (the one line on stdout: scripts read it)

@@ -39,6 +39,8 @@ def _announce(server: uvicorn.Server, app: FastAPI, url: str, log_dir: str | Non
     async def startup(sockets: list[socket.socket] | None = None) -> None:
         await original(sockets=sockets)
         if server.started:
+            if app.state.foxglove_url is not None:  # (before the serving line, which scripts wait for)
+                print(f"beavis-gs: foxglove on {app.state.foxglove_url} (read-only, no authentication)", flush=True)
             waiting = "" if app.state.vehicle_connected else ", not reachable yet: retrying"
             print(f"beavis-gs: serving on {url} (vehicle {app.state.vehicle_uri}{waiting}, logs in {log_dir})",
                   flush=True)
@@ -71,8 +73,15 @@ def _clean_signals(server: uvicorn.Server) -> None:
 
 
 def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None,
-          open_browser: bool = False, balloon_diameter_m: float = 0.61) -> int:
+          open_browser: bool = False, balloon_diameter_m: float = 0.61, foxglove_port: int | None = None,
+          foxglove_host: str = "127.0.0.1") -> int:
     faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
+    if foxglove_port is not None and not is_loopback(foxglove_host) and not token:
+        raise SystemExit(
+            f"beavis-gs: refusing to serve Foxglove on {foxglove_host} without --token: the Foxglove protocol has no "
+            "authentication, so anyone on that network could watch the flight (keep --foxglove-host 127.0.0.1, or "
+            "pass --token to show this is a deliberate, token-protected deployment)"
+        )
     if not is_loopback(host) and not token:
         raise SystemExit(
             f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
@@ -90,7 +99,8 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     # The UI calls the API as any client would: over loopback when the service listens on every address.
     local = url if host not in ("0.0.0.0", "::") else f"http://127.0.0.1:{sock.getsockname()[1]}/"
     app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token, api_url=local.rstrip("/"),
-                                     balloon_diameter_m=balloon_diameter_m))
+                                     balloon_diameter_m=balloon_diameter_m, foxglove_port=foxglove_port,
+                                     foxglove_host=foxglove_host))
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio",
                                            lifespan="on", timeout_graceful_shutdown=5))
     _announce(server, app, url, session.log_dir, open_browser)

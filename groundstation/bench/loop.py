@@ -1,6 +1,9 @@
 """`bench loop`: the 100 Hz host loop's telemetry-to-command latency inside the real service
 (`beavis-gs serve`, emulated vehicle over UDP) while it holds a hover, first with no clients
-(the baseline) and then with WebSocket clients streaming every topic."""
+(the baseline) and then with WebSocket clients streaming every topic; with `foxglove`, the service
+also runs the live Foxglove bridge and a third phase has one Foxglove client subscribed to every
+channel (the bridge is in the API process, as the WebSocket stream is: what it may cost the loop
+is the machine's CPU, not the loop's process)."""
 
 from __future__ import annotations
 
@@ -15,8 +18,10 @@ from typing import Any
 
 import httpx
 from websockets.sync.client import connect
+from websockets.typing import Subprotocol
 
 TARGET_P99_MS = 2.0
+FOXGLOVE_SUBPROTOCOL = Subprotocol("foxglove.sdk.v1")
 
 
 def _client(url: str, rate_hz: float, stop: threading.Event, counts: list[int], i: int) -> None:
@@ -27,6 +32,29 @@ def _client(url: str, rate_hz: float, stop: threading.Event, counts: list[int], 
                 counts[i] += 1
             except TimeoutError:
                 continue
+
+
+def _foxglove_client(port: int, stop: threading.Event, counts: dict[str, int]) -> None:
+    """A Foxglove client subscribed to every channel the bridge advertises (at connect and later),
+    counting the message frames it receives per topic."""
+    with connect(f"ws://127.0.0.1:{port}", subprotocols=[FOXGLOVE_SUBPROTOCOL], open_timeout=10,
+                 proxy=None) as ws:
+        topics: dict[int, str] = {}
+        while not stop.is_set():
+            try:
+                frame = ws.recv(timeout=0.5)
+            except TimeoutError:
+                continue
+            if isinstance(frame, bytes):  # opcode 1: message data, then the subscription id (u32 LE)
+                if frame[:1] == b"\x01":
+                    topic = topics[int.from_bytes(frame[1:5], "little")]
+                    counts[topic] = counts.get(topic, 0) + 1
+                continue
+            msg = json.loads(frame)
+            if msg.get("op") == "advertise":  # (each channel's subscription id is its channel id)
+                topics.update({ch["id"]: ch["topic"] for ch in msg["channels"]})
+                subs = [{"id": ch["id"], "channelId": ch["id"]} for ch in msg["channels"]]
+                ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
 
 
 class StallProbe:
@@ -72,15 +100,26 @@ class StallProbe:
 def start_service(data_dir: str | None = None) -> tuple[subprocess.Popen[str], str]:
     """`beavis-gs serve` on a free port (its data and logs in `data_dir`, a new temporary one by
     default), and its URL."""
+    proc, url, _ = _start_service(data_dir)
+    return proc, url
+
+
+def _start_service(data_dir: str | None = None, foxglove: bool = False) -> tuple[subprocess.Popen[str], str, int]:
+    """As start_service; with `foxglove`, the live Foxglove bridge on a free port too (its port, else 0)."""
     tmp = data_dir or tempfile.mkdtemp(prefix="beavis-bench-")
-    proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", tmp],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    extra = ["--foxglove-port", "0"] if foxglove else []
+    proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", tmp,
+                             *extra], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     assert proc.stdout is not None
-    m = re.search(r"http://127\.0\.0\.1:(\d+)/", proc.stdout.readline())
-    if not m:
+    line = proc.stdout.readline()
+    fox = re.search(r"foxglove on ws://127\.0\.0\.1:(\d+)", line) if foxglove else None
+    if fox:  # (the Foxglove line comes first)
+        line = proc.stdout.readline()
+    m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
+    if not m or (foxglove and not fox):
         proc.terminate()
         raise SystemExit("beavis-gs: bench: the service did not start")
-    return proc, f"http://127.0.0.1:{m.group(1)}"
+    return proc, f"http://127.0.0.1:{m.group(1)}", int(fox.group(1)) if fox else 0
 
 
 def hover(http: httpx.Client) -> None:
@@ -119,19 +158,42 @@ def _measure(http: httpx.Client, url: str, seconds: float, clients: int, rate_hz
     return idle, loaded
 
 
-def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0) -> dict[str, Any]:
-    proc, url = start_service()
+def _foxglove_phase(http: httpx.Client, port: int, seconds: float) -> dict[str, Any]:
+    """The loop's stats over `seconds` with one Foxglove client subscribed to every channel (and no
+    WebSocket clients), with the machine's own stalls over the same window."""
+    stop, counts = threading.Event(), dict[str, int]()
+    with StallProbe() as probe:
+        t0 = time.monotonic()
+        client = threading.Thread(target=_foxglove_client, args=(port, stop, counts), daemon=True)
+        client.start()
+        time.sleep(seconds)
+        stats = http.get("/loop", params={"window_s": seconds}).json()
+        t1 = time.monotonic()
+        stop.set()
+        client.join(timeout=5)
+    stats["machine"] = probe.summary(t0, t1, stats.pop("late"))
+    stats["foxglove_messages_per_s"] = round(sum(counts.values()) / seconds, 1)
+    stats["foxglove_channels_received"] = sorted(counts)
+    return stats
+
+
+def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0,
+               foxglove: bool = False) -> dict[str, Any]:
+    """The loop's p99 in a hover: baseline, then with `clients` WebSocket clients; with `foxglove`
+    the bridge runs throughout and a third phase adds a Foxglove client subscribed to everything."""
+    proc, url, foxglove_port = _start_service(foxglove=foxglove)
     try:
         http = httpx.Client(base_url=url + "/api/v1", timeout=15)
         hover(http)
         idle, loaded = _measure(http, url, seconds, clients, rate_hz)
+        fox = _foxglove_phase(http, foxglove_port, seconds) if foxglove else None
         state = http.get("/vehicle").json()["state"]
         http.post("/commands/land")
     finally:
         proc.terminate()
         proc.wait(timeout=30)
     p99_idle, p99_loaded = idle["latency_ms"]["p99"], loaded["latency_ms"]["p99"]
-    return {
+    out = {
         "baseline": {**idle, "ws_clients": 0},
         "loaded": {**loaded, "ws_clients": clients, "ws_rate_hz": rate_hz},
         "ratio_p99_loaded_vs_baseline": round(p99_loaded / p99_idle, 3) if p99_idle else None,
@@ -142,4 +204,14 @@ def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0) -
         "state_during": state,
         "note": "latency = telemetry sample received (cflib callback) -> motor command handed to the link, in the "
                 "flight process; the web server runs in its own process",
+        "foxglove_bridge": foxglove,  # (with it, the baseline and loaded phases run with the bridge on, unwatched)
     }
+    if fox is not None:
+        p99_fox = fox["latency_ms"]["p99"]
+        out["foxglove"] = {**fox, "ws_clients": 0, "foxglove_clients": 1,
+                           "met": bool(p99_fox is not None and p99_fox <= TARGET_P99_MS and fox["late_ticks"] == 0),
+                           "met_outside_machine_stalls": bool(
+                               p99_fox is not None and p99_fox <= TARGET_P99_MS
+                               and fox["late_ticks"] == fox["machine"]["late_ticks_during_a_stall"])}
+        out["ratio_p99_foxglove_vs_baseline"] = round(p99_fox / p99_idle, 3) if p99_idle and p99_fox else None
+    return out

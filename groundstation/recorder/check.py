@@ -5,6 +5,7 @@ is copied into a new, finished file; the original is never touched."""
 
 from __future__ import annotations
 
+import json
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -16,10 +17,14 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
+from zstandard import ZstdError
 
 from groundstation.recorder.logfile import LIBRARY, PROFILE
 
 MAGIC = b"\x89MCAP0\r\n"
+# What mcap's readers raise on damage: their own errors, a CRC mismatch (ValueError), a record
+# cut short, a chunk that does not decompress.
+DAMAGE = (McapError, ValueError, EOFError, zlib.error, ZstdError, IndexError, struct.error)
 
 
 class LogError(Exception):
@@ -48,7 +53,8 @@ def _is_mcap(path: Path) -> None:
 
 
 def verify(path: Path) -> LogCheck:
-    """A finished file, read whole with CRC checks; LogError if anything fails or disagrees."""
+    """A finished file, read whole with CRC checks and each JSON message parsed; LogError if
+    anything fails or disagrees."""
     _is_mcap(path)
     check = LogCheck(path, finished=True)
     try:
@@ -58,9 +64,11 @@ def verify(path: Path) -> LogCheck:
             if summary is None or summary.statistics is None:
                 raise LogError(f"{path}: no summary: the file was not finished (try `beavis-gs logs recover`)")
             for _schema, channel, message in reader.iter_messages(log_time_order=False):
+                if channel.message_encoding == "json":
+                    json.loads(message.data)  # (a JSONDecodeError is a ValueError: damage)
                 _count(check, channel.topic, message.log_time)
             check.metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-    except (McapError, ValueError, EOFError, zlib.error) as exc:  # (the reader's CRC error is a ValueError)
+    except DAMAGE as exc:
         raise LogError(f"{path}: damaged: {type(exc).__name__}: {exc}") from None
     counted = {summary.channels[ch].topic: n for ch, n in summary.statistics.channel_message_counts.items()}
     if counted != check.per_topic or summary.statistics.message_count != check.messages:
@@ -137,5 +145,5 @@ def _copy_whole_chunks(f: Any, writer: Writer) -> None:
                     take(r)
             else:
                 take(record)
-    except (McapError, ValueError, EOFError, zlib.error, IndexError, struct.error):
+    except DAMAGE:
         return  # the end of what was written whole: the open chunk of the killed writer, or damage

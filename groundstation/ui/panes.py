@@ -197,10 +197,12 @@ class Console:
             self._attempt(refresh)
 
     def _refresh_logs(self) -> None:
-        """The recorded flights, newest first, each a download link (the browser's cookie is its token)."""
+        """The recorded flights, newest first, each a download link, its flight report and its
+        CSV export (the browser's cookie is its token)."""
         logs = sorted(self.api.call("GET", "/logs"), key=lambda log: -log["modified_unix_s"])
         self.logs.content = "  \n".join(
-            f"[{log['name']}](/api/v1/logs/{log['name']}) · {log['size_bytes'] / 1e6:.2f} MB · "
+            f"[{log['name']}](/api/v1/logs/{log['name']}) · [report](/api/v1/logs/{log['name']}/report) · "
+            f"[CSV](/api/v1/logs/{log['name']}/export?format=csv) · {log['size_bytes'] / 1e6:.2f} MB · "
             f"{time.strftime('%Y-%m-%d %H:%M', time.localtime(log['modified_unix_s']))}" for log in logs
         ) or "no flight recorded yet"
 

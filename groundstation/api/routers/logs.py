@@ -1,18 +1,36 @@
-"""The flight logs in the log directory: the list, and each MCAP file for download."""
+"""The flight logs in the log directory: the list, each MCAP file for download, and exports of a
+time range and some topics (MCAP, or CSV zipped when several). A name reaches only a log of the
+log directory (`export.log_in`: no path, no way out, no link out)."""
 
 from __future__ import annotations
 
-import re
+import io
+from pathlib import Path
+from typing import Literal
 
-from fastapi import HTTPException
-from fastapi.responses import FileResponse
+from fastapi import HTTPException, Query
+from fastapi.responses import FileResponse, HTMLResponse, Response
 
 from groundstation.api.deps import StationDep
 from groundstation.api.models import LogOut, Problem
 from groundstation.api.routers import ERRORS, router
+from groundstation.recorder.check import LogError
+from groundstation.recorder.export import Selection, default_name, export, log_in, plan
+from groundstation.recorder.report import flight_report
 
 api = router("logs")
-_LOG_NAME = re.compile(r"^[A-Za-z0-9._-]+\.mcap$")  # a bare file name: no way out of the log directory
+MEDIA = {".mcap": "application/octet-stream", ".csv": "text/csv", ".zip": "application/zip"}
+
+
+def _log(station: StationDep, name: str) -> Path:
+    """The log called `name`, or 404 (an unknown name and one leading out answer alike)."""
+    log_dir = station.settings.log_dir
+    try:
+        if log_dir is None:
+            raise LogError("no log directory")
+        return log_in(log_dir, name)
+    except LogError:
+        raise HTTPException(404, f"no log {name!r}") from None
 
 
 @api.get("/logs", response_model=list[LogOut])
@@ -36,7 +54,54 @@ def logs(station: StationDep) -> list[LogOut]:
     },
 )
 def log_file(name: str, station: StationDep) -> FileResponse:
-    log_dir = station.settings.log_dir
-    if log_dir is None or not _LOG_NAME.match(name) or not (log_dir / name).is_file():
-        raise HTTPException(404, f"no log {name!r}")
-    return FileResponse(log_dir / name, media_type="application/octet-stream", filename=name)
+    return FileResponse(_log(station, name), media_type="application/octet-stream", filename=name)
+
+
+@api.get(
+    "/logs/{name}/export",
+    response_class=Response,
+    responses={
+        200: {"content": {m: {} for m in MEDIA.values()}, "description": "the export, named in Content-Disposition"},
+        404: {"model": Problem},
+        422: {"model": Problem, "description": "an unknown topic, an empty range, or a damaged log"},
+        **ERRORS,
+    },
+)
+def log_export(
+    name: str,
+    station: StationDep,
+    format: Literal["mcap", "csv"] = "mcap",  # noqa: A002 - the query parameter's name
+    topics: str | None = Query(None, description="comma-separated topics (default: all)"),
+    start_s: float | None = Query(None, description="from this many seconds after the log's start"),
+    end_s: float | None = Query(None, description="to this many seconds after the log's start"),
+) -> Response:
+    source = _log(station, name)
+    sel = Selection(tuple(t for t in topics.split(",") if t) if topics is not None else None, start_s, end_s)
+    try:
+        p = plan(source, sel, format)
+        buf = io.BytesIO()
+        export(p, buf)
+    except LogError as exc:
+        raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
+    out = default_name(p)
+    return Response(buf.getvalue(), media_type=MEDIA[Path(out).suffix],
+                    headers={"Content-Disposition": f'attachment; filename="{out}"'})
+
+
+@api.get(
+    "/logs/{name}/report",
+    response_class=HTMLResponse,
+    responses={
+        200: {"content": {"text/html": {}}, "description": "the flight report: one self-contained HTML page"},
+        404: {"model": Problem},
+        422: {"model": Problem, "description": "not an MCAP log, a damaged one, or one with no flight in it"},
+        **ERRORS,
+    },
+)
+def log_report(name: str, station: StationDep) -> HTMLResponse:
+    source = _log(station, name)
+    try:
+        page = flight_report(source)
+    except LogError as exc:
+        raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
+    return HTMLResponse(page)

@@ -44,6 +44,8 @@ def run(n: int = 200, seed: int = 0, wind_mps: float = 0.5, progress: Progress =
         "n": n,
         "not_back_in_10_s": int(np.isnan(back).sum()),
         "min_separation_m": round(float(min_sep.min()), 3),
+        # every trial's time back in the band (those never back are left out), for the campaign report's CDF
+        "response_times_s": sorted(round(float(v), 3) for v in back[np.isfinite(back)]),
         "wind_mps": wind_mps,
         "band_m": STEP_BAND_M,
         "paper": {"response_p90_s": 2.1},

@@ -54,6 +54,8 @@ def run(n: int = 8, seed: int = 0, wind_mps: float = 0.0, progress: Progress = N
         "landed": int(sum(r["actual"]["landed"] for r in rows)),
         "time_error_p50": percentile(t_err, 50), "time_error_p90": percentile(t_err, 90),
         "energy_error_p50": percentile(e_err, 50), "energy_error_p90": percentile(e_err, 90),
+        "time_errors": [round(float(v), 4) for v in t_err],
+        "energy_errors": [round(float(v), 4) for v in e_err],  # per mission, for the report's CDF
         "mean_actual_mAh": round(float(np.mean([r["actual"]["energy_mAh"] for r in rows])), 2),
         "mean_predicted_mAh": round(float(np.mean([r["predicted_mAh"] for r in rows])), 2),
         "note": "relative errors of the pre-flight estimate against lockstep flights of random 3-6 waypoint missions, "

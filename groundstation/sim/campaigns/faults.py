@@ -146,6 +146,8 @@ def fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Pro
         "recovered_at_flight_end_fraction": round(float((has_fault & correct & j["ok_end"]).sum()) / nf, 4)
         if nf
         else None,
+        # every detected fault's delay after the cut, for the campaign report's CDF
+        "detect_times_s": sorted(round(float(v), 3) for v in dt_detect[np.isfinite(dt_detect)]),
         "recovery_failures": {
             "wrong_or_no_isolation": int((has_fault & ~correct).sum()),
             "far_from_recovery_point": int((has_fault & correct & (j["dist"] > 0.5)).sum()),

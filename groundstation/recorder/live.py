@@ -1,0 +1,159 @@
+"""The live Foxglove bridge: the running station's bus over the Foxglove WebSocket protocol
+(foxglove-sdk's server), so that Foxglove or Lichtblick shows a flight as it happens the way it
+shows the recorded one.
+
+It carries what the logs carry: every bus topic as JSON under the JSON Schema the recorder writes
+(`beavis.<Class>`), and the Foxglove well-known topics `FoxgloveView` derives (/tf, /scene,
+/camera/thermal/image, /log). Every topic of `TOPICS` is advertised from the start, so a client
+sees them all at connect, before the flight publishes any.
+
+It must never hold up the bus's publisher (in the API process, the flight process's bridge
+reader): it takes messages from a bounded queue on its own thread, and a full queue drops the
+message and counts it. Nothing is encoded for a channel no client subscribes to.
+
+The Foxglove protocol has no authentication, and foxglove-sdk's server none to offer: the bridge
+is read-only (no client publishing, parameters or services are advertised), and where it may
+listen is `serve`'s decision (loopback unless --token)."""
+
+from __future__ import annotations
+
+import json
+import queue
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import foxglove
+from foxglove.channels import FrameTransformChannel, LogChannel, RawImageChannel, SceneUpdateChannel
+
+from groundstation.bus import Bus
+from groundstation.recorder.foxglove import LOG, SCENE, TF, THERMAL_IMAGE, FoxgloveView
+from groundstation.recorder.logfile import LogClock
+from protocols.messages import TOPICS, MissionStatus, ThermalFrame, encode_json, json_schema
+
+SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk 0.30's server accepts (not the older foxglove.websocket.v1)
+BATCH = 256  # messages the sender takes from the queue at once
+BACKLOG = 1024  # outgoing messages the server buffers per client (it drops a slow client's oldest)
+
+
+class BridgeError(Exception):
+    """The bridge could not start (the port taken, the address not this machine's)."""
+
+
+def _json_channel(context: foxglove.Context, topic: str, cls: type) -> foxglove.Channel:
+    schema = foxglove.Schema(name=f"beavis.{cls.__name__}", encoding="jsonschema",
+                             data=json.dumps(json_schema(cls)).encode())
+    return foxglove.Channel(topic, schema=schema, message_encoding="json", context=context)
+
+
+def _typed_channels(context: foxglove.Context) -> dict[str, Any]:
+    return {TF: FrameTransformChannel(TF, context=context), SCENE: SceneUpdateChannel(SCENE, context=context),
+            THERMAL_IMAGE: RawImageChannel(THERMAL_IMAGE, context=context), LOG: LogChannel(LOG, context=context)}
+
+
+class LiveBridge:
+    """The bus, live, on a Foxglove WebSocket server at `host`:`port` (0 picks a free port)."""
+
+    def __init__(self, bus: Bus, host: str = "127.0.0.1", port: int = 8765, balloon_diameter_m: float = 0.61,
+                 mission_json: Callable[[str], str] | None = None, depth: int = 10_000,
+                 name: str = "beavis-gs") -> None:
+        """`mission_json(id)`: the mission a MissionStatus names, as JSON, for /scene (called on the
+        bridge's thread; a failure leaves the mission out of the scene, never the bridge)."""
+        self.bus = bus
+        self.host = host
+        self.clock = LogClock()
+        self.view = FoxgloveView(balloon_diameter_m)
+        self._mission_json = mission_json
+        self._mission_id: str | None = None
+        self._context = foxglove.Context()
+        self._json = {topic: _json_channel(self._context, topic, cls) for topic, cls in TOPICS.items()}
+        self._typed = _typed_channels(self._context)
+        try:
+            self._server = foxglove.start_server(name=name, host=host, port=port, context=self._context,
+                                                 capabilities=[], message_backlog_size=BACKLOG)
+        except RuntimeError as exc:
+            self._close_channels()
+            raise BridgeError(f"cannot serve Foxglove on {host}:{port}: {exc}") from None
+        self.port = self._server.port
+        self._queue: queue.Queue[tuple[str, Any] | None] = queue.Queue(maxsize=depth)
+        self.dropped = 0  # messages the full queue refused
+        self.sent = 0  # messages logged to at least one subscribed client
+        self.failed = 0  # messages that could not be converted or sent
+        self._thread = threading.Thread(target=self._run, name="foxglove-bridge", daemon=True)
+        self._thread.start()
+        bus.on_every(self._offer)
+
+    @property
+    def url(self) -> str:
+        """Where a Foxglove client connects (ws://, the host as bound)."""
+        shown = f"[{self.host}]" if ":" in self.host else self.host
+        return f"ws://{shown}:{self.port}"
+
+    def _offer(self, topic: str, msg: Any) -> None:
+        try:
+            self._queue.put_nowait((topic, msg))
+        except queue.Full:
+            self.dropped += 1
+
+    def _run(self) -> None:
+        while True:
+            got = self._take()
+            for item in got:
+                if item is None:
+                    return
+                try:
+                    self._send(*item)
+                except Exception:  # noqa: BLE001 - one bad message must not end the live view
+                    self.failed += 1
+
+    def _take(self) -> list[tuple[str, Any] | None]:
+        """What the queue holds, up to BATCH, waiting for the first."""
+        got = [self._queue.get()]
+        try:
+            while len(got) < BATCH and got[-1] is not None:
+                got.append(self._queue.get_nowait())
+        except queue.Empty:
+            pass
+        return got
+
+    def _send(self, topic: str, msg: Any) -> None:
+        t_ns = getattr(msg, "t_ns", None)
+        log_time = self.clock.wall_ns(t_ns if isinstance(t_ns, int) else time.monotonic_ns())
+        channel = self._json.get(topic)
+        if channel is None:  # (a topic outside TOPICS: advertised when it first appears)
+            channel = self._json[topic] = _json_channel(self._context, topic, type(msg))
+        logged = channel.has_sinks()
+        if logged:
+            channel.log(encode_json(msg), log_time=log_time)
+        if isinstance(msg, MissionStatus) and msg.mission_id and msg.mission_id != self._mission_id:
+            self._note_mission(msg.mission_id)
+        if isinstance(msg, ThermalFrame) and not self._typed[THERMAL_IMAGE].has_sinks():
+            return  # (the colour map is the costly conversion: only for a watcher)
+        for ftopic, fmsg in self.view.convert(msg, log_time):  # (always: the scene's trail needs every state)
+            typed = self._typed[ftopic]
+            if typed.has_sinks():
+                typed.log(fmsg, log_time=log_time)
+                logged = True
+        self.sent += logged
+
+    def _note_mission(self, mission_id: str) -> None:
+        self._mission_id = mission_id
+        if self._mission_json is None:
+            return
+        try:
+            self.view.set_mission(self._mission_json(mission_id))
+        except Exception:  # noqa: BLE001 - the scene goes on without the plan
+            pass
+
+    def _close_channels(self) -> None:
+        for ch in [*self._json.values(), *self._typed.values()]:
+            ch.close()
+
+    def close(self) -> None:
+        """Stop taking messages, send what is queued, and stop the server (clients are disconnected)."""
+        self.bus.off_every(self._offer)
+        self._queue.put(None)
+        self._thread.join(timeout=10.0)
+        self._server.stop()
+        self._close_channels()

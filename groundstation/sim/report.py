@@ -1,0 +1,332 @@
+"""Reports as one self-contained HTML page (inline SVG plots, inline CSS, nothing fetched: it opens
+offline and can be mailed on), and the campaign report: a campaign's distributions drawn as the
+paper draws them (CDFs of detection and response times, flight time against duty cycle), the
+paper's figure marked on each, beside every figure of the result in a table.
+
+The page's parts (`new_figure`, `svg`, `table`, `page`) are shared with the flight report
+(groundstation/recorder/report.py). matplotlib is imported only when a report is drawn: the
+command line's start-up and the pure layers never load it."""
+
+from __future__ import annotations
+
+import html
+import io
+import math
+import re
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+OURS, PAPER, REFERENCE = "#1f5fbf", "#c0392b", "#7f8c8d"  # our figures, the paper's, anything else
+MOTOR_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd")  # M1..M4
+FIGURE_DPI = 100
+CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, "DejaVu Sans", sans-serif; margin: 0;
+       background: #f4f5f7; color: #1d2330; }
+header { background: #1d2330; color: #fff; padding: 18px 28px; }
+header h1 { margin: 0 0 4px; font-size: 22px; } header p { margin: 0; color: #c5cad6; font-size: 13px; }
+main { padding: 18px 28px; max-width: 1500px; }
+section { background: #fff; border-radius: 8px; padding: 14px 18px; margin: 0 0 18px;
+          box-shadow: 0 1px 3px rgba(0,0,0,.08); }
+h2 { font-size: 17px; margin: 0 0 10px; }
+.grid { display: grid; grid-template-columns: repeat(auto-fill, minmax(560px, 1fr)); gap: 18px; }
+figure { margin: 0; } figcaption { font-size: 13px; color: #4a5263; margin-top: 4px; }
+svg.plot { width: 100%; height: auto; display: block; }
+table { border-collapse: collapse; font-size: 13px; min-width: 50%; max-width: 100%; }
+th, td { text-align: left; padding: 4px 8px; border-bottom: 1px solid #e3e6eb; vertical-align: top; }
+th { background: #eef0f4; font-weight: 600; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+.bad { color: #b03a2e; font-weight: 600; } .good { color: #1e8449; font-weight: 600; }
+"""
+
+
+# --- the page's parts ---------------------------------------------------------------------------
+def new_figure(width_in: float = 7.0, height_in: float = 4.0, rows: int = 1, sharex: bool = True,
+               height_ratios: Sequence[float] | None = None) -> tuple[Figure, Any]:
+    """A figure (no pyplot: no global state, so reports may be drawn on several threads) and its
+    `rows` axes, one above the other."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width_in, height_in), dpi=FIGURE_DPI, layout="constrained")
+    axes = fig.subplots(rows, 1, sharex=sharex, squeeze=False, height_ratios=height_ratios)[:, 0]
+    for ax in axes:
+        ax.grid(True, color="#dde1e7", linewidth=0.6)
+        ax.set_axisbelow(True)
+    return fig, axes if rows > 1 else axes[0]
+
+
+def svg(fig: Figure, label: str) -> str:
+    """The figure as an inline <svg> element that scales with the page (text drawn as paths: no
+    font is needed to show it)."""
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": None})
+    text = buf.getvalue()
+    text = text[text.index("<svg"):]
+    head_end = text.index(">")
+    head = re.sub(r'\s(width|height)="[^"]*"', "", text[:head_end])
+    return f'{head} class="plot" role="img" aria-label="{html.escape(label)}"{text[head_end:]}'
+
+
+def figure(fig: Figure, caption: str) -> str:
+    return f"<figure>{svg(fig, caption)}<figcaption>{html.escape(caption)}</figcaption></figure>"
+
+
+def cell(value: Any) -> str:
+    """A table cell: numbers right-aligned, everything escaped."""
+    if isinstance(value, bool) or value is None:
+        return f"<td>{html.escape(str(value).lower() if value is not None else '-')}</td>"
+    if isinstance(value, int | float):
+        text = f"{value:g}" if isinstance(value, float) and math.isfinite(value) else str(value)
+        return f'<td class="num">{html.escape(text)}</td>'
+    return f"<td>{html.escape(str(value))}</td>"
+
+
+def table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """A plain table (no header row when `header` is empty), every cell escaped."""
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(cell(v) for v in row) + "</tr>" for row in rows)
+    return f"<table>{f'<thead><tr>{head}</tr></thead>' if head else ''}<tbody>{body}</tbody></table>"
+
+
+def section(title: str, body: str) -> str:
+    return f"<section><h2>{html.escape(title)}</h2>{body}</section>"
+
+
+def page(title: str, subtitle: str, sections: Iterable[str]) -> str:
+    """The whole document: no script, no link, no font or image fetched."""
+    return (
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+        "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+        "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; style-src 'unsafe-inline'; "
+        "img-src data:\">"
+        f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>"
+        f"<header><h1>{html.escape(title)}</h1><p>{html.escape(subtitle)}</p></header>"
+        f"<main>{''.join(sections)}</main></body></html>\n"
+    )
+
+
+# --- how the paper draws it ---------------------------------------------------------------------
+def cdf(ax: Axes, samples: Sequence[float], total: int, label: str, colour: str) -> None:
+    """The empirical CDF of `samples` out of `total` trials (trials without a sample, a missed
+    fault or a vehicle never back, keep the curve below 1, as they should)."""
+    xs = sorted(samples)
+    if total <= 0:
+        return
+    ys = [(i + 1) / total for i in range(len(xs))]
+    ax.step([0.0, *xs], [0.0, *ys], where="post", color=colour, linewidth=2.0, label=label)
+    ax.set_ylim(0.0, 1.02)
+    ax.set_ylabel("CDF (share of trials)")
+
+
+def mark_paper(ax: Axes, x: float, share: float, text: str) -> None:
+    """The paper's figure as a point on the CDF: `share` of its trials within `x`."""
+    ax.axvline(x, color=PAPER, linestyle="--", linewidth=1.2)
+    ax.axhline(share, color=PAPER, linestyle=":", linewidth=1.0)
+    ax.plot([x], [share], marker="*", markersize=15, color=PAPER, zorder=5, label=text, linestyle="none")
+
+
+def _p(values: Sequence[float], q: float) -> float | None:
+    xs = sorted(values)
+    if not xs:
+        return None
+    k = (len(xs) - 1) * q / 100.0
+    lo, hi = math.floor(k), math.ceil(k)
+    return xs[lo] + (xs[hi] - xs[lo]) * (k - lo)
+
+
+# --- the campaigns' figures ---------------------------------------------------------------------
+Figures = list[str]
+
+
+def _faults(r: dict[str, Any]) -> Figures:
+    fig, ax = new_figure(7.5, 4.2)
+    names = {"beavis": ("ours (beavis)", OURS), "paper": ("the paper's Algorithm 1", REFERENCE)}
+    for key, (label, colour) in names.items():
+        d = r["detectors"].get(key)
+        if d is not None:
+            cdf(ax, d.get("detect_times_s", []), d["fault_flights"], f"{label}: p90 {d['detect_p90_s']} s", colour)
+    p90 = r.get("paper", {}).get("detect_p90_s")
+    if p90 is not None:
+        mark_paper(ax, p90, 0.9, f"paper: 90 % within {p90} s")
+    ax.set_xlabel("detection time after the motor cut (s)")
+    ax.set_xlim(0.0, max(6.0, (p90 or 0.0) * 1.15))
+    ax.legend(loc="lower right")
+    out = [figure(fig, f"CDF of the rotor-fault detection time, {r['n']} fault flights per detector, wind "
+                       f"{r['wind_mps']} m/s (the paper: 90 % within {p90} s)")]
+    fig, ax = new_figure(7.5, 3.4)
+    bars = [(f"{names[k][0]}", d.get("recovered_fraction"), names[k][1]) for k, d in r["detectors"].items()]
+    ref = r.get("four_motor_reference", {}).get("landed_within_0_5_m_fraction")
+    bars.append(("four motors, no fault (reference)", ref, "#bdc3c7"))
+    labels = [b[0] for b in bars]
+    ax.barh(labels, [b[1] or 0.0 for b in bars], color=[b[2] for b in bars])
+    for i, b in enumerate(bars):
+        ax.text((b[1] or 0.0) + 0.01, i, "-" if b[1] is None else f"{100 * b[1]:.1f} %", va="center")
+    ax.set_xlim(0.0, 1.15)
+    ax.set_xlabel("share of fault flights recovered (landed within 0.5 m of the recovery point)")
+    out.append(figure(fig, "Recovery after the fault, by detector, and the same flights on four motors"))
+    return out
+
+
+def _altitude_step(r: dict[str, Any]) -> Figures:
+    fig, ax = new_figure(7.5, 4.2)
+    samples = r.get("response_times_s", [])
+    cdf(ax, samples, r["n"], f"ours: p50 {r['response_p50_s']} s, p90 {r['response_p90_s']} s", OURS)
+    p90 = r.get("paper", {}).get("response_p90_s")
+    if p90 is not None:
+        mark_paper(ax, p90, 0.9, f"paper: 90 % within {p90} s")
+    ax.set_xlabel("time until the separation is back within 0.1 m of 1.75 m (s)")
+    ax.set_xlim(0.0, max(3.0, (max(samples) if samples else 0.0) * 1.1, (p90 or 0.0) * 1.3))
+    ax.legend(loc="lower right")
+    return [figure(fig, f"CDF of the response time to the acrylic sheet (1.75 m cut to 0.75 m), {r['n']} trials, "
+                        f"wind {r['wind_mps']} m/s (the paper: 90 % within {p90} s)")]
+
+
+def _lifetime(r: dict[str, Any]) -> Figures:
+    fig, ax = new_figure(7.5, 4.6)
+    paper = r.get("paper", {})
+    styles = {"heading": ("heading held", OURS, "o"), "free_heading": ("free heading (translation only)",
+                                                                      "#17a589", "s")}
+    for key, (label, colour, marker) in styles.items():
+        caps = sorted(r[key], key=float)
+        ax.plot([float(c) for c in caps], [r[key][c] for c in caps], marker=marker, color=colour, linewidth=2,
+                label=f"ours, {label}")
+        pts = paper.get(key, {})
+        ax.plot([float(c) for c in pts], list(pts.values()), marker=marker, markersize=11, linestyle="none",
+                markerfacecolor="none", markeredgecolor=PAPER, markeredgewidth=2, label=f"paper, {label}")
+    over = paper.get("heading_0_min_over")
+    if over is not None:  # (the same for both: the paper says "over two hours" at 0 %)
+        ax.annotate(f"paper: over {over} min", (0.0, over), xytext=(8, -4), textcoords="offset points",
+                    color=PAPER, fontsize=9)
+        ax.plot([0.0], [over], marker="^", color=PAPER, markersize=9, linestyle="none")
+    if paper.get("crazyflie_min") is not None:
+        ax.axhline(paper["crazyflie_min"], color=PAPER, linestyle="--", label=f"paper: Crazyflie 2.1, "
+                   f"{paper['crazyflie_min']} min")
+    ax.axhline(r["crazyflie_min"], color=REFERENCE, linestyle=":",
+               label=f"ours: Crazyflie 2.1, {r['crazyflie_min']} min")
+    ax.set_yscale("log")
+    ax.set_xticks([float(c) for c in r["heading"]])
+    ax.set_xlabel("motor duty cycle cap (%)")
+    ax.set_ylabel("flight time on one 300 mAh battery (min)")
+    ax.legend(fontsize=8, loc="upper right")
+    return [figure(fig, "Flight time against the motor duty cycle, heading held and free, beside a Crazyflie 2.1 on "
+                        "the same battery (hollow: the paper's figures)")]
+
+
+def _errors_cdf(r: dict[str, Any]) -> Figures:
+    fig, ax = new_figure(7.5, 4.0)
+    for key, label, colour in (("time_errors", "flight time", OURS), ("energy_errors", "energy", "#e67e22")):
+        samples = [100.0 * e for e in r.get(key, [])]
+        cdf(ax, samples, len(samples), f"{label}: p90 {_fmt_pct(_p(samples, 90))}", colour)
+    ax.set_xlabel("error of the pre-flight estimate (%)")
+    ax.legend(loc="lower right")
+    return [figure(fig, f"CDF of the pre-flight estimate's errors over {r['n']} random missions (the paper has no "
+                        "such estimate: no paper figure to mark)")]
+
+
+def _fmt_pct(v: float | None) -> str:
+    return "-" if v is None else f"{v:.1f} %"
+
+
+def _balloon(r: dict[str, Any]) -> Figures:
+    fig, ax = new_figure(7.5, 4.0)
+    rows = r["payloads"]
+    ax.plot([p["payload_g"] for p in rows], [p["diameter_cm"] for p in rows], marker="o", color=OURS, linewidth=2,
+            label="balloon diameter for neutral buoyancy at 10 m")
+    ax.axhline(r["takeoff_126g_diameter_cm"], color=PAPER, linestyle="--",
+               label=f"Table 1's 126.2 g take-off: {r['takeoff_126g_diameter_cm']} cm")
+    ax.set_xlabel("payload (g)")
+    ax.set_ylabel("balloon diameter (cm)")
+    ax.legend(loc="upper left")
+    return [figure(fig, f"Balloon size against payload (the paper's Fig. 3); {r['paper'].get('note', '')}")]
+
+
+def _fractions(r: dict[str, Any]) -> Figures:
+    shares = [(k.removesuffix("_fraction").replace("_", " "), v) for k, v in r.items()
+              if k.endswith("_fraction") and isinstance(v, int | float)]
+    if not shares:
+        return []
+    fig, ax = new_figure(7.5, 0.5 + 0.5 * len(shares))
+    ax.barh([s[0] for s in shares], [s[1] for s in shares], color=OURS)
+    for i, (_, v) in enumerate(shares):
+        ax.text(v + 0.01, i, f"{100 * v:.1f} %", va="center")
+    ax.set_xlim(0.0, 1.15)
+    ax.invert_yaxis()
+    ax.set_xlabel("share of fault flights recovered")
+    return [figure(fig, "Recovered, by how the three-motor vehicle flies")]
+
+
+def against_paper(r: dict[str, Any]) -> Figures:
+    """Every scalar figure the paper gives beside ours of the same name, one small plot per figure."""
+    pairs = [(k, r[k], v) for k, v in r.get("paper", {}).items()
+             if isinstance(v, int | float) and isinstance(r.get(k), int | float)]
+    if not pairs:
+        return []
+    fig, axes = new_figure(7.5, max(2.4, 0.9 + 0.75 * len(pairs)), rows=len(pairs), sharex=False)
+    for ax, (key, ours, theirs) in zip(axes if len(pairs) > 1 else [axes], pairs, strict=True):
+        ax.barh(["paper", "ours"], [theirs, ours], color=[PAPER, OURS])
+        ax.set_title(key, fontsize=9, loc="left")
+        ax.set_xlim(0.0, 1.25 * max(theirs, ours, 1e-9))
+        for i, v in enumerate((theirs, ours)):
+            ax.text(v, i, f" {v:g}", va="center", fontsize=9)
+    return [figure(fig, "Ours against the paper's figure of the same name (each in its own unit: the key names it)")]
+
+
+DRAWN: dict[str, Callable[[dict[str, Any]], Figures]] = {
+    "faults": _faults, "altitude-step": _altitude_step, "lifetime": _lifetime, "energy": _errors_cdf,
+    "balloon": _balloon, "recovery-bound": _fractions,
+}
+
+
+def flatten(d: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    """Every figure of a result as (dotted key, value); a long list of samples as its count."""
+    rows: list[tuple[str, Any]] = []
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            rows += flatten(v, key + ".")
+        elif isinstance(v, list) and (len(v) > 12 or any(isinstance(x, dict) for x in v)):
+            rows.append((key, f"{len(v)} values"))
+        else:
+            rows.append((key, ", ".join(map(str, v)) if isinstance(v, list) else v))
+    return rows
+
+
+def ours_for(result: dict[str, Any], key: str) -> Any:
+    """Our figure for the paper's `key` (a dotted path): the same path in the result, or in our
+    detector's results (the faults campaign)."""
+    for root in (result, result.get("detectors", {}).get("beavis", {})):
+        node: Any = root
+        for part in key.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        if node is not None and not isinstance(node, dict):
+            return node
+    return None
+
+
+def campaign_report(result: dict[str, Any]) -> str:
+    """The campaign's result (as `beavis-gs campaign NAME --json` prints it) as one HTML page."""
+    name = str(result.get("campaign", "campaign"))
+    figures = DRAWN.get(name, lambda _r: [])(result)
+    if name not in ("lifetime", "balloon"):
+        figures += against_paper(result)
+    paper = [(k, v, ours_for(result, k)) for k, v in flatten(result.get("paper", {}))]
+    sections = [section("Figures", f'<div class="grid">{"".join(figures)}</div>' if figures
+                        else "<p>This campaign has no distribution to draw; its figures are in the table below.</p>")]
+    if paper:
+        sections.append(section("The paper's figures", table(["figure", "paper", "ours"], paper)))
+    ours = [(k, v) for k, v in flatten(result) if not k.startswith("paper.")]
+    sections.append(section("The result, every figure", table(["figure", "value"], ours)))
+    n = result.get("n")
+    subtitle = f"beavis-gs campaign {name}" + (f", n = {n}" if n is not None else "") + (
+        f", seed {result['seed']}" if "seed" in result else "") + (
+        f", {result['wall_s']} s wall" if "wall_s" in result else "")
+    return page(f"Campaign {name}", subtitle, sections)
+
+
+def write_campaign_report(result: dict[str, Any], path: Path) -> None:
+    """Write the report (OSError if it cannot be written)."""
+    path.write_text(campaign_report(result), encoding="utf-8")
