@@ -86,7 +86,8 @@ def _add_campaign(sub: Any) -> None:
     c.add_argument("--json", action="store_true", help="print the result as one JSON object (the default output)")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.add_argument("--report", default=None, metavar="FILE.html", help="also write the result as a self-contained "
-                   "HTML report: its distributions drawn as the paper's figures are, the paper's figure marked")
+                   "HTML report: its distributions drawn as the paper's figures are, the paper's figure marked (a new "
+                   "file: an existing one is refused before the campaign runs)")
 
 
 def _add_logs(sub: Any) -> None:
@@ -141,6 +142,18 @@ def _add_service(sub: Any) -> None:
         metavar="DIR",
         help="missions (and default logs) live here (default $XDG_DATA_HOME/beavis-gs)",
     )
+
+    r = sub.add_parser("replay", help="serve the same UI and API for a recorded flight, played from its log "
+                       "(marked as a replay; every command refused)")
+    r.add_argument("file", metavar="FILE", help="a finished (or recovered) flight log, MCAP")
+    r.add_argument("--speed", type=_bounded("a speed", 0.1, 10.0), default=1.0, help="times the recorded pace "
+                   "(0.1 to 10; the Replay pane changes it too)")
+    r.add_argument("--host", default="127.0.0.1", help="address to bind (anything but loopback needs --token)")
+    r.add_argument("--port", type=int, default=8000, help="0 picks a free port (the URL is printed)")
+    r.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN, as serve does")
+    r.add_argument("--open", action="store_true", help="also open the browser at the replay's URL")
+    r.add_argument("--balloon-diameter-cm", type=_bounded("a diameter in cm", 20.0, 300.0, " cm"), default=61.0)
+    r.add_argument("--data-dir", default=None, metavar="DIR", help="missions live here (as for serve)")
 
     f = sub.add_parser("fly", help="fly one mission headless through the live session and print a JSON summary")
     f.add_argument("mission", metavar="MISSION.json")
@@ -207,6 +220,8 @@ def _campaign(args: argparse.Namespace) -> dict[str, Any]:
     report = Path(args.report) if args.report else None
     if report is not None and not report.parent.is_dir():
         raise SystemExit(f"beavis-gs: --report {report}: no such directory {report.parent}")
+    if report is not None and (report.exists() or report.is_symlink()):
+        raise SystemExit(f"beavis-gs: --report {report} exists already: name another file, nothing was run")
     progress, close = _progress(f"campaign {name}", args.quiet)
     wind = spec.default_wind_mps if args.wind is None else args.wind
     kwargs = (
@@ -233,9 +248,26 @@ def _campaign_report(result: dict[str, Any], path: Path) -> None:
 
     try:
         write_campaign_report(result, path)
+    except FileExistsError:
+        raise SystemExit(f"beavis-gs: --report {path} exists already (it appeared during the campaign): "
+                         "nothing was overwritten") from None
     except OSError as exc:
         raise SystemExit(f"beavis-gs: --report {path}: cannot write it: {exc.strerror}") from None
     print(f"beavis-gs: campaign report written to {path}", file=sys.stderr)
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from groundstation.apps.serve import serve
+    from groundstation.recorder.check import LogError, verify
+
+    path = Path(args.file)
+    try:
+        verify(path)  # (before anything starts: a bad file is named, not a failed start-up)
+    except LogError as exc:
+        raise SystemExit(f"beavis-gs: replay: {exc}") from None
+    data_dir = Path(args.data_dir) if args.data_dir else None
+    return serve(args.host, args.port, SessionConfig(log_dir=None), data_dir, args.token, args.open,
+                 args.balloon_diameter_cm / 100.0, replay=path, replay_speed=args.speed)
 
 
 def _bench(args: argparse.Namespace) -> dict[str, Any]:
@@ -287,6 +319,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open,
                      args.balloon_diameter_cm / 100.0, foxglove_port=args.foxglove_port,
                      foxglove_host=args.foxglove_host)
+    if args.command == "replay":
+        return _replay(args)
     if args.command == "logs":
         from groundstation.apps import logs
 

@@ -44,6 +44,8 @@ class ServeSettings:
     # protocol has no authentication (the token does not reach it): loopback unless --token.
     foxglove_port: int | None = None
     foxglove_host: str = "127.0.0.1"
+    replay: Path | None = None  # a flight log played back instead of a vehicle flown (records nothing)
+    replay_speed: float = 1.0
 
     @property
     def log_dir(self) -> Path | None:

@@ -88,6 +88,7 @@ class VehicleSnapshot:
     calibrated: bool
     flight: FlightSummary
     terrain: tuple[TerrainBox, ...] = ()
+    replay: bool = False  # a recorded flight played back (`beavis-gs replay`): no vehicle, no commands
 
 
 @dataclass(frozen=True)
@@ -115,3 +116,15 @@ class LoopStats:
     latency_ms: dict[str, float | None] = field(default_factory=dict)  # p50, p99, max
     priority: str = "normal"  # what the OS granted the flight process
     bridge_dropped: int = 0  # bus messages the bridge to the API process had to drop (its reader stalled)
+
+
+@dataclass(frozen=True)
+class ReplayState:
+    """Where the replay is: what `/api/v1/replay` answers and the Replay pane shows."""
+
+    file: str
+    duration_s: float
+    position_s: float
+    speed: float
+    playing: bool
+    start_unix_s: float  # the recording's first message, wall clock

@@ -1,7 +1,7 @@
 """The flight report and the campaign reports: a real flight (a rotor fault injected mid-mission)
 reported through the API and the command line, a real campaign through `campaign --report`, each
 opened in Debian's Chromium with nothing leaving the machine, its plots drawn; and the command
-line's refusals (a file that is not MCAP, an output that exists)."""
+line's refusals (a file that is not MCAP, an output that exists, a campaign report that exists)."""
 
 from __future__ import annotations
 
@@ -20,8 +20,9 @@ import pytest
 from playwright.sync_api import Browser, Page, sync_playwright
 
 from groundstation.bench.chromium import LOOPBACK, VIEWPORT, launch
+from groundstation.report_page import table
 from groundstation.sim.campaigns.lifetime import PAPER_LIFETIME_MIN
-from groundstation.sim.report import campaign_report, table
+from groundstation.sim.report import campaign_report, write_campaign_report
 from tests.browser import ARTIFACTS, eventually
 from tests.service import Pilot, follow, is_event, served
 
@@ -189,9 +190,22 @@ def test_logs_report_refuses_a_file_that_is_not_mcap_and_an_output_that_exists(t
     assert r.returncode == 1 and "exists already" in r.stderr and taken.read_text() == "mine"
 
 
+def test_campaign_report_refuses_an_existing_file_before_the_campaign_runs(tmp_path: Path) -> None:
+    taken = tmp_path / "taken.html"
+    mine = b"<p>my own report</p>\n\x00\xff"
+    taken.write_bytes(mine)
+    r = cli("campaign", "altitude-step", "--n", "4", "--quiet", "--report", str(taken))
+    assert r.returncode == 1 and r.stdout == "", r.stderr  # refused: no campaign run, no result printed
+    assert f"--report {taken} exists already" in r.stderr, r.stderr
+    assert taken.read_bytes() == mine  # byte for byte
+    with pytest.raises(FileExistsError):  # a file appearing while the campaign runs is not replaced either
+        write_campaign_report({"campaign": "speed", "n": 1}, taken)
+    assert taken.read_bytes() == mine
+
+
 def test_text_from_a_log_is_escaped_and_no_report_module_loads_matplotlib_until_drawing() -> None:
     assert "&lt;script&gt;" in table(["what"], [["<script>alert(1)</script>"]])
-    code = ("import sys, groundstation.cli, groundstation.recorder.report, groundstation.sim.report, "
-            "groundstation.apps.logs; print('matplotlib' in sys.modules)")
+    code = ("import sys, groundstation.cli, groundstation.report_page, groundstation.recorder.report, "
+            "groundstation.sim.report, groundstation.apps.logs; print('matplotlib' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
     assert out.stdout.strip() == "False"

@@ -10,22 +10,24 @@ from __future__ import annotations
 import asyncio
 import sys
 from collections.abc import AsyncIterator
-from contextlib import asynccontextmanager
+from contextlib import AsyncExitStack, asynccontextmanager
 from dataclasses import replace
 
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 
 from groundstation.api.lease import LeaseRefused
-from groundstation.api.routers import commands, emulator, lease, logs, missions, params, state, stream
+from groundstation.api.routers import commands, emulator, lease, logs, missions, params, replay, state, stream
 from groundstation.api.station import Station
 from groundstation.config import VERSION, ServeSettings
 from groundstation.recorder import Recorder
 from groundstation.recorder.live import BridgeError, LiveBridge
 from groundstation.recorder.metadata import mission_metadata, station_metadata
-from groundstation.session.process import FlightClient, FlightProcess, FlightProcessError
+from groundstation.recorder.replay import Replay
+from groundstation.session.process import FlightApi, FlightClient, FlightProcess, FlightProcessError
 from groundstation.session.states import CommandRefused
 from groundstation.ui import relay
+from protocols.status import VehicleSnapshot
 
 
 def create_app(settings: ServeSettings) -> FastAPI:
@@ -33,55 +35,21 @@ def create_app(settings: ServeSettings) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        # The recorder runs here, on the bridged bus, not in the flight process: its encoding and
-        # compression would otherwise compete with the 100 Hz loop for that process's GIL.
-        recorder = Recorder(
-            station.bus, settings.log_dir, metadata=lambda: station_metadata(station.flight),
-            mission=lambda mid: mission_metadata(mid, station.store.get(mid).model_dump_json()),
-            balloon_diameter_m=settings.balloon_diameter_m,
-        ) if settings.log_dir is not None else None
-        try:  # the live Foxglove bridge, beside the recorder on the same bus (and, like it, off the loop's process)
-            bridge = LiveBridge(
-                station.bus, settings.foxglove_host, settings.foxglove_port, settings.balloon_diameter_m,
-                mission_json=lambda mid: station.store.get(mid).model_dump_json(),
-            ) if settings.foxglove_port is not None else None
-        except BridgeError as exc:
-            print(f"beavis-gs: {exc}", file=sys.stderr, flush=True)
-            if recorder is not None:
-                recorder.close()
-            raise
-        app.state.foxglove_url = bridge.url if bridge is not None else None
-        try:
-            fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive)
-        except (CommandRefused, FlightProcessError) as exc:
-            print(
-                f"beavis-gs: the vehicle is not reachable: {getattr(exc, 'reason', exc)}", file=sys.stderr, flush=True
-            )
-            if bridge is not None:
-                bridge.close()
-            if recorder is not None:
-                recorder.close()
-            raise
-        station.flight = FlightClient(fp)
-        app.state.vehicle_uri = fp.initial_status.link.uri
-        app.state.vehicle_connected = fp.initial_status.link.connected
-        view = None
-        if settings.api_url is not None:  # (the UI is the API's client: it needs the API's address)
-            from groundstation.ui.view import StationView
+        async with AsyncExitStack() as parts:  # each part closed in reverse, however far start-up got
+            _record(station, settings, parts)
+            app.state.foxglove_url = _bridge(station, settings, parts)
+            flight, status = await _fly(station, settings, parts)
+            station.flight = flight
+            app.state.vehicle_uri = status.link.uri
+            app.state.vehicle_connected = status.link.connected or status.replay
+            if settings.api_url is not None:  # (the UI is the API's client: it needs the API's address)
+                from groundstation.ui.view import StationView
 
-            view = StationView(station, settings.api_url, settings.token, fp.initial_status.emulated,
-                               settings.balloon_diameter_m)
-            app.state.viser_port = view.port
-        try:
+                view = StationView(station, settings.api_url, settings.token, status.emulated,
+                                   settings.balloon_diameter_m, replay=status.replay)
+                parts.push_async_callback(asyncio.to_thread, view.stop)
+                app.state.viser_port = view.port
             yield
-        finally:
-            if view is not None:
-                await asyncio.to_thread(view.stop)
-            await asyncio.to_thread(fp.close)
-            if bridge is not None:
-                await asyncio.to_thread(bridge.close)
-            if recorder is not None:
-                await asyncio.to_thread(recorder.close)
 
     app = FastAPI(
         title="beavis-gs",
@@ -96,12 +64,55 @@ def create_app(settings: ServeSettings) -> FastAPI:
     app.state.viser_port = None
     app.state.foxglove_url = None
     app.include_router(relay.page)
-    for module in (state, missions, commands, params, emulator, logs, lease, stream):
+    for module in (state, missions, commands, params, emulator, logs, lease, replay, stream):
         app.include_router(module.api)
     app.add_exception_handler(CommandRefused, _refused)
     app.add_exception_handler(LeaseRefused, _refused)
     app.add_exception_handler(FlightProcessError, _flight_gone)
     return app
+
+
+def _record(station: Station, settings: ServeSettings, parts: AsyncExitStack) -> None:
+    """The recorder, on the bridged bus (here, not in the flight process: its encoding and
+    compression would compete with the 100 Hz loop for that process's GIL). A replay records nothing."""
+    if settings.log_dir is None or settings.replay is not None:
+        return
+    recorder = Recorder(
+        station.bus, settings.log_dir, metadata=lambda: station_metadata(station.flight),
+        mission=lambda mid: mission_metadata(mid, station.store.get(mid).model_dump_json()),
+        balloon_diameter_m=settings.balloon_diameter_m,
+    )
+    parts.push_async_callback(asyncio.to_thread, recorder.close)
+
+
+def _bridge(station: Station, settings: ServeSettings, parts: AsyncExitStack) -> str | None:
+    """The live Foxglove bridge, beside the recorder on the same bus; its URL."""
+    if settings.foxglove_port is None:
+        return None
+    try:
+        bridge = LiveBridge(station.bus, settings.foxglove_host, settings.foxglove_port, settings.balloon_diameter_m,
+                            mission_json=lambda mid: station.store.get(mid).model_dump_json())
+    except BridgeError as exc:
+        print(f"beavis-gs: {exc}", file=sys.stderr, flush=True)
+        raise
+    parts.push_async_callback(asyncio.to_thread, bridge.close)
+    return bridge.url
+
+
+async def _fly(station: Station, settings: ServeSettings, parts: AsyncExitStack) -> tuple[FlightApi, VehicleSnapshot]:
+    """The flight process, or a replay in its place; and how it stands at start."""
+    if settings.replay is not None:
+        replay = await asyncio.to_thread(Replay, settings.replay, station.receive, settings.replay_speed)
+        parts.push_async_callback(asyncio.to_thread, replay.close)
+        station.replay = replay
+        return replay, replay.status()
+    try:
+        fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive)
+    except (CommandRefused, FlightProcessError) as exc:
+        print(f"beavis-gs: the vehicle is not reachable: {getattr(exc, 'reason', exc)}", file=sys.stderr, flush=True)
+        raise
+    parts.push_async_callback(asyncio.to_thread, fp.close)
+    return FlightClient(fp), fp.initial_status
 
 
 async def _refused(_request: Request, exc: Exception) -> JSONResponse:

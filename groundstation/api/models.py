@@ -82,6 +82,16 @@ FenceOut = model_of(status.Box, "FenceOut")
 TerrainBoxOut = model_of(status.TerrainBox, "TerrainBoxOut", base=Out)
 FlightOut = model_of(status.FlightSummary, "FlightOut", base=Out)
 VehicleOut = model_of(status.VehicleSnapshot, "VehicleOut", base=Out, pilot=(str | None, None))
+ReplayOut = model_of(status.ReplayState, "ReplayOut", base=Out)
+
+
+class ReplayIn(BaseModel):
+    """A change to a replay: any of play or pause, a jump, a speed."""
+
+    model_config = ConfigDict(extra="forbid")
+    playing: bool | None = None
+    position_s: float | None = Field(None, ge=0.0, description="seconds from the recording's start")
+    speed: float | None = Field(None, ge=0.1, le=10.0)
 # Before the first health report only `connected` and `uri` are known.
 LinkHealthOut = model_of(
     messages.LinkHealth,

@@ -12,6 +12,7 @@ from groundstation.api.lease import Lease
 from groundstation.bus import Bus
 from groundstation.config import ServeSettings
 from groundstation.mission.store import MissionStore
+from groundstation.recorder.replay import Replay
 from groundstation.session.process import FlightApi
 from protocols.messages import SessionEvent
 
@@ -26,6 +27,7 @@ class Station:
         self.store = MissionStore(settings.data_dir / "missions")
         self.events: deque[SessionEvent] = deque(maxlen=EVENT_HISTORY)
         self.flight: FlightApi | None = None  # set once the flight process answers
+        self.replay: Replay | None = None  # set when the "flight" is a replay of a log
         self.bus.on(SessionEvent.TOPIC, self.events.append)
 
     def receive(self, batch: list[tuple[str, Any]]) -> None:

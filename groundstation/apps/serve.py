@@ -41,9 +41,14 @@ def _announce(server: uvicorn.Server, app: FastAPI, url: str, log_dir: str | Non
         if server.started:
             if app.state.foxglove_url is not None:  # (before the serving line, which scripts wait for)
                 print(f"beavis-gs: foxglove on {app.state.foxglove_url} (read-only, no authentication)", flush=True)
+            replay = app.state.station.replay
             waiting = "" if app.state.vehicle_connected else ", not reachable yet: retrying"
-            print(f"beavis-gs: serving on {url} (vehicle {app.state.vehicle_uri}{waiting}, logs in {log_dir})",
-                  flush=True)
+            if replay is not None:
+                print(f"beavis-gs: serving on {url} (REPLAY of {replay.path.name}, {replay.duration_s:.1f} s; "
+                      "no vehicle, no commands)", flush=True)
+            else:
+                print(f"beavis-gs: serving on {url} (vehicle {app.state.vehicle_uri}{waiting}, logs in {log_dir})",
+                      flush=True)
             if open_browser:
                 webbrowser.open(url)
 
@@ -74,7 +79,8 @@ def _clean_signals(server: uvicorn.Server) -> None:
 
 def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None,
           open_browser: bool = False, balloon_diameter_m: float = 0.61, foxglove_port: int | None = None,
-          foxglove_host: str = "127.0.0.1") -> int:
+          foxglove_host: str = "127.0.0.1", replay: Path | None = None, replay_speed: float = 1.0) -> int:
+    """The service; with `replay`, the same service showing that flight log instead of flying."""
     faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
     if foxglove_port is not None and not is_loopback(foxglove_host) and not token:
         raise SystemExit(
@@ -90,7 +96,7 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     data_dir = data_dir or default_data_dir()
     if session.log_dir is None:
         session.log_dir = str(data_dir / "logs")
-    notice = unfinished_notice(Path(session.log_dir))
+    notice = unfinished_notice(Path(session.log_dir)) if replay is None else None
     if notice:
         print(notice, file=sys.stderr, flush=True)
     sock = _listen(host, port)
@@ -100,7 +106,7 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     local = url if host not in ("0.0.0.0", "::") else f"http://127.0.0.1:{sock.getsockname()[1]}/"
     app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token, api_url=local.rstrip("/"),
                                      balloon_diameter_m=balloon_diameter_m, foxglove_port=foxglove_port,
-                                     foxglove_host=foxglove_host))
+                                     foxglove_host=foxglove_host, replay=replay, replay_speed=replay_speed))
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio",
                                            lifespan="on", timeout_graceful_shutdown=5))
     _announce(server, app, url, session.log_dir, open_browser)

@@ -25,11 +25,11 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
+from groundstation import report_page as doc
 from groundstation.mission.energy import estimate_mission
 from groundstation.mission.model import Mission, MissionError, parse_mission
 from groundstation.recorder.check import MAGIC, LogError
 from groundstation.session.states import AIRBORNE
-from groundstation.sim import report as doc
 from protocols.errors import ProtocolError
 from protocols.messages import (
     TOPICS,

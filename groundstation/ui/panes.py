@@ -20,6 +20,7 @@ from groundstation.ui.client import ApiClient, Refused
 from groundstation.ui.editor import MissionEditor
 from groundstation.ui.faults import FaultsPane
 from groundstation.ui.parameters import ParametersPane
+from groundstation.ui.replay import ReplayPane
 from protocols.messages import (
     Battery,
     DutyCycle,
@@ -32,7 +33,7 @@ from protocols.messages import (
     SessionEvent,
     ThermalFrame,
 )
-from protocols.status import VehicleSnapshot
+from protocols.status import ReplayState, VehicleSnapshot
 
 THERMAL_SCALE = 8  # 32 x 24 -> 256 x 192 on screen
 NO_THERMAL_S = 3.0  # no frame for this long: "no thermal camera"
@@ -59,6 +60,7 @@ class Now:
     recorder: RecorderStatus | None = None
     residual_series: dict[str, tuple[tuple[str, ...], tuple[np.ndarray, ...]]] = field(default_factory=dict)
     events: list[SessionEvent] = field(default_factory=list)  # newest last
+    replay: ReplayState | None = None  # where a replay is (None: a vehicle is flown)
 
 
 class Console:
@@ -66,7 +68,7 @@ class Console:
 
     editor: MissionEditor
 
-    def __init__(self, client: viser.ClientHandle, api: ApiClient, emulated: bool) -> None:
+    def __init__(self, client: viser.ClientHandle, api: ApiClient, emulated: bool, replay: bool = False) -> None:
         self.client, self.api = client, api
         gui = client.gui
         self.stop = gui.add_button("EMERGENCY STOP", color="red", hint="motors off and disarmed at once: BEAVIS floats")
@@ -75,6 +77,7 @@ class Console:
         self.take = gui.add_button("Take control", hint="take the pilot lease (the pilot who holds it is told)")
         self.take.on_click(lambda _: self._attempt(self.api.take_over))
         self.follow = gui.add_checkbox("Camera follows the vehicle", initial_value=False)
+        self.replay = ReplayPane(gui, api, self._refused) if replay else None
         self.controls: list[Any] = [self.stop]
         self._seen_t_ns = time.monotonic_ns()  # events before this browser came are history, not news
         self._stored_ids: dict[str, str] = {}
@@ -236,10 +239,13 @@ class Console:
 
     # --- drawing ---------------------------------------------------------------------------
     def draw(self, now: Now, vehicle: np.ndarray) -> None:
-        mine = now.pilot is not None and now.pilot == self.api.pilot and self.api.is_pilot
+        mine = now.pilot is not None and now.pilot == self.api.pilot and self.api.is_pilot and now.replay is None
         self.lease.content = "**pilot** (you hold the lease)" if mine else (
             f"observing: **{now.pilot}** holds the lease" if now.pilot else "observing: nobody holds the lease")
-        self.take.visible = not mine
+        if now.replay is not None and self.replay is not None:
+            self.lease.content = "**REPLAY**: a recorded flight, no vehicle; every command is refused"
+            self.replay.draw(now.replay)
+        self.take.visible = not mine and now.replay is None
         for c in (*self.controls, *self.params.writable):
             c.disabled = not mine
         self._draw_battery(now)

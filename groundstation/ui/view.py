@@ -48,8 +48,9 @@ LISTS_HZ = 0.5  # stored missions, parameters and logs: API calls, not bus messa
 
 class StationView:
     def __init__(self, station: Station, api_url: str, token: str | None, emulated: bool,
-                 balloon_diameter_m: float) -> None:
+                 balloon_diameter_m: float, replay: bool = False) -> None:
         self.station, self.api_url, self.token, self.emulated = station, api_url, token, emulated
+        self.replay = replay
         # viser prints a banner whatever `verbose` says, and stdout is the station's (scripts read its URL line).
         with contextlib.redirect_stdout(io.StringIO()):
             self.server = viser.ViserServer(host="127.0.0.1", port=0, label="beavis-gs", verbose=False)
@@ -84,7 +85,7 @@ class StationView:
         return self.server.get_port()
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        console = Console(client, ApiClient(self.api_url, self.token), self.emulated)
+        console = Console(client, ApiClient(self.api_url, self.token), self.emulated, self.replay)
         with self._lock:
             self.consoles[client.client_id] = console
 
@@ -115,7 +116,8 @@ class StationView:
             altitude=tuple(np.ascontiguousarray(series[:, i] - (series[-1, 0] if i == 0 else 0.0)) for i in range(4)),
             residuals=bus.latest(FaultResiduals.TOPIC), residual_series=residual_series(self._residuals),
             recorder=bus.latest(RecorderStatus.TOPIC),
-            events=list(self.station.events))
+            events=list(self.station.events),
+            replay=self.station.replay.state() if self.station.replay is not None else None)
 
     def _refresh(self) -> None:
         """The panes and the slower parts of the scene (PANE_HZ)."""
