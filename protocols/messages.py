@@ -225,6 +225,18 @@ class MissionStatus:
 
 
 @dataclass(frozen=True, slots=True)
+class MissionEdit:
+    """A stored mission created, imported, replaced or deleted (through the API, which the UI's
+    editor uses too): the log keeps every version of a plan beside the flight that flew it."""
+
+    TOPIC: ClassVar[str] = "/mission/edit"
+    t_ns: int
+    mission_id: str
+    action: str  # "created", "imported", "replaced", "deleted"
+    mission_json: str  # the mission as stored ("" once deleted)
+
+
+@dataclass(frozen=True, slots=True)
 class SessionEvent:
     """A transition of the flight session, or a notable happening in it (from == to)."""
 
@@ -236,6 +248,19 @@ class SessionEvent:
     by: str  # pilot id, or "auto"
     kind: str  # "transition", "fault", "waypoint", "link", "battery", "lease", "geofence"
     motor: int | None = None  # 1..4 for fault events
+
+
+@dataclass(frozen=True, slots=True)
+class LogLine:
+    """A line of the station's own log (Python's logging: cflib's warnings, ours), so that a
+    flight's file holds what the software said while it flew."""
+
+    TOPIC: ClassVar[str] = "/station/log"
+    t_ns: int
+    level: str  # "DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL"
+    name: str  # the logger's, e.g. "cflib.crazyflie"
+    message: str
+    process: str  # "flight" or "api"
 
 
 @dataclass(frozen=True, slots=True)
@@ -254,7 +279,7 @@ class RecorderStatus:
 
 TOPICS: dict[str, type] = {cls.TOPIC: cls for cls in (
     Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth, Setpoint, FaultStatus, FaultResiduals, Battery,
-    VehicleStatus, ThermalFrame, DutyCycle, MissionStatus, SessionEvent, RecorderStatus)}
+    VehicleStatus, ThermalFrame, DutyCycle, MissionStatus, MissionEdit, SessionEvent, LogLine, RecorderStatus)}
 
 
 def to_jsonable(msg: Any) -> dict:

@@ -7,12 +7,14 @@ import json
 import math
 import os
 import re
+import resource
 import signal
 import subprocess
 import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -87,9 +89,10 @@ RIDE_THROUGH_S = 1.0
 
 @contextmanager
 def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = signal.SIGTERM,
-           link_timeout_s: float | None = RIDE_THROUGH_S):
+           link_timeout_s: float | None = RIDE_THROUGH_S, file_size_limit: int | None = None):
     """Yields (base_url, process). On exit: `stop` (SIGTERM), and every child must be gone.
-    link_timeout_s=None runs the service's default."""
+    link_timeout_s=None runs the service's default. file_size_limit: no file the service writes may
+    grow past this many bytes (RLIMIT_FSIZE, the signal ignored: a write fails as on a full disk)."""
     cmd = [sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", str(tmp_path / "data"),
            "--log-dir", str(tmp_path / "logs"), *args]
     if link_timeout_s is not None:
@@ -105,6 +108,7 @@ def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = sig
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
         start_new_session=True,
+        preexec_fn=None if file_size_limit is None else partial(_limit_files, file_size_limit),
     )
     try:
         assert proc.stdout is not None
@@ -145,6 +149,11 @@ def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = sig
             time.sleep(0.1)
         left = [k for k in kids if Path(f"/proc/{k}").exists() and "zombie" not in _status(k)]
         assert not left, f"processes left behind: {left}"
+
+
+def _limit_files(size: int) -> None:
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
 
 
 def _status(pid: int) -> str:

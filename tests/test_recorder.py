@@ -190,3 +190,50 @@ def test_every_message_of_a_real_flight_decodes_back_to_what_was_published(tmp_p
     assert set(recorded) == set(published) and len(published) >= 12
     for topic, sent in published.items():
         assert sorted(recorded[topic]) == sorted(sent), topic
+
+
+def test_mission_edits_are_recorded_with_each_version(tmp_path: Path) -> None:
+    from tests.service import MISSION5
+
+    with served(tmp_path) as (url, _):
+        api = httpx.Client(base_url=url + "/api/v1", timeout=10)
+        mid = api.post("/missions", json=MISSION5).json()["id"]
+        assert api.put(f"/missions/{mid}", json={**MISSION5, "name": "changed"}).status_code == 200
+        assert api.delete(f"/missions/{mid}").status_code == 204
+        api.get("/vehicle")
+    (ground,) = (tmp_path / "logs").glob("*-ground.mcap")
+    verify(ground)
+    edits = [data for topic, data, _ in _messages(ground) if topic == "/mission/edit"]
+    assert [(e["mission_id"], e["action"]) for e in edits] == [(mid, "created"), (mid, "replaced"), (mid, "deleted")]
+    assert json.loads(edits[0]["mission_json"])["name"] == "five" and edits[2]["mission_json"] == ""
+    assert json.loads(edits[1]["mission_json"])["name"] == "changed"
+
+
+def test_log_lines_are_recorded_and_shown_as_foxglove_logs(tmp_path: Path) -> None:
+    import logging
+
+    from mcap_protobuf.decoder import DecoderFactory
+
+    from groundstation import log_lines
+
+    bus = Bus()
+    rec = Recorder(bus, tmp_path)
+    handler = log_lines.install(bus, "api")
+    try:
+        logging.getLogger("cflib.crazyflie").warning("link quality %d %%", 40)
+        logging.getLogger("cflib.crazyflie").info("below a library's WARNING: not kept")
+        logging.getLogger("groundstation.test").info("ours, from INFO")
+    finally:
+        log_lines.uninstall(handler)
+    logging.getLogger("groundstation.test").error("after uninstalling: not kept")
+    rec.close()
+    lines = [(d["level"], d["name"], d["message"], d["process"]) for t, d, _ in _messages(rec.files[0])
+             if t == "/station/log"]
+    assert lines == [("WARNING", "cflib.crazyflie", "link quality 40 %", "api"),
+                     ("INFO", "groundstation.test", "ours, from INFO", "api")]
+    with open(rec.files[0], "rb") as f:
+        shown = [(d.level, d.name, d.message) for _s, _c, _m, d in make_reader(
+            f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=["/log"])]
+    assert [(name, message) for _, name, message in shown] == [
+        ("api.cflib.crazyflie", "link quality 40 %"), ("api.groundstation.test", "ours, from INFO")]
+    assert shown[0][0] == 3  # foxglove.Log's WARNING

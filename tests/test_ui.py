@@ -146,6 +146,30 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path) -> None:
     assert browser.outside == []
 
 
+@pytest.mark.timeout(120)
+def test_a_full_disk_shows_in_the_page_and_the_flight_goes_on(tmp_path) -> None:
+    """The log directory's disk fills (RLIMIT_FSIZE on the station): recording stops, the page
+    says why in red at once, and the vehicle goes on answering and flying."""
+    with served(tmp_path, file_size_limit=120_000) as (url, _), chromium() as browser:
+        page = browser.page(url)
+        pilot = Pilot(url)
+        pilot.wait_calibrated()
+        pilot.ok("POST", "/commands/arm")
+        pilot.ok("POST", "/commands/takeoff", json={"height_m": 1.0})
+        eventually(lambda: page.get_by_text(re.compile(r"recording stopped: cannot write beavis-.*ground")).count() > 0,
+                   60, "the recorder's alarm in the page")
+        page.get_by_text("Logs", exact=True).click()
+        eventually(lambda: page.get_by_text(re.compile(r"■ recording stopped")).count() > 0, 5, "the Logs pane's line")
+        screenshot(page, "ui-disk-full")
+        status = httpx.get(url + "/api/v1/vehicle").json()
+        assert status["state"] == "holding" and status["link"]["connected"], status
+        before = httpx.get(url + "/api/v1/loop").json()["ticks_total"]
+        time.sleep(1.0)
+        loop = httpx.get(url + "/api/v1/loop").json()
+        assert loop["ticks_total"] - before > 50, loop  # the loop flies on
+    assert browser.outside == []
+
+
 def _param(url: str, name: str) -> float:
     return float(httpx.get(f"{url}/api/v1/params/{name}").json()["value"])
 

@@ -16,6 +16,7 @@ from dataclasses import replace
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 
+from groundstation import log_lines
 from groundstation.api.lease import LeaseRefused
 from groundstation.api.routers import commands, emulator, lease, logs, missions, params, replay, state, stream
 from groundstation.api.station import Station
@@ -36,6 +37,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         async with AsyncExitStack() as parts:  # each part closed in reverse, however far start-up got
+            parts.callback(log_lines.uninstall, log_lines.install(station.bus, "api"))
             _record(station, settings, parts)
             app.state.foxglove_url = _bridge(station, settings, parts)
             flight, status = await _fly(station, settings, parts)

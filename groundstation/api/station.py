@@ -11,10 +11,11 @@ from typing import Any
 from groundstation.api.lease import Lease
 from groundstation.bus import Bus
 from groundstation.config import ServeSettings
+from groundstation.mission.model import Mission
 from groundstation.mission.store import MissionStore
 from groundstation.recorder.replay import Replay
 from groundstation.session.process import FlightApi
-from protocols.messages import SessionEvent
+from protocols.messages import MissionEdit, SessionEvent
 
 EVENT_HISTORY = 500
 
@@ -34,6 +35,11 @@ class Station:
         """A batch of the flight process's bus traffic (from the bridge's reader thread)."""
         for topic, msg in batch:
             self.bus.publish(msg, topic)
+
+    def edited(self, action: str, mission_id: str, mission: Mission | None) -> None:
+        """A change to the mission store, on the bus (so into the log)."""
+        self.bus.publish(MissionEdit(time.monotonic_ns(), mission_id, action,
+                                     mission.model_dump_json() if mission is not None else ""))
 
     def note(self, reason: str, by: str, kind: str) -> None:
         """A session event of the API's own (a lease taken over), in whatever state the session is."""

@@ -7,7 +7,7 @@ with no set-up:
   trail of the last 60 s, and the mission's waypoints, path, geofence and recovery point;
 - `/camera/thermal/image` (`foxglove.RawImage`, rgb8): the thermal frame colour-mapped (the raw
   temperatures stay on `/camera/thermal`);
-- `/log` (`foxglove.Log`): the session's events as log lines.
+- `/log` (`foxglove.Log`): the session's events and the station's log lines (`/station/log`).
 
 Written for the recorder; the live Foxglove bridge shows the same."""
 
@@ -22,12 +22,14 @@ import foxglove.messages as fm
 
 from groundstation.bus import Interval
 from groundstation.thermal import thermal_rgb
-from protocols.messages import FlightState, SessionEvent, ThermalFrame
+from protocols.messages import FlightState, LogLine, SessionEvent, ThermalFrame
 
 TF, SCENE, THERMAL_IMAGE, LOG = "/tf", "/scene", "/camera/thermal/image", "/log"
 WORLD, VEHICLE = "room", "beavis"
 SCENE_HZ = 2.0
 TRAIL_S, TRAIL_HZ = 60.0, 5.0
+LEVELS = {"DEBUG": fm.LogLevel.Debug, "INFO": fm.LogLevel.Info, "WARNING": fm.LogLevel.Warning,
+          "ERROR": fm.LogLevel.Error, "CRITICAL": fm.LogLevel.Fatal}
 WARNING_KINDS = frozenset({"fault", "battery", "geofence", "link", "recorder"})
 
 
@@ -80,6 +82,9 @@ class FoxgloveView:
             return [(THERMAL_IMAGE, fm.RawImage(timestamp=_stamp(wall_ns), frame_id="thermal", width=msg.width,
                                                 height=msg.height, encoding="rgb8", step=3 * msg.width,
                                                 data=rgb.tobytes()))]
+        if isinstance(msg, LogLine):
+            return [(LOG, fm.Log(timestamp=_stamp(wall_ns), level=LEVELS.get(msg.level, fm.LogLevel.Info),
+                                 message=msg.message, name=f"{msg.process}.{msg.name}", file="", line=0))]
         if isinstance(msg, SessionEvent):
             level = fm.LogLevel.Warning if msg.kind in WARNING_KINDS else fm.LogLevel.Info
             text = msg.reason if msg.from_state == msg.to_state else f"{msg.from_state} -> {msg.to_state}: {msg.reason}"

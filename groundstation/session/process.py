@@ -141,6 +141,7 @@ def _serve(api: FlightApi, cmd: Connection, extra: Callable[[LoopStats], LoopSta
 
 def _child(cfg: SessionConfig, cmd: Connection, topics: Connection) -> None:
     priority = _realtime()  # first, so that cflib's threads inherit it
+    from groundstation import log_lines
     from groundstation.bus import Bus
     from groundstation.session.session import Session
 
@@ -152,6 +153,7 @@ def _child(cfg: SessionConfig, cmd: Connection, topics: Connection) -> None:
     bridge = _Bridge(topics)
     bus.on_every(bridge.collect)
     threading.Thread(target=bridge.forward, name="bus-bridge", daemon=True).start()
+    log_lines.install(bus, "flight")
     try:
         try:
             session.start(timeout_s=10.0, retry_s=RETRY_S)

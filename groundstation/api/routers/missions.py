@@ -37,7 +37,9 @@ def list_missions(station: StationDep) -> list[MissionListItem]:
 
 @api.post("/missions", response_model=MissionRecord, status_code=201)
 def create_mission(mission: Mission, station: StationDep) -> MissionRecord:
-    return MissionRecord(id=station.store.create(mission), mission=mission)
+    mission_id = station.store.create(mission)
+    station.edited("created", mission_id, mission)
+    return MissionRecord(id=mission_id, mission=mission)
 
 
 @api.post(
@@ -55,7 +57,9 @@ async def import_mission(request: Request, station: StationDep) -> MissionRecord
         mission = parse_mission(body)
     except MissionError as exc:
         raise HTTPException(422, str(exc)) from None
-    return MissionRecord(id=station.store.create(mission), mission=mission)
+    mission_id = station.store.create(mission)
+    station.edited("imported", mission_id, mission)
+    return MissionRecord(id=mission_id, mission=mission)
 
 
 @api.get("/missions/{mission_id}", response_model=Mission)
@@ -83,6 +87,7 @@ def put_mission(mission_id: str, mission: Mission, station: StationDep) -> Missi
         station.store.put(mission_id, mission)
     except KeyError:
         raise HTTPException(404, f"no mission {mission_id!r}") from None
+    station.edited("replaced", mission_id, mission)
     return MissionRecord(id=mission_id, mission=mission)
 
 
@@ -92,6 +97,7 @@ def delete_mission(mission_id: str, station: StationDep) -> Response:
         station.store.delete(mission_id)
     except KeyError:
         raise HTTPException(404, f"no mission {mission_id!r}") from None
+    station.edited("deleted", mission_id, None)
     return Response(status_code=204)
 
 
