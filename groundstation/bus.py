@@ -101,6 +101,51 @@ class LatestSubscription:
         return out + list(latest.items())
 
 
+class Inbox:
+    """Every message of every topic, for a consumer on a thread of its own (the recorder, the live
+    Foxglove bridge): the publisher never waits, a full queue refuses the message and counts it,
+    and the consumer takes what is waiting in batches."""
+
+    def __init__(self, bus: Bus, depth: int, batch: int = 256) -> None:
+        self.bus, self.batch = bus, batch
+        self._queue: queue.Queue[tuple[str, Any] | None] = queue.Queue(maxsize=depth)
+        self._closed = False
+        self.dropped = 0
+        bus.on_every(self._offer)
+
+    def _offer(self, topic: str, msg: Any) -> None:
+        try:
+            self._queue.put_nowait((topic, msg))
+        except queue.Full:
+            self.dropped += 1
+
+    def take(self, timeout: float | None = None) -> list[tuple[str, Any]] | None:
+        """What is waiting (up to `batch`), after up to `timeout` s for the first: [] if nothing
+        came, None once closed and every message before the close taken."""
+        if self._closed:
+            return None
+        try:
+            item = self._queue.get(timeout=timeout)
+        except queue.Empty:
+            return []
+        got: list[tuple[str, Any]] = []
+        while item is not None:
+            got.append(item)
+            if len(got) >= self.batch:
+                return got
+            try:
+                item = self._queue.get_nowait()
+            except queue.Empty:
+                return got
+        self._closed = True
+        return got
+
+    def close(self) -> None:
+        """No more messages: the consumer takes what was waiting, then None."""
+        self.bus.off_every(self._offer)
+        self._queue.put(None)
+
+
 class Bus:
     def __init__(self) -> None:
         self._lock = threading.Lock()

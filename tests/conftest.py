@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +13,21 @@ from firmware_bridge.plant import Plant
 from groundstation.flight.core import FlightCore
 from groundstation.sim.harness import lockstep
 from groundstation.sim.scenario import take_off_at
+
+
+@pytest.fixture(scope="session")
+def short_flight(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real flight's log, shared read-only: the short two-waypoint mission flown by `fly` on the
+    emulated vehicle through the session (copy it before changing anything)."""
+    from groundstation.apps.fly import fly
+    from groundstation.config import SessionConfig
+    from tests.test_session import SHORT
+
+    d = tmp_path_factory.mktemp("short-flight")
+    (d / "short.json").write_text(json.dumps(SHORT))
+    assert fly(str(d / "short.json"), SessionConfig(log_dir=str(d / "logs")))["completed"]
+    (path,) = (d / "logs").glob("*-flight.mcap")
+    return path
 
 
 def hover_flight(plant: Plant, core: FlightCore, duration_s: float, height_m: float = 1.5,

@@ -83,3 +83,22 @@ def test_a_latest_subscription_gives_the_newest_of_each_topic_and_every_event() 
 
 def _telemetry(i: int) -> Telemetry:
     return Telemetry(i, 0, 0, 0, 0, 1, 0, 0, 0, 0, 4.0, 0)
+
+
+def test_an_inbox_refuses_when_full_and_hands_over_everything_before_its_close() -> None:
+    from groundstation.bus import Inbox
+
+    bus = Bus()
+    inbox = Inbox(bus, depth=5, batch=3)
+    for i in range(7):
+        bus.publish(_event(i))
+    assert inbox.dropped == 2  # the newest refused, counted; the publisher never waited
+    batches = [inbox.take(0), inbox.take(0)]
+    assert [[m.t_ns for _, m in b or []] for b in batches] == [[0, 1, 2], [3, 4]]  # in batches, in order
+    assert inbox.take(0) == []  # (nothing waits)
+    bus.publish(_event(7))
+    inbox.close()
+    bus.publish(_event(8))  # after the close: not taken
+    taken = inbox.take(0)
+    assert taken is not None and [m.t_ns for _, m in taken] == [7]
+    assert inbox.take(0) is None

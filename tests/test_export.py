@@ -32,18 +32,9 @@ def _cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
                           capture_output=True, text=True, timeout=120)
 
 
-@pytest.fixture(scope="module")
-def flight(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A real flight's log: the emulated vehicle flown through the session by `fly`."""
-    from groundstation.apps.fly import fly
-    from groundstation.config import SessionConfig
-    from tests.test_session import SHORT
-
-    d = tmp_path_factory.mktemp("flight")
-    (d / "short.json").write_text(json.dumps(SHORT))
-    assert fly(str(d / "short.json"), SessionConfig(log_dir=str(d / "logs")))["completed"]
-    (path,) = (d / "logs").glob("*-flight.mcap")
-    return path
+@pytest.fixture
+def flight(short_flight: Path) -> Path:
+    return short_flight
 
 
 @pytest.fixture

@@ -46,17 +46,9 @@ def replayed(log: Path, tmp_path: Path, *args: str) -> Iterator[str]:
             err.close()
 
 
-@pytest.fixture(scope="module")
-def flight(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from groundstation.apps.fly import fly
-    from groundstation.config import SessionConfig
-    from tests.test_session import SHORT
-
-    d = tmp_path_factory.mktemp("flown")
-    (d / "short.json").write_text(json.dumps(SHORT))
-    assert fly(str(d / "short.json"), SessionConfig(log_dir=str(d / "logs")))["completed"]
-    (path,) = (d / "logs").glob("*-flight.mcap")
-    return path
+@pytest.fixture
+def flight(short_flight: Path) -> Path:
+    return short_flight
 
 
 def _recorded(path: Path) -> list[tuple[int, tuple[float, ...]]]:

@@ -18,7 +18,6 @@ listen is `serve`'s decision (loopback unless --token)."""
 from __future__ import annotations
 
 import json
-import queue
 import threading
 import time
 from collections.abc import Callable
@@ -27,13 +26,12 @@ from typing import Any
 import foxglove
 from foxglove.channels import FrameTransformChannel, LogChannel, RawImageChannel, SceneUpdateChannel
 
-from groundstation.bus import Bus
+from groundstation.bus import Bus, Inbox
 from groundstation.recorder.foxglove import LOG, SCENE, TF, THERMAL_IMAGE, FoxgloveView
 from groundstation.recorder.logfile import LogClock
 from protocols.messages import TOPICS, MissionStatus, ThermalFrame, encode_json, json_schema
 
 SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk 0.30's server accepts (not the older foxglove.websocket.v1)
-BATCH = 256  # messages the sender takes from the queue at once
 BACKLOG = 1024  # outgoing messages the server buffers per client (it drops a slow client's oldest)
 
 
@@ -76,13 +74,11 @@ class LiveBridge:
             self._close_channels()
             raise BridgeError(f"cannot serve Foxglove on {host}:{port}: {exc}") from None
         self.port = self._server.port
-        self._queue: queue.Queue[tuple[str, Any] | None] = queue.Queue(maxsize=depth)
-        self.dropped = 0  # messages the full queue refused
         self.sent = 0  # messages logged to at least one subscribed client
         self.failed = 0  # messages that could not be converted or sent
         self._thread = threading.Thread(target=self._run, name="foxglove-bridge", daemon=True)
+        self._inbox = Inbox(bus, depth)
         self._thread.start()
-        bus.on_every(self._offer)
 
     @property
     def url(self) -> str:
@@ -90,32 +86,18 @@ class LiveBridge:
         shown = f"[{self.host}]" if ":" in self.host else self.host
         return f"ws://{shown}:{self.port}"
 
-    def _offer(self, topic: str, msg: Any) -> None:
-        try:
-            self._queue.put_nowait((topic, msg))
-        except queue.Full:
-            self.dropped += 1
+    @property
+    def dropped(self) -> int:
+        """Messages the full queue refused."""
+        return self._inbox.dropped
 
     def _run(self) -> None:
-        while True:
-            got = self._take()
-            for item in got:
-                if item is None:
-                    return
+        while (got := self._inbox.take()) is not None:
+            for topic, msg in got:
                 try:
-                    self._send(*item)
+                    self._send(topic, msg)
                 except Exception:  # noqa: BLE001 - one bad message must not end the live view
                     self.failed += 1
-
-    def _take(self) -> list[tuple[str, Any] | None]:
-        """What the queue holds, up to BATCH, waiting for the first."""
-        got = [self._queue.get()]
-        try:
-            while len(got) < BATCH and got[-1] is not None:
-                got.append(self._queue.get_nowait())
-        except queue.Empty:
-            pass
-        return got
 
     def _send(self, topic: str, msg: Any) -> None:
         t_ns = getattr(msg, "t_ns", None)
@@ -152,8 +134,7 @@ class LiveBridge:
 
     def close(self) -> None:
         """Stop taking messages, send what is queued, and stop the server (clients are disconnected)."""
-        self.bus.off_every(self._offer)
-        self._queue.put(None)
+        self._inbox.close()
         self._thread.join(timeout=10.0)
         self._server.stop()
         self._close_channels()

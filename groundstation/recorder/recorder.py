@@ -12,14 +12,13 @@ on `/recorder/status` and a session event; the flight goes on."""
 
 from __future__ import annotations
 
-import queue
 import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from groundstation.bus import Bus
+from groundstation.bus import Bus, Inbox
 from groundstation.recorder.foxglove import FoxgloveView
 from groundstation.recorder.logfile import LogClock, LogFile, unused_path
 from groundstation.recorder.metadata import Metadata
@@ -28,7 +27,6 @@ from protocols.messages import MissionStatus, RecorderStatus, SessionEvent
 
 FLIGHT_ENDS = frozenset({S.DISARMED.value, S.LANDED.value, S.EMERGENCY_STOPPED.value})
 STATUS_S = 1.0
-BATCH = 256  # messages the writer takes from the queue at once
 
 
 class Recorder:
@@ -50,14 +48,12 @@ class Recorder:
         self.flight: LogFile | None = None
         self.files: list[Path] = [self.ground.path]
         self.flights: list[Path] = []
-        self._queue: queue.Queue[tuple[str, Any] | None] = queue.Queue(maxsize=depth)
-        self.dropped = 0
         self.written = 0
         self.error: str | None = None
         self._state = ""  # the session's, as its events tell it
         self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
+        self._inbox = Inbox(bus, depth)
         self._thread.start()
-        bus.on_every(self._offer)
 
     @property
     def path(self) -> Path:
@@ -73,44 +69,27 @@ class Recorder:
                 meta = {}
         return LogFile(unused_path(self.dir, f"beavis-{time.strftime('%Y%m%d-%H%M%S')}-{kind}"), self.clock, meta)
 
-    def _offer(self, topic: str, msg: Any) -> None:
-        try:
-            self._queue.put_nowait((topic, msg))
-        except queue.Full:
-            self.dropped += 1
+    @property
+    def dropped(self) -> int:
+        """Messages the full queue refused."""
+        return self._inbox.dropped
 
     def _run(self) -> None:
         next_status = time.monotonic()
         while True:
-            got = self._take()
-            closing = None in got
+            got = self._inbox.take(timeout=0.2)  # (nothing in 0.2 s: the chunk still closes, the status goes out)
+            if got is None:
+                return
             if self.error is None:
                 try:
-                    for item in got:
-                        if item is not None:
-                            self._write(*item)
+                    for topic, msg in got:
+                        self._write(topic, msg)
                     (self.flight or self.ground).tick()
                 except OSError as exc:
                     self._stop_recording(exc)
-            if closing:
-                return
             if time.monotonic() >= next_status:
                 next_status += STATUS_S
                 self._publish_status()
-
-    def _take(self) -> list[tuple[str, Any] | None]:
-        """What the queue holds, up to BATCH, waiting up to 0.2 s for the first (when nothing
-        comes, the chunk still closes on time and the status still goes out)."""
-        try:
-            got = [self._queue.get(timeout=0.2)]
-        except queue.Empty:
-            return []
-        try:
-            while len(got) < BATCH:
-                got.append(self._queue.get_nowait())
-        except queue.Empty:
-            pass
-        return got
 
     def _write(self, topic: str, msg: Any) -> None:
         event = msg if isinstance(msg, SessionEvent) else None
@@ -163,8 +142,7 @@ class Recorder:
 
     def close(self) -> None:
         """Drain the queue and finish the files (summary, index and footer)."""
-        self.bus.off_every(self._offer)
-        self._queue.put(None)
+        self._inbox.close()
         self._thread.join(timeout=10.0)
         if self.error is None:
             for f in (self.flight, self.ground):

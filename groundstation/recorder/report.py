@@ -14,21 +14,18 @@ the Foxglove channels are not read."""
 from __future__ import annotations
 
 import math
-import struct
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import msgspec
 import numpy as np
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from groundstation import report_page as doc
 from groundstation.mission.energy import estimate_mission
 from groundstation.mission.model import Mission, MissionError, parse_mission
-from groundstation.recorder.check import MAGIC, LogError
+from groundstation.recorder.check import DAMAGE, LogError, verify
 from groundstation.session.states import AIRBORNE
 from protocols.errors import ProtocolError
 from protocols.messages import (
@@ -55,7 +52,7 @@ PHASE_COLOURS = {"take-off": "#f5cba7", "leg": "#aed6f1", "hold": "#d5f5e3", "fa
 STATE_COLOURS = {"armed": "#d5d8dc", "holding": "#82e0aa", "mission": "#5dade2", "returning": "#af7ac5",
                  "fault_recovery": "#ec7063", "landing": "#f5b041", "landed": "#abb2b9", "disconnected": "#566573",
                  "emergency_stopped": "#922b21", "disarmed": "#abb2b9"}
-UNREADABLE = (McapError, msgspec.DecodeError, ValueError, EOFError, zlib.error, KeyError, IndexError, struct.error)
+UNREADABLE = (*DAMAGE, msgspec.DecodeError, KeyError)
 NOTABLE_KINDS = frozenset({"fault", "battery", "geofence", "link", "recorder"})
 
 
@@ -103,14 +100,9 @@ def _decode(path: Path) -> tuple[dict[str, list[dict[str, Any]]], dict[str, dict
 
 
 def read_flight(path: Path) -> FlightLog:
-    """The flight in an MCAP log; LogError if it is not one, or holds no flight."""
-    try:
-        with open(path, "rb") as f:
-            head = f.read(len(MAGIC))
-    except OSError as exc:
-        raise LogError(f"{path}: cannot read it: {exc.strerror}") from None
-    if head != MAGIC:
-        raise LogError(f"{path}: not an MCAP file (it does not start with MCAP's magic bytes)")
+    """The flight in an MCAP log (read whole with its CRCs first); LogError if it is not one, or
+    holds no flight."""
+    verify(path)
     rows, metadata = _decode(path)
     if not rows[FlightState.TOPIC]:
         raise LogError(f"{path}: no flight data (no {FlightState.TOPIC} message): the flights are the "
