@@ -30,13 +30,15 @@ def vehicle() -> Iterator[Sitl]:
         yield v
 
 
-def _hover(vehicle: Sitl, tmp_path: Path, loss: float) -> np.ndarray:
-    """Take off to 1.5 m, settle, then 60 s of hold; returns the true altitude over those 60 s."""
+def _hover(vehicle: Sitl, tmp_path: Path, losses: tuple[float, ...]) -> list[np.ndarray]:
+    """Take off to 1.5 m, settle, then 60 s of hold at each link loss in turn (one flight: the
+    take-off is flown once); the true altitude over each of those minutes."""
     bus = Bus()
     link = VehicleLink(bus, str(tmp_path))
     link.open(vehicle.uri, timeout_s=10.0)
     loop = ControlLoop(bus, link)
     truth: list[float] = []
+    minutes: list[np.ndarray] = []
     record = threading.Event()
     block = LogConfig("truth", period_in_ms=50)  # the test's own view of the world, not the loop's
     block.add_variable("sim.z", "float")
@@ -54,25 +56,29 @@ def _hover(vehicle: Sitl, tmp_path: Path, loss: float) -> np.ndarray:
         time.sleep(1.5)  # at rest on the floor: the estimator learns its biases
         loop.command(Command(Mode.HOLD, (0.0, 0.0, 1.5)))
         time.sleep(12.0)
-        if loss:
+        for loss in losses:
             vehicle.send(f"loss {loss}")
-        record.set()
-        time.sleep(60.0)
-        record.clear()
+            time.sleep(1.0)  # (the loss in force before the minute counts)
+            record.set()
+            time.sleep(60.0)
+            record.clear()
+            minutes.append(np.array(truth))
+            truth.clear()
     finally:
         loop.stop()
         link.close()
     assert loop.ticks > 0 and loop.send_errors == 0
-    return np.array(truth)
+    return minutes
 
 
-@pytest.mark.parametrize("loss, tolerance", [(0.0, 0.10), (0.10, 0.20)])
-def test_the_host_loop_holds_hover_for_a_minute_over_udp(
-    vehicle: Sitl, tmp_path: Path, loss: float, tolerance: float
-) -> None:
-    z = _hover(vehicle, tmp_path, loss)
-    assert len(z) > 0.5 * 60 * 20  # the truth block itself crosses the lossy link
-    assert np.max(np.abs(z - 1.5)) <= tolerance, (z.min(), z.max())
+LOSS_TOLERANCE_M = ((0.0, 0.10), (0.10, 0.20))  # (link loss, the most the true altitude may stray)
+
+
+def test_the_host_loop_holds_hover_for_a_minute_over_udp_lossless_then_lossy(vehicle: Sitl, tmp_path: Path) -> None:
+    minutes = _hover(vehicle, tmp_path, tuple(loss for loss, _ in LOSS_TOLERANCE_M))
+    for (loss, tolerance), z in zip(LOSS_TOLERANCE_M, minutes, strict=True):
+        assert len(z) > 0.5 * 60 * 20, loss  # the truth block itself crosses the lossy link
+        assert np.max(np.abs(z - 1.5)) <= tolerance, (loss, z.min(), z.max())
 
 
 def test_a_silent_peer_times_out_with_a_clear_error(tmp_path) -> None:

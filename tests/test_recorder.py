@@ -142,16 +142,25 @@ def test_a_station_killed_mid_flight_loses_at_most_a_second(tmp_path: Path) -> N
     logs = tmp_path / "logs"
     (flight,) = logs.glob("*-flight.mcap")
     assert not looks_finished(flight)
-    with served(tmp_path) as (url, _):  # the next start says so
-        httpx.get(url + "/api/v1/vehicle")
+    before = hashlib.sha256(flight.read_bytes()).hexdigest()
+    with served(tmp_path) as (url, _):  # the next start says so, and the API lists it and recovers it
+        by_api = {log["name"]: log["finished"] for log in httpx.get(url + "/api/v1/logs").json()}
+        assert by_api[flight.name] is False
+        rest = httpx.post(f"{url}/api/v1/logs/{flight.name}/recover")
+        assert rest.status_code == 201 and rest.json()["finished"] is True, rest.text
+        assert httpx.post(f"{url}/api/v1/logs/{flight.name}/recover").status_code == 409  # never overwritten
     assert "left unfinished" in (tmp_path / "serve.stderr").read_text() and flight.name in (
         tmp_path / "serve.stderr").read_text()
-    before = hashlib.sha256(flight.read_bytes()).hexdigest()
+    by_rest = logs / rest.json()["name"]
+    assert by_rest == flight.with_name(flight.name.replace(".mcap", ".recovered.mcap"))
     r = subprocess.run([sys.executable, "-m", "groundstation.cli", "logs", "recover", str(flight)],
                        capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and "exists already" in r.stderr  # the one the API made stays
+    r = subprocess.run([sys.executable, "-m", "groundstation.cli", "logs", "recover", str(flight), "-o",
+                        str(tmp_path / "again.mcap")], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     made = Path(r.stdout.strip())
-    assert made == flight.with_name(flight.name.replace(".mcap", ".recovered.mcap"))
+    assert made == tmp_path / "again.mcap" and made.read_bytes() == by_rest.read_bytes()  # the same recovery
     assert hashlib.sha256(flight.read_bytes()).hexdigest() == before  # the original untouched
     check = verify(made)
     assert check.per_topic["/vehicle/telemetry"] > 300 and check.end_ns is not None
@@ -160,7 +169,7 @@ def test_a_station_killed_mid_flight_loses_at_most_a_second(tmp_path: Path) -> N
     listed = subprocess.run([sys.executable, "-m", "groundstation.cli", "logs", "list", "--log-dir", str(logs)],
                             capture_output=True, text=True, timeout=60)
     finished = {f["name"]: f["finished"] for f in json.loads(listed.stdout)}
-    assert finished[flight.name] is False and finished[made.name] is True
+    assert finished[flight.name] is False and finished[by_rest.name] is True
 
 
 @pytest.mark.realtime

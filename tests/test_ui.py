@@ -119,8 +119,8 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path) -> None:
         events = httpx.get(url + "/api/v1/events").json()
         assert any(e["kind"] == "lease" and "took the pilot lease over" in e["reason"] for e in events)
         for page in (first, second):
-            for folder in ("Parameters", "beavis", "motorPowerSet", "Logs"):
-                page.get_by_text(folder, exact=True).click()
+            for folder in ("Parameters", "beavis", "motorPowerSet", "Logs"):  # (a click without Playwright's
+                page.get_by_text(folder, exact=True).dispatch_event("click")  # wait for a still page: seconds each)
         watchdog = second.get_by_label("watchdogMs")
         watchdog.fill("400")
         watchdog.press("Enter")
@@ -140,9 +140,8 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path) -> None:
         log = second.request.get(url + str(link.get_attribute("href")))  # with the page's cookie, as a click would
         assert log.status == 200 and log.body()[:8] == b"\x89MCAP0\r\n"
         name = str(link.get_attribute("href")).rsplit("/", 1)[1]
-        for label, href in (("report", f"/api/v1/logs/{name}/report"),
-                            ("CSV", f"/api/v1/logs/{name}/export?format=csv")):
-            assert second.get_by_role("link", name=label).first.get_attribute("href") == href
+        hrefs = second.eval_on_selector_all("a", "links => links.map(a => a.getAttribute('href'))")
+        assert {f"/api/v1/logs/{name}/report", f"/api/v1/logs/{name}/export?format=csv"} <= set(hrefs)
     assert browser.outside == []
 
 

@@ -187,6 +187,7 @@ class LogOut(BaseModel):
     name: str
     size_bytes: int
     modified_unix_s: float
+    finished: bool = True  # False: a station stopped without finishing it (POST .../recover)
 
 
 class LeaseIn(BaseModel):

@@ -9,16 +9,15 @@ from pathlib import Path
 from typing import Any
 
 from groundstation.recorder.check import LogError, looks_finished, recover, verify
-from groundstation.recorder.export import Selection, default_name, export, log_in, plan
+from groundstation.recorder.export import Selection, default_name, export, plan
+from groundstation.recorder.library import listing, log_in
 
 
 def list_logs(log_dir: Path) -> list[dict[str, Any]]:
-    """The log directory's MCAP files, oldest first; `finished` from their ends (cheap), so an
-    unfinished one, a station killed mid-run, stands out."""
+    """The log directory's logs, oldest first; an unfinished one (a station killed mid-run) says so."""
     if not log_dir.is_dir():
         raise LogError(f"{log_dir}: no such log directory")
-    return [{"name": p.name, "size_bytes": p.stat().st_size, "finished": looks_finished(p)}
-            for p in sorted(log_dir.glob("*.mcap"), key=lambda p: p.stat().st_mtime)]
+    return [{"name": log.name, "size_bytes": log.size_bytes, "finished": log.finished} for log in listing(log_dir)]
 
 
 def check(path: Path) -> dict[str, Any]:

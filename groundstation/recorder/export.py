@@ -3,7 +3,7 @@ record as it was written, Foxglove's views included, with the source's metadata)
 file a topic, nested fields flattened, each header with its unit; zipped when there are more
 than one). For a spreadsheet, a script or a colleague without Foxglove.
 
-The source is always a log of the log directory named as `logs list` names it (`log_in`), so no
+The source is always a log of the log directory named as `logs list` names it (`library.log_in`), so no
 name given to the CLI or to the API reaches a file outside it. Whatever is wrong with a request
 (an unknown topic, a range that holds nothing, a damaged file) is a LogError saying so, raised
 before anything is written."""
@@ -29,21 +29,6 @@ from groundstation.recorder.logfile import LIBRARY, PROFILE
 from protocols.messages import TOPICS, unit_of
 
 FORMATS = ("mcap", "csv")
-LOG_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*\.mcap$")  # what the recorder names its files
-
-
-def log_in(log_dir: Path, name: str) -> Path:
-    """The log called `name` in `log_dir`; LogError for anything else: a path, a name leading out
-    of the directory, a link to a file outside it, or no such log."""
-    if not LOG_NAME.match(name):
-        raise LogError(f"{name!r} is not the name of a log (a file name ending in .mcap, as `logs list` gives it)")
-    root = log_dir.resolve()
-    path = (root / name).resolve()
-    if path.parent != root:
-        raise LogError(f"{name!r} leads out of the log directory {log_dir}")
-    if not path.is_file():
-        raise LogError(f"no log {name!r} in {log_dir}")
-    return path
 
 
 @dataclass(frozen=True)

@@ -112,6 +112,11 @@ class Console:
         with gui.add_folder("Logs", expand_by_default=False):
             self.recording = gui.add_markdown("")
             self.logs = gui.add_markdown("no flight recorded yet")
+            self.recover = gui.add_button("Recover unfinished logs", visible=False,
+                                          hint="copy what each unfinished log holds into a new finished file")
+        self.recover.on_click(lambda _: self._attempt(self._recover_logs))
+        self._this_run: frozenset[str] = frozenset()  # the files this run's recorder wrote (some still open)
+        self._unfinished: list[str] = []
         if emulated:
             with gui.add_folder("Inject (simulator)", expand_by_default=False):
                 self._build_inject(gui)
@@ -203,11 +208,24 @@ class Console:
         """The recorded flights, newest first, each a download link, its flight report and its
         CSV export (the browser's cookie is its token)."""
         logs = sorted(self.api.call("GET", "/logs"), key=lambda log: -log["modified_unix_s"])
+        names = {log["name"] for log in logs}
+        self._unfinished = [log["name"] for log in logs if not log.get("finished", True)  # (a killed station's:
+                            and log["name"] not in self._this_run  # not the one being written, nor one recovered)
+                            and log["name"].removesuffix(".mcap") + ".recovered.mcap" not in names]
+        self.recover.visible = bool(self._unfinished)
         self.logs.content = "  \n".join(
             f"[{log['name']}](/api/v1/logs/{log['name']}) · [report](/api/v1/logs/{log['name']}/report) · "
             f"[CSV](/api/v1/logs/{log['name']}/export?format=csv) · {log['size_bytes'] / 1e6:.2f} MB · "
-            f"{time.strftime('%Y-%m-%d %H:%M', time.localtime(log['modified_unix_s']))}" for log in logs
+            f"{time.strftime('%Y-%m-%d %H:%M', time.localtime(log['modified_unix_s']))}"
+            + (" · **unfinished**" if log["name"] in self._unfinished else "") for log in logs
         ) or "no flight recorded yet"
+
+    def _recover_logs(self) -> None:
+        for name in self._unfinished:
+            made = self.api.call("POST", f"/logs/{name}/recover")
+            self.client.add_notification("Log recovered", f"{name}: its whole chunks are in {made['name']}",
+                                         color="green", auto_close_seconds=8.0)
+        self._refresh_logs()
 
     # --- actions ---------------------------------------------------------------------------
     def _attempt(self, action: Callable[[], Any]) -> None:
@@ -324,6 +342,7 @@ class Console:
                                 f"({m.state}){eta} · reached {len(m.reached)}")
 
     def _draw_recording(self, r: RecorderStatus | None) -> None:
+        self._this_run = frozenset(Path(f).name for f in r.files) if r is not None else frozenset()
         if r is None:
             self.recording.content = "not recording"
         elif r.error:

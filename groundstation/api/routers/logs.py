@@ -1,9 +1,11 @@
 """The flight logs in the log directory: the list, each MCAP file for download, and exports of a
 time range and some topics (MCAP, or CSV zipped when several). A name reaches only a log of the
-log directory (`export.log_in`: no path, no way out, no link out)."""
+log directory (`library.log_in`: no path, no way out, no link out). An unfinished log (a station
+killed mid-flight) is recovered into a new file beside it, as `logs recover` does."""
 
 from __future__ import annotations
 
+import dataclasses
 import io
 from pathlib import Path
 from typing import Literal
@@ -14,8 +16,9 @@ from fastapi.responses import FileResponse, HTMLResponse, Response
 from groundstation.api.deps import StationDep
 from groundstation.api.models import LogOut, Problem
 from groundstation.api.routers import ERRORS, router
-from groundstation.recorder.check import LogError
-from groundstation.recorder.export import Selection, default_name, export, log_in, plan
+from groundstation.recorder.check import LogError, recover, recovered_name
+from groundstation.recorder.export import Selection, default_name, export, plan
+from groundstation.recorder.library import listing, log_in
 from groundstation.recorder.report import flight_report
 
 api = router("logs")
@@ -38,10 +41,28 @@ def logs(station: StationDep) -> list[LogOut]:
     log_dir = station.settings.log_dir
     if log_dir is None or not log_dir.exists():
         return []
-    return [
-        LogOut(name=p.name, size_bytes=p.stat().st_size, modified_unix_s=p.stat().st_mtime)
-        for p in sorted(log_dir.glob("*.mcap"))
-    ]
+    return [LogOut(**dataclasses.asdict(log)) for log in listing(log_dir)]
+
+
+@api.post(
+    "/logs/{name}/recover",
+    response_model=LogOut,
+    status_code=201,
+    responses={404: {"model": Problem}, 409: {"model": Problem, "description": "the recovered file exists already"},
+               422: {"model": Problem, "description": "not an MCAP file, or nothing whole in it"}},
+)
+def log_recover(name: str, station: StationDep) -> LogOut:
+    """Every whole chunk of an unfinished log into `<name>.recovered.mcap` beside it (the original
+    is never changed, an existing file never replaced)."""
+    source = _log(station, name)
+    if recovered_name(source).exists():
+        raise HTTPException(409, f"{recovered_name(source).name} exists already: nothing was overwritten")
+    try:
+        made, _ = recover(source)
+    except LogError as exc:
+        raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
+    st = made.stat()
+    return LogOut(name=made.name, size_bytes=st.st_size, modified_unix_s=st.st_mtime, finished=True)
 
 
 @api.get(
