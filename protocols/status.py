@@ -128,3 +128,4 @@ class ReplayState:
     speed: float
     playing: bool
     start_unix_s: float  # the recording's first message, wall clock
+    mission_json: str = ""  # the mission the flight flew, from the log ("" if none)

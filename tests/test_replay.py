@@ -13,13 +13,14 @@ import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import httpx
 import pytest
 from mcap.reader import make_reader
 
 from groundstation.bench.chromium import open_page
-from groundstation.bench.ui import PageProbe
+from groundstation.bench.ui import PageProbe, viser_messages
 from tests.browser import chromium, eventually, screenshot
 
 
@@ -67,7 +68,14 @@ def test_a_replay_drives_the_ui_and_the_pose_follows_the_log(flight: Path, tmp_p
     with replayed(flight, tmp_path, "--speed", "2") as url, chromium() as browser:
         api = httpx.Client(base_url=url + "/api/v1", timeout=10)
         api.post("/replay", json={"playing": False, "position_s": 0.0})
-        page = open_page(browser.browser, url, browser.outside, on_page=probe.attach)
+        drawn: set[str] = set()  # the scene nodes the page was sent
+
+        def listen(page: Any) -> None:
+            probe.attach(page)
+            page.on("websocket", lambda ws: ws.on("framereceived", lambda frame: drawn.update(
+                str(m.get("name", "")) for m in (viser_messages(frame) if isinstance(frame, bytes) else []))))
+
+        page = open_page(browser.browser, url, browser.outside, on_page=listen)
         eventually(lambda: page.get_by_text(re.compile(r"REPLAY of")).count() > 0, 10, "the Replay pane")
         probe.clear()
         assert api.post("/replay", json={"playing": True}).json()["playing"]
@@ -79,6 +87,7 @@ def test_a_replay_drives_the_ui_and_the_pose_follows_the_log(flight: Path, tmp_p
         assert all(b >= a for a, b in zip(shown, shown[1:], strict=False))  # in the recorded order
         assert shown[0] < 0.1 * len(states) and shown[-1] == len(states) - 1  # from the start to the last
         assert page.get_by_text("REPLAY: a recorded flight").count() > 0
+        assert {"/plan/wp0", "/plan/wp1"} <= drawn  # the flight's mission, from the log, in the scene
         assert page.get_by_role("button", name="EMERGENCY STOP").first.is_disabled()
         assert page.locator("#beavis-estop").is_disabled()
         screenshot(page, "replay")

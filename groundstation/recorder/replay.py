@@ -68,6 +68,7 @@ class Replay:
         self._times: list[int] = []  # log time, ns, of each message below
         self._messages: list[tuple[str, Any]] = []
         self._mission: dict[str, Any] | None = None
+        self._mission_json = ""
         self._params: dict[str, ParamInfo] = {}
         self._load(path, check.metadata)
         if not self._messages:
@@ -98,6 +99,7 @@ class Replay:
             raise LogError(f"{path}: a message does not decode: {exc}") from None
         for name, data in metadata.items():
             if name.startswith("mission ") and "mission" in data:
+                self._mission_json = data["mission"]
                 self._mission = json.loads(data["mission"])
         self._params = {name: ParamInfo(name, float(v) if v else None, "", False)
                         for name, v in metadata.get("parameters", {}).items()}
@@ -159,7 +161,7 @@ class Replay:
         with self._lock:
             position = self._position()
             return ReplayState(self.path.name, round(self.duration_s, 3), round(position / 1e9, 3), self._speed,
-                               self._playing, self._t0 / 1e9)
+                               self._playing, self._t0 / 1e9, self._mission_json)
 
     def close(self) -> None:
         with self._lock:

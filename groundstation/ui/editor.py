@@ -143,6 +143,12 @@ class MissionEditor:
             self.draw()
         self.check_energy()
 
+    def show(self, mission: dict[str, Any]) -> None:
+        """A mission to look at that is not stored (a replay's): drawn; an edit stores it anew."""
+        with self._lock:
+            self.mission, self.mission_id, self.selected = mission, None, None
+            self.draw()
+
     def new(self) -> None:
         with self._lock:
             self.mission, self.mission_id, self.selected = copy.deepcopy(NEW_MISSION), None, None

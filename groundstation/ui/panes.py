@@ -84,6 +84,8 @@ class Console:
         self._battery_state = "ok"
         self._thermal_id: int | None = None
         self._build_panes(gui, emulated)
+        if self.replay is not None and self.replay.mission is not None:
+            self.editor.show(self.replay.mission)  # (the flight's plan in the scene, as it was flown)
 
     # --- construction ----------------------------------------------------------------------
     def _build_panes(self, gui: Any, emulated: bool) -> None:

@@ -4,6 +4,7 @@ would; the pane follows what the replay reports, whoever moved it."""
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable
 from typing import Any
@@ -23,6 +24,7 @@ class ReplayPane:
                                        initial_value=0.0, hint="drag to any moment of the flight")
             self.speed = gui.add_slider("speed", min=0.1, max=10.0, step=0.1, initial_value=float(state["speed"]),
                                         hint="times the recorded pace")
+        self.mission: dict[str, Any] | None = json.loads(state["mission_json"]) if state.get("mission_json") else None
         self._playing = bool(state["playing"])
         self._drawing = False  # (a value set here, not by the user: no request)
         self.play.on_click(lambda _: self._send(playing=not self._playing))
