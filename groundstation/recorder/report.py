@@ -40,6 +40,7 @@ from protocols.messages import (
     Setpoint,
     from_jsonable,
 )
+from protocols.telemetry import PWM_MAX
 
 READ = (FlightState.TOPIC, Setpoint.TOPIC, Battery.TOPIC, DutyCycle.TOPIC, FaultStatus.TOPIC, LinkHealth.TOPIC,
         SessionEvent.TOPIC, MissionStatus.TOPIC)
@@ -420,7 +421,7 @@ def _duty(log: FlightLog, ps: list[Phase]) -> str:
     for i, colour in enumerate(doc.MOTOR_COLOURS):
         ax1.step(t, 100.0 * log.col(DutyCycle.TOPIC, "on_fraction_1s", i), where="post", color=colour,
                  linewidth=1.5, label=f"M{i + 1}")
-        ax2.step(t, 100.0 * log.col(DutyCycle.TOPIC, "mean_pwm_1s", i) / 65535.0, where="post", color=colour,
+        ax2.step(t, 100.0 * log.col(DutyCycle.TOPIC, "mean_pwm_1s", i) / PWM_MAX, where="post", color=colour,
                  linewidth=1.5)
     ax1.set_ylabel("on (% of ticks)")
     ax1.set_ylim(-3, 103)
