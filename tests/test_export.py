@@ -171,6 +171,16 @@ def test_exports_over_rest_and_no_name_leads_out(logs: Path, flight: Path, tmp_p
             assert bad.status_code == 422 and message in bad.json()["detail"], (params, bad.text)
         bad = httpx.get(f"{api}/notes.mcap/export")
         assert bad.status_code == 422 and "not an MCAP file" in bad.json()["detail"]
+        growing = logs / "growing.mcap"  # a log still being written (no footer yet), growing mid-download
+        size = (24 << 20) + 12345  # (more than the sockets between hold: the server still reads it)
+        growing.write_bytes(flight.read_bytes()[:size].ljust(size, b"\0"))
+        with httpx.stream("GET", f"{api}/growing.mcap") as r:
+            chunks = r.iter_bytes()
+            body = next(chunks)
+            with growing.open("ab") as f:
+                f.write(bytes(1 << 20))
+            body += b"".join(chunks)
+        assert int(r.headers["content-length"]) == len(body) == size and body[:8] == b"\x89MCAP0\r\n"
         host, port = url.removeprefix("http://").split(":")
         for path in ("link.mcap", "link.mcap/export", "..%2Foutside.mcap", "..%2Foutside.mcap/export",
                      "%2e%2e%2Foutside.mcap/report", "../outside.mcap", "../../outside.mcap/export",

@@ -7,16 +7,18 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import os
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Literal
+from typing import BinaryIO, Literal
 
 from fastapi import HTTPException, Query
-from fastapi.responses import FileResponse, HTMLResponse, Response
+from fastapi.responses import FileResponse, HTMLResponse, Response, StreamingResponse
 
 from groundstation.api.deps import StationDep
 from groundstation.api.models import LogOut, Problem
 from groundstation.api.routers import ERRORS, router
-from groundstation.recorder.check import LogError, recover, recovered_name
+from groundstation.recorder.check import LogError, looks_finished, recover, recovered_name
 from groundstation.recorder.export import Selection, default_name, export, plan
 from groundstation.recorder.library import listing, log_in
 from groundstation.recorder.report import flight_report
@@ -74,8 +76,26 @@ def log_recover(name: str, station: StationDep) -> LogOut:
         **ERRORS,
     },
 )
-def log_file(name: str, station: StationDep) -> FileResponse:
-    return FileResponse(_log(station, name), media_type="application/octet-stream", filename=name)
+def log_file(name: str, station: StationDep) -> Response:
+    """The MCAP file. The log still being written is sent as it stands when asked for (an
+    unfinished file, which `logs recover` makes whole); FileResponse reads to the end of a file
+    that grows meanwhile, past the Content-Length it declared, and the transfer breaks."""
+    path = _log(station, name)
+    if looks_finished(path):
+        return FileResponse(path, media_type="application/octet-stream", filename=name)
+    file = path.open("rb")
+    size = os.fstat(file.fileno()).st_size
+    return StreamingResponse(_first_bytes(file, size), media_type="application/octet-stream",
+                             headers={"Content-Length": str(size),
+                                      "Content-Disposition": f'attachment; filename="{name}"'})
+
+
+def _first_bytes(file: BinaryIO, size: int, chunk: int = 1 << 16) -> Iterator[bytes]:
+    """The first `size` bytes of `file`, which it closes."""
+    with file:
+        while size > 0 and (data := file.read(min(chunk, size))):
+            size -= len(data)
+            yield data
 
 
 @api.get(
