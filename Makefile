@@ -25,9 +25,14 @@ run: $(STAMP)
 	$(BIN)/beavis-gs serve
 
 # Lint and types first: a finding fails the suite like a failing test. The UI tests drive Debian's
-# Chromium, installed here when it is missing (CI runs as root on a clean machine).
+# Chromium, installed here when it is missing (CI runs as root on a clean machine). The suite runs
+# in two parts, both always: the tests without a browser two at a time (most wait on flights in
+# real time), then those drawing in Chromium one at a time (software WebGL takes what cores it gets).
 test: lint /usr/bin/chromium
-	$(BIN)/python -m pytest
+	@status=0; \
+	$(BIN)/python -m pytest -m "not browser" -n 2 --dist worksteal || status=$$?; \
+	$(BIN)/python -m pytest -m browser || status=$$?; \
+	exit $$status
 
 /usr/bin/chromium:
 	apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium

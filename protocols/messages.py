@@ -222,6 +222,8 @@ class MissionStatus:
     eta_s: float | None
     energy_ok: bool
     reached: tuple[float, ...]  # per reached waypoint, its error (m) on arrival
+    predicted_energy_mAh: float | None = None  # the pre-flight check made when the mission started
+    predicted_flight_time_s: float | None = None
 
 
 @dataclass(frozen=True, slots=True)

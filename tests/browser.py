@@ -17,6 +17,16 @@ from groundstation.bench.chromium import launch, open_page
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"  # screenshots kept after the run (not in git)
 
 
+# The pages under test draw at most 5 frames a second. Software WebGL (SwiftShader) draws as fast
+# as the scene changes and would take every core it can get, starving the station under test on a
+# 2-core machine; what is drawn is the same. (Chromium has no frame-rate cap of its own, so the
+# page's requestAnimationFrame is made to skip frames; every callback of a frame still runs.)
+MAX_FPS = 5.0
+THROTTLE = """(() => { const raf = window.requestAnimationFrame.bind(window); let last = -1e9;
+    const skipping = cb => raf(t => { if (t === last || t - last >= %f) { last = t; cb(t); } else { skipping(cb); } });
+    window.requestAnimationFrame = skipping; })()""" % (1000.0 / MAX_FPS - 2.0)
+
+
 class Chromium:
     def __init__(self, browser: Browser) -> None:
         self.browser = browser
@@ -24,7 +34,7 @@ class Chromium:
 
     def page(self, url: str) -> Page:
         """A new page of the station, its 3D canvas up and settled."""
-        page: Page = open_page(self.browser, url, self.outside)
+        page: Page = open_page(self.browser, url, self.outside, lambda p: p.add_init_script(THROTTLE))
         return page
 
 
@@ -45,6 +55,12 @@ def screenshot(page: Page, name: str) -> np.ndarray:
     pixels = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
     assert pixels is not None
     return np.asarray(pixels)
+
+
+def colours(pixels: np.ndarray) -> int:
+    """How many distinct colours a BGR image has (a drawn scene has hundreds, a blank page few)."""
+    packed = (pixels[..., 0].astype(np.uint32) << 16) | (pixels[..., 1].astype(np.uint32) << 8) | pixels[..., 2]
+    return len(np.unique(packed))
 
 
 def eventually(check: Callable[[], bool], timeout_s: float, what: str, every_s: float = 0.1) -> float:

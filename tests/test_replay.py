@@ -59,6 +59,7 @@ def _recorded(path: Path) -> list[tuple[int, tuple[float, ...]]]:
                 for _s, _c, m in make_reader(f, validate_crcs=True).iter_messages(topics=["/flight/state"])]
 
 
+@pytest.mark.browser
 @pytest.mark.timeout(180)
 def test_a_replay_drives_the_ui_and_the_pose_follows_the_log(flight: Path, tmp_path: Path) -> None:
     states = _recorded(flight)

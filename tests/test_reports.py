@@ -23,7 +23,7 @@ from groundstation.bench.chromium import LOOPBACK, VIEWPORT, launch
 from groundstation.report_page import table
 from groundstation.sim.campaigns.lifetime import PAPER_LIFETIME_MIN
 from groundstation.sim.report import campaign_report, write_campaign_report
-from tests.browser import ARTIFACTS, eventually
+from tests.browser import ARTIFACTS, colours, eventually
 from tests.service import Pilot, follow, is_event, served
 
 MISSION3: dict[str, Any] = {
@@ -93,6 +93,7 @@ def fly_with_a_fault(url: str) -> None:
         follow(ws, lambda m: is_event(m, from_state="fault_recovery", to_state="landed"), 60)
 
 
+@pytest.mark.browser
 @pytest.mark.realtime
 @pytest.mark.timeout(240)
 def test_a_flight_report_from_the_api_and_the_command_line_opens_offline_with_its_plots(tmp_path: Path) -> None:
@@ -109,6 +110,9 @@ def test_a_flight_report_from_the_api_and_the_command_line_opens_offline_with_it
         for phase in ("take-off", "leg 1: to waypoint 1", "hold at waypoint 1", "fault recovery"):
             assert f"<td>{phase}</td>" in page_html, phase
         assert "2 of 3" in page_html and "<script" not in page_html
+        predicted = httpx.get(url + "/api/v1/vehicle").json()["flight"]["predicted_energy_mAh"]
+        assert predicted and (f'<td>predicted energy (mAh)</td><td class="num">{predicted:g}</td>'
+                              in page_html)  # the station's own pre-flight check, as the log carries it
         assert api.get("/logs/nothing-here.mcap/report").status_code == 404
         assert api.get("/logs/..%2F..%2Fetc%2Fpasswd.mcap/report").status_code == 404
         (tmp_path / "logs" / "junk.mcap").write_text("not a log")
@@ -126,7 +130,7 @@ def test_a_flight_report_from_the_api_and_the_command_line_opens_offline_with_it
             finally:
                 browser.close()
     assert requests and off_the_machine(requests) == [], requests
-    assert shot.std() > 20 and len(np.unique(shot.reshape(-1, 3), axis=0)) > 500
+    assert shot.std() > 20 and colours(shot) > 500
 
     made = cli("logs", "report", str(flight))  # the command line, beside the log by default
     out = flight.with_name(flight.stem + ".report.html")
@@ -138,6 +142,7 @@ def test_a_flight_report_from_the_api_and_the_command_line_opens_offline_with_it
     assert out.read_bytes() == before  # never overwritten
 
 
+@pytest.mark.browser
 @pytest.mark.timeout(120)
 def test_a_campaign_report_draws_the_papers_figure_and_opens_offline(tmp_path: Path) -> None:
     out = tmp_path / "altitude-step.html"

@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 from playwright.sync_api import Page
 
+from groundstation.recorder.check import verify
 from groundstation.ui.panes import THERMAL_SCALE
-from tests.browser import chromium, eventually, screenshot
+from tests.browser import chromium, colours, eventually, screenshot
 from tests.service import Pilot, served
 
-pytestmark = pytest.mark.realtime
+pytestmark = [pytest.mark.realtime, pytest.mark.browser]
 
 
 # The element is inside the viewport and nothing covers its middle.
@@ -53,7 +54,7 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         api = Pilot(url, "watcher")  # takes the lease first: the page starts as an observer
         page = browser.page(url)
         shot = screenshot(page, "ui-start")
-        assert shot.std() > 20 and len(np.unique(shot.reshape(-1, 3), axis=0)) > 500  # a drawn scene, not blank
+        assert shot.std() > 20 and colours(shot) > 500  # a drawn scene, not blank
         arm = page.get_by_role("button", name="Arm", exact=True)
         assert arm.is_disabled() and page.get_by_text("observing: watcher holds the lease").is_visible()
         page.get_by_role("button", name="Take control").click()
@@ -101,7 +102,10 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
 
 
 @pytest.mark.timeout(240)
-def test_a_second_page_only_watches_until_it_takes_over(tmp_path) -> None:
+def test_a_second_page_only_watches_until_it_takes_over(tmp_path, short_flight) -> None:
+    killed = tmp_path / "logs" / "beavis-20261201-120000-flight.mcap"  # a station killed mid-flight left it
+    killed.parent.mkdir()
+    killed.write_bytes(short_flight.read_bytes()[: short_flight.stat().st_size * 2 // 3])
     with served(tmp_path) as (url, _), chromium() as browser:
         first, second = browser.page(url), browser.page(url)
         first.get_by_role("button", name="Take control").click()
@@ -142,6 +146,15 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path) -> None:
         name = str(link.get_attribute("href")).rsplit("/", 1)[1]
         hrefs = second.eval_on_selector_all("a", "links => links.map(a => a.getAttribute('href'))")
         assert {f"/api/v1/logs/{name}/report", f"/api/v1/logs/{name}/export?format=csv"} <= set(hrefs)
+        assert second.get_by_text(f"{killed.name}").count() > 0 and second.get_by_text("unfinished").count() > 0
+        second.get_by_role("button", name="Recover unfinished logs").click()
+        eventually(lambda: second.get_by_text("Log recovered").count() > 0, 10, "the recovery said in the page")
+        assert killed.read_bytes() == short_flight.read_bytes()[: short_flight.stat().st_size * 2 // 3]  # untouched
+        recovered = killed.with_name(killed.stem + ".recovered.mcap")
+        assert recovered.exists() and verify(recovered).messages > 0
+        eventually(lambda: second.get_by_role("button", name="Recover unfinished logs").count() == 0
+                   or not second.get_by_role("button", name="Recover unfinished logs").is_visible(), 10,
+                   "nothing left to recover")
     assert browser.outside == []
 
 

@@ -23,7 +23,6 @@ import numpy as np
 from mcap.reader import make_reader
 
 from groundstation import report_page as doc
-from groundstation.mission.energy import estimate_mission
 from groundstation.mission.model import Mission, MissionError, parse_mission
 from groundstation.recorder.check import DAMAGE, LogError, verify
 from groundstation.session.states import AIRBORNE
@@ -270,18 +269,11 @@ def _faults(log: FlightLog) -> list[dict[str, Any]]:
 
 
 def _predict(log: FlightLog, s: Summary) -> None:
-    """The pre-flight estimate of the mission as the session made it at the mission's start (the
-    charge then, from where the vehicle was; the default energy profile)."""
-    start = next((e["t_ns"] for e in log.rows[SessionEvent.TOPIC] if e["to_state"] == "mission"), None)
-    if log.mission is None or start is None or not log.rows[Battery.TOPIC]:
-        return
-    t_s = (start - log.t0_ns) / 1e9
-    t = log.t(FlightState.TOPIC)
-    pos = [float(np.interp(t_s, t, log.col(FlightState.TOPIC, k))) for k in "xyz"]
-    charge = float(np.interp(t_s, log.t(Battery.TOPIC), log.col(Battery.TOPIC, "charge_pct")))
-    airborne = t_s > s.takeoff_s + 0.05
-    est = estimate_mission(log.mission, charge, start=(pos[0], pos[1], pos[2] if airborne else 0.0))
-    s.predicted_energy_mAh, s.predicted_time_s = est.energy_mAh, est.flight_time_s
+    """The pre-flight estimate the session made when the mission started (its energy profile, the
+    charge then, from where the vehicle was), as /mission/status carried it."""
+    made = next((m for m in log.rows[MissionStatus.TOPIC] if m.get("predicted_energy_mAh") is not None), None)
+    if made is not None:
+        s.predicted_energy_mAh, s.predicted_time_s = made["predicted_energy_mAh"], made["predicted_flight_time_s"]
 
 
 # --- the plots ----------------------------------------------------------------------------------

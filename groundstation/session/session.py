@@ -502,10 +502,13 @@ class Session:
             left = None
             if self.flight.predicted and self.flight.takeoff_t is not None:
                 left = max(0.0, self.flight.predicted.flight_time_s - (time.monotonic() - self.flight.takeoff_t))
+            p = self.flight.predicted
             self.bus.publish(MissionStatus(t_ns, ex.mission_id, ex.leg, len(ex.mission.waypoints), ex.phase,
                                            ex.distance_m(self._pos), None if left is None else round(left, 1),
                                            self.battery.state == "ok",
-                                           tuple(ex.reached[i] for i in sorted(ex.reached))))
+                                           tuple(ex.reached[i] for i in sorted(ex.reached)),
+                                           None if p is None else p.energy_mAh,
+                                           None if p is None else p.flight_time_s))
 
     # --- read-outs ------------------------------------------------------------------------------
     def status(self) -> report.VehicleSnapshot:

@@ -65,7 +65,8 @@ class Scene:
         s.add_line_segments("/vehicle/heading", ahead, (240, 180, 0), thickness=0.012)
         self.tof = s.add_line_segments("/tof", np.zeros((1, 2, 3)), (255, 60, 60), thickness=0.004)
         self.setpoint = s.add_icosphere("/setpoint", radius=0.05, color=(240, 180, 0), opacity=0.6)
-        self.trail = s.add_line_segments("/trail", np.zeros((1, 2, 3)), (70, 70, 230), thickness=0.015)
+        self.trail = s.add_line_segments("/trail", np.zeros((1, 2, 3)), (70, 70, 230), thickness=3.0,
+                                         thickness_units="screen")  # (as legible zoomed out as close up)
         self.ghost = s.add_icosphere("/ghost", radius=r, color=(255, 120, 255), opacity=0.15, visible=False)
         self.ghost_label = s.add_label("/ghost/label", "simulator truth", position=(0.0, 0.0, r + 0.1), visible=False)
         self._trail: deque[tuple[float, float, float]] = deque(maxlen=int(TRAIL_S * TRAIL_HZ))
