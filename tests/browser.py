@@ -17,11 +17,14 @@ from groundstation.bench.chromium import launch, open_page
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"  # screenshots kept after the run (not in git)
 
 
-# The pages under test draw at most 5 frames a second. Software WebGL (SwiftShader) draws as fast
-# as the scene changes and would take every core it can get, starving the station under test on a
-# 2-core machine; what is drawn is the same. (Chromium has no frame-rate cap of its own, so the
-# page's requestAnimationFrame is made to skip frames; every callback of a frame still runs.)
-MAX_FPS = 5.0
+# The pages under test draw at most 2 frames a second, the 3D view at half resolution (viser's own
+# `fixedDpr` setting) and without shadows. Software WebGL (SwiftShader) draws as fast as the scene changes, about 0.4 s
+# of CPU a frame at full size, and would take every core it can get: the station under test
+# starved, and clicks and screenshots waited behind queued frames. What is drawn is the same.
+# (Chromium has no frame-rate cap of its own, so the page's requestAnimationFrame skips frames;
+# every callback of a frame still runs.)
+MAX_FPS = 2.0
+DPR = 0.5
 THROTTLE = """(() => { const raf = window.requestAnimationFrame.bind(window); let last = -1e9;
     const skipping = cb => raf(t => { if (t === last || t - last >= %f) { last = t; cb(t); } else { skipping(cb); } });
     window.requestAnimationFrame = skipping; })()""" % (1000.0 / MAX_FPS - 2.0)
@@ -32,9 +35,16 @@ class Chromium:
         self.browser = browser
         self.outside: list[str] = []  # requests that tried to leave the machine
 
-    def page(self, url: str) -> Page:
-        """A new page of the station, its 3D canvas up and settled."""
-        page: Page = open_page(self.browser, url, self.outside, lambda p: p.add_init_script(THROTTLE))
+    def page(self, url: str, on_page: Callable[[Page], None] | None = None) -> Page:
+        """A new page of the station, its 3D canvas up and settled; `on_page(page)` before it loads."""
+
+        def before_load(page: Page) -> None:
+            page.add_init_script(THROTTLE)
+            if on_page is not None:
+                on_page(page)
+
+        page: Page = open_page(self.browser, f"{url}/?fixedDpr={DPR}", self.outside, before_load)
+        page.get_by_label("Shadows").uncheck()  # (the panel's own view option: half of each frame's cost)
         return page
 
 

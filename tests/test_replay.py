@@ -19,7 +19,6 @@ import httpx
 import pytest
 from mcap.reader import make_reader
 
-from groundstation.bench.chromium import open_page
 from groundstation.bench.ui import PageProbe, viser_messages
 from tests.browser import chromium, eventually, screenshot
 
@@ -76,7 +75,7 @@ def test_a_replay_drives_the_ui_and_the_pose_follows_the_log(flight: Path, tmp_p
             page.on("websocket", lambda ws: ws.on("framereceived", lambda frame: drawn.update(
                 str(m.get("name", "")) for m in (viser_messages(frame) if isinstance(frame, bytes) else []))))
 
-        page = open_page(browser.browser, url, browser.outside, on_page=listen)
+        page = browser.page(url, on_page=listen)
         eventually(lambda: page.get_by_text(re.compile(r"REPLAY of")).count() > 0, 10, "the Replay pane")
         probe.clear()
         assert api.post("/replay", json={"playing": True}).json()["playing"]

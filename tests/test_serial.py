@@ -74,10 +74,11 @@ def test_stock_cflib_connects_to_sitl_over_serial_and_streams(sitl_serial_uri: s
         cf.appchannel.packet_received.add_callback(lambda data: replies.append(bytes(data)))
         cf.appchannel.send_packet(app.Disarm(seq=9).encode())
         deadline = time.monotonic() + 3.0
-        while time.monotonic() < deadline and not replies:
+        statuses: list[app.VehicleStatus] = []
+        while time.monotonic() < deadline and not statuses:  # (the thermal camera's chunks share the channel)
             time.sleep(0.02)
-        status = app.decode(replies[0])
-        assert isinstance(status, app.VehicleStatus) and status.last_seq == 9
+            statuses = [m for m in map(app.decode, list(replies)) if isinstance(m, app.VehicleStatus)]
+        assert statuses and statuses[0].last_seq == 9, replies[:3]
     finally:
         cf.close_link()
 

@@ -200,11 +200,12 @@ def _project(p: tuple[float, float, float], width: int = 1400, height: int = 900
 
 
 def _trail_near(shot: np.ndarray, p: tuple[float, float, float], radius_px: int = 30) -> bool:
-    """Pixels of the trail's colour (scene.py: RGB 70, 70, 230) around where p is on the page."""
+    """Pixels of the trail's colour (scene.py: RGB 70, 70, 230, lighter where the half-resolution
+    view blurs it; the geofence's blue has far more green) around where p is on the page."""
     x, y = (int(round(v)) for v in _project(p))
     patch = shot[max(y - radius_px, 0):y + radius_px, max(x - radius_px, 0):x + radius_px].astype(int)
     b, g, r = patch[..., 0], patch[..., 1], patch[..., 2]  # (OpenCV's order)
-    return int(((abs(r - 70) < 25) & (abs(g - 70) < 25) & (b > 190)).sum()) >= 10
+    return int(((r < 110) & (g < 110) & (b > 150) & (b - g > 60)).sum()) >= 10
 
 
 def _mission(url: str) -> dict:

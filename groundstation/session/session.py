@@ -499,10 +499,9 @@ class Session:
             if ex is None:
                 self.bus.publish(MissionStatus(t_ns, None, 0, 0, "idle", None, None, True, ()))
                 return
-            left = None
-            if self.flight.predicted and self.flight.takeoff_t is not None:
-                left = max(0.0, self.flight.predicted.flight_time_s - (time.monotonic() - self.flight.takeoff_t))
-            p = self.flight.predicted
+            p, left = self.flight.predicted, None
+            if p is not None and self.flight.takeoff_t is not None:
+                left = max(0.0, p.flight_time_s - (time.monotonic() - self.flight.takeoff_t))
             self.bus.publish(MissionStatus(t_ns, ex.mission_id, ex.leg, len(ex.mission.waypoints), ex.phase,
                                            ex.distance_m(self._pos), None if left is None else round(left, 1),
                                            self.battery.state == "ok",
