@@ -18,7 +18,7 @@ ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"  # screens
 
 
 # The pages under test draw at most 2 frames a second, the 3D view at half resolution (viser's own
-# `fixedDpr` setting) and without shadows. Software WebGL (SwiftShader) draws as fast as the scene changes, about 0.4 s
+# `fixedDpr` setting). Software WebGL (SwiftShader) draws as fast as the scene changes, about 0.4 s
 # of CPU a frame at full size, and would take every core it can get: the station under test
 # starved, and clicks and screenshots waited behind queued frames. What is drawn is the same.
 # (Chromium has no frame-rate cap of its own, so the page's requestAnimationFrame skips frames;
@@ -44,7 +44,6 @@ class Chromium:
                 on_page(page)
 
         page: Page = open_page(self.browser, f"{url}/?fixedDpr={DPR}", self.outside, before_load)
-        page.get_by_label("Shadows").uncheck()  # (the panel's own view option: half of each frame's cost)
         return page
 
 

@@ -61,6 +61,21 @@ def connect_cflib(uri: str, cache: str):
     return cf
 
 
+def status_reply(replies: list[bytes], timeout_s: float = 3.0):
+    """The first VehicleStatus among the app-channel packets `replies` gathers, waiting up to
+    timeout_s (None if none came): the thermal camera's chunks share the channel and may come first."""
+    import time
+
+    from protocols import appchannel
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        statuses = [m for m in map(appchannel.decode, list(replies)) if isinstance(m, appchannel.VehicleStatus)]
+        if statuses or time.monotonic() > deadline:
+            return statuses[0] if statuses else None
+        time.sleep(0.02)
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)

@@ -16,7 +16,7 @@ from firmware_bridge.firmware import Firmware
 from firmware_bridge.serial_server import SerialServer, _xor
 from protocols import appchannel as app
 from protocols import crtp
-from tests.conftest import connect_cflib
+from tests.conftest import connect_cflib, status_reply
 from tests.service import sitl
 
 pytestmark = [pytest.mark.realtime,
@@ -73,12 +73,8 @@ def test_stock_cflib_connects_to_sitl_over_serial_and_streams(sitl_serial_uri: s
         replies: list[bytes] = []
         cf.appchannel.packet_received.add_callback(lambda data: replies.append(bytes(data)))
         cf.appchannel.send_packet(app.Disarm(seq=9).encode())
-        deadline = time.monotonic() + 3.0
-        statuses: list[app.VehicleStatus] = []
-        while time.monotonic() < deadline and not statuses:  # (the thermal camera's chunks share the channel)
-            time.sleep(0.02)
-            statuses = [m for m in map(app.decode, list(replies)) if isinstance(m, app.VehicleStatus)]
-        assert statuses and statuses[0].last_seq == 9, replies[:3]
+        status = status_reply(replies)
+        assert status is not None and status.last_seq == 9, replies[:3]
     finally:
         cf.close_link()
 

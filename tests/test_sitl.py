@@ -15,7 +15,7 @@ from firmware_bridge.firmware import Firmware
 from firmware_bridge.udp_server import UdpServer
 from protocols import appchannel as app
 from protocols import crtp
-from tests.conftest import connect_cflib
+from tests.conftest import connect_cflib, status_reply
 from tests.service import sitl
 
 pytestmark = pytest.mark.realtime
@@ -76,11 +76,8 @@ def test_stock_cflib_connects_reads_tocs_streams_writes_params_and_talks_app(sit
         replies: list[bytes] = []
         cf.appchannel.packet_received.add_callback(lambda data: replies.append(bytes(data)))
         cf.appchannel.send_packet(app.Arm(seq=7).encode())
-        deadline = time.monotonic() + 3.0
-        while time.monotonic() < deadline and not replies:
-            time.sleep(0.02)
-        status = app.decode(replies[0])
-        assert isinstance(status, app.VehicleStatus) and status.armed == 1 and status.last_seq == 7
+        status = status_reply(replies)
+        assert status is not None and status.armed == 1 and status.last_seq == 7, replies[:3]
     finally:
         cf.close_link()
 

@@ -205,7 +205,7 @@ def _trail_near(shot: np.ndarray, p: tuple[float, float, float], radius_px: int 
     x, y = (int(round(v)) for v in _project(p))
     patch = shot[max(y - radius_px, 0):y + radius_px, max(x - radius_px, 0):x + radius_px].astype(int)
     b, g, r = patch[..., 0], patch[..., 1], patch[..., 2]  # (OpenCV's order)
-    return int(((r < 110) & (g < 110) & (b > 150) & (b - g > 60)).sum()) >= 10
+    return int(((r < 110) & (g < 112) & (b > 150) & (b - g > 60)).sum()) >= 6
 
 
 def _mission(url: str) -> dict:

@@ -77,10 +77,6 @@ class Console:
         self.take = gui.add_button("Take control", hint="take the pilot lease (the pilot who holds it is told)")
         self.take.on_click(lambda _: self._attempt(self.api.take_over))
         self.follow = gui.add_checkbox("Camera follows the vehicle", initial_value=False)
-        self.shadows = gui.add_checkbox("Shadows", initial_value=True,
-                                        hint="the vehicle's shadow on the floor (off: far faster drawing where "
-                                             "WebGL runs in software, on a computer without a graphics driver)")
-        self.shadows.on_update(lambda _: client.scene.configure_default_lights(cast_shadow=self.shadows.value))
         self.replay = ReplayPane(gui, api, self._refused) if replay else None
         self.controls: list[Any] = [self.stop]
         self._seen_t_ns = time.monotonic_ns()  # events before this browser came are history, not news
