@@ -105,7 +105,8 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
 def test_a_second_page_only_watches_until_it_takes_over(tmp_path, short_flight) -> None:
     killed = tmp_path / "logs" / "beavis-20261201-120000-flight.mcap"  # a station killed mid-flight left it
     killed.parent.mkdir()
-    killed.write_bytes(short_flight.read_bytes()[: short_flight.stat().st_size * 2 // 3])
+    cut = short_flight.read_bytes()[: short_flight.stat().st_size * 2 // 3]
+    killed.write_bytes(cut)
     with served(tmp_path) as (url, _), chromium() as browser:
         first, second = browser.page(url), browser.page(url)
         # (With two pages drawing in software WebGL, Playwright's click waits for input to pass a
@@ -152,7 +153,7 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path, short_flight) 
         assert second.get_by_text(f"{killed.name}").count() > 0 and second.get_by_text("unfinished").count() > 0
         second.get_by_role("button", name="Recover unfinished logs").click()
         eventually(lambda: second.get_by_text("Log recovered").count() > 0, 10, "the recovery said in the page")
-        assert killed.read_bytes() == short_flight.read_bytes()[: short_flight.stat().st_size * 2 // 3]  # untouched
+        assert killed.read_bytes() == cut  # untouched
         recovered = killed.with_name(killed.stem + ".recovered.mcap")
         assert recovered.exists() and verify(recovered).messages > 0
         eventually(lambda: second.get_by_role("button", name="Recover unfinished logs").count() == 0
