@@ -15,7 +15,14 @@ from pathlib import Path
 from typing import Any
 
 from firmware_bridge import __main__ as sitl
-from groundstation.config import LINK_TIMEOUT_S, SessionConfig, default_data_dir
+from groundstation.config import (
+    LINK_TIMEOUT_S,
+    PILOT_LOST_ACTIONS,
+    RESUME_AFTER_LOSS_S,
+    Access,
+    SessionConfig,
+    default_data_dir,
+)
 from groundstation.sim.campaigns import CAMPAIGNS
 
 
@@ -66,12 +73,18 @@ def _session_args(p: argparse.ArgumentParser) -> None:
         help=f"telemetry silence that counts as a lost link (default {LINK_TIMEOUT_S} s; the vehicle's watchdog "
         "stops its motors after beavis.watchdogMs either way)",
     )
+    p.add_argument("--resume-after-loss-s", type=_bounded("a time in seconds", 0.0, 60.0, " s"),
+                   default=RESUME_AFTER_LOSS_S, metavar="S",
+                   help=f"a mission paused by a link loss shorter than this resumes by itself once the vehicle holds "
+                   f"again (default {RESUME_AFTER_LOSS_S} s; 0: always wait for the pilot)")
 
 
 def _session_config(args: argparse.Namespace) -> SessionConfig:
     return SessionConfig(link=args.link, detector=args.detector, seed=args.sim_seed,
                          sim_battery_pct=args.sim_battery_pct, sim_thermal=args.sim_thermal == "on",
-                         log_dir=args.log_dir, link_timeout_s=args.link_timeout_s)
+                         log_dir=args.log_dir, link_timeout_s=args.link_timeout_s,
+                         resume_after_loss_s=args.resume_after_loss_s,
+                         pilot_lost=getattr(args, "pilot_lost", "hold"))
 
 
 def _add_campaign(sub: Any) -> None:
@@ -119,9 +132,30 @@ def _add_logs(sub: Any) -> None:
                     help="the new file, which must not exist (default: FILE's stem + .report.html, beside it)")
 
 
+def _access_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--tls-cert", default=None, metavar="FILE", help="serve HTTPS and WSS with this certificate (PEM)")
+    p.add_argument("--tls-key", default=None, metavar="FILE", help="the certificate's private key (PEM)")
+    p.add_argument("--allowed-host", action="append", default=[], metavar="NAME",
+                   help="a host name browsers may reach the station by, besides loopback's and the bound address "
+                   "(repeatable; others get 421: DNS rebinding)")
+    p.add_argument("--allow-origin", action="append", default=[], metavar="URL",
+                   help="a page of your own (scheme://host:port) that may open the station's WebSockets and send "
+                   "it commands (repeatable; other sites' pages get 403)")
+
+
+def _access(args: argparse.Namespace) -> Access:
+    return Access(tls_cert=Path(args.tls_cert) if args.tls_cert else None,
+                  tls_key=Path(args.tls_key) if args.tls_key else None,
+                  allowed_hosts=tuple(args.allowed_host), allowed_origins=tuple(args.allow_origin))
+
+
 def _add_service(sub: Any) -> None:
     v = sub.add_parser("serve", help="the ground-station service: API, WebSocket stream and the live flight session")
     _session_args(v)
+    _access_args(v)
+    v.add_argument("--pilot-lost", choices=PILOT_LOST_ACTIONS, default="hold",
+                   help="what the vehicle does in the air when the pilot's page (or leased stream) closes or stops "
+                   "answering: hold (the default: a mission paused, holding where it is), continue, return or land")
     v.add_argument("--host", default="127.0.0.1", help="address to bind (anything but loopback needs --token)")
     v.add_argument("--port", type=int, default=8000, help="0 picks a free port (the URL is printed)")
     v.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN on every call and WebSocket "
@@ -154,6 +188,7 @@ def _add_service(sub: Any) -> None:
     r.add_argument("--open", action="store_true", help="also open the browser at the replay's URL")
     r.add_argument("--balloon-diameter-cm", type=_bounded("a diameter in cm", 20.0, 300.0, " cm"), default=61.0)
     r.add_argument("--data-dir", default=None, metavar="DIR", help="missions live here (as for serve)")
+    _access_args(r)
 
     f = sub.add_parser("fly", help="fly one mission headless through the live session and print a JSON summary")
     f.add_argument("mission", metavar="MISSION.json")
@@ -267,7 +302,7 @@ def _replay(args: argparse.Namespace) -> int:
         raise SystemExit(f"beavis-gs: replay: {exc}") from None
     data_dir = Path(args.data_dir) if args.data_dir else None
     return serve(args.host, args.port, SessionConfig(log_dir=None), data_dir, args.token, args.open,
-                 args.balloon_diameter_cm / 100.0, replay=path, replay_speed=args.speed)
+                 args.balloon_diameter_cm / 100.0, replay=path, replay_speed=args.speed, access=_access(args))
 
 
 def _bench(args: argparse.Namespace) -> dict[str, Any]:
@@ -318,7 +353,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         data_dir = Path(args.data_dir) if args.data_dir else None
         return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open,
                      args.balloon_diameter_cm / 100.0, foxglove_port=args.foxglove_port,
-                     foxglove_host=args.foxglove_host)
+                     foxglove_host=args.foxglove_host, access=_access(args))
     if args.command == "replay":
         return _replay(args)
     if args.command == "logs":

@@ -19,6 +19,9 @@ except PackageNotFoundError:  # (run from a checkout that was never installed)
 # Telemetry silence that counts as a lost link: a loss is reported within 0.5 s (the stock
 # firmware's radio gives up after 1 s); the vehicle's watchdog stops its motors either way.
 LINK_TIMEOUT_S = 0.3
+# A mission paused by a link loss shorter than this resumes by itself once the vehicle holds again.
+RESUME_AFTER_LOSS_S = 2.0
+PILOT_LOST_ACTIONS = ("hold", "continue", "return", "land")  # what the air does when the pilot's page goes
 
 
 @dataclass
@@ -30,7 +33,24 @@ class SessionConfig:
     sim_thermal: bool = True  # emulated vehicle: it carries the downward thermal camera
     log_dir: str | None = None  # the flight log (MCAP) goes here; None records nothing
     link_timeout_s: float = LINK_TIMEOUT_S
+    resume_after_loss_s: float = RESUME_AFTER_LOSS_S
+    pilot_lost: str = "hold"  # one of PILOT_LOST_ACTIONS (PX4's NAV_DLL_ACT, for the pilot's station)
     profile: EnergyProfile = field(default_factory=EnergyProfile)
+
+
+@dataclass(frozen=True)
+class Access:
+    """Who may reach the service besides the token's holders: TLS, and the host names and pages
+    (origins) the user adds to the station's own (`--allowed-host`, `--allow-origin`)."""
+
+    tls_cert: Path | None = None
+    tls_key: Path | None = None
+    allowed_hosts: tuple[str, ...] = ()
+    allowed_origins: tuple[str, ...] = ()
+
+    @property
+    def tls(self) -> bool:
+        return self.tls_cert is not None
 
 
 @dataclass
@@ -46,6 +66,9 @@ class ServeSettings:
     foxglove_host: str = "127.0.0.1"
     replay: Path | None = None  # a flight log played back instead of a vehicle flown (records nothing)
     replay_speed: float = 1.0
+    bind_host: str = "127.0.0.1"  # the address and port served (api/guard.py answers to their names only)
+    port: int = 0
+    access: Access = field(default_factory=lambda: Access())
 
     @property
     def log_dir(self) -> Path | None:

@@ -35,6 +35,10 @@ MISSION5: dict[str, Any] = {
 }
 
 
+# A script's POST without a JSON body says it is no form (api/guard.py refuses what a form could send).
+SCRIPT = {"X-Requested-With": "beavis-gs-tests"}
+
+
 class Sitl:
     """`beavis-gs sitl` as a child process on a free port: the URIs it printed, and its control stdin."""
 
@@ -113,10 +117,10 @@ def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = sig
     try:
         assert proc.stdout is not None
         line = proc.stdout.readline()
-        m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
+        m = re.search(r"(https?)://127\.0\.0\.1:(\d+)/", line)
         assert m, f"serve printed {line!r}; stderr: {err_path.read_text()[-3000:]}"
         kids = _descendants(proc.pid)
-        yield f"http://127.0.0.1:{m.group(1)}", proc
+        yield f"{m.group(1)}://127.0.0.1:{m.group(2)}", proc
     finally:
         kids = _descendants(proc.pid) | (kids if "kids" in locals() else set())
         if stop == signal.SIGINT:  # as a terminal's Ctrl-C: to the whole process group
@@ -149,6 +153,29 @@ def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = sig
             time.sleep(0.1)
         left = [k for k in kids if Path(f"/proc/{k}").exists() and "zombie" not in _status(k)]
         assert not left, f"processes left behind: {left}"
+
+
+def listening(pid: int) -> list[tuple[str, int, str]]:
+    """Every socket that `pid` and its descendants listen on: (tcp or udp, port, the process's
+    command line). UDP counts when it is bound but connected to no peer (it takes anyone's datagrams)."""
+    owners: dict[str, str] = {}
+    for p in {pid, *_descendants(pid)}:
+        try:
+            cmdline = Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+            for fd in Path(f"/proc/{p}/fd").iterdir():
+                target = os.readlink(fd)
+                if target.startswith("socket:["):
+                    owners[target[8:-1]] = cmdline
+        except OSError:
+            continue
+    found = []
+    for proto, table, state in (("tcp", "tcp", "0A"), ("tcp", "tcp6", "0A"), ("udp", "udp", "07"),
+                                ("udp", "udp6", "07")):
+        for row in Path(f"/proc/net/{table}").read_text().splitlines()[1:]:
+            cols = row.split()
+            if cols[3] == state and cols[9] in owners and (proto == "tcp" or cols[2].endswith(":0000")):
+                found.append((proto, int(cols[1].rsplit(":", 1)[1], 16), owners[cols[9]]))
+    return found
 
 
 def _limit_files(size: int) -> None:

@@ -17,7 +17,7 @@ from mcap.reader import make_reader
 from schemathesis import GenerationMode
 from websockets.exceptions import InvalidStatus
 
-from tests.service import MISSION5, Pilot, served
+from tests.service import MISSION5, SCRIPT, Pilot, served
 
 pytestmark = pytest.mark.realtime
 
@@ -58,7 +58,7 @@ def test_token_lease_and_takeover(tmp_path):
         api = url + "/api/v1"
         assert httpx.get(api + "/vehicle").status_code == 401
         assert httpx.get(api + "/vehicle", headers={"Authorization": "Bearer wrong"}).status_code == 401
-        assert httpx.post(api + "/commands/arm").status_code == 401
+        assert httpx.post(api + "/commands/arm", headers=SCRIPT).status_code == 401
         assert httpx.get(api + "/vehicle", headers={"Authorization": f"Bearer {token}"}).status_code == 200
         with pytest.raises(InvalidStatus):  # the stream needs the token too
             from websockets.sync.client import connect

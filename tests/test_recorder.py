@@ -21,7 +21,7 @@ from groundstation.bus import Bus
 from groundstation.recorder import Recorder
 from groundstation.recorder.check import LogError, looks_finished, recover, verify
 from protocols.messages import Battery, RecorderStatus, SessionEvent
-from tests.service import served
+from tests.service import SCRIPT, served
 
 
 def _event(frm: str, to: str) -> SessionEvent:
@@ -146,9 +146,10 @@ def test_a_station_killed_mid_flight_loses_at_most_a_second(tmp_path: Path) -> N
     with served(tmp_path) as (url, _):  # the next start says so, and the API lists it and recovers it
         by_api = {log["name"]: log["finished"] for log in httpx.get(url + "/api/v1/logs").json()}
         assert by_api[flight.name] is False
-        rest = httpx.post(f"{url}/api/v1/logs/{flight.name}/recover")
+        assert httpx.post(f"{url}/api/v1/logs/{flight.name}/recover").status_code == 415  # (as a form could)
+        rest = httpx.post(f"{url}/api/v1/logs/{flight.name}/recover", headers=SCRIPT)
         assert rest.status_code == 201 and rest.json()["finished"] is True, rest.text
-        assert httpx.post(f"{url}/api/v1/logs/{flight.name}/recover").status_code == 409  # never overwritten
+        assert httpx.post(f"{url}/api/v1/logs/{flight.name}/recover", headers=SCRIPT).status_code == 409  # kept
     assert "left unfinished" in (tmp_path / "serve.stderr").read_text() and flight.name in (
         tmp_path / "serve.stderr").read_text()
     by_rest = logs / rest.json()["name"]

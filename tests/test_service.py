@@ -107,7 +107,7 @@ def test_link_cut_floats_then_holds_until_the_pilot_resumes(tmp_path):
         with p.stream("/session/event", rate_hz=10) as ws:
             p.ok("POST", "/commands/start", json={"mission_id": mid})
             follow(ws, lambda m: is_event(m, reason="reached waypoint 1"), 60)
-            p.ok("POST", "/inject/link_cut", json={"duration_s": 2.0})
+            p.ok("POST", "/inject/link_cut", json={"duration_s": 3.0})  # longer than --resume-after-loss-s
             follow(ws, lambda m: is_event(m, to_state="disconnected"), 3)
             time.sleep(0.2)
             assert p.status()["state"] == "disconnected" and not p.status()["link"]["connected"]
@@ -120,6 +120,10 @@ def test_link_cut_floats_then_holds_until_the_pilot_resumes(tmp_path):
             assert any(v > 0 for v in p.truth()["pwm"])  # holding again, under control
             p.ok("POST", "/commands/resume")
             follow(ws, lambda m: is_event(m, reason="reached waypoint 2"), 60)
+            p.ok("POST", "/inject/link_cut", json={"duration_s": 0.8})  # shorter: the mission goes on by itself
+            follow(ws, lambda m: is_event(m, to_state="disconnected"), 3)
+            follow(ws, lambda m: is_event(m, from_state="holding", to_state="mission", by="auto"), 8)
+            follow(ws, lambda m: is_event(m, reason="reached waypoint 3"), 60)
 
 
 def test_low_charge_returns_and_lands_by_itself(tmp_path):

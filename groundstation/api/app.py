@@ -17,6 +17,7 @@ from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 
 from groundstation import log_lines
+from groundstation.api.guard import Doors, Guard
 from groundstation.api.lease import LeaseRefused
 from groundstation.api.routers import commands, emulator, lease, logs, missions, params, replay, state, stream
 from groundstation.api.station import Station
@@ -48,9 +49,9 @@ def create_app(settings: ServeSettings) -> FastAPI:
                 from groundstation.ui.view import StationView
 
                 view = StationView(station, settings.api_url, settings.token, status.emulated,
-                                   settings.balloon_diameter_m, replay=status.replay)
+                                   settings.balloon_diameter_m, replay=status.replay, tls_cert=settings.access.tls_cert)
                 parts.push_async_callback(asyncio.to_thread, view.stop)
-                app.state.viser_port = view.port
+                app.state.viser_port, app.state.viser_secret = view.port, view.secret
             yield
 
     app = FastAPI(
@@ -64,6 +65,9 @@ def create_app(settings: ServeSettings) -> FastAPI:
     )
     app.state.station = station
     app.state.viser_port = None
+    access = settings.access
+    app.add_middleware(Guard, doors=Doors.of(settings.bind_host, settings.port, access.tls, access.allowed_hosts,
+                                             access.allowed_origins))
     app.state.foxglove_url = None
     app.include_router(relay.page)
     for module in (state, missions, commands, params, emulator, logs, lease, replay, stream):

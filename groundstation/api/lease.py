@@ -46,6 +46,15 @@ class Lease:
                 raise LeaseRefused("that is not the current pilot lease", 403)
             self.holder = None
 
+    def drop(self, lease_id: str | None) -> Holder | None:
+        """Release `lease_id` if it is the current lease (its holder went away); who held it."""
+        with self._lock:
+            held = self.holder
+            if held is None or not lease_id or not secrets.compare_digest(lease_id, held.lease_id):
+                return None
+            self.holder = None
+            return held
+
     def check(self, lease_id: str | None) -> str:
         """The pilot `lease_id` belongs to, if it is the current lease."""
         with self._lock:

@@ -41,6 +41,20 @@ class Station:
         self.bus.publish(MissionEdit(time.monotonic_ns(), mission_id, action,
                                      mission.model_dump_json() if mission is not None else ""))
 
+    def pilot_gone(self, lease_id: str | None, why: str) -> None:
+        """The page or connection holding lease `lease_id` went away: the lease is free at once (an
+        observer may take over) and the session does its pilot-lost action. A lease that is no
+        longer that one (released, or taken over) is left alone."""
+        holder = self.lease.drop(lease_id)
+        if holder is None:
+            return
+        self.note(f"the pilot's lease is free: {holder.pilot} {why}", holder.pilot, "lease")
+        if self.flight is not None:
+            try:
+                self.flight.pilot_lost(holder.pilot, why)
+            except Exception as exc:  # noqa: BLE001 - (the flight process restarting): said, never raised
+                self.note(f"the pilot-lost action could not be started: {exc}", "station", "lease")
+
     def note(self, reason: str, by: str, kind: str) -> None:
         """A session event of the API's own (a lease taken over), in whatever state the session is."""
         last = self.bus.latest(SessionEvent.TOPIC)

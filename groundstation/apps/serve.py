@@ -5,6 +5,7 @@ from __future__ import annotations
 import faulthandler
 import signal
 import socket
+import ssl
 import sys
 import webbrowser
 from collections.abc import Iterator
@@ -17,7 +18,23 @@ from fastapi import FastAPI
 
 from groundstation.api.app import create_app
 from groundstation.apps.logs import unfinished_notice
-from groundstation.config import ServeSettings, SessionConfig, default_data_dir, is_loopback
+from groundstation.config import Access, ServeSettings, SessionConfig, default_data_dir, is_loopback
+
+PING_S = 3.0  # each WebSocket (a browser's page, a stream client) is pinged this often
+PONG_S = 5.0  # and dropped when it has not answered for this long
+
+
+def _check_tls(access: Access) -> None:
+    """Both halves of TLS or neither, each a file that loads: a clear refusal before anything starts."""
+    if (access.tls_cert is None) != (access.tls_key is None):
+        raise SystemExit("beavis-gs: --tls-cert and --tls-key go together")
+    if access.tls_cert is None or access.tls_key is None:
+        return
+    try:
+        ssl.create_default_context(ssl.Purpose.CLIENT_AUTH).load_cert_chain(access.tls_cert, access.tls_key)
+    except (OSError, ssl.SSLError) as exc:
+        raise SystemExit(f"beavis-gs: cannot use the TLS certificate {access.tls_cert} with the key "
+                         f"{access.tls_key}: {exc}") from None
 
 
 def _listen(host: str, port: int) -> socket.socket:
@@ -79,9 +96,12 @@ def _clean_signals(server: uvicorn.Server) -> None:
 
 def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None,
           open_browser: bool = False, balloon_diameter_m: float = 0.61, foxglove_port: int | None = None,
-          foxglove_host: str = "127.0.0.1", replay: Path | None = None, replay_speed: float = 1.0) -> int:
+          foxglove_host: str = "127.0.0.1", replay: Path | None = None, replay_speed: float = 1.0,
+          access: Access | None = None) -> int:
     """The service; with `replay`, the same service showing that flight log instead of flying."""
     faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
+    access = access or Access()
+    _check_tls(access)
     if foxglove_port is not None and not is_loopback(foxglove_host) and not token:
         raise SystemExit(
             f"beavis-gs: refusing to serve Foxglove on {foxglove_host} without --token: the Foxglove protocol has no "
@@ -93,6 +113,9 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
             f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
             "vehicle (bind 127.0.0.1, or pass --token)"
         )
+    if not is_loopback(host) and not access.tls:
+        print(f"beavis-gs: warning: serving on {host} without TLS: the token and the flight travel in clear over "
+              "the network (give --tls-cert and --tls-key)", file=sys.stderr, flush=True)
     data_dir = data_dir or default_data_dir()
     if session.log_dir is None:
         session.log_dir = str(data_dir / "logs")
@@ -100,15 +123,20 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     if notice:
         print(notice, file=sys.stderr, flush=True)
     sock = _listen(host, port)
-    shown = f"[{host}]" if ":" in host else host
-    url = f"http://{shown}:{sock.getsockname()[1]}/"
+    shown, bound = f"[{host}]" if ":" in host else host, sock.getsockname()[1]
+    scheme = "https" if access.tls else "http"
+    url = f"{scheme}://{shown}:{bound}/"
     # The UI calls the API as any client would: over loopback when the service listens on every address.
-    local = url if host not in ("0.0.0.0", "::") else f"http://127.0.0.1:{sock.getsockname()[1]}/"
+    local = url if host not in ("0.0.0.0", "::") else f"{scheme}://127.0.0.1:{bound}/"
     app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token, api_url=local.rstrip("/"),
                                      balloon_diameter_m=balloon_diameter_m, foxglove_port=foxglove_port,
-                                     foxglove_host=foxglove_host, replay=replay, replay_speed=replay_speed))
+                                     foxglove_host=foxglove_host, replay=replay, replay_speed=replay_speed,
+                                     bind_host=host, port=bound, access=access))
+    # A page that stops answering is dropped within PING_S + PONG_S (its lease goes with it: ui/view.py).
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio",
-                                           lifespan="on", timeout_graceful_shutdown=5))
+                                           lifespan="on", timeout_graceful_shutdown=5, ws_ping_interval=PING_S,
+                                           ws_ping_timeout=PONG_S,
+                                           ssl_certfile=access.tls_cert, ssl_keyfile=access.tls_key))
     _announce(server, app, url, session.log_dir, open_browser)
     _clean_signals(server)
     try:

@@ -232,6 +232,9 @@ class Replay:
     def set_param(self, name: str, value: float) -> float: return self._refuse(f"writing {name}")
     def inject(self, what: Injection) -> None: self._refuse("injection")
 
+    def pilot_lost(self, pilot: str, why: str) -> None:
+        """A replay flies nothing: a page closing changes nothing."""
+
 
 def check_speed(speed: float) -> float:
     if not SPEEDS[0] <= speed <= SPEEDS[1]:

@@ -59,6 +59,7 @@ LANDED_TICKS = 50  # this long (0.5 s) on the floor with the motors off is a tou
 LANDED_SEP_M = 0.08
 RETURN_REACH_M = 0.25
 RECOVERY_REACH_M = 0.5  # fault recovery on three motors: the campaign's "recovered" radius
+SETTLE_TICKS = 50  # after a short link loss, this long (0.5 s) holding again before the mission resumes
 MISSION_STATUS_HZ = 2.0
 _PARAM_STATUS = {"unknown": 404, "read-only": 403, "value": 422}
 _UNKNOWN_BATTERY = Battery(0, 0.0, 0.0, 0.0, 0.0, None, "ok")
@@ -101,6 +102,8 @@ class Session:
         self._still_ticks = 0  # consecutive ticks on the floor with the motors off, while landing
         self._pwm_zero = True
         self._before_loss: SessionState | None = None
+        self._lost_at = 0.0  # (monotonic s) when the link was last lost
+        self._resume_in: int | None = None  # ticks of holding left before a mission paused by a short loss resumes
         self._recovery_reached = False
         self._closed = threading.Event()
         self._retry: threading.Thread | None = None
@@ -167,6 +170,8 @@ class Session:
     def _go(self, to: SessionState, reason: str, by: str) -> None:
         check_transition(self.state, to)
         frm, self.state = self.state, to
+        if to != S.HOLDING:
+            self._resume_in = None  # (a mission waiting to resume after a short loss: the pilot decided otherwise)
         self._event(frm, to, reason, by)
 
     def _event(self, frm: SessionState, to: SessionState, reason: str, by: str, kind: str = "transition",
@@ -341,6 +346,25 @@ class Session:
                 self.executor.pause()
             self._go(S.EMERGENCY_STOPPED, "emergency stop: motors off, disarmed", by)
 
+    def pilot_lost(self, pilot: str, why: str) -> None:
+        """The pilot's page or client went away holding the lease: in the air, what `--pilot-lost`
+        says (hold: a mission paused where it is; continue; return; land); an automatic return,
+        landing or fault recovery goes on as it was. On the ground, only said."""
+        with self._lock:
+            action, st = self.cfg.pilot_lost, self.state
+            said = f"pilot {pilot} lost ({why})"
+            if st not in AIRBORNE or action == "continue" or st == S.FAULT_RECOVERY:
+                self._note(f"{said}: {'the flight goes on' if st in AIRBORNE else 'on the ground'}", "auto", "pilot")
+            elif action == "hold" and st == S.MISSION:
+                self.pause(by="auto")
+                self._note(f"{said}: holding, the mission paused", "auto", "pilot")
+            elif action == "return" and st in (S.HOLDING, S.MISSION):
+                self._return(f"{said}: returning to the recovery point", "auto")
+            elif action == "land" and st in (S.HOLDING, S.MISSION, S.RETURNING):
+                self._land(f"{said}: landing", "auto")
+            else:
+                self._note(f"{said}: {st.value} goes on", "auto", "pilot")
+
     # --- the vehicle's params and the emulated world --------------------------------------------
     def params(self) -> dict[str, report.ParamInfo]:
         try:
@@ -411,7 +435,7 @@ class Session:
             return
         with self._lock:
             if not ev.connected and self.state not in (S.DISCONNECTED, S.CONNECTING):
-                self._before_loss = self.state
+                self._before_loss, self._lost_at, self._resume_in = self.state, time.monotonic(), None
                 if self.executor is not None:
                     self.executor.pause()
                 self._go(S.DISCONNECTED, f"link lost ({ev.reason}); the vehicle's watchdog stops its motors", "auto")
@@ -423,9 +447,15 @@ class Session:
         """The link is back after a loss in state `prev`: hold where it is, go on recovering, or (on the
         ground) disarm."""
         self._rest_ticks = 0
-        if prev in (S.HOLDING, S.MISSION, S.RETURNING, S.LANDING):
+        lost_s = time.monotonic() - self._lost_at
+        if prev == S.MISSION and lost_s < self.cfg.resume_after_loss_s:
             self._hold(restart=True)
-            self._go(S.HOLDING, "link back: holding where it is (resume to continue the mission)", "auto")
+            self._resume_in = SETTLE_TICKS
+            self._go(S.HOLDING, f"link back after {lost_s:.1f} s: holding, then resuming the mission", "auto")
+        elif prev in (S.HOLDING, S.MISSION, S.RETURNING, S.LANDING):
+            self._hold(restart=True)
+            longer = f" after {lost_s:.1f} s" if prev == S.MISSION else ""
+            self._go(S.HOLDING, f"link back{longer}: holding where it is (resume to continue the mission)", "auto")
         elif prev == S.FAULT_RECOVERY:
             self._go(S.FAULT_RECOVERY, "link back: continuing the fault recovery", "auto")
         elif prev == S.EMERGENCY_STOPPED:
@@ -445,6 +475,8 @@ class Session:
                 self._rest_ticks = 0
             if st == S.MISSION:
                 self._mission_tick(fs)
+            elif st == S.HOLDING and self._resume_in is not None:
+                self._settle()
             elif st == S.RETURNING and math.dist(self._pos, self.recovery) < RETURN_REACH_M:
                 self._land("at the recovery point: landing", "auto")
             near = math.dist(self._pos[:2], self.recovery[:2]) < RECOVERY_REACH_M
@@ -456,6 +488,14 @@ class Session:
                 if self._still_ticks >= LANDED_TICKS:
                     self._landed()
             self._failsafes()
+
+    def _settle(self) -> None:
+        """A tick of holding after a short link loss: the mission resumes once it has held long enough."""
+        assert self._resume_in is not None
+        self._resume_in -= 1
+        if self._resume_in <= 0:
+            self._resume_in = None
+            self.resume(by="auto")
 
     def _mission_tick(self, fs: FlightState) -> None:
         ex = self.executor

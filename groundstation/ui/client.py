@@ -5,9 +5,13 @@ a script would. A refusal comes back as a `Refused` naming the API's reason (sho
 from __future__ import annotations
 
 import itertools
+import ssl
+from pathlib import Path
 from typing import Any
 
 import httpx
+
+from groundstation.api.guard import UI_HEADER, UI_HEADER_VALUE
 
 _NAMES = itertools.count(1)
 
@@ -24,14 +28,19 @@ class Refused(Exception):
 class ApiClient:
     """One browser's way into the API: observing until it takes the lease."""
 
-    def __init__(self, base_url: str, token: str | None) -> None:
-        headers = {"Authorization": f"Bearer {token}"} if token else {}
-        self.http = httpx.Client(base_url=base_url + "/api/v1", headers=headers, timeout=15.0)
+    def __init__(self, base_url: str, token: str | None, tls_cert: Path | None = None) -> None:
+        headers = {UI_HEADER: UI_HEADER_VALUE, **({"Authorization": f"Bearer {token}"} if token else {})}
+        self.http = httpx.Client(base_url=base_url + "/api/v1", headers=headers, timeout=15.0,
+                                 verify=True if tls_cert is None else own_certificate(tls_cert))
         self.pilot = f"browser-{next(_NAMES)}"
 
     @property
     def is_pilot(self) -> bool:
         return "X-Lease-Id" in self.http.headers
+
+    @property
+    def lease_id(self) -> str | None:
+        return self.http.headers.get("X-Lease-Id")
 
     def call(self, method: str, path: str, **kwargs: Any) -> Any:
         """The JSON answer, or Refused with the API's reason."""
@@ -57,6 +66,15 @@ class ApiClient:
 
     def close(self) -> None:
         self.http.close()
+
+
+def own_certificate(cert: Path) -> ssl.SSLContext:
+    """Trust exactly the station's own certificate, whatever names it carries: the UI dials the
+    station over loopback, on the socket this process bound, by an address no certificate names."""
+    ctx = ssl.create_default_context(cafile=str(cert))
+    ctx.check_hostname = False
+    ctx.verify_flags |= ssl.VERIFY_X509_PARTIAL_CHAIN  # (a leaf certificate as its own trust anchor)
+    return ctx
 
 
 def _reason(r: httpx.Response) -> str:

@@ -1,19 +1,31 @@
 """One URL: the API serves viser's page at `/` and relays its WebSocket to the viser server, which
 listens on loopback only (viser has no ASGI app of its own; STACK-NOTES). The bearer token guards
 both: a browser brings it once as `?token=` and keeps it as a same-site cookie, since a page's
-WebSocket can carry no header and viser's client drops the query from its socket's URL."""
+WebSocket can carry no header and viser's client drops the query from its socket's URL.
+
+viser's own port is no second door: it answers only a request carrying the per-start secret that
+this relay alone presents (`RELAY_HEADER`), so a local user or process that finds the port gets a
+403, never the panel (whose controls hold the station's token and a pilot lease)."""
 
 from __future__ import annotations
 
 import asyncio
+import secrets
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from http import HTTPStatus
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any, TypeVar
 
 import viser
 import websockets
+import websockets.asyncio.server
 from fastapi import APIRouter, Cookie, HTTPException, Query, Request, WebSocket
 from fastapi.responses import HTMLResponse
 from websockets.asyncio.client import ClientConnection
+from websockets.asyncio.server import ServerConnection
+from websockets.http11 import Request as WsRequest
 
 import web
 from groundstation.api.deps import BROWSER_COOKIE, authorized
@@ -22,6 +34,9 @@ from groundstation.api.station import Station
 PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"  # the whole client, inlined
 OVERLAY = Path(web.__file__).resolve().parent / "overlay.html"  # the always-visible emergency stop
 MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # viser's own limit
+RELAY_HEADER = "X-Beavis-Relay"  # the per-start secret viser's server asks of every request
+T = TypeVar("T")
+_PATCHING = threading.Lock()
 
 page = APIRouter(include_in_schema=False)
 
@@ -39,7 +54,8 @@ def index(request: Request, token: Annotated[str | None, Query()] = None,
         raise HTTPException(401, "missing or wrong token: open this page as /?token=TOKEN")
     response = HTMLResponse(_page())
     if token and station.settings.token is not None:
-        response.set_cookie(BROWSER_COOKIE, token, httponly=True, samesite="strict")
+        response.set_cookie(BROWSER_COOKIE, token, httponly=True, samesite="strict",
+                            secure=station.settings.access.tls)  # (over TLS, never sent in clear)
     return response
 
 
@@ -63,8 +79,41 @@ async def relay(ws: WebSocket) -> None:
         return
     await ws.accept(subprotocol=protocol)
     async with websockets.connect(f"ws://127.0.0.1:{port}/", subprotocols=[websockets.Subprotocol(protocol)],
+                                  additional_headers={RELAY_HEADER: ws.app.state.viser_secret},
                                   max_size=MAX_MESSAGE_BYTES, compression=None) as upstream:
         await _pump(ws, upstream)
+
+
+def behind_relay(start: Callable[[], T]) -> tuple[T, str]:
+    """`start()` (which starts a viser server) with that server answering only requests that carry
+    a new secret, and the secret. viser offers no hook for a check of its own, so the websockets
+    `serve` it calls is wrapped while it starts, adding the check to viser's own request handler;
+    tests/test_security.py tries the port and fails if a viser upgrade bypasses it."""
+    secret = secrets.token_urlsafe(32)
+    original = websockets.asyncio.server.serve
+
+    def serve(*args: Any, process_request: Any = None, **kwargs: Any) -> Any:
+        def check(connection: ServerConnection, request: WsRequest) -> Any:
+            if not secrets.compare_digest(request.headers.get(RELAY_HEADER, ""), secret):
+                return connection.respond(HTTPStatus.FORBIDDEN, "beavis-gs: this port is the station's own; "
+                                          "open the station's URL instead\n")
+            return process_request(connection, request) if process_request is not None else None
+
+        return original(*args, process_request=check, **kwargs)
+
+    with _PATCHING, _patched(serve):
+        made = start()
+    return made, secret
+
+
+@contextmanager
+def _patched(serve: Callable[..., Any]) -> Iterator[None]:
+    original = websockets.asyncio.server.serve
+    websockets.asyncio.server.serve = serve  # type: ignore[assignment,misc]
+    try:
+        yield
+    finally:
+        websockets.asyncio.server.serve = original  # type: ignore[misc]
 
 
 async def _pump(ws: WebSocket, upstream: ClientConnection) -> None:

@@ -11,6 +11,7 @@ import io
 import threading
 import time
 from collections import deque
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,7 @@ from groundstation.thermal import thermal_rgb
 from groundstation.ui.client import ApiClient
 from groundstation.ui.faults import RESIDUALS_HZ, RESIDUALS_S, residual_series
 from groundstation.ui.panes import THERMAL_SCALE, Console, Now
+from groundstation.ui.relay import behind_relay
 from groundstation.ui.scene import TRAIL_HZ, Scene
 from protocols.emulator import SimTruth
 from protocols.messages import (
@@ -48,12 +50,14 @@ LISTS_HZ = 0.5  # stored missions, parameters and logs: API calls, not bus messa
 
 class StationView:
     def __init__(self, station: Station, api_url: str, token: str | None, emulated: bool,
-                 balloon_diameter_m: float, replay: bool = False) -> None:
+                 balloon_diameter_m: float, replay: bool = False, tls_cert: Path | None = None) -> None:
         self.station, self.api_url, self.token, self.emulated = station, api_url, token, emulated
+        self.tls_cert = tls_cert
         self.replay = replay
         # viser prints a banner whatever `verbose` says, and stdout is the station's (scripts read its URL line).
         with contextlib.redirect_stdout(io.StringIO()):
-            self.server = viser.ViserServer(host="127.0.0.1", port=0, label="beavis-gs", verbose=False)
+            self.server, self.secret = behind_relay(
+                lambda: viser.ViserServer(host="127.0.0.1", port=0, label="beavis-gs", verbose=False))
         self.server.request_share_url = lambda verbose=True: None  # type: ignore[method-assign]  # no tunnel, ever
         self.server.gui.configure_theme(show_share_button=False, show_logo=False, titlebar_content=None)
         self.server.initial_camera.position = (4.0, -4.0, 3.0)
@@ -85,14 +89,16 @@ class StationView:
         return self.server.get_port()
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        console = Console(client, ApiClient(self.api_url, self.token), self.emulated, self.replay)
+        console = Console(client, ApiClient(self.api_url, self.token, self.tls_cert), self.emulated, self.replay)
         with self._lock:
             self.consoles[client.client_id] = console
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
+        """A page closed, or stopped answering the relay's pings: its lease goes with it."""
         with self._lock:
             console = self.consoles.pop(client.client_id, None)
         if console is not None:
+            self.station.pilot_gone(console.api.lease_id, "closed the page or stopped answering")
             console.api.close()
 
     def _sample(self, fs: FlightState) -> None:

@@ -10,6 +10,7 @@ import math
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from groundstation.api.deps import ws_authorized
+from groundstation.api.lease import LeaseRefused
 from groundstation.api.routers import V1
 from groundstation.api.station import Station
 from protocols.messages import TOPICS, LinkEvent, SessionEvent, to_jsonable
@@ -29,18 +30,23 @@ def _refusal(topics: str, rate_hz: float) -> str | None:
 
 
 @api.websocket("/ws")
-async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: str | None = None) -> None:
+async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: str | None = None,
+                 lease_id: str | None = None) -> None:
     """Messages {"topic", "data"} of the topics asked for (comma-separated; empty: all), each at
-    most rate_hz (1..100); session and link events arrive whole and at once."""
+    most rate_hz (1..100); session and link events arrive whole and at once. With `lease_id` (the
+    pilot lease the client holds) the lease lives as long as this connection: its close, or its
+    silence past the pings, frees it and starts the pilot-lost action, as a page's does."""
     if not ws_authorized(ws, token):
         await ws.close(code=4401, reason="missing or wrong bearer token")
         return
+    station: Station = ws.app.state.station
     refused = _refusal(topics, rate_hz)
+    if lease_id is not None and not _holds(station, lease_id):
+        refused = "lease_id is not the current pilot lease"
     if refused:
         await ws.close(code=4422, reason=refused)
         return
     await ws.accept()
-    station: Station = ws.app.state.station
     loop, wake = asyncio.get_running_loop(), asyncio.Event()
 
     def wake_up() -> None:  # (in the publisher's thread)
@@ -67,3 +73,13 @@ async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: 
     finally:
         incoming.cancel()
         station.bus.unsubscribe(sub)
+        if lease_id is not None:
+            await asyncio.to_thread(station.pilot_gone, lease_id, "closed its stream or stopped answering")
+
+
+def _holds(station: Station, lease_id: str) -> bool:
+    try:
+        station.lease.check(lease_id)
+    except LeaseRefused:
+        return False
+    return True
