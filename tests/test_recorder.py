@@ -12,6 +12,7 @@ import sys
 import textwrap
 import time
 from pathlib import Path
+from typing import Any
 
 import httpx
 import pytest
@@ -123,6 +124,35 @@ def test_a_full_disk_stops_the_recording_with_an_alarm_never_the_flight(tmp_path
     assert error.startswith("recording stopped: cannot write beavis-") and "ground.mcap" in error
     assert error in alarm
     assert float(worst) < 0.5  # publishing went on as before (a lenient bound: this is not a benchmark)
+
+
+def test_any_failure_in_the_writer_stops_recording_out_loud_and_the_status_goes_on(tmp_path: Path) -> None:
+    bus = Bus()
+    statuses = bus.subscribe(RecorderStatus.TOPIC, depth=100)
+    events = bus.subscribe(SessionEvent.TOPIC, depth=100)
+    rec = Recorder(bus, tmp_path)
+
+    def broken(msg: Any, wall_ns: int) -> list[tuple[str, Any]]:  # a bug of ours, or a changed library
+        raise KeyError("pose")
+
+    rec.view.convert = broken  # type: ignore[method-assign]
+    bus.publish(_battery(4.1))
+    deadline = time.monotonic() + 5
+    while rec.error is None:
+        assert time.monotonic() < deadline, "the failure went unnoticed"
+        time.sleep(0.05)
+    assert rec.error.startswith("recording stopped: KeyError while writing beavis-") and "'pose'" in rec.error
+    seen_after: list[RecorderStatus] = []
+    while len(seen_after) < 2:  # published on, every second, saying why
+        assert time.monotonic() < deadline + 5, "the status stopped"
+        got = statuses.get(timeout=3.0)
+        if got.error is not None:
+            seen_after.append(got)
+    assert all(s.error == rec.error and s.file == "" for s in seen_after)
+    alarms = [e for e in events.drain() if e.kind == "recorder"]
+    assert alarms and alarms[0].reason == rec.error
+    rec.close()
+    assert verify(rec.files[0]).messages >= 0  # what reached the disk is a readable file
 
 
 @pytest.mark.realtime

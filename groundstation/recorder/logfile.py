@@ -90,10 +90,9 @@ class LogFile:
             self.flush()
 
     def flush(self) -> None:
-        # mcap's Writer closes a chunk by size only; a chunk a second is what crash safety needs,
-        # and its chunk finaliser is private: the test of crash recovery holds this to mcap's behaviour.
-        self._writer._Writer__finalize_chunk()  # type: ignore[attr-defined]
-        self._file.flush()
+        """Close the open chunk and hand its bytes to the OS (mcap's Writer closes chunks by size
+        only; crash safety needs one every CHUNK_S)."""
+        self._writer.flush()
         self._chunk_opened = None
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:

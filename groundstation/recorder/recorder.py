@@ -7,8 +7,9 @@ home and sends on, and the ground file keeps the connection, calibration and pla
 padding every flight with them. Each file carries the station's version and, from the flight
 process, the link and the vehicle's parameters as metadata; a flight's file also the mission.
 
-If writing fails (a full disk, a directory gone or unwritable), recording stops with the reason
-on `/recorder/status` and a session event; the flight goes on."""
+If writing fails (a full disk, a directory gone or unwritable, or any error of ours or of the
+libraries'), recording stops with the reason on `/recorder/status` and a session event, and the
+status goes on being published every second; the flight goes on."""
 
 from __future__ import annotations
 
@@ -85,7 +86,7 @@ class Recorder:
                     for topic, msg in got:
                         self._write(topic, msg)
                     (self.flight or self.ground).tick()
-                except OSError as exc:
+                except Exception as exc:  # noqa: BLE001 - any failure stops recording out loud, never the thread
                     self._stop_recording(exc)
             if time.monotonic() >= next_status:
                 next_status += STATUS_S
@@ -125,14 +126,17 @@ class Recorder:
         if "mission" in data:
             self.view.set_mission(data["mission"])
 
-    def _stop_recording(self, exc: OSError) -> None:
-        self.error = f"recording stopped: cannot write {self.path.name}: {exc.strerror or exc}"
+    def _stop_recording(self, exc: Exception) -> None:
+        if isinstance(exc, OSError):
+            self.error = f"recording stopped: cannot write {self.path.name}: {exc.strerror or exc}"
+        else:
+            self.error = f"recording stopped: {type(exc).__name__} while writing {self.path.name}: {exc}"
         for f in (self.flight, self.ground):
             if f is not None:
                 try:
                     f.close()
-                except OSError:
-                    pass  # (what reached the disk stays recoverable)
+                except Exception:  # noqa: BLE001 - (what reached the disk stays recoverable)
+                    pass
         self._publish_status()
         self.bus.publish(SessionEvent(time.monotonic_ns(), self._state, self._state, self.error, "auto", "recorder"))
 
