@@ -8,13 +8,16 @@ import argparse
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from firmware_bridge.terrain import Box
 from protocols import emulator as ctl
 
 if TYPE_CHECKING:  # (imported when it runs: the parser alone must stay light for `beavis-gs --help`)
+    from firmware_bridge.control import ControlSocket
     from firmware_bridge.firmware import Firmware
     from firmware_bridge.udp_server import UdpServer
 
@@ -44,12 +47,19 @@ def add_arguments(e: argparse.ArgumentParser) -> None:
     e.add_argument(
         "--stdin-control",
         action="store_true",
-        help="take commands on stdin and exit when it closes (how the ground station runs its emulator)",
+        help="take commands on stdin and exit when it closes (a test rig's emulator, gone with its parent)",
     )
+    e.add_argument("--control", metavar="PATH", default=None,
+                   help="also take commands on a Unix socket at PATH (mode 0600), replies on each connection; "
+                   "how the ground station runs its emulator, which outlives a crashed station as a vehicle would")
+    e.add_argument("--idle-exit-s", type=float, default=0.0, metavar="S",
+                   help="power off after S seconds with no radio traffic and no control connection (0: never)")
 
 
-def _handlers(firmware: Firmware, server: UdpServer) -> dict[type, Callable[[Any], None]]:
-    """What each control line does (the table `protocols.emulator` parses them into)."""
+def _handlers(firmware: Firmware, server: UdpServer, reply: Callable[[str], None],
+              power_off: Callable[[], None]) -> dict[type, Callable[[Any], None]]:
+    """What each control line does (the table `protocols.emulator` parses them into); a reply goes
+    to `reply` (stdout, or the connection the line came on)."""
     return {
         ctl.Loss: lambda c: server.set_loss(c.p),
         ctl.Latency: lambda c: server.set_latency_ms(c.ms),
@@ -58,20 +68,26 @@ def _handlers(firmware: Firmware, server: UdpServer) -> dict[type, Callable[[Any
         ctl.Gust: lambda c: firmware.inject_gust(c.vx_mps, c.vy_mps, c.duration_s),
         ctl.Obstacle: lambda c: firmware.inject_obstacle(
             Box(c.x_min, c.x_max, c.y_min, c.y_max, c.top_m, 0.0, c.duration_s, c.temp_c)),
-        ctl.TruthRequest: lambda c: print(firmware.truth().encode(), flush=True),
+        ctl.TruthRequest: lambda c: reply(firmware.truth().encode()),
+        ctl.Quit: lambda c: power_off(),
     }
 
 
 def _control(lines: Iterable[str], handlers: dict[type, Callable[[Any], None]]) -> None:
-    """Carry out control lines until the input ends; a bad one is reported and skipped."""
+    """Carry out control lines until the input ends."""
     for line in lines:
-        if not line.split():
-            continue
-        try:
-            cmd = ctl.parse(line)
-            handlers[type(cmd)](cmd)
-        except ValueError as exc:  # a line that does not parse (ProtocolError), or a value the link refuses
-            print(f"bad command {line.strip()!r}: {exc} (usage: {ctl.USAGE})", file=sys.stderr, flush=True)
+        _carry_out(line, handlers)
+
+
+def _carry_out(line: str, handlers: dict[type, Callable[[Any], None]]) -> None:
+    """One control line; a bad one is reported and skipped."""
+    if not line.split():
+        return
+    try:
+        cmd = ctl.parse(line)
+        handlers[type(cmd)](cmd)
+    except ValueError as exc:  # a line that does not parse (ProtocolError), or a value the link refuses
+        print(f"bad command {line.strip()!r}: {exc} (usage: {ctl.USAGE})", file=sys.stderr, flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -101,16 +117,47 @@ def run(args: argparse.Namespace) -> int:
         print(serial_server.uri, flush=True)
 
     def control() -> None:
-        _control(sys.stdin, _handlers(firmware, server))
+        _control(sys.stdin, _handlers(firmware, server, lambda text: print(text, flush=True), done.set))
         if args.stdin_control:
             done.set()
 
     threading.Thread(target=control, daemon=True).start()
-    done.wait()
+    sockets = _control_socket(args, firmware, server, done)
+    while not done.wait(1.0):
+        if args.idle_exit_s > 0 and _idle_s(server, sockets) > args.idle_exit_s:
+            print(f"beavis-gs sitl: nothing heard for {args.idle_exit_s:g} s: powering off", file=sys.stderr,
+                  flush=True)
+            break
     server.stop()
     if serial_server is not None:
         serial_server.stop()
+    if sockets is not None:
+        sockets.stop()
     return 0
+
+
+def _control_socket(args: argparse.Namespace, firmware: Firmware, server: UdpServer,
+                    done: threading.Event) -> ControlSocket | None:
+    if args.control is None:
+        return None
+    from firmware_bridge.control import ControlSocket
+
+    def handle(line: str, reply: Callable[[str], None]) -> None:
+        _carry_out(line, _handlers(firmware, server, reply, done.set))
+
+    try:
+        return ControlSocket(Path(args.control), handle).start()
+    except OSError as exc:
+        server.stop()
+        raise SystemExit(f"beavis-gs: cannot take control lines at {args.control}: {exc}") from None
+
+
+def _idle_s(server: UdpServer, sockets: ControlSocket | None) -> float:
+    """How long nothing has reached the vehicle: no datagram, no control line, no control client."""
+    if sockets is not None and sockets.clients > 0:
+        return 0.0
+    last = max(server.last_rx, sockets.last_seen if sockets is not None else 0.0)
+    return time.monotonic() - last
 
 
 def main(argv: Sequence[str] | None = None) -> int:

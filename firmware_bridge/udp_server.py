@@ -38,6 +38,7 @@ class UdpServer:
         self._cut_until = 0.0
         self.corrupt = 0.0
         self.received = self.sent = self.dropped = self.malformed = 0
+        self.last_rx = time.monotonic()  # (the last datagram's arrival; from the start until one comes)
         self._rng = random.Random(seed)
         self._queue: list[tuple[float, int, bytes]] = []
         self._seq = 0
@@ -117,6 +118,7 @@ class UdpServer:
             except OSError:
                 return
             self.received += 1
+            self.last_rx = time.monotonic()
             if self._lost():
                 self.dropped += 1
                 continue

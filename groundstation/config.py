@@ -35,6 +35,9 @@ class SessionConfig:
     link_timeout_s: float = LINK_TIMEOUT_S
     resume_after_loss_s: float = RESUME_AFTER_LOSS_S
     pilot_lost: str = "hold"  # one of PILOT_LOST_ACTIONS (PX4's NAV_DLL_ACT, for the pilot's station)
+    # Where the emulated vehicle and the flight process say where they are, so that a restarted
+    # station finds them (serve: the data directory's run/); None: a private one, found by nobody.
+    run_dir: str | None = None
     profile: EnergyProfile = field(default_factory=EnergyProfile)
 
 

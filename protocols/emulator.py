@@ -80,14 +80,24 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class TruthRequest:
-    """Ask for the simulated vehicle's true state (answered by a `SimTruth` line on stdout)."""
+    """Ask for the simulated vehicle's true state (answered by a `SimTruth` line where it was asked)."""
 
     WORD: ClassVar[str] = "truth"
     USAGE: ClassVar[str] = ""
 
 
-SimCommand = Loss | Latency | Cut | Corrupt | Gust | Obstacle | TruthRequest
-COMMANDS: dict[str, type[SimCommand]] = {c.WORD: c for c in (Loss, Latency, Cut, Corrupt, Gust, Obstacle, TruthRequest)}
+@dataclass(frozen=True)
+class Quit:
+    """Power the emulated vehicle off (how a station stops the emulator it started: a crashed
+    station never sends it, and the vehicle flies on as a real one would)."""
+
+    WORD: ClassVar[str] = "quit"
+    USAGE: ClassVar[str] = ""
+
+
+SimCommand = Loss | Latency | Cut | Corrupt | Gust | Obstacle | TruthRequest | Quit
+COMMANDS: dict[str, type[SimCommand]] = {
+    c.WORD: c for c in (Loss, Latency, Cut, Corrupt, Gust, Obstacle, TruthRequest, Quit)}
 USAGE = " | ".join(f"{c.WORD} {c.USAGE}".strip() for c in COMMANDS.values())
 
 

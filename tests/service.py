@@ -74,8 +74,10 @@ def _descendants(pid: int) -> set[int]:
     out, todo = set(), [pid]
     while todo:
         p = todo.pop()
-        try:
-            kids = Path(f"/proc/{p}/task/{p}/children").read_text().split()
+        kids = []
+        try:  # (every thread's: a child started from a worker thread is listed under that thread)
+            for task in Path(f"/proc/{p}/task").iterdir():
+                kids += (task / "children").read_text().split()
         except OSError:
             continue
         for k in map(int, kids):

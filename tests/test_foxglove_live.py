@@ -29,6 +29,7 @@ from tests.service import _descendants, _status
 pytestmark = pytest.mark.realtime
 
 SUBPROTOCOL = Subprotocol("foxglove.sdk.v1")
+LEGACY = Subprotocol("foxglove.websocket.v1")  # @foxglove/ws-protocol's name
 MESSAGE_DATA = 0x01
 
 
@@ -120,8 +121,16 @@ def test_foxglove_client_sees_subscribes_and_receives_the_live_topics(tmp_path):
     assert frames[12][1]  # (protobuf: its content is the recorder tests' to check)
 
 
-def test_unsubscribe_stops_the_messages(tmp_path):
+def test_unsubscribe_stops_the_messages_and_older_clients_get_in_too(tmp_path):
     with served_foxglove(tmp_path) as (_url, port):
+        # Lichtblick and every @foxglove/ws-protocol client offer only the protocol's older name.
+        with connect(f"ws://127.0.0.1:{port}", subprotocols=[LEGACY], open_timeout=10, proxy=None) as old:
+            assert old.subprotocol == LEGACY
+            assert _json_op(old, "serverInfo")["name"] == "beavis-gs"
+            channels = {ch["topic"]: ch for ch in _json_op(old, "advertise")["channels"]}
+            old.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": 5, "channelId": channels["/flight/state"]["id"]}]}))
+            assert "x" in json.loads(_message_data(old, {5})[5][1])
         with connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=10, proxy=None) as ws:
             channels = {ch["topic"]: ch for ch in _json_op(ws, "advertise")["channels"]}
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [

@@ -101,3 +101,16 @@ def test_origins_and_hosts_are_normalised() -> None:
     assert "https://127.0.0.1:8443" in tls.origins and "http://127.0.0.1:8443" not in tls.origins
     with pytest.raises(ValueError, match="not an origin"):
         Doors.of("127.0.0.1", 1, tls=False, allowed_origins=("me.lan",))
+
+
+def test_the_foxglove_door_renames_only_the_older_subprotocol() -> None:
+    from groundstation.recorder.legacy import NEW, OLD, rename
+
+    head = b"GET / HTTP/1.1\r\nHost: x\r\nSec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n"
+    renamed, did = rename(head, OLD, NEW)
+    assert did and b"Sec-WebSocket-Protocol: foxglove.sdk.v1\r\n" in renamed and renamed.endswith(b"\r\n\r\n")
+    both = b"GET / HTTP/1.1\r\nsec-websocket-protocol: foxglove.websocket.v1, foxglove.sdk.v1\r\n\r\n"
+    assert rename(both, OLD, NEW) == (both, False)  # the new name offered: left to the server
+    assert rename(b"GET / HTTP/1.1\r\nHost: x\r\n\r\n", OLD, NEW)[1] is False
+    answer, did = rename(b"HTTP/1.1 101 Switching\r\nSec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n", NEW, OLD)
+    assert did and b": foxglove.websocket.v1\r\n" in answer

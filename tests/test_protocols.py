@@ -177,7 +177,7 @@ def test_property_fuzz_app_decoder(data: bytes) -> None:
 
 
 CONTROL_LINES = [ctl.Loss(0.1), ctl.Latency(25.0), ctl.Cut(2.0), ctl.Corrupt(0.5), ctl.Gust(1.5, -0.5, 3.0),
-                 ctl.Obstacle(-1.0, 1.0, -0.5, 0.5, 1.0, 10.0), ctl.TruthRequest()]
+                 ctl.Obstacle(-1.0, 1.0, -0.5, 0.5, 1.0, 10.0), ctl.TruthRequest(), ctl.Quit()]
 
 
 @pytest.mark.parametrize("cmd", CONTROL_LINES)

@@ -169,17 +169,19 @@ def test_a_station_killed_mid_flight_loses_at_most_a_second(tmp_path: Path) -> N
         killed_ns = time.time_ns()
         os.killpg(proc.pid, signal.SIGKILL)  # the whole station at once: API, recorder, flight process
         proc.wait(timeout=10)
-    logs = tmp_path / "logs"
-    (flight,) = logs.glob("*-flight.mcap")
-    assert not looks_finished(flight)
-    before = hashlib.sha256(flight.read_bytes()).hexdigest()
-    with served(tmp_path) as (url, _):  # the next start says so, and the API lists it and recovers it
-        by_api = {log["name"]: log["finished"] for log in httpx.get(url + "/api/v1/logs").json()}
-        assert by_api[flight.name] is False
-        assert httpx.post(f"{url}/api/v1/logs/{flight.name}/recover").status_code == 415  # (as a form could)
-        rest = httpx.post(f"{url}/api/v1/logs/{flight.name}/recover", headers=SCRIPT)
-        assert rest.status_code == 201 and rest.json()["finished"] is True, rest.text
-        assert httpx.post(f"{url}/api/v1/logs/{flight.name}/recover", headers=SCRIPT).status_code == 409  # kept
+        logs = tmp_path / "logs"
+        (flight,) = logs.glob("*-flight.mcap")
+        assert not looks_finished(flight)
+        before = hashlib.sha256(flight.read_bytes()).hexdigest()
+        # The next start says so, lists it and recovers it; it finds the vehicle the killed station
+        # left flying (which outlived it, as a real one would), and powers it off when it stops.
+        with served(tmp_path) as (url, _):
+            by_api = {log["name"]: log["finished"] for log in httpx.get(url + "/api/v1/logs").json()}
+            assert by_api[flight.name] is False
+            assert httpx.post(f"{url}/api/v1/logs/{flight.name}/recover").status_code == 415  # (as a form could)
+            rest = httpx.post(f"{url}/api/v1/logs/{flight.name}/recover", headers=SCRIPT)
+            assert rest.status_code == 201 and rest.json()["finished"] is True, rest.text
+            assert httpx.post(f"{url}/api/v1/logs/{flight.name}/recover", headers=SCRIPT).status_code == 409  # kept
     assert "left unfinished" in (tmp_path / "serve.stderr").read_text() and flight.name in (
         tmp_path / "serve.stderr").read_text()
     by_rest = logs / rest.json()["name"]

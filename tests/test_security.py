@@ -5,6 +5,8 @@ form's POST and no other port gets in; TLS; and a pilot's lease that ends with i
 from __future__ import annotations
 
 import json
+import math
+import random
 import socket
 import ssl
 import subprocess
@@ -13,8 +15,9 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+import msgspec
 import pytest
-from websockets.exceptions import InvalidStatus
+from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
 from websockets.typing import Origin, Subprotocol
 
@@ -28,7 +31,7 @@ VISER = Subprotocol("viser-v1.1.1")  # (any viser-v* is relayed)
 
 def _refused_ws(url: str, status: int, **kw: Any) -> None:
     with pytest.raises(InvalidStatus) as refusal:
-        connect(url, open_timeout=10, **kw).close()
+        connect(url, open_timeout=30, **kw).close()  # (a refusal need not be quick: CI is loaded)
     assert refusal.value.response.status_code == status, refusal.value.response
 
 
@@ -144,3 +147,63 @@ def test_a_pilots_lease_ends_with_its_connection_and_the_pilot_lost_action_runs(
             follow(events, lambda m: is_event(m, kind="pilot") and "pilot bob lost" in m["data"]["reason"], 5)
             silent.close()
             Pilot(url, "carol")
+
+
+def _garbage(rng: random.Random, kind: str) -> bytes | str:
+    """One bad frame of `kind`."""
+    if kind == "bytes":
+        return rng.randbytes(rng.randint(1, 512))
+    if kind == "text":
+        return "".join(chr(rng.randint(1, 0x2FF)) for _ in range(rng.randint(1, 64)))
+    if kind == "truncated":
+        whole = msgspec.msgpack.encode({"type": "GuiUpdateMessage", "id": "x" * 40, "updates": {"value": 1.0}})
+        return whole[: rng.randint(1, len(whole) - 1)]
+    shapes: list[object] = [[1, 2, 3], 42, None, {"type": 7}, {"no": "type"}, {"type": "GuiUpdateMessage"},
+                            {"type": "NoSuchMessage", "x": [1] * 50}, {"type": "ViewerCameraMessage", "wxyz": "up"}]
+    return msgspec.msgpack.encode(rng.choice(shapes))  # msgpack of the wrong shape
+
+
+@pytest.mark.timeout(240)
+def test_garbage_on_the_websockets_closes_the_bad_client_and_nothing_else(tmp_path) -> None:
+    with served(tmp_path) as (url, _):
+        pilot = Pilot(url, "alice")
+        pilot.wait_calibrated()
+        pilot.ok("POST", "/commands/arm")
+        pilot.ok("POST", "/commands/takeoff", json={"height_m": 1.0})
+        time.sleep(8.0)  # climbed and settled
+        ws = url.replace("http://", "ws://")
+        watcher = pilot.stream("/flight/state", rate_hz=10)
+        page = connect(ws + "/", subprotocols=[VISER], open_timeout=10)  # a good page, beside the bad ones
+        before = pilot.truth()["position_m"]
+        rng = random.Random(22)
+        sent = closed = 0
+        kinds = {"/api/v1/ws": ("bytes", "text"), "/": ("bytes", "text", "truncated", "shape")}
+        while sent < 10_000:
+            path = rng.choice(list(kinds))
+            bad = connect(ws + path, subprotocols=[VISER] if path == "/" else None, open_timeout=10,
+                          max_size=None)
+            try:
+                for _ in range(rng.randint(1, 400)):
+                    bad.send(_garbage(rng, rng.choice(kinds[path])))
+                    sent += 1
+                if rng.random() < 0.05:
+                    bad.send(b"\x00" * (20 * 1024 * 1024))  # oversized
+                    sent += 1
+                bad.recv(timeout=2.0)  # (closed by now: ConnectionClosed)
+            except ConnectionClosed:
+                closed += 1
+            except TimeoutError:
+                pass
+            finally:
+                bad.close()
+        assert closed > 0
+        for _ in range(3):  # the good clients were never disturbed
+            assert json.loads(watcher.recv(timeout=2.0))["topic"] == "/flight/state"
+        page.recv(timeout=5.0)
+        watcher.close()
+        page.close()
+        for path in ("/vehicle", "/link", "/loop", "/events", "/missions", "/logs"):
+            assert pilot.http.get(path).status_code == 200, path  # no 5xx after
+        assert pilot.status()["state"] == "holding"
+        after = pilot.truth()["position_m"]
+        assert math.dist(before, after) < 0.1, (before, after)  # the vehicle held where it was

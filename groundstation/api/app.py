@@ -113,7 +113,8 @@ async def _fly(station: Station, settings: ServeSettings, parts: AsyncExitStack)
         station.replay = replay
         return replay, replay.status()
     try:
-        fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive)
+        fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive,
+                                     on_event=lambda why: station.note(why, "station", "station"))
     except (CommandRefused, FlightProcessError) as exc:
         print(f"beavis-gs: the vehicle is not reachable: {getattr(exc, 'reason', exc)}", file=sys.stderr, flush=True)
         raise

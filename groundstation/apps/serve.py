@@ -119,6 +119,7 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     data_dir = data_dir or default_data_dir()
     if session.log_dir is None:
         session.log_dir = str(data_dir / "logs")
+    session.run_dir = str(data_dir / "run")  # (a restarted station finds its vehicle and flight process here)
     notice = unfinished_notice(Path(session.log_dir)) if replay is None else None
     if notice:
         print(notice, file=sys.stderr, flush=True)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,7 +22,7 @@ from protocols.messages import LinkHealth, MotorCommandSent, ThermalFrame
 
 def _hover(seconds: float, thermal: bool) -> dict[str, Any]:
     """Hold a hover at 1.5 m for `seconds` over the real link; what the link and the loop saw."""
-    emulator = Emulator(seed=4, thermal=thermal)
+    emulator = Emulator(Path(tempfile.mkdtemp(prefix="beavis-bench-")), seed=4, thermal=thermal)
     bus = Bus()
     health = bus.subscribe(LinkHealth.TOPIC, depth=1000)
     sent = bus.subscribe(MotorCommandSent.TOPIC, depth=100_000)

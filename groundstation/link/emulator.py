@@ -1,18 +1,32 @@
-"""The emulated vehicle as a child process: `beavis-gs sitl` on a free loopback port, driven over
-its stdin with typed control commands (impairments and the emulated world, protocols/emulator.py)
-and stopped when its stdin closes, so it never outlives the station that started it."""
+"""The emulated vehicle, as a station reaches it: `beavis-gs sitl` on a free loopback port, driven
+with typed control commands (impairments and the emulated world, protocols/emulator.py) over its
+control socket.
+
+It is started detached (a session of its own, no pipe to us), so that like a real vehicle it
+outlives a crash of any station process; `run_dir/vehicle.json` says where it is, and the next
+flight process (restarted by the API process, or of a new `serve`) finds it there, in the air if
+it was. A station that stops normally powers it off (`quit`); one nobody comes back to powers
+itself off after IDLE_EXIT_S with nothing heard."""
 
 from __future__ import annotations
 
+import contextlib
+import json
 import os
-import queue
+import select
+import signal
+import socket
 import subprocess
 import sys
 import threading
-from typing import IO
+import time
+from pathlib import Path
 
 from protocols import emulator as ctl
 from protocols.errors import ProtocolError
+
+VEHICLE_FILE = "vehicle.json"
+IDLE_EXIT_S = 120.0  # an emulator nobody talks to (its station crashed and never came back) powers off
 
 
 def _ordinary_priority() -> None:
@@ -25,83 +39,152 @@ def _ordinary_priority() -> None:
         pass
 
 
+def _alive(pid: int) -> bool:
+    """Whether `pid` runs (a zombie, one exited that nobody reaped, does not)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return True  # (no /proc: it answered the signal)
+
+
 class EmulatorError(RuntimeError):
     """The emulator could not be started or did not answer."""
 
 
 class Emulator:
-    def __init__(self, seed: int = 0, battery_pct: float = 100.0, thermal: bool = True,
+    def __init__(self, run_dir: Path, seed: int = 0, battery_pct: float = 100.0, thermal: bool = True,
                  start_timeout_s: float = 20.0) -> None:
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "firmware_bridge", "--udp-port", "0", "--stdin-control",
-             "--seed", str(seed), "--battery-pct", str(battery_pct), "--thermal", "on" if thermal else "off"],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1, preexec_fn=_ordinary_priority)
-        self._lines: queue.Queue[str] = queue.Queue()
+        """The emulated vehicle a station before us left running in `run_dir` (`adopted`), or a new one."""
+        self.run_dir = run_dir
+        run_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
+        self.control = run_dir / "vehicle.sock"
         self._lock = threading.Lock()
-        threading.Thread(target=self._read, name="emulator-stdout", daemon=True).start()
+        self._conn: socket.socket | None = None
+        self.proc: subprocess.Popen[str] | None = None
+        self.pid = 0
+        found = self._find()
+        self.adopted = found is not None
+        if found is not None:
+            self.uri, self.pid = found
+        else:
+            self.uri, self.pid = self._spawn(seed, battery_pct, thermal, start_timeout_s)
+
+    def _find(self) -> tuple[str, int] | None:
+        """The vehicle `vehicle.json` names, if it is still there and answers."""
         try:
-            self.uri = self._line(start_timeout_s)
+            d = json.loads((self.run_dir / VEHICLE_FILE).read_text())
+            uri, pid = str(d["uri"]), int(d["pid"])
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+        if not _alive(pid):
+            return None
+        try:
+            self.truth()
         except EmulatorError:
+            return None
+        return uri, pid
+
+    def _spawn(self, seed: int, battery_pct: float, thermal: bool, timeout_s: float) -> tuple[str, int]:
+        proc = self.proc = subprocess.Popen(
+            [sys.executable, "-m", "firmware_bridge", "--udp-port", "0", "--control", str(self.control),
+             "--idle-exit-s", str(IDLE_EXIT_S), "--seed", str(seed), "--battery-pct", str(battery_pct),
+             "--thermal", "on" if thermal else "off"],
+            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True, start_new_session=True,
+            preexec_fn=_ordinary_priority)
+        assert proc.stdout is not None
+        ready, _, _ = select.select([proc.stdout], [], [], timeout_s)
+        uri = proc.stdout.readline().strip() if ready else ""
+        proc.stdout.close()  # (it prints nothing more: its replies go to the control socket)
+        if not uri.startswith("udp://"):
             self.stop()
-            raise
-        if not self.uri.startswith("udp://"):
-            self.stop()
-            raise EmulatorError(f"emulator printed {self.uri!r}, not its URI")
+            raise EmulatorError(f"the emulator printed {uri!r} within {timeout_s} s, not its URI "
+                                f"(exit code {proc.poll()})")
+        tmp = self.run_dir / (VEHICLE_FILE + ".new")
+        tmp.write_text(json.dumps({"uri": uri, "pid": proc.pid, "control": str(self.control)}))
+        tmp.replace(self.run_dir / VEHICLE_FILE)
+        return uri, proc.pid
 
-    @property
-    def _stdin(self) -> IO[str]:
-        assert self.proc.stdin is not None  # (opened with stdin=PIPE)
-        return self.proc.stdin
+    def _connected(self) -> socket.socket:
+        if self._conn is None:
+            conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+            conn.settimeout(5.0)
+            try:
+                conn.connect(str(self.control))
+            except OSError as exc:
+                conn.close()
+                raise EmulatorError(f"the emulator does not answer at {self.control}: {exc}") from None
+            self._conn = conn
+        return self._conn
 
-    def _read(self) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self._lines.put(line.strip())
+    def _write(self, command: ctl.SimCommand) -> socket.socket:
+        for attempt in range(2):  # (a connection the emulator dropped is opened again once)
+            conn = self._connected()
+            try:
+                conn.sendall((ctl.encode(command) + "\n").encode())
+                return conn
+            except OSError as exc:
+                self._drop()
+                if attempt:
+                    raise EmulatorError(f"the emulator does not listen: {exc}") from None
+        raise AssertionError("unreachable")
 
-    def _line(self, timeout_s: float) -> str:
-        try:
-            return self._lines.get(timeout=timeout_s)
-        except queue.Empty:
-            raise EmulatorError(f"the emulator said nothing for {timeout_s} s (exit code {self.proc.poll()})") from None
+    def _drop(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
 
     def send(self, command: ctl.SimCommand) -> None:
-        if self.proc.poll() is not None:
-            raise EmulatorError(f"the emulator has exited ({self.proc.returncode})")
         with self._lock:
             self._write(command)
-
-    def _write(self, command: ctl.SimCommand) -> None:
-        try:
-            self._stdin.write(ctl.encode(command) + "\n")
-            self._stdin.flush()
-        except (OSError, ValueError) as exc:
-            raise EmulatorError(f"the emulator does not listen: {exc}") from None
 
     def truth(self) -> ctl.SimTruth:
         """The simulated vehicle's true position, motor PWM and arming (for tests and the emulator's panel)."""
         with self._lock:
-            while not self._lines.empty():
-                self._lines.get_nowait()
-            self._write(ctl.TruthRequest())
-            while True:
-                line = self._line(5.0)
-                if line.startswith(ctl.SimTruth.WORD + " "):
-                    try:
-                        return ctl.SimTruth.decode(line)
-                    except ProtocolError as exc:
-                        raise EmulatorError(f"the emulator answered garbage: {exc}") from None
+            conn = self._write(ctl.TruthRequest())
+            buf = b""
+            try:
+                while b"\n" not in buf:
+                    got = conn.recv(4096)
+                    if not got:
+                        raise OSError("closed")
+                    buf += got
+            except OSError as exc:
+                self._drop()
+                raise EmulatorError(f"the emulator did not answer: {exc}") from None
+            line = buf.split(b"\n", 1)[0].decode(errors="replace")
+            try:
+                return ctl.SimTruth.decode(line)
+            except ProtocolError as exc:
+                raise EmulatorError(f"the emulator answered garbage: {exc}") from None
+
+    def detach(self) -> None:
+        """Leave the vehicle running (a station handing it on): only our connection closes."""
+        with self._lock:
+            self._drop()
 
     def stop(self) -> None:
-        if self.proc.poll() is None:
+        """Power the vehicle off and wait until it is gone."""
+        with self._lock:
+            with contextlib.suppress(EmulatorError, OSError):
+                self._write(ctl.Quit())
+            self._drop()
+        if self.proc is not None:  # ours: reaped
             try:
-                self._stdin.close()
                 self.proc.wait(timeout=5.0)
-            except (OSError, subprocess.TimeoutExpired):
+            except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
-        for stream in (self.proc.stdin, self.proc.stdout):
-            try:
-                if stream is not None:
-                    stream.close()
-            except OSError:
-                pass
+        elif self.pid and _alive(self.pid):  # adopted: not our child
+            deadline = time.monotonic() + 5.0
+            while _alive(self.pid) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            if _alive(self.pid):
+                os.kill(self.pid, signal.SIGKILL)
+        with contextlib.suppress(OSError):
+            (self.run_dir / VEHICLE_FILE).unlink()

@@ -27,6 +27,7 @@ from protocols.status import ParamInfo
 
 ESB_OVERHEAD_BYTES = 10  # per packet on the radio: preamble, address, packet control, CRC
 RADIO_BPS = 250_000
+SUPERVISOR_ARMED = 0x2  # supervisor.info's "is armed" bit
 FROZEN_S = 0.1  # a supervisor poll (every 20 ms) this late: the process itself was not running
 HEALTH_PERIOD_S = 1.0
 
@@ -48,6 +49,8 @@ class VehicleLink:
         self.seq = 0
         self.connected = False
         self._vbat = 0.0
+        self._armed = False  # as the vehicle's supervisor.info says (10 Hz)
+        self._armed_known = threading.Event()
         self._lock = threading.Lock()
         self._blocks: list[LogConfig] = []
         self._last_rx = 0.0
@@ -159,6 +162,8 @@ class VehicleLink:
 
     def _on_slow(self, ts: int, d: dict[str, Any]) -> None:
         self._vbat = float(d["pm.vbat"])
+        self._armed = bool(int(d["supervisor.info"]) & SUPERVISOR_ARMED)
+        self._armed_known.set()
         self._counts["down"] += 1
         self._counts["down_bytes"] += 1 + 4 + SLOW.size
 
@@ -251,6 +256,11 @@ class VehicleLink:
         """Write a parameter and wait for the vehicle to confirm it; returns the value it took
         (params.ParamRefused for an unknown, read-only or out-of-range one, LinkError on no answer)."""
         return params.write(self._open_cf(), name, value, timeout_s)
+
+    def wait_armed_state(self, timeout_s: float) -> bool:
+        """Whether the vehicle says it is armed (False if it has not said within timeout_s)."""
+        self._armed_known.wait(timeout_s)
+        return self._armed
 
     def arm(self) -> None:
         self._send(app.Arm(self._next_seq()))

@@ -20,6 +20,7 @@ from mcap.writer import CompressionType, Writer
 from zstandard import ZstdError
 
 from groundstation.recorder.logfile import LIBRARY, PROFILE
+from groundstation.recorder.progress import open_log
 
 MAGIC = b"\x89MCAP0\r\n"
 # What mcap's readers raise on damage: their own errors, a CRC mismatch (ValueError), a record
@@ -58,7 +59,7 @@ def verify(path: Path) -> LogCheck:
     _is_mcap(path)
     check = LogCheck(path, finished=True)
     try:
-        with open(path, "rb") as f:
+        with open_log(path) as f:
             reader = make_reader(f, validate_crcs=True)
             summary = reader.get_summary()
             if summary is None or summary.statistics is None:
@@ -111,7 +112,7 @@ def recover(src: Path, out: Path | None = None) -> tuple[Path, LogCheck]:
         raise LogError(f"{out} exists already: name another output (-o), nothing was overwritten")
     if out.resolve() == src.resolve():
         raise LogError("the recovered file cannot replace the original")
-    with open(src, "rb") as f, open(out, "xb") as g:
+    with open_log(src) as f, open(out, "xb") as g:
         writer = Writer(g, compression=CompressionType.ZSTD)
         writer.start(profile=PROFILE, library=LIBRARY)
         _copy_whole_chunks(f, writer)

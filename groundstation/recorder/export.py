@@ -26,6 +26,7 @@ from mcap.writer import CompressionType, Writer
 
 from groundstation.recorder.check import LogCheck, LogError, verify
 from groundstation.recorder.logfile import LIBRARY, PROFILE
+from groundstation.recorder.progress import open_log
 from protocols.messages import TOPICS, unit_of
 
 FORMATS = ("mcap", "csv")
@@ -58,7 +59,7 @@ class Plan:
     def read(self) -> Iterator[tuple[Schema | None, Channel, Message]]:
         """The selected messages in log-time order. Read chunk by chunk with their CRCs, never
         through the message indexes, which carry no CRC: a damaged index must not pass for data."""
-        with open(self.source, "rb") as f:
+        with open_log(self.source) as f:
             found = list(make_reader(f, validate_crcs=True).iter_messages(
                 topics=list(self.topics), starting_at=self.start_ns, ending_at=self.end_ns, log_time_order=False))
         found.sort(key=lambda item: item[2].log_time)
@@ -66,7 +67,7 @@ class Plan:
 
 
 def _encodings(source: Path) -> dict[str, str]:
-    with open(source, "rb") as f:
+    with open_log(source) as f:
         summary = make_reader(f).get_summary()
     return {c.topic: c.message_encoding for c in summary.channels.values()} if summary else {}
 

@@ -28,10 +28,11 @@ from foxglove.channels import FrameTransformChannel, LogChannel, RawImageChannel
 
 from groundstation.bus import Bus, Inbox
 from groundstation.recorder.foxglove import LOG, SCENE, TF, THERMAL_IMAGE, FoxgloveView
+from groundstation.recorder.legacy import LegacyDoor
 from groundstation.recorder.logfile import LogClock
 from protocols.messages import TOPICS, MissionStatus, ThermalFrame, encode_json, json_schema
 
-SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk 0.30's server accepts (not the older foxglove.websocket.v1)
+SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk 0.30's server accepts; legacy.py adds foxglove.websocket.v1
 BACKLOG = 1024  # outgoing messages the server buffers per client (it drops a slow client's oldest)
 
 
@@ -67,13 +68,19 @@ class LiveBridge:
         self._context = foxglove.Context()
         self._json = {topic: _json_channel(self._context, topic, cls) for topic, cls in TOPICS.items()}
         self._typed = _typed_channels(self._context)
-        try:
-            self._server = foxglove.start_server(name=name, host=host, port=port, context=self._context,
+        try:  # (the SDK's server on a loopback port of its own, behind the door that takes both names)
+            self._server = foxglove.start_server(name=name, host="127.0.0.1", port=0, context=self._context,
                                                  capabilities=[], message_backlog_size=BACKLOG)
         except RuntimeError as exc:
             self._close_channels()
-            raise BridgeError(f"cannot serve Foxglove on {host}:{port}: {exc}") from None
-        self.port = self._server.port
+            raise BridgeError(f"cannot serve Foxglove: {exc}") from None
+        try:
+            self._door = LegacyDoor(host, port, self._server.port)
+        except OSError as exc:
+            self._server.stop()
+            self._close_channels()
+            raise BridgeError(f"cannot serve Foxglove on {host}:{port}: {exc.strerror or exc}") from None
+        self.port = self._door.port
         self.sent = 0  # messages logged to at least one subscribed client
         self.failed = 0  # messages that could not be converted or sent
         self._thread = threading.Thread(target=self._run, name="foxglove-bridge", daemon=True)
@@ -136,5 +143,6 @@ class LiveBridge:
         """Stop taking messages, send what is queued, and stop the server (clients are disconnected)."""
         self._inbox.close()
         self._thread.join(timeout=10.0)
+        self._door.close()
         self._server.stop()
         self._close_channels()

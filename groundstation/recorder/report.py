@@ -25,6 +25,7 @@ from mcap.reader import make_reader
 from groundstation import report_page as doc
 from groundstation.mission.model import Mission, MissionError, parse_mission
 from groundstation.recorder.check import DAMAGE, LogError, verify
+from groundstation.recorder.progress import open_log
 from groundstation.session.states import AIRBORNE
 from protocols.errors import ProtocolError
 from protocols.messages import (
@@ -81,7 +82,7 @@ class FlightLog:
 def _decode(path: Path) -> tuple[dict[str, list[dict[str, Any]]], dict[str, dict[str, str]]]:
     rows: dict[str, list[dict[str, Any]]] = {t: [] for t in READ}
     try:
-        with open(path, "rb") as f:
+        with open_log(path) as f:
             reader = make_reader(f)
             for _schema, channel, message in reader.iter_messages(topics=list(READ), log_time_order=True):
                 if channel.message_encoding == "json":

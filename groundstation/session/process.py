@@ -3,8 +3,14 @@
 In one CPython process uvicorn's event loop and the control loop share the GIL and a busy web
 server delays ticks by whole milliseconds; here the link, control loop and session run in a child
 process (spawned, so no state is inherited), commanded over one pipe and streaming every bus
-message back over another in 20 ms batches. The child exits when its pipe closes, so it never
-outlives the server.
+message back over another in 20 ms batches.
+
+Either process may crash. A flight process that dies is noticed at once (its sentinel), said on
+the API's bus, and started again; the new one finds the vehicle (the emulated one outlives it,
+link/emulator.py) in the air and holds it. A flight process whose API process died (its pipe
+closed without a `close`) flies on: holding, then after STATION_LOST_S the pilot-lost action,
+and it leaves when the vehicle is on the ground or a new station retires it (SIGTERM), the
+vehicle left flying for that station to find. `run_dir/flight.json` says which process it is.
 
 `FlightApi` is the boundary: what the API may ask of the session, typed. The session implements
 it in the child, `FlightClient` implements it in the parent by calling across; the type checker
@@ -15,27 +21,33 @@ from __future__ import annotations
 
 import faulthandler
 import gc
+import json
 import multiprocessing as mp
 import os
 import signal
 import sys
 import threading
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import replace
 from multiprocessing.connection import Connection
-from typing import Any, Protocol
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol
 
 from groundstation.config import SessionConfig
 from groundstation.mission.energy import EnergyEstimate
 from groundstation.mission.model import Mission
-from groundstation.session.states import CommandRefused
+from groundstation.session.states import ON_THE_GROUND, CommandRefused
 from protocols.emulator import Injection, SimTruth
 from protocols.status import FlightSummary, LoopStats, ParamInfo, VehicleSnapshot
 
 BATCH_S = 0.02
 BRIDGE_DEPTH = 20_000  # bus messages held for the API process (about 40 s of traffic) before the oldest go
 RETRY_S = 2.0  # a vehicle that is not there yet: try again this often (the server keeps serving)
+STATION_LOST_S = 10.0  # the API process gone this long: the flight process does the pilot-lost action
+FLIGHT_FILE = "flight.json"
+RESTART_TIMEOUT_S = 30.0
 
 
 class FlightApi(Protocol):
@@ -63,6 +75,9 @@ class FlightApi(Protocol):
     def inject(self, what: Injection) -> None: ...
     def truth(self) -> SimTruth: ...
 
+
+if TYPE_CHECKING:  # (the child imports it when it runs: the API process never needs the session's code)
+    from groundstation.session.session import Session
 
 METHODS = frozenset(name for name in vars(FlightApi) if not name.startswith("_"))
 
@@ -118,17 +133,18 @@ class _Bridge:
                     return
 
 
-def _serve(api: FlightApi, cmd: Connection, extra: Callable[[LoopStats], LoopStats]) -> None:
-    """Answer calls until the pipe closes or says close; `extra` completes the loop's stats with what
-    only this process knows (its scheduling priority, the bridge's drops)."""
+def _serve(api: FlightApi, cmd: Connection, extra: Callable[[LoopStats], LoopStats]) -> bool:
+    """Answer calls until the pipe says close (True) or closes (False: the API process is gone);
+    `extra` completes the loop's stats with what only this process knows (its scheduling priority,
+    the bridge's drops)."""
     while True:
         try:
             method, args, kwargs = cmd.recv()
         except (EOFError, OSError):
-            return
+            return False
         if method == "close":
             cmd.send(("ok", None))
-            return
+            return True
         try:
             if method not in METHODS:
                 raise ValueError(f"not a session method: {method}")
@@ -144,17 +160,19 @@ def _child(cfg: SessionConfig, cmd: Connection, topics: Connection) -> None:
     priority = _realtime()  # first, so that cflib's threads inherit it
     from groundstation import log_lines
     from groundstation.bus import Bus
-    from groundstation.session.session import Session
+    from groundstation.session.session import Session  # noqa: F811 - (the runtime import of the name typed above)
 
     faulthandler.register(signal.SIGUSR1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a terminal's Ctrl-C reaches the whole group; the server stops us
     sys.setswitchinterval(0.001)  # a thread holding the GIL hands it to a waiting tick within 1 ms
     bus = Bus()
     session = Session(bus, cfg)
+    _note_flight_process(cfg.run_dir)
     bridge = _Bridge(topics)
     bus.on_every(bridge.collect)
     threading.Thread(target=bridge.forward, name="bus-bridge", daemon=True).start()
     log_lines.install(bus, "flight")
+    closed = True  # (told to close by the API process; False: it is gone, and the vehicle is left flying)
     try:
         try:
             session.start(timeout_s=10.0, retry_s=RETRY_S)
@@ -165,39 +183,141 @@ def _child(cfg: SessionConfig, cmd: Connection, topics: Connection) -> None:
         gc.collect()
         gc.freeze()  # what exists now never needs scanning again: shorter collector pauses in flight
         api: FlightApi = session
-        _serve(api, cmd, lambda stats: replace(stats, priority=priority, bridge_dropped=bridge.dropped))
+        closed = _serve(api, cmd, lambda stats: replace(stats, priority=priority, bridge_dropped=bridge.dropped))
+        if not closed:
+            _orphaned(session)
     finally:
         bridge.stop.set()
-        session.close()
+        session.close(leave_flying=not closed)
+
+
+def _orphaned(session: Session) -> None:
+    """The API process is gone: hold on, do the pilot-lost action after STATION_LOST_S, and return
+    once the vehicle is on the ground (a new station retires this process sooner, by SIGTERM)."""
+    since = time.monotonic()
+    acted = False
+    while session.state not in ON_THE_GROUND:
+        if not acted and time.monotonic() - since >= STATION_LOST_S:
+            acted = True
+            session.pilot_lost("the ground station", f"its API process has been gone for {STATION_LOST_S:g} s")
+        time.sleep(0.1)
+
+
+def _started(pid: int) -> str | None:
+    """When process `pid` started (Linux's /proc; None where unknown): a pid and its start time
+    name one process, whatever pid reuse does."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19]
+    except (OSError, IndexError):
+        return None
+
+
+def _note_flight_process(run_dir: str | None) -> None:
+    if run_dir is None:
+        return
+    Path(run_dir).mkdir(parents=True, exist_ok=True, mode=0o700)
+    path = Path(run_dir) / FLIGHT_FILE
+    tmp = path.with_suffix(".new")
+    tmp.write_text(json.dumps({"pid": os.getpid(), "started": _started(os.getpid())}))
+    tmp.replace(path)
+
+
+def retire_orphan(run_dir: str | None, timeout_s: float = 3.0) -> int | None:
+    """Stop the flight process a crashed station left flying from `run_dir`, so that ours may take
+    the vehicle over (it goes without disarming: the vehicle floats until we hold it); its pid."""
+    if run_dir is None:
+        return None
+    try:
+        d = json.loads((Path(run_dir) / FLIGHT_FILE).read_text())
+        pid, started = int(d["pid"]), d["started"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if pid == os.getpid() or started is None or _started(pid) != started:
+        return None  # (gone, or another process under a reused pid)
+    os.kill(pid, signal.SIGTERM)
+    deadline = time.monotonic() + timeout_s
+    while _started(pid) == started and time.monotonic() < deadline:
+        time.sleep(0.05)
+    if _started(pid) == started:
+        os.kill(pid, signal.SIGKILL)
+    return pid
 
 
 class FlightProcess:
     """Handle on the child process: `call` runs a FlightApi method there; `on_batch` receives the
-    bus traffic (lists of (topic, message)) in a reader thread."""
+    bus traffic (lists of (topic, message)) in a reader thread. A child that dies is started
+    again at once, `on_event` told of both (the API process says it on its bus)."""
 
     def __init__(self, cfg: SessionConfig, on_batch: Callable[[list[tuple[str, Any]]], None],
-                 start_timeout_s: float = 60.0) -> None:
+                 start_timeout_s: float = 60.0, on_event: Callable[[str], None] | None = None) -> None:
+        self.cfg = cfg
+        self._on_batch = on_batch
+        self._on_event = on_event or (lambda _why: None)
+        self._lock = threading.Lock()
+        self._closing = threading.Event()
+        self._restarting = False
+        self.restarts = 0
+        retired = retire_orphan(cfg.run_dir)
+        if retired is not None:
+            self._on_event(f"retired the flight process {retired} a crashed station left flying: "
+                           "taking the vehicle over")
+        self._spawn()
+        self.initial_status: VehicleSnapshot = self._reply(start_timeout_s)
+        threading.Thread(target=self._watch, name="flight-watch", daemon=True).start()
+
+    def _spawn(self) -> None:
         ctx = mp.get_context("spawn")
         self._cmd, child_cmd = ctx.Pipe()
         topics_in, topics_out = ctx.Pipe(duplex=False)
-        self.proc = ctx.Process(target=_child, args=(cfg, child_cmd, topics_out), name="beavis-flight", daemon=True)
+        self.proc = ctx.Process(target=_child, args=(self.cfg, child_cmd, topics_out), name="beavis-flight",
+                                daemon=True)
         self.proc.start()
         child_cmd.close()
         topics_out.close()
         self._topics = topics_in
-        self._lock = threading.Lock()
-        self._on_batch = on_batch
-        self._reader = threading.Thread(target=self._read, name="bus-bridge-reader", daemon=True)
+        self._reader = threading.Thread(target=self._read, args=(topics_in,), name="bus-bridge-reader", daemon=True)
         self._reader.start()
-        self.initial_status: VehicleSnapshot = self._reply(start_timeout_s)
 
-    def _read(self) -> None:
+    def _read(self, topics: Connection) -> None:
         while True:
             try:
-                batch = self._topics.recv()
+                batch = topics.recv()
             except (EOFError, OSError):
                 return
             self._on_batch(batch)
+
+    def _watch(self) -> None:
+        """Wait on the child; one that dies while we are not closing is started again."""
+        while True:
+            self.proc.join()
+            if self._closing.is_set():
+                return
+            self._restart()
+
+    def _restart(self) -> None:
+        t0 = time.monotonic()
+        self._restarting = True
+        self._on_event(f"the flight process died ({_how(self.proc.exitcode)}): starting it again; the vehicle's "
+                       "watchdog stops its motors and it floats meanwhile")
+        while not self._closing.is_set():
+            with self._lock:
+                self._cmd.close()
+                self._topics.close()
+                try:
+                    self._spawn()
+                    status = self._reply(RESTART_TIMEOUT_S)
+                    break
+                except (FlightProcessError, CommandRefused) as exc:
+                    self.proc.kill()
+                    self.proc.join()
+                    why = getattr(exc, "reason", exc)
+            self._on_event(f"the flight process did not start again ({why}); trying again in {RETRY_S:g} s")
+            self._closing.wait(RETRY_S)
+        else:
+            return
+        self._restarting = False
+        self.restarts += 1
+        self._on_event(f"the flight process is back after {time.monotonic() - t0:.1f} s: {status.state}")
 
     def _reply(self, timeout_s: float) -> Any:
         if not self._cmd.poll(timeout_s):
@@ -214,6 +334,8 @@ class FlightProcess:
 
     def call(self, method: Callable[..., Any], *args: Any, timeout_s: float = 10.0, **kwargs: Any) -> Any:
         """Run FlightApi `method` (e.g. FlightApi.arm) in the flight process with these arguments."""
+        if self._restarting:
+            raise FlightProcessError("the flight process is starting again after a crash; try again in a moment")
         with self._lock:
             if not self.proc.is_alive():
                 raise FlightProcessError(f"the flight process has exited ({self.proc.exitcode})")
@@ -224,6 +346,7 @@ class FlightProcess:
             return self._reply(timeout_s)
 
     def close(self) -> None:
+        self._closing.set()
         with self._lock:
             try:
                 self._cmd.send(("close", (), {}))
@@ -237,6 +360,12 @@ class FlightProcess:
             self.proc.join(timeout=5.0)
         self._reader.join(timeout=2.0)
         self._topics.close()
+
+
+def _how(exitcode: int | None) -> str:
+    if exitcode is not None and exitcode < 0:
+        return f"killed by {signal.Signals(-exitcode).name}"
+    return f"exit code {exitcode}"
 
 
 class FlightClient:

@@ -14,6 +14,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 from groundstation.bus import Bus
 from groundstation.config import SessionConfig
@@ -99,6 +100,7 @@ class Session:
         self._yaw = 0.0
         self._sep = 0.0
         self._rest_ticks = 0  # consecutive ticks at rest on the floor
+        self._state_ticks = 0  # every FlightState since the start
         self._still_ticks = 0  # consecutive ticks on the floor with the motors off, while landing
         self._pwm_zero = True
         self._before_loss: SessionState | None = None
@@ -122,7 +124,8 @@ class Session:
         try:
             if self.cfg.link == "sim":
                 cfg = self.cfg
-                self.emulator = Emulator(seed=cfg.seed, battery_pct=cfg.sim_battery_pct, thermal=cfg.sim_thermal)
+                self.emulator = Emulator(self.run_dir, seed=cfg.seed, battery_pct=cfg.sim_battery_pct,
+                                         thermal=cfg.sim_thermal)
             self._connect(timeout_s)
         except (LinkError, EmulatorError) as exc:
             if retry_s is None or self.emulator is not None:
@@ -143,8 +146,26 @@ class Session:
                 self._go(S.DISCONNECTED, str(exc), "auto")
             raise
         self.loop = ControlLoop(self.bus, self.link, detector=self.cfg.detector)
+        self._found(uri)
+
+    def _found(self, uri: str) -> None:
+        """Connected: the vehicle as it is. One still armed and in the air (this station's flight
+        process restarted, or a new station took over) is held where it is, never re-armed; one
+        armed on the floor is disarmed."""
+        armed = self.link.wait_armed_state(timeout_s=1.0)
+        deadline = time.monotonic() + 1.0
+        while armed and self._state_ticks < SETTLE_TICKS // 2 and time.monotonic() < deadline:
+            time.sleep(0.02)  # (the estimate's first ticks: the separation the ToF gives)
         with self._lock:
-            self._go(S.DISARMED, f"connected to {uri}", "auto")
+            if armed and self._sep >= REST_SEP_M:
+                self._hold(restart=True)
+                self._start_flight()
+                self._go(S.HOLDING, f"found the vehicle in the air at {uri} ({self._sep:.2f} m up, armed): "
+                                    "holding where it is", "auto")
+                return
+            if armed:
+                self._quietly(self.link.disarm)
+            self._go(S.DISARMED, f"connected to {uri}" + (" (armed on the floor: disarmed)" if armed else ""), "auto")
 
     def _keep_trying(self, retry_s: float, timeout_s: float) -> None:
         while not self._closed.wait(retry_s):
@@ -154,17 +175,26 @@ class Session:
             except LinkError:
                 continue
 
-    def close(self) -> None:
+    @property
+    def run_dir(self) -> Path:
+        if self.cfg.run_dir is None:
+            self.cfg.run_dir = tempfile.mkdtemp(prefix="beavis-run-")
+        return Path(self.cfg.run_dir)
+
+    def close(self, leave_flying: bool = False) -> None:
+        """Stop: the vehicle disarmed and the emulated one powered off; with `leave_flying` (this
+        process hands the vehicle on) only the link closes: the vehicle's watchdog stops the motors
+        and it floats, armed, until the next station takes it."""
         self._closed.set()
         if self._retry is not None:
             self._retry.join(timeout=30.0)
         if self.loop is not None:
             self.loop.stop()
-        if self.link.connected:
+        if self.link.connected and not leave_flying:
             self._quietly(self.link.disarm)
         self.link.close()
         if self.emulator is not None:
-            self.emulator.stop()
+            self.emulator.detach() if leave_flying else self.emulator.stop()
 
     # --- the state machine ---------------------------------------------------------------------
     def _go(self, to: SessionState, reason: str, by: str) -> None:
@@ -468,6 +498,7 @@ class Session:
     def _on_state(self, fs: FlightState) -> None:
         with self._lock:
             self._pos, self._yaw, self._sep = (fs.x, fs.y, fs.z), fs.yaw, fs.sep
+            self._state_ticks += 1
             st = self.state
             if st in ON_THE_GROUND and fs.sep < REST_SEP_M:
                 self._rest_ticks += 1

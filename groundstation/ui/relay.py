@@ -12,12 +12,13 @@ from __future__ import annotations
 import asyncio
 import secrets
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from http import HTTPStatus
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
+import msgspec
 import viser
 import websockets
 import websockets.asyncio.server
@@ -34,6 +35,7 @@ from groundstation.api.station import Station
 PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"  # the whole client, inlined
 OVERLAY = Path(web.__file__).resolve().parent / "overlay.html"  # the always-visible emergency stop
 MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # viser's own limit
+MAX_UP_BYTES = 4 * 1024 * 1024  # what a page sends: GUI values, clicks, a mission file's upload in parts
 RELAY_HEADER = "X-Beavis-Relay"  # the per-start secret viser's server asks of every request
 T = TypeVar("T")
 _PATCHING = threading.Lock()
@@ -116,6 +118,23 @@ def _patched(serve: Callable[..., Any]) -> Iterator[None]:
         websockets.asyncio.server.serve = original  # type: ignore[misc]
 
 
+def _not_viser(message: Mapping[str, Any]) -> tuple[int, str] | None:
+    """(close code, why) for a frame viser's client never sends: the page that sent it is not one
+    (a bad or hostile client), and it is closed before the frame reaches viser's server."""
+    data = message.get("bytes")
+    if data is None:
+        return 1003, "viser's protocol is binary frames only"
+    if len(data) > MAX_UP_BYTES:
+        return 1009, f"a frame over {MAX_UP_BYTES} bytes"
+    try:
+        decoded = msgspec.msgpack.decode(data)
+    except msgspec.DecodeError:
+        return 1007, "not a msgpack message"
+    if not (isinstance(decoded, dict) and isinstance(decoded.get("type"), str)):
+        return 1007, "not a viser message"
+    return None
+
+
 async def _pump(ws: WebSocket, upstream: ClientConnection) -> None:
     """Both directions until either side closes."""
 
@@ -131,10 +150,11 @@ async def _pump(ws: WebSocket, upstream: ClientConnection) -> None:
             message = await ws.receive()
             if message["type"] == "websocket.disconnect":
                 return
-            if message.get("bytes") is not None:
-                await upstream.send(message["bytes"])
-            elif message.get("text") is not None:
-                await upstream.send(message["text"])
+            refusal = _not_viser(message)
+            if refusal is not None:
+                await ws.close(code=refusal[0], reason=refusal[1])
+                return
+            await upstream.send(message["bytes"])
 
     tasks = [asyncio.ensure_future(down()), asyncio.ensure_future(up())]
     try:

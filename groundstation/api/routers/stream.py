@@ -35,7 +35,8 @@ async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: 
     """Messages {"topic", "data"} of the topics asked for (comma-separated; empty: all), each at
     most rate_hz (1..100); session and link events arrive whole and at once. With `lease_id` (the
     pilot lease the client holds) the lease lives as long as this connection: its close, or its
-    silence past the pings, frees it and starts the pilot-lost action, as a page's does."""
+    silence past the pings, frees it and starts the pilot-lost action, as a page's does. The stream
+    takes nothing from its clients: one that sends a frame is closed (1003)."""
     if not ws_authorized(ws, token):
         await ws.close(code=4401, reason="missing or wrong bearer token")
         return
@@ -62,9 +63,9 @@ async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: 
             done, _ = await asyncio.wait({incoming, woken}, timeout=1.0 / rate_hz, return_when=asyncio.FIRST_COMPLETED)
             woken.cancel()
             if incoming in done:
-                if incoming.result()["type"] == "websocket.disconnect":
-                    return
-                incoming = asyncio.ensure_future(ws.receive())  # (client messages carry nothing yet)
+                if incoming.result()["type"] != "websocket.disconnect":  # (the stream takes nothing from clients)
+                    await ws.close(code=1003, reason="this stream takes no messages from its clients")
+                return
             wake.clear()
             for t, m in sub.take():
                 await ws.send_json({"topic": t, "data": to_jsonable(m)})
