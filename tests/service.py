@@ -237,6 +237,21 @@ class Pilot:
         return connect(ws_url, additional_headers=headers, open_timeout=10)
 
 
+def answer_of(r: httpx.Response, timeout_s: float = 120.0) -> httpx.Response:
+    """A log request's answer: `r` itself, or, where the work took long enough to be a job (202),
+    the job's result once it is done (api/jobs.py)."""
+    if r.status_code != 202:
+        return r
+    job, base = r.json(), str(r.url).split("/api/v1/")[0]
+    headers = {k: v for k, v in r.request.headers.items() if k.lower() in ("authorization", "cookie")}
+    deadline = time.monotonic() + timeout_s
+    while job["state"] in ("waiting", "running"):
+        assert time.monotonic() < deadline, f"{job['what']} not done within {timeout_s} s"
+        time.sleep(0.2)
+        job = httpx.get(base + job["status_url"], headers=headers).json()
+    return httpx.get(base + job["result_url"], headers=headers, timeout=30.0)
+
+
 def follow(ws, until, timeout_s: float, on_message=None) -> list[dict]:
     """Read the stream until `until(msg)` is true; every message seen."""
     seen: list[dict[str, Any]] = []

@@ -24,7 +24,7 @@ from mcap.reader import make_reader
 
 from groundstation.recorder.check import verify
 from groundstation.recorder.export import csv_name, flatten
-from tests.service import served
+from tests.service import answer_of, served
 
 
 def _cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
@@ -156,20 +156,20 @@ def test_exports_over_rest_and_no_name_leads_out(logs: Path, flight: Path, tmp_p
     secret = (tmp_path / "outside.mcap").read_bytes()
     with served(tmp_path) as (url, _):
         api = f"{url}/api/v1/logs"
-        r = httpx.get(f"{api}/{flight.name}/export", params={"format": "csv", "topics": "/vehicle/battery"})
+        r = answer_of(httpx.get(f"{api}/{flight.name}/export", params={"format": "csv", "topics": "/vehicle/battery"}))
         assert r.status_code == 200 and r.headers["content-type"].startswith("text/csv")
         assert "-vehicle_battery.csv" in r.headers["content-disposition"]
         cli = _cli("logs", "export", flight.name, "--log-dir", logs, "--format", "csv", "--topics", "/vehicle/battery")
         assert r.content == Path(cli.stdout.strip()).read_bytes()  # the same export either way
-        z = httpx.get(f"{api}/{flight.name}/export", params={"format": "csv"})
+        z = answer_of(httpx.get(f"{api}/{flight.name}/export", params={"format": "csv"}))
         assert z.status_code == 200 and z.headers["content-type"] == "application/zip" and z.content[:2] == b"PK"
-        m = httpx.get(f"{api}/{flight.name}/export", params={"topics": "/tf", "start_s": 1, "end_s": 2})
+        m = answer_of(httpx.get(f"{api}/{flight.name}/export", params={"topics": "/tf", "start_s": 1, "end_s": 2}))
         assert m.status_code == 200 and m.content[:8] == b"\x89MCAP0\r\n"
         for params, message in (({"topics": "/nope"}, "/nope"), ({"start_s": 5, "end_s": 1}, "backwards"),
                                 ({"format": "csv", "topics": "/scene"}, "protobuf")):
-            bad = httpx.get(f"{api}/{flight.name}/export", params=params)
+            bad = answer_of(httpx.get(f"{api}/{flight.name}/export", params=params))
             assert bad.status_code == 422 and message in bad.json()["detail"], (params, bad.text)
-        bad = httpx.get(f"{api}/notes.mcap/export")
+        bad = answer_of(httpx.get(f"{api}/notes.mcap/export"))
         assert bad.status_code == 422 and "not an MCAP file" in bad.json()["detail"]
         growing = logs / "growing.mcap"  # a log still being written (no footer yet), growing mid-download
         size = (24 << 20) + 12345  # (more than the sockets between hold: the server still reads it)

@@ -22,7 +22,7 @@ from groundstation.bus import Bus
 from groundstation.recorder import Recorder
 from groundstation.recorder.check import LogError, looks_finished, recover, verify
 from protocols.messages import Battery, RecorderStatus, SessionEvent
-from tests.service import SCRIPT, served
+from tests.service import SCRIPT, answer_of, served
 
 
 def _event(frm: str, to: str) -> SessionEvent:
@@ -179,9 +179,10 @@ def test_a_station_killed_mid_flight_loses_at_most_a_second(tmp_path: Path) -> N
             by_api = {log["name"]: log["finished"] for log in httpx.get(url + "/api/v1/logs").json()}
             assert by_api[flight.name] is False
             assert httpx.post(f"{url}/api/v1/logs/{flight.name}/recover").status_code == 415  # (as a form could)
-            rest = httpx.post(f"{url}/api/v1/logs/{flight.name}/recover", headers=SCRIPT)
+            rest = answer_of(httpx.post(f"{url}/api/v1/logs/{flight.name}/recover", headers=SCRIPT))
             assert rest.status_code == 201 and rest.json()["finished"] is True, rest.text
-            assert httpx.post(f"{url}/api/v1/logs/{flight.name}/recover", headers=SCRIPT).status_code == 409  # kept
+            again = answer_of(httpx.post(f"{url}/api/v1/logs/{flight.name}/recover", headers=SCRIPT))
+            assert again.status_code == 409  # never overwritten
     assert "left unfinished" in (tmp_path / "serve.stderr").read_text() and flight.name in (
         tmp_path / "serve.stderr").read_text()
     by_rest = logs / rest.json()["name"]

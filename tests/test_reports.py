@@ -24,7 +24,7 @@ from groundstation.report_page import table
 from groundstation.sim.campaigns.lifetime import PAPER_LIFETIME_MIN
 from groundstation.sim.report import campaign_report, write_campaign_report
 from tests.browser import ARTIFACTS, colours, eventually
-from tests.service import Pilot, follow, is_event, served
+from tests.service import Pilot, answer_of, follow, is_event, served
 
 MISSION3: dict[str, Any] = {
     "name": "three",
@@ -102,8 +102,8 @@ def test_a_flight_report_from_the_api_and_the_command_line_opens_offline_with_it
         (flight,) = (tmp_path / "logs").glob("*-flight.mcap")
         api = httpx.Client(base_url=url + "/api/v1", timeout=30.0)  # (reading needs no lease)
         report = f"/logs/{flight.name}/report"
-        eventually(lambda: api.get(report).status_code == 200, 15, "the flight's report, once its file is closed")
-        r = api.get(report)
+        eventually(lambda: answer_of(api.get(report)).status_code == 200, 60, "the flight's report, once closed")
+        r = answer_of(api.get(report))
         assert r.headers["content-type"].startswith("text/html")
         page_html = r.text
         assert page_html.count('class="plot"') == FLIGHT_PLOTS
@@ -116,10 +116,10 @@ def test_a_flight_report_from_the_api_and_the_command_line_opens_offline_with_it
         assert api.get("/logs/nothing-here.mcap/report").status_code == 404
         assert api.get("/logs/..%2F..%2Fetc%2Fpasswd.mcap/report").status_code == 404
         (tmp_path / "logs" / "junk.mcap").write_text("not a log")
-        bad = api.get("/logs/junk.mcap/report")
+        bad = answer_of(api.get("/logs/junk.mcap/report"))
         assert bad.status_code == 422 and "not an MCAP file" in bad.json()["detail"], bad.text
         (ground,) = [p for p in (tmp_path / "logs").glob("*-ground.mcap")]
-        assert api.get(f"/logs/{ground.name}/report").status_code == 422  # open, unfinished: no report
+        assert answer_of(api.get(f"/logs/{ground.name}/report")).status_code == 422  # open, unfinished: none
         requests: list[str] = []
         with sync_playwright() as pw:
             browser = launch(pw)

@@ -19,7 +19,18 @@ from fastapi.responses import JSONResponse
 from groundstation import log_lines
 from groundstation.api.guard import Doors, Guard
 from groundstation.api.lease import LeaseRefused
-from groundstation.api.routers import commands, emulator, lease, logs, missions, params, replay, state, stream
+from groundstation.api.routers import (
+    commands,
+    emulator,
+    jobs,
+    lease,
+    logs,
+    missions,
+    params,
+    replay,
+    state,
+    stream,
+)
 from groundstation.api.station import Station
 from groundstation.config import VERSION, ServeSettings
 from groundstation.recorder import Recorder
@@ -39,6 +50,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         async with AsyncExitStack() as parts:  # each part closed in reverse, however far start-up got
             parts.callback(log_lines.uninstall, log_lines.install(station.bus, "api"))
+            parts.callback(station.jobs.close)
             _record(station, settings, parts)
             app.state.foxglove_url = _bridge(station, settings, parts)
             flight, status = await _fly(station, settings, parts)
@@ -70,7 +82,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
                                              access.allowed_origins))
     app.state.foxglove_url = None
     app.include_router(relay.page)
-    for module in (state, missions, commands, params, emulator, logs, lease, replay, stream):
+    for module in (state, missions, commands, params, emulator, logs, jobs, lease, replay, stream):
         app.include_router(module.api)
     app.add_exception_handler(CommandRefused, _refused)
     app.add_exception_handler(LeaseRefused, _refused)

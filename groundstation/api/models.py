@@ -183,6 +183,18 @@ class LinkCutIn(BaseModel):
     duration_s: float = Field(ge=0.05, le=10.0)
 
 
+class JobOut(Out):
+    """Log work taking longer than a moment (api/jobs.py)."""
+
+    job_id: str
+    what: str
+    state: str  # waiting (its turn not come), running, done, failed
+    progress: float  # 0..1 of the log read
+    started_unix_s: float
+    status_url: str
+    result_url: str  # the answer the request would have given, once done
+
+
 class LogOut(BaseModel):
     name: str
     size_bytes: int

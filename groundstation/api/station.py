@@ -8,6 +8,7 @@ import time
 from collections import deque
 from typing import Any
 
+from groundstation.api.jobs import Jobs
 from groundstation.api.lease import Lease
 from groundstation.bus import Bus
 from groundstation.config import ServeSettings
@@ -26,6 +27,7 @@ class Station:
         self.bus = Bus()
         self.lease = Lease()
         self.store = MissionStore(settings.data_dir / "missions")
+        self.jobs = Jobs()
         self.events: deque[SessionEvent] = deque(maxlen=EVENT_HISTORY)
         self.flight: FlightApi | None = None  # set once the flight process answers
         self.replay: Replay | None = None  # set when the "flight" is a replay of a log

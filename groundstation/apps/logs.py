@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from groundstation.recorder.check import LogError, looks_finished, recover, verify
 from groundstation.recorder.export import Selection, default_name, export, plan
 from groundstation.recorder.library import listing, log_in
+from groundstation.recorder.progress import READS, counting
 
 
 def list_logs(log_dir: Path) -> list[dict[str, Any]]:
@@ -84,6 +87,20 @@ def unfinished_notice(log_dir: Path) -> str | None:
             f"closing them): {', '.join(left)}; `beavis-gs logs recover FILE` makes a readable copy")
 
 
+@contextmanager
+def _progress(source: Path, what: str) -> Iterator[None]:
+    """A bar on stderr (a terminal's only) of how much of `source` the work has read, as the API's jobs tell it."""
+    from tqdm import tqdm
+
+    try:
+        total = int(READS[what] * source.stat().st_size)
+    except OSError:
+        total = 0  # (the work itself names the problem)
+    with tqdm(total=total, desc=what, unit="B", unit_scale=True, file=sys.stderr, disable=None, leave=False) as bar:
+        with counting(bar.update):
+            yield
+
+
 def run(args: Any) -> int:
     try:
         if args.logs_command == "list":
@@ -91,13 +108,16 @@ def run(args: Any) -> int:
         elif args.logs_command == "check":
             out = check(Path(args.file))
         elif args.logs_command == "export":
-            print(export_log(args))  # (the one line on stdout: scripts read it)
+            with _progress(log_in(Path(args.log_dir), args.name), "export"):
+                print(export_log(args))  # (the one line on stdout: scripts read it)
             return 0
         elif args.logs_command == "report":
-            print(report_log(args))  # (the one line on stdout: scripts read it)
+            with _progress(Path(args.file), "report"):
+                print(report_log(args))  # (the one line on stdout: scripts read it)
             return 0
         else:
-            made, _ = recover(Path(args.file), Path(args.output) if args.output else None)
+            with _progress(Path(args.file), "recovery"):
+                made, _ = recover(Path(args.file), Path(args.output) if args.output else None)
             print(made)  # (the one line on stdout: scripts read it)
             return 0
     except LogError as exc:

@@ -63,6 +63,9 @@ class Now:
     replay: ReplayState | None = None  # where a replay is (None: a vehicle is flown)
 
 
+JOB_POLL_S = 0.5  # log work's progress, read this often while the pane waits for it
+
+
 class Console:
     """The panes of one connected browser."""
 
@@ -116,6 +119,7 @@ class Console:
             self.logs = gui.add_markdown("no flight recorded yet")
             self.recover = gui.add_button("Recover unfinished logs", visible=False,
                                           hint="copy what each unfinished log holds into a new finished file")
+            self.log_work = gui.add_markdown("")  # a long recovery's progress
         self.recover.on_click(lambda _: self._attempt(self._recover_logs))
         self._this_run: frozenset[str] = frozenset()  # the files this run's recorder wrote (some still open)
         self._unfinished: list[str] = []
@@ -224,10 +228,24 @@ class Console:
 
     def _recover_logs(self) -> None:
         for name in self._unfinished:
-            made = self.api.call("POST", f"/logs/{name}/recover")
+            made = self._job_done(self.api.call("POST", f"/logs/{name}/recover"))
             self.client.add_notification("Log recovered", f"{name}: its whole chunks are in {made['name']}",
                                          color="green", auto_close_seconds=8.0)
         self._refresh_logs()
+
+    def _job_done(self, answer: Any) -> Any:
+        """The answer of log work, waited for when it came as a job (202), its progress shown in
+        the Logs pane meanwhile; a failed job's refusal raised as the request's would be."""
+        if not (isinstance(answer, dict) and "job_id" in answer):
+            return answer
+        try:
+            while answer["state"] in ("waiting", "running"):
+                self.log_work.content = f"{answer['what']}: {100 * answer['progress']:.0f} %"
+                time.sleep(JOB_POLL_S)
+                answer = self.api.call("GET", f"/jobs/{answer['job_id']}")
+            return self.api.call("GET", f"/jobs/{answer['job_id']}/result")
+        finally:
+            self.log_work.content = ""
 
     # --- actions ---------------------------------------------------------------------------
     def _attempt(self, action: Callable[[], Any]) -> None:

@@ -1,29 +1,34 @@
 """The flight logs in the log directory: the list, each MCAP file for download, and exports of a
 time range and some topics (MCAP, or CSV zipped when several). A name reaches only a log of the
 log directory (`library.log_in`: no path, no way out, no link out). An unfinished log (a station
-killed mid-flight) is recovered into a new file beside it, as `logs recover` does."""
+killed mid-flight) is recovered into a new file beside it, as `logs recover` does. Recovering,
+exporting and reporting run as jobs (api/jobs.py): a large log is answered 202 and the job."""
 
 from __future__ import annotations
 
 import dataclasses
 import io
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import BinaryIO, Literal
 
-from fastapi import HTTPException, Query
-from fastapi.responses import FileResponse, HTMLResponse, Response, StreamingResponse
+from fastapi import HTTPException, Query, Request
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response, StreamingResponse
 
 from groundstation.api.deps import StationDep
-from groundstation.api.models import LogOut, Problem
+from groundstation.api.models import JobOut, LogOut, Problem
 from groundstation.api.routers import ERRORS, router
+from groundstation.api.station import Station
 from groundstation.recorder.check import LogError, looks_finished, recover, recovered_name
 from groundstation.recorder.export import Selection, default_name, export, plan
 from groundstation.recorder.library import listing, log_in
+from groundstation.recorder.progress import READS
 from groundstation.recorder.report import flight_report
 
 api = router("logs")
+JOB = {"model": JobOut, "description": "taking longer than a moment: the job (poll its status_url, then fetch "
+       "its result_url); a browser asking for text/html gets a page that reloads into the answer"}
 MEDIA = {".mcap": "application/octet-stream", ".csv": "text/csv", ".zip": "application/zip"}
 
 
@@ -50,21 +55,35 @@ def logs(station: StationDep) -> list[LogOut]:
     "/logs/{name}/recover",
     response_model=LogOut,
     status_code=201,
-    responses={404: {"model": Problem}, 409: {"model": Problem, "description": "the recovered file exists already"},
+    responses={202: JOB, 404: {"model": Problem},
+               409: {"model": Problem, "description": "the recovered file exists already"},
                422: {"model": Problem, "description": "not an MCAP file, or nothing whole in it"}},
 )
-def log_recover(name: str, station: StationDep) -> LogOut:
+async def log_recover(name: str, station: StationDep, request: Request) -> Response:
     """Every whole chunk of an unfinished log into `<name>.recovered.mcap` beside it (the original
-    is never changed, an existing file never replaced)."""
+    is never changed, an existing file never replaced). Taking longer than a moment: 202 and a job."""
     source = _log(station, name)
-    if recovered_name(source).exists():
-        raise HTTPException(409, f"{recovered_name(source).name} exists already: nothing was overwritten")
-    try:
-        made, _ = recover(source)
-    except LogError as exc:
-        raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
-    st = made.stat()
-    return LogOut(name=made.name, size_bytes=st.st_size, modified_unix_s=st.st_mtime, finished=True)
+
+    def work() -> Response:
+        if recovered_name(source).exists():
+            raise HTTPException(409, f"{recovered_name(source).name} exists already: nothing was overwritten")
+        try:
+            made, _ = recover(source)
+        except LogError as exc:
+            raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
+        st = made.stat()
+        out = LogOut(name=made.name, size_bytes=st.st_size, modified_unix_s=st.st_mtime, finished=True)
+        return JSONResponse(out.model_dump(), 201)
+
+    return await _as_job(station, request, "recovery", name, source, work)
+
+
+async def _as_job(station: Station, request: Request, kind: str, name: str, source: Path,
+                  work: Callable[[], Response]) -> Response:
+    """`work` (a `kind` of READS) as a job: its answer, or 202 and the job if it takes longer than a moment."""
+    job = station.jobs.start(f"{request.method} {request.url.path}?{request.url.query}", f"{kind} of {name}",
+                             int(READS[kind] * source.stat().st_size), work)
+    return await station.jobs.reply(job, request)
 
 
 @api.get(
@@ -103,14 +122,16 @@ def _first_bytes(file: BinaryIO, size: int, chunk: int = 1 << 16) -> Iterator[by
     response_class=Response,
     responses={
         200: {"content": {m: {} for m in MEDIA.values()}, "description": "the export, named in Content-Disposition"},
+        202: JOB,
         404: {"model": Problem},
         422: {"model": Problem, "description": "an unknown topic, an empty range, or a damaged log"},
         **ERRORS,
     },
 )
-def log_export(
+async def log_export(
     name: str,
     station: StationDep,
+    request: Request,
     format: Literal["mcap", "csv"] = "mcap",  # noqa: A002 - the query parameter's name
     topics: str | None = Query(None, description="comma-separated topics (default: all)"),
     start_s: float | None = Query(None, description="from this many seconds after the log's start"),
@@ -118,15 +139,19 @@ def log_export(
 ) -> Response:
     source = _log(station, name)
     sel = Selection(tuple(t for t in topics.split(",") if t) if topics is not None else None, start_s, end_s)
-    try:
-        p = plan(source, sel, format)
-        buf = io.BytesIO()
-        export(p, buf)
-    except LogError as exc:
-        raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
-    out = default_name(p)
-    return Response(buf.getvalue(), media_type=MEDIA[Path(out).suffix],
-                    headers={"Content-Disposition": f'attachment; filename="{out}"'})
+
+    def work() -> Response:
+        try:
+            p = plan(source, sel, format)
+            buf = io.BytesIO()
+            export(p, buf)
+        except LogError as exc:
+            raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
+        out = default_name(p)
+        return Response(buf.getvalue(), media_type=MEDIA[Path(out).suffix],
+                        headers={"Content-Disposition": f'attachment; filename="{out}"'})
+
+    return await _as_job(station, request, "export", name, source, work)
 
 
 @api.get(
@@ -134,15 +159,20 @@ def log_export(
     response_class=HTMLResponse,
     responses={
         200: {"content": {"text/html": {}}, "description": "the flight report: one self-contained HTML page"},
+        202: JOB,
         404: {"model": Problem},
         422: {"model": Problem, "description": "not an MCAP log, a damaged one, or one with no flight in it"},
         **ERRORS,
     },
 )
-def log_report(name: str, station: StationDep) -> HTMLResponse:
+async def log_report(name: str, station: StationDep, request: Request) -> Response:
     source = _log(station, name)
-    try:
-        page = flight_report(source)
-    except LogError as exc:
-        raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
-    return HTMLResponse(page)
+
+    def work() -> Response:
+        try:
+            page = flight_report(source)
+        except LogError as exc:
+            raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
+        return HTMLResponse(page)
+
+    return await _as_job(station, request, "report", name, source, work)
