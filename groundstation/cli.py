@@ -217,6 +217,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--browsers", type=int, default=3, help="bench ui: headless Chromium pages to open (default 3)")
     b.add_argument("--foxglove", action="store_true", help="bench loop: serve with the live Foxglove bridge, and add "
                    "a phase with a Foxglove client subscribed to every channel")
+    b.add_argument("--fuzz", action="store_true", help="bench loop: add a phase of bad clients sending garbage to "
+                   "both WebSockets (target: the loop's p99 within 1.5x of its baseline)")
     b.add_argument("--json", action="store_true")
     sitl.add_arguments(
         sub.add_parser("sitl", help="the emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
@@ -313,7 +315,7 @@ def _bench(args: argparse.Namespace) -> dict[str, Any]:
     if args.what == "loop":
         from groundstation.bench.loop import bench_loop
 
-        return bench_loop(seconds=max(args.seconds or 60.0, 10.0), foxglove=args.foxglove)
+        return bench_loop(seconds=max(args.seconds or 60.0, 10.0), foxglove=args.foxglove, garbage=args.fuzz)
     if args.what == "recorder":
         from groundstation.bench.recorder import bench_recorder
 

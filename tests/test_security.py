@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import math
-import random
 import socket
 import ssl
 import subprocess
@@ -15,18 +14,17 @@ from pathlib import Path
 from typing import Any
 
 import httpx
-import msgspec
 import pytest
-from websockets.exceptions import ConnectionClosed, InvalidStatus
+from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
-from websockets.typing import Origin, Subprotocol
+from websockets.typing import Origin
 
 from groundstation.apps.serve import PING_S, PONG_S
+from groundstation.bench.wsfuzz import VISER, fuzz
 from tests.service import MISSION5, SCRIPT, Pilot, follow, is_event, listening, served
 
 pytestmark = pytest.mark.realtime
 
-VISER = Subprotocol("viser-v1.1.1")  # (any viser-v* is relayed)
 
 
 def _refused_ws(url: str, status: int, **kw: Any) -> None:
@@ -149,20 +147,6 @@ def test_a_pilots_lease_ends_with_its_connection_and_the_pilot_lost_action_runs(
             Pilot(url, "carol")
 
 
-def _garbage(rng: random.Random, kind: str) -> bytes | str:
-    """One bad frame of `kind`."""
-    if kind == "bytes":
-        return rng.randbytes(rng.randint(1, 512))
-    if kind == "text":
-        return "".join(chr(rng.randint(1, 0x2FF)) for _ in range(rng.randint(1, 64)))
-    if kind == "truncated":
-        whole = msgspec.msgpack.encode({"type": "GuiUpdateMessage", "id": "x" * 40, "updates": {"value": 1.0}})
-        return whole[: rng.randint(1, len(whole) - 1)]
-    shapes: list[object] = [[1, 2, 3], 42, None, {"type": 7}, {"no": "type"}, {"type": "GuiUpdateMessage"},
-                            {"type": "NoSuchMessage", "x": [1] * 50}, {"type": "ViewerCameraMessage", "wxyz": "up"}]
-    return msgspec.msgpack.encode(rng.choice(shapes))  # msgpack of the wrong shape
-
-
 @pytest.mark.timeout(240)
 def test_garbage_on_the_websockets_closes_the_bad_client_and_nothing_else(tmp_path) -> None:
     with served(tmp_path) as (url, _):
@@ -175,28 +159,8 @@ def test_garbage_on_the_websockets_closes_the_bad_client_and_nothing_else(tmp_pa
         watcher = pilot.stream("/flight/state", rate_hz=10)
         page = connect(ws + "/", subprotocols=[VISER], open_timeout=10)  # a good page, beside the bad ones
         before = pilot.truth()["position_m"]
-        rng = random.Random(22)
-        sent = closed = 0
-        kinds = {"/api/v1/ws": ("bytes", "text"), "/": ("bytes", "text", "truncated", "shape")}
-        while sent < 10_000:
-            path = rng.choice(list(kinds))
-            bad = connect(ws + path, subprotocols=[VISER] if path == "/" else None, open_timeout=10,
-                          max_size=None)
-            try:
-                for _ in range(rng.randint(1, 400)):
-                    bad.send(_garbage(rng, rng.choice(kinds[path])))
-                    sent += 1
-                if rng.random() < 0.05:
-                    bad.send(b"\x00" * (20 * 1024 * 1024))  # oversized
-                    sent += 1
-                bad.recv(timeout=2.0)  # (closed by now: ConnectionClosed)
-            except ConnectionClosed:
-                closed += 1
-            except TimeoutError:
-                pass
-            finally:
-                bad.close()
-        assert closed > 0
+        done = fuzz(ws, 10_000)
+        assert done["frames_sent"] >= 10_000 and done["clients_closed"] == done["clients"]  # every bad one
         for _ in range(3):  # the good clients were never disturbed
             assert json.loads(watcher.recv(timeout=2.0))["topic"] == "/flight/state"
         page.recv(timeout=5.0)

@@ -20,7 +20,10 @@ import httpx
 from websockets.sync.client import connect
 from websockets.typing import Subprotocol
 
+from groundstation.bench.wsfuzz import fuzz
+
 TARGET_P99_MS = 2.0
+FUZZ_TARGET_RATIO = 1.5  # garbage on the WebSockets may cost the loop's p99 this much of its baseline
 FOXGLOVE_SUBPROTOCOL = Subprotocol("foxglove.sdk.v1")
 
 
@@ -177,16 +180,36 @@ def _foxglove_phase(http: httpx.Client, port: int, seconds: float) -> dict[str, 
     return stats
 
 
+def _fuzz_phase(http: httpx.Client, url: str, seconds: float) -> dict[str, Any]:
+    """The loop's stats over `seconds` of bad clients sending garbage to both WebSockets (and no
+    other client), with the machine's own stalls over the same window."""
+    stop, done = threading.Event(), dict[str, int]()
+    ws_url = url.replace("http://", "ws://")
+    with StallProbe() as probe:
+        t0 = time.monotonic()
+        attacker = threading.Thread(target=lambda: done.update(fuzz(ws_url, 10**9, stop=stop)), daemon=True)
+        attacker.start()
+        time.sleep(seconds)
+        stats = http.get("/loop", params={"window_s": seconds}).json()
+        t1 = time.monotonic()
+        stop.set()
+        attacker.join(timeout=30)
+    stats["machine"] = probe.summary(t0, t1, stats.pop("late"))
+    return {**stats, **done, "frames_per_s": round(done.get("frames_sent", 0) / seconds, 1)}
+
+
 def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0,
-               foxglove: bool = False) -> dict[str, Any]:
+               foxglove: bool = False, garbage: bool = False) -> dict[str, Any]:
     """The loop's p99 in a hover: baseline, then with `clients` WebSocket clients; with `foxglove`
-    the bridge runs throughout and a third phase adds a Foxglove client subscribed to everything."""
+    the bridge runs throughout and a third phase adds a Foxglove client subscribed to everything;
+    with `garbage` a phase of bad clients fuzzing both WebSockets (its ratio to the baseline: 1.5 at most)."""
     proc, url, foxglove_port = _start_service(foxglove=foxglove)
     try:
         http = httpx.Client(base_url=url + "/api/v1", timeout=15)
         hover(http)
         idle, loaded = _measure(http, url, seconds, clients, rate_hz)
         fox = _foxglove_phase(http, foxglove_port, seconds) if foxglove else None
+        fuzzed = _fuzz_phase(http, url, seconds) if garbage else None
         state = http.get("/vehicle").json()["state"]
         http.post("/commands/land")
     finally:
@@ -214,4 +237,10 @@ def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0,
                                p99_fox is not None and p99_fox <= TARGET_P99_MS
                                and fox["late_ticks"] == fox["machine"]["late_ticks_during_a_stall"])}
         out["ratio_p99_foxglove_vs_baseline"] = round(p99_fox / p99_idle, 3) if p99_idle and p99_fox else None
+    if fuzzed is not None:
+        p99_fuzz = fuzzed["latency_ms"]["p99"]
+        ratio = round(p99_fuzz / p99_idle, 3) if p99_idle and p99_fuzz else None
+        out["fuzz"] = {**fuzzed, "target_ratio_vs_baseline": FUZZ_TARGET_RATIO,
+                       "met": bool(ratio is not None and ratio <= FUZZ_TARGET_RATIO)}
+        out["ratio_p99_fuzz_vs_baseline"] = ratio
     return out

@@ -12,18 +12,22 @@ from __future__ import annotations
 import asyncio
 import secrets
 import threading
+import warnings
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from http import HTTPStatus
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
-import msgspec
 import viser
 import websockets
 import websockets.asyncio.server
 from fastapi import APIRouter, Cookie, HTTPException, Query, Request, WebSocket
 from fastapi.responses import HTMLResponse
+
+# viser's message classes (a private module, hence viser pinned <1.2; tests/test_security.py's fuzz
+# fails loudly if it moves): the one reader that knows what its client may send.
+from viser._messages import Message as ViserMessage  # noqa: E402
 from websockets.asyncio.client import ClientConnection
 from websockets.asyncio.server import ServerConnection
 from websockets.http11 import Request as WsRequest
@@ -126,12 +130,12 @@ def _not_viser(message: Mapping[str, Any]) -> tuple[int, str] | None:
         return 1003, "viser's protocol is binary frames only"
     if len(data) > MAX_UP_BYTES:
         return 1009, f"a frame over {MAX_UP_BYTES} bytes"
-    try:
-        decoded = msgspec.msgpack.decode(data)
-    except msgspec.DecodeError:
-        return 1007, "not a msgpack message"
-    if not (isinstance(decoded, dict) and isinstance(decoded.get("type"), str)):
-        return 1007, "not a viser message"
+    try:  # viser's own reading of a message (its server would fail on it the same way, out of our sight)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # (viser warns of a field of the wrong type, then goes on)
+            ViserMessage.deserialize(data)
+    except Exception as exc:  # noqa: BLE001 - whatever viser's reader raises: not a message of viser's
+        return 1007, f"not a viser message ({type(exc).__name__})"
     return None
 
 
