@@ -9,6 +9,7 @@ The per-tick work runs in the control loop's thread, on the state it has just pu
 from __future__ import annotations
 
 import math
+import shutil
 import tempfile
 import threading
 import time
@@ -61,6 +62,7 @@ LANDED_SEP_M = 0.08
 RETURN_REACH_M = 0.25
 RECOVERY_REACH_M = 0.5  # fault recovery on three motors: the campaign's "recovered" radius
 SETTLE_TICKS = 50  # after a short link loss, this long (0.5 s) holding again before the mission resumes
+FIRST_TICKS = 25  # a new connection's first estimates (0.25 s): its separation is the ToF's by then
 MISSION_STATUS_HZ = 2.0
 _PARAM_STATUS = {"unknown": 404, "read-only": 403, "value": 422}
 _UNKNOWN_BATTERY = Battery(0, 0.0, 0.0, 0.0, 0.0, None, "ok")
@@ -109,6 +111,7 @@ class Session:
         self._recovery_reached = False
         self._closed = threading.Event()
         self._retry: threading.Thread | None = None
+        self._run_dir: Path | None = None
         bus.on(Battery.TOPIC, self._on_battery)
         bus.on(MotorCommandSent.TOPIC, self._on_motor)
         bus.on(FlightState.TOPIC, self._on_state)
@@ -154,7 +157,7 @@ class Session:
         armed on the floor is disarmed."""
         armed = self.link.wait_armed_state(timeout_s=1.0)
         deadline = time.monotonic() + 1.0
-        while armed and self._state_ticks < SETTLE_TICKS // 2 and time.monotonic() < deadline:
+        while armed and self._state_ticks < FIRST_TICKS and time.monotonic() < deadline:
             time.sleep(0.02)  # (the estimate's first ticks: the separation the ToF gives)
         with self._lock:
             if armed and self._sep >= REST_SEP_M:
@@ -177,9 +180,10 @@ class Session:
 
     @property
     def run_dir(self) -> Path:
-        if self.cfg.run_dir is None:
-            self.cfg.run_dir = tempfile.mkdtemp(prefix="beavis-run-")
-        return Path(self.cfg.run_dir)
+        """Where the emulated vehicle says where it is: the station's, or a private one of ours."""
+        if self._run_dir is None:
+            self._run_dir = Path(self.cfg.run_dir or tempfile.mkdtemp(prefix="beavis-run-"))
+        return self._run_dir
 
     def close(self, leave_flying: bool = False) -> None:
         """Stop: the vehicle disarmed and the emulated one powered off; with `leave_flying` (this
@@ -195,6 +199,8 @@ class Session:
         self.link.close()
         if self.emulator is not None:
             self.emulator.detach() if leave_flying else self.emulator.stop()
+        if self._run_dir is not None and self.cfg.run_dir is None and not leave_flying:
+            shutil.rmtree(self._run_dir, ignore_errors=True)  # (our private one)
 
     # --- the state machine ---------------------------------------------------------------------
     def _go(self, to: SessionState, reason: str, by: str) -> None:

@@ -24,10 +24,7 @@ import websockets
 import websockets.asyncio.server
 from fastapi import APIRouter, Cookie, HTTPException, Query, Request, WebSocket
 from fastapi.responses import HTMLResponse
-
-# viser's message classes (a private module, hence viser pinned <1.2; tests/test_security.py's fuzz
-# fails loudly if it moves): the one reader that knows what its client may send.
-from viser._messages import Message as ViserMessage  # noqa: E402
+from viser._messages import Message as ViserMessage  # (private: viser pinned <1.2; the fuzz test fails if it moves)
 from websockets.asyncio.client import ClientConnection
 from websockets.asyncio.server import ServerConnection
 from websockets.http11 import Request as WsRequest
