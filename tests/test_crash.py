@@ -7,6 +7,8 @@ from __future__ import annotations
 import os
 import signal
 import socket
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -29,6 +31,17 @@ def _truth(run_dir: Path) -> SimTruth:
         while b"\n" not in buf:
             buf += s.recv(4096)
     return SimTruth.decode(buf.decode().split("\n", 1)[0])
+
+
+def _driven(run_dir: Path, within_s: float = 3.0) -> bool:
+    """Whether the motors run within `within_s` (a holding controller corrects all the time; a
+    vehicle nobody commands has its motors stopped by the watchdog)."""
+    deadline = time.monotonic() + within_s
+    while time.monotonic() < deadline:
+        if any(_truth(run_dir).pwm):
+            return True
+        time.sleep(0.05)
+    return False
 
 
 def _processes(pid: int) -> tuple[int, int]:
@@ -92,7 +105,7 @@ def test_a_flight_process_killed_in_flight_comes_back_holding(tmp_path) -> None:
         status = pilot.status()
         assert status["state"] == "holding"
         truth = _truth(run)
-        assert truth.armed and truth.position_m[2] > 0.4 and any(truth.pwm)  # held, never re-armed by itself
+        assert truth.armed and truth.position_m[2] > 0.4 and _driven(run)  # held, never re-armed by itself
         assert pilot.ok("POST", "/commands/land")["state"] == "landing"  # the lease was kept
         deadline = time.monotonic() + 40
         while pilot.status()["state"] != "landed":
@@ -113,7 +126,7 @@ def test_with_the_api_process_killed_the_vehicle_flies_on_and_a_new_station_take
         time.sleep(1.5)
         assert not _gone(flight), "the flight process went with the API process"
         truth = _truth(run)
-        assert truth.armed and any(truth.pwm) and truth.position_m[2] > 0.5  # still flown, holding
+        assert truth.armed and truth.position_m[2] > 0.5 and _driven(run)  # still flown, holding
         with served(tmp_path) as (url2, _):
             assert "unfinished" in (tmp_path / "serve.stderr").read_text()  # the new station names the log
             pilot = Pilot(url2, "bob")
@@ -129,3 +142,14 @@ def test_with_the_api_process_killed_the_vehicle_flies_on_and_a_new_station_take
                 assert time.monotonic() < deadline, "never landed"
                 time.sleep(0.2)
         assert _gone(emulator)  # a station that stops normally powers its vehicle off
+
+
+def test_a_second_station_on_the_same_data_directory_is_refused_and_touches_nothing(tmp_path) -> None:
+    with served(tmp_path) as (url, proc):
+        flight, emulator = _processes(proc.pid)
+        r = subprocess.run([sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir",
+                            str(tmp_path / "data"), "--log-dir", str(tmp_path / "logs2")],
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode != 0 and "another station" in r.stderr and "--data-dir" in r.stderr, r.stderr[-2000:]
+        assert _processes(proc.pid) == (flight, emulator)  # the first station's own, untouched
+        assert Pilot(url).status()["link"]["connected"]

@@ -114,3 +114,18 @@ def test_the_foxglove_door_renames_only_the_older_subprotocol() -> None:
     assert rename(b"GET / HTTP/1.1\r\nHost: x\r\n\r\n", OLD, NEW)[1] is False
     answer, did = rename(b"HTTP/1.1 101 Switching\r\nSec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n", NEW, OLD)
     assert did and b": foxglove.websocket.v1\r\n" in answer
+
+
+def test_serving_beyond_loopback_without_tls_is_warned_of_and_half_a_tls_pair_refused(tmp_path) -> None:
+    from groundstation.apps.serve import _check_tls, clear_text_warning
+    from groundstation.config import Access
+
+    warned = clear_text_warning("0.0.0.0", Access())
+    assert warned is not None and "without TLS" in warned and "--tls-cert" in warned
+    assert clear_text_warning("192.0.2.7", Access()) is not None
+    tls = Access(tls_cert=tmp_path / "c.pem", tls_key=tmp_path / "k.pem")
+    assert clear_text_warning("0.0.0.0", tls) is None and clear_text_warning("127.0.0.1", Access()) is None
+    with pytest.raises(SystemExit, match="go together"):
+        _check_tls(Access(tls_cert=tmp_path / "c.pem"))
+    with pytest.raises(SystemExit, match="cannot use the TLS certificate"):
+        _check_tls(tls)  # (files that are not there)

@@ -154,7 +154,7 @@ def test_garbage_on_the_websockets_closes_the_bad_client_and_nothing_else(tmp_pa
         pilot.wait_calibrated()
         pilot.ok("POST", "/commands/arm")
         pilot.ok("POST", "/commands/takeoff", json={"height_m": 1.0})
-        time.sleep(8.0)  # climbed and settled
+        time.sleep(5.0)  # climbed and settled
         ws = url.replace("http://", "ws://")
         watcher = pilot.stream("/flight/state", rate_hz=10)
         page = connect(ws + "/", subprotocols=[VISER], open_timeout=10)  # a good page, beside the bad ones

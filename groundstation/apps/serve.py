@@ -24,6 +24,14 @@ PING_S = 3.0  # each WebSocket (a browser's page, a stream client) is pinged thi
 PONG_S = 5.0  # and dropped when it has not answered for this long
 
 
+def clear_text_warning(host: str, access: Access) -> str | None:
+    """What `serve` warns of when it listens beyond this machine without TLS."""
+    if is_loopback(host) or access.tls:
+        return None
+    return (f"beavis-gs: warning: serving on {host} without TLS: the token and the flight travel in clear over the "
+            "network (give --tls-cert and --tls-key)")
+
+
 def _check_tls(access: Access) -> None:
     """Both halves of TLS or neither, each a file that loads: a clear refusal before anything starts."""
     if (access.tls_cert is None) != (access.tls_key is None):
@@ -113,9 +121,9 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
             f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
             "vehicle (bind 127.0.0.1, or pass --token)"
         )
-    if not is_loopback(host) and not access.tls:
-        print(f"beavis-gs: warning: serving on {host} without TLS: the token and the flight travel in clear over "
-              "the network (give --tls-cert and --tls-key)", file=sys.stderr, flush=True)
+    warning = clear_text_warning(host, access)
+    if warning:
+        print(warning, file=sys.stderr, flush=True)
     data_dir = data_dir or default_data_dir()
     if session.log_dir is None:
         session.log_dir = str(data_dir / "logs")

@@ -14,6 +14,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import httpx
@@ -161,40 +162,37 @@ def _measure(http: httpx.Client, url: str, seconds: float, clients: int, rate_hz
     return idle, loaded
 
 
-def _foxglove_phase(http: httpx.Client, port: int, seconds: float) -> dict[str, Any]:
-    """The loop's stats over `seconds` with one Foxglove client subscribed to every channel (and no
-    WebSocket clients), with the machine's own stalls over the same window."""
-    stop, counts = threading.Event(), dict[str, int]()
+def _phase(http: httpx.Client, seconds: float, client: Callable[[threading.Event], None]) -> dict[str, Any]:
+    """The loop's stats over `seconds` while `client(stop)` runs on a thread of its own (and no
+    other client), with the machine's own stalls over the same window."""
+    stop = threading.Event()
     with StallProbe() as probe:
         t0 = time.monotonic()
-        client = threading.Thread(target=_foxglove_client, args=(port, stop, counts), daemon=True)
-        client.start()
+        worker = threading.Thread(target=client, args=(stop,), daemon=True)
+        worker.start()
         time.sleep(seconds)
         stats = http.get("/loop", params={"window_s": seconds}).json()
         t1 = time.monotonic()
         stop.set()
-        client.join(timeout=5)
+        worker.join(timeout=30)
     stats["machine"] = probe.summary(t0, t1, stats.pop("late"))
+    return dict(stats)
+
+
+def _foxglove_phase(http: httpx.Client, port: int, seconds: float) -> dict[str, Any]:
+    """One Foxglove client subscribed to every channel."""
+    counts: dict[str, int] = {}
+    stats = _phase(http, seconds, lambda stop: _foxglove_client(port, stop, counts))
     stats["foxglove_messages_per_s"] = round(sum(counts.values()) / seconds, 1)
     stats["foxglove_channels_received"] = sorted(counts)
     return stats
 
 
 def _fuzz_phase(http: httpx.Client, url: str, seconds: float) -> dict[str, Any]:
-    """The loop's stats over `seconds` of bad clients sending garbage to both WebSockets (and no
-    other client), with the machine's own stalls over the same window."""
-    stop, done = threading.Event(), dict[str, int]()
+    """Bad clients sending garbage to both WebSockets."""
+    done: dict[str, int] = {}
     ws_url = url.replace("http://", "ws://")
-    with StallProbe() as probe:
-        t0 = time.monotonic()
-        attacker = threading.Thread(target=lambda: done.update(fuzz(ws_url, 10**9, stop=stop)), daemon=True)
-        attacker.start()
-        time.sleep(seconds)
-        stats = http.get("/loop", params={"window_s": seconds}).json()
-        t1 = time.monotonic()
-        stop.set()
-        attacker.join(timeout=30)
-    stats["machine"] = probe.summary(t0, t1, stats.pop("late"))
+    stats = _phase(http, seconds, lambda stop: done.update(fuzz(ws_url, 10**9, stop=stop)))
     return {**stats, **done, "frames_per_s": round(done.get("frames_sent", 0) / seconds, 1)}
 
 

@@ -212,6 +212,20 @@ def _started(pid: int) -> str | None:
         return None
 
 
+def _parent(pid: int) -> int | None:
+    try:
+        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def _cmdline(pid: int) -> bytes:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return b""
+
+
 def _note_flight_process(run_dir: str | None) -> None:
     if run_dir is None:
         return
@@ -224,7 +238,8 @@ def _note_flight_process(run_dir: str | None) -> None:
 
 def retire_orphan(run_dir: str | None, timeout_s: float = 3.0) -> int | None:
     """Stop the flight process a crashed station left flying from `run_dir`, so that ours may take
-    the vehicle over (it goes without disarming: the vehicle floats until we hold it); its pid."""
+    the vehicle over (it goes without disarming: the vehicle floats until we hold it); its pid.
+    One whose station still runs is another station's: FlightProcessError, and nothing is touched."""
     if run_dir is None:
         return None
     try:
@@ -234,6 +249,11 @@ def retire_orphan(run_dir: str | None, timeout_s: float = 3.0) -> int | None:
         return None
     if pid == os.getpid() or started is None or _started(pid) != started:
         return None  # (gone, or another process under a reused pid)
+    parent = _parent(pid)
+    station = _cmdline(parent) if parent is not None else b""
+    if b"serve" in station and (b"beavis-gs" in station or b"groundstation" in station):
+        raise FlightProcessError(f"another station (pid {parent}) flies from {run_dir}: stop it, or give this one "
+                                 "another --data-dir")
     os.kill(pid, signal.SIGTERM)
     deadline = time.monotonic() + timeout_s
     while _started(pid) == started and time.monotonic() < deadline:
