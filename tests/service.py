@@ -3,6 +3,7 @@ tests, on a free loopback port, stopped with SIGTERM and checked to leave no pro
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 import os
@@ -114,7 +115,7 @@ def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = sig
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
         start_new_session=True,
-        preexec_fn=None if file_size_limit is None else partial(_limit_files, file_size_limit),
+        preexec_fn=partial(_child_of_the_test, file_size_limit),
     )
     try:
         assert proc.stdout is not None
@@ -180,9 +181,18 @@ def listening(pid: int) -> list[tuple[str, int, str]]:
     return found
 
 
-def _limit_files(size: int) -> None:
-    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-    resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
+def _child_of_the_test(file_size_limit: int | None) -> None:
+    """In the service's process before it runs: it gets SIGTERM (and stops as Ctrl-C stops it,
+    taking its flight process and vehicle along) if the test's process dies, so a run that is
+    killed leaves no station behind; and, if asked, no file it writes grows past the limit."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if file_size_limit is not None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (file_size_limit, file_size_limit))
+
+
+PR_SET_PDEATHSIG = 1  # (linux/prctl.h)
 
 
 def _status(pid: int) -> str:

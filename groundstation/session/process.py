@@ -179,6 +179,8 @@ def _child(cfg: SessionConfig, cmd: Connection, topics: Connection) -> None:
             cmd.send(("ok", session.status()))
         except CommandRefused as exc:
             cmd.send(("refused", exc.reason, exc.status))
+            # A vehicle found (a station before us left it) is left as it is: it may be in the air.
+            closed = session.emulator is None or not session.emulator.adopted
             return
         gc.collect()
         gc.freeze()  # what exists now never needs scanning again: shorter collector pauses in flight
