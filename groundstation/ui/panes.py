@@ -375,7 +375,8 @@ class Console:
         for ev in (e for e in now.events if e.t_ns > self._seen_t_ns):
             if ev.kind != "transition" or ev.to_state in ("disconnected", "fault_recovery", "emergency_stopped"):
                 self.client.add_notification(ev.kind, ev.reason, auto_close_seconds=6.0,
-                                             color="red" if ev.kind in ("fault", "battery", "geofence", "recorder")
+                                             color="red" if ev.kind in ("fault", "battery", "geofence", "recorder",
+                                                                        "station", "pilot")
                                              else None)
             self._seen_t_ns = ev.t_ns
         wall = time.time() - time.monotonic_ns() / 1e9  # (event times are the monotonic clock's)
