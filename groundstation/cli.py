@@ -16,6 +16,7 @@ from typing import Any
 
 from firmware_bridge import __main__ as sitl
 from groundstation.config import (
+    BALLOON_DIAMETER_M,
     LINK_TIMEOUT_S,
     PILOT_LOST_ACTIONS,
     RESUME_AFTER_LOSS_S,
@@ -168,7 +169,8 @@ def _add_service(sub: Any) -> None:
                    help="address the Foxglove bridge binds (default 127.0.0.1, whatever --host is). The Foxglove "
                    "protocol has NO authentication: --token does not protect it, and anything but loopback is "
                    "refused without --token; anyone who reaches the port can watch the flight")
-    v.add_argument("--balloon-diameter-cm", type=_bounded("a diameter in cm", 20.0, 300.0, " cm"), default=61.0,
+    v.add_argument("--balloon-diameter-cm", type=_bounded("a diameter in cm", 20.0, 300.0, " cm"),
+                   default=BALLOON_DIAMETER_M * 100.0,
                    help="the balloon as the 3D view draws it (default 61: the paper's 126.2 g take-off weight)")
     v.add_argument(
         "--data-dir",
@@ -186,7 +188,8 @@ def _add_service(sub: Any) -> None:
     r.add_argument("--port", type=int, default=8000, help="0 picks a free port (the URL is printed)")
     r.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN, as serve does")
     r.add_argument("--open", action="store_true", help="also open the browser at the replay's URL")
-    r.add_argument("--balloon-diameter-cm", type=_bounded("a diameter in cm", 20.0, 300.0, " cm"), default=61.0)
+    r.add_argument("--balloon-diameter-cm", type=_bounded("a diameter in cm", 20.0, 300.0, " cm"),
+                   default=BALLOON_DIAMETER_M * 100.0)
     r.add_argument("--data-dir", default=None, metavar="DIR", help="missions live here (as for serve)")
     _access_args(r)
 

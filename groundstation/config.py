@@ -19,6 +19,7 @@ except PackageNotFoundError:  # (run from a checkout that was never installed)
 # Telemetry silence that counts as a lost link: a loss is reported within 0.5 s (the stock
 # firmware's radio gives up after 1 s); the vehicle's watchdog stops its motors either way.
 LINK_TIMEOUT_S = 0.3
+BALLOON_DIAMETER_M = 0.61  # the balloon drawn: Table 1's 126.2 g at take-off needs about 61 cm
 # A mission paused by a link loss shorter than this resumes by itself once the vehicle holds again.
 RESUME_AFTER_LOSS_S = 2.0
 PILOT_LOST_ACTIONS = ("hold", "continue", "return", "land")  # what the air does when the pilot's page goes
@@ -62,7 +63,7 @@ class ServeSettings:
     data_dir: Path  # missions live in data_dir/missions
     token: str | None = None  # every call and the WebSocket need `Authorization: Bearer <token>`
     api_url: str | None = None  # where this service answers (the browser UI calls it); None: no UI
-    balloon_diameter_m: float = 0.61  # drawn in the 3D view (Table 1's 126.2 g at take-off needs about 61 cm)
+    balloon_diameter_m: float = BALLOON_DIAMETER_M  # drawn in the 3D view and the logs' scene
     # The live Foxglove bridge (recorder/live.py): off with None, 0 picks a free port. The Foxglove
     # protocol has no authentication (the token does not reach it): loopback unless --token.
     foxglove_port: int | None = None

@@ -10,7 +10,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from groundstation.api.app import create_app
+from groundstation.apps.service import create_app
 from groundstation.config import ServeSettings, SessionConfig
 
 RECORDED = Path(__file__).parent / "data" / "openapi-v1.json"

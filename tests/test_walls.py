@@ -104,3 +104,35 @@ def test_no_function_is_longer_than_a_screen() -> None:
                     if lines > MAX_FUNCTION_LINES:
                         long.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({lines} lines)")
     assert long == []
+
+
+def _layers() -> list[str]:
+    """The rooms of docs/ARCHITECTURE.md's table of layers, top to bottom."""
+    text = (ROOT / "docs" / "ARCHITECTURE.md").read_text().split("## The layers of `groundstation/`", 1)[1]
+    table = text.split("| room |", 1)[1].split("\n\n", 1)[0]
+    return [line.split("`")[1] for line in table.splitlines() if line.startswith("| `")]
+
+
+def _room(module: str, rooms: list[str]) -> str | None:
+    """The room of a module of groundstation (None for the package itself)."""
+    parts = module.split(".")
+    if len(parts) == 1:
+        return None
+    found = [r for r in rooms if r in (parts[1] + "/", parts[1] + ".py")]
+    assert found, f"{module} is in no row of docs/ARCHITECTURE.md's table of layers"
+    return found[0]
+
+
+def test_every_module_imports_only_its_room_and_the_rooms_above_it() -> None:
+    rooms = _layers()
+    assert rooms[-1] == "cli.py" and len(rooms) == len(set(rooms)), rooms
+    wrong = []
+    for module, deps in _ours().items():
+        if not module.startswith("groundstation."):
+            continue
+        mine = _room(module, rooms)
+        for dep in deps:
+            theirs = _room(dep, rooms) if dep.startswith("groundstation.") else None
+            if mine and theirs and rooms.index(theirs) > rooms.index(mine):
+                wrong.append(f"{module} ({mine}) imports {dep} ({theirs}, below it)")
+    assert wrong == []

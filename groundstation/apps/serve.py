@@ -16,9 +16,9 @@ from typing import Any
 import uvicorn
 from fastapi import FastAPI
 
-from groundstation.api.app import create_app
 from groundstation.apps.logs import unfinished_notice
-from groundstation.config import Access, ServeSettings, SessionConfig, default_data_dir, is_loopback
+from groundstation.apps.service import create_app
+from groundstation.config import BALLOON_DIAMETER_M, Access, ServeSettings, SessionConfig, default_data_dir, is_loopback
 
 PING_S = 3.0  # each WebSocket (a browser's page, a stream client) is pinged this often
 PONG_S = 5.0  # and dropped when it has not answered for this long
@@ -103,7 +103,7 @@ def _clean_signals(server: uvicorn.Server) -> None:
 
 
 def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None,
-          open_browser: bool = False, balloon_diameter_m: float = 0.61, foxglove_port: int | None = None,
+          open_browser: bool = False, balloon_diameter_m: float = BALLOON_DIAMETER_M, foxglove_port: int | None = None,
           foxglove_host: str = "127.0.0.1", replay: Path | None = None, replay_speed: float = 1.0,
           access: Access | None = None) -> int:
     """The service; with `replay`, the same service showing that flight log instead of flying."""

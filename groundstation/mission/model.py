@@ -18,6 +18,7 @@ from protocols.telemetry import TOF_MAX_M, TOF_MIN_M
 
 MAX_SPEED_MPS = round(NominalModel().max_speed_mps, 2)
 RETURN_SPEED_MPS = 0.4  # flying back to the recovery point
+SPEED_MPS = 0.4  # a waypoint's speed where the mission file gives none
 
 
 class _Strict(BaseModel):
@@ -69,7 +70,7 @@ class Waypoint(_Strict):
     )
     heading_deg: float | None = Field(default=None, description="heading to hold; null flies free heading (cheaper)")
     hold_s: float = Field(default=0.0, ge=0.0, le=3600.0)
-    speed_mps: float = Field(default=0.4, gt=0.0, le=MAX_SPEED_MPS)
+    speed_mps: float = Field(default=SPEED_MPS, gt=0.0, le=MAX_SPEED_MPS)
     duty_cap_pct: float = Field(default=100.0, gt=0.0, le=100.0)
     follow_terrain: bool = Field(default=False, description="hold z as separation above whatever is below")
 

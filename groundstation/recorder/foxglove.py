@@ -21,6 +21,7 @@ from typing import Any
 import foxglove.messages as fm
 
 from groundstation.bus import Interval
+from groundstation.config import BALLOON_DIAMETER_M
 from groundstation.thermal import thermal_rgb
 from protocols.messages import FlightState, LogLine, SessionEvent, ThermalFrame
 
@@ -64,7 +65,7 @@ def _box_edges(lo: list[float], hi: list[float]) -> list[fm.Point3]:
 class FoxgloveView:
     """Turns bus messages into Foxglove messages; keeps what a scene needs (the trail, the mission)."""
 
-    def __init__(self, balloon_diameter_m: float = 0.61) -> None:
+    def __init__(self, balloon_diameter_m: float = BALLOON_DIAMETER_M) -> None:
         self.balloon_m = balloon_diameter_m
         self._trail: deque[tuple[float, float, float]] = deque(maxlen=int(TRAIL_S * TRAIL_HZ))
         self._trail_every = Interval(1.0 / TRAIL_HZ)

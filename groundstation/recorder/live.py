@@ -27,6 +27,7 @@ import foxglove
 from foxglove.channels import FrameTransformChannel, LogChannel, RawImageChannel, SceneUpdateChannel
 
 from groundstation.bus import Bus, Inbox
+from groundstation.config import BALLOON_DIAMETER_M
 from groundstation.recorder.foxglove import LOG, SCENE, TF, THERMAL_IMAGE, FoxgloveView
 from groundstation.recorder.legacy import LegacyDoor
 from groundstation.recorder.logfile import LogClock
@@ -54,9 +55,9 @@ def _typed_channels(context: foxglove.Context) -> dict[str, Any]:
 class LiveBridge:
     """The bus, live, on a Foxglove WebSocket server at `host`:`port` (0 picks a free port)."""
 
-    def __init__(self, bus: Bus, host: str = "127.0.0.1", port: int = 8765, balloon_diameter_m: float = 0.61,
-                 mission_json: Callable[[str], str] | None = None, depth: int = 10_000,
-                 name: str = "beavis-gs") -> None:
+    def __init__(self, bus: Bus, host: str = "127.0.0.1", port: int = 8765,
+                 balloon_diameter_m: float = BALLOON_DIAMETER_M, mission_json: Callable[[str], str] | None = None,
+                 depth: int = 10_000, name: str = "beavis-gs") -> None:
         """`mission_json(id)`: the mission a MissionStatus names, as JSON, for /scene (called on the
         bridge's thread; a failure leaves the mission out of the scene, never the bridge)."""
         self.bus = bus

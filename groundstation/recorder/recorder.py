@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from groundstation.bus import Bus, Inbox
+from groundstation.config import BALLOON_DIAMETER_M
 from groundstation.recorder.foxglove import FoxgloveView
 from groundstation.recorder.logfile import LogClock, LogFile, unused_path
 from groundstation.recorder.metadata import Metadata
@@ -33,7 +34,8 @@ STATUS_S = 1.0
 class Recorder:
     def __init__(self, bus: Bus, log_dir: str | Path, depth: int = 100_000,
                  metadata: Callable[[], Metadata] | None = None,
-                 mission: Callable[[str], dict[str, str]] | None = None, balloon_diameter_m: float = 0.61) -> None:
+                 mission: Callable[[str], dict[str, str]] | None = None,
+                 balloon_diameter_m: float = BALLOON_DIAMETER_M) -> None:
         """`metadata()`: what each new file records about the station and the vehicle;
         `mission(id)`: the mission a flight starts, recorded in its file. Both are called on the
         writer thread; a failure leaves them out, never the file."""

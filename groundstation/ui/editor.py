@@ -17,12 +17,13 @@ from typing import Any
 import numpy as np
 import viser
 
+from groundstation.mission.model import SPEED_MPS
 from groundstation.ui.client import ApiClient, Refused
 
 NEW_MISSION: dict[str, Any] = {  # (the first waypoint makes it valid)
     "name": "edited in the browser", "geofence": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},
     "recovery": [0.0, 0.0, 1.0], "waypoints": []}
-NEW_WAYPOINT = {"z": 1.2, "heading_deg": None, "hold_s": 0.0, "speed_mps": 0.4, "duty_cap_pct": 100.0}
+NEW_WAYPOINT = {"z": 1.2, "heading_deg": None, "hold_s": 0.0, "speed_mps": SPEED_MPS, "duty_cap_pct": 100.0}
 WAYPOINT_COLOUR, SELECTED_COLOUR = (40, 110, 230), (240, 180, 0)
 PICK_M = 0.15
 GIZMO_M = 0.5  # the drag handles' length
@@ -55,7 +56,7 @@ class MissionEditor:
             self.free = gui.add_checkbox("free heading", initial_value=True)
             self.heading = gui.add_number("heading (deg)", initial_value=0.0, min=-180.0, max=180.0, step=5.0)
             self.hold = gui.add_number("hold (s)", initial_value=0.0, min=0.0, max=3600.0, step=0.5)
-            self.speed = gui.add_number("speed (m/s)", initial_value=0.4, min=0.05, max=2.0, step=0.05)
+            self.speed = gui.add_number("speed (m/s)", initial_value=SPEED_MPS, min=0.05, max=2.0, step=0.05)
             self.duty = gui.add_number("duty cap (%)", initial_value=100.0, min=1.0, max=100.0, step=5.0)
             self.delete = gui.add_button("Delete waypoint", color="red")
         for field in (self.free, self.heading, self.hold, self.speed, self.duty):
@@ -184,7 +185,7 @@ class MissionEditor:
         try:
             self.which.content = f"waypoint **{i + 1}** at ({w['x']:.2f}, {w['y']:.2f}, {w['z']:.2f}) m"
             fill = ((self.free, w.get("heading_deg") is None), (self.heading, w.get("heading_deg") or 0.0),
-                    (self.hold, w.get("hold_s", 0.0)), (self.speed, w.get("speed_mps", 0.4)),
+                    (self.hold, w.get("hold_s", 0.0)), (self.speed, w.get("speed_mps", SPEED_MPS)),
                     (self.duty, w.get("duty_cap_pct", 100.0)))
             for handle, value in fill:
                 handle.value = value  # type: ignore[misc]  # (viser's value has an asymmetric setter mypy cannot see)
