@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from groundstation.recorder.check import verify
+from groundstation.session.process import STATION_LOST_S
 from protocols.emulator import SimTruth
 from tests.service import Pilot, _descendants, follow, is_event, served
 
@@ -153,3 +154,27 @@ def test_a_second_station_on_the_same_data_directory_is_refused_and_touches_noth
         assert r.returncode != 0 and "another station" in r.stderr and "--data-dir" in r.stderr, r.stderr[-2000:]
         assert _processes(proc.pid) == (flight, emulator)  # the first station's own, untouched
         assert Pilot(url).status()["link"]["connected"]
+
+
+def test_with_the_api_process_gone_the_flight_process_does_the_pilot_lost_action(tmp_path) -> None:
+    run = tmp_path / "data" / "run"
+    with served(tmp_path, "--pilot-lost", "land") as (url, proc):
+        _airborne(url)
+        flight, emulator = _processes(proc.pid)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        t0 = time.monotonic()
+        time.sleep(STATION_LOST_S - 2.0)
+        assert _truth(run).position_m[2] > 0.5 and _driven(run)  # holding meanwhile
+        while not _gone(flight):  # it lands, disarms, and leaves, the vehicle on the floor
+            assert time.monotonic() - t0 < STATION_LOST_S + 45, "the pilot-lost landing never came"
+            time.sleep(0.2)
+        truth = _truth(run)
+        assert not truth.armed and truth.position_m[2] < 0.15 and truth.pwm == (0, 0, 0, 0)
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:  # (no station left to power it off)
+            s.connect(str(run / "vehicle.sock"))
+            s.sendall(b"quit\n")
+        deadline = time.monotonic() + 10
+        while not _gone(emulator):
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
