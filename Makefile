@@ -41,9 +41,9 @@ lint: $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
-# The fast loop: everything that does not fly in real time (under 2 minutes).
+# The fast loop: everything that does not fly in real time, two at a time (about 2 minutes).
 fast: lint
-	$(BIN)/python -m pytest -m "not realtime"
+	$(BIN)/python -m pytest -m "not realtime" -n 2
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache build *.egg-info

@@ -144,6 +144,11 @@ def _access_args(p: argparse.ArgumentParser) -> None:
                    "it commands (repeatable; other sites' pages get 403)")
 
 
+def _view_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--no-shadows", action="store_true", help="the 3D view without shadows: half of a frame's cost "
+                   "where the browser draws WebGL in software (no GPU driver)")
+
+
 def _access(args: argparse.Namespace) -> Access:
     return Access(tls_cert=Path(args.tls_cert) if args.tls_cert else None,
                   tls_key=Path(args.tls_key) if args.tls_key else None,
@@ -154,6 +159,7 @@ def _add_service(sub: Any) -> None:
     v = sub.add_parser("serve", help="the ground-station service: API, WebSocket stream and the live flight session")
     _session_args(v)
     _access_args(v)
+    _view_args(v)
     v.add_argument("--pilot-lost", choices=PILOT_LOST_ACTIONS, default="hold",
                    help="what the vehicle does in the air when the pilot's page (or leased stream) closes or stops "
                    "answering: hold (the default: a mission paused, holding where it is), continue, return or land")
@@ -192,6 +198,7 @@ def _add_service(sub: Any) -> None:
                    default=BALLOON_DIAMETER_M * 100.0)
     r.add_argument("--data-dir", default=None, metavar="DIR", help="missions live here (as for serve)")
     _access_args(r)
+    _view_args(r)
 
     f = sub.add_parser("fly", help="fly one mission headless through the live session and print a JSON summary")
     f.add_argument("mission", metavar="MISSION.json")
@@ -307,7 +314,8 @@ def _replay(args: argparse.Namespace) -> int:
         raise SystemExit(f"beavis-gs: replay: {exc}") from None
     data_dir = Path(args.data_dir) if args.data_dir else None
     return serve(args.host, args.port, SessionConfig(log_dir=None), data_dir, args.token, args.open,
-                 args.balloon_diameter_cm / 100.0, replay=path, replay_speed=args.speed, access=_access(args))
+                 args.balloon_diameter_cm / 100.0, replay=path, replay_speed=args.speed, access=_access(args),
+                 shadows=not args.no_shadows)
 
 
 def _bench(args: argparse.Namespace) -> dict[str, Any]:
@@ -358,7 +366,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         data_dir = Path(args.data_dir) if args.data_dir else None
         return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open,
                      args.balloon_diameter_cm / 100.0, foxglove_port=args.foxglove_port,
-                     foxglove_host=args.foxglove_host, access=_access(args))
+                     foxglove_host=args.foxglove_host, access=_access(args), shadows=not args.no_shadows)
     if args.command == "replay":
         return _replay(args)
     if args.command == "logs":

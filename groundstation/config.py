@@ -70,6 +70,7 @@ class ServeSettings:
     foxglove_host: str = "127.0.0.1"
     replay: Path | None = None  # a flight log played back instead of a vehicle flown (records nothing)
     replay_speed: float = 1.0
+    shadows: bool = True  # the 3D view's lights cast shadows (half a frame's cost where WebGL is software)
     bind_host: str = "127.0.0.1"  # the address and port served (api/guard.py answers to their names only)
     port: int = 0
     access: Access = field(default_factory=lambda: Access())

@@ -96,12 +96,14 @@ RIDE_THROUGH_S = 1.0
 
 @contextmanager
 def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = signal.SIGTERM,
-           link_timeout_s: float | None = RIDE_THROUGH_S, file_size_limit: int | None = None):
+           link_timeout_s: float | None = RIDE_THROUGH_S, file_size_limit: int | None = None, shadows: bool = False):
     """Yields (base_url, process). On exit: `stop` (SIGTERM), and every child must be gone.
     link_timeout_s=None runs the service's default. file_size_limit: no file the service writes may
     grow past this many bytes (RLIMIT_FSIZE, the signal ignored: a write fails as on a full disk)."""
+    # (--no-shadows: half of a software-rendered frame, which the browser tests' pages then do not
+    # take from the station under test; tests/test_view.py checks both ways.)
     cmd = [sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", str(tmp_path / "data"),
-           "--log-dir", str(tmp_path / "logs"), *args]
+           "--log-dir", str(tmp_path / "logs"), *args, *(() if shadows else ("--no-shadows",))]
     if link_timeout_s is not None:
         cmd += ["--link-timeout-s", str(link_timeout_s)]
     if token:

@@ -118,12 +118,18 @@ def test_work_on_a_large_log_never_holds_its_client(tmp_path: Path) -> None:
         listed = httpx.get(f"{api}/jobs").json()
         assert {j["what"] for j in listed} >= {f"export of {big.name}", f"report of {big.name}",
                                                 f"recovery of {cut.name}"}
-        seen_progress = set()
-        while (now := httpx.get(api + asked[0].json()["status_url"].removeprefix("/api/v1")).json())["state"] in (
-                "waiting", "running"):
-            seen_progress.add(now["progress"])
+        seen: dict[str, list[tuple[str, float]]] = {r.json()["job_id"]: [] for r in asked}
+        deadline = time.monotonic() + 120
+        while any(not states or states[-1][0] in ("waiting", "running") for states in seen.values()):
+            assert time.monotonic() < deadline, seen
+            for job_id, states in seen.items():
+                now = httpx.get(f"{api}/jobs/{job_id}").json()
+                states.append((now["state"], now["progress"]))
             time.sleep(0.2)
-        assert len(seen_progress) > 1  # it moved
+        for states in seen.values():  # (fractional progress mid-read: the in-process test above)
+            progress = [p for _, p in states]
+            assert progress == sorted(progress) and progress[-1] == 1.0, states  # it only goes forward, to done
+        assert any(state == "waiting" for states in seen.values() for state, _ in states)  # one at a time
         export, report, recovered = (answer_of(r) for r in asked)
         assert export.status_code == 200 and export.headers["content-type"].startswith("text/csv")
         assert export.text.count("\n") == 120_001  # the header, then every message

@@ -105,7 +105,7 @@ def _clean_signals(server: uvicorn.Server) -> None:
 def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None,
           open_browser: bool = False, balloon_diameter_m: float = BALLOON_DIAMETER_M, foxglove_port: int | None = None,
           foxglove_host: str = "127.0.0.1", replay: Path | None = None, replay_speed: float = 1.0,
-          access: Access | None = None) -> int:
+          access: Access | None = None, shadows: bool = True) -> int:
     """The service; with `replay`, the same service showing that flight log instead of flying."""
     faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
     access = access or Access()
@@ -140,7 +140,7 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token, api_url=local.rstrip("/"),
                                      balloon_diameter_m=balloon_diameter_m, foxglove_port=foxglove_port,
                                      foxglove_host=foxglove_host, replay=replay, replay_speed=replay_speed,
-                                     bind_host=host, port=bound, access=access))
+                                     bind_host=host, port=bound, access=access, shadows=shadows))
     # A page that stops answering is dropped within PING_S + PONG_S (its lease goes with it: ui/view.py).
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio",
                                            lifespan="on", timeout_graceful_shutdown=5, ws_ping_interval=PING_S,

@@ -61,7 +61,8 @@ def create_app(settings: ServeSettings) -> FastAPI:
                 from groundstation.ui.view import StationView
 
                 view = StationView(station, settings.api_url, settings.token, status.emulated,
-                                   settings.balloon_diameter_m, replay=status.replay, tls_cert=settings.access.tls_cert)
+                                   settings.balloon_diameter_m, replay=status.replay, tls_cert=settings.access.tls_cert,
+                                   shadows=settings.shadows)
                 parts.push_async_callback(asyncio.to_thread, view.stop)
                 app.state.viser_port, app.state.viser_secret = view.port, view.secret
             yield

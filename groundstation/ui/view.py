@@ -50,7 +50,8 @@ LISTS_HZ = 0.5  # stored missions, parameters and logs: API calls, not bus messa
 
 class StationView:
     def __init__(self, station: Station, api_url: str, token: str | None, emulated: bool,
-                 balloon_diameter_m: float, replay: bool = False, tls_cert: Path | None = None) -> None:
+                 balloon_diameter_m: float, replay: bool = False, tls_cert: Path | None = None,
+                 shadows: bool = True) -> None:
         self.station, self.api_url, self.token, self.emulated = station, api_url, token, emulated
         self.tls_cert = tls_cert
         self.replay = replay
@@ -60,6 +61,7 @@ class StationView:
                 lambda: viser.ViserServer(host="127.0.0.1", port=0, label="beavis-gs", verbose=False))
         self.server.request_share_url = lambda verbose=True: None  # type: ignore[method-assign]  # no tunnel, ever
         self.server.gui.configure_theme(show_share_button=False, show_logo=False, titlebar_content=None)
+        self.server.scene.configure_default_lights(cast_shadow=shadows)
         self.server.initial_camera.position = (4.0, -4.0, 3.0)
         self.server.initial_camera.look_at = (0.0, 0.0, 1.0)
         self.scene = Scene(self.server, balloon_diameter_m)
