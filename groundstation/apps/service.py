@@ -1,5 +1,7 @@
-"""The FastAPI application: the REST and WebSocket API under /api/v1, its lifespan (the recorder
-and the flight process start with it and stop with it), and how refusals become HTTP answers.
+"""The service put together: the REST and WebSocket API under /api/v1 behind its guard, and in its
+lifespan the recorder, the live Foxglove bridge, the flight process (or a replay) and the browser
+UI, started with it and stopped with it; and how refusals become HTTP answers. Here, not in api/,
+because it is the one place that knows every room it joins (the API itself knows no UI).
 
 The session itself runs in the flight process; this process serves HTTP, records the bridged
 bus, and fans it out to WebSocket clients at the rate each asks for.
