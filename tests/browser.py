@@ -3,7 +3,6 @@ screenshots kept as artifacts, and waiting for what a page shows."""
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -13,6 +12,7 @@ import numpy as np
 from playwright.sync_api import Browser, Page, sync_playwright
 
 from groundstation.bench.chromium import launch, open_page
+from tests.waiting import eventually  # noqa: F401 - (the browser tests' way to wait, re-exported)
 
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"  # screenshots kept after the run (not in git)
 
@@ -74,10 +74,3 @@ def colours(pixels: np.ndarray) -> int:
     return len(np.unique(packed))
 
 
-def eventually(check: Callable[[], bool], timeout_s: float, what: str, every_s: float = 0.1) -> float:
-    """Seconds until `check()` held (AssertionError naming `what` after timeout_s)."""
-    t0 = time.monotonic()
-    while not check():
-        assert time.monotonic() - t0 < timeout_s, f"{what}: not within {timeout_s} s"
-        time.sleep(every_s)
-    return time.monotonic() - t0

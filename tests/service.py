@@ -22,6 +22,8 @@ from typing import Any
 import httpx
 from websockets.sync.client import connect
 
+from tests.waiting import eventually
+
 MISSION5: dict[str, Any] = {
     "name": "five",
     "geofence": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},
@@ -225,10 +227,7 @@ class Pilot:
         return self.ok("GET", "/vehicle")
 
     def wait_calibrated(self, timeout_s: float = 15.0) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not self.status()["calibrated"]:
-            assert time.monotonic() < deadline, "never calibrated"
-            time.sleep(0.1)
+        eventually(lambda: self.status()["calibrated"], timeout_s, "calibrated at rest on the floor")
 
     def upload(self, mission: dict) -> str:
         return self.ok("POST", "/missions", json=mission)["id"]

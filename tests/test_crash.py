@@ -18,6 +18,7 @@ from groundstation.recorder.check import verify
 from groundstation.session.process import STATION_LOST_S
 from protocols.emulator import SimTruth
 from tests.service import Pilot, _descendants, follow, is_event, served
+from tests.waiting import eventually
 
 pytestmark = [pytest.mark.realtime, pytest.mark.timeout(180)]
 
@@ -37,12 +38,8 @@ def _truth(run_dir: Path) -> SimTruth:
 def _driven(run_dir: Path, within_s: float = 3.0) -> bool:
     """Whether the motors run within `within_s` (a holding controller corrects all the time; a
     vehicle nobody commands has its motors stopped by the watchdog)."""
-    deadline = time.monotonic() + within_s
-    while time.monotonic() < deadline:
-        if any(_truth(run_dir).pwm):
-            return True
-        time.sleep(0.05)
-    return False
+    eventually(lambda: any(_truth(run_dir).pwm), within_s, "the motors running", every_s=0.05)
+    return True
 
 
 def _processes(pid: int) -> tuple[int, int]:
@@ -65,10 +62,7 @@ def _airborne(url: str) -> Pilot:
     pilot.wait_calibrated()
     pilot.ok("POST", "/commands/arm")
     pilot.ok("POST", "/commands/takeoff", json={"height_m": 1.0})
-    deadline = time.monotonic() + 20
-    while pilot.status()["position_m"][2] < 0.8:
-        assert time.monotonic() < deadline, "never climbed"
-        time.sleep(0.2)
+    eventually(lambda: pilot.status()["position_m"][2] >= 0.8, 20, "climbed", every_s=0.2)
     return pilot
 
 
@@ -108,10 +102,7 @@ def test_a_flight_process_killed_in_flight_comes_back_holding(tmp_path) -> None:
         truth = _truth(run)
         assert truth.armed and truth.position_m[2] > 0.4 and _driven(run)  # held, never re-armed by itself
         assert pilot.ok("POST", "/commands/land")["state"] == "landing"  # the lease was kept
-        deadline = time.monotonic() + 40
-        while pilot.status()["state"] != "landed":
-            assert time.monotonic() < deadline, "never landed"
-            time.sleep(0.2)
+        eventually(lambda: pilot.status()["state"] == "landed", 40, "landed", every_s=0.2)
     (flight_log,) = (tmp_path / "logs").glob("*-flight.mcap")
     assert verify(flight_log).messages > 0  # the interrupted flight's log, whole and finished
 
@@ -138,10 +129,7 @@ def test_with_the_api_process_killed_the_vehicle_flies_on_and_a_new_station_take
             assert any("retired the flight process" in e["reason"] for e in events)
             assert any("found the vehicle in the air" in e["reason"] for e in events)
             pilot.ok("POST", "/commands/land")
-            deadline = time.monotonic() + 40
-            while pilot.status()["state"] != "landed":
-                assert time.monotonic() < deadline, "never landed"
-                time.sleep(0.2)
+            eventually(lambda: pilot.status()["state"] == "landed", 40, "landed", every_s=0.2)
         assert _gone(emulator)  # a station that stops normally powers its vehicle off
 
 
@@ -163,18 +151,13 @@ def test_with_the_api_process_gone_the_flight_process_does_the_pilot_lost_action
         flight, emulator = _processes(proc.pid)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        t0 = time.monotonic()
         time.sleep(STATION_LOST_S - 2.0)
         assert _truth(run).position_m[2] > 0.5 and _driven(run)  # holding meanwhile
-        while not _gone(flight):  # it lands, disarms, and leaves, the vehicle on the floor
-            assert time.monotonic() - t0 < STATION_LOST_S + 45, "the pilot-lost landing never came"
-            time.sleep(0.2)
+        eventually(lambda: _gone(flight), 45, "the pilot-lost landing, then the flight process leaving",
+                   every_s=0.2)  # (it lands, disarms, and leaves, the vehicle on the floor)
         truth = _truth(run)
         assert not truth.armed and truth.position_m[2] < 0.15 and truth.pwm == (0, 0, 0, 0)
         with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:  # (no station left to power it off)
             s.connect(str(run / "vehicle.sock"))
             s.sendall(b"quit\n")
-        deadline = time.monotonic() + 10
-        while not _gone(emulator):
-            assert time.monotonic() < deadline
-            time.sleep(0.1)
+        eventually(lambda: _gone(emulator), 10, "the vehicle powered off")

@@ -5,7 +5,6 @@ that resumes by itself after a short loss but waits for the pilot after a long o
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 
 import pytest
 
@@ -17,6 +16,7 @@ from groundstation.session.states import SessionState as S
 from protocols.emulator import Cut
 from protocols.messages import SessionEvent
 from tests.test_session import SHORT
+from tests.waiting import eventually
 
 pytestmark = pytest.mark.realtime
 
@@ -28,23 +28,16 @@ def _phase(session: Session) -> str | None:
 LONG_HOLDS = Mission.model_validate({**SHORT, "waypoints": [{**w, "hold_s": 30.0} for w in SHORT["waypoints"]]})
 
 
-def _until(check: Callable[[], bool], timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not check():
-        assert time.monotonic() < deadline, f"{what}: not within {timeout_s} s"
-        time.sleep(0.05)
-
-
 def _airborne(cfg: SessionConfig) -> tuple[Session, list[SessionEvent]]:
     bus = Bus()
     events: list[SessionEvent] = []
     bus.on(SessionEvent.TOPIC, events.append)
     session = Session(bus, cfg)
     session.start()
-    _until(lambda: session.status().calibrated, 15, "calibrated")
+    eventually(lambda: session.status().calibrated, 15, "calibrated")
     session.arm()
     session.start_mission(LONG_HOLDS, "long")
-    _until(lambda: _phase(session) == "holding", 30, "at the first waypoint")
+    eventually(lambda: _phase(session) == "holding", 30, "at the first waypoint")
     return session, events
 
 
@@ -71,7 +64,7 @@ def test_each_pilot_lost_action_in_the_air() -> None:
         session.pilot_lost("carol", "closed the page")
         assert session.state == S.RETURNING and "returning goes on" in events[-1].reason
         session.land()
-        _until(lambda: session.state == S.LANDED, 30, "landed")
+        eventually(lambda: session.state == S.LANDED, 30, "landed")
         session.pilot_lost("carol", "closed the page")
         assert session.state == S.LANDED and events[-1].reason.endswith("on the ground")
     finally:
@@ -84,7 +77,7 @@ def test_pilot_lost_return_flies_home_from_a_mission() -> None:
     try:
         session.pilot_lost("alice", "closed the page")
         assert session.state == S.RETURNING and "returning to the recovery point" in events[-1].reason
-        _until(lambda: session.state in (S.LANDING, S.LANDED), 60, "back at the recovery point")
+        eventually(lambda: session.state in (S.LANDING, S.LANDED), 60, "back at the recovery point")
     finally:
         session.close()
 
@@ -95,14 +88,14 @@ def test_a_short_loss_resumes_the_mission_a_long_one_waits_for_the_pilot() -> No
     try:
         assert session.emulator is not None
         session.emulator.send(Cut(0.8))
-        _until(lambda: session.state == S.DISCONNECTED, 3, "the loss seen")
-        _until(lambda: session.state == S.MISSION, 8, "the mission resumed by itself")
+        eventually(lambda: session.state == S.DISCONNECTED, 3, "the loss seen")
+        eventually(lambda: session.state == S.MISSION, 8, "the mission resumed by itself")
         back = next(e for e in reversed(events) if e.from_state == "disconnected")
         assert back.to_state == "holding" and "then resuming the mission" in back.reason
         assert events[-1].to_state == "mission" and events[-1].by == "auto"
         session.emulator.send(Cut(3.0))
-        _until(lambda: session.state == S.DISCONNECTED, 3, "the second loss seen")
-        _until(lambda: session.state == S.HOLDING, 8, "the link back")
+        eventually(lambda: session.state == S.DISCONNECTED, 3, "the second loss seen")
+        eventually(lambda: session.state == S.HOLDING, 8, "the link back")
         time.sleep(2.0)
         assert session.state == S.HOLDING and _phase(session) == "paused"  # waits for the pilot
         assert "resume to continue the mission" in events[-1].reason
