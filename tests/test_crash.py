@@ -35,11 +35,10 @@ def _truth(run_dir: Path) -> SimTruth:
     return SimTruth.decode(buf.decode().split("\n", 1)[0])
 
 
-def _driven(run_dir: Path, within_s: float = 3.0) -> bool:
-    """Whether the motors run within `within_s` (a holding controller corrects all the time; a
-    vehicle nobody commands has its motors stopped by the watchdog)."""
+def _driven(run_dir: Path, within_s: float = 3.0) -> None:
+    """The motors run within `within_s` (a holding controller corrects all the time; a vehicle
+    nobody commands has its motors stopped by the watchdog)."""
     eventually(lambda: any(_truth(run_dir).pwm), within_s, "the motors running", every_s=0.05)
-    return True
 
 
 def _processes(pid: int) -> tuple[int, int]:
@@ -100,7 +99,8 @@ def test_a_flight_process_killed_in_flight_comes_back_holding(tmp_path) -> None:
         status = pilot.status()
         assert status["state"] == "holding"
         truth = _truth(run)
-        assert truth.armed and truth.position_m[2] > 0.4 and _driven(run)  # held, never re-armed by itself
+        assert truth.armed and truth.position_m[2] > 0.4  # held, never re-armed by itself
+        _driven(run)
         assert pilot.ok("POST", "/commands/land")["state"] == "landing"  # the lease was kept
         eventually(lambda: pilot.status()["state"] == "landed", 40, "landed", every_s=0.2)
     (flight_log,) = (tmp_path / "logs").glob("*-flight.mcap")
@@ -118,7 +118,8 @@ def test_with_the_api_process_killed_the_vehicle_flies_on_and_a_new_station_take
         time.sleep(1.5)
         assert not _gone(flight), "the flight process went with the API process"
         truth = _truth(run)
-        assert truth.armed and truth.position_m[2] > 0.5 and _driven(run)  # still flown, holding
+        assert truth.armed and truth.position_m[2] > 0.5  # still flown, holding
+        _driven(run)
         with served(tmp_path) as (url2, _):
             assert "unfinished" in (tmp_path / "serve.stderr").read_text()  # the new station names the log
             pilot = Pilot(url2, "bob")
@@ -152,7 +153,8 @@ def test_with_the_api_process_gone_the_flight_process_does_the_pilot_lost_action
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
         time.sleep(STATION_LOST_S - 2.0)
-        assert _truth(run).position_m[2] > 0.5 and _driven(run)  # holding meanwhile
+        assert _truth(run).position_m[2] > 0.5  # holding meanwhile
+        _driven(run)
         eventually(lambda: _gone(flight), 45, "the pilot-lost landing, then the flight process leaving",
                    every_s=0.2)  # (it lands, disarms, and leaves, the vehicle on the floor)
         truth = _truth(run)

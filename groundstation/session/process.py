@@ -278,7 +278,6 @@ class FlightProcess:
         self._lock = threading.Lock()
         self._closing = threading.Event()
         self._restarting = False
-        self.restarts = 0
         retired = retire_orphan(cfg.run_dir)
         if retired is not None:
             self._on_event(f"retired the flight process {retired} a crashed station left flying: "
@@ -338,7 +337,6 @@ class FlightProcess:
         else:
             return
         self._restarting = False
-        self.restarts += 1
         self._on_event(f"the flight process is back after {time.monotonic() - t0:.1f} s: {status.state}")
 
     def _reply(self, timeout_s: float) -> Any:

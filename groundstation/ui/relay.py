@@ -13,8 +13,7 @@ import asyncio
 import secrets
 import threading
 import warnings
-from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping
 from http import HTTPStatus
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
@@ -104,19 +103,13 @@ def behind_relay(start: Callable[[], T]) -> tuple[T, str]:
 
         return original(*args, process_request=check, **kwargs)
 
-    with _PATCHING, _patched(serve):
-        made = start()
+    with _PATCHING:
+        websockets.asyncio.server.serve = serve  # type: ignore[assignment,misc]
+        try:
+            made = start()
+        finally:
+            websockets.asyncio.server.serve = original  # type: ignore[misc]
     return made, secret
-
-
-@contextmanager
-def _patched(serve: Callable[..., Any]) -> Iterator[None]:
-    original = websockets.asyncio.server.serve
-    websockets.asyncio.server.serve = serve  # type: ignore[assignment,misc]
-    try:
-        yield
-    finally:
-        websockets.asyncio.server.serve = original  # type: ignore[misc]
 
 
 def _not_viser(message: Mapping[str, Any]) -> tuple[int, str] | None:
