@@ -1,4 +1,5 @@
-"""The topic bus: components publish typed messages under a topic name and subscribe by name.
+"""The topic bus: components publish typed messages and subscribe by message class (each class
+names its topic, which is what the logs and the API call it), so a subscriber's type is checked.
 
 Publishing never blocks and is safe from any thread (cflib calls back from its own threads). A
 subscriber either runs a callback in the publisher's thread (the control loop: no hand-off on the
@@ -15,7 +16,12 @@ import queue
 import threading
 from collections import deque
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import Generic, TypeVar
+
+from protocols.messages import Message
+
+M = TypeVar("M", bound=Message)
+Every = Callable[[str, Message], None]  # a callback of every topic's messages: (topic, message)
 
 
 class Interval:
@@ -35,15 +41,15 @@ class Interval:
         return True
 
 
-class Subscription:
+class Subscription(Generic[M]):
     """A bounded queue of one topic's messages."""
 
-    def __init__(self, topic: str, depth: int) -> None:
-        self.topic = topic
-        self.queue: queue.Queue[Any] = queue.Queue(maxsize=depth)
+    def __init__(self, kind: type[M], depth: int) -> None:
+        self.topic = kind.TOPIC
+        self.queue: queue.Queue[M] = queue.Queue(maxsize=depth)
         self.dropped = 0
 
-    def _put(self, msg: Any) -> None:
+    def _put(self, msg: M) -> None:
         while True:
             try:
                 self.queue.put_nowait(msg)
@@ -55,13 +61,13 @@ class Subscription:
                 except queue.Empty:
                     pass
 
-    def get(self, timeout: float | None = None) -> Any:
+    def get(self, timeout: float | None = None) -> M:
         """The next message (raises queue.Empty after `timeout`)."""
         return self.queue.get(timeout=timeout)
 
-    def drain(self) -> list[Any]:
+    def drain(self) -> list[M]:
         """Every message waiting, oldest first."""
-        out = []
+        out: list[M] = []
         while True:
             try:
                 out.append(self.queue.get_nowait())
@@ -74,16 +80,16 @@ class LatestSubscription:
     topics (events) are kept every one, in order, and `wake` runs in the publisher's thread when
     one arrives, so a reader that polls at its own rate still hears of events at once."""
 
-    def __init__(self, topics: Iterable[str], whole: Iterable[str] = (), wake: Callable[[], None] | None = None,
-                 depth: int = 1000) -> None:
-        self.topics = frozenset(topics)
-        self.whole = frozenset(whole) & self.topics
+    def __init__(self, kinds: Iterable[type[Message]], whole: Iterable[type[Message]] = (),
+                 wake: Callable[[], None] | None = None, depth: int = 1000) -> None:
+        self.topics = frozenset(k.TOPIC for k in kinds)
+        self.whole = frozenset(k.TOPIC for k in whole) & self.topics
         self._wake = wake
         self._lock = threading.Lock()
-        self._latest: dict[str, Any] = {}
-        self._events: deque[tuple[str, Any]] = deque(maxlen=depth)
+        self._latest: dict[str, Message] = {}
+        self._events: deque[tuple[str, Message]] = deque(maxlen=depth)
 
-    def _put(self, topic: str, msg: Any) -> None:
+    def _put(self, topic: str, msg: Message) -> None:
         with self._lock:
             if topic in self.whole:
                 self._events.append((topic, msg))
@@ -92,7 +98,7 @@ class LatestSubscription:
         if topic in self.whole and self._wake is not None:
             self._wake()
 
-    def take(self) -> list[tuple[str, Any]]:
+    def take(self) -> list[tuple[str, Message]]:
         """What arrived since the last take: the events in order, then the newest of each topic."""
         with self._lock:
             out = list(self._events)
@@ -108,18 +114,18 @@ class Inbox:
 
     def __init__(self, bus: Bus, depth: int, batch: int = 256) -> None:
         self.bus, self.batch = bus, batch
-        self._queue: queue.Queue[tuple[str, Any] | None] = queue.Queue(maxsize=depth)
+        self._queue: queue.Queue[tuple[str, Message] | None] = queue.Queue(maxsize=depth)
         self._closed = False
         self.dropped = 0
         bus.on_every(self._offer)
 
-    def _offer(self, topic: str, msg: Any) -> None:
+    def _offer(self, topic: str, msg: Message) -> None:
         try:
             self._queue.put_nowait((topic, msg))
         except queue.Full:
             self.dropped += 1
 
-    def take(self, timeout: float | None = None) -> list[tuple[str, Any]] | None:
+    def take(self, timeout: float | None = None) -> list[tuple[str, Message]] | None:
         """What is waiting (up to `batch`), after up to `timeout` s for the first: [] if nothing
         came, None once closed and every message before the close taken."""
         if self._closed:
@@ -128,7 +134,7 @@ class Inbox:
             item = self._queue.get(timeout=timeout)
         except queue.Empty:
             return []
-        got: list[tuple[str, Any]] = []
+        got: list[tuple[str, Message]] = []
         while item is not None:
             got.append(item)
             if len(got) >= self.batch:
@@ -147,17 +153,21 @@ class Inbox:
 
 
 class Bus:
+    """Messages by class: `publish(msg)` hands a message to the subscribers of its class's topic."""
+
     def __init__(self) -> None:
         self._lock = threading.Lock()
-        self._types: dict[str, type] = {}
-        self._callbacks: dict[str, list[Callable[[Any], None]]] = {}
-        self._queues: dict[str, list[Subscription]] = {}
+        self._types: dict[str, type[Message]] = {}
+        # (A topic's callbacks, queues and readers all take that topic's class: `on`, `subscribe`
+        # and `latest` are typed by it, which these maps keyed by name cannot say.)
+        self._callbacks: dict[str, list[Callable[[Message], None]]] = {}
+        self._queues: dict[str, list[Subscription[Message]]] = {}
         self._latest_subs: dict[str, list[LatestSubscription]] = {}
-        self._latest: dict[str, Any] = {}
-        self._all: list[Callable[[str, Any], None]] = []
+        self._latest: dict[str, Message] = {}
+        self._all: list[Every] = []
 
-    def publish(self, msg: Any, topic: str | None = None) -> None:
-        topic = topic or type(msg).TOPIC
+    def publish(self, msg: Message) -> None:
+        topic = type(msg).TOPIC
         with self._lock:
             known = self._types.setdefault(topic, type(msg))
             if known is not type(msg):
@@ -176,50 +186,50 @@ class Bus:
         for cb_all in every:
             cb_all(topic, msg)
 
-    def on(self, topic: str, callback: Callable[[Any], None], interval_s: float | None = None) -> Callable[[Any], None]:
-        """Run `callback(msg)` in the publisher's thread for every message on `topic`, or with
+    def on(self, kind: type[M], callback: Callable[[M], None], interval_s: float | None = None) -> Callable[[M], None]:
+        """Run `callback(msg)` in the publisher's thread for every message of `kind`, or with
         `interval_s` at most once per interval of message time. Returns what `off` takes."""
         if interval_s is not None:
             every, inner = Interval(interval_s), callback
 
-            def decimated(msg: Any) -> None:
+            def decimated(msg: M) -> None:
                 if every.due(msg.t_ns):
                     inner(msg)
 
             callback = decimated
         with self._lock:
-            self._callbacks.setdefault(topic, []).append(callback)
+            self._callbacks.setdefault(kind.TOPIC, []).append(callback)  # type: ignore[arg-type]
         return callback
 
-    def off(self, topic: str, callback: Callable[[Any], None]) -> None:
+    def off(self, kind: type[M], callback: Callable[[M], None]) -> None:
         with self._lock:
-            self._callbacks.get(topic, []).remove(callback)
+            self._callbacks.get(kind.TOPIC, []).remove(callback)  # type: ignore[arg-type]
 
-    def on_every(self, callback: Callable[[str, Any], None]) -> None:
+    def on_every(self, callback: Every) -> None:
         """Run `callback(topic, msg)` in the publisher's thread for every message on every topic
         (the recorder and the bridge out of the flight process; keep it quick)."""
         with self._lock:
             self._all.append(callback)
 
-    def off_every(self, callback: Callable[[str, Any], None]) -> None:
+    def off_every(self, callback: Every) -> None:
         with self._lock:
             self._all.remove(callback)
 
-    def topics(self) -> dict[str, type]:
+    def topics(self) -> dict[str, type[Message]]:
         with self._lock:
             return dict(self._types)
 
-    def subscribe(self, topic: str, depth: int = 256) -> Subscription:
-        sub = Subscription(topic, depth)
+    def subscribe(self, kind: type[M], depth: int = 256) -> Subscription[M]:
+        sub = Subscription(kind, depth)
         with self._lock:
-            self._queues.setdefault(topic, []).append(sub)
+            self._queues.setdefault(kind.TOPIC, []).append(sub)  # type: ignore[arg-type]
         return sub
 
-    def subscribe_latest(self, topics: Iterable[str], whole: Iterable[str] = (),
+    def subscribe_latest(self, kinds: Iterable[type[Message]], whole: Iterable[type[Message]] = (),
                          wake: Callable[[], None] | None = None) -> LatestSubscription:
         """A LatestSubscription, primed with the last value of each topic so that a late joiner
         (a new browser tab) draws at once; `whole` topics start empty."""
-        sub = LatestSubscription(topics, whole, wake)
+        sub = LatestSubscription(kinds, whole, wake)
         with self._lock:
             for t in sub.topics:
                 self._latest_subs.setdefault(t, []).append(sub)
@@ -227,30 +237,32 @@ class Bus:
                     sub._latest[t] = self._latest[t]
         return sub
 
-    def unsubscribe(self, sub: LatestSubscription | Subscription) -> None:
+    def unsubscribe(self, sub: LatestSubscription | Subscription[M]) -> None:
         with self._lock:
             if isinstance(sub, Subscription):
-                self._queues.get(sub.topic, []).remove(sub)
+                self._queues.get(sub.topic, []).remove(sub)  # type: ignore[arg-type]
                 return
             for t in sub.topics:
                 self._latest_subs[t].remove(sub)
 
-    def subscribe_async(self, topic: str, loop: asyncio.AbstractEventLoop, depth: int = 256) -> asyncio.Queue[Any]:
+    def subscribe_async(self, kind: type[M], loop: asyncio.AbstractEventLoop, depth: int = 256) -> asyncio.Queue[M]:
         """An asyncio.Queue fed from whatever thread publishes (via call_soon_threadsafe); when
         it is full the oldest message gives way."""
-        q: asyncio.Queue[Any] = asyncio.Queue(maxsize=depth)
+        q: asyncio.Queue[M] = asyncio.Queue(maxsize=depth)
 
-        def put(msg: Any) -> None:
+        def put(msg: M) -> None:
             if q.full():
                 q.get_nowait()
             q.put_nowait(msg)
 
-        def hand_over(msg: Any) -> None:
+        def hand_over(msg: M) -> None:
             loop.call_soon_threadsafe(put, msg)
 
-        self.on(topic, hand_over)
+        self.on(kind, hand_over)
         return q
 
-    def latest(self, topic: str) -> Any | None:
+    def latest(self, kind: type[M]) -> M | None:
         with self._lock:
-            return self._latest.get(topic)
+            msg = self._latest.get(kind.TOPIC)
+        # (publish keeps one class per topic, so the newest message of kind's topic is a kind)
+        return msg if msg is None or isinstance(msg, kind) else None

@@ -28,8 +28,8 @@ class BusLogHandler(logging.Handler):
             return
         self._inside.busy = True
         try:
-            self.bus.publish(LogLine(time.monotonic_ns(), record.levelname, record.name, record.getMessage(),
-                                     self.process))
+            self.bus.publish(LogLine(t_ns=time.monotonic_ns(), level=record.levelname, name=record.name,
+                                     message=record.getMessage(), process=self.process))
         except Exception:  # noqa: BLE001 - logging must never break what logged
             self.handleError(record)
         finally:

@@ -11,7 +11,7 @@ import math
 import types
 import typing
 from dataclasses import dataclass
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal, Protocol
 
 import msgspec
 
@@ -20,7 +20,18 @@ from protocols.errors import ProtocolError
 BatteryState = Literal["ok", "low", "critical"]
 
 
-@dataclass(frozen=True, slots=True)
+class Message(Protocol):
+    """What the bus carries: a frozen dataclass that names its topic and is stamped with the
+    station's monotonic time. The bus is keyed by the class, so a subscriber's type is the
+    message's."""
+
+    TOPIC: ClassVar[str]
+
+    @property
+    def t_ns(self) -> int: ...
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Telemetry:
     """The 100 Hz log block: the raw sensors the flight core reads (one vehicle)."""
 
@@ -40,7 +51,7 @@ class Telemetry:
     last_seq: int  # the last MotorCommand the vehicle applied
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class MotorCommandSent:
     """What the control loop sent, and how long after the telemetry that caused it."""
 
@@ -52,7 +63,7 @@ class MotorCommandSent:
     tick_latency_ns: int
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class FlightState:
     """The estimator's state and the controller's mode (one vehicle)."""
 
@@ -73,7 +84,7 @@ class FlightState:
     terrain: float = 0.0
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class LinkEvent:
     TOPIC: ClassVar[str] = "/link/event"
     t_ns: int
@@ -82,7 +93,7 @@ class LinkEvent:
     reason: str
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class LinkHealth:
     """Once a second: traffic both ways, loss and round trip, and the share of a 250 kbps radio.
 
@@ -104,7 +115,7 @@ class LinkHealth:
     radio_share: float
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Setpoint:
     """What the controller was asked to do this tick (mode names: controller.Mode)."""
 
@@ -119,7 +130,7 @@ class Setpoint:
     duty_cap: float
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class FaultStatus:
     """The fault monitor's verdict: 10 Hz, and at once on a detection."""
 
@@ -133,7 +144,7 @@ class FaultStatus:
     mode: str  # "normal" or "fault-tolerant"
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class FaultResiduals:
     """Every fault detector's statistics against its alarm thresholds (10 Hz), the one acted on and
     those watching in shadow: what the Faults pane plots, and what a log keeps to tune them by."""
@@ -147,7 +158,7 @@ class FaultResiduals:
     thresholds: tuple[float, ...]  # an alarm needs value > threshold
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Battery:
     """The battery as the station sees it: 10 Hz."""
 
@@ -161,7 +172,7 @@ class Battery:
     state: BatteryState
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class VehicleStatus:
     """The vehicle's own report on the app channel (it answers every arm, disarm, stop and fault
     injection): arming, its motor watchdog, which motors run, the last command applied."""
@@ -175,7 +186,7 @@ class VehicleStatus:
     firmware_version: int  # major << 8 | minor
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class ThermalFrame:
     """The downward thermal camera's newest whole frame (MLX90640: 32 x 24 pixels, deg C), as the
     vehicle sends it (4 Hz): reassembled from app-channel chunks and given out only whole and with
@@ -193,7 +204,7 @@ class ThermalFrame:
     dropped: int  # frames lost so far on this connection
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class DutyCycle:
     """Per motor (M1..M4): share of ticks the motor ran and its mean PWM, over 1 s and 10 s: 1 Hz."""
 
@@ -207,7 +218,7 @@ class DutyCycle:
     mean_pwm_10s: tuple[float, float, float, float]
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class MissionStatus:
     """Where the executor is: 2 Hz and on every change."""
 
@@ -226,7 +237,7 @@ class MissionStatus:
     predicted_flight_time_s: float | None = None
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class MissionEdit:
     """A stored mission created, imported, replaced or deleted (through the API, which the UI's
     editor uses too): the log keeps every version of a plan beside the flight that flew it."""
@@ -238,7 +249,7 @@ class MissionEdit:
     mission_json: str  # the mission as stored ("" once deleted)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class SessionEvent:
     """A transition of the flight session, or a notable happening in it (from == to)."""
 
@@ -252,7 +263,7 @@ class SessionEvent:
     motor: int | None = None  # 1..4 for fault events
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class LogLine:
     """A line of the station's own log (Python's logging: cflib's warnings, ours), so that a
     flight's file holds what the software said while it flew."""
@@ -265,7 +276,7 @@ class LogLine:
     process: str  # "flight" or "api"
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class RecorderStatus:
     """The flight recorder's account of itself (1 Hz): what it writes to, what it wrote and what it
     had to drop (its queue full), and why it stopped, if it did (a full disk, say)."""
@@ -279,12 +290,12 @@ class RecorderStatus:
     error: str | None  # set once recording stopped; the flight goes on
 
 
-TOPICS: dict[str, type] = {cls.TOPIC: cls for cls in (
+TOPICS: dict[str, type[Message]] = {cls.TOPIC: cls for cls in (
     Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth, Setpoint, FaultStatus, FaultResiduals, Battery,
     VehicleStatus, ThermalFrame, DutyCycle, MissionStatus, MissionEdit, SessionEvent, LogLine, RecorderStatus)}
 
 
-def to_jsonable(msg: Any) -> dict:
+def to_jsonable(msg: Any) -> dict[str, Any]:
     """A message as JSON-ready fields; non-finite floats become null (JSON has no NaN)."""
 
     def clean(v: Any) -> Any:
@@ -363,7 +374,7 @@ def _schema_of(tp: Any) -> dict[str, Any]:
     return _SCALARS.get(tp, {})
 
 
-def json_schema(cls: type) -> dict:
+def json_schema(cls: type) -> dict[str, Any]:
     """JSON Schema of a message class from its field types (the recorder's and the API's schema)."""
     hints = typing.get_type_hints(cls)
     props = {f.name: _schema_of(hints[f.name]) for f in dataclasses.fields(cls)}

@@ -63,8 +63,9 @@ def test_the_faults_pane_plots_each_statistic_over_its_threshold() -> None:
     from protocols.messages import FaultResiduals
 
     def row(t_s: float, cusum: float) -> FaultResiduals:
-        return FaultResiduals(int(t_s * 1e9), "beavis", ("beavis", "beavis", "paper"),
-                              ("CUSUM M1", "CUSUM M2", "|e_wz|"), (cusum, 0.0, 0.3), (60.0, 60.0, 0.15))
+        return FaultResiduals(t_ns=int(t_s * 1e9), active="beavis", detectors=("beavis", "beavis", "paper"),
+                              names=("CUSUM M1", "CUSUM M2", "|e_wz|"), values=(cusum, 0.0, 0.3),
+                              thresholds=(60.0, 60.0, 0.15))
 
     series = residual_series([row(10.0, 30.0), row(10.1, 90.0)])
     assert list(series) == ["beavis", "paper"]

@@ -85,10 +85,11 @@ def _big_log(path: Path, messages: int = 120_000) -> None:
     log = LogFile(path, LogClock())
     t0 = time.monotonic_ns()
     for i in range(messages):
-        log.add(Telemetry.TOPIC, Telemetry(t0 + i * 10_000_000, i * 10, rng.gauss(0, 1), rng.gauss(0, 0.01),
-                                           rng.gauss(0, 0.01), rng.gauss(1, 0.01), rng.randint(0, 4000),
-                                           rng.randint(-50, 50), rng.randint(-50, 50), rng.randint(0, 255),
-                                           rng.uniform(3.5, 4.2), i))
+        log.add(Telemetry.TOPIC, Telemetry(t_ns=t0 + i * 10_000_000, t_vehicle_ms=i * 10, gyro_z_dps=rng.gauss(0, 1),
+                                           acc_x_g=rng.gauss(0, 0.01), acc_y_g=rng.gauss(0, 0.01),
+                                           acc_z_g=rng.gauss(1, 0.01), zrange_mm=rng.randint(0, 4000),
+                                           flow_dx=rng.randint(-50, 50), flow_dy=rng.randint(-50, 50),
+                                           flow_squal=rng.randint(0, 255), vbat_v=rng.uniform(3.5, 4.2), last_seq=i))
         if i % 5000 == 0:
             log.flush()
     log.close()

@@ -111,8 +111,8 @@ def test_a_two_second_link_cut_stops_the_motors_and_the_link_recovers(tmp_path) 
     fw = Firmware(seed=3)
     server = UdpServer(fw, port=0).start()
     bus = Bus()
-    events = bus.subscribe(LinkEvent.TOPIC)
-    health = bus.subscribe(LinkHealth.TOPIC)
+    events = bus.subscribe(LinkEvent)
+    health = bus.subscribe(LinkHealth)
     link = VehicleLink(bus, str(tmp_path))
     try:
         link.open(server.uri, timeout_s=10.0)
@@ -157,7 +157,7 @@ def test_a_frozen_host_is_not_a_lost_link(vehicle: Sitl, tmp_path: Path) -> None
     from protocols.messages import LinkEvent
 
     bus = Bus()
-    events = bus.subscribe(LinkEvent.TOPIC)
+    events = bus.subscribe(LinkEvent)
     link = VehicleLink(bus, str(tmp_path))
     try:
         link.open(vehicle.uri, timeout_s=10.0)

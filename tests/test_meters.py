@@ -18,9 +18,11 @@ TICK_NS = 10_000_000
 def _tick(bus: Bus, k: int, pwm: tuple[int, int, int, int], vbat_v: float = 3.9, duty_cap: float = 1.0) -> None:
     """One control tick as the control loop publishes it: telemetry, then the command and the setpoint."""
     t = k * TICK_NS
-    bus.publish(Telemetry(t, k * 10, 0.0, 0.0, 0.0, 1.0, 1500, 0, 0, 100, vbat_v, k))
-    bus.publish(MotorCommandSent(t, k, pwm, 500_000))
-    bus.publish(Setpoint(t, "hold", (0.0, 0.0, 1.5), 0.0, False, 0.4, duty_cap))
+    bus.publish(Telemetry(t_ns=t, t_vehicle_ms=k * 10, gyro_z_dps=0.0, acc_x_g=0.0, acc_y_g=0.0, acc_z_g=1.0,
+                          zrange_mm=1500, flow_dx=0, flow_dy=0, flow_squal=100, vbat_v=vbat_v, last_seq=k))
+    bus.publish(MotorCommandSent(t_ns=t, seq=k, pwm=pwm, tick_latency_ns=500_000))
+    bus.publish(Setpoint(t_ns=t, mode="hold", target=(0.0, 0.0, 1.5), yaw=0.0, follow_terrain=False, speed_mps=0.4,
+                         duty_cap=duty_cap))
 
 
 def test_battery_monitor_counts_and_thresholds() -> None:
@@ -75,7 +77,7 @@ def test_duty_cycle_windows() -> None:
 def test_the_battery_meter_counts_every_command_and_publishes_at_10_hz() -> None:
     bus = Bus()
     BatteryMeter(bus, EnergyProfile())
-    got = bus.subscribe(Battery.TOPIC, depth=1000)
+    got = bus.subscribe(Battery, depth=1000)
     for k in range(300):  # 3 s at 100 Hz
         _tick(bus, k, (40000, 40000, 40000, 40000))
     out = got.drain()
@@ -92,7 +94,7 @@ def test_the_battery_meter_scales_the_remaining_time_to_the_duty_cap() -> None:
         BatteryMeter(bus)
         for k in range(200):
             _tick(bus, k, (40000, 40000, 40000, 40000), duty_cap=cap)
-    a, b = full.latest(Battery.TOPIC), capped.latest(Battery.TOPIC)
+    a, b = full.latest(Battery), capped.latest(Battery)
     assert a is not None and b is not None and a.remaining_s is not None and b.remaining_s is not None
     assert b.remaining_s > 1.5 * a.remaining_s
 
@@ -100,7 +102,7 @@ def test_the_battery_meter_scales_the_remaining_time_to_the_duty_cap() -> None:
 def test_the_duty_meter_publishes_once_a_second_of_message_time() -> None:
     bus = Bus()
     DutyMeter(bus)
-    got = bus.subscribe(DutyCycle.TOPIC, depth=100)
+    got = bus.subscribe(DutyCycle, depth=100)
     for k in range(1000):  # 10 s; motor 4 runs the last 1 s only
         _tick(bus, k, (30000, 0, 30000 if k % 2 else 0, 30000 if k >= 900 else 0))
     out = got.drain()

@@ -31,7 +31,7 @@ LONG_HOLDS = Mission.model_validate({**SHORT, "waypoints": [{**w, "hold_s": 30.0
 def _airborne(cfg: SessionConfig) -> tuple[Session, list[SessionEvent]]:
     bus = Bus()
     events: list[SessionEvent] = []
-    bus.on(SessionEvent.TOPIC, events.append)
+    bus.on(SessionEvent, events.append)
     session = Session(bus, cfg)
     session.start()
     eventually(lambda: session.status().calibrated, 15, "calibrated")

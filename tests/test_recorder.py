@@ -26,11 +26,13 @@ from tests.service import SCRIPT, answer_of, served
 
 
 def _event(frm: str, to: str) -> SessionEvent:
-    return SessionEvent(time.monotonic_ns(), frm, to, f"{frm} -> {to}", "pilot", "transition")
+    return SessionEvent(t_ns=time.monotonic_ns(), from_state=frm, to_state=to, reason=f"{frm} -> {to}", by="pilot",
+                        kind="transition")
 
 
 def _battery(v: float) -> Battery:
-    return Battery(time.monotonic_ns(), v, 80.0, 0.1, 10.0, 600.0, "ok")
+    return Battery(t_ns=time.monotonic_ns(), vbat_v=v, charge_pct=80.0, current_a=0.1, used_mAh=10.0, remaining_s=600.0,
+                   state="ok")
 
 
 def _messages(path: Path) -> list[tuple[str, dict, int]]:
@@ -98,14 +100,15 @@ FULL_DISK = textwrap.dedent("""
     from groundstation.recorder import Recorder
     from protocols.messages import Battery, SessionEvent
     bus = Bus()
-    events = bus.subscribe(SessionEvent.TOPIC)
+    events = bus.subscribe(SessionEvent)
     rec = Recorder(bus, sys.argv[1])
     worst = 0.0
     t_end = time.monotonic() + 6.0
     while time.monotonic() < t_end:  # the "control loop": publishes at 100 Hz, never waits
         t0 = time.monotonic()
         for _ in range(20):
-            bus.publish(Battery(time.monotonic_ns(), 4.0, 80.0, 0.1, 10.0, 600.0, "ok"))
+            bus.publish(Battery(t_ns=time.monotonic_ns(), vbat_v=4.0, charge_pct=80.0, current_a=0.1, used_mAh=10.0,
+                                remaining_s=600.0, state="ok"))
         worst = max(worst, time.monotonic() - t0)
         time.sleep(0.01)
     alarm = [e.reason for e in list(events.queue.queue) if e.kind == "recorder"]
@@ -128,8 +131,8 @@ def test_a_full_disk_stops_the_recording_with_an_alarm_never_the_flight(tmp_path
 
 def test_any_failure_in_the_writer_stops_recording_out_loud_and_the_status_goes_on(tmp_path: Path) -> None:
     bus = Bus()
-    statuses = bus.subscribe(RecorderStatus.TOPIC, depth=100)
-    events = bus.subscribe(SessionEvent.TOPIC, depth=100)
+    statuses = bus.subscribe(RecorderStatus, depth=100)
+    events = bus.subscribe(SessionEvent, depth=100)
     rec = Recorder(bus, tmp_path)
 
     def broken(msg: Any, wall_ns: int) -> list[tuple[str, Any]]:  # a bug of ours, or a changed library

@@ -137,7 +137,7 @@ def test_thermal_frames_cross_the_link_whole_and_show_what_lies_below(tmp_path) 
     from protocols.messages import ThermalFrame
 
     bus = Bus()
-    frames = bus.subscribe(ThermalFrame.TOPIC, depth=1000)
+    frames = bus.subscribe(ThermalFrame, depth=1000)
     with sitl() as vehicle:
         link = VehicleLink(bus, str(tmp_path), lost_after_s=2.0)
         link.open(vehicle.uri, timeout_s=10.0)

@@ -14,14 +14,14 @@ from groundstation.session.states import (
     check_transition,
     require,
 )
-from protocols.messages import Battery
+from protocols.messages import Battery, BatteryState
 
 S = SessionState
 FENCE = Geofence(min=(-1.0, -1.0, 0.0), max=(1.0, 1.0, 2.0))
 
 
-def _battery(state: str, pct: float) -> Battery:
-    return Battery(0, 3.7, pct, 0.5, 10.0, 600.0, state)  # type: ignore[arg-type]
+def _battery(state: BatteryState, pct: float) -> Battery:
+    return Battery(t_ns=0, vbat_v=3.7, charge_pct=pct, current_a=0.5, used_mAh=10.0, remaining_s=600.0, state=state)
 
 
 def test_every_session_state_is_reachable_and_every_transition_leads_somewhere_known() -> None:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from typing import Any
 
 from groundstation.api.jobs import Jobs
 from groundstation.api.lease import Lease
@@ -16,7 +15,7 @@ from groundstation.mission.model import Mission
 from groundstation.mission.store import MissionStore
 from groundstation.recorder.replay import Replay
 from groundstation.session.process import FlightApi
-from protocols.messages import MissionEdit, SessionEvent
+from protocols.messages import Message, MissionEdit, SessionEvent
 
 EVENT_HISTORY = 500
 
@@ -31,17 +30,17 @@ class Station:
         self.events: deque[SessionEvent] = deque(maxlen=EVENT_HISTORY)
         self.flight: FlightApi | None = None  # set once the flight process answers
         self.replay: Replay | None = None  # set when the "flight" is a replay of a log
-        self.bus.on(SessionEvent.TOPIC, self.events.append)
+        self.bus.on(SessionEvent, self.events.append)
 
-    def receive(self, batch: list[tuple[str, Any]]) -> None:
+    def receive(self, batch: list[tuple[str, Message]]) -> None:
         """A batch of the flight process's bus traffic (from the bridge's reader thread)."""
-        for topic, msg in batch:
-            self.bus.publish(msg, topic)
+        for _topic, msg in batch:
+            self.bus.publish(msg)
 
     def edited(self, action: str, mission_id: str, mission: Mission | None) -> None:
         """A change to the mission store, on the bus (so into the log)."""
-        self.bus.publish(MissionEdit(time.monotonic_ns(), mission_id, action,
-                                     mission.model_dump_json() if mission is not None else ""))
+        self.bus.publish(MissionEdit(t_ns=time.monotonic_ns(), mission_id=mission_id, action=action,
+                                     mission_json=mission.model_dump_json() if mission is not None else ""))
 
     def pilot_gone(self, lease_id: str | None, why: str) -> None:
         """The page or connection holding lease `lease_id` went away: the lease is free at once (an
@@ -59,6 +58,7 @@ class Station:
 
     def note(self, reason: str, by: str, kind: str) -> None:
         """A session event of the API's own (a lease taken over), in whatever state the session is."""
-        last = self.bus.latest(SessionEvent.TOPIC)
+        last = self.bus.latest(SessionEvent)
         state = last.to_state if last else "unknown"
-        self.bus.publish(SessionEvent(time.monotonic_ns(), state, state, reason, by, kind))
+        self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=state, to_state=state, reason=reason, by=by,
+                                      kind=kind))

@@ -95,7 +95,7 @@ def fly(mission_path: str, cfg: SessionConfig, override_energy: bool = False, bu
     session = Session(bus, cfg)  # (it publishes nothing before start: the recorder misses nothing)
     recorder = Recorder(bus, cfg.log_dir, metadata=lambda: station_metadata(session),
                         mission=lambda mid: mission_metadata(mid, mission.model_dump_json())) if cfg.log_dir else None
-    events = bus.subscribe(SessionEvent.TOPIC, depth=10_000)
+    events = bus.subscribe(SessionEvent, depth=10_000)
     try:
         limit_s = _take_off(session, mission, Path(mission_path).stem, override_energy)
         _follow(session, events, limit_s)

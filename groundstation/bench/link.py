@@ -24,9 +24,9 @@ def _hover(seconds: float, thermal: bool) -> dict[str, Any]:
     """Hold a hover at 1.5 m for `seconds` over the real link; what the link and the loop saw."""
     emulator = Emulator(Path(tempfile.mkdtemp(prefix="beavis-bench-")), seed=4, thermal=thermal)
     bus = Bus()
-    health = bus.subscribe(LinkHealth.TOPIC, depth=1000)
-    sent = bus.subscribe(MotorCommandSent.TOPIC, depth=100_000)
-    frames = bus.subscribe(ThermalFrame.TOPIC, depth=10_000)
+    health = bus.subscribe(LinkHealth, depth=1000)
+    sent = bus.subscribe(MotorCommandSent, depth=100_000)
+    frames = bus.subscribe(ThermalFrame, depth=10_000)
     link = VehicleLink(bus, tempfile.mkdtemp())
     try:
         link.open(emulator.uri)

@@ -55,8 +55,8 @@ def _ours(mix: list[tuple[str, Any]], out: Path) -> tuple[float, int]:
     bus = Bus()
     t0 = time.perf_counter()
     rec = Recorder(bus, out, depth=len(mix) + 1)
-    for topic, msg in mix:
-        bus.publish(msg, topic)
+    for _topic, msg in mix:
+        bus.publish(msg)
     rec.close()
     elapsed = time.perf_counter() - t0
     if rec.dropped or rec.error:

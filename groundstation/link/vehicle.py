@@ -145,8 +145,9 @@ class VehicleLink:
         expected = c["down"] + c["missing"]  # (the missing count comes from the 100 Hz block's timestamps)
         radio = (c["up_bytes"] + c["down_bytes"] + ESB_OVERHEAD_BYTES * (c["up"] + c["down"])) * 8
         loss_pct = 100.0 * c["missing"] / expected if expected else 0.0
-        self._health = LinkHealth(time.monotonic_ns(), self.uri, self.connected, c["up"], c["down"],
-                                  8 * c["up_bytes"], 8 * c["down_bytes"], loss_pct, self._rtt_ms, radio / RADIO_BPS)
+        self._health = LinkHealth(t_ns=time.monotonic_ns(), uri=self.uri, connected=self.connected, up_pps=c["up"],
+                                  down_pps=c["down"], up_bps=8 * c["up_bytes"], down_bps=8 * c["down_bytes"],
+                                  loss_pct=loss_pct, rtt_ms=self._rtt_ms, radio_share=radio / RADIO_BPS)
         self.bus.publish(self._health)
 
     @staticmethod
@@ -179,9 +180,10 @@ class VehicleLink:
         sent = self._sent_at.pop(d["beavis.seq"], None)
         if sent is not None:
             self._rtt_ms = (now - sent) / 1e6
-        self.bus.publish(Telemetry(now, ts, d["gyro.z"], d["acc.x"], d["acc.y"], d["acc.z"], d["range.zrange"],
-                                   d["motion.deltaX"], d["motion.deltaY"], d["motion.squal"], self._vbat,
-                                   d["beavis.seq"]))
+        self.bus.publish(Telemetry(t_ns=now, t_vehicle_ms=ts, gyro_z_dps=d["gyro.z"], acc_x_g=d["acc.x"],
+                                   acc_y_g=d["acc.y"], acc_z_g=d["acc.z"], zrange_mm=d["range.zrange"],
+                                   flow_dx=d["motion.deltaX"], flow_dy=d["motion.deltaY"], flow_squal=d["motion.squal"],
+                                   vbat_v=self._vbat, last_seq=d["beavis.seq"]))
 
     def _on_app(self, data: bytes) -> None:
         self._counts["down"] += 1
@@ -193,8 +195,10 @@ class VehicleLink:
         if isinstance(msg, app.ThermalFrameChunk):
             self._on_thermal(msg)
         elif isinstance(msg, app.VehicleStatus):
-            self.bus.publish(VehicleStatus(time.monotonic_ns(), msg.armed, msg.watchdog_tripped, msg.motor_enable_mask,
-                                           msg.last_seq, msg.firmware_version))
+            self.bus.publish(VehicleStatus(t_ns=time.monotonic_ns(), armed=msg.armed,
+                                           watchdog_tripped=msg.watchdog_tripped,
+                                           motor_enable_mask=msg.motor_enable_mask, last_seq=msg.last_seq,
+                                           firmware_version=msg.firmware_version))
 
     def _on_thermal(self, chunk: app.ThermalFrameChunk) -> None:
         whole = self._thermal.feed(chunk)
@@ -203,12 +207,13 @@ class VehicleLink:
         frame_id, celsius = whole
         rows, cols = celsius.shape
         pixels = tuple(round(float(v), 2) for v in celsius.flat)
-        self.bus.publish(ThermalFrame(time.monotonic_ns(), frame_id, cols, rows, pixels, round(float(celsius.min()), 2),
-                                      round(float(celsius.max()), 2), self._thermal.dropped))
+        self.bus.publish(ThermalFrame(t_ns=time.monotonic_ns(), frame_id=frame_id, width=cols, height=rows,
+                                      celsius=pixels, min_c=round(float(celsius.min()), 2),
+                                      max_c=round(float(celsius.max()), 2), dropped=self._thermal.dropped))
 
     def _event(self, connected: bool, reason: str) -> None:
         now = time.monotonic_ns()
-        self.bus.publish(LinkEvent(now, self.uri, connected, reason))
+        self.bus.publish(LinkEvent(t_ns=now, uri=self.uri, connected=connected, reason=reason))
         if self._health is not None:  # a loss is news now, not at the next report: the rates stay the last second's
             self._health = replace(self._health, t_ns=now, uri=self.uri, connected=connected)
             self.bus.publish(self._health)

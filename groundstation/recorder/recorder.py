@@ -140,11 +140,13 @@ class Recorder:
                 except Exception:  # noqa: BLE001 - (what reached the disk stays recoverable)
                     pass
         self._publish_status()
-        self.bus.publish(SessionEvent(time.monotonic_ns(), self._state, self._state, self.error, "auto", "recorder"))
+        self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=self._state, to_state=self._state,
+                                      reason=self.error, by="auto", kind="recorder"))
 
     def _publish_status(self) -> None:
-        self.bus.publish(RecorderStatus(time.monotonic_ns(), "" if self.error else str(self.path),
-                                        tuple(str(p) for p in self.files), self.written, self.dropped, self.error))
+        self.bus.publish(RecorderStatus(t_ns=time.monotonic_ns(), file="" if self.error else str(self.path),
+                                        files=tuple(str(p) for p in self.files), written=self.written,
+                                        dropped=self.dropped, error=self.error))
 
     def close(self) -> None:
         """Drain the queue and finish the files (summary, index and footer)."""

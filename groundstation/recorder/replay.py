@@ -54,7 +54,8 @@ from protocols.status import (
 SPEEDS = (0.1, 10.0)
 BATCH_S = 0.02  # published in batches, as the flight process's bridge does
 FENCE = Box((-5.0, -5.0, 0.0), (5.0, 5.0, 4.0))  # (the session's default, for a flight without a mission)
-NO_BATTERY = Battery(0, math.nan, math.nan, 0.0, 0.0, None, "ok")
+NO_BATTERY = Battery(t_ns=0, vbat_v=math.nan, charge_pct=math.nan, current_a=0.0, used_mAh=0.0, remaining_s=None,
+                     state="ok")
 
 
 class Replay:

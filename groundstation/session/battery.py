@@ -94,15 +94,9 @@ class BatteryMonitor:
 
     def message(self, t_ns: int) -> Battery:
         rem = self.remaining_s()
-        return Battery(
-            t_ns,
-            round(self.vbat_v, 3),
-            round(self.charge_pct, 2),
-            round(self.current_a, 4),
-            round(self.used_mAh, 3),
-            None if rem is None else round(rem, 1),
-            self.state,
-        )
+        return Battery(t_ns=t_ns, vbat_v=round(self.vbat_v, 3), charge_pct=round(self.charge_pct, 2),
+                       current_a=round(self.current_a, 4), used_mAh=round(self.used_mAh, 3),
+                       remaining_s=None if rem is None else round(rem, 1), state=self.state)
 
 
 class BatteryMeter:
@@ -114,10 +108,10 @@ class BatteryMeter:
         self.monitor = BatteryMonitor(profile)
         self._vbat = 0.0
         self._duty_cap = 1.0
-        bus.on(Telemetry.TOPIC, self._on_telemetry)
-        bus.on(Setpoint.TOPIC, self._on_setpoint)
-        bus.on(MotorCommandSent.TOPIC, self._on_motor)
-        bus.on(MotorCommandSent.TOPIC, self._publish, interval_s=1.0 / RATE_HZ)
+        bus.on(Telemetry, self._on_telemetry)
+        bus.on(Setpoint, self._on_setpoint)
+        bus.on(MotorCommandSent, self._on_motor)
+        bus.on(MotorCommandSent, self._publish, interval_s=1.0 / RATE_HZ)
 
     def _on_telemetry(self, tm: Telemetry) -> None:
         self._vbat = tm.vbat_v

@@ -45,10 +45,10 @@ class ControlLoop:
         self._lock = threading.Lock()
         self._fault_seen = False
         self._fault_every = Interval(1.0 / FAULT_RATE_HZ)
-        self._subscription = bus.on(Telemetry.TOPIC, self._tick)
+        self._subscription = bus.on(Telemetry, self._tick)
 
     def stop(self) -> None:
-        self.bus.off(Telemetry.TOPIC, self._subscription)
+        self.bus.off(Telemetry, self._subscription)
 
     def command(self, cmd: Command) -> None:
         """Thread-safe: takes effect on the next tick."""
@@ -83,29 +83,34 @@ class ControlLoop:
         self._hist[self.ticks % HISTORY_TICKS] = (now, latency, gap)
         if latency > TICK_S * 1e9:
             self.late_ticks += 1
-        self.bus.publish(MotorCommandSent(now, seq, (int(pwm[0]), int(pwm[1]), int(pwm[2]), int(pwm[3])), latency))
+        self.bus.publish(MotorCommandSent(t_ns=now, seq=seq, pwm=(int(pwm[0]), int(pwm[1]), int(pwm[2]), int(pwm[3])),
+                                          tick_latency_ns=latency))
         self._publish(now)
 
     def _publish(self, now: int) -> None:
         s, sp, f = self.core.state, self.core.setpoints, self.core.faults
         mode = Mode(int(sp.mode[0]))
-        self.bus.publish(FlightState(now, float(s.x[0]), float(s.y[0]), float(s.z[0]), float(s.vx[0]), float(s.vy[0]),
-                                     float(s.vz[0]), float(s.yaw[0]), float(s.sep[0]), int(mode), float(s.wz[0]),
-                                     float(s.terrain[0])))
+        self.bus.publish(FlightState(t_ns=now, x=float(s.x[0]), y=float(s.y[0]), z=float(s.z[0]), vx=float(s.vx[0]),
+                                     vy=float(s.vy[0]), vz=float(s.vz[0]), yaw=float(s.yaw[0]), sep=float(s.sep[0]),
+                                     mode=int(mode), wz=float(s.wz[0]), terrain=float(s.terrain[0])))
         target = (float(sp.target[0, 0]), float(sp.target[0, 1]), float(sp.target[0, 2]))
-        self.bus.publish(Setpoint(now, mode.name.lower(), target, None if sp.heading_free[0] else float(sp.yaw[0]),
-                                  bool(sp.follow_terrain[0]), float(sp.speed[0]), float(sp.duty_cap[0])))
+        self.bus.publish(Setpoint(t_ns=now, mode=mode.name.lower(), target=target,
+                                  yaw=None if sp.heading_free[0] else float(sp.yaw[0]),
+                                  follow_terrain=bool(sp.follow_terrain[0]), speed_mps=float(sp.speed[0]),
+                                  duty_cap=float(sp.duty_cap[0])))
         detected = bool(f.detected[0])
         if self._fault_every.due(now) or detected != self._fault_seen:
             self._fault_seen = detected
-            self.bus.publish(FaultStatus(
-                now, self.detector, detected, int(f.motor[0]) + 1 if detected else None,
-                float(f.t_detect[0]) if detected else None, float(f.confidence[0]),
-                "fault-tolerant" if mode == Mode.RECOVER else "normal"))
+            self.bus.publish(FaultStatus(t_ns=now, detector=self.detector, detected=detected,
+                                         motor=int(f.motor[0]) + 1 if detected else None,
+                                         t_detect_s=float(f.t_detect[0]) if detected else None,
+                                         confidence=float(f.confidence[0]),
+                                         mode="fault-tolerant" if mode == Mode.RECOVER else "normal"))
             stats = [(m.name, name, float(v[0]), threshold)
                      for m in (self.core.monitor, *self.core.shadows) for name, v, threshold in m.statistics()]
             detectors, names, values, thresholds = zip(*stats, strict=True)
-            self.bus.publish(FaultResiduals(now, self.detector, detectors, names, values, thresholds))
+            self.bus.publish(FaultResiduals(t_ns=now, active=self.detector, detectors=detectors, names=names,
+                                            values=values, thresholds=thresholds))
 
     def latency_stats(self, window_s: float = 600.0) -> LoopStats:
         """Telemetry-to-command latency over the last window_s; a late tick is one answered after

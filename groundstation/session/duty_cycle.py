@@ -9,6 +9,11 @@ from groundstation.bus import Bus
 from protocols.messages import DutyCycle, MotorCommandSent
 
 RATE_HZ = 1.0
+Quad = tuple[float, float, float, float]  # one value per motor, M1..M4
+
+
+def _quad(v: np.ndarray) -> Quad:
+    return float(v[0]), float(v[1]), float(v[2]), float(v[3])
 
 
 class DutyCycleMeter:
@@ -24,19 +29,18 @@ class DutyCycleMeter:
         self._n += 1
 
     def message(self, t_ns: int) -> DutyCycle:
-        def window(ticks: int) -> tuple[tuple, tuple]:
+        def window(ticks: int) -> tuple[Quad, Quad]:
             k = min(ticks, self._n)
             if k == 0:
                 return (0.0,) * 4, (0.0,) * 4
             idx = (self._n - 1 - np.arange(k)) % len(self._pwm)
             w = self._pwm[idx]
-            return tuple(round(float(x), 3) for x in (w > 0).mean(axis=0)), tuple(
-                round(float(x), 1) for x in w.mean(axis=0)
-            )
+            on, mean = (w > 0).mean(axis=0), w.mean(axis=0)
+            return _quad(np.round(on, 3)), _quad(np.round(mean, 1))
 
         on1, mean1 = window(self.rate)
         on10, mean10 = window(10 * self.rate)
-        return DutyCycle(t_ns, on1, on10, mean1, mean10)
+        return DutyCycle(t_ns=t_ns, on_fraction_1s=on1, on_fraction_10s=on10, mean_pwm_1s=mean1, mean_pwm_10s=mean10)
 
 
 class DutyMeter:
@@ -45,5 +49,5 @@ class DutyMeter:
     def __init__(self, bus: Bus) -> None:
         self.bus = bus
         self.meter = DutyCycleMeter()
-        bus.on(MotorCommandSent.TOPIC, lambda m: self.meter.add(np.asarray(m.pwm, dtype=float)))
-        bus.on(MotorCommandSent.TOPIC, lambda m: bus.publish(self.meter.message(m.t_ns)), interval_s=1.0 / RATE_HZ)
+        bus.on(MotorCommandSent, lambda m: self.meter.add(np.asarray(m.pwm, dtype=float)))
+        bus.on(MotorCommandSent, lambda m: bus.publish(self.meter.message(m.t_ns)), interval_s=1.0 / RATE_HZ)

@@ -33,7 +33,7 @@ from collections.abc import Callable
 from dataclasses import replace
 from multiprocessing.connection import Connection
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, Concatenate, ParamSpec, Protocol, TypeVar, cast
 
 from groundstation.config import SessionConfig
 from groundstation.mission.energy import EnergyEstimate
@@ -48,6 +48,11 @@ RETRY_S = 2.0  # a vehicle that is not there yet: try again this often (the serv
 STATION_LOST_S = 10.0  # the API process gone this long: the flight process does the pilot-lost action
 FLIGHT_FILE = "flight.json"
 RESTART_TIMEOUT_S = 30.0
+CALL_TIMEOUT_S = 10.0
+
+
+P = ParamSpec("P")
+R = TypeVar("R")
 
 
 class FlightApi(Protocol):
@@ -352,8 +357,9 @@ class FlightProcess:
             raise FlightProcessError(reply[1])
         return reply[1]
 
-    def call(self, method: Callable[..., Any], *args: Any, timeout_s: float = 10.0, **kwargs: Any) -> Any:
-        """Run FlightApi `method` (e.g. FlightApi.arm) in the flight process with these arguments."""
+    def call(self, method: Callable[Concatenate[FlightApi, P], R], *args: P.args, **kwargs: P.kwargs) -> R:
+        """Run FlightApi `method` (e.g. FlightApi.arm) in the flight process with these arguments,
+        typed as the method is."""
         if self._restarting:
             raise FlightProcessError("the flight process is starting again after a crash; try again in a moment")
         with self._lock:
@@ -363,7 +369,8 @@ class FlightProcess:
                 self._cmd.send((method.__name__, args, kwargs))
             except (OSError, ValueError):
                 raise FlightProcessError("the flight process is gone") from None
-            return self._reply(timeout_s)
+            # (what comes back is what `method` returned in the child, unpickled)
+            return cast(R, self._reply(CALL_TIMEOUT_S))
 
     def close(self) -> None:
         self._closing.set()

@@ -65,7 +65,8 @@ SETTLE_TICKS = 50  # after a short link loss, this long (0.5 s) holding again be
 FIRST_TICKS = 25  # a new connection's first estimates (0.25 s): its separation is the ToF's by then
 MISSION_STATUS_HZ = 2.0
 _PARAM_STATUS = {"unknown": 404, "read-only": 403, "value": 422}
-_UNKNOWN_BATTERY = Battery(0, 0.0, 0.0, 0.0, 0.0, None, "ok")
+_UNKNOWN_BATTERY = Battery(t_ns=0, vbat_v=0.0, charge_pct=0.0, current_a=0.0, used_mAh=0.0, remaining_s=None,
+                           state="ok")
 
 
 _INJECTION_KIND = {sim.MotorFault: "motor", sim.Gust: "gust", sim.Obstacle: "obstacle", sim.Cut: "link_cut"}
@@ -112,12 +113,12 @@ class Session:
         self._closed = threading.Event()
         self._retry: threading.Thread | None = None
         self._run_dir: Path | None = None
-        bus.on(Battery.TOPIC, self._on_battery)
-        bus.on(MotorCommandSent.TOPIC, self._on_motor)
-        bus.on(FlightState.TOPIC, self._on_state)
-        bus.on(FlightState.TOPIC, lambda fs: self._publish_mission_status(fs.t_ns), interval_s=1.0 / MISSION_STATUS_HZ)
-        bus.on(FaultStatus.TOPIC, self._on_fault)
-        bus.on(LinkEvent.TOPIC, self._on_link)
+        bus.on(Battery, self._on_battery)
+        bus.on(MotorCommandSent, self._on_motor)
+        bus.on(FlightState, self._on_state)
+        bus.on(FlightState, lambda fs: self._publish_mission_status(fs.t_ns), interval_s=1.0 / MISSION_STATUS_HZ)
+        bus.on(FaultStatus, self._on_fault)
+        bus.on(LinkEvent, self._on_link)
 
     # --- life cycle ----------------------------------------------------------------------------
     def start(self, timeout_s: float = 20.0, retry_s: float | None = None) -> None:
@@ -212,7 +213,8 @@ class Session:
 
     def _event(self, frm: SessionState, to: SessionState, reason: str, by: str, kind: str = "transition",
                motor: int | None = None) -> None:
-        self.bus.publish(SessionEvent(time.monotonic_ns(), frm.value, to.value, reason, by, kind, motor))
+        self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=frm.value, to_state=to.value, reason=reason,
+                                      by=by, kind=kind, motor=motor))
 
     def _note(self, reason: str, by: str, kind: str, motor: int | None = None) -> None:
         """An event that leaves the state as it is."""
@@ -574,17 +576,20 @@ class Session:
         with self._lock:
             ex = self.executor
             if ex is None:
-                self.bus.publish(MissionStatus(t_ns, None, 0, 0, "idle", None, None, True, ()))
+                self.bus.publish(MissionStatus(t_ns=t_ns, mission_id=None, leg=0, of_legs=0, state="idle",
+                                               distance_m=None, eta_s=None, energy_ok=True, reached=()))
                 return
             p, left = self.flight.predicted, None
             if p is not None and self.flight.takeoff_t is not None:
                 left = max(0.0, p.flight_time_s - (time.monotonic() - self.flight.takeoff_t))
-            self.bus.publish(MissionStatus(t_ns, ex.mission_id, ex.leg, len(ex.mission.waypoints), ex.phase,
-                                           ex.distance_m(self._pos), None if left is None else round(left, 1),
-                                           self.battery.state == "ok",
-                                           tuple(ex.reached[i] for i in sorted(ex.reached)),
-                                           None if p is None else p.energy_mAh,
-                                           None if p is None else p.flight_time_s))
+            self.bus.publish(MissionStatus(t_ns=t_ns, mission_id=ex.mission_id, leg=ex.leg,
+                                           of_legs=len(ex.mission.waypoints), state=ex.phase,
+                                           distance_m=ex.distance_m(self._pos),
+                                           eta_s=None if left is None else round(left, 1),
+                                           energy_ok=self.battery.state == "ok",
+                                           reached=tuple(ex.reached[i] for i in sorted(ex.reached)),
+                                           predicted_energy_mAh=None if p is None else p.energy_mAh,
+                                           predicted_flight_time_s=None if p is None else p.flight_time_s))
 
     # --- read-outs ------------------------------------------------------------------------------
     def status(self) -> report.VehicleSnapshot:

@@ -73,9 +73,9 @@ class StationView:
         self._thermal: tuple[int, np.ndarray] | None = None  # (frame id, as drawn)
         self._stop = threading.Event()
         bus = station.bus
-        bus.on(FlightState.TOPIC, self._sample, interval_s=1.0 / PLOT_HZ)
-        bus.on(FlightState.TOPIC, self.scene.add_trail_point, interval_s=1.0 / TRAIL_HZ)
-        bus.on(FaultResiduals.TOPIC, self._residuals.append)
+        bus.on(FlightState, self._sample, interval_s=1.0 / PLOT_HZ)
+        bus.on(FlightState, self.scene.add_trail_point, interval_s=1.0 / TRAIL_HZ)
+        bus.on(FaultResiduals, self._residuals.append)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
         self._threads = [threading.Thread(target=self._every, args=(POSE_HZ, self._pose), name="ui-pose", daemon=True),
@@ -104,26 +104,26 @@ class StationView:
             console.api.close()
 
     def _sample(self, fs: FlightState) -> None:
-        sp = self.station.bus.latest(Setpoint.TOPIC)
+        sp = self.station.bus.latest(Setpoint)
         self._altitude.append((fs.t_ns / 1e9, fs.sep, fs.z, sp.target[2] if sp is not None else float("nan")))
 
     def _now(self) -> Now:
         bus, flight = self.station.bus, self.station.flight
-        thermal = bus.latest(ThermalFrame.TOPIC)
+        thermal = bus.latest(ThermalFrame)
         if thermal is not None and (self._thermal is None or self._thermal[0] != thermal.frame_id):
             self._thermal = (thermal.frame_id, thermal_rgb(thermal, THERMAL_SCALE))
         series = np.array(self._altitude) if self._altitude else np.zeros((1, 4))
         holder = self.station.lease.holder
         return Now(
             snapshot=flight.status() if flight is not None else None, pilot=holder.pilot if holder else None,
-            battery=bus.latest(Battery.TOPIC), duty=bus.latest(DutyCycle.TOPIC), fault=bus.latest(FaultStatus.TOPIC),
-            health=bus.latest(LinkHealth.TOPIC), link_event=bus.latest(LinkEvent.TOPIC),
-            mission=bus.latest(MissionStatus.TOPIC),
+            battery=bus.latest(Battery), duty=bus.latest(DutyCycle), fault=bus.latest(FaultStatus),
+            health=bus.latest(LinkHealth), link_event=bus.latest(LinkEvent),
+            mission=bus.latest(MissionStatus),
             thermal=thermal, thermal_age_s=(time.monotonic_ns() - thermal.t_ns) / 1e9 if thermal else float("inf"),
             thermal_rgb=self._thermal[1] if self._thermal else None,
             altitude=tuple(np.ascontiguousarray(series[:, i] - (series[-1, 0] if i == 0 else 0.0)) for i in range(4)),
-            residuals=bus.latest(FaultResiduals.TOPIC), residual_series=residual_series(self._residuals),
-            recorder=bus.latest(RecorderStatus.TOPIC),
+            residuals=bus.latest(FaultResiduals), residual_series=residual_series(self._residuals),
+            recorder=bus.latest(RecorderStatus),
             events=list(self.station.events),
             replay=self.station.replay.state() if self.station.replay is not None else None)
 
@@ -133,7 +133,7 @@ class StationView:
         flight = self.station.flight
         if self.emulated and flight is not None:
             self._truth = _quietly(flight.truth)
-        self.scene.draw_state(self.station.bus.latest(MotorCommandSent.TOPIC), now.fault, now.snapshot, self._truth)
+        self.scene.draw_state(self.station.bus.latest(MotorCommandSent), now.fault, now.snapshot, self._truth)
         with self._lock:
             consoles = list(self.consoles.values())
         for console in consoles:
@@ -141,7 +141,7 @@ class StationView:
 
     def _pose(self) -> None:
         bus = self.station.bus
-        self.scene.draw_pose(bus.latest(FlightState.TOPIC), bus.latest(Setpoint.TOPIC))
+        self.scene.draw_pose(bus.latest(FlightState), bus.latest(Setpoint))
 
     def _refresh_lists(self) -> None:
         with self._lock:

@@ -23,7 +23,7 @@ def vehicle(flight: Flight, station: StationDep) -> dict[str, Any]:
 
 @api.get("/link", response_model=LinkHealthOut)
 def link(flight: Flight, station: StationDep) -> Any:
-    health = station.bus.latest(LinkHealth.TOPIC)
+    health = station.bus.latest(LinkHealth)
     return flight.status().link if health is None else to_jsonable(health)
 
 

@@ -16,7 +16,7 @@ from groundstation.api.station import Station
 from protocols.messages import TOPICS, LinkEvent, SessionEvent, to_jsonable
 
 api = APIRouter(prefix=V1)
-EVENT_TOPICS = frozenset({SessionEvent.TOPIC, LinkEvent.TOPIC})  # delivered whole, never decimated
+EVENTS = (SessionEvent, LinkEvent)  # delivered whole, never decimated
 
 
 def _refusal(topics: str, rate_hz: float) -> str | None:
@@ -54,7 +54,7 @@ async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: 
         loop.call_soon_threadsafe(wake.set)
 
     wanted = {t for t in topics.split(",") if t} or set(TOPICS)
-    sub = station.bus.subscribe_latest(wanted, whole=EVENT_TOPICS, wake=wake_up)
+    sub = station.bus.subscribe_latest([TOPICS[t] for t in wanted], whole=EVENTS, wake=wake_up)
     # Listen as well as talk: a client that leaves while nothing is due must still end this task.
     incoming = asyncio.ensure_future(ws.receive())
     try:
