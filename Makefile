@@ -25,13 +25,13 @@ run: $(STAMP)
 	$(BIN)/beavis-gs serve
 
 # Lint and types first: a finding fails the suite like a failing test. The UI tests drive Debian's
-# Chromium, installed here when it is missing (CI runs as root on a clean machine). The suite runs
-# in two parts, both always: the tests without a browser two at a time (most wait on flights in
-# real time), then those drawing in Chromium one at a time (software WebGL takes what cores it gets).
+# Chromium, installed here when it is missing (CI runs as root on a clean machine). The tiers run
+# in two parts, both always: unit and service two at a time (most service tests wait on flights in
+# real time), then the browser tier one at a time (software WebGL takes what cores it gets).
 test: lint /usr/bin/chromium
 	@status=0; \
-	$(BIN)/python -m pytest -m "not browser" -n 2 --dist worksteal || status=$$?; \
-	$(BIN)/python -m pytest -m browser || status=$$?; \
+	$(BIN)/python -m pytest tests/unit tests/service -n 2 --dist worksteal || status=$$?; \
+	$(BIN)/python -m pytest tests/browser || status=$$?; \
 	exit $$status
 
 /usr/bin/chromium:
@@ -41,9 +41,9 @@ lint: $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
-# The fast loop: everything that does not fly in real time, two at a time (about 2 minutes).
+# The fast loop: the unit tier (in-process only), two at a time, in under a minute.
 fast: lint
-	$(BIN)/python -m pytest -m "not realtime" -n 2
+	$(BIN)/python -m pytest tests/unit -n 2
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache build *.egg-info

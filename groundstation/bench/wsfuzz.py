@@ -1,7 +1,7 @@
 """Garbage for the station's WebSockets (the UI's at `/`, the stream's at `/api/v1/ws`): random
 bytes and text, truncated msgpack, msgpack of the wrong shape, now and then an oversized frame;
 bad clients one after another, each sending until it is closed. `bench loop --fuzz` measures
-what it costs the loop, and tests/test_security.py what it does to everything else."""
+what it costs the loop, and tests/service/test_security.py what it does to everything else."""
 
 from __future__ import annotations
 

@@ -90,7 +90,7 @@ def behind_relay(start: Callable[[], T]) -> tuple[T, str]:
     """`start()` (which starts a viser server) with that server answering only requests that carry
     a new secret, and the secret. viser offers no hook for a check of its own, so the websockets
     `serve` it calls is wrapped while it starts, adding the check to viser's own request handler;
-    tests/test_security.py tries the port and fails if a viser upgrade bypasses it."""
+    tests/service/test_security.py tries the port and fails if a viser upgrade bypasses it."""
     secret = secrets.token_urlsafe(32)
     original = websockets.asyncio.server.serve
 

@@ -1,0 +1,23 @@
+"""The missions the tests fly: a short two-waypoint one and a five-waypoint one."""
+
+from __future__ import annotations
+
+from typing import Any
+
+SHORT: dict[str, Any] = {
+    "geofence": {"min": [-2.0, -2.0, 0.0], "max": [2.0, 2.0, 2.5]}, "recovery": [0.0, 0.0, 1.0],
+    "waypoints": [{"x": 0.6, "y": 0.0, "z": 1.0, "heading_deg": 0.0, "hold_s": 1.0, "speed_mps": 0.4},
+                  {"x": 0.0, "y": 0.5, "z": 1.2, "heading_deg": None, "hold_s": 1.0, "speed_mps": 0.4}]}
+
+MISSION5: dict[str, Any] = {
+    "name": "five",
+    "geofence": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},
+    "recovery": [0.0, 0.0, 1.0],
+    "waypoints": [
+        {"x": 1.0, "y": 0.0, "z": 1.2, "heading_deg": 0.0, "hold_s": 2.0, "speed_mps": 0.4, "duty_cap_pct": 100.0},
+        {"x": 1.0, "y": 1.0, "z": 1.5, "heading_deg": 90.0, "hold_s": 2.0, "speed_mps": 0.4, "duty_cap_pct": 100.0},
+        {"x": 0.0, "y": 1.0, "z": 1.2, "heading_deg": None, "hold_s": 2.0, "speed_mps": 0.5, "duty_cap_pct": 100.0},
+        {"x": -1.0, "y": 0.0, "z": 1.4, "heading_deg": 180.0, "hold_s": 2.0, "speed_mps": 0.4, "duty_cap_pct": 60.0},
+        {"x": 0.0, "y": 0.0, "z": 1.0, "heading_deg": 0.0, "hold_s": 3.0, "speed_mps": 0.3, "duty_cap_pct": 100.0},
+    ],
+}

@@ -1,0 +1,74 @@
+"""Campaigns and the CLI: their JSON keys are an interface; small runs must reproduce the
+calibration targets and every result must put the paper's figure beside ours."""
+
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from groundstation.sim.campaigns import faults, recovery_bound
+
+
+def test_faults_reports_both_detectors_with_every_key() -> None:
+    r = faults.run(n=12, seed=2, wind_mps=1.0)
+    keys = {"detect_p50_s", "detect_p90_s", "isolation_accuracy", "missed", "false_alarms",
+            "fault_flights", "no_fault_flights", "recovered_fraction"}
+    for name in ("paper", "beavis"):
+        d = r["detectors"][name]
+        assert keys <= d.keys()
+        assert d["fault_flights"] == 12 and d["no_fault_flights"] == 12
+    ours = r["detectors"]["beavis"]
+    assert ours["missed"] == 0 and ours["false_alarms"] == 0
+    assert ours["isolation_accuracy"] == 1.0 and ours["detect_p90_s"] <= 1.5
+    assert "observability" in r and r["paper"]["detect_p90_s"] == 5.5
+    assert r["detectors"]["paper"] == faults.fault_batch(12, 2, 1.0, "paper", None)  # flown in the second process
+    ref = r["four_motor_reference"]
+    assert 0.0 <= ref["landed_within_0_5_m_fraction"] <= 1.0
+    assert ref["landing_distance_p50_m"] <= ref["landing_distance_p90_m"]
+
+
+def test_recovery_bound_flies_the_faults_campaigns_flights_and_free_turns_help() -> None:
+    """The spinning copy is the `faults` campaign's own fault flights (same figure), the blimp
+    copy is them flown heading-held, and instant free turns land at least as many blimps."""
+    r = recovery_bound.run(n=16, seed=2, wind_mps=2.0)
+    assert r["recovered_fraction"] == faults.fault_batch(16, 2, 2.0, "beavis", None)["recovered_fraction"]
+    assert (
+        r["blimp_recovered_fraction"]
+        == faults.fault_batch(16, 2, 2.0, "beavis", None, spin=False)["recovered_fraction"]
+    )
+    assert r["blimp_recovered_fraction"] <= r["free_turn_recovered_fraction"] <= 1.0
+    assert r["free_turn_recovered_fraction"] > 0.5
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "groundstation.cli", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_cli_prints_one_json_object_on_stdout_and_progress_on_stderr() -> None:
+    out = _cli("campaign", "balloon", "--json", "--diameter-cm", "90")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["campaign"] == "balloon" and data["diameter_cm"] == 90.0
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (("campaign", "nope"), "invalid choice"),
+        (("campaign", "faults", "--n", "0"), "at least 1"),
+        (("campaign", "faults", "--wind", "fast"), "wind speed"),
+        (("campaign", "speed", "--diameter-cm", "60"), "balloon campaign only"),
+        (("fly", "mission.json", "--link-timeout-s", "0"), "link timeout in seconds must be between"),
+    ],
+)
+def test_cli_rejects_bad_input_with_a_message_that_names_it(args: tuple[str, ...], message: str) -> None:
+    out = _cli(*args)
+    assert out.returncode != 0
+    assert message in out.stderr
+    assert out.stdout == ""

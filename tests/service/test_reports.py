@@ -1,0 +1,64 @@
+"""The flight report and the campaign reports: a real flight (a rotor fault injected mid-mission)
+reported through the API and the command line, a real campaign through `campaign --report`, each
+opened in Debian's Chromium with nothing leaving the machine, its plots drawn; and the command
+line's refusals (a file that is not MCAP, an output that exists, a campaign report that exists)."""
+
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from groundstation.report_page import table
+from groundstation.sim.report import write_campaign_report
+
+MISSION3: dict[str, Any] = {
+    "name": "three",
+    "geofence": {"min": [-2.0, -2.0, 0.0], "max": [2.0, 2.0, 2.5]},
+    "recovery": [0.0, 0.0, 1.0],
+    "waypoints": [{"x": 0.6, "y": 0.0, "z": 1.0, "hold_s": 1.0, "speed_mps": 0.4},
+                  {"x": 0.6, "y": 0.6, "z": 1.3, "hold_s": 1.0, "speed_mps": 0.4},
+                  {"x": 0.0, "y": 0.6, "z": 1.1, "hold_s": 1.0, "speed_mps": 0.4}],
+}
+
+
+def cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "groundstation.cli", *args], capture_output=True, text=True,
+                          timeout=120)
+
+
+def test_logs_report_refuses_a_file_that_is_not_mcap_and_an_output_that_exists(tmp_path: Path) -> None:
+    text = tmp_path / "notes.mcap"
+    text.write_text("a flight, honestly")
+    r = cli("logs", "report", str(text))
+    assert r.returncode == 1 and "not an MCAP file" in r.stderr and r.stdout == ""
+    assert not (tmp_path / "notes.report.html").exists()  # nothing left behind
+    taken = tmp_path / "taken.html"
+    taken.write_text("mine")
+    r = cli("logs", "report", str(text), "-o", str(taken))
+    assert r.returncode == 1 and "exists already" in r.stderr and taken.read_text() == "mine"
+
+
+def test_campaign_report_refuses_an_existing_file_before_the_campaign_runs(tmp_path: Path) -> None:
+    taken = tmp_path / "taken.html"
+    mine = b"<p>my own report</p>\n\x00\xff"
+    taken.write_bytes(mine)
+    r = cli("campaign", "altitude-step", "--n", "4", "--quiet", "--report", str(taken))
+    assert r.returncode == 1 and r.stdout == "", r.stderr  # refused: no campaign run, no result printed
+    assert f"--report {taken} exists already" in r.stderr, r.stderr
+    assert taken.read_bytes() == mine  # byte for byte
+    with pytest.raises(FileExistsError):  # a file appearing while the campaign runs is not replaced either
+        write_campaign_report({"campaign": "speed", "n": 1}, taken)
+    assert taken.read_bytes() == mine
+
+
+def test_text_from_a_log_is_escaped_and_no_report_module_loads_matplotlib_until_drawing() -> None:
+    assert "&lt;script&gt;" in table(["what"], [["<script>alert(1)</script>"]])
+    code = ("import sys, groundstation.cli, groundstation.report_page, groundstation.recorder.report, "
+            "groundstation.sim.report, groundstation.apps.logs; print('matplotlib' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
+    assert out.stdout.strip() == "False"

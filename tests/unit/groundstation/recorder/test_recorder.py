@@ -1,0 +1,50 @@
+"""The flight recorder: a file per flight, wall-clock log times, chunks closed each second, the
+recovery of a killed station's files, and a full disk that stops the recording, not the flight."""
+
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from mcap.reader import make_reader
+
+from groundstation.bus import Bus
+from groundstation.recorder import Recorder
+
+
+def _messages(path: Path) -> list[tuple[str, dict, int]]:
+    with open(path, "rb") as f:
+        return [(ch.topic, json.loads(m.data), m.log_time)
+                for _, ch, m in make_reader(f, validate_crcs=True).iter_messages(log_time_order=False)
+                if ch.message_encoding == "json"]  # (ours; the Foxglove views are protobuf)
+
+
+def test_log_lines_are_recorded_and_shown_as_foxglove_logs(tmp_path: Path) -> None:
+    import logging
+
+    from mcap_protobuf.decoder import DecoderFactory
+
+    from groundstation import log_lines
+
+    bus = Bus()
+    rec = Recorder(bus, tmp_path)
+    handler = log_lines.install(bus, "api")
+    try:
+        logging.getLogger("cflib.crazyflie").warning("link quality %d %%", 40)
+        logging.getLogger("cflib.crazyflie").info("below a library's WARNING: not kept")
+        logging.getLogger("groundstation.test").info("ours, from INFO")
+    finally:
+        log_lines.uninstall(handler)
+    logging.getLogger("groundstation.test").error("after uninstalling: not kept")
+    rec.close()
+    lines = [(d["level"], d["name"], d["message"], d["process"]) for t, d, _ in _messages(rec.files[0])
+             if t == "/station/log"]
+    assert lines == [("WARNING", "cflib.crazyflie", "link quality 40 %", "api"),
+                     ("INFO", "groundstation.test", "ours, from INFO", "api")]
+    with open(rec.files[0], "rb") as f:
+        shown = [(d.level, d.name, d.message) for _s, _c, _m, d in make_reader(
+            f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=["/log"])]
+    assert [(name, message) for _, name, message in shown] == [
+        ("api.cflib.crazyflie", "link quality 40 %"), ("api.groundstation.test", "ours, from INFO")]
+    assert shown[0][0] == 3  # foxglove.Log's WARNING

@@ -1,0 +1,90 @@
+"""The battery and duty-cycle meters: the pure accounting, and the bus components that keep it from
+the telemetry and the motor commands and publish it, driven here by messages on a fake clock
+(each message's own t_ns), no vehicle."""
+
+
+from __future__ import annotations
+
+import numpy as np
+
+from groundstation.bus import Bus
+from groundstation.mission.energy import EnergyProfile
+from groundstation.session.battery import BatteryMeter, BatteryMonitor
+from protocols.messages import Battery, MotorCommandSent, Setpoint, Telemetry
+
+TICK_NS = 10_000_000
+
+
+def _tick(bus: Bus, k: int, pwm: tuple[int, int, int, int], vbat_v: float = 3.9, duty_cap: float = 1.0) -> None:
+    """One control tick as the control loop publishes it: telemetry, then the command and the setpoint."""
+    t = k * TICK_NS
+    bus.publish(Telemetry(t_ns=t, t_vehicle_ms=k * 10, gyro_z_dps=0.0, acc_x_g=0.0, acc_y_g=0.0, acc_z_g=1.0,
+                          zrange_mm=1500, flow_dx=0, flow_dy=0, flow_squal=100, vbat_v=vbat_v, last_seq=k))
+    bus.publish(MotorCommandSent(t_ns=t, seq=k, pwm=pwm, tick_latency_ns=500_000))
+    bus.publish(Setpoint(t_ns=t, mode="hold", target=(0.0, 0.0, 1.5), yaw=0.0, follow_terrain=False, speed_mps=0.4,
+                         duty_cap=duty_cap))
+
+
+def test_battery_monitor_counts_and_thresholds() -> None:
+    prof = EnergyProfile()
+    b = BatteryMonitor(prof)
+    b.update(0.0, 3.74, np.zeros(4), 1.0)  # a resting cell at about 26 %
+    assert 20.0 < b.charge_pct < 32.0 and b.state == "ok"
+    t = 0.0
+    while b.state == "ok":
+        t += 0.01
+        b.update(t, 3.70, np.full(4, 40000), 1.0)
+    low_at = b.charge_pct
+    assert prof.critical_pct < low_at <= prof.low_pct and b.state == "low"
+    full = b.remaining_s()
+    b.duty_cap = 0.5
+    assert b.remaining_s() > full  # the same draw at half duty lasts longer
+    while b.state != "critical":
+        t += 0.01
+        b.update(t, 3.60, np.full(4, 40000), 1.0)
+    assert b.charge_pct <= prof.critical_pct
+    used_per_s = 4 * prof.motor_current_full_a * (40000 / 65535) ** 3 + prof.base_current_a
+    assert abs(b.used_mAh - used_per_s * t / 3.6) / b.used_mAh < 0.01
+
+
+def test_battery_monitor_is_not_fooled_by_the_sag_after_a_burst() -> None:
+    """A full cell under full-power bursts, read a few ticks late as telemetry is: never low."""
+    from firmware_bridge.plant import Plant
+
+    plant = Plant(1)
+    b = BatteryMonitor()
+    lagged = [float(plant.battery.voltage_v[0])] * 3
+    lowest = 100.0
+    for k in range(3000):
+        pwm = np.full(4, 65535 if (k // 50) % 2 else 0)  # 0.5 s at full power, 0.5 s off
+        plant.step(pwm[None, :], 0.01)
+        lagged.append(float(plant.battery.voltage_v[0]))
+        b.update(0.01 * k, lagged.pop(0), pwm, 1.0)
+        lowest = min(lowest, b.charge_pct)
+    true_pct = 100.0 * float(plant.battery.soc[0])
+    assert b.state == "ok" and lowest > true_pct - 10.0, (lowest, true_pct)
+
+
+def test_the_battery_meter_counts_every_command_and_publishes_at_10_hz() -> None:
+    bus = Bus()
+    BatteryMeter(bus, EnergyProfile())
+    got = bus.subscribe(Battery, depth=1000)
+    for k in range(300):  # 3 s at 100 Hz
+        _tick(bus, k, (40000, 40000, 40000, 40000))
+    out = got.drain()
+    assert len(out) == 30 and all(b.t_ns % (10 * TICK_NS) == 0 for b in out)  # every 10th tick, by message time
+    p = EnergyProfile()
+    per_s_mAh = (4 * p.motor_current_full_a * (40000 / 65535) ** 3 + p.base_current_a) / 3.6
+    assert abs(out[-1].used_mAh - per_s_mAh * 2.9) < 0.01  # the last report, 2.9 s after the first tick
+    assert out[-1].state == "ok" and out[-1].remaining_s is not None
+
+
+def test_the_battery_meter_scales_the_remaining_time_to_the_duty_cap() -> None:
+    full, capped = Bus(), Bus()
+    for bus, cap in ((full, 1.0), (capped, 0.5)):
+        BatteryMeter(bus)
+        for k in range(200):
+            _tick(bus, k, (40000, 40000, 40000, 40000), duty_cap=cap)
+    a, b = full.latest(Battery), capped.latest(Battery)
+    assert a is not None and b is not None and a.remaining_s is not None and b.remaining_s is not None
+    assert b.remaining_s > 1.5 * a.remaining_s

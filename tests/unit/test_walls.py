@@ -1,0 +1,123 @@
+"""The architecture's walls (docs/ARCHITECTURE.md): imports that must never exist, the libraries the
+pure layers must not load, no module pair that imports each other, and functions a reader can
+take in at once."""
+
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+PACKAGES = ("groundstation", "protocols", "firmware_bridge")
+
+
+MAX_FUNCTION_LINES = 60
+
+
+def _module(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports(path: Path) -> set[str]:
+    """Every module `path` imports, anywhere in it (functions included), as dotted names."""
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+            names |= {f"{node.module}.{a.name}" for a in node.names}  # `from pkg import module`
+    return names
+
+
+def _ours() -> dict[str, set[str]]:
+    """Our modules and the modules of ours each imports."""
+    paths = {_module(p): p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")}
+    return {m: {n for n in _imports(p) if n in paths} for m, p in paths.items()}
+
+
+def top_level(package: str) -> dict[str, set[str]]:
+    return {str(p.relative_to(ROOT)): {n.split(".")[0] for n in _imports(p)} for p in (ROOT / package).rglob("*.py")}
+
+
+def test_protocols_imports_nothing_of_ours() -> None:
+    for path, names in top_level("protocols").items():
+        assert not names & {"groundstation", "firmware_bridge", "web"}, path
+
+
+def test_flight_core_imports_no_plant_and_no_io() -> None:
+    banned = {"firmware_bridge", "cflib", "fastapi", "viser", "mcap", "serial", "socket", "asyncio"}
+    for path, names in top_level("groundstation/flight").items():
+        assert not names & banned, (path, names & banned)
+
+
+def test_the_vehicle_does_not_know_its_station() -> None:
+    for path, names in top_level("firmware_bridge").items():
+        assert "groundstation" not in names, path
+
+
+def test_only_the_simulation_the_benchmarks_and_the_sitl_delegation_import_the_vehicle() -> None:
+    allowed = ("groundstation.sim", "groundstation.bench", "groundstation.cli")
+    for module, names in _ours().items():
+        if module.startswith("groundstation") and any(n.startswith("firmware_bridge") for n in names):
+            assert module.startswith(allowed), module
+
+
+def test_only_the_link_imports_cflib() -> None:
+    for path, names in top_level("groundstation").items():
+        if "cflib" in names:
+            assert path.startswith("groundstation/link/"), path
+
+
+def test_no_two_modules_import_each_other() -> None:
+    graph = _ours()
+    pairs = sorted((a, b) for a, deps in graph.items() for b in deps if a < b and a in graph.get(b, set()))
+    assert pairs == []
+
+
+def test_no_function_is_longer_than_a_screen() -> None:
+    long = []
+    for pkg in ("groundstation", "firmware_bridge"):
+        for path in (ROOT / pkg).rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.end_lineno is not None:
+                    lines = node.end_lineno - node.lineno + 1
+                    if lines > MAX_FUNCTION_LINES:
+                        long.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({lines} lines)")
+    assert long == []
+
+
+def _layers() -> list[str]:
+    """The rooms of docs/ARCHITECTURE.md's table of layers, top to bottom."""
+    text = (ROOT / "docs" / "ARCHITECTURE.md").read_text().split("## The layers of `groundstation/`", 1)[1]
+    table = text.split("| room |", 1)[1].split("\n\n", 1)[0]
+    return [line.split("`")[1] for line in table.splitlines() if line.startswith("| `")]
+
+
+def _room(module: str, rooms: list[str]) -> str | None:
+    """The room of a module of groundstation (None for the package itself)."""
+    parts = module.split(".")
+    if len(parts) == 1:
+        return None
+    found = [r for r in rooms if r in (parts[1] + "/", parts[1] + ".py")]
+    assert found, f"{module} is in no row of docs/ARCHITECTURE.md's table of layers"
+    return found[0]
+
+
+def test_every_module_imports_only_its_room_and_the_rooms_above_it() -> None:
+    rooms = _layers()
+    assert rooms[-1] == "cli.py" and len(rooms) == len(set(rooms)), rooms
+    wrong = []
+    for module, deps in _ours().items():
+        if not module.startswith("groundstation."):
+            continue
+        mine = _room(module, rooms)
+        for dep in deps:
+            theirs = _room(dep, rooms) if dep.startswith("groundstation.") else None
+            if mine and theirs and rooms.index(theirs) > rooms.index(mine):
+                wrong.append(f"{module} ({mine}) imports {dep} ({theirs}, below it)")
+    assert wrong == []
