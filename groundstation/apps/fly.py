@@ -37,13 +37,13 @@ def _take_off(session: Session, mission: Mission, name: str, override_energy: bo
     except CommandRefused as exc:
         raise SystemExit(f"beavis-gs: {exc.reason}") from None
     deadline = time.monotonic() + 10.0
-    while not session.status().calibrated:
+    while not session.readouts.status().calibrated:
         if time.monotonic() > deadline:
             raise SystemExit("beavis-gs: the vehicle never came to rest for its calibration")
         time.sleep(0.05)
     try:
-        session.arm(by="fly")
-        check = session.start_mission(mission, name, override_energy, by="fly")
+        session.commands.arm(by="fly")
+        check = session.commands.start_mission(mission, name, override_energy, by="fly")
     except CommandRefused as exc:
         raise SystemExit(f"beavis-gs: {exc.reason}") from None
     print(f"pre-flight: {check.message}", file=sys.stderr, flush=True)
@@ -68,7 +68,7 @@ def _follow(session: Session, events: Subscription, limit_s: float) -> None:
 def _summary(session: Session, mission: Mission, recorder: Recorder | None) -> dict[str, Any]:
     ex = session.executor
     reached = dict(ex.reached) if ex is not None else {}
-    flight = session.flight_summary()
+    flight = session.readouts.flight_summary()
     faults = [{"motor": f.motor, "t_s": f.t_s, "confidence": f.confidence} for f in session.faults]
     n = len(mission.waypoints)
     return {
@@ -93,7 +93,8 @@ def fly(mission_path: str, cfg: SessionConfig, override_energy: bool = False, bu
     mission = _read(mission_path)
     bus = bus or Bus()
     session = Session(bus, cfg)  # (it publishes nothing before start: the recorder misses nothing)
-    recorder = Recorder(bus, cfg.log_dir, metadata=lambda: station_metadata(session),
+    recorder = Recorder(bus, cfg.log_dir,
+                        metadata=lambda: station_metadata(session.readouts.status(), session.params.params()),
                         mission=lambda mid: mission_metadata(mid, mission.model_dump_json())) if cfg.log_dir else None
     events = bus.subscribe(SessionEvent, depth=10_000)
     try:

@@ -12,8 +12,9 @@ closed without a `close`) flies on: holding, then after STATION_LOST_S the pilot
 and it leaves when the vehicle is on the ground or a new station retires it (SIGTERM), the
 vehicle left flying for that station to find. `run_dir/flight.json` says which process it is.
 
-`FlightApi` is the boundary: what the API may ask of the session, typed. The session implements
-it in the child, `FlightClient` implements it in the parent by calling across; the type checker
+`FlightApi` is the boundary: what the API may ask of the session, typed, one protocol per part of
+the session (commands, readouts, params, world). The session's parts implement them in the child
+(`served`), `FlightClient` implements FlightApi in the parent by calling across; the type checker
 holds both to it, so a renamed method is an error before anything runs.
 """
 
@@ -39,7 +40,7 @@ from groundstation.config import SessionConfig
 from groundstation.mission.energy import EnergyEstimate
 from groundstation.mission.model import Mission
 from groundstation.session.states import ON_THE_GROUND, CommandRefused
-from protocols.emulator import Injection, SimTruth
+from protocols.control_lines import Injection, SimTruth
 from protocols.status import FlightSummary, LoopStats, ParamInfo, VehicleSnapshot
 
 BATCH_S = 0.02
@@ -55,12 +56,9 @@ P = ParamSpec("P")
 R = TypeVar("R")
 
 
-class FlightApi(Protocol):
-    """What the API process may ask of the flight session (and nothing else)."""
+class CommandsApi(Protocol):
+    """The session's commands (`session.commands`)."""
 
-    def status(self) -> VehicleSnapshot: ...
-    def flight_summary(self) -> FlightSummary: ...
-    def loop_stats(self, window_s: float = 60.0) -> LoopStats: ...
     def arm(self, by: str = "pilot") -> None: ...
     def disarm(self, by: str = "pilot") -> None: ...
     def clear_faults(self, by: str = "pilot") -> None: ...
@@ -75,16 +73,51 @@ class FlightApi(Protocol):
     def land(self, by: str = "pilot") -> None: ...
     def emergency_stop(self, by: str = "pilot") -> None: ...
     def pilot_lost(self, pilot: str, why: str) -> None: ...
+
+
+class ReadoutsApi(Protocol):
+    """The session's read-outs (`session.readouts`)."""
+
+    def status(self) -> VehicleSnapshot: ...
+    def flight_summary(self) -> FlightSummary: ...
+    def loop_stats(self, window_s: float = 60.0) -> LoopStats: ...
+
+
+class ParamsApi(Protocol):
+    """The vehicle's parameters (`session.params`)."""
+
     def params(self) -> dict[str, ParamInfo]: ...
     def set_param(self, name: str, value: float) -> float: ...
+
+
+class WorldApi(Protocol):
+    """The emulated world (`session.world`)."""
+
     def inject(self, what: Injection) -> None: ...
     def truth(self) -> SimTruth: ...
 
 
+class FlightApi(CommandsApi, ReadoutsApi, ParamsApi, WorldApi, Protocol):
+    """What the API process may ask of the flight session (and nothing else): the session's parts'
+    methods, by name."""
+
+
+PARTS: tuple[tuple[str, type], ...] = (
+    ("commands", CommandsApi), ("readouts", ReadoutsApi), ("params", ParamsApi), ("world", WorldApi))
+
 if TYPE_CHECKING:  # (the child imports it when it runs: the API process never needs the session's code)
     from groundstation.session.session import Session
 
-METHODS = frozenset(name for name in vars(FlightApi) if not name.startswith("_"))
+
+def served(session: Session) -> dict[str, Callable[..., object]]:
+    """Each FlightApi method by name, bound to the session's part that carries it. The assignments
+    hold each part to its protocol, so a renamed method is a type error before anything runs."""
+    commands: CommandsApi = session.commands
+    readouts: ReadoutsApi = session.readouts
+    params: ParamsApi = session.params
+    world: WorldApi = session.world
+    parts = {"commands": commands, "readouts": readouts, "params": params, "world": world}
+    return {name: getattr(parts[part], name) for part, api in PARTS for name in vars(api) if not name.startswith("_")}
 
 
 class FlightProcessError(RuntimeError):
@@ -138,7 +171,8 @@ class _Bridge:
                     return
 
 
-def _serve(api: FlightApi, cmd: Connection, extra: Callable[[LoopStats], LoopStats]) -> bool:
+def _serve(methods: dict[str, Callable[..., object]], cmd: Connection,
+           extra: Callable[[LoopStats], LoopStats]) -> bool:
     """Answer calls until the pipe says close (True) or closes (False: the API process is gone);
     `extra` completes the loop's stats with what only this process knows (its scheduling priority,
     the bridge's drops)."""
@@ -151,9 +185,9 @@ def _serve(api: FlightApi, cmd: Connection, extra: Callable[[LoopStats], LoopSta
             cmd.send(("ok", None))
             return True
         try:
-            if method not in METHODS:
+            if method not in methods:
                 raise ValueError(f"not a session method: {method}")
-            result = getattr(api, method)(*args, **kwargs)
+            result = methods[method](*args, **kwargs)
             cmd.send(("ok", extra(result) if isinstance(result, LoopStats) else result))
         except CommandRefused as exc:
             cmd.send(("refused", exc.reason, exc.status))
@@ -181,7 +215,7 @@ def _child(cfg: SessionConfig, cmd: Connection, topics: Connection) -> None:
     try:
         try:
             session.start(timeout_s=10.0, retry_s=RETRY_S)
-            cmd.send(("ok", session.status()))
+            cmd.send(("ok", session.readouts.status()))
         except CommandRefused as exc:
             cmd.send(("refused", exc.reason, exc.status))
             # A vehicle found (a station before us left it) is left as it is: it may be in the air.
@@ -189,8 +223,8 @@ def _child(cfg: SessionConfig, cmd: Connection, topics: Connection) -> None:
             return
         gc.collect()
         gc.freeze()  # what exists now never needs scanning again: shorter collector pauses in flight
-        api: FlightApi = session
-        closed = _serve(api, cmd, lambda stats: replace(stats, priority=priority, bridge_dropped=bridge.dropped))
+        closed = _serve(served(session), cmd,
+                        lambda stats: replace(stats, priority=priority, bridge_dropped=bridge.dropped))
         if not closed:
             _orphaned(session)
     finally:
@@ -206,7 +240,7 @@ def _orphaned(session: Session) -> None:
     while session.state not in ON_THE_GROUND:
         if not acted and time.monotonic() - since >= STATION_LOST_S:
             acted = True
-            session.pilot_lost("the ground station", f"its API process has been gone for {STATION_LOST_S:g} s")
+            session.commands.pilot_lost("the ground station", f"its API process has been gone for {STATION_LOST_S:g} s")
         time.sleep(0.1)
 
 

@@ -39,6 +39,23 @@ TRANSITIONS: dict[SessionState, frozenset[SessionState]] = {
 }
 
 
+# What each command needs: the one place that says what a state allows (the API and the UI ask it,
+# the session refuses by it). Each entry: the command's name in a refusal, and its states.
+ALLOWED: dict[str, tuple[str, frozenset[SessionState]]] = {
+    "arm": ("arm", frozenset({S.DISARMED, S.LANDED, S.EMERGENCY_STOPPED})),
+    "disarm": ("disarm", frozenset({S.ARMED, S.LANDED, S.EMERGENCY_STOPPED, S.DISARMED})),
+    "clear_faults": ("clearing faults", frozenset({S.DISARMED, S.LANDED, S.EMERGENCY_STOPPED})),
+    "takeoff": ("take-off", frozenset({S.ARMED})),
+    "start_mission": ("starting a mission", frozenset({S.ARMED, S.HOLDING})),
+    "pause": ("pause", frozenset({S.MISSION})),
+    "resume": ("resume", frozenset({S.HOLDING})),
+    "skip": ("skip", frozenset({S.MISSION, S.HOLDING})),
+    "return_home": ("return", frozenset({S.HOLDING, S.MISSION, S.LANDING})),
+    "land": ("land", frozenset({S.HOLDING, S.MISSION, S.RETURNING})),
+    "emergency_stop": ("emergency stop", frozenset(set(S) - {S.DISCONNECTED, S.CONNECTING, S.EMERGENCY_STOPPED})),
+}
+
+
 class CommandRefused(Exception):
     """A command the session cannot carry out now; `reason` says why, `status` is the HTTP status
     the API answers with (409 by default: not in this state)."""
@@ -54,8 +71,9 @@ def check_transition(frm: SessionState, to: SessionState) -> None:
         raise CommandRefused(f"cannot go from {frm.value} to {to.value}")
 
 
-def require(state: SessionState, allowed: frozenset[SessionState] | set[SessionState], what: str) -> None:
-    """Refuse `what` unless the session is in one of the `allowed` states, naming them."""
-    if state not in allowed:
-        names = ", ".join(sorted(s.value for s in allowed))
+def require(state: SessionState, command: str) -> None:
+    """Refuse `command` unless ALLOWED lets it run in `state`, naming the states that do."""
+    what, states = ALLOWED[command]
+    if state not in states:
+        names = ", ".join(sorted(s.value for s in states))
         raise CommandRefused(f"{what} is not possible while {state.value} (only while {names})")

@@ -13,14 +13,14 @@ from groundstation.config import SessionConfig
 from groundstation.mission.model import Mission
 from groundstation.session.session import Session
 from groundstation.session.states import SessionState as S
-from protocols.emulator import Cut
+from protocols.control_lines import Cut
 from protocols.messages import SessionEvent
 from tests.missions import SHORT
 from tests.waiting import eventually
 
 
 def _phase(session: Session) -> str | None:
-    progress = session.status().mission
+    progress = session.readouts.status().mission
     return None if progress is None else progress.phase
 
 
@@ -33,9 +33,9 @@ def _airborne(cfg: SessionConfig) -> tuple[Session, list[SessionEvent]]:
     bus.on(SessionEvent, events.append)
     session = Session(bus, cfg)
     session.start()
-    eventually(lambda: session.status().calibrated, 15, "calibrated")
-    session.arm()
-    session.start_mission(LONG_HOLDS, "long")
+    eventually(lambda: session.readouts.status().calibrated, 15, "calibrated")
+    session.commands.arm()
+    session.commands.start_mission(LONG_HOLDS, "long")
     eventually(lambda: _phase(session) == "holding", 30, "at the first waypoint")
     return session, events
 
@@ -44,27 +44,27 @@ def _airborne(cfg: SessionConfig) -> tuple[Session, list[SessionEvent]]:
 def test_each_pilot_lost_action_in_the_air() -> None:
     session, events = _airborne(SessionConfig(pilot_lost="hold", link_timeout_s=1.0))
     try:
-        session.pilot_lost("alice", "closed the page")
+        session.commands.pilot_lost("alice", "closed the page")
         assert session.state == S.HOLDING and _phase(session) == "paused"
         assert "pilot alice lost (closed the page): holding, the mission paused" in events[-1].reason
-        session.pilot_lost("alice", "closed the page")  # holding already: it stays so, and says it
+        session.commands.pilot_lost("alice", "closed the page")  # holding already: it stays so, and says it
         assert session.state == S.HOLDING and events[-1].kind == "pilot"
-        session.resume()
+        session.commands.resume()
         session.cfg.pilot_lost = "continue"
-        session.pilot_lost("bob", "stopped answering")
+        session.commands.pilot_lost("bob", "stopped answering")
         assert session.state == S.MISSION and "the flight goes on" in events[-1].reason
         session.cfg.pilot_lost = "land"  # (return would fly to the recovery point first: tried below)
-        session.pilot_lost("bob", "stopped answering")
+        session.commands.pilot_lost("bob", "stopped answering")
         assert session.state == S.LANDING and events[-1].reason.endswith("landing")
         session.cfg.pilot_lost = "return"
-        session.pilot_lost("bob", "stopped answering")
+        session.commands.pilot_lost("bob", "stopped answering")
         assert session.state == S.LANDING and "landing goes on" in events[-1].reason  # never undone
-        session.return_home()
-        session.pilot_lost("carol", "closed the page")
+        session.commands.return_home()
+        session.commands.pilot_lost("carol", "closed the page")
         assert session.state == S.RETURNING and "returning goes on" in events[-1].reason
-        session.land()
+        session.commands.land()
         eventually(lambda: session.state == S.LANDED, 30, "landed")
-        session.pilot_lost("carol", "closed the page")
+        session.commands.pilot_lost("carol", "closed the page")
         assert session.state == S.LANDED and events[-1].reason.endswith("on the ground")
     finally:
         session.close()
@@ -74,7 +74,7 @@ def test_each_pilot_lost_action_in_the_air() -> None:
 def test_pilot_lost_return_flies_home_from_a_mission() -> None:
     session, events = _airborne(SessionConfig(pilot_lost="return", link_timeout_s=1.0))
     try:
-        session.pilot_lost("alice", "closed the page")
+        session.commands.pilot_lost("alice", "closed the page")
         assert session.state == S.RETURNING and "returning to the recovery point" in events[-1].reason
         eventually(lambda: session.state in (S.LANDING, S.LANDED), 60, "back at the recovery point")
     finally:

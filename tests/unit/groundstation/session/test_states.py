@@ -51,7 +51,7 @@ def test_a_refusal_names_the_states_the_command_needs() -> None:
         check_transition(S.DISARMED, S.HOLDING)
     assert refused.value.status == 409
     with pytest.raises(CommandRefused, match=r"take-off is not possible while disarmed \(only while armed\)"):
-        require(S.DISARMED, {S.ARMED}, "take-off")
+        require(S.DISARMED, "takeoff")
 
 
 @pytest.mark.parametrize("state", [S.HOLDING, S.MISSION])

@@ -1,0 +1,58 @@
+"""The emulated vehicle's world, for tests and drills through the API: a motor fault (sent over the
+radio, as a real fault would show), a gust, an obstacle, a link cut, and the simulator's truth.
+A real vehicle refuses all of it."""
+
+from __future__ import annotations
+
+import time
+
+from groundstation.link.emulator import Emulator, EmulatorError
+from groundstation.link.errors import LinkError
+from groundstation.session.machine import Machine
+from groundstation.session.states import CommandRefused
+from protocols import control_lines as injections
+from protocols.status import TerrainBox
+
+_KIND = {injections.MotorFault: "motor", injections.Gust: "gust", injections.Obstacle: "obstacle",
+         injections.Cut: "link_cut"}
+
+
+class World:
+    """`session.world`: what is injected into the emulated world, and the obstacles standing now."""
+
+    def __init__(self, machine: Machine) -> None:
+        self.s = machine
+        self._terrain: list[tuple[injections.Obstacle, float]] = []  # injected obstacles and when (monotonic s) they go
+
+    def _emulated(self) -> Emulator:
+        if self.s.emulator is None:
+            raise CommandRefused("fault injection works on the emulated vehicle only (serve --link sim)")
+        return self.s.emulator
+
+    def inject(self, what: injections.Injection) -> None:
+        """Emulated vehicle only: a motor fault (over the radio), a gust, an obstacle, a link cut."""
+        emu = self._emulated()
+        try:
+            if isinstance(what, injections.MotorFault):
+                self.s.link.inject_fault(what.motor, what.health)
+            else:
+                emu.send(what)
+        except (LinkError, EmulatorError) as exc:
+            raise CommandRefused(str(exc), 503) from None
+        if isinstance(what, injections.Obstacle):
+            with self.s.lock:
+                self._terrain.append((what, time.monotonic() + what.duration_s))
+        self.s.note(f"injected {_KIND[type(what)]} {vars(what)}", "pilot", "fault")
+
+    def truth(self) -> injections.SimTruth:
+        try:
+            return self._emulated().truth()
+        except EmulatorError as exc:
+            raise CommandRefused(str(exc), 503) from None
+
+    def known_terrain(self) -> tuple[TerrainBox, ...]:
+        """The injected obstacles still standing, each with the seconds it has left."""
+        now = time.monotonic()
+        self._terrain = [(o, until) for o, until in self._terrain if until > now]
+        return tuple(TerrainBox((o.x_min, o.y_min, 0.0), (o.x_max, o.y_max, o.top_m), o.temp_c,
+                                round(until - now, 1)) for o, until in self._terrain)
