@@ -1,6 +1,6 @@
 """`beavis-gs sitl` (also `python -m firmware_bridge`): the emulated BEAVIS firmware, serving CRTP
 over UDP as cflib expects it and, with --serial, as CPX frames on a pty. It prints the URIs to
-connect to; lines on stdin change the link and the simulated world (protocols/emulator.py)."""
+connect to; lines on stdin change the link and the simulated world (protocols/control_lines.py)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from firmware_bridge.terrain import Box
-from protocols import emulator as ctl
+from protocols import control_lines as ctl
 
 if TYPE_CHECKING:  # (imported when it runs: the parser alone must stay light for `beavis-gs --help`)
     from firmware_bridge.control import ControlSocket
@@ -58,7 +58,7 @@ def add_arguments(e: argparse.ArgumentParser) -> None:
 
 def _handlers(firmware: Firmware, server: UdpServer, reply: Callable[[str], None],
               power_off: Callable[[], None]) -> dict[type, Callable[[Any], None]]:
-    """What each control line does (the table `protocols.emulator` parses them into); a reply goes
+    """What each control line does (the table `protocols.control_lines` parses them into); a reply goes
     to `reply` (stdout, or the connection the line came on)."""
     return {
         ctl.Loss: lambda c: server.set_loss(c.p),

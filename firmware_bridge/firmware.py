@@ -32,8 +32,8 @@ from firmware_bridge.terrain import Box, Terrain
 from firmware_bridge.thermal import ThermalCamera, ThermalCameraParams
 from firmware_bridge.wind import Gust, WindConfig
 from protocols import appchannel as app
+from protocols.control_lines import SimTruth
 from protocols.crtp import ParamChannel, PlatformChannel, Port
-from protocols.emulator import SimTruth
 from protocols.errors import ProtocolError
 from protocols.logblocks import LogType
 

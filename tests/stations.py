@@ -41,7 +41,7 @@ class Sitl:
         self.uri = self.uris[0]
 
     def send(self, line: str) -> None:
-        """A control line (protocols/emulator.py), e.g. "loss 0.1"."""
+        """A control line (protocols/control_lines.py), e.g. "loss 0.1"."""
         self._stdin.write(line + "\n")
         self._stdin.flush()
 

@@ -57,4 +57,4 @@ def get_flight(station: StationDep) -> FlightApi:
 
 
 Pilot = Annotated[str, Depends(pilot)]
-Flight = Annotated[FlightApi, Depends(get_flight)]
+FlightApiDep = Annotated[FlightApi, Depends(get_flight)]

@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, create_model
 from groundstation.mission.energy import EnergyEstimate
 from groundstation.mission.model import Mission
 from protocols import messages, status
-from protocols.emulator import SimTruth
+from protocols.control_lines import SimTruth
 
 
 class Out(BaseModel):

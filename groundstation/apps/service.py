@@ -23,7 +23,7 @@ from groundstation.api.guard import Doors, Guard
 from groundstation.api.lease import LeaseRefused
 from groundstation.api.routers import (
     commands,
-    emulator,
+    emulated,
     jobs,
     lease,
     logs,
@@ -37,7 +37,7 @@ from groundstation.api.station import Station
 from groundstation.config import VERSION, ServeSettings
 from groundstation.recorder import Recorder
 from groundstation.recorder.live import BridgeError, LiveBridge
-from groundstation.recorder.metadata import mission_metadata, station_metadata
+from groundstation.recorder.metadata import Metadata, mission_metadata, station_metadata
 from groundstation.recorder.replay import Replay
 from groundstation.session.process import FlightApi, FlightClient, FlightProcess, FlightProcessError
 from groundstation.session.states import CommandRefused
@@ -85,7 +85,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
                                              access.allowed_origins))
     app.state.foxglove_url = None
     app.include_router(relay.page)
-    for module in (state, missions, commands, params, emulator, logs, jobs, lease, replay, stream):
+    for module in (state, missions, commands, params, emulated, logs, jobs, lease, replay, stream):
         app.include_router(module.api)
     app.add_exception_handler(CommandRefused, _refused)
     app.add_exception_handler(LeaseRefused, _refused)
@@ -99,7 +99,7 @@ def _record(station: Station, settings: ServeSettings, parts: AsyncExitStack) ->
     if settings.log_dir is None or settings.replay is not None:
         return
     recorder = Recorder(
-        station.bus, settings.log_dir, metadata=lambda: station_metadata(station.flight),
+        station.bus, settings.log_dir, metadata=lambda: _metadata(station.flight),
         mission=lambda mid: mission_metadata(mid, station.store.get(mid).model_dump_json()),
         balloon_diameter_m=settings.balloon_diameter_m,
     )
@@ -145,3 +145,7 @@ async def _refused(_request: Request, exc: Exception) -> JSONResponse:
 
 async def _flight_gone(_request: Request, exc: Exception) -> JSONResponse:
     return JSONResponse({"detail": str(exc)}, status_code=503)
+
+
+def _metadata(flight: FlightApi | None) -> Metadata:
+    return station_metadata() if flight is None else station_metadata(flight.status(), flight.params())

@@ -23,9 +23,10 @@ def launch(playwright: Any) -> Any:
         raise SystemExit(f"beavis-gs: cannot start Chromium at {CHROMIUM} (apt-get install chromium): {exc}") from None
 
 
-def open_page(browser: Any, url: str, outside: list[str], on_page: Any = None) -> Any:
-    """A new page of the station, its 3D canvas up and settled; requests leaving loopback are
-    aborted and their URLs appended to `outside`. `on_page(page)` runs before it loads."""
+def open_page(browser: Any, url: str, outside: list[str], on_page: Any = None, timeout_s: float = 60.0) -> Any:
+    """A new page of the station, its 3D canvas up and settled, within `timeout_s` for each step;
+    requests leaving loopback are aborted and their URLs appended to `outside`. `on_page(page)`
+    runs before it loads."""
     context = browser.new_context(viewport=VIEWPORT)
 
     def guard(route: Any) -> None:
@@ -40,8 +41,8 @@ def open_page(browser: Any, url: str, outside: list[str], on_page: Any = None) -
     page = context.new_page()
     if on_page is not None:
         on_page(page)
-    page.goto(url)
-    page.wait_for_selector("canvas", timeout=60_000)
-    page.get_by_text("Battery").first.wait_for(timeout=60_000)
+    page.goto(url, timeout=timeout_s * 1000)
+    page.wait_for_selector("canvas", timeout=timeout_s * 1000)
+    page.get_by_text("Battery").first.wait_for(timeout=timeout_s * 1000)
     time.sleep(3.0)  # WebGL in software draws its first frames
     return page

@@ -7,8 +7,15 @@ baseline), then with B pages open, over the same length of time.
 - latency: from a telemetry sample's arrival at the host (the cflib callback, in the flight
   process) to a page receiving the pose computed from it. The pose is found in the flight's MCAP
   log (read back with CRC checks) by its exact position; the arrival is the tick's command time
-  less its loop latency. Both clocks are this machine's CLOCK_MONOTONIC. Playwright's own
-  delivery (browser -> driver -> here) is counted in, so the figure is an upper bound."""
+  less its loop latency, of the first sample estimated at that position (a vehicle at rest repeats
+  one). Both clocks are this machine's CLOCK_MONOTONIC. Playwright's own delivery (browser ->
+  driver -> here) is counted in, so the figure is an upper bound;
+- the spread: the measurement is cut into `windows` windows of equal length and each figure is
+  also given per window (a slow spell of this VM falls in one window, not on the whole run);
+- what a frame costs the page: the main thread's long tasks (over 50 ms, the browser's own
+  PerformanceObserver), their count and the milliseconds they take per second.
+
+The pages are opened one after another, each given what time software rendering needs to draw."""
 
 from __future__ import annotations
 
@@ -31,6 +38,10 @@ TARGET_LATENCY_P95_MS = 100.0
 TARGET_LOOP_RATIO = 1.5
 TARGET_POSE_HZ = 30.0
 TARGET_PANE_HZ = 10.0
+LOAD_TIMEOUT_S = 180.0  # a software-rendered page, with others already drawing, can take this long to load
+LONG_TASKS = """window.__longTasks = [];
+new PerformanceObserver(list => { for (const e of list.getEntries()) window.__longTasks.push(e.duration); })
+  .observe({type: "longtask", buffered: true});"""
 VEHICLE_NODE = "/vehicle"
 ALTITUDE_SERIES = "separation (m)"  # the altitude plot, told apart from the others by a series' label
 
@@ -53,6 +64,7 @@ class PageProbe:
         self._plot: str | None = None
 
     def attach(self, page: Any) -> None:
+        page.add_init_script(LONG_TASKS)
         page.on("websocket", lambda ws: ws.on("framereceived", self.frame))
 
     def frame(self, payload: bytes | str) -> None:
@@ -74,7 +86,7 @@ class PageProbe:
 
 
 def _arrivals(log_dir: Path) -> dict[tuple[float, ...], int]:
-    """Position -> the arrival (monotonic ns) of the telemetry sample it was estimated from."""
+    """Position -> the arrival (monotonic ns) of the first telemetry sample it was estimated from."""
     states: dict[int, tuple[float, ...]] = {}
     latency: dict[int, int] = {}
     for path in log_dir.glob("*.mcap"):
@@ -86,7 +98,11 @@ def _arrivals(log_dir: Path) -> dict[tuple[float, ...], int]:
                     states[m["t_ns"]] = (m["x"], m["y"], m["z"])
                 else:
                     latency[m["t_ns"]] = m["tick_latency_ns"]
-    return {pos: t - latency[t] for t, pos in states.items() if t in latency}
+    first: dict[tuple[float, ...], int] = {}
+    for t in sorted(states):
+        if t in latency:
+            first.setdefault(states[t], t - latency[t])
+    return first
 
 
 def _rate(times_ns: list[int]) -> float:
@@ -114,18 +130,46 @@ def _with_browsers(url: str, browsers: int, seconds: float, http: httpx.Client) 
     with sync_playwright() as pw:
         browser = launch(pw)
         try:
-            pages = [open_page(browser, url, outside, on_page=probe.attach) for probe in probes]
+            pages = [open_page(browser, url, outside, on_page=probe.attach, timeout_s=LOAD_TIMEOUT_S)
+                     for probe in probes]
             pages[0].wait_for_timeout(2000)
-            for probe in probes:
+            for probe, page in zip(probes, pages, strict=True):
                 probe.clear()
+                page.evaluate("window.__longTasks = []")
+            t0 = time.monotonic_ns()
             pages[0].wait_for_timeout(seconds * 1000)  # (Playwright hands events over while it waits)
             p99, late = _loop_p99(http, seconds)
+            long_tasks = [page.evaluate("window.__longTasks") for page in pages]
         finally:
             browser.close()
-    return probes, {"p99": p99, "late_ticks": late, "requests_off_loopback": outside}
+    return probes, {"p99": p99, "late_ticks": late, "requests_off_loopback": outside, "t0_ns": t0,
+                    "long_tasks_ms": [t for page_tasks in long_tasks for t in page_tasks]}
 
 
-def bench_ui(browsers: int = 3, seconds: float = 20.0) -> dict[str, Any]:
+def _windowed(probes: list[PageProbe], arrivals: dict[tuple[float, ...], int], t0_ns: int, seconds: float,
+              windows: int) -> dict[str, list[float | None]]:
+    """Per window of seconds / windows: the latency p95 over every page, and the slowest page's
+    pose and pane rates."""
+    span_ns = seconds * 1e9 / windows
+    out: dict[str, list[float | None]] = {"latency_ms_p95": [], "pose_hz_min": [], "pane_hz_min": []}
+    for w in range(windows):
+        lo, hi = t0_ns + w * span_ns, t0_ns + (w + 1) * span_ns
+        poses = [[(t, pos) for t, pos in p.poses if lo <= t < hi] for p in probes]
+        panes = [[t for t in p.panes if lo <= t < hi] for p in probes]
+        latencies = [(t - arrivals[pos]) / 1e6 for page in poses for t, pos in page if pos in arrivals]
+        out["latency_ms_p95"].append(_percentile(latencies, 95))
+        out["pose_hz_min"].append(round(min(map(len, poses)) * 1e9 / span_ns, 2))
+        out["pane_hz_min"].append(round(min(map(len, panes)) * 1e9 / span_ns, 2))
+    return out
+
+
+def _long_tasks(durations_ms: list[float], browsers: int, seconds: float) -> dict[str, float | int | None]:
+    return {"long_tasks_per_page_s": round(len(durations_ms) / browsers / seconds, 2),
+            "long_task_ms_per_page_s": round(sum(durations_ms) / browsers / seconds, 1),
+            "long_task_ms_p95": _percentile(durations_ms, 95)}
+
+
+def bench_ui(browsers: int = 3, seconds: float = 20.0, windows: int = 4) -> dict[str, Any]:
     data_dir = Path(tempfile.mkdtemp(prefix="beavis-bench-ui-"))
     proc, url = start_service(str(data_dir))
     try:
@@ -159,6 +203,8 @@ def bench_ui(browsers: int = 3, seconds: float = 20.0) -> dict[str, Any]:
         "loop_late_ticks_baseline": baseline_late,
         "loop_late_ticks_loaded": loaded["late_ticks"],
         "requests_off_loopback": loaded["requests_off_loopback"],
+        "windows": _windowed(probes, arrivals, loaded["t0_ns"], seconds, windows),
+        **_long_tasks(loaded["long_tasks_ms"], browsers, seconds),
     }
     ratio = out["loop_p99_ms_loaded"] / baseline_p99 if baseline_p99 and loaded["p99"] is not None else None
     out["ratio_loop_p99_loaded_vs_baseline"] = None if ratio is None else round(ratio, 3)

@@ -1,5 +1,5 @@
 """The emulated vehicle, as a station reaches it: `beavis-gs sitl` on a free loopback port, driven
-with typed control commands (impairments and the emulated world, protocols/emulator.py) over its
+with typed control commands (impairments and the emulated world, protocols/control_lines.py) over its
 control socket.
 
 It is started detached (a session of its own, no pipe to us), so that like a real vehicle it
@@ -22,7 +22,7 @@ import threading
 import time
 from pathlib import Path
 
-from protocols import emulator as ctl
+from protocols import control_lines as ctl
 from protocols.errors import ProtocolError
 
 VEHICLE_FILE = "vehicle.json"

@@ -3,27 +3,19 @@ version, the link, the vehicle's parameters, and the mission a flight flew."""
 
 from __future__ import annotations
 
-from typing import Protocol
-
 from groundstation.config import VERSION
 from protocols.status import ParamInfo, VehicleSnapshot
 
 Metadata = dict[str, dict[str, str]]
 
 
-class Flight(Protocol):
-    """What is asked of the flight session (the session itself, or the API's client of it)."""
-
-    def status(self) -> VehicleSnapshot: ...
-    def params(self) -> dict[str, ParamInfo]: ...
-
-
-def station_metadata(flight: Flight | None) -> Metadata:
+def station_metadata(status: VehicleSnapshot | None = None, params: dict[str, ParamInfo] | None = None) -> Metadata:
+    """The station's version, and with the vehicle's `status` and `params` its link and parameters."""
     meta = {"station": {"software": "beavis-gs", "version": VERSION}}
-    if flight is not None:
-        status = flight.status()
+    if status is not None:
         meta["link"] = {"uri": status.link.uri, "emulated": str(status.emulated).lower()}
-        meta["parameters"] = {p.name: "" if p.value is None else repr(p.value) for p in flight.params().values()}
+    if params is not None:
+        meta["parameters"] = {p.name: "" if p.value is None else repr(p.value) for p in params.values()}
     return meta
 
 

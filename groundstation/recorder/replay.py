@@ -25,7 +25,7 @@ from groundstation.mission.energy import EnergyEstimate
 from groundstation.mission.model import Mission
 from groundstation.recorder.check import LogError, verify
 from groundstation.session.states import CommandRefused
-from protocols.emulator import Injection
+from protocols.control_lines import Injection
 from protocols.errors import ProtocolError
 from protocols.messages import (
     TOPICS,

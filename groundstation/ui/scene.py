@@ -14,13 +14,15 @@ from collections import deque
 import numpy as np
 import viser
 
-from protocols.emulator import SimTruth
+from protocols.control_lines import SimTruth
 from protocols.messages import FaultStatus, FlightState, MotorCommandSent, Setpoint
 from protocols.status import TerrainBox, VehicleSnapshot
 from protocols.telemetry import PWM_MAX
 
 TRAIL_S = 60.0
 TRAIL_HZ = 5.0
+TRAIL_COLOUR = (70, 70, 230)  # red and green equal: told apart from the plan's and the geofence's blues
+FENCE_COLOUR = (60, 120, 220)
 ARM_M = 0.08  # body centre to a motor (the paper's d_separation)
 MOTOR_DIRS = np.array([[-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0], [1.0, -1.0]]) / math.sqrt(2.0)  # M1..M4 (Eq. 1)
 FAILED = (220, 30, 30)
@@ -51,7 +53,7 @@ class Scene:
         s = server.scene
         s.set_up_direction("+z")
         s.add_grid("/world/grid", width=10.0, height=10.0, cell_size=0.5, section_size=1.0, position=(0.0, 0.0, 0.0))
-        self.fence = s.add_box("/world/geofence", color=(60, 120, 220), dimensions=(1.0, 1.0, 1.0), wireframe=True)
+        self.fence = s.add_box("/world/geofence", color=FENCE_COLOUR, dimensions=(1.0, 1.0, 1.0), wireframe=True)
         self.recovery = s.add_cylinder("/world/recovery", radius=0.15, height=0.01, color=(60, 180, 90))
         s.add_label("/world/recovery/label", "recovery", position=(0.0, 0.0, 0.05))
         self.vehicle = s.add_frame("/vehicle", show_axes=False)
@@ -65,7 +67,7 @@ class Scene:
         s.add_line_segments("/vehicle/heading", ahead, (240, 180, 0), thickness=0.012)
         self.tof = s.add_line_segments("/tof", np.zeros((1, 2, 3)), (255, 60, 60), thickness=0.004)
         self.setpoint = s.add_icosphere("/setpoint", radius=0.05, color=(240, 180, 0), opacity=0.6)
-        self.trail = s.add_line_segments("/trail", np.zeros((1, 2, 3)), (70, 70, 230), thickness=3.0,
+        self.trail = s.add_line_segments("/trail", np.zeros((1, 2, 3)), TRAIL_COLOUR, thickness=3.0,
                                          thickness_units="screen")  # (as legible zoomed out as close up)
         self.ghost = s.add_icosphere("/ghost", radius=r, color=(255, 120, 255), opacity=0.15, visible=False)
         self.ghost_label = s.add_label("/ghost/label", "simulator truth", position=(0.0, 0.0, r + 0.1), visible=False)

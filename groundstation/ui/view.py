@@ -24,7 +24,7 @@ from groundstation.ui.faults import RESIDUALS_HZ, RESIDUALS_S, residual_series
 from groundstation.ui.panes import THERMAL_SCALE, Console, Now
 from groundstation.ui.relay import behind_relay
 from groundstation.ui.scene import TRAIL_HZ, Scene
-from protocols.emulator import SimTruth
+from protocols.control_lines import SimTruth
 from protocols.messages import (
     Battery,
     DutyCycle,

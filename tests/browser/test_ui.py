@@ -16,7 +16,9 @@ import pytest
 from playwright.sync_api import Page
 
 from groundstation.recorder.check import verify
+from groundstation.ui.editor import SELECTED_COLOUR, WAYPOINT_COLOUR
 from groundstation.ui.panes import THERMAL_SCALE
+from groundstation.ui.scene import FENCE_COLOUR, TRAIL_COLOUR
 from tests.pages import chromium, colours, eventually, screenshot
 from tests.stations import Pilot, served
 
@@ -200,13 +202,33 @@ def _project(p: tuple[float, float, float], width: int = 1400, height: int = 900
     return width / 2 + (d @ r) / (d @ f) / t * height / 2, height / 2 - (d @ u) / (d @ f) / t * height / 2
 
 
+def _trail_pixels(bgr: np.ndarray) -> np.ndarray:
+    """Which pixels are the trail's (scene.py: RGB 70, 70, 230, lighter where the half-resolution
+    view blurs it into the white background or the grey grid). Its red and green are equal, which
+    tells it from the planned path's blue (editor.py: 40, 110, 230, green well above red) and from
+    the geofence's."""
+    b, g, r = (bgr[..., k].astype(int) for k in range(3))  # (OpenCV's order)
+    return (abs(r - g) <= 20) & (b > 150) & (b - g > 60)
+
+
 def _trail_near(shot: np.ndarray, p: tuple[float, float, float], radius_px: int = 30) -> bool:
-    """Pixels of the trail's colour (scene.py: RGB 70, 70, 230, lighter where the half-resolution
-    view blurs it; the geofence's blue has far more green) around where p is on the page."""
+    """Pixels of the trail's colour around where p is on the page."""
     x, y = (int(round(v)) for v in _project(p))
-    patch = shot[max(y - radius_px, 0):y + radius_px, max(x - radius_px, 0):x + radius_px].astype(int)
-    b, g, r = patch[..., 0], patch[..., 1], patch[..., 2]  # (OpenCV's order)
-    return int(((r < 110) & (g < 112) & (b > 150) & (b - g > 60)).sum()) >= 6
+    patch = shot[max(y - radius_px, 0):y + radius_px, max(x - radius_px, 0):x + radius_px]
+    return int(_trail_pixels(patch).sum()) >= 6
+
+
+def test_the_trail_check_sees_the_trail_and_not_the_planned_path() -> None:
+    """The flown trail is judged by colour where the plan's path lies too: the plan's blue, the
+    geofence's and the floor, alone or blurred into the floor, must not pass for the trail."""
+    def bgr(rgb: tuple[int, ...], weight: float, behind: int) -> np.ndarray:
+        return np.array([[np.round(weight * np.array(rgb[::-1]) + (1 - weight) * behind)]])
+
+    for behind in (255, 200):  # the background, the grid
+        for weight in (1.0, 0.7, 0.4):
+            assert _trail_pixels(bgr(TRAIL_COLOUR, weight, behind)).all(), (weight, behind)
+            for other in (WAYPOINT_COLOUR, SELECTED_COLOUR, FENCE_COLOUR, (behind,) * 3):
+                assert not _trail_pixels(bgr(other, weight, behind)).any(), (other, weight, behind)
 
 
 def _mission(url: str) -> dict:

@@ -16,7 +16,7 @@ import pytest
 
 from groundstation.recorder.check import verify
 from groundstation.session.process import STATION_LOST_S
-from protocols.emulator import SimTruth
+from protocols.control_lines import SimTruth
 from tests.stations import Pilot, _descendants, follow, is_event, served
 from tests.waiting import eventually
 

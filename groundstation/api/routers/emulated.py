@@ -5,54 +5,54 @@ from __future__ import annotations
 
 from fastapi import HTTPException
 
-from groundstation.api.deps import Flight, Pilot
+from groundstation.api.deps import FlightApiDep, Pilot
 from groundstation.api.models import CommandOut, GustIn, LinkCutIn, MotorFaultIn, ObstacleIn, TruthOut
 from groundstation.api.routers import router
 from groundstation.api.routers.commands import done
-from protocols import emulator as sim
+from protocols import control_lines as lines
 
 api = router("emulator")
 
 
 @api.post("/inject/motor", response_model=CommandOut)
-def inject_motor(body: MotorFaultIn, flight: Flight, by: Pilot) -> CommandOut:
+def inject_motor(body: MotorFaultIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
     """Emulated vehicle only: motor keeps `health` of its thrust (0 stops it), sent over the radio."""
-    flight.inject(sim.MotorFault(body.motor, body.health))
+    flight.inject(lines.MotorFault(body.motor, body.health))
     return done(flight, "injected motor")
 
 
 @api.post("/inject/clear", response_model=CommandOut)
-def inject_clear(flight: Flight, by: Pilot) -> CommandOut:
+def inject_clear(flight: FlightApiDep, by: Pilot) -> CommandOut:
     """Emulated vehicle only: every motor back to full health."""
-    flight.inject(sim.MotorFault(0, 1.0))
+    flight.inject(lines.MotorFault(0, 1.0))
     return done(flight)
 
 
 @api.post("/inject/gust", response_model=CommandOut)
-def inject_gust(body: GustIn, flight: Flight, by: Pilot) -> CommandOut:
-    flight.inject(sim.Gust(body.vx_mps, body.vy_mps, body.duration_s))
+def inject_gust(body: GustIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
+    flight.inject(lines.Gust(body.vx_mps, body.vy_mps, body.duration_s))
     return done(flight, "injected gust")
 
 
 @api.post("/inject/obstacle", response_model=CommandOut)
-def inject_obstacle(body: ObstacleIn, flight: Flight, by: Pilot) -> CommandOut:
+def inject_obstacle(body: ObstacleIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
     """Emulated vehicle only: a box on the floor (a table, a roof; top_m 0: a patch on the floor) from now for
     duration_s, at temp_c for the thermal camera."""
     if body.x_min >= body.x_max or body.y_min >= body.y_max:
         raise HTTPException(422, "obstacle x_min/y_min must be below x_max/y_max")
-    flight.inject(sim.Obstacle(body.x_min, body.x_max, body.y_min, body.y_max, body.top_m, body.duration_s,
+    flight.inject(lines.Obstacle(body.x_min, body.x_max, body.y_min, body.y_max, body.top_m, body.duration_s,
                                body.temp_c))
     return done(flight, "injected obstacle")
 
 
 @api.post("/inject/link_cut", response_model=CommandOut)
-def inject_link_cut(body: LinkCutIn, flight: Flight, by: Pilot) -> CommandOut:
+def inject_link_cut(body: LinkCutIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
     """Emulated vehicle only: the radio goes silent both ways for duration_s."""
-    flight.inject(sim.Cut(body.duration_s))
+    flight.inject(lines.Cut(body.duration_s))
     return done(flight, "injected link_cut")
 
 
 @api.get("/sim/truth", response_model=TruthOut)
-def sim_truth(flight: Flight) -> sim.SimTruth:
+def sim_truth(flight: FlightApiDep) -> lines.SimTruth:
     """Emulated vehicle only: where the simulated vehicle really is (the station flies on its estimate)."""
     return flight.truth()

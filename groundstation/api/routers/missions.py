@@ -7,7 +7,7 @@ from typing import Any
 
 from fastapi import HTTPException, Request, Response
 
-from groundstation.api.deps import Flight, StationDep
+from groundstation.api.deps import FlightApiDep, StationDep
 from groundstation.api.models import EnergyOut, MissionListItem, MissionRecord
 from groundstation.api.routers import ERRORS, router
 from groundstation.api.station import Station
@@ -102,6 +102,6 @@ def delete_mission(mission_id: str, station: StationDep) -> Response:
 
 
 @api.get("/missions/{mission_id}/energy", response_model=EnergyOut)
-def mission_energy(mission_id: str, station: StationDep, flight: Flight) -> Any:
+def mission_energy(mission_id: str, station: StationDep, flight: FlightApiDep) -> Any:
     """The pre-flight energy check against the battery as it is now."""
     return flight.check_mission(stored(station, mission_id))

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from fastapi import HTTPException
 
-from groundstation.api.deps import Flight, Pilot
+from groundstation.api.deps import FlightApiDep, Pilot
 from groundstation.api.models import ParamIn, ParamList, ParamOut
 from groundstation.api.routers import router
 from protocols.status import ParamInfo
@@ -14,12 +14,12 @@ api = router("params")
 
 
 @api.get("/params", response_model=ParamList)
-def params(flight: Flight) -> list[ParamInfo]:
+def params(flight: FlightApiDep) -> list[ParamInfo]:
     return list(flight.params().values())
 
 
 @api.get("/params/{name}", response_model=ParamOut)
-def get_param(name: str, flight: Flight) -> ParamInfo:
+def get_param(name: str, flight: FlightApiDep) -> ParamInfo:
     known = flight.params()
     if name not in known:
         raise HTTPException(404, f"the vehicle has no parameter {name!r}")
@@ -27,6 +27,6 @@ def get_param(name: str, flight: Flight) -> ParamInfo:
 
 
 @api.put("/params/{name}", response_model=ParamOut)
-def set_param(name: str, body: ParamIn, flight: Flight, by: Pilot) -> ParamInfo:
+def set_param(name: str, body: ParamIn, flight: FlightApiDep, by: Pilot) -> ParamInfo:
     flight.set_param(name, body.value)
     return get_param(name, flight)

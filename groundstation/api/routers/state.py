@@ -7,7 +7,7 @@ from typing import Annotated, Any
 
 from fastapi import Query
 
-from groundstation.api.deps import Flight, StationDep
+from groundstation.api.deps import FlightApiDep, StationDep
 from groundstation.api.models import LinkHealthOut, LoopStatsOut, SessionEventList, TopicOut, VehicleOut
 from groundstation.api.routers import router
 from protocols.messages import TOPICS, LinkHealth, json_schema, to_jsonable
@@ -16,13 +16,13 @@ api = router("state")
 
 
 @api.get("/vehicle", response_model=VehicleOut)
-def vehicle(flight: Flight, station: StationDep) -> dict[str, Any]:
+def vehicle(flight: FlightApiDep, station: StationDep) -> dict[str, Any]:
     holder = station.lease.holder
     return dataclasses.asdict(flight.status()) | {"pilot": None if holder is None else holder.pilot}
 
 
 @api.get("/link", response_model=LinkHealthOut)
-def link(flight: Flight, station: StationDep) -> Any:
+def link(flight: FlightApiDep, station: StationDep) -> Any:
     health = station.bus.latest(LinkHealth)
     return flight.status().link if health is None else to_jsonable(health)
 
@@ -39,6 +39,6 @@ def topics() -> list[dict[str, Any]]:
 
 
 @api.get("/loop", response_model=LoopStatsOut)
-def loop_stats(flight: Flight, window_s: Annotated[float, Query(gt=0, le=600)] = 60.0) -> Any:
+def loop_stats(flight: FlightApiDep, window_s: Annotated[float, Query(gt=0, le=600)] = 60.0) -> Any:
     """The 100 Hz loop's health: telemetry-to-command latency over the last window_s."""
     return flight.loop_stats(window_s)

@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from protocols import appchannel as app
+from protocols import control_lines as ctl
 from protocols import crtp
-from protocols import emulator as ctl
 from protocols.errors import ProtocolError
 from protocols.logblocks import FAST, SLOW, LogType
 
