@@ -291,7 +291,7 @@ def _campaign(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _campaign_report(result: dict[str, Any], path: Path) -> None:
-    from groundstation.sim.report import write_campaign_report
+    from groundstation.sim.campaign_report import write_campaign_report
 
     try:
         write_campaign_report(result, path)

@@ -57,7 +57,7 @@ def export_log(args: Any) -> Path:
 def report_log(args: Any) -> Path:
     """`logs report`: the flight report of FILE written to a new file (never over one), beside
     FILE unless named."""
-    from groundstation.recorder.report import flight_report, report_name
+    from groundstation.recorder.flight_report import flight_report, report_name
 
     src = Path(args.file)
     out = Path(args.output) if args.output else report_name(src)

@@ -22,9 +22,9 @@ from groundstation.api.routers import ERRORS, router
 from groundstation.api.station import Station
 from groundstation.recorder.check import LogError, looks_finished, recover, recovered_name
 from groundstation.recorder.export import Selection, default_name, export, plan
+from groundstation.recorder.flight_report import flight_report
 from groundstation.recorder.library import listing, log_in
 from groundstation.recorder.progress import READS
-from groundstation.recorder.report import flight_report
 
 api = router("logs")
 JOB = {"model": JobOut, "description": "taking longer than a moment: the job (poll its status_url, then fetch "

@@ -10,8 +10,8 @@ import subprocess
 import sys
 from typing import Any, cast
 
+from groundstation.sim.campaign_report import campaign_report
 from groundstation.sim.campaigns.lifetime import PAPER_LIFETIME_MIN
-from groundstation.sim.report import campaign_report
 
 MISSION3: dict[str, Any] = {
     "name": "three",
