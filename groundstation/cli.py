@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -242,144 +241,75 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _progress(label: str, quiet: bool) -> tuple[Callable[[float], None] | None, Callable[[], None]]:
-    if quiet:
-        return None, lambda: None
-    from tqdm import tqdm
-
-    bar = tqdm(
-        total=1000, desc=label, file=sys.stderr, leave=False, bar_format="{desc} {bar} {percentage:3.0f}% {elapsed}"
-    )
-
-    def update(fraction: float) -> None:
-        bar.n = int(1000 * min(max(fraction, 0.0), 1.0))
-        bar.refresh()
-
-    return update, bar.close
+def _print_json(out: Any) -> int:
+    json.dump(out, sys.stdout)
+    sys.stdout.write("\n")
+    return 0
 
 
-def _campaign(args: argparse.Namespace) -> dict[str, Any]:
-    from groundstation.sim import campaigns
+def _campaign(args: argparse.Namespace) -> int:
+    from groundstation.apps.campaign import run_campaign
 
-    name, spec = args.name, CAMPAIGNS[args.name]
-    if args.diameter_cm is not None and name != "balloon":
-        raise SystemExit(f"beavis-gs: --diameter-cm applies to the balloon campaign only, not {name!r}")
-    report = Path(args.report) if args.report else None
-    if report is not None and not report.parent.is_dir():
-        raise SystemExit(f"beavis-gs: --report {report}: no such directory {report.parent}")
-    if report is not None and (report.exists() or report.is_symlink()):
-        raise SystemExit(f"beavis-gs: --report {report} exists already: name another file, nothing was run")
-    progress, close = _progress(f"campaign {name}", args.quiet)
-    wind = spec.default_wind_mps if args.wind is None else args.wind
-    kwargs = (
-        {"diameter_cm": args.diameter_cm}
-        if name == "balloon"
-        else {"n": args.n or spec.default_n, "seed": args.seed, "wind_mps": wind, "progress": progress}
-    )
-    t0 = time.perf_counter()
-    try:
-        result = campaigns.run(name, **kwargs)
-    except ValueError as exc:
-        raise SystemExit(f"beavis-gs: {exc}") from None
-    finally:
-        close()
-    result["campaign"] = name
-    result["wall_s"] = round(time.perf_counter() - t0, 2)
-    if report is not None:
-        _campaign_report(result, report)
-    return result
+    return _print_json(run_campaign(args.name, n=args.n, seed=args.seed, wind_mps=args.wind,
+                                    diameter_cm=args.diameter_cm, report=Path(args.report) if args.report else None,
+                                    quiet=args.quiet))
 
 
-def _campaign_report(result: dict[str, Any], path: Path) -> None:
-    from groundstation.sim.campaign_report import write_campaign_report
+def _bench(args: argparse.Namespace) -> int:
+    from groundstation.bench import run_bench
 
-    try:
-        write_campaign_report(result, path)
-    except FileExistsError:
-        raise SystemExit(f"beavis-gs: --report {path} exists already (it appeared during the campaign): "
-                         "nothing was overwritten") from None
-    except OSError as exc:
-        raise SystemExit(f"beavis-gs: --report {path}: cannot write it: {exc.strerror}") from None
-    print(f"beavis-gs: campaign report written to {path}", file=sys.stderr)
+    return _print_json(run_bench(args.what, args.seconds, args.browsers, args.foxglove, args.fuzz))
+
+
+def _serve(args: argparse.Namespace) -> int:
+    from groundstation.apps.serve import serve
+
+    data_dir = Path(args.data_dir) if args.data_dir else None
+    return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open,
+                 args.balloon_diameter_cm / 100.0, foxglove_port=args.foxglove_port,
+                 foxglove_host=args.foxglove_host, access=_access(args), shadows=not args.no_shadows)
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from groundstation.apps.serve import serve
-    from groundstation.recorder.check import LogError, verify
+    from groundstation.apps.serve import serve_replay
 
-    path = Path(args.file)
-    try:
-        verify(path)  # (before anything starts: a bad file is named, not a failed start-up)
-    except LogError as exc:
-        raise SystemExit(f"beavis-gs: replay: {exc}") from None
     data_dir = Path(args.data_dir) if args.data_dir else None
-    return serve(args.host, args.port, SessionConfig(log_dir=None), data_dir, args.token, args.open,
-                 args.balloon_diameter_cm / 100.0, replay=path, replay_speed=args.speed, access=_access(args),
-                 shadows=not args.no_shadows)
+    return serve_replay(Path(args.file), args.host, args.port, data_dir, args.token, args.open,
+                        args.balloon_diameter_cm / 100.0, speed=args.speed, access=_access(args),
+                        shadows=not args.no_shadows)
 
 
-def _bench(args: argparse.Namespace) -> dict[str, Any]:
-    if args.what == "link":
-        from groundstation.bench.link import bench_link
+def _logs(args: argparse.Namespace) -> int:
+    from groundstation.apps import logs
 
-        return bench_link(seconds=max(args.seconds or 10.0, 5.0))
-    if args.what == "loop":
-        from groundstation.bench.loop import bench_loop
-
-        return bench_loop(seconds=max(args.seconds or 60.0, 10.0), foxglove=args.foxglove, garbage=args.fuzz)
-    if args.what == "recorder":
-        from groundstation.bench.recorder import bench_recorder
-
-        return bench_recorder()
-    if args.what == "ui":
-        from groundstation.bench.ui import bench_ui
-
-        return bench_ui(browsers=max(args.browsers, 1), seconds=max(args.seconds or 20.0, 5.0))
-    from groundstation.bench.sim import bench_sim
-
-    return bench_sim(min_s=args.seconds or 3.0)
+    return logs.run(args)
 
 
-def _fly(args: argparse.Namespace) -> dict[str, Any]:
+def _fly(args: argparse.Namespace) -> int:
     from groundstation.apps.fly import fly
 
-    return fly(args.mission, _session_config(args), args.override_energy)
+    return _print_json(fly(args.mission, _session_config(args), args.override_energy))
 
 
-def _demo(args: argparse.Namespace) -> dict[str, Any]:
-    from groundstation.apps.demo import fly_demo
+def _demo(args: argparse.Namespace) -> int:
+    from groundstation.apps.demo import run_demo
 
-    progress, close = _progress("flying", False)
-    try:
-        return fly_demo(seed=args.seed, wind_mps=args.wind, progress=progress)
-    finally:
-        close()
+    out = run_demo(seed=args.seed, wind_mps=args.wind)
+    if args.json:
+        return _print_json(out)
+    print(out["report"])
+    return 0 if out["completed"] else 1
+
+
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "campaign": _campaign, "bench": _bench, "sitl": sitl.run, "serve": _serve, "replay": _replay, "logs": _logs,
+    "fly": _fly, "demo": _demo,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    if args.command == "sitl":
-        return sitl.run(args)
-    if args.command == "serve":
-        from groundstation.apps.serve import serve
-
-        data_dir = Path(args.data_dir) if args.data_dir else None
-        return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open,
-                     args.balloon_diameter_cm / 100.0, foxglove_port=args.foxglove_port,
-                     foxglove_host=args.foxglove_host, access=_access(args), shadows=not args.no_shadows)
-    if args.command == "replay":
-        return _replay(args)
-    if args.command == "logs":
-        from groundstation.apps import logs
-
-        return logs.run(args)
-    out = {"campaign": _campaign, "bench": _bench, "fly": _fly, "demo": _demo}[args.command](args)
-    if args.command == "demo" and not args.json:
-        print(out["report"])
-        return 0 if out["completed"] else 1
-    json.dump(out, sys.stdout)
-    sys.stdout.write("\n")
-    return 0
+    return COMMANDS[args.command](args)
 
 
 if __name__ == "__main__":

@@ -1,2 +1,3 @@
-"""The programs the station runs as: `serve` (the service), `fly` (one mission, headless) and `demo`
-(a lockstep flight in the terminal)."""
+"""The programs the station runs as: `serve` (the service, and a log's replay), `fly` (one mission,
+headless), `demo` (a lockstep flight in the terminal), `campaign` (one of the paper's evaluations)
+and `logs` (the recorded flights)."""

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from groundstation.apps.progress_bar import progress_bar
 from groundstation.mission.model import Mission
 from groundstation.sim.campaigns.common import gusty
 from groundstation.sim.harness import fly_mission
@@ -76,3 +77,12 @@ def fly_demo(seed: int = 0, wind_mps: float = 0.5, progress: Callable[[float], N
     }
     summary["report"] = _report(summary, errors)
     return summary
+
+
+def run_demo(seed: int = 0, wind_mps: float = 0.5) -> dict[str, Any]:
+    """`fly_demo` with its progress as a bar on stderr."""
+    progress, close = progress_bar("flying")
+    try:
+        return fly_demo(seed=seed, wind_mps=wind_mps, progress=progress)
+    finally:
+        close()

@@ -19,6 +19,7 @@ from fastapi import FastAPI
 from groundstation.apps.logs import unfinished_notice
 from groundstation.apps.service import create_app
 from groundstation.config import BALLOON_DIAMETER_M, Access, ServeSettings, SessionConfig, default_data_dir, is_loopback
+from groundstation.recorder.check import LogError, verify
 
 PING_S = 3.0  # each WebSocket (a browser's page, a stream client) is pinged this often
 PONG_S = 5.0  # and dropped when it has not answered for this long
@@ -153,3 +154,16 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     finally:
         sock.close()
     return 0 if server.started else 1
+
+
+def serve_replay(path: Path, host: str, port: int, data_dir: Path | None, token: str | None,
+                 open_browser: bool = False, balloon_diameter_m: float = BALLOON_DIAMETER_M, speed: float = 1.0,
+                 access: Access | None = None, shadows: bool = True) -> int:
+    """`beavis-gs replay`: the service showing the flight log at `path`, which is checked whole first
+    (a bad file is named, not a failed start-up)."""
+    try:
+        verify(path)
+    except LogError as exc:
+        raise SystemExit(f"beavis-gs: replay: {exc}") from None
+    return serve(host, port, SessionConfig(log_dir=None), data_dir, token, open_browser, balloon_diameter_m,
+                 replay=path, replay_speed=speed, access=access, shadows=shadows)
