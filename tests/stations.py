@@ -299,14 +299,11 @@ def connect_cflib(uri: str, cache: str):
 
 def status_reply(replies: list[bytes], timeout_s: float = 3.0):
     """The first VehicleStatus among the app-channel packets `replies` gathers, waiting up to
-    timeout_s (None if none came): the thermal camera's chunks share the channel and may come first."""
-    import time
-
+    timeout_s: the thermal camera's chunks share the channel and may come first."""
     from protocols import appchannel
 
-    deadline = time.monotonic() + timeout_s
-    while True:
-        statuses = [m for m in map(appchannel.decode, list(replies)) if isinstance(m, appchannel.VehicleStatus)]
-        if statuses or time.monotonic() > deadline:
-            return statuses[0] if statuses else None
-        time.sleep(0.02)
+    def statuses() -> list[appchannel.VehicleStatus]:
+        return [m for m in map(appchannel.decode, list(replies)) if isinstance(m, appchannel.VehicleStatus)]
+
+    eventually(lambda: bool(statuses()), timeout_s, "a VehicleStatus reply", 0.02)
+    return statuses()[0]

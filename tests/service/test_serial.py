@@ -17,6 +17,7 @@ from firmware_bridge.serial_server import SerialServer, _xor
 from protocols import appchannel as app
 from protocols import crtp
 from tests.stations import connect_cflib, sitl, status_reply
+from tests.waiting import eventually
 
 pytestmark = pytest.mark.skipif(os.geteuid() != 0, reason="the /dev/ttyUSB<n> link cflib needs takes root")
 
@@ -64,10 +65,7 @@ def test_stock_cflib_connects_to_sitl_over_serial_and_streams(sitl_serial_uri: s
         block.stop()
         assert len(samples) >= 2.0 * 95, len(samples)
         cf.param.set_value("beavis.watchdogMs", 350)
-        deadline = time.monotonic() + 3.0
-        while time.monotonic() < deadline and cf.param.get_value("beavis.watchdogMs") != "350":
-            time.sleep(0.05)
-        assert cf.param.get_value("beavis.watchdogMs") == "350"
+        eventually(lambda: cf.param.get_value("beavis.watchdogMs") == "350", 3.0, "the parameter written", 0.05)
         replies: list[bytes] = []
         cf.appchannel.packet_received.add_callback(lambda data: replies.append(bytes(data)))
         cf.appchannel.send_packet(app.Disarm(seq=9).encode())

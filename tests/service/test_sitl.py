@@ -16,6 +16,7 @@ from firmware_bridge.udp_server import UdpServer
 from protocols import appchannel as app
 from protocols import crtp
 from tests.stations import connect_cflib, sitl, status_reply
+from tests.waiting import eventually
 
 
 @pytest.fixture
@@ -65,10 +66,7 @@ def test_stock_cflib_connects_reads_tocs_streams_writes_params_and_talks_app(sit
         assert abs(samples[-1]["acc.z"] - 1.0) < 0.05  # resting on the floor: 1 g
 
         cf.param.set_value("beavis.watchdogMs", 450)
-        deadline = time.monotonic() + 3.0
-        while time.monotonic() < deadline and cf.param.get_value("beavis.watchdogMs") != "450":
-            time.sleep(0.05)
-        assert cf.param.get_value("beavis.watchdogMs") == "450"
+        eventually(lambda: cf.param.get_value("beavis.watchdogMs") == "450", 3.0, "the parameter written", 0.05)
 
         replies: list[bytes] = []
         cf.appchannel.packet_received.add_callback(lambda data: replies.append(bytes(data)))
