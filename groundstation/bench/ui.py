@@ -12,8 +12,9 @@ baseline), then with B pages open, over the same length of time.
   driver -> here) is counted in, so the figure is an upper bound;
 - the spread: the measurement is cut into `windows` windows of equal length and each figure is
   also given per window (a slow spell of this VM falls in one window, not on the whole run);
-- what a frame costs the page: the main thread's long tasks (over 50 ms, the browser's own
-  PerformanceObserver), their count and the milliseconds they take per second.
+- what a frame costs the page, from inside it: the share of its main thread's time in long tasks
+  (over 50 ms, the browser's own PerformanceObserver) and the intervals between its animation
+  frames (a page drawing in software on a busy machine gets few).
 
 The pages are opened one after another, each given what time software rendering needs to draw."""
 
@@ -39,9 +40,15 @@ TARGET_LOOP_RATIO = 1.5
 TARGET_POSE_HZ = 30.0
 TARGET_PANE_HZ = 10.0
 LOAD_TIMEOUT_S = 180.0  # a software-rendered page, with others already drawing, can take this long to load
-LONG_TASKS = """window.__longTasks = [];
-new PerformanceObserver(list => { for (const e of list.getEntries()) window.__longTasks.push(e.duration); })
-  .observe({type: "longtask", buffered: true});"""
+# What a frame costs the page, seen from inside it: its main thread's long tasks (over 50 ms) and the
+# intervals between animation frames (a main thread busy drawing in software gives fewer of them).
+PAGE_PROBE = """window.__probe = {t0: performance.now(), tasks: [], frames: []};
+new PerformanceObserver(list => {
+  for (const e of list.getEntries()) window.__probe.tasks.push([e.startTime, e.duration]);
+}).observe({type: "longtask"});
+(function frame(t) { window.__probe.frames.push(t); requestAnimationFrame(frame); })(performance.now());"""
+PROBE_RESET = "window.__probe.t0 = performance.now(); window.__probe.tasks = []; window.__probe.frames = [];"
+PROBE_READ = "({...window.__probe, t1: performance.now()})"
 VEHICLE_NODE = "/vehicle"
 ALTITUDE_SERIES = "separation (m)"  # the altitude plot, told apart from the others by a series' label
 
@@ -64,7 +71,7 @@ class PageProbe:
         self._plot: str | None = None
 
     def attach(self, page: Any) -> None:
-        page.add_init_script(LONG_TASKS)
+        page.add_init_script(PAGE_PROBE)
         page.on("websocket", lambda ws: ws.on("framereceived", self.frame))
 
     def frame(self, payload: bytes | str) -> None:
@@ -135,15 +142,15 @@ def _with_browsers(url: str, browsers: int, seconds: float, http: httpx.Client) 
             pages[0].wait_for_timeout(2000)
             for probe, page in zip(probes, pages, strict=True):
                 probe.clear()
-                page.evaluate("window.__longTasks = []")
+                page.evaluate(PROBE_RESET)
             t0 = time.monotonic_ns()
             pages[0].wait_for_timeout(seconds * 1000)  # (Playwright hands events over while it waits)
             p99, late = _loop_p99(http, seconds)
-            long_tasks = [page.evaluate("window.__longTasks") for page in pages]
+            inside = [page.evaluate(PROBE_READ) for page in pages]
         finally:
             browser.close()
     return probes, {"p99": p99, "late_ticks": late, "requests_off_loopback": outside, "t0_ns": t0,
-                    "long_tasks_ms": [t for page_tasks in long_tasks for t in page_tasks]}
+                    "pages": inside}
 
 
 def _windowed(probes: list[PageProbe], arrivals: dict[tuple[float, ...], int], t0_ns: int, seconds: float,
@@ -163,10 +170,23 @@ def _windowed(probes: list[PageProbe], arrivals: dict[tuple[float, ...], int], t
     return out
 
 
-def _long_tasks(durations_ms: list[float], browsers: int, seconds: float) -> dict[str, float | int | None]:
-    return {"long_tasks_per_page_s": round(len(durations_ms) / browsers / seconds, 2),
-            "long_task_ms_per_page_s": round(sum(durations_ms) / browsers / seconds, 1),
-            "long_task_ms_p95": _percentile(durations_ms, 95)}
+def _page_costs(pages: list[dict[str, Any]]) -> dict[str, float | None]:
+    """From each page's own probe: the share of its main thread's time in long tasks (their union,
+    within the measurement), their count per second, and the intervals between its frames."""
+    shares, rates, frames, durations = [], [], [], []
+    for p in pages:
+        t0, t1 = p["t0"], p["t1"]
+        busy, end = 0.0, t0
+        for start, duration in sorted(p["tasks"]):
+            lo, hi = max(start, end), min(start + duration, t1)
+            busy, end = busy + max(0.0, hi - lo), max(end, hi)
+        shares.append(busy / (t1 - t0))
+        rates.append(len(p["tasks"]) / ((t1 - t0) / 1e3))
+        frames += np.diff(p["frames"]).tolist()
+        durations += [d for _, d in p["tasks"]]
+    return {"page_long_task_share_max": round(max(shares), 3), "page_long_tasks_per_s_max": round(max(rates), 2),
+            "page_long_task_ms_p95": _percentile(durations, 95), "page_frame_interval_ms_p50": _percentile(frames, 50),
+            "page_frame_interval_ms_p95": _percentile(frames, 95)}
 
 
 def bench_ui(browsers: int = 3, seconds: float = 20.0, windows: int = 4) -> dict[str, Any]:
@@ -204,7 +224,7 @@ def bench_ui(browsers: int = 3, seconds: float = 20.0, windows: int = 4) -> dict
         "loop_late_ticks_loaded": loaded["late_ticks"],
         "requests_off_loopback": loaded["requests_off_loopback"],
         "windows": _windowed(probes, arrivals, loaded["t0_ns"], seconds, windows),
-        **_long_tasks(loaded["long_tasks_ms"], browsers, seconds),
+        **_page_costs(loaded["pages"]),
     }
     ratio = out["loop_p99_ms_loaded"] / baseline_p99 if baseline_p99 and loaded["p99"] is not None else None
     out["ratio_loop_p99_loaded_vs_baseline"] = None if ratio is None else round(ratio, 3)

@@ -102,9 +102,6 @@ class FlightApi(CommandsApi, ReadoutsApi, ParamsApi, WorldApi, Protocol):
     methods, by name."""
 
 
-PARTS: tuple[tuple[str, type], ...] = (
-    ("commands", CommandsApi), ("readouts", ReadoutsApi), ("params", ParamsApi), ("world", WorldApi))
-
 if TYPE_CHECKING:  # (the child imports it when it runs: the API process never needs the session's code)
     from groundstation.session.session import Session
 
@@ -116,8 +113,9 @@ def served(session: Session) -> dict[str, Callable[..., object]]:
     readouts: ReadoutsApi = session.readouts
     params: ParamsApi = session.params
     world: WorldApi = session.world
-    parts = {"commands": commands, "readouts": readouts, "params": params, "world": world}
-    return {name: getattr(parts[part], name) for part, api in PARTS for name in vars(api) if not name.startswith("_")}
+    parts: list[tuple[object, type]] = [
+        (commands, CommandsApi), (readouts, ReadoutsApi), (params, ParamsApi), (world, WorldApi)]
+    return {name: getattr(part, name) for part, api in parts for name in vars(api) if not name.startswith("_")}
 
 
 class FlightProcessError(RuntimeError):
