@@ -89,6 +89,7 @@ class VehicleSnapshot:
     flight: FlightSummary
     terrain: tuple[TerrainBox, ...] = ()
     replay: bool = False  # a recorded flight played back (`beavis-gs replay`): no vehicle, no commands
+    allowed_commands: tuple[str, ...] = ()  # the commands the session would carry out now (its state table)
 
 
 @dataclass(frozen=True)
@@ -116,6 +117,25 @@ class LoopStats:
     latency_ms: dict[str, float | None] = field(default_factory=dict)  # p50, p99, max
     priority: str = "normal"  # what the OS granted the flight process
     bridge_dropped: int = 0  # bus messages the bridge to the API process had to drop (its reader stalled)
+
+
+@dataclass(frozen=True)
+class PreflightItem:
+    """One item of the pre-flight checklist: green or red, and why. A red `required` item refuses
+    arming; a red advisory one (the thermal camera) is only said."""
+
+    name: str  # link, calibrated, battery, motors, geofence, energy, recorder, disk, thermal_camera
+    ok: bool
+    detail: str
+    required: bool = True
+
+
+@dataclass(frozen=True)
+class Preflight:
+    """The checklist before arming; `ready` when no required item is red."""
+
+    ready: bool
+    items: tuple[PreflightItem, ...]
 
 
 @dataclass(frozen=True)

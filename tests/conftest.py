@@ -1,10 +1,12 @@
 """The suite's three tiers, one directory each: `tests/unit` (in-process, no sockets,
 subprocesses or sleeps: `make fast`), `tests/service` (the real link, `serve`, subprocesses and
 flights in real time) and `tests/browser` (Chromium, one at a time). Each test is marked with its
-tier's name, so `-m unit` and the like select by tier too."""
+tier's name, so `-m unit` and the like select by tier too. The fixtures here are shared by the
+tiers: `rng`, and `short_flight`, a real flight's log for the service and browser tiers."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -24,3 +26,18 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def short_flight(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real flight's log, shared read-only: the short two-waypoint mission flown by `fly` on the
+    emulated vehicle through the session (copy it before changing anything)."""
+    from groundstation.apps.fly import fly
+    from groundstation.config import SessionConfig
+    from tests.missions import SHORT
+
+    d = tmp_path_factory.mktemp("short-flight")
+    (d / "short.json").write_text(json.dumps(SHORT))
+    assert fly(str(d / "short.json"), SessionConfig(log_dir=str(d / "logs")))["completed"]
+    (path,) = (d / "logs").glob("*-flight.mcap")
+    return path

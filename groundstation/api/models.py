@@ -83,6 +83,8 @@ TerrainBoxOut = model_of(status.TerrainBox, "TerrainBoxOut", base=Out)
 FlightOut = model_of(status.FlightSummary, "FlightOut", base=Out)
 VehicleOut = model_of(status.VehicleSnapshot, "VehicleOut", base=Out, pilot=(str | None, None))
 ReplayOut = model_of(status.ReplayState, "ReplayOut", base=Out)
+PreflightItemOut = model_of(status.PreflightItem, "PreflightItemOut", base=Out)
+PreflightOut = model_of(status.Preflight, "PreflightOut", base=Out)
 
 
 class ReplayIn(BaseModel):

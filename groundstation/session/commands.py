@@ -13,7 +13,7 @@ from groundstation.mission.energy import EnergyEstimate, estimate_mission
 from groundstation.mission.executor import MissionExecutor
 from groundstation.mission.model import RETURN_SPEED_MPS, Mission
 from groundstation.session.machine import DEFAULT_FENCE, Machine
-from groundstation.session.states import AIRBORNE, CommandRefused, SessionState, require
+from groundstation.session.states import AIRBORNE, CommandRefused, SessionState, allowed, require
 from protocols.telemetry import TOF_MAX_M, TOF_MIN_M
 
 S = SessionState
@@ -26,6 +26,12 @@ class Commands:
 
     def __init__(self, machine: Machine) -> None:
         self.s = machine
+
+    def allowed(self) -> tuple[str, ...]:
+        """What the state table allows now, less resume and skip without a mission to do them to."""
+        ex = self.s.executor
+        no_mission = ("resume", "skip") if ex is None or ex.done else ()
+        return tuple(c for c in allowed(self.s.state) if c not in no_mission)
 
     def arm(self, by: str = "pilot") -> None:
         s = self.s

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import time
 
-from groundstation.session.commands import CALIBRATION_TICKS
+from groundstation.session.commands import CALIBRATION_TICKS, Commands
 from groundstation.session.machine import Machine
 from groundstation.session.states import AIRBORNE
 from groundstation.session.world import World
@@ -24,8 +24,8 @@ from protocols.status import (
 class Readouts:
     """`session.readouts`: status, flight_summary and loop_stats, read under the session's lock."""
 
-    def __init__(self, machine: Machine, world: World) -> None:
-        self.s, self.world = machine, world
+    def __init__(self, machine: Machine, world: World, commands: Commands) -> None:
+        self.s, self.world, self.commands = machine, world, commands
 
     def status(self) -> VehicleSnapshot:
         s = self.s
@@ -50,6 +50,7 @@ class Readouts:
                 calibrated=s.rest_ticks >= CALIBRATION_TICKS or s.state in AIRBORNE,
                 flight=self.flight_summary(),
                 terrain=self.world.known_terrain(),
+                allowed_commands=self.commands.allowed(),
             )
 
     def flight_summary(self) -> FlightSummary:

@@ -50,7 +50,7 @@ class Session(Machine):
         self.commands = Commands(self)
         self.params = VehicleParams(self.link)
         self.world = World(self)
-        self.readouts = Readouts(self, self.world)
+        self.readouts = Readouts(self, self.world, self.commands)
         self.autopilot = Autopilot(self, self.commands)
 
     # --- life cycle ----------------------------------------------------------------------------

@@ -71,6 +71,11 @@ def check_transition(frm: SessionState, to: SessionState) -> None:
         raise CommandRefused(f"cannot go from {frm.value} to {to.value}")
 
 
+def allowed(state: SessionState) -> tuple[str, ...]:
+    """The commands ALLOWED lets run in `state`, in its order."""
+    return tuple(command for command, (_, states) in ALLOWED.items() if state in states)
+
+
 def require(state: SessionState, command: str) -> None:
     """Refuse `command` unless ALLOWED lets it run in `state`, naming the states that do."""
     what, states = ALLOWED[command]

@@ -92,6 +92,7 @@ def test_rotor_fault_mid_mission_recovers_and_lands(tmp_path, recovery):
         assert dist_xy(p.truth()["position_m"], mission["recovery"]) <= 1.0
         spun = statistics.median(yaw_rate)
         assert spun > 1.2 if recovery == "spin" else spun < 0.8, spun
+        p.wait_calibrated()
         r = p.http.post("/commands/arm")  # not again before the motor is checked
         assert r.status_code == 409 and "motor 3" in r.json()["detail"]
         p.ok("POST", "/inject/clear")
@@ -156,5 +157,6 @@ def test_critical_charge_lands_where_it_is_and_disarms(tmp_path):
             follow(ws, lambda m: is_event(m, to_state="landed"), 60)
         assert p.status()["battery"]["state"] == "critical" and not p.truth()["armed"]
         assert dist_xy(p.truth()["position_m"], mission["recovery"]) > 0.5  # it came down where it was
+        p.wait_calibrated()
         r = p.http.post("/commands/arm")
         assert r.status_code == 409 and "critical" in r.json()["detail"]

@@ -1,15 +1,20 @@
-"""The pilot's commands (each needs the lease). A command the session's state does not allow is
-answered 409, naming the states it needs."""
+"""The pilot's commands (each needs the lease), and the pre-flight checklist. A command the
+session's state does not allow is answered 409, naming the states it needs; so is an arm with a
+red item on the checklist, naming the item."""
 
 from __future__ import annotations
 
 import dataclasses
 
 from groundstation.api.deps import FlightApiDep, Pilot, StationDep
-from groundstation.api.models import CommandOut, StartIn, StartOut, TakeoffIn
+from groundstation.api.models import CommandOut, PreflightOut, StartIn, StartOut, TakeoffIn
+from groundstation.api.preflight import preflight
 from groundstation.api.routers import router
 from groundstation.api.routers.missions import stored
+from groundstation.api.station import Station
 from groundstation.session.process import FlightApi
+from groundstation.session.states import CommandRefused
+from protocols.status import Preflight
 
 api = router("commands")
 
@@ -19,8 +24,25 @@ def done(flight: FlightApi, detail: str = "") -> CommandOut:
     return CommandOut(ok=True, state=flight.status().state, detail=detail)
 
 
+def _checklist(station: Station, flight: FlightApi, mission_id: str | None) -> Preflight:
+    return preflight(station, flight, None if mission_id is None else stored(station, mission_id))
+
+
+@api.get("/preflight", response_model=PreflightOut)
+def get_preflight(flight: FlightApiDep, station: StationDep, mission_id: str | None = None) -> Preflight:
+    """The checklist before arming: link, calibration, battery, the recorder and its disk, the
+    thermal camera, and with `mission_id` the mission's geofence and energy check."""
+    return _checklist(station, flight, mission_id)
+
+
 @api.post("/commands/arm", response_model=CommandOut)
-def arm(flight: FlightApiDep, by: Pilot) -> CommandOut:
+def arm(flight: FlightApiDep, station: StationDep, by: Pilot, mission_id: str | None = None) -> CommandOut:
+    """Arm, once every required item of the pre-flight checklist (`mission_id`: also the mission's)
+    is green; refused naming the first red one."""
+    if "arm" in flight.status().allowed_commands:
+        red = next((i for i in _checklist(station, flight, mission_id).items if i.required and not i.ok), None)
+        if red is not None:
+            raise CommandRefused(f"pre-flight check: {red.name}: {red.detail}")
     flight.arm(by)
     return done(flight)
 

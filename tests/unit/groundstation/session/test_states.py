@@ -11,6 +11,7 @@ from groundstation.session.states import (
     TRANSITIONS,
     CommandRefused,
     SessionState,
+    allowed,
     check_transition,
     require,
 )
@@ -74,3 +75,12 @@ def test_low_returns_and_critical_lands_where_it_is() -> None:
     assert crit is not None and crit.action == "land" and crit.reason == "battery critical: landing here"
     assert failsafe(S.RETURNING, (0.0, 0.0, 1.0), _battery("low", 18.0), FENCE) is None  # already on its way back
     assert failsafe(S.LANDING, (0.0, 0.0, 1.0), _battery("critical", 7.5), FENCE) is None  # already coming down
+
+
+def test_the_state_table_says_what_each_state_allows() -> None:
+    assert allowed(S.DISARMED) == ("arm", "disarm", "clear_faults", "emergency_stop")
+    assert allowed(S.MISSION) == ("pause", "skip", "return_home", "land", "emergency_stop")
+    assert allowed(S.CONNECTING) == ()
+    for state in S:
+        for command in allowed(state):
+            require(state, command)  # (no refusal for what the table allows)
