@@ -10,7 +10,6 @@ TEST_STAMP := $(VENV)/.installed-test
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
 
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -q -e .
@@ -26,11 +25,13 @@ run: $(STAMP)
 
 # Lint and types first: a finding fails the suite like a failing test. The UI tests drive Debian's
 # Chromium, installed here when it is missing (CI runs as root on a clean machine). The tiers run
-# in two parts, both always: unit and service two at a time (most service tests wait on flights in
-# real time), then the browser tier one at a time (software WebGL takes what cores it gets).
+# in two parts, both always: unit and service three at a time on 2 cores (most service tests wait
+# on flights in real time: the service tier took 6:41 three at a time against 7:52 two at a time,
+# the machine still 14 % idle), then the browser tier one at a time (software WebGL takes what
+# cores it gets).
 test: lint /usr/bin/chromium
 	@status=0; \
-	$(BIN)/python -m pytest tests/unit tests/service -n 2 --dist worksteal || status=$$?; \
+	$(BIN)/python -m pytest tests/unit tests/service -n 3 --dist worksteal || status=$$?; \
 	$(BIN)/python -m pytest tests/browser || status=$$?; \
 	exit $$status
 

@@ -6,6 +6,7 @@ tiers: `rng`, and `short_flight`, a real flight's log for the service and browse
 
 from __future__ import annotations
 
+import fcntl
 import json
 from pathlib import Path
 
@@ -29,15 +30,23 @@ def rng() -> np.random.Generator:
 
 
 @pytest.fixture(scope="session")
-def short_flight(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def short_flight(tmp_path_factory: pytest.TempPathFactory, worker_id: str) -> Path:
     """A real flight's log, shared read-only: the short two-waypoint mission flown by `fly` on the
-    emulated vehicle through the session (copy it before changing anything)."""
+    emulated vehicle through the session (copy it before changing anything). Flown once a run:
+    the workers of one `pytest -n` run share it (the first to ask flies it, under a lock)."""
     from groundstation.apps.fly import fly
     from groundstation.config import SessionConfig
     from tests.missions import SHORT
 
-    d = tmp_path_factory.mktemp("short-flight")
-    (d / "short.json").write_text(json.dumps(SHORT))
-    assert fly(str(d / "short.json"), SessionConfig(log_dir=str(d / "logs")))["completed"]
+    base = tmp_path_factory.getbasetemp()
+    d = (base if worker_id == "master" else base.parent) / "short-flight"
+    with open(d.parent / "short-flight.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not d.exists():  # (flown aside and renamed: a failed flight leaves no half a log to share)
+            part = d.with_name(f"short-flight-{worker_id}")
+            (part / "logs").mkdir(parents=True)
+            (part / "short.json").write_text(json.dumps(SHORT))
+            assert fly(str(part / "short.json"), SessionConfig(log_dir=str(part / "logs")))["completed"]
+            part.rename(d)
     (path,) = (d / "logs").glob("*-flight.mcap")
     return path

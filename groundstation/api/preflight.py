@@ -18,9 +18,12 @@ THERMAL_FRESH_S = 2.0  # a camera that sent no frame this long is not there (it 
 
 
 def _battery(status: VehicleSnapshot) -> PreflightItem:
+    """Above the critical charge, as the session's own arming rule has it (a low battery is said:
+    the flight will be short, and the failsafe returns it at once)."""
     b = status.battery
     detail = f"{b.charge_pct:.0f} % ({b.vbat_v:.2f} V), {b.state}"
-    return PreflightItem("battery", b.state == "ok", detail if b.state == "ok" else detail + ": charge it first")
+    return PreflightItem("battery", b.state != "critical", detail + (": charge it first" if b.state == "critical"
+                                                                      else ""))
 
 
 def _motors(status: VehicleSnapshot) -> PreflightItem:

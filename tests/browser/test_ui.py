@@ -163,16 +163,17 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path, short_flight) 
 
 @pytest.mark.timeout(120)
 def test_a_full_disk_shows_in_the_page_and_the_flight_goes_on(tmp_path) -> None:
-    """The log directory's disk fills (RLIMIT_FSIZE on the station): recording stops, the page
-    says why in red at once, and the vehicle goes on answering and flying."""
-    with served(tmp_path, file_size_limit=120_000) as (url, _), chromium() as browser:
-        page = browser.page(url)
+    """The log directory's disk fills in flight (RLIMIT_FSIZE on the station): recording stops,
+    the page says why in red at once, and the vehicle goes on answering and flying. (Armed before
+    it fills: with the recorder stopped, the pre-flight checklist refuses to arm.)"""
+    with served(tmp_path, file_size_limit=300_000) as (url, _), chromium() as browser:
         pilot = Pilot(url)
         pilot.wait_calibrated()
         pilot.ok("POST", "/commands/arm")
         pilot.ok("POST", "/commands/takeoff", json={"height_m": 1.0})
-        eventually(lambda: page.get_by_text(re.compile(r"recording stopped: cannot write beavis-.*ground")).count() > 0,
-                   60, "the recorder's alarm in the page")
+        page = browser.page(url)
+        stopped = re.compile(r"recording stopped: cannot write beavis-.*(ground|flight)")
+        eventually(lambda: page.get_by_text(stopped).count() > 0, 90, "the recorder's alarm in the page")
         page.get_by_text("Logs", exact=True).click()
         eventually(lambda: page.get_by_text(re.compile(r"■ recording stopped")).count() > 0, 5, "the Logs pane's line")
         screenshot(page, "ui-disk-full")

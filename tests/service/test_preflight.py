@@ -4,7 +4,6 @@ client to them."""
 
 from __future__ import annotations
 
-import copy
 import time
 
 from groundstation.session.states import SessionState, allowed
@@ -15,8 +14,8 @@ ITEMS = ["link", "calibrated", "battery", "motors", "geofence", "energy", "recor
 
 
 def test_the_checklist_names_a_red_item_refuses_the_arm_and_allows_it_once_fixed(tmp_path) -> None:
-    away = copy.deepcopy(MISSION5)
-    away["geofence"] = {"min": [0.5, 0.5, 0.0], "max": [3.0, 3.0, 3.0]}  # the vehicle, at the origin, is outside
+    away = {"name": "away", "geofence": {"min": [0.5, 0.5, 0.0], "max": [3.0, 3.0, 3.0]},  # the origin outside
+            "recovery": [1.0, 1.0, 1.0], "waypoints": [{"x": 1.5, "y": 1.5, "z": 1.2}, {"x": 2.0, "y": 1.0, "z": 1.2}]}
     with served(tmp_path) as (url, _):
         p = Pilot(url)
         mid = p.upload(away)
@@ -44,8 +43,10 @@ def test_the_vehicle_says_which_commands_its_state_allows_through_a_whole_flight
     with served(tmp_path) as (url, _):
         p = Pilot(url)
         mid = p.ready(MISSION5)
+        armed = p.status()
+        assert armed["state"] == "armed" and set(armed["allowed_commands"]) == _expected("armed", None), armed
         p.ok("POST", "/commands/start", json={"mission_id": mid})
-        seen: set[str] = set()
+        seen = {"armed"}
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and "landing" not in seen:
             s = p.status()
