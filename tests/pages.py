@@ -35,9 +35,10 @@ class Chromium:
         self.browser = browser
         self.outside: list[str] = []  # requests that tried to leave the machine
 
-    def page(self, url: str, on_page: Callable[[Page], None] | None = None, token: str | None = None) -> Page:
-        """A new page of the station (opened with `token` where the station has one), its 3D canvas
-        up and settled; `on_page(page)` before it loads."""
+    def page(self, url: str, on_page: Callable[[Page], None] | None = None, token: str | None = None,
+             viewport: dict[str, int] | None = None) -> Page:
+        """A new page of the station (opened with `token` where the station has one, at `viewport`),
+        its 3D canvas up and settled; `on_page(page)` before it loads."""
 
         def before_load(page: Page) -> None:
             page.add_init_script(THROTTLE)
@@ -45,7 +46,7 @@ class Chromium:
                 on_page(page)
 
         query = f"/?fixedDpr={DPR}" + (f"&token={token}" if token else "")
-        page: Page = open_page(self.browser, url + query, self.outside, before_load)
+        page: Page = open_page(self.browser, url + query, self.outside, before_load, viewport=viewport)
         return page
 
 

@@ -39,9 +39,12 @@ def auth(request: Request, station: StationDep, authorization: Annotated[str | N
 
 
 def ws_authorized(ws: WebSocket, token: str | None) -> bool:
-    """The WebSocket takes the token as a header or, for browsers (which cannot set one), ?token=."""
+    """The WebSocket takes the token as a header or, for browsers (which cannot set one), ?token=
+    or the station's page's cookie of it (the guard has checked the Origin by then)."""
     station: Station = ws.app.state.station
-    return authorized(station, ws.headers.get("authorization") or (f"Bearer {token}" if token else None))
+    cookie = ws.cookies.get(BROWSER_COOKIE)
+    return (authorized(station, ws.headers.get("authorization") or (f"Bearer {token}" if token else None))
+            or bool(cookie and authorized(station, f"Bearer {cookie}")))
 
 
 def pilot(station: StationDep,

@@ -23,11 +23,12 @@ def launch(playwright: Any) -> Any:
         raise SystemExit(f"beavis-gs: cannot start Chromium at {CHROMIUM} (apt-get install chromium): {exc}") from None
 
 
-def open_page(browser: Any, url: str, outside: list[str], on_page: Any = None, timeout_s: float = 60.0) -> Any:
+def open_page(browser: Any, url: str, outside: list[str], on_page: Any = None, timeout_s: float = 60.0,
+              viewport: dict[str, int] | None = None) -> Any:
     """A new page of the station, its 3D canvas up and settled, within `timeout_s` for each step;
     requests leaving loopback are aborted and their URLs appended to `outside`. `on_page(page)`
     runs before it loads."""
-    context = browser.new_context(viewport=VIEWPORT)
+    context = browser.new_context(viewport=viewport or VIEWPORT)
 
     def guard(route: Any) -> None:
         request_url = route.request.url

@@ -13,8 +13,24 @@ from groundstation.session.states import CommandRefused
 from protocols import control_lines as injections
 from protocols.status import TerrainBox
 
-_KIND = {injections.MotorFault: "motor", injections.Gust: "gust", injections.Obstacle: "obstacle",
-         injections.Cut: "link_cut"}
+
+def _m(v: float) -> str:
+    return f"{round(v, 2) + 0.0:.2f}"  # (+ 0.0: never "-0.00")
+
+
+def described(what: injections.Injection) -> str:
+    """An injection in plain words, units named (the session event the pilot reads)."""
+    if isinstance(what, injections.MotorFault):
+        return f"injected motor {what.motor} fault: {100 * what.health:.0f} % of its thrust left"
+    if isinstance(what, injections.Gust):
+        return (f"injected gust of {what.vx_mps:.1f} m/s along x and {what.vy_mps:.1f} m/s along y "
+                f"for {what.duration_s:g} s")
+    if isinstance(what, injections.Obstacle):
+        warm = "" if what.temp_c is None else f" at {what.temp_c:g} °C"
+        return (f"injected obstacle {what.x_max - what.x_min:.2f} m x {what.y_max - what.y_min:.2f} m, "
+                f"{what.top_m:.2f} m high, centred at ({_m((what.x_min + what.x_max) / 2)}, "
+                f"{_m((what.y_min + what.y_max) / 2)}) m{warm}, for {what.duration_s:g} s")
+    return f"injected link cut of {what.seconds:g} s"
 
 
 class World:
@@ -42,7 +58,7 @@ class World:
         if isinstance(what, injections.Obstacle):
             with self.s.lock:
                 self._terrain.append((what, time.monotonic() + what.duration_s))
-        self.s.note(f"injected {_KIND[type(what)]} {vars(what)}", "pilot", "fault")
+        self.s.note(described(what), "pilot", "fault")
 
     def truth(self) -> injections.SimTruth:
         try:

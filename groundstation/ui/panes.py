@@ -19,6 +19,7 @@ import viser
 from groundstation.ui.client import ApiClient, Refused
 from groundstation.ui.editor import MissionEditor
 from groundstation.ui.faults import FaultsPane
+from groundstation.ui.messages import Toasts
 from groundstation.ui.parameters import ParametersPane
 from groundstation.ui.replay import ReplayPane
 from protocols.messages import (
@@ -63,6 +64,9 @@ class Now:
     replay: ReplayState | None = None  # where a replay is (None: a vehicle is flown)
 
 
+CAMERAS = ("follow in flight", "follow", "top-down", "free")
+IN_FLIGHT_SEP_M = 0.15  # off the floor by this much: in flight, for the camera
+TOP_DOWN_M = np.array([0.0, -0.3, 5.0])  # (a little south of straight above: the view keeps north up)
 JOB_POLL_S = 0.5  # log work's progress, read this often while the pane waits for it
 
 
@@ -79,9 +83,13 @@ class Console:
         self.lease = gui.add_markdown("observing")
         self.take = gui.add_button("Take control", hint="take the pilot lease (the pilot who holds it is told)")
         self.take.on_click(lambda _: self._attempt(self.api.take_over))
-        self.follow = gui.add_checkbox("Camera follows the vehicle", initial_value=False)
+        self.camera = gui.add_dropdown("camera", CAMERAS, initial_value=CAMERAS[0],
+                                       hint="follow in flight: free on the ground, following once off it")
         self.replay = ReplayPane(gui, api, self._refused) if replay else None
         self.controls: list[Any] = [self.stop]
+        self.toasts = Toasts(client)
+        self._view_at_takeoff: tuple[np.ndarray, np.ndarray] | None = None  # (camera position, look-at)
+        self.commands: dict[str, Any] = {"emergency_stop": self.stop}  # command (states.ALLOWED's name) -> button
         self._seen_t_ns = time.monotonic_ns()  # events before this browser came are history, not news
         self._stored_ids: dict[str, str] = {}
         self._battery_state = "ok"
@@ -127,10 +135,14 @@ class Console:
             with gui.add_folder("Inject (simulator)", expand_by_default=False):
                 self._build_inject(gui)
 
-    def _button(self, gui: Any, label: str, action: Callable[[], Any], hint: str | None = None) -> None:
+    def _button(self, gui: Any, label: str, action: Callable[[], Any], hint: str | None = None,
+                command: str | None = None) -> None:
+        """A control; one that sends `command` is enabled only while the session allows it."""
         b = gui.add_button(label, hint=hint)
         b.on_click(lambda _: self._attempt(action))
         self.controls.append(b)
+        if command is not None:
+            self.commands[command] = b
 
     def _build_mission(self, gui: Any) -> None:
         self.mission = gui.add_markdown("no mission")
@@ -144,14 +156,17 @@ class Console:
         self.editor = MissionEditor(self.client, self.api, self._refused)
         self.override = gui.add_checkbox("fly even if the energy check says no", initial_value=False)
         self.controls.append(self.override)
-        self._button(gui, "Start mission", self._start)
+        self._button(gui, "Start mission", self._start, command="start_mission")
         self.height = gui.add_number("take-off height (m)", initial_value=1.2, min=0.1, max=4.0, step=0.1)
         self.controls.append(self.height)
-        for label, path in (("Arm", "arm"), ("Pause", "pause"), ("Resume", "resume"), ("Skip", "skip"),
-                            ("Return", "return"), ("Land", "land")):
-            self._button(gui, label, partial(self._post, f"/commands/{path}"))
-        self._button(gui, "Take off", lambda: self._post("/commands/takeoff", height_m=self.height.value))
-        self._button(gui, "Disarm", self._disarm, "in the air, asks first: the vehicle would float away")
+        for label, path, command in (("Arm", "arm", "arm"), ("Pause", "pause", "pause"), ("Resume", "resume", "resume"),
+                                     ("Skip", "skip", "skip"), ("Return", "return", "return_home"),
+                                     ("Land", "land", "land")):
+            self._button(gui, label, partial(self._post, f"/commands/{path}"), command=command)
+        self._button(gui, "Take off", lambda: self._post("/commands/takeoff", height_m=self.height.value),
+                     command="takeoff")
+        self._button(gui, "Disarm", partial(self._post, "/commands/disarm"),
+                     "on the ground only; in the air, the EMERGENCY STOP cuts the motors", command="disarm")
 
     def _build_inject(self, gui: Any) -> None:
         self.fail_motor = gui.add_dropdown("motor", ("1", "2", "3", "4"))
@@ -175,7 +190,7 @@ class Console:
         return self.api.call("POST", path, json=body) if body else self.api.call("POST", path)
 
     def _refused(self, title: str, reason: str) -> None:
-        self.client.add_notification(title, reason, color="red", auto_close_seconds=8.0)
+        self.toasts.say("refused", title, reason, colour="red")
 
     def _load_stored(self) -> None:
         mission_id = self._stored_ids.get(self.stored.value)
@@ -253,27 +268,10 @@ class Console:
         try:
             action()
         except Refused as exc:
-            self.client.add_notification("Refused", exc.reason, color="red", auto_close_seconds=8.0)
+            self.toasts.say("refused", "Refused", exc.reason, colour="red")
 
     def _do(self, method: str, path: str) -> None:
         self._attempt(lambda: self.api.call(method, path))
-
-    def _disarm(self) -> None:
-        state = self.api.call("GET", "/vehicle")["state"]
-        if state in ("holding", "mission", "returning", "landing", "fault_recovery"):
-            with self.client.gui.add_modal("Disarm in the air?") as modal:
-                self.client.gui.add_markdown(f"The vehicle is **{state}**: disarming stops the motors and it floats.")
-                sure = self.client.gui.add_button("Disarm anyway", color="red")
-                back = self.client.gui.add_button("Cancel")
-
-            def disarm_anyway(_: Any) -> None:
-                modal.close()
-                self._do("POST", "/commands/disarm")
-
-            sure.on_click(disarm_anyway)
-            back.on_click(lambda _: modal.close())
-            return
-        self.api.call("POST", "/commands/disarm")
 
     # --- drawing ---------------------------------------------------------------------------
     def draw(self, now: Now, vehicle: np.ndarray) -> None:
@@ -286,6 +284,7 @@ class Console:
         self.take.visible = not mine and now.replay is None
         for c in (*self.controls, *self.params.writable):
             c.disabled = not mine
+        self._draw_commands(now, mine)
         self._draw_battery(now)
         self._draw_duty(now)
         self._draw_thermal(now)
@@ -296,9 +295,36 @@ class Console:
         self._draw_recording(now.recorder)
         if now.altitude:
             self.altitude.data = now.altitude
-        if self.follow.value:  # keep the user's view of it, moved with it
-            cam = self.client.camera
+        self._draw_camera(now, vehicle)
+
+    def _draw_camera(self, now: Now, vehicle: np.ndarray) -> None:
+        """The camera preset: following keeps the user's view of the vehicle, moved with it; in
+        "follow in flight" the view the user had at take-off comes back at touchdown."""
+        mode = self.camera.value
+        flying = now.snapshot is not None and now.snapshot.separation_m > IN_FLIGHT_SEP_M
+        cam = self.client.camera
+        if cam.update_timestamp == 0.0:
+            return  # (the page has not said where its camera is yet)
+        if mode == "follow in flight" and flying != (self._view_at_takeoff is not None):
+            if flying:
+                self._view_at_takeoff = (cam.position, cam.look_at)
+            else:
+                assert self._view_at_takeoff is not None
+                (cam.position, cam.look_at), self._view_at_takeoff = self._view_at_takeoff, None
+        if mode == "follow" or (mode == "follow in flight" and flying):
             cam.position, cam.look_at = cam.position - cam.look_at + vehicle, vehicle
+        elif mode == "top-down":
+            cam.position, cam.look_at = vehicle + TOP_DOWN_M, vehicle
+
+    def _draw_commands(self, now: Now, mine: bool) -> None:
+        """Each command's button enabled as the session's state table says (`allowed_commands`),
+        the likely next one in green."""
+        allowed = set(now.snapshot.allowed_commands) if now.snapshot is not None else set()
+        following = _likely_next(now.snapshot.state if now.snapshot else "", allowed, self.editor.mission_id)
+        for command, button in self.commands.items():
+            button.disabled = not mine or command not in allowed
+            if command != "emergency_stop":
+                button.color = "green" if mine and command == following else None
 
     def _draw_battery(self, now: Now) -> None:
         b = now.battery
@@ -307,8 +333,8 @@ class Console:
         if b.state != self._battery_state:
             self._battery_state = b.state
             if b.state != "ok":
-                self.client.add_notification(f"Battery {b.state}", f"{b.charge_pct:.0f} % left ({b.vbat_v:.2f} V)",
-                                             color=STATE_COLOUR[b.state], with_close_button=True)
+                self.toasts.say("battery", f"Battery {b.state}", f"{b.charge_pct:.0f} % left ({b.vbat_v:.2f} V)",
+                                alarm=b.state == "critical", colour=STATE_COLOUR[b.state])
         left = "" if b.remaining_s is None else f" · **{b.remaining_s / 60:.0f} min** left at this duty"
         colour = STATE_COLOUR.get(b.state, "black")
         self.battery.content = (f"**{b.vbat_v:.2f} V** · **{b.charge_pct:.0f} %**{left}  \n"
@@ -373,13 +399,18 @@ class Console:
 
     def _draw_events(self, now: Now) -> None:
         for ev in (e for e in now.events if e.t_ns > self._seen_t_ns):
-            if ev.kind != "transition" or ev.to_state in ("disconnected", "fault_recovery", "emergency_stopped"):
-                self.client.add_notification(ev.kind, ev.reason, auto_close_seconds=6.0,
-                                             color="red" if ev.kind in ("fault", "battery", "geofence", "recorder",
-                                                                        "station", "pilot")
-                                             else None)
+            self.toasts.event(ev)
             self._seen_t_ns = ev.t_ns
         wall = time.time() - time.monotonic_ns() / 1e9  # (event times are the monotonic clock's)
         self.events.content = "  \n".join(
             f"`{time.strftime('%H:%M:%S', time.localtime(wall + e.t_ns / 1e9))}` **{e.kind}** {e.reason}"
             for e in reversed(now.events[-15:]))
+
+
+def _likely_next(state: str, allowed: set[str], mission_id: str | None) -> str | None:
+    """The command a pilot most likely gives next in `state` (the one the panel shows in green)."""
+    wanted = {"disarmed": "arm", "landed": "arm", "emergency_stopped": "arm",
+              "armed": "start_mission" if mission_id is not None else "takeoff",
+              "holding": "resume" if "resume" in allowed else "start_mission" if mission_id is not None else "land"}
+    command = wanted.get(state)
+    return command if command in allowed else None

@@ -60,8 +60,10 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         eventually(lambda: not arm.is_disabled(), 5, "the controls enabled after taking the lease")
         assert page.get_by_text("you hold the lease").is_visible()
         api.wait_calibrated()
+        _commands_as_the_state_allows(page, api)
         arm.click()
         eventually(lambda: _state(api) == "armed", 5, "armed from the page")
+        _commands_as_the_state_allows(page, api)
         battery = page.get_by_text(" mAh used").first
         before = battery.inner_text()
         plot_before = page.locator(".uplot").first.screenshot()
@@ -76,11 +78,7 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         assert [box["temp_c"] for box in api.status()["terrain"]] == [45.0]  # in the station's world, drawn
         page.get_by_text("Battery", exact=True).first.scroll_into_view_if_needed()
         screenshot(page, "ui-flying")  # the panes at the top of the panel, the warm patch below the vehicle
-        page.get_by_role("button", name="Disarm", exact=True).click()  # in the air: it asks first
-        page.get_by_text("Disarm in the air?").wait_for(timeout=5000)
-        page.get_by_role("button", name="Cancel").click()
-        time.sleep(0.5)
-        assert _state(api) == "holding"
+        _commands_as_the_state_allows(page, api)  # in the air: no Arm, no Disarm (the EMERGENCY STOP cuts)
         page.get_by_role("button", name="Fail motor").click()
         t_fault = time.monotonic()
         alarm = page.get_by_text("ROTOR FAULT: motor 1")
@@ -201,6 +199,20 @@ def _project(p: tuple[float, float, float], width: int = 1400, height: int = 900
     d = np.asarray(p) - cam
     t = np.tan(np.radians(75.0) / 2)
     return width / 2 + (d @ r) / (d @ f) / t * height / 2, height / 2 - (d @ u) / (d @ f) / t * height / 2
+
+
+BUTTONS = {"Arm": "arm", "Disarm": "disarm", "Take off": "takeoff", "Start mission": "start_mission",
+           "Pause": "pause", "Resume": "resume", "Skip": "skip", "Return": "return_home", "Land": "land"}
+
+
+def _commands_as_the_state_allows(page: Page, api: Pilot) -> None:
+    """Every command button enabled exactly when the vehicle's `allowed_commands` has it."""
+    def matches() -> bool:
+        allowed = set(api.status()["allowed_commands"])
+        return all(page.get_by_role("button", name=label, exact=True).is_disabled() == (command not in allowed)
+                   for label, command in BUTTONS.items())
+
+    eventually(matches, 5, f"the buttons as {_state(api)} allows")
 
 
 def _trail_pixels(bgr: np.ndarray) -> np.ndarray:

@@ -1,0 +1,58 @@
+"""What the page tells the pilot, as toasts: one at a time per kind (a repeat replaces it, counted),
+information closing by itself, alarms (a rotor fault, the link lost, the battery critical, the
+recorder stopped, the geofence) staying until the pilot closes them. viser says nothing back when
+a toast is closed, so a repeat always takes the place of its kind's last toast rather than
+updating it: an alarm closed and raised again shows again."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from protocols.messages import SessionEvent
+
+INFO_S = 6.0  # an information toast closes by itself after this
+TITLES = {"fault": "Fault", "battery": "Battery", "geofence": "Geofence", "recorder": "Recorder",
+          "station": "Station", "pilot": "Pilot", "lease": "Lease", "waypoint": "Mission", "link": "Link",
+          "transition": "State"}
+
+
+def is_alarm(ev: SessionEvent) -> bool:
+    """The events a pilot must acknowledge."""
+    return (ev.kind in ("geofence", "recorder", "station")
+            or (ev.kind == "battery" and "critical" in ev.reason)
+            or (ev.kind == "transition" and ev.to_state in ("disconnected", "emergency_stopped", "fault_recovery")))
+
+
+class Toasts:
+    """One browser's toasts, by kind."""
+
+    def __init__(self, client: Any) -> None:
+        self.client = client
+        self._last: dict[str, tuple[Any, str, int, float]] = {}  # kind -> (toast, body, repeats, when shown)
+
+    def say(self, kind: str, title: str, body: str, alarm: bool = False, colour: str | None = None) -> None:
+        """Show `body` under `title`, in place of this kind's last toast (counted if it said the same)."""
+        now = time.monotonic()
+        last = self._last.get(kind)
+        repeats = 1
+        if last is not None:
+            toast, said, count, shown = last
+            if said == body and (alarm or now - shown < INFO_S):
+                repeats = count + 1
+            toast.remove()
+        heading = title if repeats == 1 else f"{title} (x{repeats})"
+        toast = self.client.add_notification(heading, body, with_close_button=True,
+                                             auto_close_seconds=None if alarm else INFO_S,
+                                             color=colour or ("red" if alarm else None))
+        self._last[kind] = (toast, body, repeats, now)
+
+    def event(self, ev: SessionEvent) -> None:
+        """A session event worth a toast: every one but plain transitions (the state is on screen)
+        and rotor faults (the Faults pane raises that alarm itself)."""
+        if ev.kind == "fault" and ev.reason.startswith("rotor fault"):
+            return
+        if ev.kind == "transition" and not is_alarm(ev):
+            return
+        title = ev.to_state.replace("_", " ") if ev.kind == "transition" else TITLES.get(ev.kind, ev.kind)
+        self.say(ev.kind, title.capitalize(), ev.reason, alarm=is_alarm(ev))
