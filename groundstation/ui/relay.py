@@ -33,7 +33,7 @@ from groundstation.api.deps import BROWSER_COOKIE, authorized
 from groundstation.api.station import Station
 
 PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"  # the whole client, inlined
-OVERLAY = Path(web.__file__).resolve().parent / "overlay.html"  # the always-visible emergency stop
+OVERLAY = Path(web.__file__).resolve().parent / "overlay.html"  # the emergency stop and the status bar
 MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # viser's own limit
 MAX_UP_BYTES = 4 * 1024 * 1024  # what a page sends: GUI values, clicks, a mission file's upload in parts
 RELAY_HEADER = "X-Beavis-Relay"  # the per-start secret viser's server asks of every request
