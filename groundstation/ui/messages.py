@@ -1,5 +1,5 @@
 """What the page tells the pilot, as toasts: one at a time per kind (a repeat replaces it, counted),
-information closing by itself, alarms (a rotor fault, the link lost, the battery critical, the
+information closing by itself, alarms (a rotor fault, the link lost, the battery low or critical, the
 recorder stopped, the geofence) staying until the pilot closes them. viser says nothing back when
 a toast is closed, so a repeat always takes the place of its kind's last toast rather than
 updating it: an alarm closed and raised again shows again."""

@@ -333,8 +333,9 @@ class Console:
         if b.state != self._battery_state:
             self._battery_state = b.state
             if b.state != "ok":
+                # (low stays too, in orange, until the pilot closes it: it means a short flight)
                 self.toasts.say("battery", f"Battery {b.state}", f"{b.charge_pct:.0f} % left ({b.vbat_v:.2f} V)",
-                                alarm=b.state == "critical", colour=STATE_COLOUR[b.state])
+                                alarm=True, colour=STATE_COLOUR[b.state])
         left = "" if b.remaining_s is None else f" · **{b.remaining_s / 60:.0f} min** left at this duty"
         colour = STATE_COLOUR.get(b.state, "black")
         self.battery.content = (f"**{b.vbat_v:.2f} V** · **{b.charge_pct:.0f} %**{left}  \n"
