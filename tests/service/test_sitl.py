@@ -144,8 +144,11 @@ def test_thermal_frames_cross_the_link_whole_and_show_what_lies_below(tmp_path) 
             vehicle.send("obstacle -0.5 0.5 -0.5 0.5 0 60 45")  # a 45 C patch on the floor, under the vehicle
             time.sleep(1.0)
             warm = frames.drain()
-            vehicle.send("corrupt 0.05")
-            time.sleep(4.0)
+            # At 5 % a frame's 37 chunks came through whole one time in seven, and a few seconds
+            # could pass without a whole frame to report the drops by (a flaky test): at 2 % about
+            # half come whole and half are dropped.
+            vehicle.send("corrupt 0.02")
+            time.sleep(5.0)
             corrupted = frames.drain()
         finally:
             link.close()
