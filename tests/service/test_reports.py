@@ -1,7 +1,6 @@
-"""The flight report and the campaign reports: a real flight (a rotor fault injected mid-mission)
-reported through the API and the command line, a real campaign through `campaign --report`, each
-opened in Debian's Chromium with nothing leaving the machine, its plots drawn; and the command
-line's refusals (a file that is not MCAP, an output that exists, a campaign report that exists)."""
+"""The reports' command line: its refusals (a file that is not MCAP, an output that exists, a
+campaign report that exists, before the campaign runs), and text from a log escaped in the page,
+no report module loading matplotlib until it draws."""
 
 
 from __future__ import annotations

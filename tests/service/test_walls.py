@@ -1,45 +1,15 @@
-"""The architecture's walls (docs/ARCHITECTURE.md): imports that must never exist, the libraries the
-pure layers must not load, no module pair that imports each other, and functions a reader can
-take in at once."""
-
+"""A wall of docs/ARCHITECTURE.md checked in fresh interpreters: the libraries the pure layers
+must not load (the other walls, read from the source, are the unit tier's test_walls)."""
 
 from __future__ import annotations
 
-import ast
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-PACKAGES = ("groundstation", "protocols", "firmware_bridge")
-
-
-def _module(path: Path) -> str:
-    parts = list(path.relative_to(ROOT).with_suffix("").parts)
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-
-
-def _imports(path: Path) -> set[str]:
-    """Every module `path` imports, anywhere in it (functions included), as dotted names."""
-    names: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            names |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module)
-            names |= {f"{node.module}.{a.name}" for a in node.names}  # `from pkg import module`
-    return names
-
-
-def _ours() -> dict[str, set[str]]:
-    """Our modules and the modules of ours each imports."""
-    paths = {_module(p): p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")}
-    return {m: {n for n in _imports(p) if n in paths} for m, p in paths.items()}
+from tests.unit.test_walls import ROOT, _ours
 
 
 @pytest.mark.parametrize("package", ["groundstation.flight", "groundstation.mission", "groundstation.sim"])

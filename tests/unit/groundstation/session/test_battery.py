@@ -1,6 +1,6 @@
-"""The battery and duty-cycle meters: the pure accounting, and the bus components that keep it from
-the telemetry and the motor commands and publish it, driven here by messages on a fake clock
-(each message's own t_ns), no vehicle."""
+"""The battery meter: the pure accounting (charge, thresholds, the sag after a burst), and the bus
+component that keeps it from the telemetry and the motor commands and publishes it at 10 Hz,
+driven by messages on a fake clock (each message's own t_ns), no vehicle."""
 
 
 from __future__ import annotations

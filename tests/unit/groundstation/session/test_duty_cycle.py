@@ -1,6 +1,5 @@
-"""The battery and duty-cycle meters: the pure accounting, and the bus components that keep it from
-the telemetry and the motor commands and publish it, driven here by messages on a fake clock
-(each message's own t_ns), no vehicle."""
+"""The duty-cycle meter: the windows of each motor's on-share and mean PWM, and the bus component
+that publishes them once a second of message time (a fake clock), no vehicle."""
 
 
 from __future__ import annotations

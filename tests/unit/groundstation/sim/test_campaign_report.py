@@ -1,7 +1,5 @@
-"""The flight report and the campaign reports: a real flight (a rotor fault injected mid-mission)
-reported through the API and the command line, a real campaign through `campaign --report`, each
-opened in Debian's Chromium with nothing leaving the machine, its plots drawn; and the command
-line's refusals (a file that is not MCAP, an output that exists, a campaign report that exists)."""
+"""The campaign reports' figures from results of their shape: the paper marked on the faults and
+lifetime reports (the campaigns themselves are too slow to fly here)."""
 
 
 from __future__ import annotations
