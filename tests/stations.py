@@ -307,3 +307,9 @@ def status_reply(replies: list[bytes], timeout_s: float = 3.0):
 
     eventually(lambda: bool(statuses()), timeout_s, "a VehicleStatus reply", 0.02)
     return statuses()[0]
+
+
+def cli(*args: str) -> subprocess.CompletedProcess[str]:
+    """`beavis-gs ARGS...` in a subprocess, its output captured."""
+    return subprocess.run([sys.executable, "-m", "groundstation.cli", *args], capture_output=True, text=True,
+                          timeout=120)

@@ -2,13 +2,10 @@
 injected mid-mission) reported through the API and the command line, a real campaign through
 `campaign --report`, each opened with nothing leaving the machine, its plots drawn."""
 
-
 from __future__ import annotations
 
 import copy
 import json
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any, cast
 from urllib.parse import urlparse
@@ -21,7 +18,7 @@ from playwright.sync_api import Browser, Page, sync_playwright
 
 from groundstation.bench.chromium import LOOPBACK, VIEWPORT, launch
 from tests.pages import ARTIFACTS, colours, eventually
-from tests.stations import Pilot, answer_of, follow, is_event, served
+from tests.stations import Pilot, answer_of, cli, follow, is_event, served
 
 MISSION3: dict[str, Any] = {
     "name": "three",
@@ -34,11 +31,6 @@ MISSION3: dict[str, Any] = {
 
 
 FLIGHT_PLOTS = 7  # top view, 3D, altitude, battery, duty cycle, fault timeline, link
-
-
-def cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "groundstation.cli", *args], capture_output=True, text=True,
-                          timeout=120)
 
 
 def open_report(browser: Browser, url: str, requests: list[str]) -> Page:

@@ -2,32 +2,17 @@
 campaign report that exists, before the campaign runs), and text from a log escaped in the page,
 no report module loading matplotlib until it draws."""
 
-
 from __future__ import annotations
 
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
 
 from groundstation.report_page import table
 from groundstation.sim.campaign_report import write_campaign_report
-
-MISSION3: dict[str, Any] = {
-    "name": "three",
-    "geofence": {"min": [-2.0, -2.0, 0.0], "max": [2.0, 2.0, 2.5]},
-    "recovery": [0.0, 0.0, 1.0],
-    "waypoints": [{"x": 0.6, "y": 0.0, "z": 1.0, "hold_s": 1.0, "speed_mps": 0.4},
-                  {"x": 0.6, "y": 0.6, "z": 1.3, "hold_s": 1.0, "speed_mps": 0.4},
-                  {"x": 0.0, "y": 0.6, "z": 1.1, "hold_s": 1.0, "speed_mps": 0.4}],
-}
-
-
-def cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "groundstation.cli", *args], capture_output=True, text=True,
-                          timeout=120)
+from tests.stations import cli
 
 
 def test_logs_report_refuses_a_file_that_is_not_mcap_and_an_output_that_exists(tmp_path: Path) -> None:

@@ -2,7 +2,6 @@
 component that keeps it from the telemetry and the motor commands and publishes it at 10 Hz,
 driven by messages on a fake clock (each message's own t_ns), no vehicle."""
 
-
 from __future__ import annotations
 
 import numpy as np
@@ -10,19 +9,8 @@ import numpy as np
 from groundstation.bus import Bus
 from groundstation.mission.energy import EnergyProfile
 from groundstation.session.battery import BatteryMeter, BatteryMonitor
-from protocols.messages import Battery, MotorCommandSent, Setpoint, Telemetry
-
-TICK_NS = 10_000_000
-
-
-def _tick(bus: Bus, k: int, pwm: tuple[int, int, int, int], vbat_v: float = 3.9, duty_cap: float = 1.0) -> None:
-    """One control tick as the control loop publishes it: telemetry, then the command and the setpoint."""
-    t = k * TICK_NS
-    bus.publish(Telemetry(t_ns=t, t_vehicle_ms=k * 10, gyro_z_dps=0.0, acc_x_g=0.0, acc_y_g=0.0, acc_z_g=1.0,
-                          zrange_mm=1500, flow_dx=0, flow_dy=0, flow_squal=100, vbat_v=vbat_v, last_seq=k))
-    bus.publish(MotorCommandSent(t_ns=t, seq=k, pwm=pwm, tick_latency_ns=500_000))
-    bus.publish(Setpoint(t_ns=t, mode="hold", target=(0.0, 0.0, 1.5), yaw=0.0, follow_terrain=False, speed_mps=0.4,
-                         duty_cap=duty_cap))
+from protocols.messages import Battery
+from tests.unit.groundstation.session.ticks import TICK_NS, tick
 
 
 def test_battery_monitor_counts_and_thresholds() -> None:
@@ -70,7 +58,7 @@ def test_the_battery_meter_counts_every_command_and_publishes_at_10_hz() -> None
     BatteryMeter(bus, EnergyProfile())
     got = bus.subscribe(Battery, depth=1000)
     for k in range(300):  # 3 s at 100 Hz
-        _tick(bus, k, (40000, 40000, 40000, 40000))
+        tick(bus, k, (40000, 40000, 40000, 40000))
     out = got.drain()
     assert len(out) == 30 and all(b.t_ns % (10 * TICK_NS) == 0 for b in out)  # every 10th tick, by message time
     p = EnergyProfile()
@@ -84,7 +72,7 @@ def test_the_battery_meter_scales_the_remaining_time_to_the_duty_cap() -> None:
     for bus, cap in ((full, 1.0), (capped, 0.5)):
         BatteryMeter(bus)
         for k in range(200):
-            _tick(bus, k, (40000, 40000, 40000, 40000), duty_cap=cap)
+            tick(bus, k, (40000, 40000, 40000, 40000), duty_cap=cap)
     a, b = full.latest(Battery), capped.latest(Battery)
     assert a is not None and b is not None and a.remaining_s is not None and b.remaining_s is not None
     assert b.remaining_s > 1.5 * a.remaining_s

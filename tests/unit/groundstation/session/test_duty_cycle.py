@@ -1,26 +1,14 @@
 """The duty-cycle meter: the windows of each motor's on-share and mean PWM, and the bus component
 that publishes them once a second of message time (a fake clock), no vehicle."""
 
-
 from __future__ import annotations
 
 import numpy as np
 
 from groundstation.bus import Bus
 from groundstation.session.duty_cycle import DutyCycleMeter, DutyMeter
-from protocols.messages import DutyCycle, MotorCommandSent, Setpoint, Telemetry
-
-TICK_NS = 10_000_000
-
-
-def _tick(bus: Bus, k: int, pwm: tuple[int, int, int, int], vbat_v: float = 3.9, duty_cap: float = 1.0) -> None:
-    """One control tick as the control loop publishes it: telemetry, then the command and the setpoint."""
-    t = k * TICK_NS
-    bus.publish(Telemetry(t_ns=t, t_vehicle_ms=k * 10, gyro_z_dps=0.0, acc_x_g=0.0, acc_y_g=0.0, acc_z_g=1.0,
-                          zrange_mm=1500, flow_dx=0, flow_dy=0, flow_squal=100, vbat_v=vbat_v, last_seq=k))
-    bus.publish(MotorCommandSent(t_ns=t, seq=k, pwm=pwm, tick_latency_ns=500_000))
-    bus.publish(Setpoint(t_ns=t, mode="hold", target=(0.0, 0.0, 1.5), yaw=0.0, follow_terrain=False, speed_mps=0.4,
-                         duty_cap=duty_cap))
+from protocols.messages import DutyCycle
+from tests.unit.groundstation.session.ticks import TICK_NS, tick
 
 
 def test_duty_cycle_windows() -> None:
@@ -37,7 +25,7 @@ def test_the_duty_meter_publishes_once_a_second_of_message_time() -> None:
     DutyMeter(bus)
     got = bus.subscribe(DutyCycle, depth=100)
     for k in range(1000):  # 10 s; motor 4 runs the last 1 s only
-        _tick(bus, k, (30000, 0, 30000 if k % 2 else 0, 30000 if k >= 900 else 0))
+        tick(bus, k, (30000, 0, 30000 if k % 2 else 0, 30000 if k >= 900 else 0))
     out = got.drain()
     assert len(out) == 10 and [m.t_ns for m in out] == [s * 100 * TICK_NS for s in range(10)]
     # The last report (t = 9 s) saw ticks 0..900: motor 4's one tick of the last second.

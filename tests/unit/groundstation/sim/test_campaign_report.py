@@ -1,29 +1,12 @@
 """The campaign reports' figures from results of their shape: the paper marked on the faults and
 lifetime reports (the campaigns themselves are too slow to fly here)."""
 
-
 from __future__ import annotations
 
-import subprocess
-import sys
 from typing import Any, cast
 
 from groundstation.sim.campaign_report import campaign_report
 from groundstation.sim.campaigns.lifetime import PAPER_LIFETIME_MIN
-
-MISSION3: dict[str, Any] = {
-    "name": "three",
-    "geofence": {"min": [-2.0, -2.0, 0.0], "max": [2.0, 2.0, 2.5]},
-    "recovery": [0.0, 0.0, 1.0],
-    "waypoints": [{"x": 0.6, "y": 0.0, "z": 1.0, "hold_s": 1.0, "speed_mps": 0.4},
-                  {"x": 0.6, "y": 0.6, "z": 1.3, "hold_s": 1.0, "speed_mps": 0.4},
-                  {"x": 0.0, "y": 0.6, "z": 1.1, "hold_s": 1.0, "speed_mps": 0.4}],
-}
-
-
-def cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "groundstation.cli", *args], capture_output=True, text=True,
-                          timeout=120)
 
 
 def test_the_paper_is_marked_on_the_faults_and_lifetime_reports() -> None:
