@@ -13,8 +13,7 @@ from protocols.messages import SessionEvent
 
 INFO_S = 6.0  # an information toast closes by itself after this
 TITLES = {"fault": "Fault", "battery": "Battery", "geofence": "Geofence", "recorder": "Recorder",
-          "station": "Station", "pilot": "Pilot", "lease": "Lease", "waypoint": "Mission", "link": "Link",
-          "transition": "State"}
+          "station": "Station", "pilot": "Pilot", "lease": "Lease", "waypoint": "Mission", "link": "Link"}
 
 
 def is_alarm(ev: SessionEvent) -> bool:

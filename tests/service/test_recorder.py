@@ -17,12 +17,12 @@ from typing import Any
 
 import httpx
 import pytest
-from mcap.reader import make_reader
 
 from groundstation.bus import Bus
 from groundstation.recorder import Recorder
 from groundstation.recorder.check import LogError, looks_finished, recover, verify
 from protocols.messages import Battery, RecorderStatus, SessionEvent
+from tests.logs import json_messages
 from tests.stations import SCRIPT, answer_of, served
 
 
@@ -34,13 +34,6 @@ def _event(frm: str, to: str) -> SessionEvent:
 def _battery(v: float) -> Battery:
     return Battery(t_ns=time.monotonic_ns(), vbat_v=v, charge_pct=80.0, current_a=0.1, used_mAh=10.0, remaining_s=600.0,
                    state="ok")
-
-
-def _messages(path: Path) -> list[tuple[str, dict, int]]:
-    with open(path, "rb") as f:
-        return [(ch.topic, json.loads(m.data), m.log_time)
-                for _, ch, m in make_reader(f, validate_crcs=True).iter_messages(log_time_order=False)
-                if ch.message_encoding == "json"]  # (ours; the Foxglove views are protobuf)
 
 
 def test_a_flight_gets_its_own_file_from_arming_to_touchdown(tmp_path: Path) -> None:
@@ -56,8 +49,8 @@ def test_a_flight_gets_its_own_file_from_arming_to_touchdown(tmp_path: Path) -> 
     rec.close()
     ground, flight = rec.files
     assert rec.flights == [flight] and "ground" in ground.name and "flight" in flight.name
-    on_ground = [m["vbat_v"] for topic, m, _ in _messages(ground) if topic == Battery.TOPIC]
-    in_flight = [(topic, m) for topic, m, _ in _messages(flight) if topic != RecorderStatus.TOPIC]
+    on_ground = [m["vbat_v"] for topic, m, _ in json_messages(ground) if topic == Battery.TOPIC]
+    in_flight = [(topic, m) for topic, m, _ in json_messages(flight) if topic != RecorderStatus.TOPIC]
     assert on_ground == [4.1, 3.9]
     assert [m.get("to_state", m.get("vbat_v")) for _, m in in_flight] == ["armed", 4.0, "landed"]
     for path in (ground, flight):
@@ -226,7 +219,7 @@ def test_every_message_of_a_real_flight_decodes_back_to_what_was_published(tmp_p
     recorded: dict[str, list[tuple[int, str]]] = {}
     for path in (tmp_path / "logs").glob("*.mcap"):  # the ground's (before and after), the flight's
         verify(path)
-        for topic, data, _ in _messages(path):
+        for topic, data, _ in json_messages(path):
             if topic in TOPICS:  # (not the Foxglove views derived from them)
                 msg = from_jsonable(TOPICS[topic], data)
                 recorded.setdefault(topic, []).append((msg.t_ns, repr(msg)))
@@ -248,7 +241,7 @@ def test_mission_edits_are_recorded_with_each_version(tmp_path: Path) -> None:
         api.get("/vehicle")
     (ground,) = (tmp_path / "logs").glob("*-ground.mcap")
     verify(ground)
-    edits = [data for topic, data, _ in _messages(ground) if topic == "/mission/edit"]
+    edits = [data for topic, data, _ in json_messages(ground) if topic == "/mission/edit"]
     assert [(e["mission_id"], e["action"]) for e in edits] == [(mid, "created"), (mid, "replaced"), (mid, "deleted")]
     assert json.loads(edits[0]["mission_json"])["name"] == "five" and edits[2]["mission_json"] == ""
     assert json.loads(edits[1]["mission_json"])["name"] == "changed"

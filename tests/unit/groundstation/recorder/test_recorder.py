@@ -4,20 +4,13 @@ recovery of a killed station's files, and a full disk that stops the recording, 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from mcap.reader import make_reader
 
 from groundstation.bus import Bus
 from groundstation.recorder import Recorder
-
-
-def _messages(path: Path) -> list[tuple[str, dict, int]]:
-    with open(path, "rb") as f:
-        return [(ch.topic, json.loads(m.data), m.log_time)
-                for _, ch, m in make_reader(f, validate_crcs=True).iter_messages(log_time_order=False)
-                if ch.message_encoding == "json"]  # (ours; the Foxglove views are protobuf)
+from tests.logs import json_messages
 
 
 def test_log_lines_are_recorded_and_shown_as_foxglove_logs(tmp_path: Path) -> None:
@@ -38,7 +31,7 @@ def test_log_lines_are_recorded_and_shown_as_foxglove_logs(tmp_path: Path) -> No
         log_lines.uninstall(handler)
     logging.getLogger("groundstation.test").error("after uninstalling: not kept")
     rec.close()
-    lines = [(d["level"], d["name"], d["message"], d["process"]) for t, d, _ in _messages(rec.files[0])
+    lines = [(d["level"], d["name"], d["message"], d["process"]) for t, d, _ in json_messages(rec.files[0])
              if t == "/station/log"]
     assert lines == [("WARNING", "cflib.crazyflie", "link quality 40 %", "api"),
                      ("INFO", "groundstation.test", "ours, from INFO", "api")]
