@@ -261,6 +261,23 @@ class SessionEvent:
     by: str  # pilot id, or "auto"
     kind: str  # "transition", "fault", "waypoint", "link", "battery", "lease", "geofence"
     motor: int | None = None  # 1..4 for fault events
+    severity: str = "info"  # "info", "warning" or "alarm" (one the pilot must acknowledge): `severity_of`
+
+
+ALARM_STATES = frozenset({"disconnected", "emergency_stopped", "fault_recovery"})
+WARNING_KINDS = frozenset({"fault", "battery", "geofence", "link", "recorder"})
+ALARM_KINDS = frozenset({"geofence", "recorder", "station"})
+
+
+def severity_of(kind: str, to_state: str, reason: str) -> str:
+    """A session event's severity, judged once where it is made: an alarm (the geofence, the
+    recorder stopped, the station's own trouble, a critical battery, the link lost, an emergency
+    stop, a rotor fault's recovery) stays on the pilot's screen until acknowledged; a warning is
+    worth a look; the rest is information."""
+    if kind in ALARM_KINDS or (kind == "battery" and "critical" in reason) or to_state in ALARM_STATES and (
+            kind == "transition"):
+        return "alarm"
+    return "warning" if kind in WARNING_KINDS else "info"
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -75,3 +75,44 @@ def colours(pixels: np.ndarray) -> int:
     return len(np.unique(packed))
 
 
+
+
+def tab(page: Page, name: str) -> None:
+    """One of the cockpit's tabs (Fly, Plan, Logs, Vehicle) shown. (viser's tabs take a press or a
+    key: the page's own key event, as for the folders, without Playwright's wait for a still page.)"""
+    t = page.get_by_role("tab", name=name, exact=True)
+    t.dispatch_event("keydown", {"key": "Enter"})
+    eventually(lambda: t.get_attribute("aria-selected") == "true", 5, f"the {name} tab shown")
+
+
+def confirm(page: Page, label: str) -> None:
+    """A command that asks for a confirmation: its button pressed, then the slider dragged all the
+    way (as a pilot's finger does; a click at its end alone is refused)."""
+    page.get_by_role("button", name=label, exact=True).click()
+    thumb = page.get_by_role("slider")
+    thumb.wait_for(state="visible", timeout=5000)
+    thumb.scroll_into_view_if_needed()
+    knob, track = thumb.bounding_box(), thumb.locator("xpath=..").bounding_box()
+    assert knob is not None and track is not None
+    x, y = knob["x"] + knob["width"] / 2, knob["y"] + knob["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for k in range(1, 11):
+        page.mouse.move(x + k * (track["x"] + track["width"] + 10 - x) / 10, y)
+        page.wait_for_timeout(60)
+    page.mouse.up()
+
+
+BUTTONS = {"Arm": "arm", "Disarm": "disarm", "Take off": "takeoff", "Start mission": "start_mission",
+           "Pause": "pause", "Resume": "resume", "Skip": "skip", "Return": "return_home", "Land": "land"}
+
+
+def commands_as_the_state_allows(page: Page, status: Callable[[], dict]) -> None:
+    """Every command button enabled exactly when the vehicle's `allowed_commands` (`status()`, the
+    API's /vehicle) has it."""
+    def matches() -> bool:
+        allowed = set(status()["allowed_commands"])
+        return all(page.get_by_role("button", name=label, exact=True).is_disabled() == (command not in allowed)
+                   for label, command in BUTTONS.items())
+
+    eventually(matches, 5, f"the buttons as {status()['state']} allows")

@@ -101,7 +101,8 @@ LinkHealthOut = model_of(
     base=Out,
     optional=[f.name for f in dataclasses.fields(messages.LinkHealth) if f.name not in ("connected", "uri")],
 )
-SessionEventOut = model_of(messages.SessionEvent, "SessionEventOut")
+SessionEventOut = model_of(messages.SessionEvent, "SessionEventOut", base=Out,
+                           unix_s=(float | None, None))  # (wall clock; t_ns is the station's monotonic clock)
 LoopStatsOut = model_of(status.LoopStats, "LoopStatsOut", base=Out)
 EnergyOut = model_of(EnergyEstimate, "EnergyOut")
 ParamOut = model_of(status.ParamInfo, "ParamOut")

@@ -15,7 +15,7 @@ from groundstation.mission.model import Mission
 from groundstation.mission.store import MissionStore
 from groundstation.recorder.replay import Replay
 from groundstation.session.process import FlightApi
-from protocols.messages import Message, MissionEdit, SessionEvent
+from protocols.messages import Message, MissionEdit, SessionEvent, severity_of
 
 EVENT_HISTORY = 500
 
@@ -61,4 +61,4 @@ class Station:
         last = self.bus.latest(SessionEvent)
         state = last.to_state if last else "unknown"
         self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=state, to_state=state, reason=reason, by=by,
-                                      kind=kind))
+                                      kind=kind, severity=severity_of(kind, state, reason)))

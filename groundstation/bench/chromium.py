@@ -24,8 +24,9 @@ def launch(playwright: Any) -> Any:
 
 
 def open_page(browser: Any, url: str, outside: list[str], on_page: Any = None, timeout_s: float = 60.0,
-              viewport: dict[str, int] | None = None) -> Any:
-    """A new page of the station, its 3D canvas up and settled, within `timeout_s` for each step;
+              viewport: dict[str, int] | None = None, settle_s: float = 3.0) -> Any:
+    """A new page of the station, its 3D canvas up and its panes drawn, within `timeout_s` for each
+    step, then `settle_s` for its first frames;
     requests leaving loopback are aborted and their URLs appended to `outside`. `on_page(page)`
     runs before it loads."""
     context = browser.new_context(viewport=viewport or VIEWPORT)
@@ -45,5 +46,5 @@ def open_page(browser: Any, url: str, outside: list[str], on_page: Any = None, t
     page.goto(url, timeout=timeout_s * 1000)
     page.wait_for_selector("canvas", timeout=timeout_s * 1000)
     page.get_by_text("Battery").first.wait_for(timeout=timeout_s * 1000)
-    time.sleep(3.0)  # WebGL in software draws its first frames
+    time.sleep(settle_s)  # WebGL in software draws its first frames
     return page

@@ -39,6 +39,7 @@ TARGET_LATENCY_P95_MS = 100.0
 TARGET_LOOP_RATIO = 1.5
 TARGET_POSE_HZ = 30.0
 TARGET_PANE_HZ = 10.0
+TARGET_READY_S = 10.0  # a page opened to its Take control answered (issue 24)
 LOAD_TIMEOUT_S = 180.0  # a software-rendered page, with others already drawing, can take this long to load
 # What a frame costs the page, seen from inside it: its main thread's long tasks (over 50 ms) and the
 # intervals between animation frames (a main thread busy drawing in software gives fewer of them).
@@ -147,10 +148,20 @@ def _with_browsers(url: str, browsers: int, seconds: float, http: httpx.Client) 
             pages[0].wait_for_timeout(seconds * 1000)  # (Playwright hands events over while it waits)
             p99, late = _loop_p99(http, seconds)
             inside = [page.evaluate(PROBE_READ) for page in pages]
+            ready_s = _page_ready_s(browser, url, outside)
         finally:
             browser.close()
     return probes, {"p99": p99, "late_ticks": late, "requests_off_loopback": outside, "t0_ns": t0,
-                    "pages": inside}
+                    "pages": inside, "page_ready_s": ready_s}
+
+
+def _page_ready_s(browser: Any, url: str, outside: list[str]) -> float:
+    """From opening one more page to its Take control answered (the lease held), with the others open."""
+    t = time.monotonic()
+    page = open_page(browser, url, outside, timeout_s=LOAD_TIMEOUT_S, settle_s=0.0)
+    page.get_by_role("button", name="Take control").dispatch_event("click")
+    page.get_by_text("you hold the lease").wait_for(timeout=LOAD_TIMEOUT_S * 1000)
+    return round(time.monotonic() - t, 2)
 
 
 def _windowed(probes: list[PageProbe], arrivals: dict[tuple[float, ...], int], t0_ns: int, seconds: float,
@@ -223,15 +234,16 @@ def bench_ui(browsers: int = 3, seconds: float = 20.0, windows: int = 4) -> dict
         "loop_late_ticks_baseline": baseline_late,
         "loop_late_ticks_loaded": loaded["late_ticks"],
         "requests_off_loopback": loaded["requests_off_loopback"],
+        "page_ready_s": loaded["page_ready_s"],
         "windows": _windowed(probes, arrivals, loaded["t0_ns"], seconds, windows),
         **_page_costs(loaded["pages"]),
     }
     ratio = out["loop_p99_ms_loaded"] / baseline_p99 if baseline_p99 and loaded["p99"] is not None else None
     out["ratio_loop_p99_loaded_vs_baseline"] = None if ratio is None else round(ratio, 3)
     out["targets"] = {"latency_ms_p95": TARGET_LATENCY_P95_MS, "loop_p99_ratio": TARGET_LOOP_RATIO,
-                      "pose_hz": TARGET_POSE_HZ, "pane_hz": TARGET_PANE_HZ}
+                      "pose_hz": TARGET_POSE_HZ, "pane_hz": TARGET_PANE_HZ, "page_ready_s": TARGET_READY_S}
     out["met"] = bool(
         latencies and out["latency_ms_p95"] <= TARGET_LATENCY_P95_MS and ratio is not None
         and ratio <= TARGET_LOOP_RATIO and min(pose_hz) >= TARGET_POSE_HZ and min(pane_hz) >= TARGET_PANE_HZ
-        and not out["requests_off_loopback"])
+        and out["page_ready_s"] <= TARGET_READY_S and not out["requests_off_loopback"])
     return out

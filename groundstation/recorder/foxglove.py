@@ -31,7 +31,6 @@ SCENE_HZ = 2.0
 TRAIL_S, TRAIL_HZ = 60.0, 5.0
 LEVELS = {"DEBUG": fm.LogLevel.Debug, "INFO": fm.LogLevel.Info, "WARNING": fm.LogLevel.Warning,
           "ERROR": fm.LogLevel.Error, "CRITICAL": fm.LogLevel.Fatal}
-WARNING_KINDS = frozenset({"fault", "battery", "geofence", "link", "recorder"})
 
 
 def _stamp(wall_ns: int) -> fm.Timestamp:
@@ -87,7 +86,7 @@ class FoxgloveView:
             return [(LOG, fm.Log(timestamp=_stamp(wall_ns), level=LEVELS.get(msg.level, fm.LogLevel.Info),
                                  message=msg.message, name=f"{msg.process}.{msg.name}", file="", line=0))]
         if isinstance(msg, SessionEvent):
-            level = fm.LogLevel.Warning if msg.kind in WARNING_KINDS else fm.LogLevel.Info
+            level = {"alarm": fm.LogLevel.Error, "warning": fm.LogLevel.Warning}.get(msg.severity, fm.LogLevel.Info)
             text = msg.reason if msg.from_state == msg.to_state else f"{msg.from_state} -> {msg.to_state}: {msg.reason}"
             return [(LOG, fm.Log(timestamp=_stamp(wall_ns), level=level, message=text, name=f"session.{msg.kind}",
                                  file="", line=0))]

@@ -25,7 +25,7 @@ from groundstation.recorder.foxglove import FoxgloveView
 from groundstation.recorder.logfile import LogClock, LogFile, unused_path
 from groundstation.recorder.metadata import Metadata
 from groundstation.session.states import SessionState as S
-from protocols.messages import MissionStatus, RecorderStatus, SessionEvent
+from protocols.messages import MissionStatus, RecorderStatus, SessionEvent, severity_of
 
 FLIGHT_ENDS = frozenset({S.DISARMED.value, S.LANDED.value, S.EMERGENCY_STOPPED.value})
 STATUS_S = 1.0
@@ -141,7 +141,8 @@ class Recorder:
                     pass
         self._publish_status()
         self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=self._state, to_state=self._state,
-                                      reason=self.error, by="auto", kind="recorder"))
+                                      reason=self.error, by="auto", kind="recorder",
+                                      severity=severity_of("recorder", self._state, self.error)))
 
     def _publish_status(self) -> None:
         self.bus.publish(RecorderStatus(t_ns=time.monotonic_ns(), file="" if self.error else str(self.path),

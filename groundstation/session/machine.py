@@ -23,7 +23,7 @@ from groundstation.mission.executor import MissionExecutor
 from groundstation.mission.model import Geofence, Vec3
 from groundstation.session.control_loop import ControlLoop
 from groundstation.session.states import SessionState, check_transition
-from protocols.messages import Battery, SessionEvent
+from protocols.messages import Battery, SessionEvent, severity_of
 from protocols.status import FaultRecord
 from protocols.telemetry import TOF_MAX_M
 
@@ -81,7 +81,7 @@ class Machine:
     def _event(self, frm: SessionState, to: SessionState, reason: str, by: str, kind: str = "transition",
                motor: int | None = None) -> None:
         self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=frm.value, to_state=to.value, reason=reason,
-                                      by=by, kind=kind, motor=motor))
+                                      by=by, kind=kind, motor=motor, severity=severity_of(kind, to.value, reason)))
 
     def note(self, reason: str, by: str, kind: str, motor: int | None = None) -> None:
         """An event that leaves the state as it is."""

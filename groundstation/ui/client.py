@@ -1,19 +1,32 @@
 """What a browser does, done as any API client does it: over the station's own REST API, with its
 own pilot lease, so every command and edit meets the same validation and the same lease rules as
-a script would. A refusal comes back as a `Refused` naming the API's reason (shown to the user)."""
+a script would. One method per operation, each returning the API's own model: the pydantic model
+where the API declares one, else the station's type the API's model is generated from
+(`api/models.py`), so a field the API gains is a field here. A refusal comes back as a `Refused`
+naming the API's reason (shown to the user)."""
 
 from __future__ import annotations
 
 import itertools
 import ssl
+import time
+from collections.abc import Callable, Hashable
+from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar, cast
 
 import httpx
+from pydantic import TypeAdapter
 
 from groundstation.api.guard import UI_HEADER, UI_HEADER_VALUE
+from groundstation.api.models import CommandOut, JobOut, LeaseGrant, LogOut, MissionListItem, MissionRecord
+from groundstation.mission.energy import EnergyEstimate
+from groundstation.mission.model import Mission
+from protocols.status import ParamInfo, Preflight, ReplayState, VehicleSnapshot
 
+T = TypeVar("T")
 _NAMES = itertools.count(1)
+JOB_POLL_S = 0.5  # log work's progress, read this often while its answer is waited for
 
 
 class Refused(Exception):
@@ -23,6 +36,21 @@ class Refused(Exception):
         super().__init__(reason)
         self.reason = reason
         self.status = status
+
+
+@cache
+def _adapter(tp: Any) -> TypeAdapter[Any]:
+    """One adapter per type (building one is the slow part of pydantic's checking)."""
+    return TypeAdapter(tp)
+
+
+def _as(tp: type[T], data: object) -> T:
+    """The API's JSON as `tp` (a pydantic model or one of the station's dataclasses), checked."""
+    try:
+        value: T = _adapter(cast(Hashable, tp)).validate_python(data)
+    except ValueError as exc:
+        raise Refused(f"the station's answer is not a {tp.__name__}: {exc}", 502) from None
+    return value
 
 
 class ApiClient:
@@ -40,9 +68,10 @@ class ApiClient:
 
     @property
     def lease_id(self) -> str | None:
-        return self.http.headers.get("X-Lease-Id")
+        lease: str | None = self.http.headers.get("X-Lease-Id")
+        return lease
 
-    def call(self, method: str, path: str, **kwargs: Any) -> Any:
+    def _call(self, method: str, path: str, **kwargs: Any) -> Any:
         """The JSON answer, or Refused with the API's reason."""
         try:
             r = self.http.request(method, path, **kwargs)
@@ -52,17 +81,135 @@ class ApiClient:
             raise Refused(_reason(r), r.status_code)
         return r.json() if r.content else None
 
+    # --- the lease -------------------------------------------------------------------------
     def take_over(self) -> None:
-        grant = self.call("POST", "/lease", json={"pilot": self.pilot, "takeover": True})
-        self.http.headers["X-Lease-Id"] = grant["lease_id"]
+        grant = _as(LeaseGrant, self._call("POST", "/lease", json={"pilot": self.pilot, "takeover": True}))
+        self.http.headers["X-Lease-Id"] = grant.lease_id
 
     def release(self) -> None:
         if self.is_pilot:
             try:
-                self.call("DELETE", "/lease")
+                self._call("DELETE", "/lease")
             except Refused:
                 pass  # (someone took it over meanwhile)
             del self.http.headers["X-Lease-Id"]
+
+    # --- the vehicle -----------------------------------------------------------------------
+    def vehicle(self) -> VehicleSnapshot:
+        return _as(VehicleSnapshot, self._call("GET", "/vehicle"))
+
+    def preflight(self, mission_id: str | None = None) -> Preflight:
+        params = {} if mission_id is None else {"mission_id": mission_id}
+        return _as(Preflight, self._call("GET", "/preflight", params=params))
+
+    def _command(self, path: str, body: dict[str, Any] | None = None,
+                 params: dict[str, str] | None = None) -> CommandOut:
+        return _as(CommandOut, self._call("POST", f"/commands/{path}", json=body, params=params))
+
+    def arm(self, mission_id: str | None = None) -> CommandOut:
+        """Armed if the pre-flight checklist (for `mission_id`'s mission, if given) has no red item."""
+        return self._command("arm", params=None if mission_id is None else {"mission_id": mission_id})
+
+    def disarm(self) -> CommandOut:
+        return self._command("disarm")
+
+    def takeoff(self, height_m: float) -> CommandOut:
+        return self._command("takeoff", {"height_m": height_m})
+
+    def start(self, mission_id: str, override_energy: bool = False) -> CommandOut:
+        return self._command("start", {"mission_id": mission_id, "override_energy": override_energy})
+
+    def pause(self) -> CommandOut:
+        return self._command("pause")
+
+    def resume(self) -> CommandOut:
+        return self._command("resume")
+
+    def skip(self) -> CommandOut:
+        return self._command("skip")
+
+    def return_home(self) -> CommandOut:
+        return self._command("return")
+
+    def land(self) -> CommandOut:
+        return self._command("land")
+
+    def emergency_stop(self) -> CommandOut:
+        return self._command("emergency_stop")
+
+    # --- missions --------------------------------------------------------------------------
+    def missions(self) -> list[MissionListItem]:
+        return _as(list[MissionListItem], self._call("GET", "/missions"))
+
+    def mission(self, mission_id: str) -> Mission:
+        return _as(Mission, self._call("GET", f"/missions/{mission_id}"))
+
+    def create_mission(self, mission: Mission) -> MissionRecord:
+        return _as(MissionRecord, self._call("POST", "/missions", json=mission.model_dump(mode="json")))
+
+    def replace_mission(self, mission_id: str, mission: Mission) -> MissionRecord:
+        return _as(MissionRecord, self._call("PUT", f"/missions/{mission_id}", json=mission.model_dump(mode="json")))
+
+    def import_mission(self, content: bytes) -> MissionRecord:
+        answer = self._call("POST", "/missions/import", content=content, headers={"Content-Type": "application/json"})
+        return _as(MissionRecord, answer)
+
+    def energy(self, mission_id: str) -> EnergyEstimate:
+        return _as(EnergyEstimate, self._call("GET", f"/missions/{mission_id}/energy"))
+
+    # --- parameters ------------------------------------------------------------------------
+    def params(self) -> list[ParamInfo]:
+        return _as(list[ParamInfo], self._call("GET", "/params"))
+
+    def set_param(self, name: str, value: float) -> ParamInfo:
+        return _as(ParamInfo, self._call("PUT", f"/params/{name}", json={"value": value}))
+
+    # --- logs ------------------------------------------------------------------------------
+    def logs(self) -> list[LogOut]:
+        return _as(list[LogOut], self._call("GET", "/logs"))
+
+    def recover_log(self, name: str, progress: Callable[[JobOut], None]) -> LogOut:
+        """The recovered file; while the recovery runs as a job, `progress` is told how far it is."""
+        answer = self._call("POST", f"/logs/{name}/recover")
+        if "job_id" not in answer:
+            return _as(LogOut, answer)
+        job = _as(JobOut, answer)
+        while job.state in ("waiting", "running"):
+            progress(job)
+            time.sleep(JOB_POLL_S)
+            job = _as(JobOut, self._call("GET", f"/jobs/{job.job_id}"))
+        return _as(LogOut, self._call("GET", f"/jobs/{job.job_id}/result"))
+
+    # --- a replay --------------------------------------------------------------------------
+    def replay(self) -> ReplayState:
+        return _as(ReplayState, self._call("GET", "/replay"))
+
+    def control_replay(self, playing: bool | None = None, position_s: float | None = None,
+                       speed: float | None = None) -> ReplayState:
+        change = {k: v for k, v in (("playing", playing), ("position_s", position_s), ("speed", speed))
+                  if v is not None}
+        return _as(ReplayState, self._call("POST", "/replay", json=change))
+
+    # --- the emulated vehicle's world ------------------------------------------------------
+    def _inject(self, what: str, **body: float | None) -> CommandOut:
+        return _as(CommandOut, self._call("POST", f"/inject/{what}", json=body or None))
+
+    def fail_motor(self, motor: int) -> CommandOut:
+        return self._inject("motor", motor=motor)
+
+    def motors_healthy(self) -> CommandOut:
+        return self._inject("clear")
+
+    def gust(self, vx_mps: float, vy_mps: float) -> CommandOut:
+        return self._inject("gust", vx_mps=vx_mps, vy_mps=vy_mps)
+
+    def obstacle(self, x_min: float, x_max: float, y_min: float, y_max: float, top_m: float, duration_s: float,
+                 temp_c: float | None = None) -> CommandOut:
+        return self._inject("obstacle", x_min=x_min, x_max=x_max, y_min=y_min, y_max=y_max, top_m=top_m,
+                            duration_s=duration_s, temp_c=temp_c)
+
+    def cut_link(self, duration_s: float) -> CommandOut:
+        return self._inject("link_cut", duration_s=duration_s)
 
     def close(self) -> None:
         self.http.close()

@@ -8,22 +8,21 @@ Planning is not flying: an observer may plan too; starting the mission needs the
 
 from __future__ import annotations
 
-import copy
 import threading
 from collections.abc import Callable
 from functools import partial
-from typing import Any
 
 import numpy as np
 import viser
 
-from groundstation.mission.model import SPEED_MPS
+from groundstation.mission.model import SPEED_MPS, Geofence, Mission, Waypoint
 from groundstation.ui.client import ApiClient, Refused
+from groundstation.ui.cockpit import set_value
 
-NEW_MISSION: dict[str, Any] = {  # (the first waypoint makes it valid)
-    "name": "edited in the browser", "geofence": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},
-    "recovery": [0.0, 0.0, 1.0], "waypoints": []}
-NEW_WAYPOINT = {"z": 1.2, "heading_deg": None, "hold_s": 0.0, "speed_mps": SPEED_MPS, "duty_cap_pct": 100.0}
+NEW_NAME = "edited in the browser"
+NEW_GEOFENCE = Geofence(min=(-3.0, -3.0, 0.0), max=(3.0, 3.0, 3.0))
+NEW_RECOVERY = (0.0, 0.0, 1.0)
+NEW_Z_M = 1.2
 WAYPOINT_COLOUR, SELECTED_COLOUR = (40, 110, 230), (240, 180, 0)
 PICK_M = 0.15
 GIZMO_M = 0.5  # the drag handles' length
@@ -38,14 +37,23 @@ def ground_point(origin: tuple[float, float, float], direction: tuple[float, flo
     return origin[0] + t * direction[0], origin[1] + t * direction[1]
 
 
+def edited(mission: Mission | None, waypoints: list[Waypoint]) -> Mission:
+    """`mission` with these waypoints (a new one's defaults where there is none yet), not yet
+    validated: the API validates it, as any client's."""
+    if mission is None:
+        return Mission.model_construct(name=NEW_NAME, geofence=NEW_GEOFENCE, recovery=NEW_RECOVERY,
+                                       waypoints=waypoints)
+    return mission.model_copy(update={"waypoints": waypoints})
+
+
 class MissionEditor:
     def __init__(self, client: viser.ClientHandle, api: ApiClient, notify: Callable[[str, str], None]) -> None:
         self.client, self.api, self.notify = client, api, notify
-        self.mission: dict[str, Any] = copy.deepcopy(NEW_MISSION)
+        self.mission: Mission | None = None  # (none until the first waypoint: a mission has one at least)
         self.mission_id: str | None = None
         self.selected: int | None = None
         self._lock = threading.Lock()
-        self._nodes: list[Any] = []
+        self._nodes: list[tuple[viser.IcosphereHandle, viser.TransformControlsHandle]] = []
         self._path = client.scene.add_line_segments("/plan/path", np.zeros((1, 2, 3)), WAYPOINT_COLOUR, thickness=0.01,
                                                     visible=False)
         client.scene.on_click()(self._clicked)
@@ -59,12 +67,17 @@ class MissionEditor:
             self.speed = gui.add_number("speed (m/s)", initial_value=SPEED_MPS, min=0.05, max=2.0, step=0.05)
             self.duty = gui.add_number("duty cap (%)", initial_value=100.0, min=1.0, max=100.0, step=5.0)
             self.delete = gui.add_button("Delete waypoint", color="red")
-        for field in (self.free, self.heading, self.hold, self.speed, self.duty):
+        self.free.on_update(lambda _: self._edit_selected())
+        for field in (self.heading, self.hold, self.speed, self.duty):
             field.on_update(lambda _: self._edit_selected())
         self.delete.on_click(lambda _: self._delete_selected())
 
+    @property
+    def waypoints(self) -> list[Waypoint]:
+        return [] if self.mission is None else list(self.mission.waypoints)
+
     # --- what the browser did ----------------------------------------------------------------
-    def _clicked(self, event: Any) -> None:
+    def _clicked(self, event: viser.SceneClickEvent) -> None:
         """A click near a waypoint selects it; a click elsewhere on the floor adds one there."""
         near = self._waypoint_on_ray(np.array(event.ray_origin), np.array(event.ray_direction))
         if near is not None:
@@ -73,64 +86,57 @@ class MissionEditor:
         hit = ground_point(event.ray_origin, event.ray_direction)
         if hit is None:
             return
-        mission = copy.deepcopy(self.mission)
-        mission["waypoints"].append({"x": round(hit[0], 2), "y": round(hit[1], 2), **NEW_WAYPOINT})
-        if self.commit(mission):
-            self.select(len(mission["waypoints"]) - 1)
+        wps = [*self.waypoints, Waypoint.model_construct(x=round(hit[0], 2), y=round(hit[1], 2), z=NEW_Z_M)]
+        if self.commit(edited(self.mission, wps)):
+            self.select(len(wps) - 1)
 
     def _waypoint_on_ray(self, origin: np.ndarray, direction: np.ndarray) -> int | None:
         """The waypoint the click's ray passes nearest, within a waypoint's reach on screen (0.15 m)."""
-        wps = self.mission["waypoints"]
+        wps = self.waypoints
         if not wps:
             return None
-        pts = np.array([[w["x"], w["y"], w["z"]] for w in wps]) - origin
+        pts = np.array([[w.x, w.y, w.z] for w in wps]) - origin
         d = direction / np.linalg.norm(direction)
         miss = np.linalg.norm(pts - np.outer(pts @ d, d), axis=1)
         i = int(np.argmin(miss))
         return i if miss[i] < PICK_M and pts[i] @ d > 0 else None
 
-    def _gizmo(self, i: int, event: Any) -> None:
+    def _gizmo(self, i: int, event: viser.TransformControlsEvent) -> None:
         if event.phase == "end":  # (a drag sends its pose all the way; the edit is where it ends)
-            self._moved(i, event.target.position)
+            self._changed(i, **dict(zip("xyz", (round(float(v), 2) for v in event.target.position), strict=True)))
 
-    def _moved(self, i: int, position: np.ndarray) -> None:
-        mission = copy.deepcopy(self.mission)
-        w = mission["waypoints"][i]
-        w["x"], w["y"], w["z"] = (round(float(v), 2) for v in position)
-        self.commit(mission)
+    def _changed(self, i: int, **fields: float | None) -> None:
+        wps = self.waypoints
+        wps[i] = wps[i].model_copy(update=fields)
+        self.commit(edited(self.mission, wps))
 
     def _edit_selected(self) -> None:
-        i = self.selected
-        if i is None or self._filling:
+        if self.selected is None or self._filling:
             return
-        mission = copy.deepcopy(self.mission)
-        w = mission["waypoints"][i]
-        w.update(heading_deg=None if self.free.value else float(self.heading.value), hold_s=float(self.hold.value),
-                 speed_mps=float(self.speed.value), duty_cap_pct=float(self.duty.value))
-        self.commit(mission)
+        self._changed(self.selected, heading_deg=None if self.free.value else float(self.heading.value),
+                      hold_s=float(self.hold.value), speed_mps=float(self.speed.value),
+                      duty_cap_pct=float(self.duty.value))
 
     def _delete_selected(self) -> None:
         if self.selected is None:
             return
-        mission = copy.deepcopy(self.mission)
-        del mission["waypoints"][self.selected]
-        if self.commit(mission):
+        wps = self.waypoints
+        del wps[self.selected]
+        if self.commit(edited(self.mission, wps)):
             self.select(None)
 
     # --- through the API -----------------------------------------------------------------------
-    def commit(self, mission: dict[str, Any]) -> bool:
+    def commit(self, mission: Mission) -> bool:
         """Send the edited mission; on a refusal show it and keep what was there."""
         with self._lock:
             try:
-                if self.mission_id is None:
-                    self.mission_id = self.api.call("POST", "/missions", json=mission)["id"]
-                else:
-                    self.api.call("PUT", f"/missions/{self.mission_id}", json=mission)
+                record = (self.api.create_mission(mission) if self.mission_id is None
+                          else self.api.replace_mission(self.mission_id, mission))
             except Refused as exc:
                 self.notify("The mission was not changed", exc.reason)
                 self.draw()
                 return False
-            self.mission = mission
+            self.mission, self.mission_id = record.mission, record.id
             self.draw()
         self.check_energy()
         return True
@@ -138,13 +144,13 @@ class MissionEditor:
     def load(self, mission_id: str) -> None:
         """Edit a stored mission (its edits replace it)."""
         with self._lock:
-            self.mission = self.api.call("GET", f"/missions/{mission_id}")
+            self.mission = self.api.mission(mission_id)
             self.mission_id = mission_id
             self.selected = None
             self.draw()
         self.check_energy()
 
-    def show(self, mission: dict[str, Any]) -> None:
+    def show(self, mission: Mission) -> None:
         """A mission to look at that is not stored (a replay's): drawn; an edit stores it anew."""
         with self._lock:
             self.mission, self.mission_id, self.selected = mission, None, None
@@ -152,7 +158,7 @@ class MissionEditor:
 
     def new(self) -> None:
         with self._lock:
-            self.mission, self.mission_id, self.selected = copy.deepcopy(NEW_MISSION), None, None
+            self.mission, self.mission_id, self.selected = None, None, None
             self.draw()
         self.energy.content = "click on the ground to add a waypoint"
 
@@ -160,15 +166,15 @@ class MissionEditor:
         if self.mission_id is None:
             return
         try:
-            e = self.api.call("GET", f"/missions/{self.mission_id}/energy")
+            e = self.api.energy(self.mission_id)
         except Refused as exc:
             self.energy.content = f"energy check: {exc.reason}"
             return
-        ok = e["feasible"]
+        ok = e.feasible
         verdict = f"<span style='color:{'green' if ok else 'red'}'>■ {'feasible' if ok else 'NOT ENOUGH ENERGY'}</span>"
-        self.energy.content = (f"mission `{self.mission_id}` · {len(self.mission['waypoints'])} waypoints  \n"
-                               f"{verdict}: **{e['energy_mAh']:.0f} mAh** of {e['available_mAh']:.0f} mAh above the "
-                               f"low-battery return, about {e['flight_time_s'] / 60:.1f} min")
+        self.energy.content = (f"mission `{self.mission_id}` · {len(self.waypoints)} waypoints  \n"
+                               f"{verdict}: **{e.energy_mAh:.0f} mAh** of {e.available_mAh:.0f} mAh above the "
+                               f"low-battery return, about {e.flight_time_s / 60:.1f} min")
 
     # --- the scene and the selection ---------------------------------------------------------
     _filling = False
@@ -180,15 +186,14 @@ class MissionEditor:
         if i is None:
             self.which.content = "none selected: click a waypoint"
             return
-        w = self.mission["waypoints"][i]
+        w = self.waypoints[i]
         self._filling = True  # (filling the fields in is not an edit)
         try:
-            self.which.content = f"waypoint **{i + 1}** at ({w['x']:.2f}, {w['y']:.2f}, {w['z']:.2f}) m"
-            fill = ((self.free, w.get("heading_deg") is None), (self.heading, w.get("heading_deg") or 0.0),
-                    (self.hold, w.get("hold_s", 0.0)), (self.speed, w.get("speed_mps", SPEED_MPS)),
-                    (self.duty, w.get("duty_cap_pct", 100.0)))
-            for handle, value in fill:
-                handle.value = value  # type: ignore[misc]  # (viser's value has an asymmetric setter mypy cannot see)
+            self.which.content = f"waypoint **{i + 1}** at ({w.x:.2f}, {w.y:.2f}, {w.z:.2f}) m"
+            set_value(self.free, w.heading_deg is None)
+            set_value(self.heading, w.heading_deg or 0.0)
+            for handle, value in ((self.hold, w.hold_s), (self.speed, w.speed_mps), (self.duty, w.duty_cap_pct)):
+                set_value(handle, value)
         finally:
             self._filling = False
         self.folder.expand_by_default = True
@@ -200,16 +205,16 @@ class MissionEditor:
             gizmo.remove()
         self._nodes = []
         scene = self.client.scene
-        wps = self.mission["waypoints"]
+        wps = self.waypoints
         for i, w in enumerate(wps):
             gizmo = scene.add_transform_controls(f"/plan/wp{i}", scale=GIZMO_M, disable_rotations=True,
-                                                 position=(w["x"], w["y"], w["z"]))
+                                                 position=(w.x, w.y, w.z))
             colour = SELECTED_COLOUR if i == self.selected else WAYPOINT_COLOUR
             ball = scene.add_icosphere(f"/plan/wp{i}/ball", radius=0.07, color=colour)
             scene.add_label(f"/plan/wp{i}/label", str(i + 1), position=(0.0, 0.0, 0.12))
             gizmo.on_update(partial(self._gizmo, i))
             self._nodes.append((ball, gizmo))
         if len(wps) >= 2:
-            pts = np.array([[w["x"], w["y"], w["z"]] for w in wps])
+            pts = np.array([[w.x, w.y, w.z] for w in wps])
             self._path.points = np.stack([pts[:-1], pts[1:]], axis=1)
         self._path.visible = len(wps) >= 2

@@ -1,36 +1,34 @@
 """What the page tells the pilot, as toasts: one at a time per kind (a repeat replaces it, counted),
-information closing by itself, alarms (a rotor fault, the link lost, the battery low or critical, the
-recorder stopped, the geofence) staying until the pilot closes them. viser says nothing back when
-a toast is closed, so a repeat always takes the place of its kind's last toast rather than
-updating it: an alarm closed and raised again shows again."""
+information closing by itself, alarms (an event's `severity`, a rotor fault, the battery low or
+critical) staying until the pilot closes them. viser says nothing back when a toast is closed, so
+a repeat always takes the place of its kind's last toast rather than updating it: an alarm closed
+and raised again shows again. The whole list, with each one's severity, is behind the status
+bar's messages item (`web/overlay.html`)."""
 
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Literal
+
+import viser
 
 from protocols.messages import SessionEvent
 
+Colour = Literal["red", "orange", "green"]
 INFO_S = 6.0  # an information toast closes by itself after this
 TITLES = {"fault": "Fault", "battery": "Battery", "geofence": "Geofence", "recorder": "Recorder",
           "station": "Station", "pilot": "Pilot", "lease": "Lease", "waypoint": "Mission", "link": "Link"}
 
 
-def is_alarm(ev: SessionEvent) -> bool:
-    """The events a pilot must acknowledge."""
-    return (ev.kind in ("geofence", "recorder", "station")
-            or (ev.kind == "battery" and "critical" in ev.reason)
-            or (ev.kind == "transition" and ev.to_state in ("disconnected", "emergency_stopped", "fault_recovery")))
-
-
 class Toasts:
     """One browser's toasts, by kind."""
 
-    def __init__(self, client: Any) -> None:
+    def __init__(self, client: viser.ClientHandle) -> None:
         self.client = client
-        self._last: dict[str, tuple[Any, str, int, float]] = {}  # kind -> (toast, body, repeats, when shown)
+        # kind -> (its toast, what it said, how many times, when shown)
+        self._last: dict[str, tuple[viser.NotificationHandle, str, int, float]] = {}
 
-    def say(self, kind: str, title: str, body: str, alarm: bool = False, colour: str | None = None) -> None:
+    def say(self, kind: str, title: str, body: str, alarm: bool = False, colour: Colour | None = None) -> None:
         """Show `body` under `title`, in place of this kind's last toast (counted if it said the same)."""
         now = time.monotonic()
         last = self._last.get(kind)
@@ -51,7 +49,8 @@ class Toasts:
         and rotor faults (the Faults pane raises that alarm itself)."""
         if ev.kind == "fault" and ev.reason.startswith("rotor fault"):
             return
-        if ev.kind == "transition" and not is_alarm(ev):
+        alarm = ev.severity == "alarm"
+        if ev.kind == "transition" and not alarm:
             return
         title = ev.to_state.replace("_", " ") if ev.kind == "transition" else TITLES.get(ev.kind, ev.kind)
-        self.say(ev.kind, title.capitalize(), ev.reason, alarm=is_alarm(ev))
+        self.say(ev.kind, title.capitalize(), ev.reason, alarm=alarm)

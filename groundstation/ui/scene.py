@@ -2,7 +2,8 @@
 boxes the station knows of, coloured by their temperature), the vehicle
 at its estimated pose (the balloon, the body with its four motors coloured by thrust and a failed
 one in red, the heading arrow, the ToF ray down to what lies below), the setpoint, a trail of the
-last 60 s, and with the emulated vehicle a faint ghost at the simulator's true position.
+last 60 s (the whole flight's is kept for the browsers that ask for it), and with the emulated
+vehicle a faint ghost at the simulator's true position.
 
 It draws what the bus says, nothing more: `draw` takes the newest messages and the snapshot."""
 
@@ -21,6 +22,7 @@ from protocols.telemetry import PWM_MAX
 
 TRAIL_S = 60.0
 TRAIL_HZ = 5.0
+WHOLE_TRAIL_SEGMENTS = 3000  # the whole flight's trail, drawn with at most this many segments
 TRAIL_COLOUR = (70, 70, 230)  # red and green equal: told apart from the plan's and the geofence's blues
 FENCE_COLOUR = (60, 120, 220)
 ARM_M = 0.08  # body centre to a motor (the paper's d_separation)
@@ -57,9 +59,10 @@ class Scene:
         self.recovery = s.add_cylinder("/world/recovery", radius=0.15, height=0.01, color=(60, 180, 90))
         s.add_label("/world/recovery/label", "recovery", position=(0.0, 0.0, 0.05))
         self.vehicle = s.add_frame("/vehicle", show_axes=False)
-        r = balloon_diameter_m / 2.0
+        self.balloon_radius_m = r = balloon_diameter_m / 2.0
+        self.balloon_centre_m = (0.0, 0.0, 0.12 + r)  # in the vehicle's frame
         s.add_icosphere("/vehicle/balloon", radius=r, color=(150, 190, 235), opacity=0.85,
-                        position=(0.0, 0.0, 0.12 + r))
+                        position=self.balloon_centre_m)
         s.add_box("/vehicle/body", color=(50, 50, 60), dimensions=(0.09, 0.09, 0.03))
         self.motors = [s.add_cylinder(f"/vehicle/m{i + 1}", radius=0.018, height=0.03, color=_thrust_colour(0),
                                       position=(ARM_M * d[0], ARM_M * d[1], 0.0)) for i, d in enumerate(MOTOR_DIRS)]
@@ -72,12 +75,23 @@ class Scene:
         self.ghost = s.add_icosphere("/ghost", radius=r, color=(255, 120, 255), opacity=0.15, visible=False)
         self.ghost_label = s.add_label("/ghost/label", "simulator truth", position=(0.0, 0.0, r + 0.1), visible=False)
         self._trail: deque[tuple[float, float, float]] = deque(maxlen=int(TRAIL_S * TRAIL_HZ))
+        self._flight: list[tuple[float, float, float]] = []  # since the last arming
         self.position = np.zeros(3)
         self._scene = s
         self._boxes: list[viser.BoxHandle] = []
 
     def add_trail_point(self, fs: FlightState) -> None:
         self._trail.append((fs.x, fs.y, fs.z))
+        self._flight.append((fs.x, fs.y, fs.z))
+
+    def new_flight(self) -> None:
+        """Armed: the whole flight's trail starts again."""
+        self._flight = []
+
+    def whole_trail(self) -> np.ndarray | None:
+        """The whole flight's trail as segments, (N, 2, 3), every k-th point where it is long."""
+        pts = np.array(self._flight[:: max(1, len(self._flight) // WHOLE_TRAIL_SEGMENTS)])
+        return None if len(pts) < 2 else np.stack([pts[:-1], pts[1:]], axis=1)
 
     def draw_pose(self, fs: FlightState | None, sp: Setpoint | None) -> None:
         """At the pose rate (view.POSE_HZ)."""

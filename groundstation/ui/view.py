@@ -11,8 +11,9 @@ import io
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TypeVar
 
 import numpy as np
 import viser
@@ -20,8 +21,10 @@ import viser
 from groundstation.api.station import Station
 from groundstation.thermal import thermal_rgb
 from groundstation.ui.client import ApiClient
-from groundstation.ui.faults import RESIDUALS_HZ, RESIDUALS_S, residual_series
-from groundstation.ui.panes import THERMAL_SCALE, Console, Now
+from groundstation.ui.cockpit import Now
+from groundstation.ui.console import Console
+from groundstation.ui.panes.faults import RESIDUALS_HZ, RESIDUALS_S, residual_series
+from groundstation.ui.panes.thermal import THERMAL_SCALE
 from groundstation.ui.relay import behind_relay
 from groundstation.ui.scene import TRAIL_HZ, Scene
 from protocols.control_lines import SimTruth
@@ -36,9 +39,12 @@ from protocols.messages import (
     MissionStatus,
     MotorCommandSent,
     RecorderStatus,
+    SessionEvent,
     Setpoint,
     ThermalFrame,
 )
+
+T = TypeVar("T")
 
 # Drawn above the 30 Hz (pose) and 10 Hz (panes) a page must receive, for a late frame's sake.
 POSE_HZ = 40.0
@@ -76,6 +82,7 @@ class StationView:
         bus.on(FlightState, self._sample, interval_s=1.0 / PLOT_HZ)
         bus.on(FlightState, self.scene.add_trail_point, interval_s=1.0 / TRAIL_HZ)
         bus.on(FaultResiduals, self._residuals.append)
+        bus.on(SessionEvent, lambda ev: self.scene.new_flight() if ev.to_state == "armed" != ev.from_state else None)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
         self._threads = [threading.Thread(target=self._every, args=(POSE_HZ, self._pose), name="ui-pose", daemon=True),
@@ -91,7 +98,8 @@ class StationView:
         return self.server.get_port()
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        console = Console(client, ApiClient(self.api_url, self.token, self.tls_cert), self.emulated, self.replay)
+        console = Console(client, ApiClient(self.api_url, self.token, self.tls_cert), self.scene, self.emulated,
+                          self.replay)
         with self._lock:
             self.consoles[client.client_id] = console
 
@@ -116,6 +124,7 @@ class StationView:
         holder = self.station.lease.holder
         return Now(
             snapshot=flight.status() if flight is not None else None, pilot=holder.pilot if holder else None,
+            flight=bus.latest(FlightState),
             battery=bus.latest(Battery), duty=bus.latest(DutyCycle), fault=bus.latest(FaultStatus),
             health=bus.latest(LinkHealth), link_event=bus.latest(LinkEvent),
             mission=bus.latest(MissionStatus),
@@ -149,7 +158,7 @@ class StationView:
         for console in consoles:
             console.refresh_lists()
 
-    def _every(self, hz: float, draw: Any) -> None:
+    def _every(self, hz: float, draw: Callable[[], object]) -> None:
         """`draw` at `hz` on a fixed schedule (a slow draw delays the next, never the rate after)."""
         period = 1.0 / hz
         due = time.monotonic()
@@ -172,7 +181,7 @@ class StationView:
         self.server.stop()
 
 
-def _quietly(fn: Any) -> Any:
+def _quietly(fn: Callable[[], T]) -> T | None:
     """A refresh that fails (the flight process restarting, a browser gone mid-draw) draws next time."""
     try:
         return fn()

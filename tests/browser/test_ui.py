@@ -17,9 +17,9 @@ from playwright.sync_api import Page
 
 from groundstation.recorder.check import verify
 from groundstation.ui.editor import SELECTED_COLOUR, WAYPOINT_COLOUR
-from groundstation.ui.panes import THERMAL_SCALE
+from groundstation.ui.panes.thermal import THERMAL_SCALE
 from groundstation.ui.scene import FENCE_COLOUR, TRAIL_COLOUR
-from tests.pages import chromium, colours, eventually, screenshot
+from tests.pages import chromium, colours, commands_as_the_state_allows, confirm, eventually, screenshot, tab
 from tests.stations import Pilot, served
 
 # The element is inside the viewport and nothing covers its middle.
@@ -60,14 +60,18 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         eventually(lambda: not arm.is_disabled(), 5, "the controls enabled after taking the lease")
         assert page.get_by_text("you hold the lease").is_visible()
         api.wait_calibrated()
-        _commands_as_the_state_allows(page, api)
-        arm.click()
+        commands_as_the_state_allows(page, api.status)
+        arm.click()  # (a press alone asks: the slider confirms)
+        page.wait_for_timeout(1000)
+        assert _state(api) == "disarmed" and page.get_by_text("Slide to arm").count() == 1
+        page.get_by_role("button", name="Cancel").click()
+        confirm(page, "Arm")
         eventually(lambda: _state(api) == "armed", 5, "armed from the page")
-        _commands_as_the_state_allows(page, api)
+        commands_as_the_state_allows(page, api.status)
         battery = page.get_by_text(" mAh used").first
         before = battery.inner_text()
         plot_before = page.locator(".uplot").first.screenshot()
-        page.get_by_role("button", name="Take off").click()
+        confirm(page, "Take off")
         eventually(lambda: _state(api) == "holding", 5, "taking off from the page")
         eventually(lambda: api.status()["position_m"][2] > 0.8, 30, "climbing")
         assert battery.inner_text() != before  # the battery drains in flight, and the pane says so
@@ -78,7 +82,7 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         assert [box["temp_c"] for box in api.status()["terrain"]] == [45.0]  # in the station's world, drawn
         page.get_by_text("Battery", exact=True).first.scroll_into_view_if_needed()
         screenshot(page, "ui-flying")  # the panes at the top of the panel, the warm patch below the vehicle
-        _commands_as_the_state_allows(page, api)  # in the air: no Arm, no Disarm (the EMERGENCY STOP cuts)
+        commands_as_the_state_allows(page, api.status)  # in the air: no Arm, no Disarm (the EMERGENCY STOP cuts)
         page.get_by_role("button", name="Fail motor").click()
         t_fault = time.monotonic()
         alarm = page.get_by_text("ROTOR FAULT: motor 1")
@@ -124,8 +128,9 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path, short_flight) 
         events = httpx.get(url + "/api/v1/events").json()
         assert any(e["kind"] == "lease" and "took the pilot lease over" in e["reason"] for e in events)
         for page in (first, second):
-            for folder in ("Parameters", "beavis", "motorPowerSet", "Logs"):  # (a click without Playwright's
-                page.get_by_text(folder, exact=True).dispatch_event("click")  # wait for a still page: seconds each)
+            tab(page, "Vehicle")
+            for folder in ("beavis", "motorPowerSet"):  # (a click without Playwright's wait for a still
+                page.get_by_text(folder, exact=True).dispatch_event("click")  # page: seconds each)
         watchdog = second.get_by_label("watchdogMs")
         watchdog.fill("400")
         watchdog.press("Enter")
@@ -138,6 +143,7 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path, short_flight) 
         eventually(lambda: second.get_by_text("Parameter motorPowerSet.enable not set").count() > 0, 5, "the 422")
         eventually(lambda: enable.input_value() == "0", 5, "the field back at the vehicle's value")
         assert _param(url, "motorPowerSet.enable") == 0
+        tab(second, "Logs")
         eventually(lambda: second.get_by_text(re.compile(r"recording to beavis-.*-ground\.mcap")).count() > 0, 5,
                    "what the recorder writes to, in the Logs pane")
         link = second.get_by_role("link", name=re.compile(r"^beavis-.*\.mcap$")).first
@@ -172,7 +178,7 @@ def test_a_full_disk_shows_in_the_page_and_the_flight_goes_on(tmp_path) -> None:
         page = browser.page(url)
         stopped = re.compile(r"recording stopped: cannot write beavis-.*(ground|flight)")
         eventually(lambda: page.get_by_text(stopped).count() > 0, 90, "the recorder's alarm in the page")
-        page.get_by_text("Logs", exact=True).click()
+        tab(page, "Logs")
         eventually(lambda: page.get_by_text(re.compile(r"■ recording stopped")).count() > 0, 5, "the Logs pane's line")
         screenshot(page, "ui-disk-full")
         status = httpx.get(url + "/api/v1/vehicle").json()
@@ -199,20 +205,6 @@ def _project(p: tuple[float, float, float], width: int = 1400, height: int = 900
     d = np.asarray(p) - cam
     t = np.tan(np.radians(75.0) / 2)
     return width / 2 + (d @ r) / (d @ f) / t * height / 2, height / 2 - (d @ u) / (d @ f) / t * height / 2
-
-
-BUTTONS = {"Arm": "arm", "Disarm": "disarm", "Take off": "takeoff", "Start mission": "start_mission",
-           "Pause": "pause", "Resume": "resume", "Skip": "skip", "Return": "return_home", "Land": "land"}
-
-
-def _commands_as_the_state_allows(page: Page, api: Pilot) -> None:
-    """Every command button enabled exactly when the vehicle's `allowed_commands` has it."""
-    def matches() -> bool:
-        allowed = set(api.status()["allowed_commands"])
-        return all(page.get_by_role("button", name=label, exact=True).is_disabled() == (command not in allowed)
-                   for label, command in BUTTONS.items())
-
-    eventually(matches, 5, f"the buttons as {_state(api)} allows")
 
 
 def _trail_pixels(bgr: np.ndarray) -> np.ndarray:
@@ -274,13 +266,18 @@ def test_waypoints_are_planned_in_3d_and_the_mission_flies_from_the_page(tmp_pat
         page.mouse.click(*_project((-3.5, -1.0, 0.0)))  # outside the geofence (+-3 m): refused, and said so
         eventually(lambda: page.get_by_text("lies outside the geofence").count() > 0, 5, "the 422 shown")
         assert len(_mission(url)["waypoints"]) == 2
-        assert page.get_by_text("feasible").count() > 0  # the energy check of the edited mission
+        tab(page, "Plan")  # planned on Plan: the energy check of the edited mission
+        eventually(lambda: page.get_by_text("feasible").count() > 0, 5, "the energy check on Plan")
+        tab(page, "Fly")  # and flown on Fly
         page.get_by_role("button", name="Take control").click()  # planning needed no lease; flying does
         eventually(lambda: not page.get_by_role("button", name="Arm", exact=True).is_disabled(), 5, "in control")
         eventually(lambda: httpx.get(url + "/api/v1/vehicle").json()["calibrated"], 15, "calibrated")
-        page.get_by_role("button", name="Arm", exact=True).click()
+        confirm(page, "Arm")
         eventually(lambda: httpx.get(url + "/api/v1/vehicle").json()["state"] == "armed", 5, "armed")
-        page.get_by_role("button", name="Start mission").click()
+        confirm(page, "Start mission")
+        vehicle = lambda: httpx.get(url + "/api/v1/vehicle").json()  # noqa: E731
+        eventually(lambda: vehicle()["state"] == "mission", 10, "flying the mission")
+        commands_as_the_state_allows(page, vehicle)
         landed = lambda: httpx.get(url + "/api/v1/vehicle").json()["state"] == "landed"  # noqa: E731
         eventually(landed, 150, "the mission flown and landed")
         status = httpx.get(url + "/api/v1/vehicle").json()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import time
 from typing import Annotated, Any
 
 from fastapi import Query
@@ -30,7 +31,8 @@ def link(flight: FlightApiDep, station: StationDep) -> Any:
 @api.get("/events", response_model=SessionEventList)
 def events(station: StationDep, limit: Annotated[int, Query(ge=1, le=500)] = 100) -> list[dict[str, Any]]:
     """The most recent session events (transitions, faults, waypoints, battery, lease), oldest first."""
-    return [to_jsonable(e) for e in list(station.events)[-limit:]]
+    wall = time.time() - time.monotonic_ns() / 1e9  # (event times are the monotonic clock's)
+    return [to_jsonable(e) | {"unix_s": round(wall + e.t_ns / 1e9, 3)} for e in list(station.events)[-limit:]]
 
 
 @api.get("/topics", response_model=list[TopicOut])

@@ -59,7 +59,7 @@ def test_a_shadow_detector_watches_the_same_flight_and_changes_nothing() -> None
 
 
 def test_the_faults_pane_plots_each_statistic_over_its_threshold() -> None:
-    from groundstation.ui.faults import residual_series
+    from groundstation.ui.panes.faults import residual_series
     from protocols.messages import FaultResiduals
 
     def row(t_s: float, cusum: float) -> FaultResiduals:

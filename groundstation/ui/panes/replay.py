@@ -4,47 +4,49 @@ would; the pane follows what the replay reports, whoever moved it."""
 
 from __future__ import annotations
 
-import json
 import time
-from collections.abc import Callable
-from typing import Any
 
-from groundstation.ui.client import ApiClient, Refused
-from protocols.status import ReplayState
+from groundstation.mission.model import Mission
+from groundstation.ui.client import Refused
+from groundstation.ui.cockpit import Cockpit, Now, set_value
 
 
 class ReplayPane:
-    def __init__(self, gui: Any, api: ApiClient, refused: Callable[[str, str], None]) -> None:
-        self.api, self.refused = api, refused
-        state = api.call("GET", "/replay")
+    def __init__(self, cockpit: Cockpit) -> None:
+        self.cockpit = cockpit
+        gui = cockpit.gui
+        state = cockpit.api.replay()
         with gui.add_folder("Replay"):
-            self.text = gui.add_markdown(f"**REPLAY** of `{state['file']}`")
+            self.text = gui.add_markdown(f"**REPLAY** of `{state.file}`")
             self.play = gui.add_button("Pause", hint="play or pause the recording")
-            self.time = gui.add_slider("time (s)", min=0.0, max=max(float(state["duration_s"]), 0.1), step=0.1,
+            self.time = gui.add_slider("time (s)", min=0.0, max=max(float(state.duration_s), 0.1), step=0.1,
                                        initial_value=0.0, hint="drag to any moment of the flight")
-            self.speed = gui.add_slider("speed", min=0.1, max=10.0, step=0.1, initial_value=float(state["speed"]),
+            self.speed = gui.add_slider("speed", min=0.1, max=10.0, step=0.1, initial_value=float(state.speed),
                                         hint="times the recorded pace")
-        self.mission: dict[str, Any] | None = json.loads(state["mission_json"]) if state.get("mission_json") else None
-        self._playing = bool(state["playing"])
+        self.mission = Mission.model_validate_json(state.mission_json) if state.mission_json else None
+        self._playing = state.playing
         self._drawing = False  # (a value set here, not by the user: no request)
         self.play.on_click(lambda _: self._send(playing=not self._playing))
         self.time.on_update(lambda _: self._send(position_s=float(self.time.value)))
         self.speed.on_update(lambda _: self._send(speed=float(self.speed.value)))
 
-    def _send(self, **change: Any) -> None:
+    def _send(self, playing: bool | None = None, position_s: float | None = None, speed: float | None = None) -> None:
         if self._drawing:
             return
         try:
-            self.api.call("POST", "/replay", json=change)
+            self.cockpit.api.control_replay(playing, position_s, speed)
         except Refused as exc:
-            self.refused("Replay", exc.reason)
+            self.cockpit.refused("Replay", exc.reason)
 
-    def draw(self, s: ReplayState) -> None:
+    def draw(self, now: Now) -> None:
+        s = now.replay
+        if s is None:
+            return
         self._playing = s.playing
         self._drawing = True
         try:
-            self.time.value = round(s.position_s, 1)
-            self.speed.value = s.speed
+            set_value(self.time, round(s.position_s, 1))
+            set_value(self.speed, s.speed)
         finally:
             self._drawing = False
         self.play.label = "Pause" if s.playing else "Play"

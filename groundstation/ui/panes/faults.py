@@ -5,18 +5,20 @@ pilot sees how close a gust came to an alarm. A detection raises an alarm that s
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Any
 
 import numpy as np
+import viser
+from viser import uplot
 
-from protocols.messages import FaultResiduals, FaultStatus
+from groundstation.ui.cockpit import Cockpit, Now, Series
+from protocols.messages import FaultResiduals
 
 RESIDUALS_S = 30.0
 RESIDUALS_HZ = 10.0  # as the control loop publishes them
 COLOURS = ("#1f77b4", "#2ca02c", "#9467bd", "#8c564b")
 
 
-def residual_series(rows: Iterable[FaultResiduals]) -> dict[str, tuple[tuple[str, ...], tuple[np.ndarray, ...]]]:
+def residual_series(rows: Iterable[FaultResiduals]) -> dict[str, Series]:
     """Per detector: its statistics' names and (t, each statistic over its threshold...), t in
     seconds before the newest row. Over its threshold, 1 is the alarm line whatever the unit."""
     rows = list(rows)
@@ -27,7 +29,7 @@ def residual_series(rows: Iterable[FaultResiduals]) -> dict[str, tuple[tuple[str
     t = np.array([r.t_ns for r in rows], dtype=float) / 1e9
     t -= t[-1]
     ratios = np.array([np.array(r.values) / np.array(r.thresholds) for r in rows])
-    out: dict[str, tuple[tuple[str, ...], tuple[np.ndarray, ...]]] = {}
+    out: dict[str, Series] = {}
     for detector in dict.fromkeys(last.detectors):
         cols = [i for i, d in enumerate(last.detectors) if d == detector]
         out[detector] = (tuple(last.names[i] for i in cols), (t, *(np.ascontiguousarray(ratios[:, i]) for i in cols)))
@@ -35,17 +37,17 @@ def residual_series(rows: Iterable[FaultResiduals]) -> dict[str, tuple[tuple[str
 
 
 class FaultsPane:
-    def __init__(self, gui: Any, client: Any) -> None:
-        self.gui, self.client = gui, client
-        self.folder = gui.add_folder("Faults")
+    def __init__(self, cockpit: Cockpit) -> None:
+        self.gui, self.toasts = cockpit.gui, cockpit.toasts
+        self.folder = self.gui.add_folder("Faults")
         with self.folder:
-            self.text = gui.add_markdown("")
-            self.values = gui.add_markdown("")
-        self.plots: dict[str, Any] = {}
+            self.text = self.gui.add_markdown("")
+            self.values = self.gui.add_markdown("")
+        self.plots: dict[str, viser.GuiUplotHandle] = {}
         self._alarmed: int | None = None
 
-    def draw(self, f: FaultStatus | None, residuals: FaultResiduals | None,
-             series: dict[str, tuple[tuple[str, ...], tuple[np.ndarray, ...]]]) -> None:
+    def draw(self, now: Now) -> None:
+        f, residuals, series = now.fault, now.residuals, now.residual_series
         failed = f.motor if f is not None and f.detected else None
         motors = " · ".join(f"M{i} {'**FAILED**' if failed == i else 'ok'}" for i in range(1, 5))
         mode = "fault-tolerant" if f is not None and f.mode == "fault-tolerant" else "normal"
@@ -60,20 +62,20 @@ class FaultsPane:
             self._plot(detector, residuals.active if residuals else "", names).data = (*data, np.ones_like(data[0]))
         if failed is not None and self._alarmed != failed:
             self._alarmed = failed
-            self.client.add_notification(f"ROTOR FAULT: motor {failed}",
-                                         f"confidence {f.confidence:.2f}: flying on the three motors left" if f else "",
-                                         color="red", with_close_button=True, auto_close_seconds=None)
+            self.toasts.say("rotor", f"ROTOR FAULT: motor {failed}",
+                            f"confidence {f.confidence:.2f}: flying on the three motors left" if f else "", alarm=True)
         elif failed is None:
             self._alarmed = None
 
-    def _plot(self, detector: str, active: str, names: tuple[str, ...]) -> Any:
+    def _plot(self, detector: str, active: str, names: tuple[str, ...]) -> viser.GuiUplotHandle:
         if detector not in self.plots:
             with self.folder:
                 self.gui.add_markdown(f"{detector}{' (acting)' if detector == active else ' (shadow)'}: "
                                       f"each statistic over its threshold, last {RESIDUALS_S:.0f} s")
-                series = ({"label": "t (s)"},
-                          *({"label": n, "stroke": COLOURS[i % len(COLOURS)]} for i, n in enumerate(names)),
-                          {"label": "alarm", "stroke": "red", "dash": [5, 5]})
+                stats: list[uplot.Series] = [{"label": n, "stroke": COLOURS[i % len(COLOURS)]}
+                                             for i, n in enumerate(names)]
+                alarm: uplot.Series = {"label": "alarm", "stroke": "red", "dash": (5.0, 5.0)}
+                series: tuple[uplot.Series, ...] = ({"label": "t (s)"}, *stats, alarm)
                 zero = np.zeros(1)
                 self.plots[detector] = self.gui.add_uplot(tuple(zero for _ in series), series,
                                                           scales={"x": {"time": False}}, aspect=2.0)

@@ -1,0 +1,163 @@
+"""The Commands pane: the vehicle's state and mission progress, the pre-flight checklist, and the
+pilot's commands, each enabled only while the session's state table allows it (the API's
+`allowed_commands`), the likely next one in green. Arm, Take off, Start mission, Land and Disarm
+ask for a confirmation no stray click gives (as QGroundControl's slider: dragged all the way);
+the EMERGENCY STOP at the top of the page never asks."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from functools import partial
+
+import viser
+
+from groundstation.ui.client import Refused
+from groundstation.ui.cockpit import Cockpit, Now, set_value
+from groundstation.ui.editor import MissionEditor
+from protocols.status import Preflight, VehicleSnapshot
+
+COMMANDS = (("Arm", "arm"), ("Take off", "takeoff"), ("Start mission", "start_mission"), ("Pause", "pause"),
+            ("Resume", "resume"), ("Skip", "skip"), ("Return", "return_home"), ("Land", "land"),
+            ("Disarm", "disarm"))  # (label, the state table's name)
+CONFIRMED = {"arm": "arm", "takeoff": "take off", "start_mission": "start the mission", "land": "land",
+             "disarm": "disarm"}  # command -> what the slider says it does
+HINTS = {"disarm": "on the ground only; in the air, the EMERGENCY STOP cuts the motors",
+         "arm": "after the pre-flight checklist", "return_home": "fly to the mission's recovery point and land"}
+ASK_S = 15.0  # a confirmation not given in this long lapses
+SLID = 100  # the slider's end: the confirmation
+TRAVEL = 50  # passed through on the way there (a click at the end alone is no drag)
+
+
+def likely_next(state: str, allowed: set[str], mission_id: str | None) -> str | None:
+    """The command a pilot most likely gives next in `state` (the one shown in green)."""
+    wanted = {"disarmed": "arm", "landed": "arm", "emergency_stopped": "arm",
+              "armed": "start_mission" if mission_id is not None else "takeoff",
+              "holding": "resume" if "resume" in allowed else "start_mission" if mission_id is not None else "land"}
+    command = wanted.get(state)
+    return command if command in allowed else None
+
+
+def checklist(p: Preflight) -> str:
+    """The checklist as lines, each green or red with why (an advisory item orange)."""
+    def line(name: str, ok: bool, required: bool, detail: str) -> str:
+        colour, mark = ("green", "✔") if ok else ("red", "✘") if required else ("orange", "!")
+        return f"<span style='color:{colour}'>{mark} **{name.replace('_', ' ')}**</span> {detail}"
+
+    verdict = "ready to arm" if p.ready else "<span style='color:red'>**not ready to arm**</span>"
+    return "  \n".join([verdict, *(line(i.name, i.ok, i.required, i.detail) for i in p.items)])
+
+
+class CommandsPane:
+    def __init__(self, cockpit: Cockpit, editor: MissionEditor) -> None:
+        self.cockpit, self.editor = cockpit, editor
+        api, gui = cockpit.api, cockpit.gui
+        self.actions: dict[str, Callable[[], object]] = {
+            "arm": lambda: api.arm(editor.mission_id), "takeoff": lambda: api.takeoff(float(self.height.value)),
+            "start_mission": self._start, "pause": api.pause, "resume": api.resume, "skip": api.skip,
+            "return_home": api.return_home, "land": api.land, "disarm": api.disarm}
+        with gui.add_folder("Commands"):
+            self.state = gui.add_markdown("state unknown")
+            self.buttons: dict[str, viser.GuiButtonHandle] = {}
+            for label, command in COMMANDS:
+                self.buttons[command] = b = gui.add_button(label, hint=HINTS.get(command))
+                b.on_click(partial(self._pressed, command))
+            self.ask = gui.add_markdown("", visible=False)
+            self.slider = gui.add_slider("confirm", min=0, max=SLID, step=1, initial_value=0, visible=False,
+                                         hint="drag it all the way to the right")
+            self.cancel = gui.add_button("Cancel", visible=False)
+            self.height = cockpit.control(gui.add_number("take-off height (m)", initial_value=1.2, min=0.1, max=4.0,
+                                                         step=0.1))
+            self.override = cockpit.control(gui.add_checkbox("fly even if the energy check says no",
+                                                             initial_value=False))
+            with gui.add_folder("Pre-flight checklist") as self.checklist_folder:
+                self.checklist = gui.add_markdown("not checked yet")
+        self.slider.on_update(self._slid)
+        self.cancel.on_click(lambda _: self._close())
+        self._asking: str | None = None
+        self._asked_at = 0.0
+        self._travelled = False
+        self._snapshot: VehicleSnapshot | None = None
+
+    def _start(self) -> None:
+        if self.editor.mission_id is None:
+            raise Refused("no mission to start: plan one on Plan (click on the ground) or pick a stored one", 409)
+        self.cockpit.api.start(self.editor.mission_id, bool(self.override.value))
+
+    # --- the confirmation --------------------------------------------------------------------
+    def _pressed(self, command: str, _: object) -> None:
+        if command not in CONFIRMED:
+            self.cockpit.attempt(self.actions[command])
+            return
+        if command == "arm" and not self._ready():
+            return
+        self._asking, self._asked_at, self._travelled = command, time.monotonic(), False
+        self.ask.content = f"**Slide to {CONFIRMED[command]}** (or Cancel)"
+        set_value(self.slider, 0)
+        self.ask.visible = self.slider.visible = self.cancel.visible = True
+
+    def _ready(self) -> bool:
+        """The checklist read again before Arm; a red item refuses it here, named, as the API would."""
+        try:
+            p = self.cockpit.api.preflight(self.editor.mission_id)
+        except Refused as exc:
+            self.cockpit.refused("Pre-flight check", exc.reason)
+            return False
+        self.checklist.content = checklist(p)
+        red = [f"{i.name}: {i.detail}" for i in p.items if i.required and not i.ok]
+        if red:
+            self.cockpit.refused("Not ready to arm", "; ".join(red))
+        return not red
+
+    def _slid(self, event: viser.GuiEvent[viser.GuiSliderHandle[int]]) -> None:
+        if event.client is None or self._asking is None:
+            return  # (set here, not by the pilot)
+        value = self.slider.value
+        if value < SLID:
+            self._travelled = self._travelled or value >= TRAVEL
+            return
+        if not self._travelled:
+            self.ask.content = (f"**Slide to {CONFIRMED[self._asking]}**: drag the slider, a click at its end is "
+                                "not enough")
+            set_value(self.slider, 0)
+            return
+        command = self._asking
+        self._close()
+        self.cockpit.attempt(self.actions[command])
+
+    def _close(self) -> None:
+        self._asking = None
+        self.ask.visible = self.slider.visible = self.cancel.visible = False
+        set_value(self.slider, 0)
+
+    # --- drawing ---------------------------------------------------------------------------
+    def refresh(self) -> None:
+        """The checklist, while the vehicle is on the ground (a call to the API: every few seconds)."""
+        snap = self._snapshot
+        if snap is not None and "arm" in snap.allowed_commands:
+            self.checklist.content = checklist(self.cockpit.api.preflight(self.editor.mission_id))
+        self.checklist_folder.visible = snap is None or "arm" in snap.allowed_commands
+
+    def draw(self, now: Now) -> None:
+        snap = self._snapshot = now.snapshot
+        allowed = set(snap.allowed_commands) if snap is not None else set()
+        mine = self.cockpit.mine
+        following = likely_next(snap.state if snap else "", allowed, self.editor.mission_id)
+        for command, button in self.buttons.items():
+            button.disabled = not mine or command not in allowed
+            button.color = "green" if mine and command == following else None
+        if self._asking is not None and (self._asking not in allowed or not mine
+                                         or time.monotonic() - self._asked_at > ASK_S):
+            self._close()  # (the state moved on, the lease went, or the pilot let it lapse)
+        self.state.content = _progress(now)
+
+
+def _progress(now: Now) -> str:
+    m, snap = now.mission, now.snapshot
+    state = snap.state.replace("_", " ") if snap else "unknown"
+    if m is None or m.mission_id is None and m.of_legs == 0:
+        return f"state **{state}** · no mission"
+    eta = "" if m.eta_s is None else f" · ETA {m.eta_s:.0f} s"
+    leg = min(m.leg + 1, m.of_legs)
+    return (f"state **{state}** · mission {m.mission_id or ''}: waypoint {leg} of {m.of_legs} ({m.state}){eta} · "
+            f"reached {len(m.reached)}")
