@@ -138,6 +138,9 @@ def _with_browsers(url: str, browsers: int, seconds: float, http: httpx.Client) 
     with sync_playwright() as pw:
         browser = launch(pw)
         try:
+            ready_s = _page_ready_s(browser, url, outside)
+            http.headers["X-Lease-Id"] = http.post("/lease", json={"pilot": "bench", "takeover": True}).json()[
+                "lease_id"]  # (back from the page, for the landing at the end)
             pages = [open_page(browser, url, outside, on_page=probe.attach, timeout_s=LOAD_TIMEOUT_S)
                      for probe in probes]
             pages[0].wait_for_timeout(2000)
@@ -148,7 +151,6 @@ def _with_browsers(url: str, browsers: int, seconds: float, http: httpx.Client) 
             pages[0].wait_for_timeout(seconds * 1000)  # (Playwright hands events over while it waits)
             p99, late = _loop_p99(http, seconds)
             inside = [page.evaluate(PROBE_READ) for page in pages]
-            ready_s = _page_ready_s(browser, url, outside)
         finally:
             browser.close()
     return probes, {"p99": p99, "late_ticks": late, "requests_off_loopback": outside, "t0_ns": t0,
@@ -156,12 +158,15 @@ def _with_browsers(url: str, browsers: int, seconds: float, http: httpx.Client) 
 
 
 def _page_ready_s(browser: Any, url: str, outside: list[str]) -> float:
-    """From opening one more page to its Take control answered (the lease held), with the others open."""
+    """From opening a page (the first, alone) to its Take control answered (the lease held); the
+    lease goes back to the bench when the page closes."""
     t = time.monotonic()
     page = open_page(browser, url, outside, timeout_s=LOAD_TIMEOUT_S, settle_s=0.0)
     page.get_by_role("button", name="Take control").dispatch_event("click")
     page.get_by_text("you hold the lease").wait_for(timeout=LOAD_TIMEOUT_S * 1000)
-    return round(time.monotonic() - t, 2)
+    ready = round(time.monotonic() - t, 2)
+    page.context.close()
+    return ready
 
 
 def _windowed(probes: list[PageProbe], arrivals: dict[tuple[float, ...], int], t0_ns: int, seconds: float,

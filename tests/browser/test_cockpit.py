@@ -1,6 +1,6 @@
 """The cockpit: its status bar always in sight (a laptop's 1366x768, a tablet's 1024x768 and
 800x1280, on every tab, on top of the scene and the panel) and true to the vehicle (the link's
-loss within 0.5 s of the station knowing it); an alarm staying until the pilot closes it and
+loss within 0.5 s of the cut); an alarm staying until the pilot closes it and
 listed with its severity behind the bar; the pre-flight checklist refusing an arm with the red
 item named and allowing it once fixed; the commands enabled as the state table says through a
 flight's states."""
@@ -17,7 +17,7 @@ from groundstation.ui.console import TABS
 from groundstation.ui.messages import INFO_S
 from tests.missions import MISSION5
 from tests.pages import chromium, commands_as_the_state_allows, confirm, eventually, screenshot, tab
-from tests.stations import Pilot, follow, served
+from tests.stations import Pilot, served
 
 ON_TOP = """e => { const r = e.getBoundingClientRect();
     return r.top >= 0 && r.left >= 0 && r.bottom <= innerHeight && r.right <= innerWidth
@@ -44,15 +44,17 @@ def _bar_in_sight_and_true(page: Page, pilot: Pilot, size: tuple[int, int]) -> N
     eventually(lambda: _item(page, "lease") == "pilot alice" and _item(page, "recording").startswith("REC"), 5,
                "the lease and the recorder")
     assert _item(page, "link").startswith("link ") and _item(page, "fault") == "no fault"
+    for item, opens in (("recording", "Logs"), ("battery", "Fly")):  # each item opens its pane's tab
+        page.locator(f'#beavis-status [data-item="{item}"]').click()
+        shown = page.get_by_role("tab", name=opens, exact=True)
+        eventually(lambda: shown.get_attribute("aria-selected") == "true", 5, f"{item} opening {opens}")  # noqa: B023
 
 
 def _the_link_cut_is_an_alarm_until_closed(page: Page, pilot: Pilot) -> None:
-    with pilot.stream("/link/event") as events:
-        pilot.ok("POST", "/inject/link_cut", json={"duration_s": 3.0})
-        follow(events, lambda m: m["data"]["connected"] is False, 5)
-        known = time.monotonic()  # the station knows (its link's own detection: docs/SERVICE.md)
-        eventually(lambda: _item(page, "link") == "LINK LOST", 3, "the link's loss in the status bar", every_s=0.02)
-        assert time.monotonic() - known <= 0.5
+    cut = time.monotonic()
+    pilot.ok("POST", "/inject/link_cut", json={"duration_s": 3.0})
+    eventually(lambda: _item(page, "link") == "LINK LOST", 3, "the link's loss in the status bar", every_s=0.02)
+    assert time.monotonic() - cut <= 0.5  # (the station's 0.3 s of silence, then the bar at once)
     eventually(lambda: _item(page, "link").startswith("link "), 10, "the link back in the status bar")
     toast = page.locator(".mantine-Notification-root", has_text="link lost")
     eventually(lambda: toast.count() == 1, 5, "the link's loss as an alarm")
@@ -90,7 +92,7 @@ def _the_checklist_refuses_then_allows(page: Page, pilot: Pilot, mid: str) -> No
 
 @pytest.mark.timeout(300)
 def test_the_status_bar_is_in_sight_on_every_tab_and_true_to_the_vehicle(tmp_path) -> None:
-    with served(tmp_path) as (url, _), chromium() as browser:
+    with served(tmp_path, link_timeout_s=None) as (url, _), chromium() as browser:  # (the service's own 0.3 s)
         pilot = Pilot(url, "alice")
         for width, height in SCREENS:
             page = browser.page(url, viewport={"width": width, "height": height})

@@ -62,8 +62,12 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         api.wait_calibrated()
         commands_as_the_state_allows(page, api.status)
         arm.click()  # (a press alone asks: the slider confirms)
-        page.wait_for_timeout(1000)
-        assert _state(api) == "disarmed" and page.get_by_text("Slide to arm").count() == 1
+        eventually(lambda: page.get_by_text("Slide to arm").count() == 1, 5, "the confirmation asked")
+        track = page.get_by_role("slider").locator("xpath=..").bounding_box()
+        assert track is not None
+        page.mouse.click(track["x"] + track["width"] - 1, track["y"] + track["height"] / 2)  # its end, at once
+        eventually(lambda: page.get_by_text("a click at its end is not enough").count() == 1, 5, "a click refused")
+        assert _state(api) == "disarmed"
         page.get_by_role("button", name="Cancel").click()
         confirm(page, "Arm")
         eventually(lambda: _state(api) == "armed", 5, "armed from the page")
