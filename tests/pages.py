@@ -97,8 +97,8 @@ def confirm(page: Page, label: str) -> None:
     x, y = knob["x"] + knob["width"] / 2, knob["y"] + knob["height"] / 2
     page.mouse.move(x, y)
     page.mouse.down()
-    for k in range(1, 11):
-        page.mouse.move(x + k * (track["x"] + track["width"] + 10 - x) / 10, y)
+    for k in range(1, 21):  # (over 1.2 s, as a finger slides it: viser sends a few values on the way)
+        page.mouse.move(x + k * (track["x"] + track["width"] + 10 - x) / 20, y)
         page.wait_for_timeout(60)
     page.mouse.up()
 

@@ -50,6 +50,16 @@ def _temperature_colour(temp_c: float | None) -> tuple[int, int, int]:
     return (int(r), int(g), int(b))
 
 
+def trail_segments(points: list[tuple[float, float, float]], most: int) -> np.ndarray | None:
+    """`points` as line segments, (N, 2, 3), every k-th point where there are more than `most`
+    (the newest always the end); None with fewer than two."""
+    if len(points) < 2:
+        return None
+    step = -(-len(points) // most)  # (ceil: at most `most` segments)
+    pts = np.array(points[::-1][::step][::-1])
+    return np.stack([pts[:-1], pts[1:]], axis=1) if len(pts) >= 2 else None
+
+
 class Scene:
     def __init__(self, server: viser.ViserServer, balloon_diameter_m: float) -> None:
         s = server.scene
@@ -89,9 +99,8 @@ class Scene:
         self._flight = []
 
     def whole_trail(self) -> np.ndarray | None:
-        """The whole flight's trail as segments, (N, 2, 3), every k-th point where it is long."""
-        pts = np.array(self._flight[:: max(1, len(self._flight) // WHOLE_TRAIL_SEGMENTS)])
-        return None if len(pts) < 2 else np.stack([pts[:-1], pts[1:]], axis=1)
+        """The whole flight's trail as segments, (N, 2, 3)."""
+        return trail_segments(self._flight, WHOLE_TRAIL_SEGMENTS)
 
     def draw_pose(self, fs: FlightState | None, sp: Setpoint | None) -> None:
         """At the pose rate (view.POSE_HZ)."""

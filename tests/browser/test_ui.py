@@ -63,10 +63,8 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         commands_as_the_state_allows(page, api.status)
         arm.click()  # (a press alone asks: the slider confirms)
         eventually(lambda: page.get_by_text("Slide to arm").count() == 1, 5, "the confirmation asked")
-        track = page.get_by_role("slider").locator("xpath=..").bounding_box()
-        assert track is not None
-        page.mouse.click(track["x"] + track["width"] - 1, track["y"] + track["height"] / 2)  # its end, at once
-        eventually(lambda: page.get_by_text("a click at its end is not enough").count() == 1, 5, "a click refused")
+        page.get_by_role("slider").press("End")  # the slider at its end at once, as a click there puts it
+        eventually(lambda: page.get_by_text("a click at its end is not enough").count() == 1, 5, "a jump refused")
         assert _state(api) == "disarmed"
         page.get_by_role("button", name="Cancel").click()
         confirm(page, "Arm")
@@ -98,11 +96,13 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
                                for line in page.get_by_text("beavis: CUSUM M1").inner_text().splitlines()),
                    2, "the failed motor's CUSUM shown over its threshold")
         screenshot(page, "ui-fault")
+        commands_as_the_state_allows(page, api.status)  # recovering from the fault (or landed from it)
         page.get_by_role("button", name="Motors healthy").scroll_into_view_if_needed()  # the panel scrolled down
         stop = page.locator("#beavis-estop")  # still on screen, and on top
         assert stop.is_visible() and stop.evaluate(ON_TOP), "the emergency stop is not on screen"
         stop.click()
         eventually(lambda: _state(api) == "emergency_stopped", 5, "the emergency stop from the page")
+        commands_as_the_state_allows(page, api.status)
     assert browser.outside == []
 
 

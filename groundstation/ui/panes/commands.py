@@ -26,7 +26,7 @@ HINTS = {"disarm": "on the ground only; in the air, the EMERGENCY STOP cuts the 
          "arm": "after the pre-flight checklist", "return_home": "fly to the mission's recovery point and land"}
 ASK_S = 15.0  # a confirmation not given in this long lapses
 SLID = 100  # the slider's end: the confirmation
-TRAVEL = 50  # passed through on the way there (a click at the end alone is no drag)
+TRAVEL_STEPS = 2  # values on the way there first (a drag sends several, viser throttling them; a click one)
 
 
 def likely_next(state: str, allowed: set[str], mission_id: str | None) -> str | None:
@@ -76,7 +76,7 @@ class CommandsPane:
         self.cancel.on_click(lambda _: self._close())
         self._asking: str | None = None
         self._asked_at = 0.0
-        self._travelled = False
+        self._steps = 0  # values the slider passed through on its way to the end
         self._snapshot: VehicleSnapshot | None = None
 
     def _start(self) -> None:
@@ -91,7 +91,7 @@ class CommandsPane:
             return
         if command == "arm" and not self._ready():
             return
-        self._asking, self._asked_at, self._travelled = command, time.monotonic(), False
+        self._asking, self._asked_at, self._steps = command, time.monotonic(), 0
         self.ask.content = f"**Slide to {CONFIRMED[command]}** (or Cancel)"
         set_value(self.slider, 0)
         self.ask.visible = self.slider.visible = self.cancel.visible = True
@@ -114,9 +114,10 @@ class CommandsPane:
             return  # (set here, not by the pilot)
         value = self.slider.value
         if value < SLID:
-            self._travelled = self._travelled or value >= TRAVEL
+            self._steps += value > 0
             return
-        if not self._travelled:
+        if self._steps < TRAVEL_STEPS:
+            self._steps = 0
             self.ask.content = (f"**Slide to {CONFIRMED[self._asking]}**: drag the slider, a click at its end is "
                                 "not enough")
             set_value(self.slider, 0)

@@ -95,3 +95,15 @@ def test_the_client_reads_the_apis_answers_into_its_models_and_refuses_what_is_n
     assert p.items == (PreflightItem("link", True, "up"),)  # (a field the API gains is no error)
     with pytest.raises(Refused, match="not a CommandOut"):
         _as(CommandOut, {"ok": "perhaps"})
+
+
+def test_the_whole_flights_trail_is_drawn_with_at_most_so_many_segments_ending_where_the_vehicle_is() -> None:
+    from groundstation.ui.scene import trail_segments
+
+    assert trail_segments([], 10) is None and trail_segments([(0.0, 0.0, 0.0)], 10) is None
+    pts = [(float(i), 0.0, 1.0) for i in range(1001)]
+    few = trail_segments(pts[:5], 10)
+    assert few is not None and few.shape == (4, 2, 3)
+    many = trail_segments(pts, 100)
+    assert many is not None and many.shape[0] <= 100 and tuple(many[-1, 1]) == pts[-1]  # (the newest at the end)
+    assert (many[:, 0, 0] < many[:, 1, 0]).all()  # in the flown order
