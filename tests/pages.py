@@ -97,9 +97,12 @@ def confirm(page: Page, label: str) -> None:
     x, y = knob["x"] + knob["width"] / 2, knob["y"] + knob["height"] / 2
     page.mouse.move(x, y)
     page.mouse.down()
-    for k in range(1, 21):  # (over 1.2 s, as a finger slides it: viser sends a few values on the way)
-        page.mouse.move(x + k * (track["x"] + track["width"] + 10 - x) / 20, y)
-        page.wait_for_timeout(60)
+    end = track["x"] + track["width"] + 10
+    for k in range(1, 6):  # each step seen by the page before the next, as a finger's slide is: a page busy
+        page.mouse.move(x + k * (end - x) / 5, y)  # drawing in software would otherwise run the moves together
+        eventually(lambda: float(thumb.get_attribute("aria-valuenow") or 0) >= 20 * k - 10, 5,  # noqa: B023
+                   "the slider following the drag", every_s=0.05)
+        page.wait_for_timeout(150)  # (longer than viser's 50 ms between the values it sends)
     page.mouse.up()
 
 
