@@ -13,13 +13,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from firmware_bridge.terrain import Terrain
-from protocols.appchannel import THERMAL_SHAPE
+from protocols.appchannel import THERMAL_FOV_DEG, THERMAL_SHAPE
 
 
 @dataclass(frozen=True)
 class ThermalCameraParams:
-    fov_across_deg: float = 110.0  # along the 32 columns (body y)
-    fov_along_deg: float = 75.0  # along the 24 rows (body x)
+    fov_across_deg: float = THERMAL_FOV_DEG[1]  # along the 32 columns (body y)
+    fov_along_deg: float = THERMAL_FOV_DEG[0]  # along the 24 rows (body x)
     rate_hz: float = 4.0  # MLX90640 refresh; 4 Hz fits the radio with control and telemetry (docs/BENCHMARKS.md)
     noise_c: float = 0.5  # 1 sigma: the datasheet's +-1 C at two sigma
     subpixels: int = 2  # rays a pixel side

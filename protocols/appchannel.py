@@ -147,6 +147,7 @@ class VehicleStatus(_Message):
 
 
 THERMAL_SHAPE = (24, 32)  # MLX90640: 24 rows of 32 pixels
+THERMAL_FOV_DEG = (75.0, 110.0)  # MLX90640BAA's field of view along its rows (body x) and across (body y)
 _CHUNK_HEAD = "HBBI"
 CHUNK_PAYLOAD = MTU - 1 - struct.calcsize("<" + _CHUNK_HEAD)  # 21 bytes
 

@@ -1,0 +1,178 @@
+"""A survey item: a polygon on the floor to be imaged by the downward thermal camera from a constant
+separation above whatever is below, and its expansion into transects (legs) and the positions of
+the frames along them from the camera's footprint at that separation, as QGroundControl's Survey
+item does (its CameraCalc: transect spacing from the side footprint and overlap, trigger distance
+from the front footprint and overlap). QGC plans convex polygons only; here a concave one is
+covered too, each transect split where it leaves the polygon.
+
+The camera flies with its rows along the transect (the vehicle's nose along the leg), so the
+front footprint is the camera's along-rows field of view and the side footprint its wider
+across-rows one. Validation is pydantic's, as the mission file's: an error names the field.
+(The polygon's area and crossings are a few lines of numpy: a polygon of at most 100 corners does
+not need shapely's GEOS.)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from protocols.appchannel import THERMAL_FOV_DEG
+from protocols.telemetry import TOF_MAX_M
+
+Vec2 = tuple[float, float]
+OVERLAP_MAX_PCT = 85.0  # QGC's own ceiling: beyond it a survey is all turns
+SEPARATION_MIN_M = 0.3  # clear of a roof's edge at the ToF's near end (0.1 m)
+
+
+class Survey(BaseModel):
+    """The survey item of a mission file."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    polygon: list[Vec2] = Field(min_length=3, max_length=100, description="its corners on the floor (m), in order")
+    separation_m: float = Field(default=0.75, ge=SEPARATION_MIN_M, lt=TOF_MAX_M,
+                                description="held above whatever is below (the ToF), within its range")
+    side_overlap_pct: float = Field(default=70.0, ge=0.0, le=OVERLAP_MAX_PCT)
+    front_overlap_pct: float = Field(default=70.0, ge=0.0, le=OVERLAP_MAX_PCT)
+    angle_deg: float | None = Field(default=None, ge=-180.0, le=180.0,
+                                    description="the transects' direction from +x; null: along the longest edge")
+    speed_mps: float = Field(default=0.3, gt=0.0, le=1.0)
+    cell_m: float = Field(default=0.05, ge=0.01, le=1.0, description="the map's cell")
+
+    @field_validator("polygon")
+    @classmethod
+    def _simple(cls, polygon: list[Vec2]) -> list[Vec2]:
+        crossing = self_intersection(polygon)
+        if crossing is not None:
+            i, j = crossing
+            raise ValueError(f"the polygon crosses itself: edge {i + 1} meets edge {j + 1}")
+        if abs(area_m2(polygon)) < 1e-6:
+            raise ValueError("the polygon encloses no area")
+        return polygon
+
+
+def area_m2(polygon: list[Vec2]) -> float:
+    """The signed area (the shoelace formula): positive when the corners go anticlockwise."""
+    p = np.asarray(polygon)
+    x, y = p[:, 0], p[:, 1]
+    return float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)) / 2.0
+
+
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+
+def _segments_meet(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> bool:
+    d1, d2 = _cross(q1, q2, p1), _cross(q1, q2, p2)
+    d3, d4 = _cross(p1, p2, q1), _cross(p1, p2, q2)
+    if ((d1 > 0) != (d2 > 0)) and ((d3 > 0) != (d4 > 0)) and 0 not in (d1, d2, d3, d4):
+        return True
+
+    def on(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: float) -> bool:  # c on segment ab, collinear
+        return d == 0 and min(a[0], b[0]) <= c[0] <= max(a[0], b[0]) and min(a[1], b[1]) <= c[1] <= max(a[1], b[1])
+
+    return on(q1, q2, p1, d1) or on(q1, q2, p2, d2) or on(p1, p2, q1, d3) or on(p1, p2, q2, d4)
+
+
+def self_intersection(polygon: list[Vec2]) -> tuple[int, int] | None:
+    """Two edges (0-based, edge i from corner i to i + 1) that meet other than at their shared
+    corner, or None for a simple polygon."""
+    p = np.asarray(polygon, dtype=float)
+    n = len(p)
+    for i in range(n):
+        for j in range(i + 1, n):
+            if j == i + 1 or (i == 0 and j == n - 1):
+                continue  # (neighbours share a corner)
+            if _segments_meet(p[i], p[(i + 1) % n], p[j], p[(j + 1) % n]):
+                return i, j
+    return None
+
+
+def footprint_m(separation_m: float) -> tuple[float, float]:
+    """The camera's footprint on a flat surface `separation_m` below: (front, side), along its
+    rows (the direction of flight) and across them."""
+    along, across = (2.0 * separation_m * math.tan(math.radians(fov / 2.0)) for fov in THERMAL_FOV_DEG)
+    return along, across
+
+
+def spacing_m(s: Survey) -> tuple[float, float]:
+    """(the distance between transects, between frames along one), as QGC's CameraCalc has them."""
+    front, side = footprint_m(s.separation_m)
+    return side * (100.0 - s.side_overlap_pct) / 100.0, front * (100.0 - s.front_overlap_pct) / 100.0
+
+
+def transect_angle_rad(s: Survey) -> float:
+    """The transects' direction: the survey's, or its polygon's longest edge's."""
+    if s.angle_deg is not None:
+        return math.radians(s.angle_deg)
+    p = np.asarray(s.polygon, dtype=float)
+    edges = np.roll(p, -1, axis=0) - p
+    dx, dy = edges[int(np.argmax(np.hypot(edges[:, 0], edges[:, 1])))]
+    return math.atan2(dy, dx)
+
+
+@dataclass(frozen=True)
+class SurveyPlan:
+    """A survey expanded: the legs in the order flown, each (start, end) on the floor (m), and the
+    frame positions along them, both in the room's frame; the transects' heading."""
+
+    legs: tuple[tuple[Vec2, Vec2], ...]
+    frames: tuple[Vec2, ...]
+    heading_rad: float
+    spacing_m: float
+    trigger_m: float
+
+    @property
+    def length_m(self) -> float:
+        """The legs' length and the transits between them."""
+        pts = [p for leg in self.legs for p in leg]
+        return float(sum(math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False)))
+
+
+def _crossings(poly: np.ndarray, y: float) -> list[float]:
+    """Where the horizontal line at `y` crosses the polygon's edges, sorted (half-open edges, so a
+    corner on the line counts once)."""
+    a, b = poly, np.roll(poly, -1, axis=0)
+    xs = []
+    for (x0, y0), (x1, y1) in zip(a, b, strict=True):
+        if (y0 <= y < y1) or (y1 <= y < y0):
+            xs.append(x0 + (y - y0) * (x1 - x0) / (y1 - y0))
+    return sorted(xs)
+
+
+def expand(s: Survey) -> SurveyPlan:
+    """The transects across the polygon, `spacing` apart and centred on it, each split into the
+    stretches inside the polygon, flown back and forth; a frame every trigger distance along each
+    stretch, its ends included."""
+    spacing, trigger = spacing_m(s)
+    heading = transect_angle_rad(s)
+    c, si = math.cos(heading), math.sin(heading)
+    to_local = np.array([[c, si], [-si, c]])  # room -> transect frame (x' along the transects)
+    poly = np.asarray(s.polygon, dtype=float) @ to_local.T
+    lo, hi = float(poly[:, 1].min()), float(poly[:, 1].max())
+    lines = max(1, math.ceil((hi - lo) / spacing))
+    first = (lo + hi) / 2.0 - (lines - 1) * spacing / 2.0
+    legs: list[tuple[np.ndarray, np.ndarray]] = []
+    frames: list[np.ndarray] = []
+    for k in range(lines):
+        y = first + k * spacing
+        xs = _crossings(poly, y)
+        stretches = [(xs[i], xs[i + 1]) for i in range(0, len(xs) - 1, 2) if xs[i + 1] > xs[i]]
+        if k % 2:
+            stretches = [(b, a) for a, b in reversed(stretches)]
+        for x0, x1 in stretches:
+            n = max(1, math.ceil(abs(x1 - x0) / trigger))
+            along = np.linspace(x0, x1, n + 1)
+            legs.append((np.array([x0, y]), np.array([x1, y])))
+            frames.extend(np.column_stack([along, np.full_like(along, y)]))
+    to_room = to_local.T
+
+    def room(p: np.ndarray) -> Vec2:
+        x, y = to_room @ p
+        return round(float(x), 4), round(float(y), 4)
+
+    return SurveyPlan(legs=tuple((room(a), room(b)) for a, b in legs), frames=tuple(room(f) for f in frames),
+                      heading_rad=heading, spacing_m=spacing, trigger_m=trigger)
