@@ -4,7 +4,9 @@ for the thermal camera: one map, so what the range finder sees is what the camer
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -29,10 +31,25 @@ class Box:
         return (x >= self.x_min) & (x <= self.x_max) & (y >= self.y_min) & (y <= self.y_max)
 
 
+class Surface(Protocol):
+    """What lies on the floor as the ToF and the camera see it: a top at a height, its
+    temperature, where it is and when (a `Box`, or a world's polygon roof)."""
+
+    @property
+    def top_m(self) -> float: ...
+
+    @property
+    def temp_c(self) -> float | None: ...
+
+    def there(self, t: float) -> bool: ...
+
+    def covers(self, x: np.ndarray, y: np.ndarray) -> np.ndarray: ...
+
+
 class Terrain:
     """Height of whatever is under (x, y) at time t, and what a downward camera sees from above."""
 
-    def __init__(self, boxes: list[Box] | tuple[Box, ...] = (), floor_c: float = ROOM_C) -> None:
+    def __init__(self, boxes: Sequence[Surface] = (), floor_c: float = ROOM_C) -> None:
         self.boxes = tuple(boxes)
         self.floor_c = floor_c
 
