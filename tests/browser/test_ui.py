@@ -250,6 +250,7 @@ def _mission(url: str) -> dict:
 def test_waypoints_are_planned_in_3d_and_the_mission_flies_from_the_page(tmp_path) -> None:
     with served(tmp_path) as (url, _), chromium() as browser:
         page = browser.page(url)
+        tab(page, "Plan")  # planned on Plan
         page.mouse.click(*_project((1.0, 1.0, 0.0)))  # a click on the floor adds a waypoint there
         eventually(lambda: len(httpx.get(url + "/api/v1/missions").json()) == 1, 5, "the planned mission stored")
         w = _mission(url)["waypoints"][0]
@@ -270,7 +271,6 @@ def test_waypoints_are_planned_in_3d_and_the_mission_flies_from_the_page(tmp_pat
         page.mouse.click(*_project((-3.5, -1.0, 0.0)))  # outside the geofence (+-3 m): refused, and said so
         eventually(lambda: page.get_by_text("lies outside the geofence").count() > 0, 5, "the 422 shown")
         assert len(_mission(url)["waypoints"]) == 2
-        tab(page, "Plan")  # planned on Plan: the energy check of the edited mission
         eventually(lambda: page.get_by_text("feasible").count() > 0, 5, "the energy check on Plan")
         tab(page, "Fly")  # and flown on Fly
         page.get_by_role("button", name="Take control").click()  # planning needed no lease; flying does
