@@ -78,10 +78,6 @@ class Roof(_Strict):
             inside ^= crosses & (x < xc)
         return inside
 
-    def area_m2(self) -> float:
-        p = np.asarray(self.corners(), dtype=float)
-        return abs(float(np.dot(p[:, 0], np.roll(p[:, 1], -1)) - np.dot(np.roll(p[:, 0], -1), p[:, 1]))) / 2.0
-
 
 class Walls(_Strict):
     """The room: the floor's extent the walls stand round, and their height."""
@@ -119,11 +115,9 @@ class _Prism:
     roof: Roof
     top_m: float
     temp_c: float | None
-    appears_s: float = 0.0
-    removed_s: float = float("inf")
 
     def there(self, t: float) -> bool:
-        return True
+        return True  # (a world's roofs stand for the whole flight)
 
     def covers(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         return self.roof.covers(x, y)

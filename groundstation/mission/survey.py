@@ -125,12 +125,6 @@ class SurveyPlan:
     spacing_m: float
     trigger_m: float
 
-    @property
-    def length_m(self) -> float:
-        """The legs' length and the transits between them."""
-        pts = [p for leg in self.legs for p in leg]
-        return float(sum(math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False)))
-
 
 def _crossings(poly: np.ndarray, y: float) -> list[float]:
     """Where the horizontal line at `y` crosses the polygon's edges, sorted (half-open edges, so a

@@ -82,7 +82,7 @@ class StationView:
         bus.on(FlightState, self._sample, interval_s=1.0 / PLOT_HZ)
         bus.on(FlightState, self.scene.add_trail_point, interval_s=1.0 / TRAIL_HZ)
         bus.on(FaultResiduals, self._residuals.append)
-        bus.on(SessionEvent, lambda ev: self.scene.new_flight() if ev.to_state == "armed" != ev.from_state else None)
+        bus.on(SessionEvent, self._armed)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
         self._threads = [threading.Thread(target=self._every, args=(POSE_HZ, self._pose), name="ui-pose", daemon=True),
@@ -110,6 +110,11 @@ class StationView:
         if console is not None:
             self.station.pilot_gone(console.api.lease_id, "closed the page or stopped answering")
             console.api.close()
+
+    def _armed(self, ev: SessionEvent) -> None:
+        """A new flight: the whole flight's trail starts again."""
+        if ev.to_state == "armed" and ev.from_state != "armed":
+            self.scene.new_flight()
 
     def _sample(self, fs: FlightState) -> None:
         sp = self.station.bus.latest(Setpoint)
