@@ -14,6 +14,11 @@ from playwright.sync_api import Browser, Page, sync_playwright
 from groundstation.bench.chromium import launch, open_page
 from tests.waiting import eventually  # noqa: F401 - (the browser tests' way to wait, re-exported)
 
+# How long a page may take to show what the station did, or to deliver a click: with two pages in
+# software WebGL on a 2-core CI machine, a page freshly opened took more than 5 s to show its lease.
+# (A wait, not a timing claim: the figures a user feels are `bench ui`'s.)
+PAGE_S = 20.0
+
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"  # screenshots kept after the run (not in git)
 
 
@@ -82,7 +87,7 @@ def tab(page: Page, name: str) -> None:
     key: the page's own key event, as for the folders, without Playwright's wait for a still page.)"""
     t = page.get_by_role("tab", name=name, exact=True)
     t.dispatch_event("keydown", {"key": "Enter"})
-    eventually(lambda: t.get_attribute("aria-selected") == "true", 5, f"the {name} tab shown")
+    eventually(lambda: t.get_attribute("aria-selected") == "true", PAGE_S, f"the {name} tab shown")
 
 
 def confirm(page: Page, label: str) -> None:
@@ -100,7 +105,7 @@ def confirm(page: Page, label: str) -> None:
     end = track["x"] + track["width"] + 10
     for k in range(1, 6):  # each step seen by the page before the next, as a finger's slide is: a page busy
         page.mouse.move(x + k * (end - x) / 5, y)  # drawing in software would otherwise run the moves together
-        eventually(lambda: float(thumb.get_attribute("aria-valuenow") or 0) >= 20 * k - 10, 5,  # noqa: B023
+        eventually(lambda: float(thumb.get_attribute("aria-valuenow") or 0) >= 20 * k - 10, PAGE_S,  # noqa: B023
                    "the slider following the drag", every_s=0.05)
         page.wait_for_timeout(150)  # (longer than viser's 50 ms between the values it sends)
     page.mouse.up()
@@ -118,4 +123,4 @@ def commands_as_the_state_allows(page: Page, status: Callable[[], dict]) -> None
         return all(page.get_by_role("button", name=label, exact=True).is_disabled() == (command not in allowed)
                    for label, command in BUTTONS.items())
 
-    eventually(matches, 5, f"the buttons as {status()['state']} allows")
+    eventually(matches, PAGE_S, f"the buttons as {status()['state']} allows")

@@ -19,7 +19,7 @@ from groundstation.recorder.check import verify
 from groundstation.ui.editor import SELECTED_COLOUR, WAYPOINT_COLOUR
 from groundstation.ui.panes.thermal import THERMAL_SCALE
 from groundstation.ui.scene import FENCE_COLOUR, TRAIL_COLOUR
-from tests.pages import chromium, colours, commands_as_the_state_allows, confirm, eventually, screenshot, tab
+from tests.pages import PAGE_S, chromium, colours, commands_as_the_state_allows, confirm, eventually, screenshot, tab
 from tests.stations import Pilot, served
 
 # The element is inside the viewport and nothing covers its middle.
@@ -57,24 +57,24 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         arm = page.get_by_role("button", name="Arm", exact=True)
         assert arm.is_disabled() and page.get_by_text("observing: watcher holds the lease").is_visible()
         page.get_by_role("button", name="Take control").click()
-        eventually(lambda: not arm.is_disabled(), 5, "the controls enabled after taking the lease")
+        eventually(lambda: not arm.is_disabled(), PAGE_S, "the controls enabled after taking the lease")
         assert page.get_by_text("you hold the lease").is_visible()
         api.wait_calibrated()
         commands_as_the_state_allows(page, api.status)
         arm.click()  # (a press alone asks: the slider confirms)
-        eventually(lambda: page.get_by_text("Slide to arm").count() == 1, 5, "the confirmation asked")
+        eventually(lambda: page.get_by_text("Slide to arm").count() == 1, PAGE_S, "the confirmation asked")
         page.get_by_role("slider").press("End")  # the slider at its end at once, as a click there puts it
-        eventually(lambda: page.get_by_text("a click at its end is not enough").count() == 1, 5, "a jump refused")
+        eventually(lambda: page.get_by_text("a click at its end is not enough").count() == 1, PAGE_S, "a jump refused")
         assert _state(api) == "disarmed"
         page.get_by_role("button", name="Cancel").click()
         confirm(page, "Arm")
-        eventually(lambda: _state(api) == "armed", 5, "armed from the page")
+        eventually(lambda: _state(api) == "armed", PAGE_S, "armed from the page")
         commands_as_the_state_allows(page, api.status)
         battery = page.get_by_text(" mAh used").first
         before = battery.inner_text()
         plot_before = page.locator(".uplot").first.screenshot()
         confirm(page, "Take off")
-        eventually(lambda: _state(api) == "holding", 5, "taking off from the page")
+        eventually(lambda: _state(api) == "holding", PAGE_S, "taking off from the page")
         eventually(lambda: api.status()["position_m"][2] > 0.8, 30, "climbing")
         assert battery.inner_text() != before  # the battery drains in flight, and the pane says so
         assert page.locator(".uplot").first.screenshot() != plot_before  # the altitude plot moves
@@ -101,7 +101,7 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         stop = page.locator("#beavis-estop")  # still on screen, and on top
         assert stop.is_visible() and stop.evaluate(ON_TOP), "the emergency stop is not on screen"
         stop.click()
-        eventually(lambda: _state(api) == "emergency_stopped", 5, "the emergency stop from the page")
+        eventually(lambda: _state(api) == "emergency_stopped", PAGE_S, "the emergency stop from the page")
         commands_as_the_state_allows(page, api.status)
     assert browser.outside == []
 
@@ -120,15 +120,16 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path, short_flight) 
         first.get_by_role("button", name="Take control").dispatch_event("click")
         arm_first = first.get_by_role("button", name="Arm", exact=True)
         arm_second = second.get_by_role("button", name="Arm", exact=True)
-        eventually(lambda: not arm_first.is_disabled(), 5, "the first page in control")
-        eventually(lambda: second.get_by_text("holds the lease").count() > 0, 5, "the second page observing")
+        eventually(lambda: not arm_first.is_disabled(), PAGE_S, "the first page in control")
+        eventually(lambda: second.get_by_text("holds the lease").count() > 0, PAGE_S, "the second page observing")
         panel_stop = second.locator("button:not(#beavis-estop)", has_text="EMERGENCY STOP")
         assert arm_second.is_disabled() and panel_stop.is_disabled()
-        eventually(lambda: second.locator("#beavis-estop").is_disabled(), 2, "the always-visible stop disabled too")
+        eventually(lambda: second.locator("#beavis-estop").is_disabled(), PAGE_S,
+                   "the always-visible stop disabled too")
         assert not first.locator("#beavis-estop").is_disabled()
         second.get_by_role("button", name="Take control").dispatch_event("click")
-        eventually(lambda: not arm_second.is_disabled(), 5, "the second page in control after taking over")
-        eventually(lambda: arm_first.is_disabled(), 5, "the first page back to observing")
+        eventually(lambda: not arm_second.is_disabled(), PAGE_S, "the second page in control after taking over")
+        eventually(lambda: arm_first.is_disabled(), PAGE_S, "the first page back to observing")
         events = httpx.get(url + "/api/v1/events").json()
         assert any(e["kind"] == "lease" and "took the pilot lease over" in e["reason"] for e in events)
         for page in (first, second):
@@ -138,20 +139,20 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path, short_flight) 
         watchdog = second.get_by_label("watchdogMs")
         watchdog.fill("400")
         watchdog.press("Enter")
-        eventually(lambda: _param(url, "beavis.watchdogMs") == 400, 5, "a parameter written from the page")
-        eventually(lambda: first.get_by_label("watchdogMs").input_value() == "400", 5, "the observer seeing it")
+        eventually(lambda: _param(url, "beavis.watchdogMs") == 400, PAGE_S, "a parameter written from the page")
+        eventually(lambda: first.get_by_label("watchdogMs").input_value() == "400", PAGE_S, "the observer seeing it")
         assert first.get_by_label("watchdogMs").is_disabled()
         enable = second.get_by_label("enable")
         enable.fill("300")  # a uint8_t: the API's range check refuses it, and the page says so
         enable.press("Enter")
-        eventually(lambda: second.get_by_text("Parameter motorPowerSet.enable not set").count() > 0, 5, "the 422")
-        eventually(lambda: enable.input_value() == "0", 5, "the field back at the vehicle's value")
+        eventually(lambda: second.get_by_text("Parameter motorPowerSet.enable not set").count() > 0, PAGE_S, "the 422")
+        eventually(lambda: enable.input_value() == "0", PAGE_S, "the field back at the vehicle's value")
         assert _param(url, "motorPowerSet.enable") == 0
         tab(second, "Logs")
-        eventually(lambda: second.get_by_text(re.compile(r"recording to beavis-.*-ground\.mcap")).count() > 0, 5,
+        eventually(lambda: second.get_by_text(re.compile(r"recording to beavis-.*-ground\.mcap")).count() > 0, PAGE_S,
                    "what the recorder writes to, in the Logs pane")
         link = second.get_by_role("link", name=re.compile(r"^beavis-.*\.mcap$")).first
-        eventually(lambda: link.count() > 0, 5, "the flight being recorded listed in Logs")
+        eventually(lambda: link.count() > 0, PAGE_S, "the flight being recorded listed in Logs")
         log = second.request.get(url + str(link.get_attribute("href")))  # with the page's cookie, as a click would
         assert log.status == 200 and log.body()[:8] == b"\x89MCAP0\r\n"
         name = str(link.get_attribute("href")).rsplit("/", 1)[1]
@@ -183,7 +184,8 @@ def test_a_full_disk_shows_in_the_page_and_the_flight_goes_on(tmp_path) -> None:
         stopped = re.compile(r"recording stopped: cannot write beavis-.*(ground|flight)")
         eventually(lambda: page.get_by_text(stopped).count() > 0, 90, "the recorder's alarm in the page")
         tab(page, "Logs")
-        eventually(lambda: page.get_by_text(re.compile(r"■ recording stopped")).count() > 0, 5, "the Logs pane's line")
+        eventually(lambda: page.get_by_text(re.compile(r"■ recording stopped")).count() > 0, PAGE_S,
+                   "the Logs pane's line")
         screenshot(page, "ui-disk-full")
         status = httpx.get(url + "/api/v1/vehicle").json()
         assert status["state"] == "holding" and status["link"]["connected"], status
@@ -252,11 +254,11 @@ def test_waypoints_are_planned_in_3d_and_the_mission_flies_from_the_page(tmp_pat
         page = browser.page(url)
         tab(page, "Plan")  # planned on Plan
         page.mouse.click(*_project((1.0, 1.0, 0.0)))  # a click on the floor adds a waypoint there
-        eventually(lambda: len(httpx.get(url + "/api/v1/missions").json()) == 1, 5, "the planned mission stored")
+        eventually(lambda: len(httpx.get(url + "/api/v1/missions").json()) == 1, PAGE_S, "the planned mission stored")
         w = _mission(url)["waypoints"][0]
         assert abs(w["x"] - 1.0) < 0.1 and abs(w["y"] - 1.0) < 0.1 and w["z"] == 1.2
         page.mouse.click(*_project((0.0, 1.0, 0.0)))
-        eventually(lambda: len(_mission(url)["waypoints"]) == 2, 5, "a second waypoint")
+        eventually(lambda: len(_mission(url)["waypoints"]) == 2, PAGE_S, "a second waypoint")
         # A drag of the first one's upward handle (its arrow head, 0.45 m up) lifts it.
         time.sleep(1.5)  # (the page draws the redrawn gizmos)
         x, y = _project((w["x"], w["y"], w["z"] + 0.45))
@@ -267,17 +269,17 @@ def test_waypoints_are_planned_in_3d_and_the_mission_flies_from_the_page(tmp_pat
             page.mouse.move(x, y - 4 * (k + 1))
             time.sleep(0.05)
         page.mouse.up()
-        eventually(lambda: _mission(url)["waypoints"][0]["z"] > 1.3, 5, "the first waypoint lifted by its gizmo")
+        eventually(lambda: _mission(url)["waypoints"][0]["z"] > 1.3, PAGE_S, "the first waypoint lifted by its gizmo")
         page.mouse.click(*_project((-3.5, -1.0, 0.0)))  # outside the geofence (+-3 m): refused, and said so
-        eventually(lambda: page.get_by_text("lies outside the geofence").count() > 0, 5, "the 422 shown")
+        eventually(lambda: page.get_by_text("lies outside the geofence").count() > 0, PAGE_S, "the 422 shown")
         assert len(_mission(url)["waypoints"]) == 2
-        eventually(lambda: page.get_by_text("feasible").count() > 0, 5, "the energy check on Plan")
+        eventually(lambda: page.get_by_text("feasible").count() > 0, PAGE_S, "the energy check on Plan")
         tab(page, "Fly")  # and flown on Fly
         page.get_by_role("button", name="Take control").click()  # planning needed no lease; flying does
-        eventually(lambda: not page.get_by_role("button", name="Arm", exact=True).is_disabled(), 5, "in control")
+        eventually(lambda: not page.get_by_role("button", name="Arm", exact=True).is_disabled(), PAGE_S, "in control")
         eventually(lambda: httpx.get(url + "/api/v1/vehicle").json()["calibrated"], 15, "calibrated")
         confirm(page, "Arm")
-        eventually(lambda: httpx.get(url + "/api/v1/vehicle").json()["state"] == "armed", 5, "armed")
+        eventually(lambda: httpx.get(url + "/api/v1/vehicle").json()["state"] == "armed", PAGE_S, "armed")
         confirm(page, "Start mission")
         vehicle = lambda: httpx.get(url + "/api/v1/vehicle").json()  # noqa: E731
         eventually(lambda: vehicle()["state"] == "mission", 10, "flying the mission")
@@ -299,7 +301,7 @@ def test_a_vehicle_at_low_charge_shows_it_in_the_battery_pane_and_says_so(tmp_pa
     with served(tmp_path, "--sim-battery-pct", "15") as (url, _), chromium() as browser:
         page = browser.page(url)
         eventually(lambda: page.get_by_text("LOW").count() > 0, 15, "the low state in the battery pane")
-        eventually(lambda: page.get_by_text("Battery low").count() > 0, 5, "the low-battery notification")
+        eventually(lambda: page.get_by_text("Battery low").count() > 0, PAGE_S, "the low-battery notification")
         screenshot(page, "ui-low-battery")
     assert browser.outside == []
 
