@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 from firmware_bridge.terrain import Box
 from protocols import control_lines as ctl
+from protocols.world import WORLD_HELP, WorldError, load
 
 if TYPE_CHECKING:  # (imported when it runs: the parser alone must stay light for `beavis-gs --help`)
     from firmware_bridge.control import ControlSocket
@@ -34,6 +35,15 @@ def _percent(text: str) -> float:
     return value
 
 
+def world_spec(text: str) -> str:
+    """An argparse type: a world `load` accepts, kept as given (the vehicle loads it again)."""
+    try:
+        load(text)
+    except WorldError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
 def add_arguments(e: argparse.ArgumentParser) -> None:
     e.add_argument("--udp-port", type=int, default=19850, help="0 picks a free port (the URI is printed)")
     e.add_argument(
@@ -44,6 +54,7 @@ def add_arguments(e: argparse.ArgumentParser) -> None:
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--battery-pct", type=_percent, default=100.0, help="state of charge at power-on")
     e.add_argument("--thermal", choices=("on", "off"), default="on", help="the downward MLX90640 thermal camera")
+    e.add_argument("--world", type=world_spec, default=None, metavar="WORLD", help=WORLD_HELP)
     e.add_argument(
         "--stdin-control",
         action="store_true",
@@ -97,7 +108,8 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0 <= args.udp_port <= 65535:
         raise SystemExit(f"beavis-gs: --udp-port must be 0..65535, got {args.udp_port}")
-    firmware = Firmware(seed=args.seed, soc=args.battery_pct / 100.0, thermal=args.thermal == "on")
+    firmware = Firmware(seed=args.seed, soc=args.battery_pct / 100.0, thermal=args.thermal == "on",
+                        world=None if args.world is None else load(args.world))
     serial_server = None
     try:
         server = UdpServer(firmware, port=args.udp_port, loss=args.loss, latency_ms=args.latency_ms)

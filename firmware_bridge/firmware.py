@@ -31,11 +31,13 @@ from firmware_bridge.ports.platform import PlatformPort
 from firmware_bridge.terrain import Box, Terrain
 from firmware_bridge.thermal import ThermalCamera, ThermalCameraParams
 from firmware_bridge.wind import Gust, WindConfig
+from firmware_bridge.world import terrain
 from protocols import appchannel as app
 from protocols.control_lines import SimTruth
 from protocols.crtp import ParamChannel, PlatformChannel, Port
 from protocols.errors import ProtocolError
 from protocols.logblocks import LogType
+from protocols.world import World
 
 PROTOCOL_VERSION = 11  # log/param TOC v2 (>= 4) and extended param types v2 (>= 11)
 FIRMWARE_VERSION = 0x0100  # BEAVIS app 1.0
@@ -48,9 +50,11 @@ THERMAL_CHUNKS_PER_TICK = 2  # a 37-chunk frame goes out in 19 of the 25 ticks b
 class Firmware:
     """State of one emulated vehicle; thread-safe (`handle` from the transport, `tick` from the clock)."""
 
-    def __init__(self, seed: int = 0, wind: WindConfig | None = None, soc: float = 1.0, thermal: bool = True) -> None:
+    def __init__(self, seed: int = 0, wind: WindConfig | None = None, soc: float = 1.0, thermal: bool = True,
+                 world: World | None = None) -> None:
         self.lock = threading.Lock()
-        self.plant = Plant(1, seed=seed, wind=wind, soc=soc, faults=FaultPlan.none(1))
+        self.plant = Plant(1, seed=seed, wind=wind, soc=soc, faults=FaultPlan.none(1),
+                           terrain=None if world is None else terrain(world))
         self.sample = self.plant.step(np.zeros((1, 4)), TICK_S)
         self.ticks = 0
         self.armed = False

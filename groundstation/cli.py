@@ -24,6 +24,7 @@ from groundstation.config import (
     default_data_dir,
 )
 from groundstation.sim.campaigns import CAMPAIGNS
+from protocols.world import WORLD_HELP
 
 
 def _positive_int(text: str) -> int:
@@ -65,6 +66,8 @@ def _session_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sim-seed", type=int, default=0, help="emulated vehicle: noise seed")
     p.add_argument("--sim-thermal", choices=("on", "off"), default="on",
                    help="emulated vehicle: the downward thermal camera")
+    p.add_argument("--world", type=sitl.world_spec, default=None, metavar="WORLD",
+                   help=f"{WORLD_HELP}; the station draws its roofs (never its leaks)")
     p.add_argument(
         "--link-timeout-s",
         type=_link_timeout,
@@ -81,7 +84,7 @@ def _session_args(p: argparse.ArgumentParser) -> None:
 
 def _session_config(args: argparse.Namespace) -> SessionConfig:
     return SessionConfig(link=args.link, detector=args.detector, seed=args.sim_seed,
-                         sim_battery_pct=args.sim_battery_pct, sim_thermal=args.sim_thermal == "on",
+                         sim_battery_pct=args.sim_battery_pct, sim_thermal=args.sim_thermal == "on", world=args.world,
                          log_dir=args.log_dir, link_timeout_s=args.link_timeout_s,
                          resume_after_loss_s=args.resume_after_loss_s,
                          pilot_lost=getattr(args, "pilot_lost", "hold"))

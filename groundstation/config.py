@@ -32,6 +32,7 @@ class SessionConfig:
     seed: int = 0  # emulated vehicle: noise seed
     sim_battery_pct: float = 100.0  # emulated vehicle: charge at power-on
     sim_thermal: bool = True  # emulated vehicle: it carries the downward thermal camera
+    world: str | None = None  # what the vehicle flies over (protocols.world.load's spec); None: an empty room
     log_dir: str | None = None  # the flight log (MCAP) goes here; None records nothing
     link_timeout_s: float = LINK_TIMEOUT_S
     resume_after_loss_s: float = RESUME_AFTER_LOSS_S

@@ -63,6 +63,16 @@ class TerrainBox:
 
 
 @dataclass(frozen=True)
+class RoofOutline:
+    """A roof of the world the station was given (`--world`), as a map of the block shows it: its
+    outline on the floor and its height. Never its leaks: those are for the camera to find."""
+
+    name: str
+    corners: tuple[tuple[float, float], ...]
+    height_m: float
+
+
+@dataclass(frozen=True)
 class FlightSummary:
     """The current (or last) flight, from take-off to touchdown."""
 
@@ -88,6 +98,7 @@ class VehicleSnapshot:
     calibrated: bool
     flight: FlightSummary
     terrain: tuple[TerrainBox, ...] = ()
+    roofs: tuple[RoofOutline, ...] = ()  # the world's, where the station was given one
     replay: bool = False  # a recorded flight played back (`beavis-gs replay`): no vehicle, no commands
     allowed_commands: tuple[str, ...] = ()  # the commands the session would carry out now (its state table)
 

@@ -59,7 +59,7 @@ class EmulatorError(RuntimeError):
 
 class Emulator:
     def __init__(self, run_dir: Path, seed: int = 0, battery_pct: float = 100.0, thermal: bool = True,
-                 start_timeout_s: float = 20.0) -> None:
+                 world: str | None = None, start_timeout_s: float = 20.0) -> None:
         """The emulated vehicle a station before us left running in `run_dir` (`adopted`), or a new one."""
         self.run_dir = run_dir
         run_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
@@ -73,7 +73,10 @@ class Emulator:
         if found is not None:
             self.uri, self.pid = found
         else:
-            self.uri, self.pid = self._spawn(seed, battery_pct, thermal, start_timeout_s)
+            world_args = [] if world is None else ["--world", world]
+            self.uri, self.pid = self._spawn([
+                "--seed", str(seed), "--battery-pct", str(battery_pct), "--thermal", "on" if thermal else "off",
+                *world_args], start_timeout_s)
 
     def _find(self) -> tuple[str, int] | None:
         """The vehicle `vehicle.json` names, if it is still there and answers."""
@@ -90,11 +93,10 @@ class Emulator:
             return None
         return uri, pid
 
-    def _spawn(self, seed: int, battery_pct: float, thermal: bool, timeout_s: float) -> tuple[str, int]:
+    def _spawn(self, vehicle_args: list[str], timeout_s: float) -> tuple[str, int]:
         proc = self.proc = subprocess.Popen(
             [sys.executable, "-m", "firmware_bridge", "--udp-port", "0", "--control", str(self.control),
-             "--idle-exit-s", str(IDLE_EXIT_S), "--seed", str(seed), "--battery-pct", str(battery_pct),
-             "--thermal", "on" if thermal else "off"],
+             "--idle-exit-s", str(IDLE_EXIT_S), *vehicle_args],
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True, start_new_session=True,
             preexec_fn=_ordinary_priority)
         assert proc.stdout is not None

@@ -62,7 +62,7 @@ class Session(Machine):
             if self.cfg.link == "sim":
                 cfg = self.cfg
                 self.emulator = Emulator(self.run_dir, seed=cfg.seed, battery_pct=cfg.sim_battery_pct,
-                                         thermal=cfg.sim_thermal)
+                                         thermal=cfg.sim_thermal, world=cfg.world)
             self._connect(timeout_s)
         except (LinkError, EmulatorError) as exc:
             if retry_s is None or self.emulator is not None:

@@ -12,6 +12,7 @@ from groundstation.session.machine import Machine
 from groundstation.session.states import CommandRefused
 from protocols import control_lines as injections
 from protocols.status import TerrainBox
+from protocols.world import load, outlines
 
 
 def _m(v: float) -> str:
@@ -34,11 +35,13 @@ def described(what: injections.Injection) -> str:
 
 
 class World:
-    """`session.world`: what is injected into the emulated world, and the obstacles standing now."""
+    """`session.world`: the roofs of the world the station was given, what is injected into the
+    emulated world, and the obstacles standing now."""
 
     def __init__(self, machine: Machine) -> None:
         self.s = machine
         self._terrain: list[tuple[injections.Obstacle, float]] = []  # injected obstacles and when (monotonic s) they go
+        self.roofs = () if machine.cfg.world is None else outlines(load(machine.cfg.world))  # (checked by the CLI)
 
     def _emulated(self) -> Emulator:
         if self.s.emulator is None:

@@ -1,5 +1,5 @@
 """The 3D scene every browser shares: the room (ground grid, geofence, recovery point, the terrain
-boxes the station knows of, coloured by their temperature), the vehicle
+boxes the station knows of, coloured by their temperature, and the world's roofs), the vehicle
 at its estimated pose (the balloon, the body with its four motors coloured by thrust and a failed
 one in red, the heading arrow, the ToF ray down to what lies below), the setpoint, a trail of the
 last 60 s (the whole flight's is kept for the browsers that ask for it), and with the emulated
@@ -17,7 +17,7 @@ import viser
 
 from protocols.control_lines import SimTruth
 from protocols.messages import FaultStatus, FlightState, MotorCommandSent, Setpoint
-from protocols.status import TerrainBox, VehicleSnapshot
+from protocols.status import RoofOutline, TerrainBox, VehicleSnapshot
 from protocols.telemetry import PWM_MAX
 
 TRAIL_S = 60.0
@@ -28,6 +28,7 @@ FENCE_COLOUR = (60, 120, 220)
 ARM_M = 0.08  # body centre to a motor (the paper's d_separation)
 MOTOR_DIRS = np.array([[-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0], [1.0, -1.0]]) / math.sqrt(2.0)  # M1..M4 (Eq. 1)
 FAILED = (220, 30, 30)
+ROOF_COLOUR = (120, 120, 130)
 ROOM_C = 21.0
 
 
@@ -60,6 +61,18 @@ def trail_segments(points: list[tuple[float, float, float]], most: int) -> np.nd
     return np.stack([pts[:-1], pts[1:]], axis=1) if len(pts) >= 2 else None
 
 
+def roof_segments(roofs: tuple[RoofOutline, ...]) -> np.ndarray | None:
+    """Each roof's outline at its height and on the floor, and its corners' uprights: (N, 2, 3)."""
+    segments = []
+    for roof in roofs:
+        c = np.array(roof.corners, dtype=float)
+        nxt = np.roll(c, -1, axis=0)
+        for z0, z1, a, b in ((roof.height_m, roof.height_m, c, nxt), (0.0, 0.0, c, nxt), (0.0, roof.height_m, c, c)):
+            segments.append(np.stack([np.column_stack([a, np.full(len(a), z0)]),
+                                      np.column_stack([b, np.full(len(b), z1)])], axis=1))
+    return np.concatenate(segments) if segments else None
+
+
 class Scene:
     def __init__(self, server: viser.ViserServer, balloon_diameter_m: float) -> None:
         s = server.scene
@@ -89,6 +102,7 @@ class Scene:
         self.position = np.zeros(3)
         self._scene = s
         self._boxes: list[viser.BoxHandle] = []
+        self._roofs: tuple[RoofOutline, ...] = ()
 
     def add_trail_point(self, fs: FlightState) -> None:
         self._trail.append((fs.x, fs.y, fs.z))
@@ -125,6 +139,9 @@ class Scene:
             self.fence.position = (lo + hi) / 2.0
             self.recovery.position = (snap.recovery[0], snap.recovery[1], 0.005)
             self._draw_terrain(snap.terrain)
+            if snap.roofs != self._roofs:
+                self._roofs = snap.roofs
+                self._draw_roofs(snap.roofs)
         if len(self._trail) >= 2:
             pts = np.array(self._trail)
             self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
@@ -132,6 +149,17 @@ class Scene:
         if truth is not None:
             r = float(self.ghost.radius)
             self.ghost.position = (truth.position_m[0], truth.position_m[1], truth.position_m[2] + 0.12 + r)
+
+    def _draw_roofs(self, roofs: tuple[RoofOutline, ...]) -> None:
+        """The world's roofs as wire prisms with their names: what the station was told, no leaks."""
+        segments = roof_segments(roofs)
+        if segments is not None:
+            self._scene.add_line_segments("/world/roofs", segments, ROOF_COLOUR, thickness=2.0,
+                                          thickness_units="screen")
+        for i, roof in enumerate(roofs):
+            x, y = np.mean(np.array(roof.corners), axis=0)
+            self._scene.add_label(f"/world/roofs/{i}", roof.name or f"roof {i + 1}",
+                                  position=(float(x), float(y), roof.height_m + 0.05))
 
     def _draw_terrain(self, boxes: tuple[TerrainBox, ...]) -> None:
         while len(self._boxes) > len(boxes):

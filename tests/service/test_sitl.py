@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import random
 import socket
 import time
@@ -158,3 +159,32 @@ def test_thermal_frames_cross_the_link_whole_and_show_what_lies_below(tmp_path) 
     assert 40.0 < float(np.median(warm[-1].celsius)) < 50.0  # on the floor, it sees nothing but the patch
     assert corrupted and corrupted[-1].dropped > 0
     assert all(40.0 < f.min_c and f.max_c < 50.0 for f in corrupted)  # no frame shown with a wrong pixel
+
+
+def test_the_vehicle_stands_on_and_sees_the_world_it_is_given(tmp_path) -> None:
+    """`sitl --world FILE`: powered on over a warm roof, the vehicle stands on it and its camera
+    sees the roof; the ground's temperature is the file's."""
+    from groundstation.bus import Bus
+    from groundstation.link.vehicle import VehicleLink
+    from protocols.control_lines import SimTruth
+    from protocols.messages import Telemetry, ThermalFrame
+
+    world = tmp_path / "world.json"
+    world.write_text(json.dumps({"ground_c": 5.0, "roofs": [
+        {"name": "warm", "box": [-0.5, -0.5, 0.5, 0.5], "height_m": 0.5, "temp_c": 30.0}]}))
+    bus = Bus()
+    frames, telemetry = bus.subscribe(ThermalFrame, depth=100), bus.subscribe(Telemetry, depth=1000)
+    with sitl("--world", str(world)) as vehicle:
+        vehicle.send("truth")
+        assert vehicle.proc.stdout is not None
+        truth = SimTruth.decode(vehicle.proc.stdout.readline())
+        link = VehicleLink(bus, str(tmp_path), lost_after_s=2.0)
+        link.open(vehicle.uri, timeout_s=10.0)
+        try:
+            time.sleep(1.5)
+        finally:
+            link.close()
+    assert truth.position_m[2] == pytest.approx(0.5, abs=0.02)  # on the roof, not the floor
+    seen = frames.drain()
+    assert seen and 27.0 < float(np.median(seen[-1].celsius)) < 33.0
+    assert all(t.zrange_mm < 150 for t in telemetry.drain())  # the roof just below it

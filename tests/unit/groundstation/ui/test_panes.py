@@ -107,3 +107,17 @@ def test_the_whole_flights_trail_is_drawn_with_at_most_so_many_segments_ending_w
     many = trail_segments(pts, 100)
     assert many is not None and many.shape[0] <= 100 and tuple(many[-1, 1]) == pts[-1]  # (the newest at the end)
     assert (many[:, 0, 0] < many[:, 1, 0]).all()  # in the flown order
+
+
+def test_the_worlds_roofs_are_drawn_as_wire_prisms_at_their_heights() -> None:
+    from groundstation.ui.scene import roof_segments
+    from protocols.world import block, outlines
+
+    roofs = outlines(block())
+    assert roof_segments(()) is None
+    segments = roof_segments(roofs)
+    corners = sum(len(r.corners) for r in roofs)
+    assert segments is not None and segments.shape == (3 * corners, 2, 3)  # top, foot and upright per corner
+    tops = {round(float(z), 3) for z in segments[:, :, 2].ravel()}
+    assert tops == {0.0} | {r.height_m for r in roofs}
+    assert not hasattr(roofs[0], "leaks")  # (the station is never shown them)
