@@ -70,7 +70,7 @@ def _summary(session: Session, mission: Mission, recorder: Recorder | None) -> d
     reached = dict(ex.reached) if ex is not None else {}
     flight = session.readouts.flight_summary()
     faults = [{"motor": f.motor, "t_s": f.t_s, "confidence": f.confidence} for f in session.faults]
-    n = len(mission.waypoints)
+    n = len(ex.waypoints) if ex is not None else len(mission.route())
     return {
         "completed": bool(
             ex is not None and ex.done and len(reached) == n and not faults and session.state in (S.LANDED, S.HOLDING)

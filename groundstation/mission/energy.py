@@ -61,6 +61,7 @@ class EnergyEstimate:
     battery_time_s: float  # how long the charge above the low threshold lasts at this mission's mean draw
     feasible: bool
     message: str
+    frames: int = 0  # the thermal frames its surveys are planned to take (one a trigger distance)
 
 
 def _leg_time_s(dist: float, speed: float, accel: float) -> float:
@@ -79,11 +80,12 @@ def mission_features(mission: Mission, profile: EnergyProfile | None = None,
     p = profile or EnergyProfile()
     f = dict.fromkeys(("travel_s", "rest_s", "hold_on_s", "hold_s", "hold_equiv_s", "turn_rad", "climb_m", "descent_m",
                        "waypoints", "lateral_m"), 0.0)
-    wp0 = mission.waypoints[0]
+    route = mission.route()
+    wp0 = route[0]
     f["travel_s"] += _leg_time_s(wp0.z - start[2], p.climb_speed_mps, p.brake_accel_mps2)
     f["climb_m"] += max(0.0, wp0.z - start[2])
     pos, yaw = (start[0], start[1], wp0.z), 0.0
-    for w in mission.waypoints:
+    for w in route:
         cap = w.duty_cap_pct / 100.0
         lateral = math.hypot(w.x - pos[0], w.y - pos[1])
         dz = w.z - pos[2]
@@ -147,5 +149,8 @@ def estimate_mission(mission: Mission, charge_pct: float, start: tuple[float, fl
         f"needs about {total_s / 60:.1f} min and {energy:.0f} mAh at {duty:.0f}% mean duty; the battery holds about "
         f"{battery_s / 60:.1f} min ({available:.0f} mAh above the {p.low_pct:.0f}% low-battery return)"
     )
+    frames = mission.frames()
+    if frames:
+        msg += f"; its surveys take {frames} frames"
     return EnergyEstimate(round(total_s, 1), round(energy, 2), round(duty, 1), round(available, 1), round(battery_s, 1),
-                          energy <= available, msg)
+                          energy <= available, msg, frames)

@@ -1,5 +1,9 @@
-"""The mission executor: climbs to the first waypoint's height, then flies the waypoints in order
-(reach within the acceptance radius, hold, next), with pause, resume and skip.
+"""The mission executor: climbs to the first waypoint's height, then flies the mission's route in
+order (reach within the acceptance radius, hold, next), with pause, resume and skip.
+
+Over a survey it holds the separation (ToF) rather than the height, as the paper does, and where
+a roof's edge steps the separation it creeps until the separation is back: a frame taken while
+the height settles would image the roof at another scale.
 
 It turns the estimated position into the next Command; the session decides what happens after
 the last waypoint and when the executor runs at all.
@@ -14,12 +18,15 @@ from groundstation.flight.controller import Mode
 from groundstation.mission.model import Mission
 
 Vec3 = tuple[float, float, float]
+STEP_M = 0.15  # a separation this far off its target is a step (a roof's edge) still settling
+CREEP = 0.2  # the share of its speed a leg keeps while a step settles
 
 
 class MissionExecutor:
     def __init__(self, mission: Mission, mission_id: str | None, start: Vec3) -> None:
         self.mission = mission
         self.mission_id = mission_id
+        self.waypoints = mission.route()
         self.leg = 0
         self.phase = "climbing"  # climbing, flying, holding, paused, done
         self._resume_phase = "flying"
@@ -36,8 +43,8 @@ class MissionExecutor:
         if self.done:
             return None
         if self.phase == "climbing":
-            return (self._start[0], self._start[1], self.mission.waypoints[0].z)
-        w = self.mission.waypoints[self.leg]
+            return (self._start[0], self._start[1], self.waypoints[0].z)
+        w = self.waypoints[self.leg]
         return (w.x, w.y, w.z)
 
     def pause(self) -> None:
@@ -64,15 +71,18 @@ class MissionExecutor:
         self.leg += 1
         self._hold_since = None
         self.phase = (
-            "done" if self.leg >= len(self.mission.waypoints) else ("flying" if self.phase != "paused" else "paused")
+            "done" if self.leg >= len(self.waypoints) else ("flying" if self.phase != "paused" else "paused")
         )
 
-    def tick(self, t_s: float, pos: Vec3) -> tuple[Command | None, str | None]:
-        """The command for now, and the name of an event that just happened ("reached N")."""
+    def tick(self, t_s: float, pos: Vec3, sep_m: float | None = None) -> tuple[Command | None, str | None]:
+        """The command for now, and the name of an event that just happened ("reached N"). `sep_m`,
+        the separation above what is below, is what a terrain-following waypoint's z is held as."""
         target = self.target()
         if target is None or self.phase == "paused":
             return None, None
-        w = self.mission.waypoints[self.leg]
+        w = self.waypoints[self.leg]
+        if w.follow_terrain and sep_m is not None:
+            pos = (pos[0], pos[1], sep_m)
         err = math.dist(pos, target)
         event = None
         r = self.mission.acceptance_radius_m
@@ -89,14 +99,15 @@ class MissionExecutor:
             self._advance()
             if self.done:
                 return None, event
-            w = self.mission.waypoints[self.leg]
+            w = self.waypoints[self.leg]
             target = (w.x, w.y, w.z)
         heading = None if w.heading_deg is None else math.radians(w.heading_deg)
+        settling = w.follow_terrain and sep_m is not None and abs(sep_m - w.z) > STEP_M
         cmd = Command(
             Mode.GOTO,
             target,
             yaw_rad=heading,
-            speed_mps=w.speed_mps,
+            speed_mps=w.speed_mps * (CREEP if settling else 1.0),
             duty_cap=w.duty_cap_pct / 100.0,
             follow_terrain=w.follow_terrain,
         )

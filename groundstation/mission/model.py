@@ -1,5 +1,6 @@
-"""The mission file: waypoints, geofence, recovery point and what to do after (what `fly`, the API's
-import and export, and the store use), and its validation.
+"""The mission file: waypoints and survey items, geofence, recovery point and what to do after
+(what `fly`, the API's import and export, and the store use), its validation, and the route it
+flies: the waypoints with each survey expanded into terrain-following ones where it comes.
 
 Validation is pydantic's (FastAPI's own): an error names the field by its path, e.g.
 `waypoints.2.z`, so a 422 tells the pilot exactly what to fix.
@@ -14,6 +15,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from groundstation.flight.nominal import NominalModel
+from groundstation.mission.survey import Survey, expand
 from protocols.telemetry import TOF_MAX_M, TOF_MIN_M
 
 MAX_SPEED_MPS = round(NominalModel().max_speed_mps, 2)
@@ -79,7 +81,11 @@ class Mission(_Strict):
     name: str = Field(default="", max_length=120)
     geofence: Geofence
     recovery: Vec3 = Field(description="where to return and land (m); z is the approach height")
+    # (At least one waypoint even where surveys are flown: scripts rely on `waypoints[0]`, and the
+    # API's schema only ever grows.)
     waypoints: list[Waypoint] = Field(min_length=1, max_length=500)
+    surveys: list[Survey] = Field(default_factory=list, max_length=20,
+                                  description="survey items, each flown after `after_waypoint` of the waypoints")
     acceptance_radius_m: float = Field(default=0.2, ge=0.05, le=2.0)
     on_complete: Literal["land", "return", "hold"] = "land"
     fault_recovery: Literal["spin", "blimp"] = Field(
@@ -102,10 +108,38 @@ class Mission(_Strict):
         for i, w in enumerate(self.waypoints):
             if not self.geofence.contains((w.x, w.y, w.z)):
                 raise ValueError(f"waypoints.{i} ({w.x}, {w.y}, {w.z}) lies outside the geofence")
+        (x0, y0, _), (x1, y1, z1) = self.geofence.min, self.geofence.max
+        for i, s in enumerate(self.surveys):
+            if s.after_waypoint > len(self.waypoints):
+                raise ValueError(f"surveys.{i}.after_waypoint ({s.after_waypoint}) is beyond the mission's "
+                                 f"{len(self.waypoints)} waypoints")
+            for k, (x, y) in enumerate(s.polygon):
+                if not (x0 <= x <= x1 and y0 <= y <= y1):
+                    raise ValueError(f"surveys.{i}.polygon.{k} ({x}, {y}) lies outside the geofence")
+            if s.separation_m > z1:
+                raise ValueError(f"surveys.{i}.separation_m ({s.separation_m}) is above the geofence's top ({z1})")
         return self
 
+    def route(self) -> list[Waypoint]:
+        """The waypoints as flown: each survey expanded into its legs where it comes, held at its
+        separation above what is below, its heading along the transects (the camera's rows)."""
+        flown: list[Waypoint] = []
+        for k in range(len(self.waypoints) + 1):
+            for s in (s for s in self.surveys if s.after_waypoint == k):
+                plan = expand(s)
+                heading = round(math.degrees(plan.heading_rad), 2)
+                flown += [Waypoint(x=x, y=y, z=s.separation_m, heading_deg=heading, speed_mps=s.speed_mps,
+                                   follow_terrain=True) for leg in plan.legs for x, y in leg]
+            if k < len(self.waypoints):
+                flown.append(self.waypoints[k])
+        return flown
+
+    def frames(self) -> int:
+        """The thermal frames the surveys are planned to take (the camera takes more: it runs at its rate)."""
+        return sum(len(expand(s).frames) for s in self.surveys)
+
     def path_length_m(self, start: Vec3 = (0.0, 0.0, 0.0)) -> float:
-        pts = [start] + [(w.x, w.y, w.z) for w in self.waypoints]
+        pts = [start] + [(w.x, w.y, w.z) for w in self.route()]
         return sum(math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False))
 
 

@@ -8,6 +8,7 @@ covered too, each transect split where it leaves the polygon.
 The camera flies with its rows along the transect (the vehicle's nose along the leg), so the
 front footprint is the camera's along-rows field of view and the side footprint its wider
 across-rows one. Validation is pydantic's, as the mission file's: an error names the field.
+(`Mission.route` flies the legs; the legs' ends are its waypoints.)
 (The polygon's area and crossings are a few lines of numpy: a polygon of at most 100 corners does
 not need shapely's GEOS.)
 """
@@ -41,6 +42,7 @@ class Survey(BaseModel):
                                     description="the transects' direction from +x; null: along the longest edge")
     speed_mps: float = Field(default=0.3, gt=0.0, le=1.0)
     cell_m: float = Field(default=0.05, ge=0.01, le=1.0, description="the map's cell")
+    after_waypoint: int = Field(default=0, ge=0, description="flown after this many of the mission's waypoints")
 
     @field_validator("polygon")
     @classmethod

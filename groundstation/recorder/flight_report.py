@@ -51,7 +51,8 @@ def _top_view(log: FlightLog, s: Summary) -> str:
     if m is not None:
         lo, hi = m.geofence.min, m.geofence.max
         ax.add_patch(_rectangle(lo, hi))
-        wx, wy = [w.x for w in m.waypoints], [w.y for w in m.waypoints]
+        route = m.route()
+        wx, wy = [w.x for w in route], [w.y for w in route]
         ax.plot(wx, wy, "--", color="#7f8c8d", linewidth=1, label="planned path")
         ax.scatter(wx, wy, s=90, color="#f1c40f", edgecolor="#7d6608", zorder=4, label="waypoints")
         for i, (a, b) in enumerate(zip(wx, wy, strict=True)):
@@ -97,7 +98,7 @@ def _three_d(log: FlightLog) -> str:
     if m is not None:
         for a, b in _box_edges(m.geofence.min, m.geofence.max):
             ax.plot(*zip(a, b, strict=True), color=doc.PAPER, linewidth=0.8, linestyle="-.")
-        ws = np.array([[w.x, w.y, w.z] for w in m.waypoints])
+        ws = np.array([[w.x, w.y, w.z] for w in m.route()])
         ax.plot(ws[:, 0], ws[:, 1], ws[:, 2], "--", color="#7f8c8d", linewidth=1)
         ax.scatter(ws[:, 0], ws[:, 1], ws[:, 2], s=60, color="#f1c40f", edgecolor="#7d6608", depthshade=False)
         for i, w in enumerate(ws):
@@ -238,7 +239,7 @@ def _link(log: FlightLog, ps: list[Phase]) -> str:
 
 # --- the page -----------------------------------------------------------------------------------
 def _summary_table(log: FlightLog, s: Summary) -> str:
-    n_wp = len(log.mission.waypoints) if log.mission else 0
+    n_wp = len(log.mission.route()) if log.mission else 0
     errors = [e for _, e, _ in s.reached]
     rows: list[tuple[str, Any]] = [
         ("mission", f"{_mission_name(log)} ({n_wp} waypoints)" if log.mission else "none (flown by hand)"),
@@ -293,7 +294,7 @@ def _waypoint_table(log: FlightLog, s: Summary) -> str:
         return "<p>No mission was flown.</p>"
     at = {i: (e, t) for i, e, t in s.reached}
     rows = [(i + 1, w.x, w.y, w.z, w.hold_s, at[i + 1][0] if i + 1 in at else "not reached",
-             round(at[i + 1][1], 1) if i + 1 in at else None) for i, w in enumerate(log.mission.waypoints)]
+             round(at[i + 1][1], 1) if i + 1 in at else None) for i, w in enumerate(log.mission.route())]
     header = ["waypoint", "x (m)", "y (m)", "z (m)", "hold (s)", "error on arrival (m)", "reached at (s)"]
     return doc.table(header, rows)
 

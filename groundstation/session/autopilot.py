@@ -139,7 +139,7 @@ class Autopilot:
         s = self.s
         ex = s.executor
         assert ex is not None
-        cmd, event = ex.tick(fs.t_ns / 1e9, s.pos)
+        cmd, event = ex.tick(fs.t_ns / 1e9, s.pos, s.sep)
         if event:
             s.note(event, "auto", "waypoint")
             self.publish_mission_status(fs.t_ns)
@@ -186,7 +186,7 @@ class Autopilot:
             if p is not None and s.flight.takeoff_t is not None:
                 left = max(0.0, p.flight_time_s - (time.monotonic() - s.flight.takeoff_t))
             s.bus.publish(MissionStatus(t_ns=t_ns, mission_id=ex.mission_id, leg=ex.leg,
-                                        of_legs=len(ex.mission.waypoints), state=ex.phase,
+                                        of_legs=len(ex.waypoints), state=ex.phase,
                                         distance_m=ex.distance_m(s.pos),
                                         eta_s=None if left is None else round(left, 1),
                                         energy_ok=s.battery.state == "ok",

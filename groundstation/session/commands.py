@@ -118,7 +118,9 @@ class Commands:
             s.flight.predicted = check
             s.hold()
             name = mission_id or mission.name
-            s.go(S.MISSION, f"mission {name + ' ' if name else ''}started ({len(mission.waypoints)} waypoints)", by)
+            surveys = f", {len(mission.surveys)} survey(s)" if mission.surveys else ""
+            s.go(S.MISSION, f"mission {name + ' ' if name else ''}started ({len(s.executor.waypoints)} waypoints"
+                 f"{surveys})", by)
             return check
 
     def pause(self, by: str = "pilot") -> None:

@@ -32,7 +32,7 @@ class Readouts:
         with s.lock:
             ex = s.executor
             mission = None if ex is None else MissionProgress(
-                ex.mission_id, ex.leg, len(ex.mission.waypoints), ex.phase,
+                ex.mission_id, ex.leg, len(ex.waypoints), ex.phase,
                 tuple(Reached(i + 1, e) for i, e in sorted(ex.reached.items())),
                 tuple(i + 1 for i in ex.skipped))
             return VehicleSnapshot(

@@ -84,7 +84,7 @@ def fly_mission(
             if t_start is None:
                 t_start = t
             if not landing:
-                cmd, event = ex.tick(t, pos)
+                cmd, event = ex.tick(t, pos, float(s.sep[0]))
                 if event is not None and on_event is not None:
                     on_event(event, plant.pos[0].copy())
                 if cmd is not None:
