@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from firmware_bridge.terrain import Terrain
-from protocols.appchannel import THERMAL_FOV_DEG, THERMAL_SHAPE
+from protocols.appchannel import THERMAL_FOV_DEG, THERMAL_SHAPE, thermal_rays
 
 
 @dataclass(frozen=True)
@@ -32,14 +32,8 @@ class ThermalCamera:
     def __init__(self, rng: np.random.Generator, p: ThermalCameraParams | None = None) -> None:
         self.p = p or ThermalCameraParams()
         self.rng = rng
-        rows, cols = THERMAL_SHAPE
-        k = self.p.subpixels
-        along = math.tan(math.radians(self.p.fov_along_deg / 2))
-        across = math.tan(math.radians(self.p.fov_across_deg / 2))
-        r = (np.arange(rows * k) + 0.5) / (rows * k)  # 0..1 from the front edge
-        c = (np.arange(cols * k) + 0.5) / (cols * k)  # 0..1 from the left edge
-        dx, dy = np.meshgrid(along * (1.0 - 2.0 * r), across * (1.0 - 2.0 * c), indexing="ij")
-        self._body = np.stack([dx.ravel(), dy.ravel()], 1)  # body-frame (x, y) per unit of depth
+        fov = (self.p.fov_along_deg, self.p.fov_across_deg)
+        self._body = thermal_rays(self.p.subpixels, fov).reshape(-1, 2)  # body-frame (x, y) per unit of depth
 
     def capture(self, pos: np.ndarray, yaw: float, terrain: Terrain, t: float) -> np.ndarray:
         """One frame (24, 32) in C from position `pos` (m) and heading `yaw` (rad)."""

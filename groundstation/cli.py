@@ -135,6 +135,19 @@ def _add_logs(sub: Any) -> None:
                     help="the new file, which must not exist (default: FILE's stem + .report.html, beside it)")
 
 
+def _add_survey(sub: Any) -> None:
+    s = sub.add_parser("survey", help="a surveyed flight's thermal map, height map and roofs")
+    cmds = s.add_subparsers(dest="survey_command", required=True)
+    m = cmds.add_parser("map", help="a flight's log mapped: thermal_map.png, height_map.png, roofs.csv and "
+                        "survey.json into DIR (new files: existing ones are refused); the summary as JSON")
+    m.add_argument("file", metavar="LOG.mcap")
+    m.add_argument("-o", "--output", default=None, metavar="DIR", help="default: beside the log, <stem>.survey/")
+    m.add_argument("--warm-threshold-c", type=float, default=None, metavar="C",
+                   help="a roof's warm regions are above this (default: each roof's median + 3 C)")
+    m.add_argument("--world", type=sitl.world_spec, default=None, metavar="WORLD",
+                   help="compare the roofs found with this world's (the emulated vehicle's, as serve --world)")
+
+
 def _access_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tls-cert", default=None, metavar="FILE", help="serve HTTPS and WSS with this certificate (PEM)")
     p.add_argument("--tls-key", default=None, metavar="FILE", help="the certificate's private key (PEM)")
@@ -237,6 +250,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     _add_service(sub)
     _add_logs(sub)
+    _add_survey(sub)
     d = sub.add_parser("demo", help="fly a simulated waypoint mission in the terminal")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--wind", type=_wind, default=0.5, metavar="MPS")
@@ -288,6 +302,13 @@ def _logs(args: argparse.Namespace) -> int:
     return logs.run(args)
 
 
+def _survey(args: argparse.Namespace) -> int:
+    from groundstation.apps import survey
+
+    out = survey.run(args)
+    return out if isinstance(out, int) else _print_json(out)
+
+
 def _fly(args: argparse.Namespace) -> int:
     from groundstation.apps.fly import fly
 
@@ -306,7 +327,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "campaign": _campaign, "bench": _bench, "sitl": sitl.run, "serve": _serve, "replay": _replay, "logs": _logs,
-    "fly": _fly, "demo": _demo,
+    "fly": _fly, "demo": _demo, "survey": _survey,
 }
 
 

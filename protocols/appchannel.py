@@ -148,6 +148,19 @@ class VehicleStatus(_Message):
 
 THERMAL_SHAPE = (24, 32)  # MLX90640: 24 rows of 32 pixels
 THERMAL_FOV_DEG = (75.0, 110.0)  # MLX90640BAA's field of view along its rows (body x) and across (body y)
+
+
+def thermal_rays(subpixels: int = 1, fov_deg: tuple[float, float] = THERMAL_FOV_DEG) -> np.ndarray:
+    """What a frame's pixel means: the camera's line of sight through it, in the body frame per
+    metre of depth below it, (24 k, 32 k, 2) for k sub-pixels a side; rows from the front (+x) back,
+    columns from the left (+y) to the right. The emulated camera images through these and the
+    station's map projects through the same."""
+    rows, cols = THERMAL_SHAPE
+    along, across = (math.tan(math.radians(f / 2.0)) for f in fov_deg)
+    r = (np.arange(rows * subpixels) + 0.5) / (rows * subpixels)  # 0..1 from the front edge
+    c = (np.arange(cols * subpixels) + 0.5) / (cols * subpixels)  # 0..1 from the left edge
+    dx, dy = np.meshgrid(along * (1.0 - 2.0 * r), across * (1.0 - 2.0 * c), indexing="ij")
+    return np.stack([dx, dy], axis=-1)
 _CHUNK_HEAD = "HBBI"
 CHUNK_PAYLOAD = MTU - 1 - struct.calcsize("<" + _CHUNK_HEAD)  # 21 bytes
 

@@ -202,6 +202,9 @@ class ThermalFrame:
     min_c: float
     max_c: float
     dropped: int  # frames lost so far on this connection
+    # When its first chunk came: the nearest the station knows of when it was taken (its 37 chunks
+    # take about 0.19 s to cross), the time the map looks the pose up at. 0: not known.
+    first_chunk_t_ns: int = 0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

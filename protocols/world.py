@@ -10,6 +10,7 @@ camera to find: the station never shows them."""
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,16 @@ from protocols.status import RoofOutline
 from protocols.telemetry import TOF_MAX_M
 
 Vec2 = tuple[float, float]
+
+
+def covers(corners: Sequence[Vec2], x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Which of the points (x, y) lie inside the polygon (the even-odd rule)."""
+    p = np.asarray(corners, dtype=float)
+    inside = np.zeros(np.shape(x), bool)
+    for (x0, y0), (x1, y1) in zip(p, np.roll(p, -1, axis=0), strict=True):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inside ^= ((y0 > y) != (y1 > y)) & (x < x0 + (y - y0) * (x1 - x0) / (y1 - y0))
+    return inside
 
 
 class WorldError(ValueError):
@@ -67,15 +78,8 @@ class Roof(_Strict):
         return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
 
     def covers(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Which of the points (x, y) are on the roof (the even-odd rule)."""
-        p = np.asarray(self.corners(), dtype=float)
-        inside = np.zeros(np.shape(x), bool)
-        for (x0, y0), (x1, y1) in zip(p, np.roll(p, -1, axis=0), strict=True):
-            crosses = (y0 > y) != (y1 > y)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                xc = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
-            inside ^= crosses & (x < xc)
-        return inside
+        """Which of the points (x, y) are on the roof."""
+        return covers(self.corners(), x, y)
 
 
 class Walls(_Strict):

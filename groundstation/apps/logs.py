@@ -88,7 +88,7 @@ def unfinished_notice(log_dir: Path) -> str | None:
 
 
 @contextmanager
-def _progress(source: Path, what: str) -> Iterator[None]:
+def progress(source: Path, what: str) -> Iterator[None]:
     """A bar on stderr (a terminal's only) of how much of `source` the work has read, as the API's jobs tell it."""
     from tqdm import tqdm
 
@@ -108,15 +108,15 @@ def run(args: Any) -> int:
         elif args.logs_command == "check":
             out = check(Path(args.file))
         elif args.logs_command == "export":
-            with _progress(log_in(Path(args.log_dir), args.name), "export"):
+            with progress(log_in(Path(args.log_dir), args.name), "export"):
                 print(export_log(args))  # (the one line on stdout: scripts read it)
             return 0
         elif args.logs_command == "report":
-            with _progress(Path(args.file), "report"):
+            with progress(Path(args.file), "report"):
                 print(report_log(args))  # (the one line on stdout: scripts read it)
             return 0
         else:
-            with _progress(Path(args.file), "recovery"):
+            with progress(Path(args.file), "recovery"):
                 made, _ = recover(Path(args.file), Path(args.output) if args.output else None)
             print(made)  # (the one line on stdout: scripts read it)
             return 0

@@ -63,6 +63,7 @@ class VehicleLink:
         self._rtt_ms = float("nan")
         self._health: LinkHealth | None = None
         self._thermal = app.ThermalReassembler()
+        self._thermal_started: tuple[int, int] = (-1, 0)  # (frame id, when its first chunk came)
 
     def open(self, uri: str, timeout_s: float = 10.0) -> None:
         """Connect, read the TOCs and start the log blocks (LinkError past timeout_s); from then on
@@ -201,15 +202,20 @@ class VehicleLink:
                                            firmware_version=msg.firmware_version))
 
     def _on_thermal(self, chunk: app.ThermalFrameChunk) -> None:
+        now = time.monotonic_ns()
+        if chunk.index == 0:
+            self._thermal_started = (chunk.frame_id, now)
         whole = self._thermal.feed(chunk)
         if whole is None:
             return
         frame_id, celsius = whole
         rows, cols = celsius.shape
         pixels = tuple(round(float(v), 2) for v in celsius.flat)
-        self.bus.publish(ThermalFrame(t_ns=time.monotonic_ns(), frame_id=frame_id, width=cols, height=rows,
+        started_id, started = self._thermal_started
+        self.bus.publish(ThermalFrame(t_ns=now, frame_id=frame_id, width=cols, height=rows,
                                       celsius=pixels, min_c=round(float(celsius.min()), 2),
-                                      max_c=round(float(celsius.max()), 2), dropped=self._thermal.dropped))
+                                      max_c=round(float(celsius.max()), 2), dropped=self._thermal.dropped,
+                                      first_chunk_t_ns=started if started_id == frame_id else now))
 
     def _event(self, connected: bool, reason: str) -> None:
         now = time.monotonic_ns()

@@ -13,7 +13,7 @@ from typing import BinaryIO
 
 # How much of its log each work reads, in log sizes (measured): an export checks the log, reads
 # its summary and then its messages; a recovery copies it and checks the copy; a report reads it once.
-READS = {"export": 3.0, "recovery": 2.0, "report": 1.0}
+READS = {"export": 3.0, "recovery": 2.0, "report": 1.0, "survey": 3.0}
 _here = threading.local()
 
 

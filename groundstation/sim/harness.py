@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from firmware_bridge.plant import Plant
+from firmware_bridge.terrain import Terrain
 from firmware_bridge.wind import WindConfig
 from groundstation.flight.command import Command, apply_command
 from groundstation.flight.controller import Mode
@@ -55,21 +56,17 @@ class MissionRun:
     touchdown_mps: float  # hardest ground contact
 
 
-def fly_mission(
-    mission: Mission,
-    *,
-    seed: int = 0,
-    wind: WindConfig | None = None,
-    profile: EnergyProfile | None = None,
-    timeout_s: float = 400.0,
-    on_event: Callable[[str, np.ndarray], None] | None = None,
-    progress: Callable[[float], None] | None = None,
-) -> MissionRun:
+def fly_mission(mission: Mission, *, seed: int = 0, wind: WindConfig | None = None,
+                profile: EnergyProfile | None = None, timeout_s: float = 400.0,
+                on_event: Callable[[str, np.ndarray], None] | None = None,
+                progress: Callable[[float], None] | None = None, terrain: Terrain | None = None,
+                on_tick: Callable[[Plant, FlightCore], None] | None = None) -> MissionRun:
     """One vehicle flies `mission` through the service's own executor: calibrate at rest, climb,
     the waypoints, then descend where it is. `on_event(event, true_position)` hears each
-    waypoint reached."""
+    waypoint reached; `on_tick(plant, core)` sees every tick once the core has stepped, over
+    `terrain` (the floor's boxes and roofs; none by default)."""
     profile = profile or EnergyProfile()
-    plant, core = Plant(1, seed=seed, wind=wind), FlightCore(1, seed=seed)
+    plant, core = Plant(1, seed=seed, wind=wind, terrain=terrain), FlightCore(1, seed=seed)
     ex = MissionExecutor(mission, None, (0.0, 0.0, 0.0))
     pwm = np.zeros((1, 4))
     t_start = t_land = None
@@ -96,6 +93,8 @@ def fly_mission(
                 t_land = t
                 break
         pwm = core.step(sample)
+        if on_tick is not None:
+            on_tick(plant, core)
         if t_start is not None:
             motor_as += motor_current_a(pwm[0], profile) * DT
         if progress is not None and k % 100 == 0:

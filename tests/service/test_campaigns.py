@@ -65,6 +65,9 @@ def test_cli_prints_one_json_object_on_stdout_and_progress_on_stderr() -> None:
         (("campaign", "faults", "--wind", "fast"), "wind speed"),
         (("campaign", "speed", "--diameter-cm", "60"), "balloon campaign only"),
         (("fly", "mission.json", "--link-timeout-s", "0"), "link timeout in seconds must be between"),
+        (("fly", "mission.json", "--world", "nowhere.json"), "nowhere.json: cannot read it"),
+        (("serve", "--world", "random:seven"), "random:SEED takes a whole number"),
+        (("survey", "map", "nowhere.mcap"), "nowhere.mcap: cannot read it"),
     ],
 )
 def test_cli_rejects_bad_input_with_a_message_that_names_it(args: tuple[str, ...], message: str) -> None:
