@@ -8,6 +8,7 @@ over where it flew, at 5 cm."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -116,6 +117,20 @@ def products(result: SurveyResult) -> dict[str, bytes]:
         "roofs.csv": roof_table_csv(result.roofs.roofs, result.matches).encode(),
         "survey.json": json.dumps(result.summary(), indent=1).encode(),
     }
+
+
+@functools.lru_cache(maxsize=4)
+def _cached(path: Path, _stat: tuple[int, int], warm_threshold_c: float | None,
+            world: tuple[RoofOutline, ...]) -> dict[str, bytes]:
+    return products(map_log(path, warm_threshold_c, world))
+
+
+def log_products(path: Path, warm_threshold_c: float | None = None,
+                 world: tuple[RoofOutline, ...] = ()) -> dict[str, bytes]:
+    """`products(map_log(...))`, kept for the last few logs asked for (a file that changed is mapped
+    again): the API's survey of a log is asked for once per format."""
+    st = path.stat()
+    return _cached(path, (st.st_mtime_ns, st.st_size), warm_threshold_c, world)
 
 
 def write_products(result: SurveyResult, out_dir: Path) -> list[Path]:

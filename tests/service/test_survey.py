@@ -1,22 +1,24 @@
 """The rooftop survey end to end: a survey mission flown by `fly` over the built-in block through
 the real link, its log mapped by `beavis-gs survey map` into a thermal map, a height map and the
-roof table, the roof found against the world's; and what the mapping refuses: a log with no
-thermal frames, products already there, a damaged world file."""
+roof table, the roof found against the world's, and the same through the API; and what the
+mapping refuses: a log with no thermal frames, products already there, a damaged world file."""
 
 from __future__ import annotations
 
 import csv
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import cv2
+import httpx
 import numpy as np
 import pytest
 
 from tests.missions import SURVEY_F
-from tests.stations import RIDE_THROUGH_S
+from tests.stations import RIDE_THROUGH_S, answer_of, served
 
 
 def _cli(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
@@ -78,3 +80,26 @@ def test_a_log_without_thermal_frames_and_a_damaged_world_are_refused_by_name(su
     bad = _cli("survey", "map", str(survey_log), "--world", str(world))
     assert bad.returncode != 0 and "roofs.0.temp_c: Field required" in bad.stderr
     assert world.read_text().startswith('{"roofs"')  # (nothing done to it)
+
+
+def test_the_api_maps_a_logs_survey_and_the_roofs_against_the_stations_world(survey_log: Path,
+                                                                             tmp_path: Path) -> None:
+    (tmp_path / "logs").mkdir()
+    shutil.copy(survey_log, tmp_path / "logs" / survey_log.name)
+    with served(tmp_path, "--world", "block") as (url, _):
+        api = f"{url}/api/v1/logs/{survey_log.name}/survey"
+        r = answer_of(httpx.get(api, timeout=60.0))  # (mapping takes seconds: 202 and a job)
+        assert r.status_code == 200, r.text
+        body = r.json()
+        assert body["coverage_pct"] >= 95.0 and len(body["roofs"]) == 1
+        assert [m["name"] for m in body["world_roofs"]] == ["F"]  # the station's --world, roof F in the polygon
+        png = httpx.get(url + body["urls"]["thermal_png"], timeout=60.0)
+        assert png.status_code == 200 and png.headers["content-type"] == "image/png" and png.content[:4] == b"\x89PNG"
+        table = httpx.get(url + body["urls"]["csv"], timeout=60.0)
+        assert table.headers["content-type"].startswith("text/csv") and "area [m2]" in table.text
+        roofs = answer_of(httpx.get(api, params={"warm_threshold_c": 12.0}, timeout=60.0)).json()["roofs"]
+        assert roofs[0]["warm_threshold_c"] == 12.0 and roofs[0]["warm_share_pct"] > 50.0
+        missing = httpx.get(f"{url}/api/v1/logs/nope-flight.mcap/survey")
+        assert missing.status_code == 404
+        bad = httpx.get(api, params={"format": "gif"})
+        assert bad.status_code == 422

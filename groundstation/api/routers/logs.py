@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import json
 import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -25,11 +26,15 @@ from groundstation.recorder.export import Selection, default_name, export, plan
 from groundstation.recorder.flight_report import flight_report
 from groundstation.recorder.library import listing, log_in
 from groundstation.recorder.progress import READS
+from groundstation.recorder.survey import log_products
+from protocols.world import load, outlines
 
 api = router("logs")
 JOB = {"model": JobOut, "description": "taking longer than a moment: the job (poll its status_url, then fetch "
        "its result_url); a browser asking for text/html gets a page that reloads into the answer"}
 MEDIA = {".mcap": "application/octet-stream", ".csv": "text/csv", ".zip": "application/zip"}
+SURVEY_FILES = {"thermal_png": ("thermal_map.png", "image/png"), "height_png": ("height_map.png", "image/png"),
+                "csv": ("roofs.csv", "text/csv")}
 
 
 def _log(station: StationDep, name: str) -> Path:
@@ -176,3 +181,49 @@ async def log_report(name: str, station: StationDep, request: Request) -> Respon
         return HTMLResponse(page)
 
     return await _as_job(station, request, "report", name, source, work)
+
+
+@api.get(
+    "/logs/{name}/survey",
+    response_class=Response,
+    responses={
+        200: {"content": {"application/json": {}, "image/png": {}, "text/csv": {}},
+              "description": "the survey's summary and roof table (json: the default, with the other formats' URLs), "
+                             "its thermal or height map (PNG, the roofs outlined, the scale beside it), or the roof "
+                             "table (CSV, units in the header)"},
+        202: JOB,
+        404: {"model": Problem},
+        422: {"model": Problem, "description": "not a flight's log, a damaged one, or one with no thermal frames"},
+        **ERRORS,
+    },
+)
+async def log_survey(
+    name: str,
+    station: StationDep,
+    request: Request,
+    format: Literal["json", "thermal_png", "height_png", "csv"] = "json",  # noqa: A002 - the query parameter's name
+    warm_threshold_c: float | None = Query(None, description="warm regions are above this (default: each roof's "
+                                           "median + 3 C)"),
+) -> Response:
+    """The flight's survey, mapped from its log as `beavis-gs survey map` does: the thermal map,
+    the height map, the roofs found and their figures. With the station's `--world`, each roof
+    found is set against the world's."""
+    source = _log(station, name)
+    spec = station.settings.session.world
+    world = outlines(load(spec)) if spec else ()
+
+    def work() -> Response:
+        try:
+            files = log_products(source, warm_threshold_c, world)
+        except LogError as exc:
+            raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
+        if format in SURVEY_FILES:
+            file, media = SURVEY_FILES[format]
+            return Response(files[file], media_type=media,
+                            headers={"Content-Disposition": f'inline; filename="{Path(name).stem}.{file}"'})
+        body = json.loads(files["survey.json"])
+        query = "" if warm_threshold_c is None else f"&warm_threshold_c={warm_threshold_c}"
+        body["urls"] = {k: f"{request.url.path}?format={k}{query}" for k in SURVEY_FILES}
+        return JSONResponse(body)
+
+    return await _as_job(station, request, "survey", name, source, work)

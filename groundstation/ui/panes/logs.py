@@ -1,6 +1,7 @@
 """The Logs pane: what the recorder writes now, the recorded flights (newest first, each a
-download, its flight report and its CSV export; the browser's cookie is its token) and the
-recovery of the logs a stopped station left unfinished."""
+download, its flight report, its CSV export and, for a flight, its survey's thermal map and roof
+table; the browser's cookie is its token) and the recovery of the logs a stopped station left
+unfinished."""
 
 from __future__ import annotations
 
@@ -37,9 +38,12 @@ class LogsPane:
 
     def _line(self, log: LogOut) -> str:
         when = time.strftime("%Y-%m-%d %H:%M", time.localtime(log.modified_unix_s))
-        return (f"[{log.name}](/api/v1/logs/{log.name}) · [report](/api/v1/logs/{log.name}/report) · "
-                f"[CSV](/api/v1/logs/{log.name}/export?format=csv) · {log.size_bytes / 1e6:.2f} MB · {when}"
-                + (" · **unfinished**" if log.name in self._unfinished else ""))
+        api = f"/api/v1/logs/{log.name}"
+        survey = (f"[thermal map]({api}/survey?format=thermal_png) · [roofs]({api}/survey?format=csv) · "
+                  if log.name.endswith("-flight.mcap") else "")
+        unfinished = " · **unfinished**" if log.name in self._unfinished else ""
+        return (f"[{log.name}]({api}) · [report]({api}/report) · [CSV]({api}/export?format=csv) · {survey}"
+                f"{log.size_bytes / 1e6:.2f} MB · {when}{unfinished}")
 
     def _recover(self) -> None:
         def progress(job: JobOut) -> None:
