@@ -4,11 +4,14 @@ no script, nothing fetched), for the person who flew it and whoever they send it
 It shows the trajectory from above and in 3D with the waypoints and the geofence; altitude and
 separation against the setpoint; battery voltage and the predicted remaining time; each motor's
 duty cycle; the faults on a timeline; the link's quality; the flight's phases and its summary
-(groundstation/recorder/flight_log.py reads them), built of groundstation/report_page.py's parts.
+(groundstation/recorder/flight_log.py reads them); a survey's thermal map, coverage and roof table
+(groundstation/recorder/survey.py maps them); built of groundstation/report_page.py's parts.
 matplotlib is imported only when a report is drawn: importing this module does not load it."""
 
 from __future__ import annotations
 
+import base64
+import html
 import math
 from pathlib import Path
 from typing import Any
@@ -16,7 +19,10 @@ from typing import Any
 import numpy as np
 
 from groundstation import report_page as doc
+from groundstation.mapping.products import ROOF_COLUMNS
+from groundstation.recorder.check import LogError
 from groundstation.recorder.flight_log import FlightLog, Phase, Summary, phases, read_flight, summarise
+from groundstation.recorder.survey import map_flight, products
 from protocols.messages import Battery, DutyCycle, FaultStatus, FlightState, LinkHealth, SessionEvent, Setpoint
 from protocols.telemetry import PWM_MAX
 
@@ -325,6 +331,24 @@ def _event_table(log: FlightLog) -> str:
     return doc.table(["#", "at (s)", "kind", "state", "what", "by"], rows)
 
 
+def _survey(log: FlightLog) -> str:
+    """The survey's thermal map (a PNG inline: nothing is fetched), its coverage and the roof table."""
+    try:
+        result = map_flight(log)
+    except LogError as exc:
+        return f"<p>{html.escape(str(exc).replace(str(log.path.parent) + '/', ''))}</p>"
+    png = base64.b64encode(products(result)["thermal_map.png"]).decode()
+    found = result.roofs.roofs
+    head = (f"<p>{result.mapper.frames_placed} thermal frames mapped; {result.coverage_pct} % of the "
+            f"{result.surveyed_m2} m2 surveyed imaged; {len(found)} roof(s) found in the height map.</p>")
+    rows = [[get(r) for _, _, get in ROOF_COLUMNS] for r in found]
+    header = [f"{name} ({unit})" if unit else name for name, unit, _ in ROOF_COLUMNS]
+    return (f'{head}<div class="grid"><figure><img alt="the thermal map, the roofs found outlined" '
+            f'style="max-width:100%" src="data:image/png;base64,{png}"><figcaption>The thermal map: each frame '
+            "projected from its pose onto the height map, the roofs found outlined and numbered</figcaption>"
+            f"</figure><div>{doc.table(header, rows)}</div></div>")
+
+
 def render(log: FlightLog) -> str:
     """The report page of a flight already read."""
     ps = phases(log)
@@ -341,6 +365,7 @@ def render(log: FlightLog) -> str:
                                f"{_fault_table(s)}</div></div>"),
         doc.section("Phases", _phase_table(ps)),
         doc.section("Plots", f'<div class="grid">{"".join(plots)}</div>'),
+        *([doc.section("Survey", _survey(log))] if log.mission is not None and log.mission.surveys else []),
         doc.section("Session events", _event_table(log)),
     ]
     title = _mission_name(log) if log.mission is not None else log.path.stem

@@ -88,7 +88,13 @@ def map_log(path: Path, warm_threshold_c: float | None = None,
             world: tuple[RoofOutline, ...] = ()) -> SurveyResult:
     """The survey of the flight in `path` (LogError naming the problem: not a flight, damaged, or
     no thermal frame in it); with `world`, the roofs found against the world's."""
-    log = read_flight(path)
+    return map_flight(read_flight(path), warm_threshold_c, world)
+
+
+def map_flight(log: FlightLog, warm_threshold_c: float | None = None,
+               world: tuple[RoofOutline, ...] = ()) -> SurveyResult:
+    """`map_log` of a flight already read."""
+    path = log.path
     mapper = _mapper(log)
     _feed(path, mapper)
     if mapper.frames_placed == 0:

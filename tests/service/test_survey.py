@@ -103,3 +103,13 @@ def test_the_api_maps_a_logs_survey_and_the_roofs_against_the_stations_world(sur
         assert missing.status_code == 404
         bad = httpx.get(api, params={"format": "gif"})
         assert bad.status_code == 422
+
+
+def test_the_flight_report_has_the_surveys_map_coverage_and_roofs(survey_log: Path, tmp_path: Path) -> None:
+    out = tmp_path / "report.html"
+    r = _cli("logs", "report", str(survey_log), "-o", str(out), timeout=120.0)
+    assert r.returncode == 0, r.stderr
+    page = out.read_text()
+    survey = page[page.index("<h2>Survey</h2>"):]
+    assert 'src="data:image/png;base64,' in survey and "% of the" in survey and "1 roof(s) found" in survey
+    assert "warm_share (%)" in survey and "<script" not in page and "http" not in survey
