@@ -310,9 +310,49 @@ class RecorderStatus:
     error: str | None  # set once recording stopped; the flight goes on
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SurveyGrid:
+    """One of the live survey's maps (the station's, from the frames and poses so far), once a
+    second while it grows: `layer` "thermal" (C) or "height" (m above the take-off floor), row-major
+    from (x0, y0) with rows along +y, NaN (JSON null) where nothing was seen."""
+
+    TOPIC: ClassVar[str] = "/survey/grid"
+    UNITS: ClassVar[dict[str, str]] = {"x0": "m", "y0": "m"}
+    t_ns: int
+    mission_id: str | None
+    layer: str
+    x0: float
+    y0: float
+    cell_m: float
+    width: int
+    height: int
+    values: tuple[float, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SurveyStatus:
+    """The live survey, once a second: frames mapped, the share of the surveys' polygons imaged, and
+    the roofs found so far in the height map, one entry each in the roof_ tuples."""
+
+    TOPIC: ClassVar[str] = "/survey/status"
+    t_ns: int
+    mission_id: str | None
+    frames: int
+    coverage_pct: float
+    surveyed_m2: float
+    roof_x_m: tuple[float, ...]
+    roof_y_m: tuple[float, ...]
+    roof_area_m2: tuple[float, ...]
+    roof_height_m: tuple[float, ...]
+    roof_mean_c: tuple[float, ...]  # NaN (null) for a roof not imaged yet
+    roof_max_c: tuple[float, ...]
+    roof_warm_share_pct: tuple[float, ...]
+
+
 TOPICS: dict[str, type[Message]] = {cls.TOPIC: cls for cls in (
     Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth, Setpoint, FaultStatus, FaultResiduals, Battery,
-    VehicleStatus, ThermalFrame, DutyCycle, MissionStatus, MissionEdit, SessionEvent, LogLine, RecorderStatus)}
+    VehicleStatus, ThermalFrame, DutyCycle, MissionStatus, MissionEdit, SessionEvent, LogLine, RecorderStatus,
+    SurveyGrid, SurveyStatus)}
 
 
 def to_jsonable(msg: Any) -> dict[str, Any]:

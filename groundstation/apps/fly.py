@@ -10,6 +10,7 @@ from typing import Any
 
 from groundstation.bus import Bus, Subscription
 from groundstation.config import SessionConfig
+from groundstation.mapping.live import LiveSurvey
 from groundstation.mission.model import Mission, MissionError, parse_mission
 from groundstation.recorder import Recorder
 from groundstation.recorder.metadata import mission_metadata, station_metadata
@@ -97,11 +98,14 @@ def fly(mission_path: str, cfg: SessionConfig, override_energy: bool = False, bu
                         metadata=lambda: station_metadata(session.readouts.status(), session.params.params()),
                         mission=lambda mid: mission_metadata(mid, mission.model_dump_json())) if cfg.log_dir else None
     events = bus.subscribe(SessionEvent, depth=10_000)
+    survey = LiveSurvey(bus, lambda _: mission) if mission.surveys else None  # (its maps into the log)
     try:
         limit_s = _take_off(session, mission, Path(mission_path).stem, override_energy)
         _follow(session, events, limit_s)
         return _summary(session, mission, recorder)
     finally:
         session.close()
+        if survey is not None:
+            survey.close()
         if recorder is not None:
             recorder.close()

@@ -35,6 +35,8 @@ from groundstation.api.routers import (
 )
 from groundstation.api.station import Station
 from groundstation.config import VERSION, ServeSettings
+from groundstation.mapping.live import LiveSurvey
+from groundstation.mission.model import Mission, MissionError
 from groundstation.recorder import Recorder
 from groundstation.recorder.live import BridgeError, LiveBridge
 from groundstation.recorder.metadata import Metadata, mission_metadata, station_metadata
@@ -54,6 +56,9 @@ def create_app(settings: ServeSettings) -> FastAPI:
             parts.callback(log_lines.uninstall, log_lines.install(station.bus, "api"))
             parts.callback(station.jobs.close)
             _record(station, settings, parts)
+            if settings.replay is None:  # (a replay plays the recorded maps)
+                survey = LiveSurvey(station.bus, lambda mid: _stored(station, mid))
+                parts.push_async_callback(asyncio.to_thread, survey.close)
             app.state.foxglove_url = _bridge(station, settings, parts)
             flight, status = await _fly(station, settings, parts)
             station.flight = flight
@@ -91,6 +96,13 @@ def create_app(settings: ServeSettings) -> FastAPI:
     app.add_exception_handler(LeaseRefused, _refused)
     app.add_exception_handler(FlightProcessError, _flight_gone)
     return app
+
+
+def _stored(station: Station, mission_id: str) -> Mission | None:
+    try:
+        return station.store.get(mission_id)
+    except (KeyError, MissionError):
+        return None
 
 
 def _record(station: Station, settings: ServeSettings, parts: AsyncExitStack) -> None:

@@ -28,7 +28,7 @@ class Grid:
         """The cells covering lo..hi (m) and `margin_m` round it."""
         if not (cell_m > 0.0 and math.isfinite(cell_m)):
             raise GridError(f"a map's cell must be a positive length, got {cell_m}")
-        x0, y0 = lo[0] - margin_m, lo[1] - margin_m
+        x0, y0 = float(lo[0]) - margin_m, float(lo[1]) - margin_m  # (plain floats: they go into messages)
         nx = max(1, math.ceil((hi[0] + margin_m - x0) / cell_m))
         ny = max(1, math.ceil((hi[1] + margin_m - y0) / cell_m))
         if nx * ny > MAX_CELLS:

@@ -136,7 +136,7 @@ def _figures(roof: int, cells: np.ndarray, heights: HeightMap, temp_c: np.ndarra
     regions = _warm_regions(seen & (temp_c > threshold), temp_c, grid)
     warm_area = sum(r.area_m2 for r in regions)
     return FoundRoof(roof, round(float(xs[cells].mean()), 3), round(float(ys[cells].mean()), 3), round(area, 3),
-                     round(float(np.median(sampled)), 3), round(100.0 * seen.sum() / cells.sum(), 1),
+                     round(float(np.median(sampled)), 3), round(100.0 * float(seen.sum() / cells.sum()), 1),
                      round(float(t.mean()), 2), round(median, 2), round(float(t.max()), 2), round(threshold, 2),
                      round(warm_area, 3), round(100.0 * warm_area / area, 2), regions)
 

@@ -7,7 +7,9 @@ with no set-up:
   trail of the last 60 s, and the mission's waypoints, path, geofence and recovery point;
 - `/camera/thermal/image` (`foxglove.RawImage`, rgb8): the thermal frame colour-mapped (the raw
   temperatures stay on `/camera/thermal`);
-- `/log` (`foxglove.Log`): the session's events and the station's log lines (`/station/log`).
+- `/log` (`foxglove.Log`): the session's events and the station's log lines (`/station/log`);
+- `/survey/thermal_map` and `/survey/height_map` (`foxglove.Grid`, one float32 field each,
+  `temperature` in C or `height` in m, NaN where nothing was seen): the live survey's maps.
 
 Written for the recorder; the live Foxglove bridge shows the same."""
 
@@ -19,13 +21,15 @@ from collections import deque
 from typing import Any
 
 import foxglove.messages as fm
+import numpy as np
 
 from groundstation.bus import Interval
 from groundstation.config import BALLOON_DIAMETER_M
 from groundstation.thermal import thermal_rgb
-from protocols.messages import FlightState, LogLine, SessionEvent, ThermalFrame
+from protocols.messages import FlightState, LogLine, SessionEvent, SurveyGrid, ThermalFrame
 
 TF, SCENE, THERMAL_IMAGE, LOG = "/tf", "/scene", "/camera/thermal/image", "/log"
+SURVEY_LAYERS = {"thermal": ("/survey/thermal_map", "temperature"), "height": ("/survey/height_map", "height")}
 WORLD, VEHICLE = "room", "beavis"
 SCENE_HZ = 2.0
 TRAIL_S, TRAIL_HZ = 60.0, 5.0
@@ -82,6 +86,13 @@ class FoxgloveView:
             return [(THERMAL_IMAGE, fm.RawImage(timestamp=_stamp(wall_ns), frame_id="thermal", width=msg.width,
                                                 height=msg.height, encoding="rgb8", step=3 * msg.width,
                                                 data=rgb.tobytes()))]
+        if isinstance(msg, SurveyGrid) and msg.layer in SURVEY_LAYERS:
+            topic, field = SURVEY_LAYERS[msg.layer]
+            return [(topic, fm.Grid(
+                timestamp=_stamp(wall_ns), frame_id=WORLD, pose=_pose(msg.x0, msg.y0), column_count=msg.width,
+                cell_size=fm.Vector2(x=msg.cell_m, y=msg.cell_m), row_stride=4 * msg.width, cell_stride=4,
+                fields=[fm.PackedElementField(name=field, offset=0, type=fm.PackedElementFieldNumericType.Float32)],
+                data=np.asarray(msg.values, dtype="<f4").tobytes()))]
         if isinstance(msg, LogLine):
             return [(LOG, fm.Log(timestamp=_stamp(wall_ns), level=LEVELS.get(msg.level, fm.LogLevel.Info),
                                  message=msg.message, name=f"{msg.process}.{msg.name}", file="", line=0))]

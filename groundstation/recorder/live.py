@@ -24,11 +24,11 @@ from collections.abc import Callable
 from typing import Any
 
 import foxglove
-from foxglove.channels import FrameTransformChannel, LogChannel, RawImageChannel, SceneUpdateChannel
+from foxglove.channels import FrameTransformChannel, GridChannel, LogChannel, RawImageChannel, SceneUpdateChannel
 
 from groundstation.bus import Bus, Inbox
 from groundstation.config import BALLOON_DIAMETER_M
-from groundstation.recorder.foxglove import LOG, SCENE, TF, THERMAL_IMAGE, FoxgloveView
+from groundstation.recorder.foxglove import LOG, SCENE, SURVEY_LAYERS, TF, THERMAL_IMAGE, FoxgloveView
 from groundstation.recorder.legacy import LegacyDoor
 from groundstation.recorder.logfile import LogClock
 from protocols.messages import TOPICS, MissionStatus, ThermalFrame, encode_json, json_schema
@@ -48,8 +48,10 @@ def _json_channel(context: foxglove.Context, topic: str, cls: type) -> foxglove.
 
 
 def _typed_channels(context: foxglove.Context) -> dict[str, Any]:
+    grids = {topic: GridChannel(topic, context=context) for topic, _ in SURVEY_LAYERS.values()}
     return {TF: FrameTransformChannel(TF, context=context), SCENE: SceneUpdateChannel(SCENE, context=context),
-            THERMAL_IMAGE: RawImageChannel(THERMAL_IMAGE, context=context), LOG: LogChannel(LOG, context=context)}
+            THERMAL_IMAGE: RawImageChannel(THERMAL_IMAGE, context=context), LOG: LogChannel(LOG, context=context),
+            **grids}
 
 
 class LiveBridge:

@@ -1,24 +1,34 @@
 """The rooftop survey end to end: a survey mission flown by `fly` over the built-in block through
 the real link, its log mapped by `beavis-gs survey map` into a thermal map, a height map and the
-roof table, the roof found against the world's, and the same through the API; and what the
-mapping refuses: a log with no thermal frames, products already there, a damaged world file."""
+roof table, the roof found against the world's, and the same through the API; the live map on a
+bus; and what the mapping refuses: a log with no thermal frames, products already there, a
+damaged world file."""
 
 from __future__ import annotations
 
 import csv
 import json
+import math
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import cv2
 import httpx
 import numpy as np
 import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoders
 
-from tests.missions import SURVEY_F
+from groundstation.bus import Bus
+from groundstation.mapping.live import LiveSurvey
+from groundstation.mission.model import Mission
+from protocols.messages import FlightState, MissionStatus, SurveyGrid, SurveyStatus, Telemetry, ThermalFrame
+from tests.missions import MISSION5, SURVEY_F
 from tests.stations import RIDE_THROUGH_S, answer_of, served
+from tests.waiting import eventually
 
 
 def _cli(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
@@ -60,6 +70,21 @@ def test_a_flown_survey_maps_into_its_roofs_temperatures_and_table(survey_log: P
         assert png is not None and png.shape[0] > 100
     thermal = cv2.imread(str(out_dir / "thermal_map.png"))
     assert thermal is not None and len(np.unique(thermal.reshape(-1, 3), axis=0)) > 50  # a map, not a blank
+    grids: dict[str, object] = {}
+    with survey_log.open("rb") as f:  # the live map, as the station built it in flight, in the log
+        reader = make_reader(f, validate_crcs=True, decoder_factories=[ProtobufDecoders()])
+        for schema, channel, _m, decoded in reader.iter_decoded_messages(
+                topics=["/survey/thermal_map", "/survey/height_map"]):
+            grids[channel.topic] = (schema.name if schema else "", decoded)
+        for _s, _c, message in reader.iter_messages(topics=["/survey/status"]):
+            grids["/survey/status"] = ("", json.loads(message.data))
+    assert grids["/survey/thermal_map"][0] == "foxglove.Grid"  # type: ignore[index]
+    live = grids["/survey/thermal_map"][1]  # type: ignore[index]
+    values = np.frombuffer(live.data, dtype="<f4")
+    assert live.row_stride == 4 * live.column_count and len(values) % live.column_count == 0
+    assert np.isfinite(values).mean() > 0.3 and 7.0 < float(np.nanmedian(values)) < 14.0
+    status = grids["/survey/status"][1]  # type: ignore[index]
+    assert status["frames"] > 100 and status["coverage_pct"] >= 90.0 and len(status["roof_area_m2"]) == 1
     before = {p.name: p.read_bytes() for p in out_dir.iterdir()}
     again = _cli("survey", "map", str(survey_log), "-o", str(out_dir))
     assert again.returncode == 1 and "exists already: nothing was overwritten" in again.stderr
@@ -113,3 +138,49 @@ def test_the_flight_report_has_the_surveys_map_coverage_and_roofs(survey_log: Pa
     survey = page[page.index("<h2>Survey</h2>"):]
     assert 'src="data:image/png;base64,' in survey and "% of the" in survey and "1 roof(s) found" in survey
     assert "warm_share (%)" in survey and "<script" not in page and "http" not in survey
+
+
+def _status(mission_id: str) -> MissionStatus:
+    return MissionStatus(t_ns=time.monotonic_ns(), mission_id=mission_id, leg=1, of_legs=9, state="flying",
+                         distance_m=None, eta_s=None, energy_ok=True, reached=())
+
+
+def _fly_over(bus: Bus, seconds: float, t0: int) -> None:
+    """From t0 (ns), a pose at 0.75 m over the floor every 0.1 s along y = 1.6, a 10 C frame every 0.2 s."""
+    for k in range(int(seconds * 10)):
+        t = t0 + k * 100_000_000
+        bus.publish(Telemetry(t_ns=t, t_vehicle_ms=0, gyro_z_dps=0.0, acc_x_g=0.0, acc_y_g=0.0, acc_z_g=1.0,
+                              zrange_mm=750, flow_dx=0, flow_dy=0, flow_squal=100, vbat_v=4.0, last_seq=0))
+        bus.publish(FlightState(t_ns=t, x=-2.0 + 0.1 * k, y=1.6, z=0.75, vx=0.3, vy=0.0, vz=0.0, yaw=0.0, sep=0.75,
+                                mode=2))
+        if k % 2 == 0:
+            bus.publish(ThermalFrame(t_ns=t, frame_id=k, width=32, height=24, celsius=(10.0,) * 768, min_c=10.0,
+                                     max_c=10.0, dropped=0, first_chunk_t_ns=t))
+        time.sleep(0.01)
+
+
+def test_a_survey_missions_map_grows_on_the_bus_and_another_mission_maps_nothing() -> None:
+    bus = Bus()
+    missions = {"s": Mission.model_validate(SURVEY_F), "w": Mission.model_validate(MISSION5)}
+    grids, status = bus.subscribe(SurveyGrid, depth=100), bus.subscribe(SurveyStatus, depth=100)
+    live = LiveSurvey(bus, missions.get)
+    try:
+        t0 = time.monotonic_ns()
+        bus.publish(_status("w"))
+        _fly_over(bus, 1.5, t0)
+        time.sleep(0.3)
+        assert live.mapper is None and grids.drain() == []
+        bus.publish(_status("s"))
+        _fly_over(bus, 2.5, t0 + 2_000_000_000)
+        eventually(lambda: live.mapper is not None and live.mapper.frames_placed >= 10, 5, "the frames mapped")
+        live.publish()
+        layers = {g.layer: g for g in grids.drain()}
+        assert set(layers) == {"thermal", "height"}
+        thermal = layers["thermal"]
+        values = np.array(thermal.values).reshape(thermal.height, thermal.width)
+        assert np.nanmedian(values) == 10.0 and 0.05 < np.isfinite(values).mean() < 1.0
+        last = status.drain()[-1]
+        assert last.mission_id == "s" and last.frames >= 10 and 0.0 < last.coverage_pct < 100.0
+        assert last.roof_area_m2 == () and not math.isnan(last.surveyed_m2)  # flown over the bare floor
+    finally:
+        live.close()
