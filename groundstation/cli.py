@@ -99,6 +99,8 @@ def _add_campaign(sub: Any) -> None:
         "--wind", type=_wind, default=None, metavar="MPS", help="wind, gusts included, never above this (m/s)"
     )
     c.add_argument("--diameter-cm", type=float, default=None, help="balloon: the ballast this balloon needs")
+    c.add_argument("--world", choices=("random", "block"), default=None,
+                   help="thermal: survey random blocks (random:SEED+i, the default) or the built-in block each time")
     c.add_argument("--json", action="store_true", help="print the result as one JSON object (the default output)")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.add_argument("--report", default=None, metavar="FILE.html", help="also write the result as a self-contained "
@@ -269,7 +271,7 @@ def _campaign(args: argparse.Namespace) -> int:
 
     return _print_json(run_campaign(args.name, n=args.n, seed=args.seed, wind_mps=args.wind,
                                     diameter_cm=args.diameter_cm, report=Path(args.report) if args.report else None,
-                                    quiet=args.quiet))
+                                    quiet=args.quiet, world=args.world))
 
 
 def _bench(args: argparse.Namespace) -> int:

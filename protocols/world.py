@@ -133,7 +133,8 @@ def block() -> World:
 
 def random_world(seed: int) -> World:
     """A block of 6 to 10 box roofs (0.2-1.2 m, none overlapping) in a 10 m x 8 m area, about a
-    third of them with one to three leaks: the campaigns' worlds."""
+    third of them with one to three leaks, and the take-off pad at the origin clear: the
+    campaigns' worlds."""
     rng = np.random.default_rng(seed)
     roofs: list[dict[str, object]] = []
     boxes: list[tuple[float, float, float, float]] = []
@@ -144,7 +145,7 @@ def random_world(seed: int) -> World:
         w, d = rng.uniform(1.0, 2.2, size=2)
         x0, y0 = float(rng.uniform(-5.0, 5.0 - w)), float(rng.uniform(-4.0, 4.0 - d))
         box = (round(x0, 2), round(y0, 2), round(x0 + w, 2), round(y0 + d, 2))
-        if not all(_apart(box, other) for other in boxes):
+        if not all(_apart(box, other) for other in (*boxes, PAD)):
             continue
         boxes.append(box)
         leaks = [{"x": round(float(rng.uniform(box[0] + 0.2, box[2] - 0.2)), 2),
@@ -155,6 +156,9 @@ def random_world(seed: int) -> World:
                       "height_m": round(float(rng.uniform(0.2, 1.2)), 2),
                       "temp_c": round(float(rng.uniform(9.0, 13.0)), 1)})
     return World.model_validate({"ground_c": 8.0, "roofs": roofs})
+
+
+PAD = (-0.5, -0.5, 0.5, 0.5)  # the take-off pad a random block leaves clear
 
 
 def _apart(a: tuple[float, ...], b: tuple[float, ...], gap_m: float = 0.4) -> bool:

@@ -15,10 +15,12 @@ from groundstation.sim.campaign_report import write_campaign_report
 from groundstation.sim.campaigns import CAMPAIGNS
 
 
-def _refuse(name: str, diameter_cm: float | None, report: Path | None) -> None:
+def _refuse(name: str, diameter_cm: float | None, report: Path | None, world: str | None) -> None:
     """SystemExit naming what cannot be done, before anything runs."""
     if diameter_cm is not None and name != "balloon":
         raise SystemExit(f"beavis-gs: --diameter-cm applies to the balloon campaign only, not {name!r}")
+    if world is not None and name != "thermal":
+        raise SystemExit(f"beavis-gs: --world applies to the thermal campaign only, not {name!r}")
     if report is not None and not report.parent.is_dir():
         raise SystemExit(f"beavis-gs: --report {report}: no such directory {report.parent}")
     if report is not None and (report.exists() or report.is_symlink()):
@@ -26,18 +28,21 @@ def _refuse(name: str, diameter_cm: float | None, report: Path | None) -> None:
 
 
 def run_campaign(name: str, *, n: int | None = None, seed: int = 0, wind_mps: float | None = None,
-                 diameter_cm: float | None = None, report: Path | None = None, quiet: bool = False) -> dict[str, Any]:
+                 diameter_cm: float | None = None, report: Path | None = None, quiet: bool = False,
+                 world: str | None = None) -> dict[str, Any]:
     """The campaign's result, with its name and wall time; `n` and `wind_mps` default to the
     campaign's own."""
     spec = CAMPAIGNS[name]
-    _refuse(name, diameter_cm, report)
+    _refuse(name, diameter_cm, report, world)
     progress, close = progress_bar(f"campaign {name}", quiet)
     wind = spec.default_wind_mps if wind_mps is None else wind_mps
-    kwargs = (
+    kwargs: dict[str, Any] = (
         {"diameter_cm": diameter_cm}
         if name == "balloon"
         else {"n": n or spec.default_n, "seed": seed, "wind_mps": wind, "progress": progress}
     )
+    if world is not None:
+        kwargs["world"] = world
     t0 = time.perf_counter()
     try:
         result = campaigns.run(name, **kwargs)

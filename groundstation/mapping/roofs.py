@@ -1,5 +1,5 @@
 """The roofs found in the height map without the world file, as a real vehicle must: connected
-regions standing above the take-off floor, and each roof's figures: its area, mean and maximum
+regions standing above the ground (the lowest of what was sampled), and each roof's figures: its area, mean and maximum
 temperature, and the area of its warm regions (above its median + 3 C unless the user sets the
 threshold), in m2 and as a share of the roof: the heat-escape figure a municipality asks for.
 
@@ -20,7 +20,8 @@ from groundstation.mapping.grid import Grid
 from groundstation.mapping.height_map import HeightMap
 from protocols.world import covers
 
-ROOF_MIN_HEIGHT_M = 0.1  # above the take-off floor: a roof, not the floor's noise
+ROOF_MIN_HEIGHT_M = 0.1  # above the ground: a roof, not the floor's noise
+GROUND_PERCENTILE = 5.0  # the ground: this low a percentile of the heights sampled (the take-off spot may be a roof)
 ROOF_MIN_AREA_M2 = 0.25
 WARM_ABOVE_MEDIAN_C = 3.0  # the issue's default warm threshold: a roof's median + 3 C
 CONTRAST_MIN_C = 1.0  # roof and ground this far apart in temperature: the thermal map places the edge
@@ -41,7 +42,7 @@ class FoundRoof:
     x_m: float  # its centroid
     y_m: float
     area_m2: float
-    height_m: float
+    height_m: float  # above the ground found
     imaged_pct: float  # the share of its area the thermal map saw
     mean_c: float | None
     median_c: float | None
@@ -104,10 +105,13 @@ def find_roofs(heights: HeightMap, temp_c: np.ndarray | None, within_m: float,
     grid = heights.grid
     filled, _ = heights.filled(within_m)
     sampled = heights.samples > 0
+    if not sampled.any():
+        return Roofs(np.zeros(grid.shape, np.int32), ())
+    ground = float(np.percentile(heights.surface()[sampled], GROUND_PERCENTILE))
     with np.errstate(invalid="ignore"):
-        n, coarse = _components(filled > ROOF_MIN_HEIGHT_M)
-    if temp_c is not None and n:
-        coarse = _refine(coarse, sampled, temp_c, within_m / grid.cell_m)
+        n, coarse = _components(filled > ground + ROOF_MIN_HEIGHT_M)
+    if temp_c is not None and n:  # (then split again: a street the transects missed parts two roofs)
+        n, coarse = _components(_refine(coarse, sampled, temp_c, within_m / grid.cell_m) > 0)
     roofs: list[FoundRoof] = []
     labels = np.zeros(grid.shape, np.int32)
     for k in range(1, n + 1):
@@ -115,16 +119,16 @@ def find_roofs(heights: HeightMap, temp_c: np.ndarray | None, within_m: float,
         if cells.sum() * grid.cell_area_m2 < ROOF_MIN_AREA_M2:
             continue
         labels[cells] = len(roofs) + 1
-        roofs.append(_figures(len(roofs) + 1, cells, heights, temp_c, warm_threshold_c))
+        roofs.append(_figures(len(roofs) + 1, cells, heights, temp_c, warm_threshold_c, ground))
     return Roofs(labels, tuple(roofs))
 
 
 def _figures(roof: int, cells: np.ndarray, heights: HeightMap, temp_c: np.ndarray | None,
-             warm_threshold_c: float | None) -> FoundRoof:
+             warm_threshold_c: float | None, ground: float) -> FoundRoof:
     grid = heights.grid
     xs, ys = grid.centres()
     area = float(cells.sum() * grid.cell_area_m2)
-    sampled = heights.surface()[cells & (heights.samples > 0)]
+    sampled = heights.surface()[cells & (heights.samples > 0)] - ground
     seen = cells & np.isfinite(temp_c) if temp_c is not None else np.zeros_like(cells)
     t = temp_c[seen] if temp_c is not None else np.array([])
     if not len(t):

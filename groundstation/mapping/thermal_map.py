@@ -46,7 +46,7 @@ class ThermalMap:
         ex = c * self._rays[:, 0] - s * self._rays[:, 1]
         ey = s * self._rays[:, 0] + c * self._rays[:, 1]
         depth = np.full(len(ex), max(sep, MIN_DEPTH_M))
-        if surface is not None:
+        if surface is not None and z > MIN_DEPTH_M + DEPTH_STEP_M:
             depth = self._depths(surface, x, y, z, c, s, sep)[self._pixel]
         idx, inside = self.grid.cells(x + depth * ex, y + depth * ey)
         t = np.asarray(celsius, dtype=float).ravel()[self._pixel]

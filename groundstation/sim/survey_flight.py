@@ -10,6 +10,7 @@ import numpy as np
 
 from firmware_bridge.plant import Plant
 from firmware_bridge.thermal import ThermalCamera, ThermalCameraParams
+from firmware_bridge.wind import WindConfig
 from firmware_bridge.world import terrain
 from groundstation.flight.core import FlightCore
 from groundstation.mapping.mapper import SurveyMapper
@@ -27,7 +28,7 @@ class SurveyRun:
     separation_m: list[tuple[float, float]]  # (t, true separation) while surveying
 
 
-def fly_survey(mission: Mission, world: World, seed: int = 0,
+def fly_survey(mission: Mission, world: World, seed: int = 0, wind: WindConfig | None = None,
                progress: Callable[[float], None] | None = None) -> SurveyRun:
     mapper = SurveyMapper.for_mission(mission)
     if mapper is None:
@@ -50,5 +51,6 @@ def fly_survey(mission: Mission, world: World, seed: int = 0,
             frame = camera.capture(plant.pos[0], float(plant.psi[0]), ground, plant.t)
             mapper.frame(t_ns, frame)
 
-    run = fly_mission(mission, seed=seed, terrain=ground, on_tick=tick, progress=progress, timeout_s=900.0)
+    run = fly_mission(mission, seed=seed, wind=wind, terrain=ground, on_tick=tick, progress=progress,
+                      timeout_s=1800.0)
     return SurveyRun(run, mapper, seps)

@@ -64,6 +64,7 @@ def test_cli_prints_one_json_object_on_stdout_and_progress_on_stderr() -> None:
         (("campaign", "faults", "--n", "0"), "at least 1"),
         (("campaign", "faults", "--wind", "fast"), "wind speed"),
         (("campaign", "speed", "--diameter-cm", "60"), "balloon campaign only"),
+        (("campaign", "speed", "--world", "block"), "thermal campaign only"),
         (("fly", "mission.json", "--link-timeout-s", "0"), "link timeout in seconds must be between"),
         (("fly", "mission.json", "--world", "nowhere.json"), "nowhere.json: cannot read it"),
         (("serve", "--world", "random:seven"), "random:SEED takes a whole number"),

@@ -2,7 +2,7 @@
 each returning one JSON-ready dict with the paper's figure beside ours under "paper".
 
 A campaign module's `run(n=, seed=, wind_mps=, progress=)` flies it (`balloon` is arithmetic and
-takes `diameter_cm=` instead). This table is what the command line offers; it imports a module
+takes `diameter_cm=` instead; `thermal` also `world=`). This table is what the command line offers; it imports a module
 only when its campaign runs.
 """
 
@@ -28,6 +28,7 @@ CAMPAIGNS: dict[str, Campaign] = {
     "lifetime": Campaign("lifetime", 1, 0.0),
     "balloon": Campaign("balloon", 1, 0.0),
     "energy": Campaign("energy", 3, 0.0),
+    "thermal": Campaign("thermal", 1, 0.0),  # (one survey of a block takes about 40 s: surveys cannot share a batch)
 }
 
 
