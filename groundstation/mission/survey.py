@@ -23,6 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from protocols.appchannel import THERMAL_FOV_DEG
 from protocols.telemetry import TOF_MAX_M
+from protocols.world import covers
 
 Vec2 = tuple[float, float]
 OVERLAP_MAX_PCT = 85.0  # QGC's own ceiling: beyond it a survey is all turns
@@ -172,3 +173,30 @@ def expand(s: Survey) -> SurveyPlan:
 
     return SurveyPlan(legs=tuple((room(a), room(b)) for a, b in legs), frames=tuple(room(f) for f in frames),
                       heading_rad=heading, spacing_m=spacing, trigger_m=trigger)
+
+
+def planned_coverage_pct(s: Survey, plan: SurveyPlan, step_m: float = 0.1) -> float:
+    """The share of the polygon some planned frame's footprint holds (on a flat floor at the
+    survey's separation), sampled every `step_m`: what the planner shows beside the energy check."""
+    p = np.asarray(s.polygon, dtype=float)
+    xs, ys = np.meshgrid(np.arange(p[:, 0].min(), p[:, 0].max(), step_m) + step_m / 2,
+                         np.arange(p[:, 1].min(), p[:, 1].max(), step_m) + step_m / 2)
+    inside = covers(s.polygon, xs, ys)
+    pts = np.column_stack([xs[inside], ys[inside]])
+    if not len(pts):
+        return 0.0
+    front, side = footprint_m(s.separation_m)
+    c, si = math.cos(plan.heading_rad), math.sin(plan.heading_rad)
+    seen = np.zeros(len(pts), bool)
+    for fx, fy in plan.frames:
+        d = pts - (fx, fy)
+        seen |= (np.abs(d @ (c, si)) <= front / 2) & (np.abs(d @ (-si, c)) <= side / 2)
+    return round(100.0 * float(seen.mean()), 1)
+
+
+def footprint_corners(x: float, y: float, heading_rad: float, separation_m: float) -> np.ndarray:
+    """The four corners (m) of the frame's footprint taken at (x, y) with that heading."""
+    front, side = footprint_m(separation_m)
+    c, s = math.cos(heading_rad), math.sin(heading_rad)
+    local = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * (front / 2, side / 2)
+    return np.column_stack([x + c * local[:, 0] - s * local[:, 1], y + s * local[:, 0] + c * local[:, 1]])

@@ -26,6 +26,7 @@ from protocols.messages import (
     MissionStatus,
     RecorderStatus,
     SessionEvent,
+    SurveyStatus,
     ThermalFrame,
 )
 from protocols.status import ReplayState, VehicleSnapshot
@@ -55,6 +56,7 @@ class Now:
     residual_series: dict[str, Series] = field(default_factory=dict)
     events: list[SessionEvent] = field(default_factory=list)  # newest last
     replay: ReplayState | None = None  # where a replay is (None: a vehicle is flown)
+    survey: SurveyStatus | None = None  # the live survey's, once one has flown
 
 
 V = TypeVar("V")

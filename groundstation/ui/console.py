@@ -30,6 +30,7 @@ from groundstation.ui.panes.mission import MissionPane
 from groundstation.ui.panes.parameters import ParametersPane
 from groundstation.ui.panes.replay import ReplayPane
 from groundstation.ui.panes.station import StationPane
+from groundstation.ui.panes.survey import SurveyPane
 from groundstation.ui.panes.thermal import ThermalPane
 from groundstation.ui.scene import Scene
 
@@ -58,7 +59,7 @@ class Console:
         with fly:
             self.commands = CommandsPane(c, self.mission.editor)
             panes: list[Pane] = [self.commands, FlightPane(c), BatteryPane(c), AltitudePane(c), DutyPane(c),
-                                 ThermalPane(c), FaultsPane(c), LinkPane(c)]
+                                 ThermalPane(c), SurveyPane(c), FaultsPane(c), LinkPane(c)]
             if emulated:
                 panes.append(InjectPane(c))
         with logs:

@@ -52,6 +52,8 @@ class MissionEditor:
         self.mission: Mission | None = None  # (none until the first waypoint: a mission has one at least)
         self.mission_id: str | None = None
         self.selected: int | None = None
+        self.click_hook: Callable[[float, float], None] | None = None  # where a click on the floor goes instead
+        self.on_change: list[Callable[[], None]] = []  # told after every redraw (the survey editor's)
         self._lock = threading.Lock()
         self._nodes: list[tuple[viser.IcosphereHandle, viser.TransformControlsHandle]] = []
         self._path = client.scene.add_line_segments("/plan/path", np.zeros((1, 2, 3)), WAYPOINT_COLOUR, thickness=0.01,
@@ -78,7 +80,13 @@ class MissionEditor:
 
     # --- what the browser did ----------------------------------------------------------------
     def _clicked(self, event: viser.SceneClickEvent) -> None:
-        """A click near a waypoint selects it; a click elsewhere on the floor adds one there."""
+        """A click near a waypoint selects it; a click elsewhere on the floor adds one there (or,
+        while a survey is drawn, a corner)."""
+        if self.click_hook is not None:
+            hit = ground_point(event.ray_origin, event.ray_direction)
+            if hit is not None:
+                self.click_hook(*hit)
+            return
         near = self._waypoint_on_ray(np.array(event.ray_origin), np.array(event.ray_direction))
         if near is not None:
             self.select(near)
@@ -172,7 +180,8 @@ class MissionEditor:
             return
         ok = e.feasible
         verdict = f"<span style='color:{'green' if ok else 'red'}'>■ {'feasible' if ok else 'NOT ENOUGH ENERGY'}</span>"
-        self.energy.content = (f"mission `{self.mission_id}` · {len(self.waypoints)} waypoints  \n"
+        surveys = "" if not e.frames else f" · its surveys take {e.frames} frames"
+        self.energy.content = (f"mission `{self.mission_id}` · {len(self.waypoints)} waypoints{surveys}  \n"
                                f"{verdict}: **{e.energy_mAh:.0f} mAh** of {e.available_mAh:.0f} mAh above the "
                                f"low-battery return, about {e.flight_time_s / 60:.1f} min")
 
@@ -218,3 +227,5 @@ class MissionEditor:
             pts = np.array([[w.x, w.y, w.z] for w in wps])
             self._path.points = np.stack([pts[:-1], pts[1:]], axis=1)
         self._path.visible = len(wps) >= 2
+        for told in self.on_change:
+            told()

@@ -27,6 +27,7 @@ from groundstation.ui.panes.faults import RESIDUALS_HZ, RESIDUALS_S, residual_se
 from groundstation.ui.panes.thermal import THERMAL_SCALE
 from groundstation.ui.relay import behind_relay
 from groundstation.ui.scene import TRAIL_HZ, Scene
+from groundstation.ui.survey_layer import SurveyLayer
 from protocols.control_lines import SimTruth
 from protocols.messages import (
     Battery,
@@ -41,6 +42,8 @@ from protocols.messages import (
     RecorderStatus,
     SessionEvent,
     Setpoint,
+    SurveyGrid,
+    SurveyStatus,
     ThermalFrame,
 )
 
@@ -71,6 +74,7 @@ class StationView:
         self.server.initial_camera.position = (4.0, -4.0, 3.0)
         self.server.initial_camera.look_at = (0.0, 0.0, 1.0)
         self.scene = Scene(self.server, balloon_diameter_m)
+        self.survey = SurveyLayer(self.server.scene)
         self.consoles: dict[int, Console] = {}
         self._lock = threading.Lock()
         self._altitude: deque[tuple[float, float, float, float]] = deque(maxlen=int(PLOT_S * PLOT_HZ))
@@ -83,6 +87,7 @@ class StationView:
         bus.on(FlightState, self.scene.add_trail_point, interval_s=1.0 / TRAIL_HZ)
         bus.on(FaultResiduals, self._residuals.append)
         bus.on(SessionEvent, self._armed)
+        bus.on(SurveyGrid, self.survey.offer)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
         self._threads = [threading.Thread(target=self._every, args=(POSE_HZ, self._pose), name="ui-pose", daemon=True),
@@ -139,7 +144,8 @@ class StationView:
             residuals=bus.latest(FaultResiduals), residual_series=residual_series(self._residuals),
             recorder=bus.latest(RecorderStatus),
             events=list(self.station.events),
-            replay=self.station.replay.state() if self.station.replay is not None else None)
+            replay=self.station.replay.state() if self.station.replay is not None else None,
+            survey=bus.latest(SurveyStatus))
 
     def _refresh(self) -> None:
         """The panes and the slower parts of the scene (PANE_HZ)."""
@@ -148,6 +154,8 @@ class StationView:
         if self.emulated and flight is not None:
             self._truth = _quietly(flight.truth)
         self.scene.draw_state(self.station.bus.latest(MotorCommandSent), now.fault, now.snapshot, self._truth)
+        surveying = now.survey is not None and now.mission is not None and now.mission.state in ("flying", "holding")
+        self.survey.draw(now.snapshot.roofs if now.snapshot is not None else (), now.flight, surveying)
         with self._lock:
             consoles = list(self.consoles.values())
         for console in consoles:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from groundstation.ui.cockpit import Cockpit, Now, set_value
 from groundstation.ui.editor import MissionEditor
+from groundstation.ui.survey_editor import SurveyEditor
 
 NONE = "(none)"
 
@@ -20,6 +21,7 @@ class MissionPane:
             upload = gui.add_upload_button("Import a mission file", mime_type="application/json")
             self.export = gui.add_markdown("")
             self.editor = MissionEditor(cockpit.client, cockpit.api, cockpit.refused)
+            self.survey = SurveyEditor(cockpit.client, self.editor)
         self._ids: dict[str, str] = {}  # the dropdown's label -> mission id
         self.stored.on_update(lambda _: cockpit.attempt(self._load_stored))
         new.on_click(lambda _: self.editor.new())
