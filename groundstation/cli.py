@@ -246,6 +246,9 @@ def _parser() -> argparse.ArgumentParser:
                    "a phase with a Foxglove client subscribed to every channel")
     b.add_argument("--fuzz", action="store_true", help="bench loop: add a phase of bad clients sending garbage to "
                    "both WebSockets (target: the loop's p99 within 1.5x of its baseline)")
+    b.add_argument("--survey", action="store_true", help="bench loop: add a phase flying a survey over the built-in "
+                   "block, its live map built meanwhile (targets: the loop's p99 within 1.5x of its baseline, the "
+                   "radio within half its 250 kbps)")
     b.add_argument("--json", action="store_true")
     sitl.add_arguments(
         sub.add_parser("sitl", help="the emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
@@ -277,7 +280,7 @@ def _campaign(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from groundstation.bench import run_bench
 
-    return _print_json(run_bench(args.what, args.seconds, args.browsers, args.foxglove, args.fuzz))
+    return _print_json(run_bench(args.what, args.seconds, args.browsers, args.foxglove, args.fuzz, args.survey))
 
 
 def _serve(args: argparse.Namespace) -> int:

@@ -26,6 +26,13 @@ from groundstation.bench.wsfuzz import fuzz
 TARGET_P99_MS = 2.0
 FUZZ_TARGET_RATIO = 1.5  # garbage on the WebSockets may cost the loop's p99 this much of its baseline
 FOXGLOVE_SUBPROTOCOL = Subprotocol("foxglove.sdk.v1")
+SURVEY_TARGET_RATIO = 1.5  # flying a survey (the live map built meanwhile) may cost the loop's p99 this much
+RADIO_BUDGET = 0.5  # of the 250 kbps radio
+SURVEY_MISSION = {  # roofs F (0.2 m) and G (0.5 m) of the block, and the ground round them: about 2 min
+    "name": "bench survey", "geofence": {"min": [-5.5, -4.5, 0.0], "max": [5.5, 4.5, 2.8]},
+    "recovery": [0.0, 0.0, 1.0], "waypoints": [{"x": 0.0, "y": 0.0, "z": 1.2}], "on_complete": "hold",
+    "surveys": [{"polygon": [[-2.0, 0.4], [2.8, 0.4], [2.8, 4.0], [-2.0, 4.0]], "separation_m": 0.75,
+                 "speed_mps": 0.3, "after_waypoint": 1}]}
 
 
 def _client(url: str, rate_hz: float, stop: threading.Event, counts: list[int], i: int) -> None:
@@ -108,10 +115,11 @@ def start_service(data_dir: str | None = None) -> tuple[subprocess.Popen[str], s
     return proc, url
 
 
-def _start_service(data_dir: str | None = None, foxglove: bool = False) -> tuple[subprocess.Popen[str], str, int]:
+def _start_service(data_dir: str | None = None, foxglove: bool = False,
+                   world: str | None = None) -> tuple[subprocess.Popen[str], str, int]:
     """As start_service; with `foxglove`, the live Foxglove bridge on a free port too (its port, else 0)."""
     tmp = data_dir or tempfile.mkdtemp(prefix="beavis-bench-")
-    extra = ["--foxglove-port", "0"] if foxglove else []
+    extra = (["--foxglove-port", "0"] if foxglove else []) + (["--world", world] if world else [])
     proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", tmp,
                              *extra], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     assert proc.stdout is not None
@@ -196,18 +204,39 @@ def _fuzz_phase(http: httpx.Client, url: str, seconds: float) -> dict[str, Any]:
     return {**stats, **done, "frames_per_s": round(done.get("frames_sent", 0) / seconds, 1)}
 
 
+def _survey_phase(http: httpx.Client, seconds: float) -> dict[str, Any]:
+    """A survey of the block's roofs F and G flown from the hover, the live map built meanwhile; the
+    radio's share of its 250 kbps once a second over the same window."""
+    mid = http.post("/missions", json=SURVEY_MISSION).json()["id"]
+    http.post("/commands/start", json={"mission_id": mid}).raise_for_status()
+    shares: list[float] = []
+
+    def radio(stop: threading.Event) -> None:
+        while not stop.wait(1.0):
+            shares.append(float(http.get("/link").json()["radio_share"]))
+
+    stats = _phase(http, seconds, radio)
+    status = http.get("/vehicle").json()
+    stats["survey_state"] = status["state"]
+    stats["radio_share_max"] = round(max(shares), 4) if shares else None
+    stats["radio_share_mean"] = round(sum(shares) / len(shares), 4) if shares else None
+    return stats
+
+
 def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0,
-               foxglove: bool = False, garbage: bool = False) -> dict[str, Any]:
+               foxglove: bool = False, garbage: bool = False, survey: bool = False) -> dict[str, Any]:
     """The loop's p99 in a hover: baseline, then with `clients` WebSocket clients; with `foxglove`
     the bridge runs throughout and a third phase adds a Foxglove client subscribed to everything;
-    with `garbage` a phase of bad clients fuzzing both WebSockets (its ratio to the baseline: 1.5 at most)."""
-    proc, url, foxglove_port = _start_service(foxglove=foxglove)
+    with `garbage` a phase of bad clients fuzzing both WebSockets (its ratio to the baseline: 1.5 at
+    most); with `survey`, over the built-in block, a last phase flying a survey (the same 1.5)."""
+    proc, url, foxglove_port = _start_service(foxglove=foxglove, world="block" if survey else None)
     try:
         http = httpx.Client(base_url=url + "/api/v1", timeout=15)
         hover(http)
         idle, loaded = _measure(http, url, seconds, clients, rate_hz)
         fox = _foxglove_phase(http, foxglove_port, seconds) if foxglove else None
         fuzzed = _fuzz_phase(http, url, seconds) if garbage else None
+        surveyed = _survey_phase(http, seconds) if survey else None
         state = http.get("/vehicle").json()["state"]
         http.post("/commands/land")
     finally:
@@ -241,4 +270,12 @@ def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0,
         out["fuzz"] = {**fuzzed, "target_ratio_vs_baseline": FUZZ_TARGET_RATIO,
                        "met": bool(ratio is not None and ratio <= FUZZ_TARGET_RATIO)}
         out["ratio_p99_fuzz_vs_baseline"] = ratio
+    if surveyed is not None:
+        p99_survey = surveyed["latency_ms"]["p99"]
+        ratio = round(p99_survey / p99_idle, 3) if p99_idle and p99_survey else None
+        radio = surveyed["radio_share_max"]
+        out["survey"] = {**surveyed, "target_ratio_vs_baseline": SURVEY_TARGET_RATIO, "radio_budget": RADIO_BUDGET,
+                         "met": bool(ratio is not None and ratio <= SURVEY_TARGET_RATIO
+                                     and radio is not None and radio <= RADIO_BUDGET)}
+        out["ratio_p99_survey_vs_baseline"] = ratio
     return out
