@@ -22,13 +22,14 @@ MISSION5: dict[str, Any] = {
     ],
 }
 
-# A survey of the built-in block's roof F (0.2 m high) and the ground round it, after one waypoint
+# A survey of the built-in block's roof F (0.2 m high) and the ground round it (0.4 m clear of roof
+# E, 1.2 m high, which a vehicle at 0.75 m would fly into), after one waypoint
 # that climbs above the start: small enough to fly through the real link in about a minute.
 SURVEY_F: dict[str, Any] = {
     "name": "roof F",
     "geofence": {"min": [-5.5, -4.5, 0.0], "max": [5.5, 4.5, 2.8]},
     "recovery": [0.0, 0.0, 1.0],
     "waypoints": [{"x": 0.0, "y": 0.0, "z": 0.8}],
-    "surveys": [{"polygon": [[-2.0, 0.4], [0.8, 0.4], [0.8, 2.8], [-2.0, 2.8]], "separation_m": 0.75,
+    "surveys": [{"polygon": [[-1.8, 0.4], [0.8, 0.4], [0.8, 2.8], [-1.8, 2.8]], "separation_m": 0.75,
                  "speed_mps": 0.4, "after_waypoint": 1}],
 }

@@ -31,7 +31,7 @@ RADIO_BUDGET = 0.5  # of the 250 kbps radio
 SURVEY_MISSION = {  # roofs F (0.2 m) and G (0.5 m) of the block, and the ground round them: about 2 min
     "name": "bench survey", "geofence": {"min": [-5.5, -4.5, 0.0], "max": [5.5, 4.5, 2.8]},
     "recovery": [0.0, 0.0, 1.0], "waypoints": [{"x": 0.0, "y": 0.0, "z": 1.2}], "on_complete": "hold",
-    "surveys": [{"polygon": [[-2.0, 0.4], [2.8, 0.4], [2.8, 4.0], [-2.0, 4.0]], "separation_m": 0.75,
+    "surveys": [{"polygon": [[-1.8, 0.4], [2.6, 0.4], [2.6, 4.0], [-1.8, 4.0]], "separation_m": 0.75,
                  "speed_mps": 0.3, "after_waypoint": 1}]}
 
 

@@ -16,6 +16,7 @@ not need shapely's GEOS.)
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -200,3 +201,24 @@ def footprint_corners(x: float, y: float, heading_rad: float, separation_m: floa
     c, s = math.cos(heading_rad), math.sin(heading_rad)
     local = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * (front / 2, side / 2)
     return np.column_stack([x + c * local[:, 0] - s * local[:, 1], y + s * local[:, 0] + c * local[:, 1]])
+
+
+CLEARANCE_M = 0.2  # a survey's separation must top the tallest roof near it by this much (the body and its motors)
+BESIDE_M = 0.3  # a roof this near the polygon is flown beside (the balloon's radius)
+
+
+def taller_roof(s: Survey, roofs: Sequence[tuple[str, Sequence[Vec2], float]]) -> str | None:
+    """Why the survey cannot be flown over these known roofs (name, corners, height), or None: a
+    roof under or beside its polygon stands within CLEARANCE_M of its separation. The ToF looks
+    straight down, so the vehicle, holding the separation over the ground, would fly into the
+    roof's side."""
+    p = np.asarray(s.polygon, dtype=float)
+    lo, hi = p.min(axis=0) - BESIDE_M, p.max(axis=0) + BESIDE_M
+    for name, corners, height in sorted(roofs, key=lambda r: -r[2]):
+        c = np.asarray(corners, dtype=float)
+        near = bool((c.max(axis=0) >= lo).all() and (c.min(axis=0) <= hi).all())
+        if near and height > s.separation_m - CLEARANCE_M:
+            return (f"roof {name or '?'} ({height:g} m) stands within {CLEARANCE_M} m of the survey's "
+                    f"{s.separation_m:g} m separation: holding it over the ground, the vehicle would fly into "
+                    f"the roof's side (the ToF looks straight down); survey at {height + CLEARANCE_M:.2f} m or more")
+    return None

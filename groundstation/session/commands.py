@@ -12,6 +12,7 @@ from groundstation.flight.controller import Mode
 from groundstation.mission.energy import EnergyEstimate, estimate_mission
 from groundstation.mission.executor import MissionExecutor
 from groundstation.mission.model import RETURN_SPEED_MPS, Mission
+from groundstation.mission.survey import taller_roof
 from groundstation.session.machine import DEFAULT_FENCE, Machine
 from groundstation.session.states import AIRBORNE, CommandRefused, SessionState, allowed, require
 from protocols.telemetry import TOF_MAX_M, TOF_MIN_M
@@ -107,6 +108,10 @@ class Commands:
                 raise CommandRefused(
                     f"the vehicle at {tuple(round(v, 2) for v in s.pos)} is outside the mission's geofence"
                 )
+            for k, survey in enumerate(mission.surveys):
+                problem = taller_roof(survey, [(r.name, r.corners, r.height_m) for r in s.roofs])
+                if problem is not None:
+                    raise CommandRefused(f"surveys.{k}: {problem}")
             check = self.check_mission(mission)
             if not check.feasible and not override_energy:
                 raise CommandRefused(f"not enough energy: {check.message}; start with override_energy to fly anyway")

@@ -24,8 +24,9 @@ from groundstation.mission.model import Geofence, Vec3
 from groundstation.session.control_loop import ControlLoop
 from groundstation.session.states import SessionState, check_transition
 from protocols.messages import Battery, SessionEvent, severity_of
-from protocols.status import FaultRecord
+from protocols.status import FaultRecord, RoofOutline
 from protocols.telemetry import TOF_MAX_M
+from protocols.world import load, outlines
 
 S = SessionState
 DEFAULT_FENCE = Geofence(min=(-5.0, -5.0, 0.0), max=(5.0, 5.0, TOF_MAX_M))  # a take-off's, without a mission
@@ -55,6 +56,8 @@ class Machine:
         self.loop: ControlLoop | None = None
         self.executor: MissionExecutor | None = None
         self.fence = DEFAULT_FENCE
+        # The world's roofs the station was given (`--world`; checked by the CLI), as a map shows them.
+        self.roofs: tuple[RoofOutline, ...] = () if cfg.world is None else outlines(load(cfg.world))
         self.recovery: Vec3 = (0.0, 0.0, 1.0)
         self.recover_spin = True  # the mission's `fault_recovery`
         self.faults: list[FaultRecord] = []

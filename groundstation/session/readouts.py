@@ -50,7 +50,7 @@ class Readouts:
                 calibrated=s.rest_ticks >= CALIBRATION_TICKS or s.state in AIRBORNE,
                 flight=self.flight_summary(),
                 terrain=self.world.known_terrain(),
-                roofs=self.world.roofs,
+                roofs=s.roofs,
                 allowed_commands=self.commands.allowed(),
             )
 

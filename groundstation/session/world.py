@@ -12,7 +12,6 @@ from groundstation.session.machine import Machine
 from groundstation.session.states import CommandRefused
 from protocols import control_lines as injections
 from protocols.status import TerrainBox
-from protocols.world import load, outlines
 
 
 def _m(v: float) -> str:
@@ -41,7 +40,6 @@ class World:
     def __init__(self, machine: Machine) -> None:
         self.s = machine
         self._terrain: list[tuple[injections.Obstacle, float]] = []  # injected obstacles and when (monotonic s) they go
-        self.roofs = () if machine.cfg.world is None else outlines(load(machine.cfg.world))  # (checked by the CLI)
 
     def _emulated(self) -> Emulator:
         if self.s.emulator is None:

@@ -15,7 +15,7 @@ from tests.browser.test_ui import _project
 from tests.pages import PAGE_S, chromium, confirm, eventually, screenshot, tab
 from tests.stations import served
 
-CORNERS = [(-2.0, 0.4), (0.8, 0.4), (0.8, 2.8), (-2.0, 2.8)]  # round roof F (0.2 m, 13 C)
+CORNERS = [(-1.8, 0.4), (0.8, 0.4), (0.8, 2.8), (-1.8, 2.8)]  # round roof F (0.2 m, 13 C), clear of E (1.2 m)
 
 
 def _surveys(url: str) -> list[dict]:

@@ -2,7 +2,7 @@
 the real link, its log mapped by `beavis-gs survey map` into a thermal map, a height map and the
 roof table, the roof found against the world's, and the same through the API; the live map on a
 bus; and what the mapping refuses: a log with no thermal frames, products already there, a
-damaged world file."""
+damaged world file, a survey flown beside a roof taller than its separation."""
 
 from __future__ import annotations
 
@@ -91,7 +91,7 @@ def test_a_flown_survey_maps_into_its_roofs_temperatures_and_table(survey_log: P
     assert {p.name: p.read_bytes() for p in out_dir.iterdir()} == before
 
 
-def test_a_log_without_thermal_frames_and_a_damaged_world_are_refused_by_name(survey_log: Path,
+def test_a_log_without_thermal_frames_a_damaged_world_and_a_roof_too_tall_are_refused_by_name(survey_log: Path,
                                                                               tmp_path: Path) -> None:
     topics = "/flight/state,/vehicle/telemetry,/session/event,/mission/status"
     cut = _cli("logs", "export", survey_log.name, "--log-dir", str(survey_log.parent), "--topics", topics,
@@ -105,6 +105,12 @@ def test_a_log_without_thermal_frames_and_a_damaged_world_are_refused_by_name(su
     bad = _cli("survey", "map", str(survey_log), "--world", str(world))
     assert bad.returncode != 0 and "roofs.0.temp_c: Field required" in bad.stderr
     assert world.read_text().startswith('{"roofs"')  # (nothing done to it)
+    beside_e = {**SURVEY_F, "surveys": [{**SURVEY_F["surveys"][0],
+                                         "polygon": [[-2.1, 0.4], [0.8, 0.4], [0.8, 2.8], [-2.1, 2.8]]}]}
+    (tmp_path / "beside-e.json").write_text(json.dumps(beside_e))
+    refused = _cli("fly", str(tmp_path / "beside-e.json"), "--world", "block", timeout=120.0)
+    assert refused.returncode != 0 and "surveys.0: roof E (1.2 m) stands within 0.2 m" in refused.stderr
+    assert "survey at 1.40 m or more" in refused.stderr
 
 
 def test_the_api_maps_a_logs_survey_and_the_roofs_against_the_stations_world(survey_log: Path,

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from groundstation.mission.survey import Survey, SurveyPlan, area_m2, expand, footprint_m, spacing_m
+from groundstation.mission.survey import Survey, SurveyPlan, area_m2, expand, footprint_m, spacing_m, taller_roof
 
 RECT = [(0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (0.0, 2.0)]
 U = [(0.0, 0.0), (3.0, 0.0), (3.0, 3.0), (2.0, 3.0), (2.0, 1.0), (1.0, 1.0), (1.0, 3.0), (0.0, 3.0)]
@@ -100,3 +100,14 @@ def test_a_bad_survey_is_refused_naming_its_field(change: dict, field: str, word
         Survey.model_validate({"polygon": RECT, **change})
     problem = err.value.errors()[0]
     assert problem["loc"][0] == field and words in problem["msg"], problem
+
+
+def test_a_survey_below_a_known_roof_near_it_is_refused_with_the_height_it_needs() -> None:
+    s = Survey.model_validate({"polygon": RECT, "separation_m": 0.75})
+    low = ("low", [(1.0, 0.5), (2.0, 0.5), (2.0, 1.5), (1.0, 1.5)], 0.3)
+    tall = ("tall", [(4.2, 0.0), (5.5, 0.0), (5.5, 1.0), (4.2, 1.0)], 1.2)  # 0.2 m beside the polygon
+    far = ("far", [(4.5, 0.0), (5.5, 0.0), (5.5, 1.0), (4.5, 1.0)], 3.0)  # 0.5 m off: clear of the balloon
+    assert taller_roof(s, [low, far]) is None
+    problem = taller_roof(s, [low, tall, far])
+    assert problem is not None and "roof tall (1.2 m)" in problem and "survey at 1.40 m or more" in problem
+    assert taller_roof(Survey.model_validate({"polygon": RECT, "separation_m": 1.5}), [low, tall]) is None
