@@ -39,6 +39,7 @@ class LiveSurvey:
         self.mapper: SurveyMapper | None = None
         self._inside: np.ndarray | None = None
         self._published = 0.0
+        self._last_state: str | None = None
         self._listening: list[tuple[type, Callable[..., None]]] = [
             (Telemetry, bus.on(Telemetry, self._range)),
             (FlightState, bus.on(FlightState, self._offer, interval_s=POSE_S)),
@@ -77,8 +78,11 @@ class LiveSurvey:
                 self.publish()
 
     def _status(self, m: MissionStatus) -> None:
-        """A new mission with a survey starts a new map; one without leaves the last map shown."""
-        if m.mission_id is None or m.mission_id == self.mission_id or m.state == "idle":
+        """A mission with a survey starting (another one, or this one again) starts a new map; one
+        without leaves the last map shown."""
+        started = m.state == "climbing" and self._last_state != "climbing"
+        self._last_state = m.state
+        if m.mission_id is None or m.state == "idle" or (m.mission_id == self.mission_id and not started):
             return
         mission = self._mission(m.mission_id)
         mapper = SurveyMapper.for_mission(mission) if mission is not None else None

@@ -26,7 +26,8 @@ class SurveyEditor:
     def __init__(self, client: viser.ClientHandle, editor: MissionEditor) -> None:
         self.client, self.editor = client, editor
         self.drawing = False
-        self._corners: list[tuple[float, float]] = []  # the polygon while it has fewer than three
+        self._drafting = False  # a new survey's first corners, not yet three (its polygon is `_corners`)
+        self._corners: list[tuple[float, float]] = []
         self._nodes: list[viser.TransformControlsHandle] = []
         scene = client.scene
         self._outline = scene.add_line_segments("/plan/survey/outline", np.zeros((1, 2, 3)), CORNER_COLOUR,
@@ -54,31 +55,30 @@ class SurveyEditor:
 
     # --- what the browser did ----------------------------------------------------------------
     def start(self) -> None:
-        self.drawing, self._corners = True, []
+        self.drawing, self._drafting, self._corners = True, True, []
         self.editor.click_hook = self.corner
         self.draw_button.visible, self.finish.visible = False, True
         self.status.content = "click the survey's corners on the floor (three at least), then Finish survey"
 
     def stop(self) -> None:
-        self.drawing, self._corners = False, []
+        self.drawing, self._drafting, self._corners = False, False, []
         self.editor.click_hook = None
         self.draw_button.visible, self.finish.visible = True, False
         self.draw()
 
     def corner(self, x: float, y: float) -> None:
         """A click on the floor while drawing: the next corner."""
-        polygon = [*self._polygon(), (round(x, 2), round(y, 2))]
-        if len(polygon) < 3:
-            self._corners = polygon
-            self.draw()
-        else:
-            self._commit(polygon)
+        self._place([*self._polygon(), (round(x, 2), round(y, 2))])
 
     def _moved(self, k: int, event: viser.TransformControlsEvent) -> None:
         if event.phase != "end":
             return
         polygon = self._polygon()
         polygon[k] = (round(float(event.target.position[0]), 2), round(float(event.target.position[1]), 2))
+        self._place(polygon)
+
+    def _place(self, polygon: list[tuple[float, float]]) -> None:
+        """The polygon as edited: kept here until it has three corners, then the mission's."""
         if len(polygon) < 3:
             self._corners = polygon
             self.draw()
@@ -86,7 +86,7 @@ class SurveyEditor:
             self._commit(polygon)
 
     def _settings_changed(self) -> None:
-        if self._survey() is not None:
+        if self._survey() is not None and not self._drafting:
             self._commit(self._polygon())
 
     def _delete(self) -> None:
@@ -102,8 +102,9 @@ class SurveyEditor:
         return mission.surveys[-1] if mission is not None and mission.surveys else None
 
     def _polygon(self) -> list[tuple[float, float]]:
+        """The polygon being drawn: the new survey's first corners, else the last survey's."""
         survey = self._survey()
-        return list(survey.polygon) if survey is not None and not self._corners else list(self._corners)
+        return list(self._corners) if self._drafting or survey is None else list(survey.polygon)
 
     def _commit(self, polygon: list[tuple[float, float]]) -> None:
         """The mission with this survey (the last one replaced while it is being drawn), through the API."""
@@ -112,9 +113,9 @@ class SurveyEditor:
             polygon=polygon, separation_m=float(self.separation.value), side_overlap_pct=float(self.side.value),
             front_overlap_pct=float(self.front.value), speed_mps=float(self.speed.value), angle_deg=None,
             cell_m=0.05, after_waypoint=len(mission.waypoints))
-        kept = mission.surveys[:-1] if (self._survey() is not None and not self._corners) else mission.surveys
+        kept = mission.surveys if self._drafting else mission.surveys[:-1]
         if self.editor.commit(mission.model_copy(update={"surveys": [*kept, survey]})):
-            self._corners = []
+            self._drafting, self._corners = False, []
 
     # --- the scene ------------------------------------------------------------------------------
     def draw(self) -> None:
@@ -137,7 +138,7 @@ class SurveyEditor:
             self._outline.points = np.stack([p[: len(ends)], ends], axis=1)
         self._outline.visible = len(polygon) >= 2
         survey = self._survey()
-        shown = survey is not None and not self._corners
+        shown = survey is not None and not self._drafting
         self._transects.visible = self._footprints.visible = shown
         if survey is not None and shown:
             self._draw_plan(survey)

@@ -68,10 +68,10 @@ def test_a_survey_planned_by_clicks_flies_and_its_map_grows_in_the_scene(tmp_pat
         before = _map_pixels(page)
         confirm(page, "Start mission")
         eventually(lambda: _coverage(page) > 5.0, 60, "the Survey pane's coverage")
+        eventually(lambda: _map_pixels(page) > before + 100, PAGE_S, "the map draped on the floor")
         first, early = _coverage(page), _map_pixels(page)
         eventually(lambda: _coverage(page) > first + 20.0, 60, "the coverage growing")
-        later = _map_pixels(page)
-        assert early > before and later > early + 200, (before, early, later)  # the map draped, and growing
+        eventually(lambda: _map_pixels(page) > early + 200, PAGE_S, "the map growing in the scene")
         eventually(lambda: page.get_by_text(re.compile(r"· 1 roof\(s\) found")).count() > 0, 60,
                    "roof F found in the height map")
         screenshot(page, "survey-flown")
