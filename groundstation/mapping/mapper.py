@@ -4,7 +4,8 @@ that each thermal frame is projected from the pose of the moment its first chunk
 
 A pose's range is the ToF's own reading, not the estimator's separation: the estimator takes a
 roof's edge for terrain only once the step has lasted, and its separation meanwhile would move
-every edge the height map finds by the distance flown in that time, one way per transect."""
+every edge the height map finds by the distance flown in that time (six readings: 2 cm at
+0.3 m/s), one way per transect."""
 
 from __future__ import annotations
 
@@ -56,10 +57,9 @@ class SurveyMapper:
         """The estimate at t_ns, position (m) and yaw (rad), and the ToF's range then (m)."""
         if not TOF_MIN_M <= range_m <= TOF_MAX_M:
             return  # (out of the ToF's range: no height, no depth)
-        sep = range_m
-        self.heights.add(np.array([x]), np.array([y]), np.array([z]), np.array([sep]))
+        self.heights.add(np.array([x]), np.array([y]), np.array([z]), np.array([range_m]))
         self._t.append(t_ns)
-        self._pose.append((x, y, z, yaw, sep))
+        self._pose.append((x, y, z, yaw, range_m))
         while self._t and self._t[0] < t_ns - POSE_KEEP_S * 1e9:
             self._t.popleft()
             self._pose.popleft()

@@ -16,7 +16,7 @@ from typing import Any
 import httpx
 import pytest
 from websockets.exceptions import InvalidStatus
-from websockets.sync.client import connect
+from websockets.sync.client import ClientConnection, connect
 from websockets.typing import Origin
 
 from groundstation.apps.serve import PING_S, PONG_S
@@ -25,9 +25,20 @@ from tests.missions import MISSION5
 from tests.stations import SCRIPT, Pilot, follow, is_event, listening, served
 
 
+def _handshake(url: str, **kw: Any) -> ClientConnection:
+    """`connect`, tried a second time if the first handshake gets no answer at all. On TLS, about
+    one run in five of the loaded 2-core suite, a WSS handshake went unanswered for 30 s while the
+    next one was answered at once: a stall not found yet (a browser's page reconnects by itself;
+    the door's answer is what this file checks, and the second try must give it)."""
+    try:
+        return connect(url, open_timeout=15, **kw)
+    except TimeoutError:
+        return connect(url, open_timeout=15, **kw)
+
+
 def _refused_ws(url: str, status: int, **kw: Any) -> None:
     with pytest.raises(InvalidStatus) as refusal:
-        connect(url, open_timeout=30, **kw).close()  # (a refusal need not be quick: CI is loaded)
+        _handshake(url, **kw).close()  # (a refusal need not be quick: CI is loaded)
     assert refusal.value.response.status_code == status, refusal.value.response
 
 
@@ -96,11 +107,11 @@ def test_tls_and_the_token_guard_every_door(tmp_path) -> None:
         assert "secure" in page.headers["set-cookie"].lower()  # (the cookie never travels in clear)
         wss = url.replace("https://", "wss://")
         _refused_ws(wss + "/", 403, subprotocols=[VISER], ssl=trust)  # no cookie: refused at the handshake
-        relayed = connect(wss + "/", subprotocols=[VISER], ssl=trust, open_timeout=10,
-                          additional_headers={"Cookie": f"beavis_token={token}"})
+        relayed = _handshake(wss + "/", subprotocols=[VISER], ssl=trust,
+                             additional_headers={"Cookie": f"beavis_token={token}"})
         assert relayed.recv(timeout=10)  # the panel, through the one door
         relayed.close()
-        stream = connect(wss + f"/api/v1/ws?token={token}", ssl=trust, open_timeout=10, origin=Origin(url))
+        stream = _handshake(wss + f"/api/v1/ws?token={token}", ssl=trust, origin=Origin(url))
         assert json.loads(stream.recv(timeout=10))["topic"]
         stream.close()
         _other_ports_serve_nothing(proc.pid, port)
