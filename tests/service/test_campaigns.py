@@ -10,7 +10,8 @@ import sys
 
 import pytest
 
-from groundstation.sim.campaigns import faults, recovery_bound
+from groundstation.sim.campaigns import faults, lifetime, recovery_bound
+from tests.unit.groundstation.sim.test_campaigns import within
 
 
 def test_faults_reports_both_detectors_with_every_key() -> None:
@@ -76,3 +77,18 @@ def test_cli_rejects_bad_input_with_a_message_that_names_it(args: tuple[str, ...
     assert out.returncode != 0
     assert message in out.stderr
     assert out.stdout == ""
+
+
+# (40 s of lockstep flight: here rather than in the unit tier, which `make fast` runs in a minute)
+def test_lifetime_matches_the_papers_flight_times_within_ten_percent() -> None:
+    """The calibration the issue asks for: 100 % and duty-cycled (25 %) flight times with heading
+    held and free, and the Crazyflie, each within 10 % of the paper; hovering over two hours."""
+    r = lifetime.run()
+    h, f, paper = r["heading"], r["free_heading"], r["paper"]
+    assert set(h) == set(f) == {"0", "25", "50", "75", "100"}
+    for cap in ("100", "25"):
+        assert within(h[cap], paper["heading"][cap], 0.10), (cap, h[cap])
+        assert within(f[cap], paper["free_heading"][cap], 0.10), (cap, f[cap])
+    assert within(r["crazyflie_min"], paper["crazyflie_min"], 0.10)
+    assert h["0"] > 120 and f["0"] > 120
+    assert h["100"] < h["50"] < h["25"] < h["0"] and f["100"] > h["100"]
