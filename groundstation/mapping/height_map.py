@@ -31,11 +31,6 @@ class HeightMap:
         with np.errstate(invalid="ignore"):
             return (self._sum / np.where(self._n > 0, self._n, np.nan)).reshape(self.grid.shape)
 
-    def at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """The sampled height under each point; NaN where it was not sampled or is off the grid."""
-        idx, inside = self.grid.cells(x, y)
-        return np.where(inside, self.surface().ravel()[idx], np.nan)
-
     def filled(self, within_m: float) -> tuple[np.ndarray, np.ndarray]:
         """Each cell given its nearest sample's height where one lies within `within_m`, else NaN;
         and each cell's distance to that sample (m). (OpenCV's labelled distance transform finds the

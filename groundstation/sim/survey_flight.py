@@ -25,7 +25,6 @@ POSE_EVERY = 10  # ticks between the poses the mapper is given (the height map a
 class SurveyRun:
     run: MissionRun
     mapper: SurveyMapper
-    separation_m: list[tuple[float, float]]  # (t, true separation) while surveying
 
 
 def fly_survey(mission: Mission, world: World, seed: int = 0, wind: WindConfig | None = None,
@@ -37,13 +36,10 @@ def fly_survey(mission: Mission, world: World, seed: int = 0, wind: WindConfig |
     camera = ThermalCamera(np.random.default_rng([seed, 90640]))
     every = round(1.0 / (ThermalCameraParams().rate_hz * DT))
     ticks = [0]
-    seps: list[tuple[float, float]] = []
 
     def tick(plant: Plant, core: FlightCore) -> None:
         ticks[0] += 1
         s, t_ns = core.state, round(plant.t * 1e9)
-        if core.setpoints.follow_terrain[0]:
-            seps.append((plant.t, float(plant.pos[0, 2] - plant.floor_m[0])))
         if ticks[0] % POSE_EVERY == 0:
             mapper.pose(t_ns, float(s.x[0]), float(s.y[0]), float(s.z[0]), float(s.yaw[0]),
                         float(plant.sensors.zrange_mm[0]) / 1000.0)
@@ -53,4 +49,4 @@ def fly_survey(mission: Mission, world: World, seed: int = 0, wind: WindConfig |
 
     run = fly_mission(mission, seed=seed, wind=wind, terrain=ground, on_tick=tick, progress=progress,
                       timeout_s=1800.0)
-    return SurveyRun(run, mapper, seps)
+    return SurveyRun(run, mapper)

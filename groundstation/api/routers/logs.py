@@ -48,6 +48,11 @@ def _log(station: StationDep, name: str) -> Path:
         raise HTTPException(404, f"no log {name!r}") from None
 
 
+def _unusable(source: Path, exc: LogError) -> HTTPException:
+    """A 422 saying why the log cannot be used, naming it without the log directory's path."""
+    return HTTPException(422, str(exc).replace(str(source.parent) + "/", ""))
+
+
 @api.get("/logs", response_model=list[LogOut])
 def logs(station: StationDep) -> list[LogOut]:
     log_dir = station.settings.log_dir
@@ -75,7 +80,7 @@ async def log_recover(name: str, station: StationDep, request: Request) -> Respo
         try:
             made, _ = recover(source)
         except LogError as exc:
-            raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
+            raise _unusable(source, exc) from None
         st = made.stat()
         out = LogOut(name=made.name, size_bytes=st.st_size, modified_unix_s=st.st_mtime, finished=True)
         return JSONResponse(out.model_dump(), 201)
@@ -151,7 +156,7 @@ async def log_export(
             buf = io.BytesIO()
             export(p, buf)
         except LogError as exc:
-            raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
+            raise _unusable(source, exc) from None
         out = default_name(p)
         return Response(buf.getvalue(), media_type=MEDIA[Path(out).suffix],
                         headers={"Content-Disposition": f'attachment; filename="{out}"'})
@@ -177,7 +182,7 @@ async def log_report(name: str, station: StationDep, request: Request) -> Respon
         try:
             page = flight_report(source)
         except LogError as exc:
-            raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
+            raise _unusable(source, exc) from None
         return HTMLResponse(page)
 
     return await _as_job(station, request, "report", name, source, work)
@@ -216,7 +221,7 @@ async def log_survey(
         try:
             files = log_products(source, warm_threshold_c, world)
         except LogError as exc:
-            raise HTTPException(422, str(exc).replace(str(source.parent) + "/", "")) from None
+            raise _unusable(source, exc) from None
         if format in SURVEY_FILES:
             file, media = SURVEY_FILES[format]
             return Response(files[file], media_type=media,
