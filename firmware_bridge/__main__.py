@@ -1,5 +1,6 @@
 """`beavis-gs sitl` (also `python -m firmware_bridge`): the emulated BEAVIS firmware, serving CRTP
-over UDP as cflib expects it and, with --serial, as CPX frames on a pty. It prints the URIs to
+over UDP as cflib expects it, with --serial as CPX frames on a pty, and with --camera-port the
+AI-deck's front camera as its Wi-Fi streamer sends it (CPX over TCP). It prints the URIs to
 connect to; lines on stdin change the link and the simulated world (protocols/control_lines.py)."""
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from protocols import control_lines as ctl
 from protocols.world import WORLD_HELP, WorldError, load
 
 if TYPE_CHECKING:  # (imported when it runs: the parser alone must stay light for `beavis-gs --help`)
+    from firmware_bridge.aideck import Deck
     from firmware_bridge.control import ControlSocket
     from firmware_bridge.firmware import Firmware
     from firmware_bridge.udp_server import UdpServer
@@ -54,6 +56,12 @@ def add_arguments(e: argparse.ArgumentParser) -> None:
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--battery-pct", type=_percent, default=100.0, help="state of charge at power-on")
     e.add_argument("--thermal", choices=("on", "off"), default="on", help="the downward MLX90640 thermal camera")
+    e.add_argument("--camera-port", type=int, default=None, metavar="P",
+                   help="the AI-deck's front camera streamed on this TCP port (0: a free one; the URI is printed); "
+                   "no camera without it")
+    e.add_argument("--camera-format", choices=("jpeg", "raw"), default="jpeg",
+                   help="jpeg: 324x324 JPEG frames; raw: the stock streamer's 324x244 raw window")
+    e.add_argument("--camera-fps", type=float, default=15.0, help="the front camera's frame rate (1..60)")
     e.add_argument("--world", type=world_spec, default=None, metavar="WORLD", help=WORLD_HELP)
     e.add_argument(
         "--stdin-control",
@@ -68,17 +76,29 @@ def add_arguments(e: argparse.ArgumentParser) -> None:
 
 
 def _handlers(firmware: Firmware, server: UdpServer, reply: Callable[[str], None],
-              power_off: Callable[[], None]) -> dict[type, Callable[[Any], None]]:
+              power_off: Callable[[], None], deck: Deck | None) -> dict[type, Callable[[Any], None]]:
     """What each control line does (the table `protocols.control_lines` parses them into); a reply goes
     to `reply` (stdout, or the connection the line came on)."""
+
+    def obstacle(c: ctl.Obstacle) -> None:
+        box = Box(c.x_min, c.x_max, c.y_min, c.y_max, c.top_m, 0.0, c.duration_s, c.temp_c)
+        firmware.inject_obstacle(box)
+        if deck is not None:
+            deck.put(box)
+
+    def walker(c: ctl.Walker) -> None:
+        if deck is None:
+            raise ValueError("no front camera to see a person (sitl --camera-port)")
+        deck.put(c)
+
     return {
         ctl.Loss: lambda c: server.set_loss(c.p),
         ctl.Latency: lambda c: server.set_latency_ms(c.ms),
         ctl.Cut: lambda c: server.cut(c.seconds),
         ctl.Corrupt: lambda c: server.set_corrupt(c.p),
         ctl.Gust: lambda c: firmware.inject_gust(c.vx_mps, c.vy_mps, c.duration_s),
-        ctl.Obstacle: lambda c: firmware.inject_obstacle(
-            Box(c.x_min, c.x_max, c.y_min, c.y_max, c.top_m, 0.0, c.duration_s, c.temp_c)),
+        ctl.Obstacle: obstacle,
+        ctl.Walker: walker,
         ctl.TruthRequest: lambda c: reply(firmware.truth().encode()),
         ctl.Quit: lambda c: power_off(),
     }
@@ -106,17 +126,19 @@ def run(args: argparse.Namespace) -> int:
     from firmware_bridge.serial_server import SerialServer
     from firmware_bridge.udp_server import UdpServer
 
-    if not 0 <= args.udp_port <= 65535:
-        raise SystemExit(f"beavis-gs: --udp-port must be 0..65535, got {args.udp_port}")
+    _check(args)
     firmware = Firmware(seed=args.seed, soc=args.battery_pct / 100.0, thermal=args.thermal == "on",
                         world=None if args.world is None else load(args.world))
     serial_server = None
+    deck = _deck(args, firmware)
     try:
         server = UdpServer(firmware, port=args.udp_port, loss=args.loss, latency_ms=args.latency_ms)
         if args.serial:
             serial_server = SerialServer(firmware, args.serial, clock=False).start()
             server.outputs.append(serial_server.emit)  # one vehicle, one clock
     except (ValueError, OSError) as exc:
+        if deck is not None:
+            deck.stop()
         raise SystemExit(f"beavis-gs: {exc}") from None
     done = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -124,43 +146,66 @@ def run(args: argparse.Namespace) -> int:
     if args.stdin_control:  # its parent decides when it stops (stdin closes), not a terminal's Ctrl-C
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     server.start()
-    print(server.uri, flush=True)
-    if serial_server is not None:
-        print(serial_server.uri, flush=True)
+    for uri in (server.uri, None if serial_server is None else serial_server.uri, None if deck is None else deck.uri):
+        if uri is not None:
+            print(uri, flush=True)
 
     def control() -> None:
-        _control(sys.stdin, _handlers(firmware, server, lambda text: print(text, flush=True), done.set))
+        _control(sys.stdin, _handlers(firmware, server, lambda text: print(text, flush=True), done.set, deck))
         if args.stdin_control:
             done.set()
 
     threading.Thread(target=control, daemon=True).start()
-    sockets = _control_socket(args, firmware, server, done)
+    sockets = _control_socket(args, firmware, server, done, deck)
     while not done.wait(1.0):
         if args.idle_exit_s > 0 and _idle_s(server, sockets) > args.idle_exit_s:
             print(f"beavis-gs sitl: nothing heard for {args.idle_exit_s:g} s: powering off", file=sys.stderr,
                   flush=True)
             break
     server.stop()
-    if serial_server is not None:
-        serial_server.stop()
-    if sockets is not None:
-        sockets.stop()
+    for part in (serial_server, sockets, deck):
+        if part is not None:
+            part.stop()
     return 0
 
 
+def _check(args: argparse.Namespace) -> None:
+    for name, port in (("--udp-port", args.udp_port), ("--camera-port", args.camera_port)):
+        if port is not None and not 0 <= port <= 65535:
+            raise SystemExit(f"beavis-gs: {name} must be 0..65535, got {port}")
+    if not 1.0 <= args.camera_fps <= 60.0:
+        raise SystemExit(f"beavis-gs: --camera-fps must be 1..60 (the HM01B0's), got {args.camera_fps:g}")
+
+
+def _deck(args: argparse.Namespace, firmware: Firmware) -> Deck | None:
+    """The AI-deck's camera where --camera-port asks for it, following the vehicle's true pose."""
+    if args.camera_port is None:
+        return None
+    from firmware_bridge.aideck import Deck, DeckConfig
+
+    try:
+        deck = Deck(DeckConfig(args.camera_port, args.camera_format, args.camera_fps, args.world, args.seed))
+    except OSError as exc:
+        raise SystemExit(f"beavis-gs: {exc}") from None
+    firmware.pose_sinks.append(deck.update)
+    return deck
+
+
 def _control_socket(args: argparse.Namespace, firmware: Firmware, server: UdpServer,
-                    done: threading.Event) -> ControlSocket | None:
+                    done: threading.Event, deck: Deck | None) -> ControlSocket | None:
     if args.control is None:
         return None
     from firmware_bridge.control import ControlSocket
 
     def handle(line: str, reply: Callable[[str], None]) -> None:
-        _carry_out(line, _handlers(firmware, server, reply, done.set))
+        _carry_out(line, _handlers(firmware, server, reply, done.set, deck))
 
     try:
         return ControlSocket(Path(args.control), handle).start()
     except OSError as exc:
         server.stop()
+        if deck is not None:
+            deck.stop()
         raise SystemExit(f"beavis-gs: cannot take control lines at {args.control}: {exc}") from None
 
 

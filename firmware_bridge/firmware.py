@@ -74,6 +74,8 @@ class Firmware:
         self._thermal_out: deque[bytes] = deque()
         self.thermal_frames = 0
         self.params = Params(self._param_table())
+        # What else follows the vehicle's true pose each tick (the AI-deck's camera): t, position, heading.
+        self.pose_sinks: list[Callable[[float, np.ndarray, float], None]] = []
         self.console = ConsolePort()
         self.log = LogPort(self._log_table())
         self.ports = Router({
@@ -217,6 +219,8 @@ class Firmware:
                 wanted = self._commanded
             self.pwm = wanted if self.armed else np.zeros(4)
             self.sample = self.plant.step(self.pwm[None, :], TICK_S)
+            for sink in self.pose_sinks:
+                sink(self.plant.t, self.plant.pos[0], float(self.plant.psi[0]))
             self.vbat_filtered += (float(self.plant.battery.voltage_v[0]) - self.vbat_filtered) * (
                 TICK_S / VBAT_FILTER_S
             )

@@ -21,6 +21,7 @@ from groundstation.config import (
     RESUME_AFTER_LOSS_S,
     Access,
     SessionConfig,
+    camera_uri,
     default_data_dir,
 )
 from groundstation.sim.campaigns import CAMPAIGNS
@@ -57,7 +58,21 @@ _percent = _bounded("a percentage", 0.0, 100.0)
 _link_timeout = _bounded("a link timeout in seconds", 0.05, 10.0, " s")
 
 
-def _session_args(p: argparse.ArgumentParser) -> None:
+def _record_fps(text: str) -> float | None:
+    if text == "all":
+        return None
+    return _bounded("frames per second", 0.1, 60.0)(text)
+
+
+def _camera(text: str) -> str:
+    try:
+        camera_uri(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def _session_args(p: argparse.ArgumentParser, sim_camera: str = "on") -> None:
     p.add_argument("--link", default="sim", help='"sim" (the default) starts the emulated vehicle; else a cflib URI, '
                    "e.g. radio://0/80/250K/E7E7E7E7E7")
     p.add_argument("--log-dir", default=None, metavar="DIR", help="write the flight log (MCAP) here")
@@ -66,6 +81,13 @@ def _session_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sim-seed", type=int, default=0, help="emulated vehicle: noise seed")
     p.add_argument("--sim-thermal", choices=("on", "off"), default="on",
                    help="emulated vehicle: the downward thermal camera")
+    p.add_argument("--sim-camera", choices=("on", "off"), default=sim_camera,
+                   help=f"emulated vehicle: the AI-deck's front camera, streamed on a free loopback port "
+                   f"(default {sim_camera})")
+    p.add_argument("--camera", type=_camera, default=None, metavar="tcp://HOST:PORT",
+                   help="a real AI-deck's image stream (its Wi-Fi streamer answers at tcp://192.168.4.1:5000)")
+    p.add_argument("--camera-record-fps", type=_record_fps, default=5.0, metavar="FPS",
+                   help="the front camera's frames the flight log keeps per second (default 5; all: every frame)")
     p.add_argument("--world", type=sitl.world_spec, default=None, metavar="WORLD",
                    help=f"{WORLD_HELP}; the station draws its roofs (never its leaks)")
     p.add_argument(
@@ -84,8 +106,11 @@ def _session_args(p: argparse.ArgumentParser) -> None:
 
 def _session_config(args: argparse.Namespace) -> SessionConfig:
     return SessionConfig(link=args.link, detector=args.detector, seed=args.sim_seed,
-                         sim_battery_pct=args.sim_battery_pct, sim_thermal=args.sim_thermal == "on", world=args.world,
-                         log_dir=args.log_dir, link_timeout_s=args.link_timeout_s,
+                         sim_battery_pct=args.sim_battery_pct, sim_thermal=args.sim_thermal == "on",
+                         sim_camera=args.sim_camera == "on" and args.camera is None, camera=args.camera,
+                         world=args.world,
+                         log_dir=args.log_dir, camera_record_fps=args.camera_record_fps,
+                         link_timeout_s=args.link_timeout_s,
                          resume_after_loss_s=args.resume_after_loss_s,
                          pilot_lost=getattr(args, "pilot_lost", "hold"))
 
@@ -219,7 +244,7 @@ def _add_service(sub: Any) -> None:
 
     f = sub.add_parser("fly", help="fly one mission headless through the live session and print a JSON summary")
     f.add_argument("mission", metavar="MISSION.json")
-    _session_args(f)
+    _session_args(f, sim_camera="off")  # (headless missions: the camera where tracking asks for it)
     f.add_argument(
         "--override-energy", action="store_true", help="fly even if the pre-flight check says the battery is short"
     )
@@ -249,6 +274,9 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--survey", action="store_true", help="bench loop: add a phase flying a survey over the built-in "
                    "block, its live map built meanwhile (targets: the loop's p99 within 1.5x of its baseline, the "
                    "radio within half its 250 kbps)")
+    b.add_argument("--camera", action="store_true", help="bench loop: add a second service with the emulated "
+                   "AI-deck, tracking a person (targets: the loop's p99 within 1.5x of the hover's without it, the "
+                   "radio's share unchanged)")
     b.add_argument("--json", action="store_true")
     sitl.add_arguments(
         sub.add_parser("sitl", help="the emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
@@ -280,7 +308,8 @@ def _campaign(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from groundstation.bench import run_bench
 
-    return _print_json(run_bench(args.what, args.seconds, args.browsers, args.foxglove, args.fuzz, args.survey))
+    return _print_json(run_bench(args.what, args.seconds, args.browsers, args.foxglove, args.fuzz, args.survey,
+                                 args.camera))
 
 
 def _serve(args: argparse.Namespace) -> int:

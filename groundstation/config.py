@@ -8,6 +8,7 @@ import os
 from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+from urllib.parse import urlsplit
 
 from groundstation.mission.energy import EnergyProfile
 
@@ -32,8 +33,11 @@ class SessionConfig:
     seed: int = 0  # emulated vehicle: noise seed
     sim_battery_pct: float = 100.0  # emulated vehicle: charge at power-on
     sim_thermal: bool = True  # emulated vehicle: it carries the downward thermal camera
+    sim_camera: bool = False  # emulated vehicle: it carries the AI-deck's front camera (serve turns it on)
+    camera: str | None = None  # a real AI-deck's stream, tcp://HOST:PORT (camera_uri); None: the emulated one's
     world: str | None = None  # what the vehicle flies over (protocols.world.load's spec); None: an empty room
     log_dir: str | None = None  # the flight log (MCAP) goes here; None records nothing
+    camera_record_fps: float | None = 5.0  # the front camera's frames the log keeps per second; None: every one
     link_timeout_s: float = LINK_TIMEOUT_S
     resume_after_loss_s: float = RESUME_AFTER_LOSS_S
     pilot_lost: str = "hold"  # one of PILOT_LOST_ACTIONS (PX4's NAV_DLL_ACT, for the pilot's station)
@@ -41,6 +45,21 @@ class SessionConfig:
     # station finds them (serve: the data directory's run/); None: a private one, found by nobody.
     run_dir: str | None = None
     profile: EnergyProfile = field(default_factory=EnergyProfile)
+
+
+def camera_uri(text: str) -> tuple[str, int]:
+    """The host and port of tcp://HOST:PORT (a real AI-deck answers at tcp://192.168.4.1:5000);
+    ValueError names the problem."""
+    parts = urlsplit(text)
+    if parts.scheme != "tcp" or not parts.hostname or parts.path not in ("", "/"):
+        raise ValueError(f"a camera is tcp://HOST:PORT, not {text!r}")
+    try:
+        port = parts.port
+    except ValueError:
+        raise ValueError(f"the camera's port in {text!r} is not 0..65535") from None
+    if port is None:
+        raise ValueError(f"the camera's URI {text!r} has no port (the AI-deck's is 5000)")
+    return parts.hostname, port
 
 
 @dataclass(frozen=True)

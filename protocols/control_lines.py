@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from protocols.errors import ProtocolError
 
@@ -79,6 +79,30 @@ class Obstacle:
 
 
 @dataclass(frozen=True)
+class Walker:
+    """A person in the front camera's world: person ID (added, or moved if there) walks straight
+    from (X, Y) along HEADING (deg from +x) at SPEED for LENGTH metres from now, then stands;
+    speed 0 stands there facing HEADING."""
+
+    WORD: ClassVar[str] = "person"
+    USAGE: ClassVar[str] = "ID X Y HEADING_DEG SPEED_MPS [LENGTH_M]"
+    person_id: int
+    x: float
+    y: float
+    heading_deg: float
+    speed_mps: float
+    length_m: float = 20.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.person_id, int) and 0 <= self.person_id <= 255):
+            raise ProtocolError(f"person: the id must be a whole number 0..255, got {self.person_id}")
+        if not 0.0 <= self.speed_mps <= 3.0:
+            raise ProtocolError(f"person: a person walks at 0..3 m/s, not {self.speed_mps}")
+        if not 0.0 <= self.length_m <= 1000.0:
+            raise ProtocolError(f"person: a walk of {self.length_m} m is refused (0..1000)")
+
+
+@dataclass(frozen=True)
 class TruthRequest:
     """Ask for the simulated vehicle's true state (answered by a `SimTruth` line where it was asked)."""
 
@@ -95,9 +119,9 @@ class Quit:
     USAGE: ClassVar[str] = ""
 
 
-SimCommand = Loss | Latency | Cut | Corrupt | Gust | Obstacle | TruthRequest | Quit
+SimCommand = Loss | Latency | Cut | Corrupt | Gust | Obstacle | Walker | TruthRequest | Quit
 COMMANDS: dict[str, type[SimCommand]] = {
-    c.WORD: c for c in (Loss, Latency, Cut, Corrupt, Gust, Obstacle, TruthRequest, Quit)}
+    c.WORD: c for c in (Loss, Latency, Cut, Corrupt, Gust, Obstacle, Walker, TruthRequest, Quit)}
 USAGE = " | ".join(f"{c.WORD} {c.USAGE}".strip() for c in COMMANDS.values())
 
 
@@ -130,7 +154,9 @@ def parse(line: str) -> SimCommand:
     if not required <= len(words) - 1 <= len(fields):
         count = str(required) if required == len(fields) else f"{required} or {len(fields)}"
         raise ProtocolError(f"{cls.WORD} takes {count} number(s) ({cls.USAGE or 'none'}), got {len(words) - 1}")
-    return cls(*_numbers(words[1:], cls.WORD))
+    values: list[Any] = [int(v) if f.type == "int" and v.is_integer() else v
+                         for f, v in zip(fields, _numbers(words[1:], cls.WORD), strict=False)]
+    return cls(*values)
 
 
 @dataclass(frozen=True)
@@ -143,7 +169,7 @@ class MotorFault:
     health: float = 0.0
 
 
-Injection = MotorFault | Gust | Obstacle | Cut  # what a pilot may do to the emulated vehicle
+Injection = MotorFault | Gust | Obstacle | Cut | Walker  # what a pilot may do to the emulated vehicle
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ Times: `t_ns` is the ground station's monotonic clock at publication (the MCAP l
 
 from __future__ import annotations
 
+import base64
 import dataclasses
 import math
 import types
@@ -262,13 +263,13 @@ class SessionEvent:
     to_state: str
     reason: str
     by: str  # pilot id, or "auto"
-    kind: str  # "transition", "fault", "waypoint", "link", "battery", "lease", "geofence"
+    kind: str  # "transition", "fault", "waypoint", "link", "battery", "lease", "geofence", "tracking", "target"
     motor: int | None = None  # 1..4 for fault events
     severity: str = "info"  # "info", "warning" or "alarm" (one the pilot must acknowledge): `severity_of`
 
 
 ALARM_STATES = frozenset({"disconnected", "emergency_stopped", "fault_recovery"})
-WARNING_KINDS = frozenset({"fault", "battery", "geofence", "link", "recorder"})
+WARNING_KINDS = frozenset({"fault", "battery", "geofence", "link", "recorder", "target"})  # (target: lost)
 ALARM_KINDS = frozenset({"geofence", "recorder", "station"})
 
 
@@ -349,18 +350,110 @@ class SurveyStatus:
     roof_warm_share_pct: tuple[float, ...]
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FrontFrame:
+    """One whole frame of the AI-deck's front camera (HM01B0, greyscale), as the deck sent it:
+    a JPEG file, or raw 8-bit pixels row by row. The station stamps it when its last byte came
+    (the deck sends no time)."""
+
+    TOPIC: ClassVar[str] = "/camera/front/frame"  # (the logs keep them as Foxglove's /camera/front images)
+    # Not written to the logs as JSON, nor streamed to a client asking for every topic: its JPEG in
+    # base64 at every frame would be a third bigger than the picture and most of the traffic.
+    AS_JSON: ClassVar[bool] = False
+    t_ns: int
+    frame_id: int  # counted by the station from its connection to the deck
+    width: int
+    height: int
+    format: Literal["jpeg", "raw"]
+    data: bytes
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CameraStats:
+    """The front camera's stream, once a second: whether it is connected, its frame rate, and what
+    was dropped (frames, by reason) or lost (connections)."""
+
+    TOPIC: ClassVar[str] = "/camera/front/stats"
+    UNITS: ClassVar[dict[str, str]] = {"fps": "Hz", "rate_bps": "bit/s"}
+    t_ns: int
+    uri: str
+    connected: bool
+    frames: int
+    fps: float
+    rate_bps: float
+    dropped: int  # frames (and stray packets) dropped in all
+    bad_magic: int
+    truncated: int
+    oversized: int
+    undecodable: int  # whole frames whose JPEG or pixels did not decode
+    other: int  # packets where a header had to be, of another function, or a header refused otherwise
+    connections_lost: int  # a stream that broke (its framing lost, silence, closed), reconnected by itself
+    last_error: str
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Detections:
+    """What the person detector found in one front-camera frame, and the people the tracker
+    follows after it: boxes in the frame's pixels (x0, y0 top left, x1, y1 bottom right), one
+    entry each in the det_ tuples and the track_ tuples."""
+
+    TOPIC: ClassVar[str] = "/tracking/detections"  # (the logs also draw them: /camera/front/detections)
+    UNITS: ClassVar[dict[str, str]] = {"det_x0": "px", "det_y0": "px", "det_x1": "px", "det_y1": "px",
+                                       "track_x0": "px", "track_y0": "px", "track_x1": "px", "track_y1": "px"}
+    t_ns: int
+    frame_id: int
+    frame_t_ns: int  # the frame's own stamp (when it came), what latencies are counted from
+    width: int
+    height: int
+    detector: str
+    detector_ms: float
+    det_x0: tuple[float, ...]
+    det_y0: tuple[float, ...]
+    det_x1: tuple[float, ...]
+    det_y1: tuple[float, ...]
+    det_score: tuple[float, ...]
+    track_id: tuple[int, ...]
+    track_x0: tuple[float, ...]
+    track_y0: tuple[float, ...]
+    track_x1: tuple[float, ...]
+    track_y1: tuple[float, ...]
+    track_unseen_s: tuple[float, ...]  # since each track's last detection (0: this frame's)
+    target_id: int | None  # the track tracking mode follows, if one is chosen
+    skipped: int  # frames that came while the detector was busy, so far (never queued)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TrackRequest:
+    """The pilot's choice of whom to track, for the tracker: the largest person in view, or the
+    one under a pixel of the frame (a click in the camera pane); `stop` lets the target go."""
+
+    TOPIC: ClassVar[str] = "/tracking/request"
+    t_ns: int
+    choose: Literal["largest", "at", "stop"]
+    u_px: float = 0.0
+    v_px: float = 0.0
+
+
+def as_json(cls: type) -> bool:
+    """Whether a message class's messages go as JSON wherever every topic goes (`AS_JSON`)."""
+    return bool(getattr(cls, "AS_JSON", True))
+
+
 TOPICS: dict[str, type[Message]] = {cls.TOPIC: cls for cls in (
     Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth, Setpoint, FaultStatus, FaultResiduals, Battery,
     VehicleStatus, ThermalFrame, DutyCycle, MissionStatus, MissionEdit, SessionEvent, LogLine, RecorderStatus,
-    SurveyGrid, SurveyStatus)}
+    SurveyGrid, SurveyStatus, FrontFrame, CameraStats, Detections, TrackRequest)}
 
 
 def to_jsonable(msg: Any) -> dict[str, Any]:
-    """A message as JSON-ready fields; non-finite floats become null (JSON has no NaN)."""
+    """A message as JSON-ready fields; non-finite floats become null (JSON has no NaN), bytes base64
+    (as msgspec writes them to the logs)."""
 
     def clean(v: Any) -> Any:
         if isinstance(v, float):
             return v if math.isfinite(v) else None
+        if isinstance(v, bytes):
+            return base64.b64encode(v).decode()
         if isinstance(v, tuple | list):
             return [clean(x) for x in v]
         return v
@@ -406,6 +499,8 @@ def from_jsonable(cls: type, data: dict[str, Any]) -> Any:
 def _restore(tp: Any, v: Any) -> Any:
     if v is None:
         return math.nan if tp is float else None
+    if tp is bytes and isinstance(v, str):
+        return base64.b64decode(v)
     if isinstance(v, list):
         args = typing.get_args(tp) if typing.get_origin(tp) is tuple else ()
         items = [args[0]] * len(v) if len(args) == 2 and args[1] is Ellipsis else list(args) or [Any] * len(v)
@@ -414,7 +509,8 @@ def _restore(tp: Any, v: Any) -> Any:
 
 
 _SCALARS: dict[Any, dict[str, Any]] = {
-    bool: {"type": "boolean"}, int: {"type": "integer"}, float: {"type": ["number", "null"]}, str: {"type": "string"}}
+    bool: {"type": "boolean"}, int: {"type": "integer"}, float: {"type": ["number", "null"]}, str: {"type": "string"},
+    bytes: {"type": "string", "contentEncoding": "base64"}}
 
 
 def _schema_of(tp: Any) -> dict[str, Any]:

@@ -101,6 +101,7 @@ class VehicleSnapshot:
     roofs: tuple[RoofOutline, ...] = ()  # the world's, where the station was given one
     replay: bool = False  # a recorded flight played back (`beavis-gs replay`): no vehicle, no commands
     allowed_commands: tuple[str, ...] = ()  # the commands the session would carry out now (its state table)
+    camera_uri: str | None = None  # the front camera's stream (tcp://HOST:PORT), where there is one
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from playwright.sync_api import Browser, Page, sync_playwright
+from playwright.sync_api import Browser, Locator, Page, sync_playwright
 
 from groundstation.bench.chromium import launch, open_page
 from tests.waiting import eventually  # noqa: F401 - (the browser tests' way to wait, re-exported)
@@ -92,23 +92,52 @@ def tab(page: Page, name: str) -> None:
 
 def confirm(page: Page, label: str) -> None:
     """A command that asks for a confirmation: its button pressed, then the slider dragged all the
-    way (as a pilot's finger does; a click at its end alone is refused)."""
+    way (as a pilot's finger does; a click at its end alone is refused). A slide whose first step
+    the slider did not follow is made again once, from where the slider is then, as a pilot whose
+    reach missed would (the pane may still be laying out when the slider shows)."""
     page.get_by_role("button", name=label, exact=True).click()
     thumb = page.get_by_role("slider")
     thumb.wait_for(state="visible", timeout=5000)
     thumb.scroll_into_view_if_needed()
+    read: list[str] = []  # the values the page showed, for the message should it fail
+    if not _slide(page, thumb, read, give_up_early=True):
+        _slide(page, thumb, read, give_up_early=False)
+
+
+def _slide(page: Page, thumb: Locator, read: list[str], give_up_early: bool) -> bool:
+    """One slide from the thumb to past the track's end, each step seen by the page before the next
+    (as a finger's slide is: a page busy drawing in software would otherwise run the moves
+    together); False if the first step was not followed and `give_up_early`."""
     knob, track = thumb.bounding_box(), thumb.locator("xpath=..").bounding_box()
     assert knob is not None and track is not None
     x, y = knob["x"] + knob["width"] / 2, knob["y"] + knob["height"] / 2
+    end = track["x"] + track["width"] + 10
     page.mouse.move(x, y)
     page.mouse.down()
-    end = track["x"] + track["width"] + 10
-    for k in range(1, 6):  # each step seen by the page before the next, as a finger's slide is: a page busy
-        page.mouse.move(x + k * (end - x) / 5, y)  # drawing in software would otherwise run the moves together
-        eventually(lambda: float(thumb.get_attribute("aria-valuenow") or 0) >= 20 * k - 10, PAGE_S,  # noqa: B023
-                   "the slider following the drag", every_s=0.05)
-        page.wait_for_timeout(150)  # (longer than viser's 50 ms between the values it sends)
-    page.mouse.up()
+    try:
+        for k in range(1, 6):
+            page.mouse.move(x + k * (end - x) / 5, y)
+            early = give_up_early and k == 1
+            try:
+                eventually(lambda: _slid_to(thumb, 20 * k - 10, k == 5, read), 3.0 if early else PAGE_S,  # noqa: B023
+                           "the slider following the drag", every_s=0.05)
+            except AssertionError:
+                if early:
+                    return False
+                raise AssertionError(f"the slider did not follow the drag; it read {read}") from None
+            page.wait_for_timeout(150)  # (longer than viser's 50 ms between the values it sends)
+    finally:
+        page.mouse.up()
+    return True
+
+
+def _slid_to(thumb: Locator, value: float, last: bool, read: list[str]) -> bool:
+    """The slider at `value` or beyond; at the end of the slide, also gone (the station closes it
+    as soon as the end comes, which can be before a locator reads it: read in one go, no wait)."""
+    now = str(thumb.evaluate_all("els => els.length ? els[0].getAttribute('aria-valuenow') : 'gone'"))
+    if not read or read[-1] != now:
+        read.append(now)
+    return (last and now == "gone") or (now != "gone" and float(now or 0) >= value)
 
 
 BUTTONS = {"Arm": "arm", "Disarm": "disarm", "Take off": "takeoff", "Start mission": "start_mission",

@@ -91,8 +91,11 @@ def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = sig
     grow past this many bytes (RLIMIT_FSIZE, the signal ignored: a write fails as on a full disk)."""
     # (--no-shadows: half of a software-rendered frame, which the browser tests' pages then do not
     # take from the station under test; tests/test_view.py checks both ways.)
+    # (the emulated front camera only where a test asks for it: its renderer and detector take a
+    # core's third that the other tests on 2 cores would miss)
+    camera = () if any(a.startswith(("--sim-camera", "--camera")) for a in args) else ("--sim-camera", "off")
     cmd = [sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", str(tmp_path / "data"),
-           "--log-dir", str(tmp_path / "logs"), *args, *(() if shadows else ("--no-shadows",))]
+           "--log-dir", str(tmp_path / "logs"), *args, *camera, *(() if shadows else ("--no-shadows",))]
     if link_timeout_s is not None:
         cmd += ["--link-timeout-s", str(link_timeout_s)]
     if token:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import types
 import typing
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
@@ -132,6 +132,19 @@ class TakeoffIn(BaseModel):
     height_m: float = Field(ge=0.1, le=4.0)
 
 
+class TrackIn(BaseModel):
+    """Whom to track: the largest person in view, or (`at`) the one under the pixel (u_px, v_px) of
+    the front camera's frame; how long a lost target is waited for before holding; how far to
+    keep from the person."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    target: Literal["largest", "at"] = "largest"
+    u_px: float = Field(default=0.0, ge=0.0, le=1024.0)
+    v_px: float = Field(default=0.0, ge=0.0, le=1024.0)
+    lost_after_s: float = Field(default=3.0, gt=0.0, le=60.0)
+    distance_m: float = Field(default=2.5, ge=1.0, le=6.0)
+
+
 class StartIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
     mission_id: str = Field(pattern=r"^[0-9a-f]{12}$")
@@ -167,6 +180,19 @@ class GustIn(BaseModel):
     vx_mps: float = Field(ge=-5.0, le=5.0)
     vy_mps: float = Field(ge=-5.0, le=5.0)
     duration_s: float = Field(default=3.0, ge=0.2, le=60.0)
+
+
+class PersonIn(BaseModel):
+    """A person in the emulated front camera's world: added (or moved, if the id is there) at (x, y),
+    walking straight along heading_deg at speed_mps for length_m, then standing; speed 0 stands."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    person_id: int = Field(default=1, ge=0, le=255)
+    x: float = Field(ge=-100.0, le=100.0)
+    y: float = Field(ge=-100.0, le=100.0)
+    heading_deg: float = Field(default=0.0, ge=-360.0, le=360.0)
+    speed_mps: float = Field(default=0.0, ge=0.0, le=3.0)
+    length_m: float = Field(default=20.0, ge=0.0, le=1000.0)
 
 
 class ObstacleIn(BaseModel):

@@ -96,7 +96,8 @@ def fly(mission_path: str, cfg: SessionConfig, override_energy: bool = False, bu
     session = Session(bus, cfg)  # (it publishes nothing before start: the recorder misses nothing)
     recorder = Recorder(bus, cfg.log_dir,
                         metadata=lambda: station_metadata(session.readouts.status(), session.params.params()),
-                        mission=lambda mid: mission_metadata(mid, mission.model_dump_json())) if cfg.log_dir else None
+                        mission=lambda mid: mission_metadata(mid, mission.model_dump_json()),
+                        camera_fps=cfg.camera_record_fps) if cfg.log_dir else None
     events = bus.subscribe(SessionEvent, depth=10_000)
     survey = LiveSurvey(bus, lambda _: mission) if mission.surveys else None  # (its maps into the log)
     try:

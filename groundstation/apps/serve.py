@@ -73,8 +73,9 @@ def _announce(server: uvicorn.Server, app: FastAPI, url: str, log_dir: str | Non
                 print(f"beavis-gs: serving on {url} (REPLAY of {replay.path.name}, {replay.duration_s:.1f} s; "
                       "no vehicle, no commands)", flush=True)
             else:
-                print(f"beavis-gs: serving on {url} (vehicle {app.state.vehicle_uri}{waiting}, logs in {log_dir})",
-                      flush=True)
+                camera = f", front camera {app.state.camera_uri}" if app.state.camera_uri else ""
+                print(f"beavis-gs: serving on {url} (vehicle {app.state.vehicle_uri}{waiting}{camera}, "
+                      f"logs in {log_dir})", flush=True)
             if open_browser:
                 webbrowser.open(url)
 

@@ -63,6 +63,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
             flight, status = await _fly(station, settings, parts)
             station.flight = flight
             app.state.vehicle_uri = status.link.uri
+            app.state.camera_uri = status.camera_uri
             app.state.vehicle_connected = status.link.connected or status.replay
             if settings.api_url is not None:  # (the UI is the API's client: it needs the API's address)
                 from groundstation.ui.view import StationView
@@ -113,7 +114,7 @@ def _record(station: Station, settings: ServeSettings, parts: AsyncExitStack) ->
     recorder = Recorder(
         station.bus, settings.log_dir, metadata=lambda: _metadata(station.flight),
         mission=lambda mid: mission_metadata(mid, station.store.get(mid).model_dump_json()),
-        balloon_diameter_m=settings.balloon_diameter_m,
+        balloon_diameter_m=settings.balloon_diameter_m, camera_fps=settings.session.camera_record_fps,
     )
     parts.push_async_callback(asyncio.to_thread, recorder.close)
 

@@ -7,7 +7,7 @@ from typing import Any
 
 
 def run_bench(what: str, seconds: float | None = None, browsers: int = 3, foxglove: bool = False,
-              fuzz: bool = False, survey: bool = False) -> dict[str, Any]:
+              fuzz: bool = False, survey: bool = False, camera: bool = False) -> dict[str, Any]:
     """`beavis-gs bench WHAT`: the benchmark's result. `seconds`, the measuring time per
     configuration, is each benchmark's own by default; link, loop and ui keep a floor of theirs."""
     if what == "link":
@@ -17,7 +17,8 @@ def run_bench(what: str, seconds: float | None = None, browsers: int = 3, foxglo
     if what == "loop":
         from groundstation.bench.loop import bench_loop
 
-        return bench_loop(seconds=max(seconds or 60.0, 10.0), foxglove=foxglove, garbage=fuzz, survey=survey)
+        return bench_loop(seconds=max(seconds or 60.0, 10.0), foxglove=foxglove, garbage=fuzz, survey=survey,
+                          camera=camera)
     if what == "recorder":
         from groundstation.bench.recorder import bench_recorder
 

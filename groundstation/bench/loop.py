@@ -28,6 +28,8 @@ FUZZ_TARGET_RATIO = 1.5  # garbage on the WebSockets may cost the loop's p99 thi
 FOXGLOVE_SUBPROTOCOL = Subprotocol("foxglove.sdk.v1")
 SURVEY_TARGET_RATIO = 1.5  # flying a survey (the live map built meanwhile) may cost the loop's p99 this much
 RADIO_BUDGET = 0.5  # of the 250 kbps radio
+CAMERA_TARGET_RATIO = 1.5  # the camera streaming and the detector tracking may cost the loop's p99 this much
+RADIO_SAME = 0.02  # the radio's mean share with the camera on, no more than the hover's by this (it is on Wi-Fi)
 SURVEY_MISSION = {  # roofs F (0.2 m) and G (0.5 m) of the block, and the ground round them: about 2 min
     "name": "bench survey", "geofence": {"min": [-5.5, -4.5, 0.0], "max": [5.5, 4.5, 2.8]},
     "recovery": [0.0, 0.0, 1.0], "waypoints": [{"x": 0.0, "y": 0.0, "z": 1.2}], "on_complete": "hold",
@@ -115,11 +117,13 @@ def start_service(data_dir: str | None = None) -> tuple[subprocess.Popen[str], s
     return proc, url
 
 
-def _start_service(data_dir: str | None = None, foxglove: bool = False,
-                   world: str | None = None) -> tuple[subprocess.Popen[str], str, int]:
-    """As start_service; with `foxglove`, the live Foxglove bridge on a free port too (its port, else 0)."""
+def _start_service(data_dir: str | None = None, foxglove: bool = False, world: str | None = None,
+                   camera: bool = False) -> tuple[subprocess.Popen[str], str, int]:
+    """As start_service; with `foxglove`, the live Foxglove bridge on a free port too (its port, else
+    0); the emulated front camera only with `camera`."""
     tmp = data_dir or tempfile.mkdtemp(prefix="beavis-bench-")
-    extra = (["--foxglove-port", "0"] if foxglove else []) + (["--world", world] if world else [])
+    extra = (["--foxglove-port", "0"] if foxglove else []) + (["--world", world] if world else []) + [
+        "--sim-camera", "on" if camera else "off"]
     proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", tmp,
                              *extra], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     assert proc.stdout is not None
@@ -210,25 +214,68 @@ def _survey_phase(http: httpx.Client, seconds: float) -> dict[str, Any]:
     mid = http.post("/missions", json=SURVEY_MISSION).json()["id"]
     http.post("/commands/start", json={"mission_id": mid}).raise_for_status()
     shares: list[float] = []
-
-    def radio(stop: threading.Event) -> None:
-        while not stop.wait(1.0):
-            shares.append(float(http.get("/link").json()["radio_share"]))
-
-    stats = _phase(http, seconds, radio)
+    stats = _phase(http, seconds, _radio(http, shares))
     status = http.get("/vehicle").json()
     stats["survey_state"] = status["state"]
     stats["radio_share_max"] = round(max(shares), 4) if shares else None
-    stats["radio_share_mean"] = round(sum(shares) / len(shares), 4) if shares else None
+    stats["radio_share_mean"] = _mean(shares)
     return stats
 
 
+def _radio(http: httpx.Client, shares: list[float]) -> Callable[[threading.Event], None]:
+    """The radio's share of its 250 kbps, once a second into `shares`, until stopped."""
+    def sample(stop: threading.Event) -> None:
+        while not stop.wait(1.0):
+            shares.append(float(http.get("/link").json()["radio_share"]))
+    return sample
+
+
+def _camera_phase(seconds: float) -> dict[str, Any]:
+    """A second service, the emulated AI-deck streaming: hovering, then tracking a person walking
+    slowly to and fro ahead (the detector on every frame), the radio's share sampled meanwhile."""
+    proc, url, _ = _start_service(camera=True)
+    try:
+        http = httpx.Client(base_url=url + "/api/v1", timeout=15)
+        hover(http)
+        http.post("/inject/person", json={"person_id": 1, "x": 2.5, "y": -1.0, "heading_deg": 90.0,
+                                          "speed_mps": 0.2, "length_m": 2.0}).raise_for_status()
+        time.sleep(2.0)
+        http.post("/commands/track", json={"lost_after_s": 60.0}).raise_for_status()
+        shares: list[float] = []
+        stats = _phase(http, seconds, _radio(http, shares))
+        stats["state_during"] = http.get("/vehicle").json()["state"]
+        stats["radio_share_mean"] = _mean(shares)
+        http.post("/commands/land")
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    return stats
+
+
+def _mean(values: list[float]) -> float | None:
+    return round(sum(values) / len(values), 4) if values else None
+
+
+def _ratio(p99: float | None, p99_idle: float | None) -> float | None:
+    return round(p99 / p99_idle, 3) if p99_idle and p99 else None
+
+
+def _against(stats: dict[str, Any], p99_idle: float | None, target: float,
+             also: bool) -> tuple[dict[str, Any], float | None]:
+    """A phase's figures with its p99's ratio to the baseline's, met when within `target` and `also`."""
+    ratio = _ratio(stats["latency_ms"]["p99"], p99_idle)
+    return {**stats, "target_ratio_vs_baseline": target,
+            "met": bool(ratio is not None and ratio <= target and also)}, ratio
+
+
 def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0,
-               foxglove: bool = False, garbage: bool = False, survey: bool = False) -> dict[str, Any]:
+               foxglove: bool = False, garbage: bool = False, survey: bool = False,
+               camera: bool = False) -> dict[str, Any]:
     """The loop's p99 in a hover: baseline, then with `clients` WebSocket clients; with `foxglove`
-    the bridge runs throughout and a third phase adds a Foxglove client subscribed to everything;
-    with `garbage` a phase of bad clients fuzzing both WebSockets (its ratio to the baseline: 1.5 at
-    most); with `survey`, over the built-in block, a last phase flying a survey (the same 1.5)."""
+    the bridge runs throughout and a phase adds a Foxglove client subscribed to everything; with
+    `garbage` bad clients fuzz both WebSockets (ratio to the baseline: 1.5 at most); with `survey`,
+    over the built-in block, a survey is flown (the same 1.5); with `camera`, a second service with
+    the emulated AI-deck tracks a person (the same 1.5, the radio's share as the hover's)."""
     proc, url, foxglove_port = _start_service(foxglove=foxglove, world="block" if survey else None)
     try:
         http = httpx.Client(base_url=url + "/api/v1", timeout=15)
@@ -237,16 +284,20 @@ def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0,
         fox = _foxglove_phase(http, foxglove_port, seconds) if foxglove else None
         fuzzed = _fuzz_phase(http, url, seconds) if garbage else None
         surveyed = _survey_phase(http, seconds) if survey else None
+        hover_radio: list[float] = []
+        if camera:  # (the radio's share hovering, to compare)
+            _phase(http, 10.0, _radio(http, hover_radio))
         state = http.get("/vehicle").json()["state"]
         http.post("/commands/land")
     finally:
         proc.terminate()
         proc.wait(timeout=30)
+    tracked = _camera_phase(seconds) if camera else None
     p99_idle, p99_loaded = idle["latency_ms"]["p99"], loaded["latency_ms"]["p99"]
     out = {
         "baseline": {**idle, "ws_clients": 0},
         "loaded": {**loaded, "ws_clients": clients, "ws_rate_hz": rate_hz},
-        "ratio_p99_loaded_vs_baseline": round(p99_loaded / p99_idle, 3) if p99_idle else None,
+        "ratio_p99_loaded_vs_baseline": _ratio(p99_loaded, p99_idle),
         "target_p99_ms": TARGET_P99_MS,
         "met": bool(p99_loaded is not None and p99_loaded <= TARGET_P99_MS and loaded["late_ticks"] == 0),
         "met_outside_machine_stalls": bool(p99_loaded is not None and p99_loaded <= TARGET_P99_MS
@@ -263,19 +314,17 @@ def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0,
                            "met_outside_machine_stalls": bool(
                                p99_fox is not None and p99_fox <= TARGET_P99_MS
                                and fox["late_ticks"] == fox["machine"]["late_ticks_during_a_stall"])}
-        out["ratio_p99_foxglove_vs_baseline"] = round(p99_fox / p99_idle, 3) if p99_idle and p99_fox else None
+        out["ratio_p99_foxglove_vs_baseline"] = _ratio(p99_fox, p99_idle)
     if fuzzed is not None:
-        p99_fuzz = fuzzed["latency_ms"]["p99"]
-        ratio = round(p99_fuzz / p99_idle, 3) if p99_idle and p99_fuzz else None
-        out["fuzz"] = {**fuzzed, "target_ratio_vs_baseline": FUZZ_TARGET_RATIO,
-                       "met": bool(ratio is not None and ratio <= FUZZ_TARGET_RATIO)}
-        out["ratio_p99_fuzz_vs_baseline"] = ratio
+        out["fuzz"], out["ratio_p99_fuzz_vs_baseline"] = _against(fuzzed, p99_idle, FUZZ_TARGET_RATIO, True)
     if surveyed is not None:
-        p99_survey = surveyed["latency_ms"]["p99"]
-        ratio = round(p99_survey / p99_idle, 3) if p99_idle and p99_survey else None
         radio = surveyed["radio_share_max"]
-        out["survey"] = {**surveyed, "target_ratio_vs_baseline": SURVEY_TARGET_RATIO, "radio_budget": RADIO_BUDGET,
-                         "met": bool(ratio is not None and ratio <= SURVEY_TARGET_RATIO
-                                     and radio is not None and radio <= RADIO_BUDGET)}
-        out["ratio_p99_survey_vs_baseline"] = ratio
+        out["survey"], out["ratio_p99_survey_vs_baseline"] = _against(
+            {**surveyed, "radio_budget": RADIO_BUDGET}, p99_idle, SURVEY_TARGET_RATIO,
+            radio is not None and radio <= RADIO_BUDGET)
+    if tracked is not None:
+        before, radio = _mean(hover_radio), tracked["radio_share_mean"]
+        out["camera"], out["ratio_p99_camera_vs_baseline"] = _against(
+            {**tracked, "radio_share_mean_hovering": before}, p99_idle, CAMERA_TARGET_RATIO,
+            before is not None and radio is not None and radio <= before + RADIO_SAME)
     return out

@@ -13,7 +13,6 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import select
 import signal
 import socket
 import subprocess
@@ -53,13 +52,28 @@ def _alive(pid: int) -> bool:
         return True  # (no /proc: it answered the signal)
 
 
+def _lines(proc: subprocess.Popen[str], n: int, timeout_s: float) -> list[str]:
+    """The first n lines the process prints, as many as came within timeout_s."""
+    got: list[str] = []
+
+    def read() -> None:
+        assert proc.stdout is not None
+        for _ in range(n):
+            got.append(proc.stdout.readline().strip())
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    reader.join(timeout_s)
+    return list(got)
+
+
 class EmulatorError(RuntimeError):
     """The emulator could not be started or did not answer."""
 
 
 class Emulator:
     def __init__(self, run_dir: Path, seed: int = 0, battery_pct: float = 100.0, thermal: bool = True,
-                 world: str | None = None, start_timeout_s: float = 20.0) -> None:
+                 world: str | None = None, camera: bool = False, start_timeout_s: float = 20.0) -> None:
         """The emulated vehicle a station before us left running in `run_dir` (`adopted`), or a new one."""
         self.run_dir = run_dir
         run_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
@@ -68,21 +82,22 @@ class Emulator:
         self._conn: socket.socket | None = None
         self.proc: subprocess.Popen[str] | None = None
         self.pid = 0
+        self.camera_uri: str | None = None  # the emulated AI-deck's stream, when it carries one
         found = self._find()
         self.adopted = found is not None
         if found is not None:
-            self.uri, self.pid = found
+            self.uri, self.pid, self.camera_uri = found
         else:
-            world_args = [] if world is None else ["--world", world]
-            self.uri, self.pid = self._spawn([
+            extra = ([] if world is None else ["--world", world]) + (["--camera-port", "0"] if camera else [])
+            self.uri, self.pid, self.camera_uri = self._spawn([
                 "--seed", str(seed), "--battery-pct", str(battery_pct), "--thermal", "on" if thermal else "off",
-                *world_args], start_timeout_s)
+                *extra], start_timeout_s, camera)
 
-    def _find(self) -> tuple[str, int] | None:
+    def _find(self) -> tuple[str, int, str | None] | None:
         """The vehicle `vehicle.json` names, if it is still there and answers."""
         try:
             d = json.loads((self.run_dir / VEHICLE_FILE).read_text())
-            uri, pid = str(d["uri"]), int(d["pid"])
+            uri, pid, camera = str(d["uri"]), int(d["pid"]), d.get("camera")
         except (OSError, ValueError, KeyError, TypeError):
             return None
         if not _alive(pid):
@@ -91,26 +106,27 @@ class Emulator:
             self.truth()
         except EmulatorError:
             return None
-        return uri, pid
+        return uri, pid, None if camera is None else str(camera)
 
-    def _spawn(self, vehicle_args: list[str], timeout_s: float) -> tuple[str, int]:
+    def _spawn(self, vehicle_args: list[str], timeout_s: float, camera: bool) -> tuple[str, int, str | None]:
         proc = self.proc = subprocess.Popen(
             [sys.executable, "-m", "firmware_bridge", "--udp-port", "0", "--control", str(self.control),
              "--idle-exit-s", str(IDLE_EXIT_S), *vehicle_args],
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True, start_new_session=True,
             preexec_fn=_ordinary_priority)
         assert proc.stdout is not None
-        ready, _, _ = select.select([proc.stdout], [], [], timeout_s)
-        uri = proc.stdout.readline().strip() if ready else ""
+        printed = _lines(proc, 2 if camera else 1, timeout_s) + ["", ""]
+        uri, camera_uri = printed[0], printed[1] if camera else None
         proc.stdout.close()  # (it prints nothing more: its replies go to the control socket)
-        if not uri.startswith("udp://"):
+        if not uri.startswith("udp://") or (camera and not str(camera_uri).startswith("tcp://")):
             self.stop()
-            raise EmulatorError(f"the emulator printed {uri!r} within {timeout_s} s, not its URI "
-                                f"(exit code {proc.poll()})")
+            raise EmulatorError(f"the emulator printed {uri!r} {camera_uri or ''} within {timeout_s} s, not its "
+                                f"URIs (exit code {proc.poll()})")
         tmp = self.run_dir / (VEHICLE_FILE + ".new")
-        tmp.write_text(json.dumps({"uri": uri, "pid": proc.pid, "control": str(self.control)}))
+        tmp.write_text(json.dumps({"uri": uri, "pid": proc.pid, "control": str(self.control), "camera": camera_uri}))
         tmp.replace(self.run_dir / VEHICLE_FILE)
-        return uri, proc.pid
+        return uri, proc.pid, camera_uri
+
 
     def _connected(self) -> socket.socket:
         if self._conn is None:

@@ -26,6 +26,7 @@ from protocols.errors import ProtocolError
 from protocols.messages import (
     TOPICS,
     Battery,
+    Detections,
     DutyCycle,
     FaultStatus,
     FlightState,
@@ -37,7 +38,7 @@ from protocols.messages import (
 )
 
 READ = (FlightState.TOPIC, Setpoint.TOPIC, Battery.TOPIC, DutyCycle.TOPIC, FaultStatus.TOPIC, LinkHealth.TOPIC,
-        SessionEvent.TOPIC, MissionStatus.TOPIC)
+        SessionEvent.TOPIC, MissionStatus.TOPIC, Detections.TOPIC)
 AIRBORNE_STATES = frozenset(s.value for s in AIRBORNE)
 TOUCHDOWN_STATES = frozenset({"landed", "emergency_stopped", "disarmed"})
 MIN_PHASE_S = 0.05  # shorter is the mission's first status catching up with the session's transition

@@ -5,7 +5,8 @@ It shows the trajectory from above and in 3D with the waypoints and the geofence
 separation against the setpoint; battery voltage and the predicted remaining time; each motor's
 duty cycle; the faults on a timeline; the link's quality; the flight's phases and its summary
 (groundstation/recorder/flight_log.py reads them); a survey's thermal map, coverage and roof table
-(groundstation/recorder/survey.py maps them); built of groundstation/report_page.py's parts.
+(groundstation/recorder/survey.py maps them); a tracking flight's errors over time and their CDFs
+beside the paper's; built of groundstation/report_page.py's parts.
 matplotlib is imported only when a report is drawn: importing this module does not load it."""
 
 from __future__ import annotations
@@ -23,7 +24,17 @@ from groundstation.mapping.products import ROOF_COLUMNS
 from groundstation.recorder.check import LogError
 from groundstation.recorder.flight_log import FlightLog, Phase, Summary, phases, read_flight, summarise
 from groundstation.recorder.survey import map_flight, products
-from protocols.messages import Battery, DutyCycle, FaultStatus, FlightState, LinkHealth, SessionEvent, Setpoint
+from groundstation.tracking.follow import errors
+from protocols.messages import (
+    Battery,
+    Detections,
+    DutyCycle,
+    FaultStatus,
+    FlightState,
+    LinkHealth,
+    SessionEvent,
+    Setpoint,
+)
 from protocols.telemetry import PWM_MAX
 
 MAX_POINTS = 3000  # per line drawn: a long flight is thinned, never its phases' figures
@@ -349,6 +360,57 @@ def _survey(log: FlightLog) -> str:
             f"</figure><div>{doc.table(header, rows)}</div></div>")
 
 
+def _tracked(log: FlightLog) -> bool:
+    return any(e["to_state"] == "tracking" for e in log.rows[SessionEvent.TOPIC])
+
+
+def tracking_errors(log: FlightLog) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """While tracking, each frame whose target was detected in it: its time, and the paper's lateral
+    and height errors (the target's centre from the frame's, % of the frame's width and height)."""
+    t, lateral, height = [], [], []
+    for d in log.rows[Detections.TOPIC]:
+        if d["target_id"] is None or d["target_id"] not in d["track_id"]:
+            continue
+        i = d["track_id"].index(d["target_id"])
+        if d["track_unseen_s"][i] > 0:
+            continue
+        box = (d["track_x0"][i], d["track_y0"][i], d["track_x1"][i], d["track_y1"][i])
+        lat, hgt = errors(box, d["width"], d["height"])
+        t.append((d["t_ns"] - log.t0_ns) / 1e9)
+        lateral.append(100 * lat)
+        height.append(100 * hgt)
+    return np.array(t), np.array(lateral), np.array(height)
+
+
+def _tracking(log: FlightLog) -> str:
+    """The tracking errors over time and their CDFs beside the paper's (Fig. 14: 90 % within 12.5 %
+    lateral and 21 % height)."""
+    t, lateral, height = tracking_errors(log)
+    if not len(t):
+        return "<p>No frame with the target detected while tracking.</p>"
+    fig, ax = doc.new_figure(7.5, 3.6)
+    ax.plot(t, lateral, color=doc.OURS, linewidth=1.2, label="lateral (% of the frame's width, right +)")
+    ax.plot(t, height, color="#e67e22", linewidth=1.2, label="height (% of the frame's height, up +)")
+    ax.axhline(0.0, color="#999999", linewidth=0.8)
+    ax.set_xlabel("time since arming (s)")
+    ax.set_ylabel("% of the frame")
+    fig.legend(fontsize=8, loc="outside upper center", ncol=2)
+    over_time = doc.figure(fig, "The target's centre from the frame's centre, frame by frame while tracking")
+    cdfs = []
+    for name, values, paper in (("lateral", lateral, 12.5), ("height", height, 21.0)):
+        fig, ax = doc.new_figure(3.8, 3.2)
+        doc.cdf(ax, list(np.abs(values)), len(values), f"ours ({len(values)} frames)", doc.OURS)
+        doc.mark_paper(ax, paper, 0.9, f"paper: 90 % within {paper:g} %")
+        ax.set_xlabel(f"{name} error (% of the frame)")
+        ax.set_ylabel("share of frames")
+        ax.legend(fontsize=8, loc="lower right")
+        cdfs.append(doc.figure(fig, f"CDF of the {name} error, beside the paper's 90th percentile"))
+    rows = [("frames with the target detected", len(t)),
+            ("lateral error p90 (%)", round(float(np.percentile(np.abs(lateral), 90)), 1)),
+            ("height error p90 (%)", round(float(np.percentile(np.abs(height), 90)), 1))]
+    return f'{over_time}<div class="grid">{"".join(cdfs)}<div>{doc.table([], rows)}</div></div>'
+
+
 def render(log: FlightLog) -> str:
     """The report page of a flight already read."""
     ps = phases(log)
@@ -366,6 +428,7 @@ def render(log: FlightLog) -> str:
         doc.section("Phases", _phase_table(ps)),
         doc.section("Plots", f'<div class="grid">{"".join(plots)}</div>'),
         *([doc.section("Survey", _survey(log))] if log.mission is not None and log.mission.surveys else []),
+        *([doc.section("Tracking", _tracking(log))] if _tracked(log) else []),
         doc.section("Session events", _event_table(log)),
     ]
     title = _mission_name(log) if log.mission is not None else log.path.stem

@@ -9,7 +9,13 @@ with no set-up:
   temperatures stay on `/camera/thermal`);
 - `/log` (`foxglove.Log`): the session's events and the station's log lines (`/station/log`);
 - `/survey/thermal_map` and `/survey/height_map` (`foxglove.Grid`, one float32 field each,
-  `temperature` in C or `height` in m, NaN where nothing was seen): the live survey's maps.
+  `temperature` in C or `height` in m, NaN where nothing was seen): the live survey's maps;
+- `/camera/front` (`foxglove.CompressedImage`: the deck's JPEG as it came, a raw stream's frames
+  as PNG, so that the topic keeps one schema) at the recorded rate (`camera_fps`; None: every
+  frame), and
+  `/camera/front/detections` (`foxglove.ImageAnnotations`, stamped with its frame's time so that
+  Foxglove's image panel lays them on it): the detector's boxes thin, the tracks thick, the
+  target's red with its id.
 
 Written for the recorder; the live Foxglove bridge shows the same."""
 
@@ -20,15 +26,18 @@ import math
 from collections import deque
 from typing import Any
 
+import cv2
 import foxglove.messages as fm
 import numpy as np
 
 from groundstation.bus import Interval
 from groundstation.config import BALLOON_DIAMETER_M
 from groundstation.thermal import thermal_rgb
-from protocols.messages import FlightState, LogLine, SessionEvent, SurveyGrid, ThermalFrame
+from protocols.messages import Detections, FlightState, FrontFrame, LogLine, SessionEvent, SurveyGrid, ThermalFrame
 
 TF, SCENE, THERMAL_IMAGE, LOG = "/tf", "/scene", "/camera/thermal/image", "/log"
+FRONT_IMAGE, FRONT_ANNOTATIONS = "/camera/front", "/camera/front/detections"
+CAMERA_FPS = 5.0  # the front camera's frames recorded per second, unless the user says otherwise
 SURVEY_LAYERS = {"thermal": ("/survey/thermal_map", "temperature"), "height": ("/survey/height_map", "height")}
 WORLD, VEHICLE = "room", "beavis"
 SCENE_HZ = 2.0
@@ -68,8 +77,9 @@ def _box_edges(lo: list[float], hi: list[float]) -> list[fm.Point3]:
 class FoxgloveView:
     """Turns bus messages into Foxglove messages; keeps what a scene needs (the trail, the mission)."""
 
-    def __init__(self, balloon_diameter_m: float = BALLOON_DIAMETER_M) -> None:
+    def __init__(self, balloon_diameter_m: float = BALLOON_DIAMETER_M, camera_fps: float | None = CAMERA_FPS) -> None:
         self.balloon_m = balloon_diameter_m
+        self._camera_every = None if camera_fps is None else Interval(1.0 / camera_fps)
         self._trail: deque[tuple[float, float, float]] = deque(maxlen=int(TRAIL_S * TRAIL_HZ))
         self._trail_every = Interval(1.0 / TRAIL_HZ)
         self._scene_every = Interval(1.0 / SCENE_HZ)
@@ -93,6 +103,10 @@ class FoxgloveView:
                 cell_size=fm.Vector2(x=msg.cell_m, y=msg.cell_m), row_stride=4 * msg.width, cell_stride=4,
                 fields=[fm.PackedElementField(name=field, offset=0, type=fm.PackedElementFieldNumericType.Float32)],
                 data=np.asarray(msg.values, dtype="<f4").tobytes()))]
+        if isinstance(msg, FrontFrame):
+            return self._front(msg, wall_ns)
+        if isinstance(msg, Detections):
+            return [(FRONT_ANNOTATIONS, image_annotations(msg, wall_ns - (msg.t_ns - msg.frame_t_ns)))]
         if isinstance(msg, LogLine):
             return [(LOG, fm.Log(timestamp=_stamp(wall_ns), level=LEVELS.get(msg.level, fm.LogLevel.Info),
                                  message=msg.message, name=f"{msg.process}.{msg.name}", file="", line=0))]
@@ -102,6 +116,16 @@ class FoxgloveView:
             return [(LOG, fm.Log(timestamp=_stamp(wall_ns), level=level, message=text, name=f"session.{msg.kind}",
                                  file="", line=0))]
         return []
+
+    def _front(self, frame: FrontFrame, wall_ns: int) -> list[tuple[str, Any]]:
+        if self._camera_every is not None and not self._camera_every.due(frame.t_ns):
+            return []
+        data, fmt = frame.data, "jpeg"
+        if frame.format == "raw":
+            pixels = np.frombuffer(frame.data, np.uint8).reshape(frame.height, frame.width)
+            data, fmt = cv2.imencode(".png", pixels)[1].tobytes(), "png"
+        return [(FRONT_IMAGE, fm.CompressedImage(timestamp=_stamp(wall_ns), frame_id="front_camera", data=data,
+                                                 format=fmt))]
 
     def _flight_state(self, fs: FlightState, wall_ns: int) -> list[tuple[str, Any]]:
         out: list[tuple[str, Any]] = [(TF, fm.FrameTransform(
@@ -146,3 +170,25 @@ class FoxgloveView:
                    fm.LinePrimitive(type=fm.LinePrimitiveLineType.LineList, pose=_pose(), thickness=0.01,
                                     scale_invariant=False, points=_box_edges(fence["min"], fence["max"]),
                                     color=_colour(0.24, 0.47, 0.86))])
+
+
+def image_annotations(d: Detections, frame_wall_ns: int) -> fm.ImageAnnotations:
+    """One frame's boxes as Foxglove draws them over the image: the detector's thin and grey, the
+    tracks thick and green, the target's red, each track labelled with its id."""
+    t = _stamp(frame_wall_ns)
+    points, texts = [], []
+
+    def box(x0: float, y0: float, x1: float, y1: float, colour: fm.Color, width: float) -> fm.PointsAnnotation:
+        corners = [fm.Point2(x=x0, y=y0), fm.Point2(x=x1, y=y0), fm.Point2(x=x1, y=y1), fm.Point2(x=x0, y=y1)]
+        return fm.PointsAnnotation(timestamp=t, type=fm.PointsAnnotationType.LineLoop, points=corners,
+                                   outline_color=colour, thickness=width)
+
+    for x0, y0, x1, y1 in zip(d.det_x0, d.det_y0, d.det_x1, d.det_y1, strict=True):
+        points.append(box(x0, y0, x1, y1, _colour(0.8, 0.8, 0.8, 0.8), 1.0))
+    for tid, x0, y0, x1, y1 in zip(d.track_id, d.track_x0, d.track_y0, d.track_x1, d.track_y1, strict=True):
+        colour = _colour(1.0, 0.2, 0.2) if tid == d.target_id else _colour(0.2, 0.9, 0.3)
+        points.append(box(x0, y0, x1, y1, colour, 3.0 if tid == d.target_id else 2.0))
+        label = f"person {tid}" + (" (target)" if tid == d.target_id else "")
+        texts.append(fm.TextAnnotation(timestamp=t, position=fm.Point2(x=x0, y=max(0.0, y0 - 2.0)), text=label,
+                                       font_size=12.0, text_color=colour, background_color=_colour(0, 0, 0, 0.6)))
+    return fm.ImageAnnotations(points=points, texts=texts)

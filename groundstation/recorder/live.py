@@ -3,9 +3,10 @@
 shows the recorded one.
 
 It carries what the logs carry: every bus topic as JSON under the JSON Schema the recorder writes
-(`beavis.<Class>`), and the Foxglove well-known topics `FoxgloveView` derives (/tf, /scene,
-/camera/thermal/image, /log). Every topic of `TOPICS` is advertised from the start, so a client
-sees them all at connect, before the flight publishes any.
+(`beavis.<Class>`; the front camera's frames only as images, `AS_JSON`), and the Foxglove
+well-known topics `FoxgloveView` derives (/tf, /scene, /camera/thermal/image, /camera/front and
+its detections, /log), every frame of the camera for a client that watches it. Every topic is
+advertised from the start, so a client sees them all at connect, before the flight publishes any.
 
 It must never hold up the bus's publisher (in the API process, the flight process's bridge
 reader): it takes messages from a bounded queue on its own thread, and a full queue drops the
@@ -24,14 +25,31 @@ from collections.abc import Callable
 from typing import Any
 
 import foxglove
-from foxglove.channels import FrameTransformChannel, GridChannel, LogChannel, RawImageChannel, SceneUpdateChannel
+from foxglove.channels import (
+    CompressedImageChannel,
+    FrameTransformChannel,
+    GridChannel,
+    ImageAnnotationsChannel,
+    LogChannel,
+    RawImageChannel,
+    SceneUpdateChannel,
+)
 
 from groundstation.bus import Bus, Inbox
 from groundstation.config import BALLOON_DIAMETER_M
-from groundstation.recorder.foxglove import LOG, SCENE, SURVEY_LAYERS, TF, THERMAL_IMAGE, FoxgloveView
+from groundstation.recorder.foxglove import (
+    FRONT_ANNOTATIONS,
+    FRONT_IMAGE,
+    LOG,
+    SCENE,
+    SURVEY_LAYERS,
+    TF,
+    THERMAL_IMAGE,
+    FoxgloveView,
+)
 from groundstation.recorder.legacy import LegacyDoor
 from groundstation.recorder.logfile import LogClock
-from protocols.messages import TOPICS, MissionStatus, ThermalFrame, encode_json, json_schema
+from protocols.messages import TOPICS, MissionStatus, ThermalFrame, as_json, encode_json, json_schema
 
 SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk 0.30's server accepts; legacy.py adds foxglove.websocket.v1
 BACKLOG = 1024  # outgoing messages the server buffers per client (it drops a slow client's oldest)
@@ -51,7 +69,8 @@ def _typed_channels(context: foxglove.Context) -> dict[str, Any]:
     grids = {topic: GridChannel(topic, context=context) for topic, _ in SURVEY_LAYERS.values()}
     return {TF: FrameTransformChannel(TF, context=context), SCENE: SceneUpdateChannel(SCENE, context=context),
             THERMAL_IMAGE: RawImageChannel(THERMAL_IMAGE, context=context), LOG: LogChannel(LOG, context=context),
-            **grids}
+            FRONT_IMAGE: CompressedImageChannel(FRONT_IMAGE, context=context),
+            FRONT_ANNOTATIONS: ImageAnnotationsChannel(FRONT_ANNOTATIONS, context=context), **grids}
 
 
 class LiveBridge:
@@ -65,11 +84,11 @@ class LiveBridge:
         self.bus = bus
         self.host = host
         self.clock = LogClock()
-        self.view = FoxgloveView(balloon_diameter_m)
+        self.view = FoxgloveView(balloon_diameter_m, camera_fps=None)  # (live: every frame, for whoever watches)
         self._mission_json = mission_json
         self._mission_id: str | None = None
         self._context = foxglove.Context()
-        self._json = {topic: _json_channel(self._context, topic, cls) for topic, cls in TOPICS.items()}
+        self._json = {topic: _json_channel(self._context, topic, cls) for topic, cls in TOPICS.items() if as_json(cls)}
         self._typed = _typed_channels(self._context)
         try:  # (the SDK's server on a loopback port of its own, behind the door that takes both names)
             self._server = foxglove.start_server(name=name, host="127.0.0.1", port=0, context=self._context,
@@ -113,10 +132,10 @@ class LiveBridge:
         t_ns = getattr(msg, "t_ns", None)
         log_time = self.clock.wall_ns(t_ns if isinstance(t_ns, int) else time.monotonic_ns())
         channel = self._json.get(topic)
-        if channel is None:  # (a topic outside TOPICS: advertised when it first appears)
+        if channel is None and as_json(type(msg)):  # (a topic outside TOPICS: advertised when it first appears)
             channel = self._json[topic] = _json_channel(self._context, topic, type(msg))
-        logged = channel.has_sinks()
-        if logged:
+        logged = channel is not None and channel.has_sinks()
+        if channel is not None and logged:
             channel.log(encode_json(msg), log_time=log_time)
         if isinstance(msg, MissionStatus) and msg.mission_id and msg.mission_id != self._mission_id:
             self._note_mission(msg.mission_id)

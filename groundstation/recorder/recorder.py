@@ -21,11 +21,11 @@ from typing import Any
 
 from groundstation.bus import Bus, Inbox
 from groundstation.config import BALLOON_DIAMETER_M
-from groundstation.recorder.foxglove import FoxgloveView
+from groundstation.recorder.foxglove import CAMERA_FPS, FoxgloveView
 from groundstation.recorder.logfile import LogClock, LogFile, unused_path
 from groundstation.recorder.metadata import Metadata
 from groundstation.session.states import SessionState as S
-from protocols.messages import MissionStatus, RecorderStatus, SessionEvent, severity_of
+from protocols.messages import MissionStatus, RecorderStatus, SessionEvent, as_json, severity_of
 
 FLIGHT_ENDS = frozenset({S.DISARMED.value, S.LANDED.value, S.EMERGENCY_STOPPED.value})
 STATUS_S = 1.0
@@ -35,10 +35,11 @@ class Recorder:
     def __init__(self, bus: Bus, log_dir: str | Path, depth: int = 100_000,
                  metadata: Callable[[], Metadata] | None = None,
                  mission: Callable[[str], dict[str, str]] | None = None,
-                 balloon_diameter_m: float = BALLOON_DIAMETER_M) -> None:
+                 balloon_diameter_m: float = BALLOON_DIAMETER_M, camera_fps: float | None = CAMERA_FPS) -> None:
         """`metadata()`: what each new file records about the station and the vehicle;
         `mission(id)`: the mission a flight starts, recorded in its file. Both are called on the
-        writer thread; a failure leaves them out, never the file."""
+        writer thread; a failure leaves them out, never the file. `camera_fps`: the front
+        camera's frames kept per second (None: every one)."""
         self.bus = bus
         self.dir = Path(log_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
@@ -46,7 +47,7 @@ class Recorder:
         self._metadata = metadata
         self._mission = mission
         self._missions_noted: set[str] = set()
-        self.view = FoxgloveView(balloon_diameter_m)
+        self.view = FoxgloveView(balloon_diameter_m, camera_fps)
         self.ground = self._open("ground")
         self.flight: LogFile | None = None
         self.files: list[Path] = [self.ground.path]
@@ -105,7 +106,8 @@ class Recorder:
             self.flights.append(self.flight.path)
             self._missions_noted = set()
         log = self.flight or self.ground
-        log_time = log.add(topic, msg)
+        # (a front frame goes as Foxglove's image only, at the recorded rate: FrontFrame.AS_JSON)
+        log_time = log.add(topic, msg) if as_json(type(msg)) else log.clock.wall_ns(msg.t_ns)
         for ftopic, fmsg in self.view.convert(msg, log_time):
             log.add_foxglove(ftopic, fmsg, log_time)
         self.written += 1

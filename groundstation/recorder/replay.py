@@ -25,6 +25,7 @@ from groundstation.mission.energy import EnergyEstimate
 from groundstation.mission.model import Mission
 from groundstation.recorder.check import LogError, verify
 from groundstation.session.states import CommandRefused
+from groundstation.tracking.follow import TrackStart
 from protocols.control_lines import Injection
 from protocols.errors import ProtocolError
 from protocols.messages import (
@@ -227,6 +228,8 @@ class Replay:
     def pause(self, by: str = "pilot") -> None: self._refuse("pause")
     def resume(self, by: str = "pilot") -> None: self._refuse("resume")
     def skip(self, by: str = "pilot") -> None: self._refuse("skip")
+    def track(self, request: TrackStart, by: str = "pilot") -> None: self._refuse("tracking")
+    def track_stop(self, by: str = "pilot") -> None: self._refuse("stopping tracking")
     def return_home(self, by: str = "pilot") -> None: self._refuse("return")
     def land(self, by: str = "pilot") -> None: self._refuse("land")
     def emergency_stop(self, by: str = "pilot") -> None: self._refuse("emergency stop")

@@ -8,11 +8,22 @@ import math
 import time
 from dataclasses import replace
 
+from groundstation.flight.command import Command
+from groundstation.flight.controller import Mode
 from groundstation.session.commands import Commands
 from groundstation.session.failsafe import failsafe
 from groundstation.session.machine import Machine
 from groundstation.session.states import AIRBORNE, ON_THE_GROUND, SessionState
-from protocols.messages import Battery, FaultStatus, FlightState, LinkEvent, MissionStatus, MotorCommandSent
+from groundstation.tracking.follow import STEER_WITHIN_S
+from protocols.messages import (
+    Battery,
+    Detections,
+    FaultStatus,
+    FlightState,
+    LinkEvent,
+    MissionStatus,
+    MotorCommandSent,
+)
 from protocols.status import FaultRecord
 
 S = SessionState
@@ -42,6 +53,7 @@ class Autopilot:
         bus.on(FlightState, lambda fs: self.publish_mission_status(fs.t_ns), interval_s=1.0 / MISSION_STATUS_HZ)
         bus.on(FaultStatus, self._on_fault)
         bus.on(LinkEvent, self._on_link)
+        bus.on(Detections, self._on_detections)
 
     def _on_battery(self, b: Battery) -> None:
         self.s.battery = b
@@ -88,7 +100,7 @@ class Autopilot:
             s.hold(restart=True)
             s.go(S.HOLDING, f"link back after {lost_s:.1f} s: holding, then resuming the mission", "auto")
             s.resume_in = SETTLE_TICKS
-        elif prev in (S.HOLDING, S.MISSION, S.RETURNING, S.LANDING):
+        elif prev in (S.HOLDING, S.MISSION, S.TRACKING, S.RETURNING, S.LANDING):
             s.hold(restart=True)
             longer = f" after {lost_s:.1f} s" if prev == S.MISSION else ""
             s.go(S.HOLDING, f"link back{longer}: holding where it is (resume to continue the mission)", "auto")
@@ -115,6 +127,8 @@ class Autopilot:
                 self._mission_tick(fs)
             elif st == S.HOLDING and self.s.resume_in is not None:
                 self._settle()
+            elif st == S.TRACKING:
+                self._target_lost()
             elif st == S.RETURNING and math.dist(s.pos, s.recovery) < RETURN_REACH_M:
                 self.commands.descend("at the recovery point: landing", "auto")
             near = math.dist(s.pos[:2], s.recovery[:2]) < RECOVERY_REACH_M
@@ -126,6 +140,33 @@ class Autopilot:
                 if s.still_ticks >= LANDED_TICKS:
                     self._landed()
             self._failsafes()
+
+    def _on_detections(self, d: Detections) -> None:
+        """Tracking: the setpoint that centres the target, from this frame's track of it (or, for a
+        few seconds without one, towards where the person is going)."""
+        s = self.s
+        with s.lock:
+            run = s.tracking
+            if s.state != S.TRACKING or run is None:
+                return
+            i = d.track_id.index(d.target_id) if d.target_id in d.track_id else None
+            fresh = i is not None and d.track_unseen_s[i] <= STEER_WITHIN_S
+            box = (d.track_x0[i], d.track_y0[i], d.track_x1[i], d.track_y1[i]) if i is not None and fresh else None
+            go = run.pursuit.aim(d.frame_t_ns / 1e9, (*s.pos, s.yaw), box, (d.width, d.height),
+                                 i is not None and d.track_unseen_s[i] == 0)
+            if fresh and go is not None:
+                if run.target_id != d.target_id:
+                    s.note(f"tracking person {d.target_id}, about {go.distance_m:.1f} m away", "auto", "tracking")
+                run.target_id, run.last_seen_s = d.target_id, time.monotonic()
+            if go is not None:
+                s.command(Command(Mode.GOTO, go.target, yaw_rad=go.yaw_rad, speed_mps=run.request.settings.speed_mps,
+                                  recovery=s.recovery))
+
+    def _target_lost(self) -> None:
+        run = self.s.tracking
+        if run is not None and time.monotonic() - run.last_seen_s > run.request.lost_after_s:
+            self.s.note(f"target lost: not seen for {run.request.lost_after_s:g} s", "auto", "target")
+            self.commands.stop_tracking("target lost: holding", "auto")
 
     def _settle(self) -> None:
         """A tick of holding after a short link loss: the mission resumes once it has held long enough."""

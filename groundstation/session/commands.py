@@ -5,6 +5,7 @@ the autopilot and the failsafes order. Every one ends in a transition or a noted
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import replace
 
 from groundstation.flight.command import Command
@@ -15,6 +16,8 @@ from groundstation.mission.model import RETURN_SPEED_MPS, Mission
 from groundstation.mission.survey import taller_roof
 from groundstation.session.machine import DEFAULT_FENCE, Machine
 from groundstation.session.states import AIRBORNE, CommandRefused, SessionState, allowed, require
+from groundstation.tracking.follow import TrackingRun, TrackStart
+from protocols.messages import TrackRequest
 from protocols.telemetry import TOF_MAX_M, TOF_MIN_M
 
 S = SessionState
@@ -155,6 +158,35 @@ class Commands:
             s.executor.skip()
             s.note(f"skipped to waypoint {s.executor.leg + 1}", by, "waypoint")
 
+    def track(self, request: TrackStart, by: str = "pilot") -> None:
+        """Follow a person the front camera sees: the largest in view, or the one under a pixel."""
+        s = self.s
+        with s.lock:
+            require(s.state, "track")
+            if s.camera_uri is None:
+                raise CommandRefused("no front camera to track with: the emulated deck (serve --sim-camera on) "
+                                     "or a real one (serve --camera tcp://HOST:5000)")
+            if s.executor is not None:
+                s.executor.pause()
+            s.tracking = TrackingRun(request, last_seen_s=time.monotonic())
+            s.bus.publish(TrackRequest(t_ns=time.monotonic_ns(), choose=request.choose, u_px=request.u_px,
+                                       v_px=request.v_px))
+            if s.state != S.TRACKING:
+                s.hold()
+            whom = "the largest person in view" if request.choose == "largest" else (
+                f"the person at ({request.u_px:.0f}, {request.v_px:.0f}) px")
+            s.go(S.TRACKING, f"tracking {whom}", by)
+
+    def track_stop(self, by: str = "pilot") -> None:
+        with self.s.lock:
+            require(self.s.state, "track_stop")
+            self.stop_tracking("tracking stopped: holding", by)
+
+    def stop_tracking(self, reason: str, by: str) -> None:
+        """Holding where it is (the machine lets the target go): the pilot's stop, a target lost too long."""
+        self.s.hold()
+        self.s.go(S.HOLDING, reason, by)
+
     def return_home(self, by: str = "pilot") -> None:
         with self.s.lock:
             require(self.s.state, "return_home")
@@ -205,9 +237,11 @@ class Commands:
             elif action == "hold" and st == S.MISSION:
                 self.pause(by="auto")
                 s.note(f"{said}: holding, the mission paused", "auto", "pilot")
-            elif action == "return" and st in (S.HOLDING, S.MISSION):
+            elif action == "hold" and st == S.TRACKING:
+                self.stop_tracking(f"{said}: tracking stopped, holding", "auto")
+            elif action == "return" and st in (S.HOLDING, S.MISSION, S.TRACKING):
                 self.go_home(f"{said}: returning to the recovery point", "auto")
-            elif action == "land" and st in (S.HOLDING, S.MISSION, S.RETURNING):
+            elif action == "land" and st in (S.HOLDING, S.MISSION, S.TRACKING, S.RETURNING):
                 self.descend(f"{said}: landing", "auto")
             else:
                 s.note(f"{said}: {st.value} goes on", "auto", "pilot")

@@ -25,14 +25,14 @@ def failsafe(state: SessionState, pos: Vec3, battery: Battery, fence: Geofence) 
     """The failsafe due now, if any: a geofence breach returns to the recovery point (judged on the
     estimate; below the floor face is no breach), a low battery returns, a critical one lands
     where the vehicle is."""
-    breach = fence.breach(pos) if state in (S.HOLDING, S.MISSION) else None
+    breach = fence.breach(pos) if state in (S.HOLDING, S.MISSION, S.TRACKING) else None
     if breach:
         return Failsafe("geofence", f"geofence breach: {breach}", "return", "geofence breach: returning")
-    if battery.state == "critical" and state in (S.HOLDING, S.MISSION, S.RETURNING):
+    if battery.state == "critical" and state in (S.HOLDING, S.MISSION, S.TRACKING, S.RETURNING):
         return Failsafe(
             "battery", f"battery critical ({battery.charge_pct:.1f}%)", "land", "battery critical: landing here"
         )
-    if battery.state == "low" and state in (S.HOLDING, S.MISSION):
+    if battery.state == "low" and state in (S.HOLDING, S.MISSION, S.TRACKING):
         return Failsafe(
             "battery",
             f"battery low ({battery.charge_pct:.1f}%)",

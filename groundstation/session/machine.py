@@ -23,7 +23,8 @@ from groundstation.mission.executor import MissionExecutor
 from groundstation.mission.model import Geofence, Vec3
 from groundstation.session.control_loop import ControlLoop
 from groundstation.session.states import SessionState, check_transition
-from protocols.messages import Battery, SessionEvent, severity_of
+from groundstation.tracking.follow import TrackingRun
+from protocols.messages import Battery, SessionEvent, TrackRequest, severity_of
 from protocols.status import FaultRecord, RoofOutline
 from protocols.telemetry import TOF_MAX_M
 from protocols.world import load, outlines
@@ -71,6 +72,8 @@ class Machine:
         self.state_ticks = 0  # every FlightState since the start
         self.still_ticks = 0  # consecutive ticks on the floor with the motors off, while landing
         self.resume_in: int | None = None  # ticks of holding left before a mission paused by a short loss resumes
+        self.tracking: TrackingRun | None = None  # the person followed, while tracking
+        self.camera_uri: str | None = None  # where the front camera's stream is read from, once it runs
         self._closed = threading.Event()
 
     # --- the state machine ---------------------------------------------------------------------
@@ -79,6 +82,9 @@ class Machine:
         frm, self.state = self.state, to
         if to != S.HOLDING:
             self.resume_in = None  # (a mission waiting to resume after a short loss: the pilot decided otherwise)
+        if to != S.TRACKING and self.tracking is not None:  # (whatever ends tracking lets the target go)
+            self.tracking = None
+            self.bus.publish(TrackRequest(t_ns=time.monotonic_ns(), choose="stop"))
         self._event(frm, to, reason, by)
 
     def _event(self, frm: SessionState, to: SessionState, reason: str, by: str, kind: str = "transition",

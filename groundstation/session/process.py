@@ -40,6 +40,7 @@ from groundstation.config import SessionConfig
 from groundstation.mission.energy import EnergyEstimate
 from groundstation.mission.model import Mission
 from groundstation.session.states import ON_THE_GROUND, CommandRefused
+from groundstation.tracking.follow import TrackStart
 from protocols.control_lines import Injection, SimTruth
 from protocols.status import FlightSummary, LoopStats, ParamInfo, VehicleSnapshot
 
@@ -69,6 +70,8 @@ class CommandsApi(Protocol):
     def pause(self, by: str = "pilot") -> None: ...
     def resume(self, by: str = "pilot") -> None: ...
     def skip(self, by: str = "pilot") -> None: ...
+    def track(self, request: TrackStart, by: str = "pilot") -> None: ...
+    def track_stop(self, by: str = "pilot") -> None: ...
     def return_home(self, by: str = "pilot") -> None: ...
     def land(self, by: str = "pilot") -> None: ...
     def emergency_stop(self, by: str = "pilot") -> None: ...
@@ -122,7 +125,7 @@ class FlightProcessError(RuntimeError):
     """The flight process died or stopped answering."""
 
 
-def _realtime() -> str:
+def realtime() -> str:
     """Ask the OS to run this process (and every thread it starts later) ahead of ordinary ones:
     on a busy 2-core machine the scheduler, not the GIL, decides when a tick runs. Falls back to a
     higher nice level, or to nothing where neither is permitted; says which it got."""
@@ -194,7 +197,7 @@ def _serve(methods: dict[str, Callable[..., object]], cmd: Connection,
 
 
 def _child(cfg: SessionConfig, cmd: Connection, topics: Connection) -> None:
-    priority = _realtime()  # first, so that cflib's threads inherit it
+    priority = realtime()  # first, so that cflib's threads inherit it
     from groundstation import log_lines
     from groundstation.bus import Bus
     from groundstation.session.session import Session  # noqa: F811 - (the runtime import of the name typed above)
@@ -470,6 +473,12 @@ class FlightClient:
 
     def skip(self, by: str = "pilot") -> None:
         self._p.call(FlightApi.skip, by)
+
+    def track(self, request: TrackStart, by: str = "pilot") -> None:
+        self._p.call(FlightApi.track, request, by)
+
+    def track_stop(self, by: str = "pilot") -> None:
+        self._p.call(FlightApi.track_stop, by)
 
     def return_home(self, by: str = "pilot") -> None:
         self._p.call(FlightApi.return_home, by)

@@ -52,6 +52,7 @@ class Readouts:
                 terrain=self.world.known_terrain(),
                 roofs=s.roofs,
                 allowed_commands=self.commands.allowed(),
+                camera_uri=s.camera_uri,
             )
 
     def flight_summary(self) -> FlightSummary:

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from groundstation.bus import Bus
 from groundstation.config import SessionConfig
+from groundstation.link.camera import CameraLink
 from groundstation.link.emulator import Emulator, EmulatorError
 from groundstation.link.errors import LinkError
 from groundstation.link.vehicle import VehicleLink
@@ -33,6 +34,7 @@ from groundstation.session.readouts import Readouts
 from groundstation.session.states import CommandRefused, SessionState
 from groundstation.session.vehicle_params import VehicleParams
 from groundstation.session.world import World
+from groundstation.tracking.live import LiveTracker
 
 S = SessionState
 FIRST_TICKS = 25  # a new connection's first estimates (0.25 s): its separation is the ToF's by then
@@ -46,6 +48,8 @@ class Session(Machine):
         # They live on the bus: the session hears the battery as everyone does, on /vehicle/battery.
         self.meters = (BatteryMeter(bus, cfg.profile), DutyMeter(bus))
         self._retry: threading.Thread | None = None
+        self.camera: CameraLink | None = None
+        self.tracker: LiveTracker | None = None
         self._run_dir: Path | None = None
         self.commands = Commands(self)
         self.params = VehicleParams(self.link)
@@ -62,8 +66,9 @@ class Session(Machine):
             if self.cfg.link == "sim":
                 cfg = self.cfg
                 self.emulator = Emulator(self.run_dir, seed=cfg.seed, battery_pct=cfg.sim_battery_pct,
-                                         thermal=cfg.sim_thermal, world=cfg.world)
+                                         thermal=cfg.sim_thermal, world=cfg.world, camera=cfg.sim_camera)
             self._connect(timeout_s)
+            self._start_camera()
         except (LinkError, EmulatorError) as exc:
             if retry_s is None or self.emulator is not None:
                 raise CommandRefused(str(exc), 503) from None
@@ -71,6 +76,16 @@ class Session(Machine):
                 target=self._keep_trying, args=(retry_s, timeout_s), name="session-connect", daemon=True
             )
             self._retry.start()
+
+    def _start_camera(self) -> None:
+        """The front camera's link and the person tracker, where there is a camera: a real deck's
+        (--camera) or the emulated vehicle's. They run on threads of their own, apart from the loop."""
+        uri = self.cfg.camera or (self.emulator.camera_uri if self.emulator is not None else None)
+        if uri is None:
+            return
+        self.camera = CameraLink(self.bus, uri).start()
+        self.tracker = LiveTracker(self.bus).start()
+        self.camera_uri = uri
 
     def _connect(self, timeout_s: float) -> None:
         uri = self.emulator.uri if self.emulator is not None else self.cfg.link
@@ -128,6 +143,9 @@ class Session(Machine):
             self._retry.join(timeout=30.0)
         if self.loop is not None:
             self.loop.stop()
+        for part in (self.tracker, self.camera):
+            if part is not None:
+                part.stop()
         if self.link.connected and not leave_flying:
             self.quietly(self.link.disarm)
         self.link.close()

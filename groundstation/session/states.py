@@ -13,6 +13,7 @@ class SessionState(StrEnum):
     ARMED = "armed"  # on the ground, motors enabled, idle
     HOLDING = "holding"
     MISSION = "mission"
+    TRACKING = "tracking"  # following a person the front camera sees
     RETURNING = "returning"
     FAULT_RECOVERY = "fault_recovery"
     LANDING = "landing"
@@ -21,7 +22,7 @@ class SessionState(StrEnum):
 
 
 S = SessionState
-AIRBORNE = frozenset({S.HOLDING, S.MISSION, S.RETURNING, S.FAULT_RECOVERY, S.LANDING})
+AIRBORNE = frozenset({S.HOLDING, S.MISSION, S.TRACKING, S.RETURNING, S.FAULT_RECOVERY, S.LANDING})
 ON_THE_GROUND = frozenset({S.DISARMED, S.ARMED, S.LANDED, S.EMERGENCY_STOPPED})
 _ANY_LOSS = {S.DISCONNECTED, S.EMERGENCY_STOPPED}
 TRANSITIONS: dict[SessionState, frozenset[SessionState]] = {
@@ -29,8 +30,9 @@ TRANSITIONS: dict[SessionState, frozenset[SessionState]] = {
     S.CONNECTING: frozenset({S.DISARMED, S.HOLDING, S.DISCONNECTED}),  # (holding: found in the air)
     S.DISARMED: frozenset({S.ARMED} | _ANY_LOSS),
     S.ARMED: frozenset({S.DISARMED, S.HOLDING, S.MISSION} | _ANY_LOSS),
-    S.HOLDING: frozenset({S.MISSION, S.RETURNING, S.LANDING, S.FAULT_RECOVERY} | _ANY_LOSS),
-    S.MISSION: frozenset({S.HOLDING, S.RETURNING, S.LANDING, S.FAULT_RECOVERY} | _ANY_LOSS),
+    S.HOLDING: frozenset({S.MISSION, S.TRACKING, S.RETURNING, S.LANDING, S.FAULT_RECOVERY} | _ANY_LOSS),
+    S.MISSION: frozenset({S.HOLDING, S.TRACKING, S.RETURNING, S.LANDING, S.FAULT_RECOVERY} | _ANY_LOSS),
+    S.TRACKING: frozenset({S.HOLDING, S.TRACKING, S.RETURNING, S.LANDING, S.FAULT_RECOVERY} | _ANY_LOSS),
     S.RETURNING: frozenset({S.LANDING, S.FAULT_RECOVERY} | _ANY_LOSS),
     S.LANDING: frozenset({S.LANDED, S.RETURNING, S.FAULT_RECOVERY} | _ANY_LOSS),
     S.FAULT_RECOVERY: frozenset({S.LANDED} | _ANY_LOSS),
@@ -50,8 +52,10 @@ ALLOWED: dict[str, tuple[str, frozenset[SessionState]]] = {
     "pause": ("pause", frozenset({S.MISSION})),
     "resume": ("resume", frozenset({S.HOLDING})),
     "skip": ("skip", frozenset({S.MISSION, S.HOLDING})),
-    "return_home": ("return", frozenset({S.HOLDING, S.MISSION, S.LANDING})),
-    "land": ("land", frozenset({S.HOLDING, S.MISSION, S.RETURNING})),
+    "track": ("tracking", frozenset({S.HOLDING, S.MISSION, S.TRACKING})),
+    "track_stop": ("stopping tracking", frozenset({S.TRACKING})),
+    "return_home": ("return", frozenset({S.HOLDING, S.MISSION, S.TRACKING, S.LANDING})),
+    "land": ("land", frozenset({S.HOLDING, S.MISSION, S.TRACKING, S.RETURNING})),
     "emergency_stop": ("emergency stop", frozenset(set(S) - {S.DISCONNECTED, S.CONNECTING, S.EMERGENCY_STOPPED})),
 }
 

@@ -1,5 +1,6 @@
 """The emulated vehicle's world, for tests and drills through the API: a motor fault (sent over the
-radio, as a real fault would show), a gust, an obstacle, a link cut, and the simulator's truth.
+radio, as a real fault would show), a gust, an obstacle, a link cut, a person for the front camera,
+and the simulator's truth.
 A real vehicle refuses all of it."""
 
 from __future__ import annotations
@@ -30,6 +31,10 @@ def described(what: injections.Injection) -> str:
         return (f"injected obstacle {what.x_max - what.x_min:.2f} m x {what.y_max - what.y_min:.2f} m, "
                 f"{what.top_m:.2f} m high, centred at ({_m((what.x_min + what.x_max) / 2)}, "
                 f"{_m((what.y_min + what.y_max) / 2)}) m{warm}, for {what.duration_s:g} s")
+    if isinstance(what, injections.Walker):
+        how = (f"walking {what.length_m:g} m at {what.speed_mps:g} m/s heading {what.heading_deg:g}°"
+               if what.speed_mps > 0 else f"standing, facing {what.heading_deg:g}°")
+        return f"person {what.person_id} put at ({_m(what.x)}, {_m(what.y)}) m, {how}"
     return f"injected link cut of {what.seconds:g} s"
 
 
@@ -49,6 +54,8 @@ class World:
     def inject(self, what: injections.Injection) -> None:
         """Emulated vehicle only: a motor fault (over the radio), a gust, an obstacle, a link cut."""
         emu = self._emulated()
+        if isinstance(what, injections.Walker) and self.s.camera_uri is None:
+            raise CommandRefused("the emulated vehicle carries no front camera to see a person (serve --sim-camera on)")
         try:
             if isinstance(what, injections.MotorFault):
                 self.s.link.inject_fault(what.motor, what.health)
@@ -59,7 +66,7 @@ class World:
         if isinstance(what, injections.Obstacle):
             with self.s.lock:
                 self._terrain.append((what, time.monotonic() + what.duration_s))
-        self.s.note(described(what), "pilot", "fault")
+        self.s.note(described(what), "pilot", "inject" if isinstance(what, injections.Walker) else "fault")
 
     def truth(self) -> injections.SimTruth:
         try:

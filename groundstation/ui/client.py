@@ -128,6 +128,13 @@ class ApiClient:
     def skip(self) -> CommandOut:
         return self._command("skip")
 
+    def track(self, target: str = "largest", u_px: float = 0.0, v_px: float = 0.0) -> CommandOut:
+        """Follow the largest person in view, or (`at`) the one under the frame's pixel (u_px, v_px)."""
+        return self._command("track", {"target": target, "u_px": u_px, "v_px": v_px})
+
+    def track_stop(self) -> CommandOut:
+        return self._command("track/stop")
+
     def return_home(self) -> CommandOut:
         return self._command("return")
 
@@ -210,6 +217,10 @@ class ApiClient:
 
     def cut_link(self, duration_s: float) -> CommandOut:
         return self._inject("link_cut", duration_s=duration_s)
+
+    def person(self, x: float, y: float, heading_deg: float, speed_mps: float, length_m: float) -> CommandOut:
+        return self._inject("person", person_id=1, x=x, y=y, heading_deg=heading_deg, speed_mps=speed_mps,
+                            length_m=length_m)
 
     def close(self) -> None:
         self.http.close()

@@ -17,6 +17,8 @@ from groundstation.ui.client import ApiClient, Refused
 from groundstation.ui.messages import Toasts
 from protocols.messages import (
     Battery,
+    CameraStats,
+    Detections,
     DutyCycle,
     FaultResiduals,
     FaultStatus,
@@ -57,6 +59,9 @@ class Now:
     events: list[SessionEvent] = field(default_factory=list)  # newest last
     replay: ReplayState | None = None  # where a replay is (None: a vehicle is flown)
     survey: SurveyStatus | None = None  # the live survey's, once one has flown
+    camera: CameraStats | None = None  # the front camera's stream
+    detections: Detections | None = None  # the newest frame's people
+    front_rgb: np.ndarray | None = None  # the newest front frame with its boxes drawn (once for every browser)
 
 
 V = TypeVar("V")

@@ -19,6 +19,7 @@ from groundstation.ui.client import ApiClient
 from groundstation.ui.cockpit import Cockpit, Listed, Now, Pane
 from groundstation.ui.panes.altitude import AltitudePane
 from groundstation.ui.panes.battery import BatteryPane
+from groundstation.ui.panes.camera import CameraPane
 from groundstation.ui.panes.commands import CommandsPane
 from groundstation.ui.panes.duty import DutyPane
 from groundstation.ui.panes.faults import FaultsPane
@@ -59,7 +60,7 @@ class Console:
         with fly:
             self.commands = CommandsPane(c, self.mission.editor)
             panes: list[Pane] = [self.commands, FlightPane(c), BatteryPane(c), AltitudePane(c), DutyPane(c),
-                                 ThermalPane(c), SurveyPane(c), FaultsPane(c), LinkPane(c)]
+                                 ThermalPane(c), CameraPane(c), SurveyPane(c), FaultsPane(c), LinkPane(c)]
             if emulated:
                 panes.append(InjectPane(c))
         with logs:

@@ -20,9 +20,11 @@ import viser
 
 from groundstation.api.station import Station
 from groundstation.thermal import thermal_rgb
+from groundstation.ui.camera_layer import CameraLayer
 from groundstation.ui.client import ApiClient
 from groundstation.ui.cockpit import Now
 from groundstation.ui.console import Console
+from groundstation.ui.panes.camera import annotated
 from groundstation.ui.panes.faults import RESIDUALS_HZ, RESIDUALS_S, residual_series
 from groundstation.ui.panes.thermal import THERMAL_SCALE
 from groundstation.ui.relay import behind_relay
@@ -31,10 +33,13 @@ from groundstation.ui.survey_layer import SurveyLayer
 from protocols.control_lines import SimTruth
 from protocols.messages import (
     Battery,
+    CameraStats,
+    Detections,
     DutyCycle,
     FaultResiduals,
     FaultStatus,
     FlightState,
+    FrontFrame,
     LinkEvent,
     LinkHealth,
     MissionStatus,
@@ -75,12 +80,14 @@ class StationView:
         self.server.initial_camera.look_at = (0.0, 0.0, 1.0)
         self.scene = Scene(self.server, balloon_diameter_m)
         self.survey = SurveyLayer(self.server.scene)
+        self.camera = CameraLayer(self.server.scene)
         self.consoles: dict[int, Console] = {}
         self._lock = threading.Lock()
         self._altitude: deque[tuple[float, float, float, float]] = deque(maxlen=int(PLOT_S * PLOT_HZ))
         self._residuals: deque[FaultResiduals] = deque(maxlen=int(RESIDUALS_S * RESIDUALS_HZ))
         self._truth: SimTruth | None = None
         self._thermal: tuple[int, np.ndarray] | None = None  # (frame id, as drawn)
+        self._front: tuple[int, int, np.ndarray | None] | None = None  # (frame id, detections' frame id, as drawn)
         self._stop = threading.Event()
         bus = station.bus
         bus.on(FlightState, self._sample, interval_s=1.0 / PLOT_HZ)
@@ -130,6 +137,11 @@ class StationView:
         thermal = bus.latest(ThermalFrame)
         if thermal is not None and (self._thermal is None or self._thermal[0] != thermal.frame_id):
             self._thermal = (thermal.frame_id, thermal_rgb(thermal, THERMAL_SCALE))
+        frame, detections = bus.latest(FrontFrame), bus.latest(Detections)
+        if frame is not None:
+            seen = detections.frame_id if detections is not None else -1
+            if self._front is None or self._front[:2] != (frame.frame_id, seen):
+                self._front = (frame.frame_id, seen, annotated(frame, detections))
         series = np.array(self._altitude) if self._altitude else np.zeros((1, 4))
         holder = self.station.lease.holder
         return Now(
@@ -145,7 +157,8 @@ class StationView:
             recorder=bus.latest(RecorderStatus),
             events=list(self.station.events),
             replay=self.station.replay.state() if self.station.replay is not None else None,
-            survey=bus.latest(SurveyStatus))
+            survey=bus.latest(SurveyStatus), camera=bus.latest(CameraStats), detections=detections,
+            front_rgb=self._front[2] if self._front else None)
 
     def _refresh(self) -> None:
         """The panes and the slower parts of the scene (PANE_HZ)."""
@@ -156,6 +169,7 @@ class StationView:
         self.scene.draw_state(self.station.bus.latest(MotorCommandSent), now.fault, now.snapshot, self._truth)
         surveying = now.survey is not None and now.mission is not None and now.mission.state in ("flying", "holding")
         self.survey.draw(now.snapshot.roofs if now.snapshot is not None else (), now.flight, surveying)
+        self.camera.draw(now.snapshot is not None and now.snapshot.camera_uri is not None, now.detections, now.flight)
         with self._lock:
             consoles = list(self.consoles.values())
         for console in consoles:

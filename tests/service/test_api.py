@@ -7,6 +7,7 @@ import json
 import signal
 import subprocess
 import sys
+from typing import Any
 
 import httpx
 import pytest
@@ -26,28 +27,37 @@ def test_every_operation_answers_bad_and_random_input_without_a_5xx(tmp_path):
         pilot = Pilot(url, "fuzzer")
         pilot.upload(MISSION5)
         schema = schemathesis.openapi.from_url(f"{url}/openapi.json")
-        strategy = st.one_of(schema.as_strategy(), schema.as_strategy(GenerationMode.NEGATIVE))
         failures: list[str] = []
         seen: set[str] = set()
 
-        @given(case=strategy)
-        @settings(max_examples=1500, deadline=None, suppress_health_check=list(HealthCheck), database=None)
-        def run(case) -> None:
-            if case.path.endswith("/inject/link_cut") or case.path.endswith("/lease"):
-                return  # a cut would stall the rest of the run; taking or dropping the lease ends it
-            seen.add(f"{case.method} {case.path}")
-            r = case.call(base_url=url, headers={"X-Lease-Id": pilot.http.headers["X-Lease-Id"]}, timeout=20)
-            if r.status_code >= 500:
-                failures.append(f"{case.method} {case.formatted_path} -> {r.status_code} {r.text[:200]}")
-            elif r.status_code >= 400:
-                body = r.json()
-                if not body.get("detail"):
-                    failures.append(f"{case.method} {case.formatted_path} -> {r.status_code} without a message")
+        def left_out(path: str) -> bool:  # a cut would stall the rest of the run; taking or dropping the lease ends it
+            return path.endswith("/inject/link_cut") or path.endswith("/lease")
 
-        run()
-        assert not failures, failures[:10]
+        def fuzz(of: Any, examples: int) -> None:
+            @given(case=st.one_of(of.as_strategy(), of.as_strategy(GenerationMode.NEGATIVE)))
+            @settings(max_examples=examples, deadline=None, suppress_health_check=list(HealthCheck), database=None)
+            def run(case) -> None:
+                if left_out(case.path):
+                    return
+                seen.add(f"{case.method} {case.path}")
+                r = case.call(base_url=url, headers={"X-Lease-Id": pilot.http.headers["X-Lease-Id"]}, timeout=20)
+                if r.status_code >= 500:
+                    failures.append(f"{case.method} {case.formatted_path} -> {r.status_code} {r.text[:200]}")
+                elif r.status_code >= 400:
+                    body = r.json()
+                    if not body.get("detail"):
+                        failures.append(f"{case.method} {case.formatted_path} -> {r.status_code} without a message")
+
+            run()
+
         ops = {f"{m.upper()} {p}" for p, item in schema.raw_schema["paths"].items() for m in item}
-        untouched = ops - seen - {op for op in ops if op.endswith("/inject/link_cut") or op.endswith("/lease")}
+        skipped = {op for op in ops if left_out(op)}
+        fuzz(schema, 1500)
+        for op in sorted(ops - seen - skipped):  # (random draws over all of them may miss one)
+            method, path = op.split(" ", 1)
+            fuzz(schema[path][method.lower()], 25)
+        assert not failures, failures[:10]
+        untouched = ops - seen - skipped
         assert not untouched, f"never exercised: {sorted(untouched)}"
 
 

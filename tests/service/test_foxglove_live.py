@@ -36,8 +36,9 @@ def served_foxglove(tmp_path: Path, *args: str) -> Iterator[tuple[str, int]]:
     """`serve --port 0 --foxglove-port 0` (as tests/service.py's `served`, whose first line is the
     serving one; here the Foxglove line comes first). Yields (base_url, foxglove_port); on exit
     SIGTERM, and no child may be left."""
+    camera = () if any(a.startswith("--sim-camera") for a in args) else ("--sim-camera", "off")  # (as `served`)
     cmd = [sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--foxglove-port", "0",
-           "--data-dir", str(tmp_path / "data"), "--log-dir", str(tmp_path / "logs"), *args]
+           "--data-dir", str(tmp_path / "data"), "--log-dir", str(tmp_path / "logs"), *args, *camera]
     err_path = tmp_path / "serve.stderr"
     with open(err_path, "w") as err:
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, text=True,
@@ -94,7 +95,7 @@ def _message_data(ws: Connection, want: set[int], timeout_s: float = 10.0) -> di
 
 
 def test_foxglove_client_sees_subscribes_and_receives_the_live_topics(tmp_path):
-    with served_foxglove(tmp_path) as (_url, port):
+    with served_foxglove(tmp_path, "--sim-camera", "on") as (_url, port):
         with connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=10, proxy=None) as ws:
             assert ws.subprotocol == SUBPROTOCOL
             info = _json_op(ws, "serverInfo")
@@ -103,20 +104,26 @@ def test_foxglove_client_sees_subscribes_and_receives_the_live_topics(tmp_path):
             channels = {ch["topic"]: ch for ch in _json_op(ws, "advertise")["channels"]}
             for topic in ("/flight/state", "/vehicle/telemetry", "/session/event", TF, "/scene", "/log"):
                 assert topic in channels, sorted(channels)  # advertised at connect, before any was needed
-            state, tf = channels["/flight/state"], channels[TF]
+            state, tf, front = channels["/flight/state"], channels[TF], channels["/camera/front"]
+            assert (front["encoding"], front["schemaName"]) == ("protobuf", "foxglove.CompressedImage")
+            assert channels["/camera/front/detections"]["schemaName"] == "foxglove.ImageAnnotations"
+            assert "/camera/front/frame" not in channels  # (the frames as images only, never base64 JSON)
             assert (state["encoding"], state["schemaName"], state["schemaEncoding"]) == \
                 ("json", "beavis.FlightState", "jsonschema")
             assert set(json.loads(state["schema"])["properties"]) >= {"t_ns", "x", "y", "z", "yaw", "mode"}
             assert (tf["encoding"], tf["schemaName"]) == ("protobuf", "foxglove.FrameTransform")
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                {"id": 11, "channelId": state["id"]}, {"id": 12, "channelId": tf["id"]}]}))
-            frames = _message_data(ws, {11, 12})
+                {"id": 11, "channelId": state["id"]}, {"id": 12, "channelId": tf["id"]},
+                {"id": 13, "channelId": front["id"]}]}))
+            frames = _message_data(ws, {11, 12, 13})
     log_time, payload = frames[11]
     fs = json.loads(payload)
     assert {"t_ns", "x", "y", "z", "vx", "vy", "vz", "yaw", "sep", "mode"} <= set(fs)
     assert all(isinstance(fs[k], float) for k in ("x", "y", "z", "yaw")) and isinstance(fs["mode"], int)
     assert abs(log_time - time.time_ns()) < 60e9  # the wall clock, as in the logs, not the monotonic t_ns
     assert frames[12][1]  # (protobuf: its content is the recorder tests' to check)
+    image = frames[13][1]  # (a foxglove.CompressedImage: the deck's JPEG inside, its format named)
+    assert b"\xff\xd8\xff" in image and b"\xff\xd9" in image and b"jpeg" in image
 
 
 def test_unsubscribe_stops_the_messages_and_older_clients_get_in_too(tmp_path):

@@ -3,10 +3,12 @@ real time: the loop the service runs, not a test-only copy."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import threading
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +21,7 @@ from groundstation.flight.controller import Mode
 from groundstation.link.errors import LinkError
 from groundstation.link.vehicle import VehicleLink
 from groundstation.session.control_loop import ControlLoop
+from groundstation.session.process import realtime
 from tests.stations import Sitl, sitl
 
 
@@ -28,9 +31,28 @@ def vehicle() -> Iterator[Sitl]:
         yield v
 
 
+@contextmanager
+def _as_the_flight_process() -> Iterator[None]:
+    """This thread, and the link's threads it starts, at the priority the service's flight process
+    runs at (on 2 cores shared with other tests' stations an ordinary thread can go 0.3 s without
+    reading telemetry, and the link then counts as lost)."""
+    policy, param, nice = os.sched_getscheduler(0), os.sched_getparam(0), os.getpriority(os.PRIO_PROCESS, 0)
+    realtime()
+    try:
+        yield
+    finally:
+        os.sched_setscheduler(0, policy, param)
+        os.setpriority(os.PRIO_PROCESS, 0, nice)
+
+
 def _hover(vehicle: Sitl, tmp_path: Path, losses: tuple[float, ...]) -> list[np.ndarray]:
     """Take off to 1.5 m, settle, then 60 s of hold at each link loss in turn (one flight: the
     take-off is flown once); the true altitude over each of those minutes."""
+    with _as_the_flight_process():
+        return _hover_minutes(vehicle, tmp_path, losses)
+
+
+def _hover_minutes(vehicle: Sitl, tmp_path: Path, losses: tuple[float, ...]) -> list[np.ndarray]:
     bus = Bus()
     link = VehicleLink(bus, str(tmp_path))
     link.open(vehicle.uri, timeout_s=10.0)
@@ -92,8 +114,6 @@ def test_a_silent_peer_times_out_with_a_clear_error(tmp_path) -> None:
 
 
 def _open_fds() -> int:
-    import os
-
     return len(os.listdir("/proc/self/fd"))
 
 
@@ -150,8 +170,6 @@ def test_a_two_second_link_cut_stops_the_motors_and_the_link_recovers(tmp_path) 
 def test_a_frozen_host_is_not_a_lost_link(vehicle: Sitl, tmp_path: Path) -> None:
     """The ground station itself stopped for 0.5 s (a stalled VM, swapping): the vehicle kept
     talking, its telemetry waits in the socket, and the link is not reported lost."""
-    import os
-
     from protocols.messages import LinkEvent
 
     bus = Bus()

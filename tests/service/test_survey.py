@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 import shutil
 import subprocess
 import sys
@@ -143,7 +144,8 @@ def test_the_flight_report_has_the_surveys_map_coverage_and_roofs(survey_log: Pa
     page = out.read_text()
     survey = page[page.index("<h2>Survey</h2>"):]
     assert 'src="data:image/png;base64,' in survey and "% of the" in survey and "1 roof(s) found" in survey
-    assert "warm_share (%)" in survey and "<script" not in page and "http" not in survey
+    text = re.sub(r"data:image/png;base64,[A-Za-z0-9+/=]+", "", survey)  # (base64 may spell "http" by chance)
+    assert "warm_share (%)" in survey and "<script" not in page and "http" not in text
 
 
 def _status(mission_id: str) -> MissionStatus:

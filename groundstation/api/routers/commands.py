@@ -7,13 +7,14 @@ from __future__ import annotations
 import dataclasses
 
 from groundstation.api.deps import FlightApiDep, Pilot, StationDep
-from groundstation.api.models import CommandOut, PreflightOut, StartIn, StartOut, TakeoffIn
+from groundstation.api.models import CommandOut, PreflightOut, StartIn, StartOut, TakeoffIn, TrackIn
 from groundstation.api.preflight import preflight
 from groundstation.api.routers import router
 from groundstation.api.routers.missions import stored
 from groundstation.api.station import Station
 from groundstation.session.process import FlightApi
 from groundstation.session.states import CommandRefused
+from groundstation.tracking.follow import FollowSettings, TrackStart
 from protocols.status import Preflight
 
 api = router("commands")
@@ -86,6 +87,23 @@ def resume(flight: FlightApiDep, by: Pilot) -> CommandOut:
 def skip(flight: FlightApiDep, by: Pilot) -> CommandOut:
     """On to the next waypoint."""
     flight.skip(by)
+    return done(flight)
+
+
+@api.post("/commands/track", response_model=CommandOut)
+def track(body: TrackIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
+    """Follow a person the front camera sees (from a hold or a mission, which it pauses): the
+    heading and height keep them centred, the distance is held from their size; a target unseen
+    for lost_after_s makes the vehicle hold. The geofence, battery and fault failsafes apply."""
+    settings = FollowSettings(distance_m=body.distance_m)
+    flight.track(TrackStart(body.target, body.u_px, body.v_px, body.lost_after_s, settings), by)
+    return done(flight)
+
+
+@api.post("/commands/track/stop", response_model=CommandOut)
+def track_stop(flight: FlightApiDep, by: Pilot) -> CommandOut:
+    """Let the person go and hold where it is."""
+    flight.track_stop(by)
     return done(flight)
 
 

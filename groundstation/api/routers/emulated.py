@@ -1,12 +1,13 @@
 """The emulated vehicle's world (the lease; refused on a real link): a motor fault sent over the
-radio, gusts, obstacles, link cuts, and where the simulated vehicle really is."""
+radio, gusts, obstacles, people for the front camera, link cuts, and where the simulated vehicle
+really is."""
 
 from __future__ import annotations
 
 from fastapi import HTTPException
 
 from groundstation.api.deps import FlightApiDep, Pilot
-from groundstation.api.models import CommandOut, GustIn, LinkCutIn, MotorFaultIn, ObstacleIn, TruthOut
+from groundstation.api.models import CommandOut, GustIn, LinkCutIn, MotorFaultIn, ObstacleIn, PersonIn, TruthOut
 from groundstation.api.routers import router
 from groundstation.api.routers.commands import done
 from protocols import control_lines as lines
@@ -43,6 +44,13 @@ def inject_obstacle(body: ObstacleIn, flight: FlightApiDep, by: Pilot) -> Comman
     flight.inject(lines.Obstacle(body.x_min, body.x_max, body.y_min, body.y_max, body.top_m, body.duration_s,
                                body.temp_c))
     return done(flight, "injected obstacle")
+
+
+@api.post("/inject/person", response_model=CommandOut)
+def inject_person(body: PersonIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
+    """Emulated vehicle with its front camera only: a person added or moved, walking or standing."""
+    flight.inject(lines.Walker(body.person_id, body.x, body.y, body.heading_deg, body.speed_mps, body.length_m))
+    return done(flight, "injected person")
 
 
 @api.post("/inject/link_cut", response_model=CommandOut)

@@ -13,7 +13,7 @@ from groundstation.api.deps import ws_authorized
 from groundstation.api.lease import LeaseRefused
 from groundstation.api.routers import V1
 from groundstation.api.station import Station
-from protocols.messages import TOPICS, LinkEvent, SessionEvent, to_jsonable
+from protocols.messages import TOPICS, LinkEvent, SessionEvent, as_json, to_jsonable
 
 api = APIRouter(prefix=V1)
 EVENTS = (SessionEvent, LinkEvent)  # delivered whole, never decimated
@@ -32,7 +32,9 @@ def _refusal(topics: str, rate_hz: float) -> str | None:
 @api.websocket("/ws")
 async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: str | None = None,
                  lease_id: str | None = None) -> None:
-    """Messages {"topic", "data"} of the topics asked for (comma-separated; empty: all), each at
+    """Messages {"topic", "data"} of the topics asked for (comma-separated; empty: all but the front
+    camera's frames, /camera/front/frame, whose JPEG comes base64-encoded to whoever names it:
+    `AS_JSON`), each at
     most rate_hz (1..100); session and link events arrive whole and at once. With `lease_id` (the
     pilot lease the client holds) the lease lives as long as this connection: its close, or its
     silence past the pings, frees it and starts the pilot-lost action, as a page's does. The stream
@@ -53,7 +55,7 @@ async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: 
     def wake_up() -> None:  # (in the publisher's thread)
         loop.call_soon_threadsafe(wake.set)
 
-    wanted = {t for t in topics.split(",") if t} or set(TOPICS)
+    wanted = {t for t in topics.split(",") if t} or {t for t, cls in TOPICS.items() if as_json(cls)}
     sub = station.bus.subscribe_latest([TOPICS[t] for t in wanted], whole=EVENTS, wake=wake_up)
     # Listen as well as talk: a client that leaves while nothing is due must still end this task.
     incoming = asyncio.ensure_future(ws.receive())

@@ -29,6 +29,7 @@ CAMPAIGNS: dict[str, Campaign] = {
     "balloon": Campaign("balloon", 1, 0.0),
     "energy": Campaign("energy", 3, 0.0),
     "thermal": Campaign("thermal", 1, 0.0),  # (one survey of a block takes about 40 s: surveys cannot share a batch)
+    "tracking": Campaign("tracking", 1, 0.0),  # (a 20 m walk rendered and detected frame by frame: about 30 s)
 }
 
 

@@ -6,7 +6,9 @@ the EMERGENCY STOP at the top of the page never asks."""
 
 from __future__ import annotations
 
+import asyncio
 import time
+import traceback
 from collections.abc import Callable
 from functools import partial
 
@@ -24,7 +26,7 @@ CONFIRMED = {"arm": "arm", "takeoff": "take off", "start_mission": "start the mi
              "disarm": "disarm"}  # command -> what the slider says it does
 HINTS = {"disarm": "on the ground only; in the air, the EMERGENCY STOP cuts the motors",
          "arm": "after the pre-flight checklist", "return_home": "fly to the mission's recovery point and land"}
-ASK_S = 15.0  # a confirmation not given in this long lapses
+ASK_S = 15.0  # a confirmation left this long untouched (asked, or last slid) lapses
 SLID = 100  # the slider's end: the confirmation
 TRAVEL_STEPS = 2  # values on the way there first (a drag sends several, viser throttling them; a click one)
 
@@ -109,10 +111,14 @@ class CommandsPane:
             self.cockpit.refused("Not ready to arm", "; ".join(red))
         return not red
 
-    def _slid(self, event: viser.GuiEvent[viser.GuiSliderHandle[int]]) -> None:
+    async def _slid(self, event: viser.GuiEvent[viser.GuiSliderHandle[int]]) -> None:
+        """Each value the slider sends, on viser's event loop as it arrives: viser runs a plain
+        callback later on a thread pool, where it reads the slider's latest value, and on a busy
+        station that is the end for every step of a drag, refused as a click."""
         if event.client is None or self._asking is None:
             return  # (set here, not by the pilot)
         value = self.slider.value
+        self._asked_at = time.monotonic()  # (a pilot still sliding is not letting it lapse)
         if value < SLID:
             self._steps += value > 0
             return
@@ -124,7 +130,8 @@ class CommandsPane:
             return
         command = self._asking
         self._close()
-        self.cockpit.attempt(self.actions[command])
+        done = asyncio.get_running_loop().run_in_executor(None, self.cockpit.attempt, self.actions[command])
+        done.add_done_callback(_reported)  # (off the loop: the command waits on the API)
 
     def _close(self) -> None:
         self._asking = None
@@ -151,6 +158,12 @@ class CommandsPane:
                                          or time.monotonic() - self._asked_at > ASK_S):
             self._close()  # (the state moved on, the lease went, or the pilot let it lapse)
         self.state.content = _progress(now)
+
+
+def _reported(done: asyncio.Future[None]) -> None:
+    """A command's unexpected failure printed, as viser prints its callbacks'."""
+    if (exc := done.exception()) is not None:
+        traceback.print_exception(exc)
 
 
 def _progress(now: Now) -> str:

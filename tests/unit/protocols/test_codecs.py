@@ -177,7 +177,8 @@ def test_property_fuzz_app_decoder(data: bytes) -> None:
 
 
 CONTROL_LINES = [ctl.Loss(0.1), ctl.Latency(25.0), ctl.Cut(2.0), ctl.Corrupt(0.5), ctl.Gust(1.5, -0.5, 3.0),
-                 ctl.Obstacle(-1.0, 1.0, -0.5, 0.5, 1.0, 10.0), ctl.TruthRequest(), ctl.Quit()]
+                 ctl.Obstacle(-1.0, 1.0, -0.5, 0.5, 1.0, 10.0), ctl.Walker(3, 2.0, -1.0, 90.0, 1.0),
+                 ctl.Walker(4, 0.5, 0.5, 45.0, 0.0, 5.0), ctl.TruthRequest(), ctl.Quit()]
 
 
 @pytest.mark.parametrize("cmd", CONTROL_LINES)
@@ -188,6 +189,7 @@ def test_emulator_control_lines_round_trip(cmd: ctl.SimCommand) -> None:
 @pytest.mark.parametrize("line, message", [
     ("", "empty"), ("warp 9", "unknown command 'warp'"), ("gust 1 2", "takes 3 number"),
     ("loss lots", "expected numbers"), ("cut nan", "finite"), ("truth 1", "takes 0 number"),
+    ("person 1.5 0 0 0 1", "whole number"), ("person 1 0 0 0 9", "0..3 m/s"), ("person 1 0 0 0 1 -2", "walk of -2"),
 ])
 def test_a_bad_control_line_names_the_problem(line: str, message: str) -> None:
     with pytest.raises(ProtocolError, match=message):

@@ -41,3 +41,27 @@ def test_log_lines_are_recorded_and_shown_as_foxglove_logs(tmp_path: Path) -> No
     assert [(name, message) for _, name, message in shown] == [
         ("api.cflib.crazyflie", "link quality 40 %"), ("api.groundstation.test", "ours, from INFO")]
     assert shown[0][0] == 3  # foxglove.Log's WARNING
+
+
+def test_front_frames_are_recorded_as_images_at_the_recorded_rate_and_never_as_json(tmp_path: Path) -> None:
+    """A raw stream's frames too, as PNG under the one CompressedImage schema; 2 a second kept of 10."""
+    import cv2
+    import numpy as np
+    from mcap_protobuf.decoder import DecoderFactory
+
+    from protocols.messages import FrontFrame
+
+    bus = Bus()
+    rec = Recorder(bus, tmp_path, camera_fps=2.0)
+    pixels = np.random.default_rng(1).integers(0, 255, (244, 324), np.uint8)
+    for k in range(10):  # a second of frames at 10 Hz
+        bus.publish(FrontFrame(t_ns=1_000_000_000 + k * 100_000_000, frame_id=k, width=324, height=244,
+                               format="raw", data=pixels.tobytes()))
+    rec.close()
+    assert not [t for t, _, _ in json_messages(rec.files[0]) if t == FrontFrame.TOPIC]
+    with open(rec.files[0], "rb") as f:
+        images = [m for _s, _c, _m, m in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+            topics=["/camera/front"])]
+    assert len(images) == 2 and all(i.format == "png" for i in images)
+    decoded = cv2.imdecode(np.frombuffer(images[0].data, np.uint8), cv2.IMREAD_UNCHANGED)
+    assert decoded is not None and (decoded == pixels).all()

@@ -55,7 +55,7 @@ def test_a_refusal_names_the_states_the_command_needs() -> None:
         require(S.DISARMED, "takeoff")
 
 
-@pytest.mark.parametrize("state", [S.HOLDING, S.MISSION])
+@pytest.mark.parametrize("state", [S.HOLDING, S.MISSION, S.TRACKING])
 def test_a_geofence_breach_returns_and_comes_before_the_battery(state: SessionState) -> None:
     due = failsafe(state, (1.3, 0.0, 1.0), _battery("critical", 5.0), FENCE)
     assert due is not None and due.kind == "geofence" and due.action == "return"
@@ -71,6 +71,8 @@ def test_below_the_floor_face_is_no_breach_and_only_flight_is_fenced() -> None:
 def test_low_returns_and_critical_lands_where_it_is() -> None:
     low = failsafe(S.MISSION, (0.0, 0.0, 1.0), _battery("low", 18.0), FENCE)
     assert low is not None and low.action == "return" and low.event == "battery low (18.0%)"
+    tracking = failsafe(S.TRACKING, (0.0, 0.0, 1.0), _battery("critical", 7.5), FENCE)
+    assert tracking is not None and tracking.action == "land"  # (tracking a person is flight like a mission)
     crit = failsafe(S.RETURNING, (0.0, 0.0, 1.0), _battery("critical", 7.5), FENCE)
     assert crit is not None and crit.action == "land" and crit.reason == "battery critical: landing here"
     assert failsafe(S.RETURNING, (0.0, 0.0, 1.0), _battery("low", 18.0), FENCE) is None  # already on its way back
@@ -79,7 +81,8 @@ def test_low_returns_and_critical_lands_where_it_is() -> None:
 
 def test_the_state_table_says_what_each_state_allows() -> None:
     assert allowed(S.DISARMED) == ("arm", "disarm", "clear_faults", "emergency_stop")
-    assert allowed(S.MISSION) == ("pause", "skip", "return_home", "land", "emergency_stop")
+    assert allowed(S.MISSION) == ("pause", "skip", "track", "return_home", "land", "emergency_stop")
+    assert allowed(S.TRACKING) == ("track", "track_stop", "return_home", "land", "emergency_stop")
     assert allowed(S.CONNECTING) == ()
     for state in S:
         for command in allowed(state):
