@@ -126,7 +126,7 @@ def test_a_second_page_only_watches_until_it_takes_over(tmp_path, short_flight) 
         assert arm_second.is_disabled() and panel_stop.is_disabled()
         eventually(lambda: second.locator("#beavis-estop").is_disabled(), PAGE_S,
                    "the always-visible stop disabled too")
-        assert not first.locator("#beavis-estop").is_disabled()
+        eventually(lambda: not first.locator("#beavis-estop").is_disabled(), PAGE_S, "the pilot's own stop enabled")
         second.get_by_role("button", name="Take control").dispatch_event("click")
         eventually(lambda: not arm_second.is_disabled(), PAGE_S, "the second page in control after taking over")
         eventually(lambda: arm_first.is_disabled(), PAGE_S, "the first page back to observing")
