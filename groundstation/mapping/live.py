@@ -40,10 +40,11 @@ class LiveSurvey:
         self._inside: np.ndarray | None = None
         self._published = 0.0
         self._last_state: str | None = None
+        ranges = bus.on(Telemetry, self._range)  # (each its own line: mypy infers each kind alone)
+        poses = bus.on(FlightState, self._offer, interval_s=POSE_S)
+        frames, missions = bus.on(ThermalFrame, self._offer), bus.on(MissionStatus, self._offer)
         self._listening: list[tuple[type, Callable[..., None]]] = [
-            (Telemetry, bus.on(Telemetry, self._range)),
-            (FlightState, bus.on(FlightState, self._offer, interval_s=POSE_S)),
-            (ThermalFrame, bus.on(ThermalFrame, self._offer)), (MissionStatus, bus.on(MissionStatus, self._offer))]
+            (Telemetry, ranges), (FlightState, poses), (ThermalFrame, frames), (MissionStatus, missions)]
         self._thread = threading.Thread(target=self._run, name="survey-map", daemon=True)
         self._thread.start()
 

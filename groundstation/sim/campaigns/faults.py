@@ -168,9 +168,9 @@ def run(n: int = 100, seed: int = 0, wind_mps: float = 1.0, progress: Progress =
     p = PlantParams()
     hover_frac = math.sqrt(p.net_accel_mps2 / (4 * p.cz)) / p.thrust_max_n
     sub = None if progress is None else (lambda f: progress(0.6 * f))  # 2n flights here, 3n beside
-    beavis, (paper, reference) = beside(
-        lambda: fault_batch(n, seed, wind_mps, "beavis", sub), _paper_and_reference, n, seed, wind_mps
-    )
+    beavis, others = beside(
+        lambda: fault_batch(n, seed, wind_mps, "beavis", sub), _paper_and_reference, n, seed, wind_mps)
+    paper, reference = others  # (unpacked apart: mypy infers nothing from a nested target)
     out: dict[str, Any] = {"detectors": {"paper": paper, "beavis": beavis}, "four_motor_reference": reference}
     out.update(
         {
