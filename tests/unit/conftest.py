@@ -23,6 +23,13 @@ FORBIDDEN: list[tuple[object, str, str]] = [
 ]
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _fonts_found() -> None:
+    """matplotlib's font list, which it makes once per machine by asking fc-list (a subprocess),
+    made before the rule holds: the reports' tests draw figures, and a fresh machine has none."""
+    import matplotlib.font_manager  # noqa: F401 - (its import is what makes the list)
+
+
 def _refusal(what: str) -> Callable[..., NoReturn]:
     def refuse(*_args: object, **_kwargs: object) -> NoReturn:
         pytest.fail(f"a unit test {what}: move it to tests/service (tests/unit/conftest.py)", pytrace=True)
