@@ -26,8 +26,12 @@ def _camera(page: Page) -> Locator:
 
 
 def _boxes_drawn(page: Page) -> int:
-    """Pixels of the tracker's colours (green, or red for the target) in the Camera pane's picture."""
-    png = _camera(page).screenshot()
+    """Pixels of the tracker's colours (green, or red for the target) in the Camera pane's picture.
+    (The page's pixels where it is: an element's own screenshot waits for it to hold still over two
+    frames, and a picture replaced 15 times a second on a page drawn in software seldom does.)"""
+    box = _camera(page).bounding_box()
+    assert box is not None
+    png = page.screenshot(clip=box)
     bgr = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
     assert bgr is not None
     b, g, r = (bgr[..., k].astype(int) for k in range(3))

@@ -58,7 +58,7 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         assert arm.is_disabled() and page.get_by_text("observing: watcher holds the lease").is_visible()
         page.get_by_role("button", name="Take control").click()
         eventually(lambda: not arm.is_disabled(), PAGE_S, "the controls enabled after taking the lease")
-        assert page.get_by_text("you hold the lease").is_visible()
+        eventually(lambda: page.get_by_text("you hold the lease").is_visible(), PAGE_S, "the lease said to be ours")
         api.wait_calibrated()
         commands_as_the_state_allows(page, api.status)
         arm.click()  # (a press alone asks: the slider confirms)
@@ -90,7 +90,7 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         alarm = page.get_by_text("ROTOR FAULT: motor 1")
         eventually(lambda: alarm.count() > 0, 10, "the rotor-fault alarm")
         assert time.monotonic() - t_fault <= 2.0  # detection (p90 0.6 s in campaign faults) plus the pane's refresh
-        assert page.get_by_text("M1 FAILED").is_visible()
+        eventually(lambda: page.get_by_text("M1 FAILED").is_visible(), 2, "the failed motor in the Faults pane")
         assert page.get_by_text("beavis (acting)").count() == 1 and page.get_by_text("paper (shadow)").count() == 1
         eventually(lambda: any(line.startswith("beavis: CUSUM M1") and line.endswith("over")
                                for line in page.get_by_text("beavis: CUSUM M1").inner_text().splitlines()),

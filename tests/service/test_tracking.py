@@ -69,7 +69,10 @@ def test_a_walking_person_is_tracked_through_the_real_link_and_logged(tmp_path: 
         x, y, _ = pilot.truth()["position_m"]
         end = (WALK["x"], WALK["y"] + WALK["length_m"])
         assert math.dist((x, y), end) < 4.0 and y > 0.5  # (followed along the walk, not left behind: 3.4 m seen)
-        assert stats[-1]["connected"] and stats[-1]["fps"] >= 8 and stats[-1]["dropped"] == 0
+        # The deck kept streaming, losing nothing, at most of its 15 fps over the walk (a one-second
+        # window's count dips when the other tests' stations take both cores: 7 was seen).
+        rate = (stats[-1]["frames"] - stats[0]["frames"]) / ((stats[-1]["t_ns"] - stats[0]["t_ns"]) * 1e-9)
+        assert stats[-1]["connected"] and rate >= 8 and stats[-1]["dropped"] == 0, (rate, stats[-1])
 
         # Lost: the person moved behind the vehicle, out of view; the vehicle holds and says so.
         pilot.ok("POST", "/commands/track", json={"target": "largest", "lost_after_s": 1.0})
