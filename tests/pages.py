@@ -74,12 +74,22 @@ def screenshot(page: Page, name: str) -> np.ndarray:
     return np.asarray(pixels)
 
 
+def pixels_of(page: Page, element: Locator) -> np.ndarray:
+    """The page's BGR pixels where `element` is. (Not the element's own screenshot: that waits for
+    it to hold still over two frames, which a live picture or plot on a page drawn in software
+    seldom does.)"""
+    element.evaluate("e => e.scrollIntoView({ block: 'nearest' })")
+    box = element.bounding_box()
+    assert box is not None, "the element is not on the page"
+    pixels = cv2.imdecode(np.frombuffer(page.screenshot(clip=box), np.uint8), cv2.IMREAD_COLOR)
+    assert pixels is not None
+    return np.asarray(pixels)
+
+
 def colours(pixels: np.ndarray) -> int:
     """How many distinct colours a BGR image has (a drawn scene has hundreds, a blank page few)."""
     packed = (pixels[..., 0].astype(np.uint32) << 16) | (pixels[..., 1].astype(np.uint32) << 8) | pixels[..., 2]
     return len(np.unique(packed))
-
-
 
 
 def tab(page: Page, name: str) -> None:

@@ -7,14 +7,12 @@ from __future__ import annotations
 import json
 import re
 
-import cv2
 import httpx
-import numpy as np
 import pytest
 from playwright.sync_api import Locator, Page
 from websockets.sync.client import connect
 
-from tests.pages import PAGE_S, chromium, confirm, eventually, screenshot
+from tests.pages import PAGE_S, chromium, confirm, eventually, pixels_of, screenshot
 from tests.stations import served
 
 
@@ -26,14 +24,8 @@ def _camera(page: Page) -> Locator:
 
 
 def _boxes_drawn(page: Page) -> int:
-    """Pixels of the tracker's colours (green, or red for the target) in the Camera pane's picture.
-    (The page's pixels where it is: an element's own screenshot waits for it to hold still over two
-    frames, and a picture replaced 15 times a second on a page drawn in software seldom does.)"""
-    box = _camera(page).bounding_box()
-    assert box is not None
-    png = page.screenshot(clip=box)
-    bgr = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
-    assert bgr is not None
+    """Pixels of the tracker's colours (green, or red for the target) in the Camera pane's picture."""
+    bgr = pixels_of(page, _camera(page))
     b, g, r = (bgr[..., k].astype(int) for k in range(3))
     return int((((g > 170) & (r < 120) & (b < 140)) | ((r > 200) & (g < 110) & (b < 110))).sum())
 

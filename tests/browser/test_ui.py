@@ -19,7 +19,17 @@ from groundstation.recorder.check import verify
 from groundstation.ui.editor import SELECTED_COLOUR, WAYPOINT_COLOUR
 from groundstation.ui.panes.thermal import THERMAL_SCALE
 from groundstation.ui.scene import FENCE_COLOUR, TRAIL_COLOUR
-from tests.pages import PAGE_S, chromium, colours, commands_as_the_state_allows, confirm, eventually, screenshot, tab
+from tests.pages import (
+    PAGE_S,
+    chromium,
+    colours,
+    commands_as_the_state_allows,
+    confirm,
+    eventually,
+    pixels_of,
+    screenshot,
+    tab,
+)
 from tests.stations import Pilot, served
 
 # The element is inside the viewport and nothing covers its middle.
@@ -39,9 +49,7 @@ def _hottest_near_the_middle(page: Page) -> bool:
     thermal = [images.nth(i) for i in range(images.count())
                if images.nth(i).evaluate("e => e.naturalWidth") == 32 * THERMAL_SCALE]
     assert len(thermal) == 1, f"{len(thermal)} thermal images on the page"
-    thermal[0].scroll_into_view_if_needed()
-    pixels = cv2.imdecode(np.frombuffer(thermal[0].screenshot(), np.uint8), cv2.IMREAD_GRAYSCALE)
-    assert pixels is not None, "the thermal pane's screenshot is not an image"
+    pixels = cv2.cvtColor(pixels_of(page, thermal[0]), cv2.COLOR_BGR2GRAY)
     h, w = pixels.shape
     y, x = np.unravel_index(int(np.argmax(cv2.GaussianBlur(pixels, (9, 9), 0))), pixels.shape)
     return abs(x - w / 2) < w / 5 and abs(y - h / 2) < h / 5 and int(pixels.max()) > 200
@@ -72,12 +80,12 @@ def test_the_pilot_flies_from_the_page_and_stops_it(tmp_path) -> None:
         commands_as_the_state_allows(page, api.status)
         battery = page.get_by_text(" mAh used").first
         before = battery.inner_text()
-        plot_before = page.locator(".uplot").first.screenshot()
+        plot_before = pixels_of(page, page.locator(".uplot").first)
         confirm(page, "Take off")
         eventually(lambda: _state(api) == "holding", PAGE_S, "taking off from the page")
         eventually(lambda: api.status()["position_m"][2] > 0.8, 30, "climbing")
         assert battery.inner_text() != before  # the battery drains in flight, and the pane says so
-        assert page.locator(".uplot").first.screenshot() != plot_before  # the altitude plot moves
+        assert not np.array_equal(pixels_of(page, page.locator(".uplot").first), plot_before)  # the altitude plot moves
         page.get_by_text("Inject (simulator)").click()
         page.get_by_role("button", name="Warm patch below (45 °C)").click()
         eventually(lambda: _hottest_near_the_middle(page), 10, "the warm patch under the vehicle in the thermal pane")
