@@ -10,7 +10,21 @@ TEST_STAMP := $(VENV)/.installed-test
 PHOTO_DATA := usr/share/doc/opencv-doc/examples/data
 PHOTOS := .cache/opencv-doc/$(PHOTO_DATA)/vtest.avi
 
-.PHONY: run test lint fast clean
+.PHONY: run test lint fast clean app app-stm32
+
+# The BEAVIS app (firmware_bridge/app): one portable core in C, built three ways. Here two of them:
+# the host's shared library the emulator loads (and a build of it with the sanitizers, fuzzed in
+# the suite), and the STM32 check build of the core and the firmware glue (the third, the real
+# firmware image, is `make -C firmware_bridge/app CRAZYFLIE_BASE=...`: its README).
+APP := firmware_bridge/app
+APP_CORE := $(APP)/src/beavis_core.c $(APP)/src/thermal.c $(APP)/src/mlx90640.c
+APP_DEPS := $(APP_CORE) $(wildcard $(APP)/src/*.h) $(APP)/host/beavis_host.c
+APP_CFLAGS := -std=c99 -Wall -Wextra -Werror -I$(APP)/src
+APPLIB := $(APP)/build/host/libbeavis.so
+APPLIB_SANITIZED := $(APP)/build/host-sanitized/libbeavis.so
+ARM_CC := arm-none-eabi-gcc
+ARM_CFLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -Os -ffunction-sections -fdata-sections
+APP_STM32 := $(APP)/build/stm32/libbeavis.a
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -24,7 +38,7 @@ $(TEST_STAMP): pyproject.toml | $(BIN)/python
 	touch $@ $(STAMP)
 
 # The main job: the ground-station service on the emulated vehicle (prints its URL).
-run: $(STAMP)
+run: $(STAMP) $(APPLIB)
 	$(BIN)/beavis-gs serve
 
 # Lint and types first: a finding fails the suite like a failing test. The UI tests drive Debian's
@@ -34,7 +48,7 @@ run: $(STAMP)
 # on flights in real time: the service tier took 6:41 three at a time against 7:52 two at a time,
 # the machine still 14 % idle), then the browser tier one at a time (software WebGL takes what
 # cores it gets).
-test: lint /usr/bin/chromium $(PHOTOS)
+test: lint app-stm32 $(APPLIB) $(APPLIB_SANITIZED) /usr/bin/chromium $(PHOTOS)
 	@status=0; \
 	$(BIN)/python -m pytest tests/unit tests/service -n 3 --dist worksteal || status=$$?; \
 	$(BIN)/python -m pytest tests/browser || status=$$?; \
@@ -49,13 +63,40 @@ $(PHOTOS):
 	cd .cache/opencv-doc && dpkg-deb --fsys-tarfile opencv-doc_*.deb | tar -x ./$(PHOTO_DATA)/basketball1.png \
 		./$(PHOTO_DATA)/basketball2.png ./$(PHOTO_DATA)/vtest.avi && rm -f opencv-doc_*.deb
 
+app: $(APPLIB)
+
+$(APPLIB): $(APP_DEPS)
+	@command -v $(CC) >/dev/null || { apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q gcc libc6-dev; }
+	mkdir -p $(@D)
+	$(CC) $(APP_CFLAGS) -O2 -fPIC -shared -o $@ $(APP_CORE) $(APP)/host/beavis_host.c -lm
+
+# The same library with AddressSanitizer and UndefinedBehaviorSanitizer, any finding fatal: the
+# fuzz test loads it into a Python started with the sanitizer's runtime preloaded.
+$(APPLIB_SANITIZED): $(APP_DEPS) $(APPLIB)
+	mkdir -p $(@D)
+	$(CC) $(APP_CFLAGS) -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all \
+		-fPIC -shared -o $@ $(APP_CORE) $(APP)/host/beavis_host.c -lm
+
+# The core and the firmware's glue for the Crazyflie's STM32F405, warnings as errors; the glue
+# compiled against the project's declarations of the firmware functions it calls ($(APP)/check).
+app-stm32: $(APP_STM32)
+
+$(APP_STM32): $(APP_DEPS) $(APP)/src/beavis_app.c $(wildcard $(APP)/check/include/*.h)
+	@command -v $(ARM_CC) >/dev/null || { apt-get update -q && \
+		DEBIAN_FRONTEND=noninteractive apt-get install -y -q gcc-arm-none-eabi libnewlib-arm-none-eabi; }
+	mkdir -p $(@D)
+	cd $(@D) && $(ARM_CC) $(APP_CFLAGS:-I%=-I$(CURDIR)/%) -I$(CURDIR)/$(APP)/check/include $(ARM_CFLAGS) -c \
+		$(addprefix $(CURDIR)/,$(APP_CORE) $(APP)/src/beavis_app.c)
+	arm-none-eabi-ar rcs $@ $(@D)/*.o
+	arm-none-eabi-size -t $@
+
 lint: $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
 # The fast loop: the unit tier (in-process only), two at a time, in under a minute.
-fast: lint
+fast: lint $(APPLIB)
 	$(BIN)/python -m pytest tests/unit -n 2
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .cache build *.egg-info
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .cache build *.egg-info $(APP)/build

@@ -1,11 +1,13 @@
-"""The emulated BEAVIS firmware: the vehicle a Crazyflie running the BEAVIS app is, around the
-simulated plant stepped in real time.
+"""The emulated BEAVIS firmware: a Crazyflie running the BEAVIS app, around the simulated plant
+stepped in real time.
 
-The CRTP ports live in `ports/`, one handler each behind a router, as cflib splits them; this
-module is the vehicle itself: arming, the motor watchdog, the battery's safety logic, the app
-channel's commands, and the clock. `handle` takes one incoming packet and returns the replies;
-`tick` advances the plant by 10 ms and returns the log data due. The transport (UDP, serial)
-lives elsewhere and only moves bytes.
+What the app decides (its commands, the motor watchdog, arming, the battery's safety, the motor
+disable, the thermal frames) is the app's C core, loaded as a library (`app_core`), as the real
+vehicle runs it. What is Python is what a Crazyflie's stock firmware and its world are: the CRTP
+ports in `ports/` (one handler each behind a router, as cflib splits them), the power manager,
+the motors' override params, the emulated MLX90640 on the app's I2C bus, the plant and the clock.
+`handle` takes one incoming packet and returns the replies; `tick` advances 10 ms and returns
+what falls due. The transport (UDP, serial) lives elsewhere and only moves bytes.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ from functools import partial
 
 import numpy as np
 
+from firmware_bridge.app_core import AppCore
+from firmware_bridge.mlx90640 import Calibration, Mlx90640
 from firmware_bridge.plant import FaultPlan, Plant
 from firmware_bridge.ports import Reply, Router
 from firmware_bridge.ports.console import ConsolePort
@@ -29,10 +33,9 @@ from firmware_bridge.ports.mem import MemPort
 from firmware_bridge.ports.param import EXTENDED, READ_ONLY, Param, ParamPort, Params
 from firmware_bridge.ports.platform import PlatformPort
 from firmware_bridge.terrain import Box, Terrain
-from firmware_bridge.thermal import ThermalCamera, ThermalCameraParams
+from firmware_bridge.thermal import ThermalCamera
 from firmware_bridge.wind import Gust, WindConfig
 from firmware_bridge.world import terrain
-from protocols import appchannel as app
 from protocols.control_lines import SimTruth
 from protocols.crtp import ParamChannel, PlatformChannel, Port
 from protocols.errors import ProtocolError
@@ -40,11 +43,12 @@ from protocols.logblocks import LogType
 from protocols.world import World
 
 PROTOCOL_VERSION = 11  # log/param TOC v2 (>= 4) and extended param types v2 (>= 11)
-FIRMWARE_VERSION = 0x0100  # BEAVIS app 1.0
+FIRMWARE_VERSION = 0x0100  # BEAVIS app 1.0 (the app's BEAVIS_FIRMWARE_VERSION)
 TICK_S = 0.01
 VBAT_FILTER_S = 5.0
 PM_OK, PM_LOW, PM_SHUTDOWN = 0, 3, 4  # pm.state as the firmware reports it
-THERMAL_CHUNKS_PER_TICK = 2  # a 37-chunk frame goes out in 19 of the 25 ticks before the next
+MOTOR_COMMAND = 0x01  # (the app channel's type byte: when the watchdog tests' commands arrived)
+CAMERA_DIE_C = 25.0  # the MLX90640's own temperature, which its reading compensates for
 
 
 class Firmware:
@@ -57,22 +61,17 @@ class Firmware:
                            terrain=None if world is None else terrain(world))
         self.sample = self.plant.step(np.zeros((1, 4)), TICK_S)
         self.ticks = 0
-        self.armed = False
         self.pwm = np.zeros(4)  # what the motors are given
-        self.last_seq = 0
-        self.last_command_tick = -(10**9)
-        self.watchdog_tripped = False
         self.watchdog_tripped_at: float | None = None  # monotonic time the watchdog last stopped the motors
-        self.last_command_at = 0.0
         self._command_times: deque[float] = deque(maxlen=200)  # recent MotorCommand arrivals (watchdog tests)
-        self._warned_low = False
-        self._commanded = np.zeros(4)  # the last MotorCommand's PWM
         self.vbat_filtered = float(self.plant.battery.voltage_v[0])
-        # The camera draws its noise from its own generator: the plant's stream stays the lockstep campaigns'.
+        # The scene the camera sees, and the sensor on the app's I2C bus that measures it; both draw
+        # their noise from generators of their own: the plant's stream stays the lockstep campaigns'.
         self.camera = ThermalCamera(np.random.default_rng([seed, 90640])) if thermal else None
-        self._thermal_every = round(1.0 / (ThermalCameraParams().rate_hz * TICK_S))
-        self._thermal_out: deque[bytes] = deque()
-        self.thermal_frames = 0
+        sensor_rng = np.random.default_rng([seed, 90641])
+        self.sensor = Mlx90640(Calibration.typical(sensor_rng), sensor_rng) if thermal else None
+        self._measured_t = 0.0  # when the sensor last finished a subpage
+        self.app = AppCore(self.sensor)
         self.params = Params(self._param_table())
         # What else follows the vehicle's true pose each tick (the AI-deck's camera): t, position, heading.
         self.pose_sinks: list[Callable[[float, np.ndarray, float], None]] = []
@@ -87,11 +86,25 @@ class Firmware:
             Port.CONSOLE: self.console,
         })
 
+    # --- what the app says of itself -----------------------------------------------------------
+    @property
+    def armed(self) -> bool:
+        return bool(self.app.view.armed)
+
+    @property
+    def watchdog_tripped(self) -> bool:
+        return bool(self.app.view.watchdog_tripped)
+
+    @property
+    def thermal_frames(self) -> int:
+        return int(self.app.view.frames)
+
     # --- tables ------------------------------------------------------------------------------
     def _log_table(self) -> list[LogVariable]:
         s = lambda: self.sample  # noqa: E731 - the latest sensor sample
-        f, u8, u16, i8, i16 = LogType.FLOAT, LogType.U8, LogType.U16, LogType.I8, LogType.I16
-        v = [
+        v = lambda: self.app.view  # noqa: E731 - the app's variables
+        f, u8, u16, u32, i8, i16 = LogType.FLOAT, LogType.U8, LogType.U16, LogType.U32, LogType.I8, LogType.I16
+        table = [
             LogVariable("pm.vbat", f, lambda: float(s().vbat_v[0])),
             LogVariable("pm.batteryLevel", u8, lambda: int(round(100 * float(self.plant.battery.soc[0])))),
             LogVariable("pm.state", i8, lambda: self.pm_state),
@@ -106,16 +119,17 @@ class Firmware:
             LogVariable("acc.y", f, lambda: float(s().acc_y_g[0])),
             LogVariable("acc.z", f, lambda: float(s().acc_z_g[0])),
             LogVariable("stateEstimate.z", f, lambda: float(min(s().zrange_mm[0], 4000)) / 1000.0),
-            LogVariable(
-                "supervisor.info", u16, lambda: (1 if not self.watchdog_tripped else 0) | (2 if self.armed else 0)
-            ),
-            LogVariable("beavis.seq", u16, lambda: self.last_seq),
-            LogVariable("beavis.watchdog", u8, lambda: int(self.watchdog_tripped)),
+            # The supervisor's: bit 0 "can be armed" (the watchdog has not stopped the motors), bit 1 "is armed".
+            LogVariable("supervisor.info", u16, lambda: (0 if v().watchdog_tripped else 1) | (2 if v().armed else 0)),
+            LogVariable("beavis.seq", u16, lambda: v().last_seq),
+            LogVariable("beavis.watchdog", u8, lambda: v().watchdog_tripped),
+            LogVariable("beavis.malformed", u32, lambda: v().malformed),
+            LogVariable("beavis.thermal", u8, lambda: v().thermal),
         ]
-        v += [LogVariable(f"motor.m{i + 1}", u16, partial(self._motor_pwm, i)) for i in range(4)]
+        table += [LogVariable(f"motor.m{i + 1}", u16, partial(self._motor_pwm, i)) for i in range(4)]
         # Simulation only: ground truth for tests. The station never asks for these.
-        v += [LogVariable(f"sim.{axis}", f, partial(self._true_position, i)) for i, axis in enumerate("xyz")]
-        return v
+        table += [LogVariable(f"sim.{axis}", f, partial(self._true_position, i)) for i, axis in enumerate("xyz")]
+        return table
 
     def _motor_pwm(self, i: int) -> float:
         return int(self.pwm[i])
@@ -130,7 +144,7 @@ class Firmware:
             *[Param(f"motorPowerSet.m{i}", 0x09, "<H", 0) for i in range(1, 5)],
             Param("pm.lowVoltage", 0x06, "<f", p.low_voltage_v),
             Param("pm.criticalLowVoltage", 0x06, "<f", p.critical_voltage_v),
-            Param("beavis.watchdogMs", EXTENDED | 0x09, "<H", 300, persistent=True),
+            Param("beavis.watchdogMs", EXTENDED | 0x09, "<H", self.app.view.watchdog_ms, persistent=True),
             Param("firmware.revision0", READ_ONLY | 0x0A, "<I", FIRMWARE_VERSION),
         ]
 
@@ -139,8 +153,8 @@ class Firmware:
 
     @property
     def pm_state(self) -> int:
-        """0 ok, 3 low, 4 shut down, judged on the filtered voltage: full throttle sags a 300 mAh
-        cell by over a volt for as long as it lasts, and that is not an empty battery."""
+        """The power manager's: 0 ok, 3 low, 4 shut down, judged on the filtered voltage: full throttle
+        sags a 300 mAh cell by over a volt for as long as it lasts, and that is not an empty battery."""
         v = self.vbat_filtered
         if v <= self.param("pm.criticalLowVoltage"):
             return PM_SHUTDOWN
@@ -156,27 +170,12 @@ class Firmware:
                 return []
 
     def _app(self, d: bytes) -> list[Reply]:
-        msg = app.decode(d)
-        if isinstance(msg, app.MotorCommand):
-            self.last_seq = msg.seq
-            self.last_command_tick = self.ticks
-            self.last_command_at = time.monotonic()
-            self._command_times.append(self.last_command_at)
-            self.watchdog_tripped = False
-            if msg.flags & app.MotorCommand.FLAG_EMERGENCY:
-                self.armed = False
-            self._commanded = np.array(msg.pwm, dtype=float)
-            return []
-        if isinstance(msg, app.Arm | app.Disarm | app.EmergencyStop):
-            self.armed = isinstance(msg, app.Arm) and self.pm_state != PM_SHUTDOWN
-            self.last_seq = msg.seq
-        elif isinstance(msg, app.FaultInject):
-            h = self.plant.motors.health
-            if msg.motor == 0:
-                h[:] = 1.0
-            else:
-                h[0, msg.motor - 1] = msg.health
-        return [(Port.PLATFORM, PlatformChannel.APP, self.status().encode())]
+        """An app-channel packet, to the app; its answer (a VehicleStatus) goes back at once."""
+        malformed = self.app.view.malformed
+        self.app.receive(d, self.ticks * 10)
+        if d[:1] == bytes([MOTOR_COMMAND]) and self.app.view.malformed == malformed:
+            self._command_times.append(time.monotonic())
+        return [(Port.PLATFORM, PlatformChannel.APP, p) for p in self.app.packets()]
 
     # --- the emulated world (test rigs; never reachable over the radio) -------------------------
     def inject_gust(self, vx_mps: float, vy_mps: float, duration_s: float) -> None:
@@ -203,59 +202,53 @@ class Firmware:
         with self.lock:
             return max((x for x in self._command_times if x <= t), default=0.0)
 
-    def status(self) -> app.VehicleStatus:
-        mask = int(sum(1 << i for i in range(4) if self.plant.motors.health[0, i] > 0))
-        return app.VehicleStatus(int(self.armed), int(self.watchdog_tripped), mask, self.last_seq, FIRMWARE_VERSION)
-
     # --- time ----------------------------------------------------------------------------------
     def tick(self) -> list[Reply]:
-        """Advance 10 ms: safety logic, motors, plant, and the log data that falls due."""
+        """Advance 10 ms: the app's tick, the motors, the plant, the camera, and what falls due."""
         with self.lock:
             self.ticks += 1
-            self._safety()
-            if self.param("motorPowerSet.enable") and self.armed:  # stock-firmware path: motors from params
-                wanted = np.array([self.param(f"motorPowerSet.m{i}") for i in range(1, 5)], dtype=float)
-            else:
-                wanted = self._commanded
-            self.pwm = wanted if self.armed else np.zeros(4)
+            now_ms = self.ticks * 10
+            self._app_tick(now_ms)
             self.sample = self.plant.step(self.pwm[None, :], TICK_S)
             for sink in self.pose_sinks:
                 sink(self.plant.t, self.plant.pos[0], float(self.plant.psi[0]))
             self.vbat_filtered += (float(self.plant.battery.voltage_v[0]) - self.vbat_filtered) * (
                 TICK_S / VBAT_FILTER_S
             )
-            out = self.log.tick(int(self.ticks * TICK_S * 1000))
-            out += self._thermal()
+            self._measure()
+            self.app.camera_step(now_ms)
+            out = self.log.tick(now_ms)
+            out += [(Port.PLATFORM, PlatformChannel.APP, p) for p in self.app.packets()]
+            self.console.say(self.app.console())
             out += self.console.drain()
             out += [(Port.PARAM, ParamChannel.MISC, push) for push in self.params.pushes]
             self.params.pushes.clear()
             return out
 
-    def _thermal(self) -> list[Reply]:
-        """A frame every 1 / rate_hz, its chunks spread over the ticks that follow (no burst)."""
-        if self.camera is not None and self.ticks % self._thermal_every == 0:
-            frame = self.camera.capture(self.plant.pos[0], float(self.plant.psi[0]), self.plant.terrain, self.plant.t)
-            self._thermal_out.extend(c.encode() for c in app.thermal_chunks(self.thermal_frames, frame))
-            self.thermal_frames += 1
-        n = min(len(self._thermal_out), THERMAL_CHUNKS_PER_TICK)
-        return [(Port.PLATFORM, PlatformChannel.APP, self._thermal_out.popleft()) for _ in range(n)]
-
-    def _safety(self) -> None:
-        """The watchdog and the battery: what stops the motors whatever the host says."""
-        # The watchdog counts whole ticks from the tick a command arrived in: it stops the
-        # motors 290..300 ms after the last command (one tick of resolution, never late).
-        watchdog_ticks = round(self.param("beavis.watchdogMs") / 1000.0 / TICK_S)
-        if self.ticks - self.last_command_tick >= watchdog_ticks and self._commanded.any():
-            self.watchdog_tripped = True
+    def _app_tick(self, now_ms: int) -> None:
+        """The app decides the motors; the stock firmware's override (motorPowerSet) wins while armed."""
+        tripped = self.watchdog_tripped
+        self.app.set_watchdog_ms(int(self.param("beavis.watchdogMs")))
+        self.app.tick(now_ms, self.pm_state)
+        view = self.app.view
+        if view.watchdog_tripped and not tripped:
             self.watchdog_tripped_at = time.monotonic()
-            self._commanded = np.zeros(4)
-        state = self.pm_state
-        if state == PM_SHUTDOWN:  # critical battery: motors off, the stock motor override too
-            self.armed = False
+        if view.stop_override:  # a shut-down battery: the app turns the override off too
             self.params.set_here("motorPowerSet.enable", 0)
-        if state == PM_LOW and not self._warned_low:
-            self._warned_low = True
-            self.console.say(b"WARNING: battery low\n")
+        if self.param("motorPowerSet.enable") and view.armed:
+            self.pwm = np.array([self.param(f"motorPowerSet.m{i}") for i in range(1, 5)], dtype=float)
+        else:
+            self.pwm = np.array(view.motors, dtype=float)
+
+    def _measure(self) -> None:
+        """The MLX90640 measures a subpage at the rate the app set it to, of the scene as it is then."""
+        if self.camera is None or self.sensor is None:
+            return
+        if self.plant.t + 1e-9 < self._measured_t + self.sensor.subpage_period_s:
+            return
+        self._measured_t += self.sensor.subpage_period_s
+        frame = self.camera.capture(self.plant.pos[0], float(self.plant.psi[0]), self.plant.terrain, self.plant.t)
+        self.sensor.measure(frame, CAMERA_DIE_C)
 
 
 def run_clock(fw: Firmware, stop: threading.Event, outputs: list[Callable[[Reply], None]]) -> None:

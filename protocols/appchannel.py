@@ -13,6 +13,7 @@ import math
 import struct
 import zlib
 from dataclasses import dataclass
+from enum import IntEnum
 from typing import Any, ClassVar
 
 import numpy as np
@@ -144,6 +145,32 @@ class VehicleStatus(_Message):
             raise ProtocolError(f"motor_enable_mask has four bits, got {self.motor_enable_mask!r}")
         _u16("last_seq", self.last_seq)
         _u16("firmware_version", self.firmware_version)
+
+
+class ThermalState(IntEnum):
+    """The app's thermal camera (log variable `beavis.thermal`; the app's `enum beavis_thermal_state`,
+    firmware_bridge/app/src/thermal.h, checked against this by a test). Past STARTING, an error: the
+    app sends no frame while it lasts."""
+
+    OK = 0
+    OFF = 1  # no camera fitted
+    STARTING = 2
+    I2C_ERROR = 3  # the sensor does not answer
+    BAD_EEPROM = 4  # its calibration cannot be a real one
+    STUCK = 5  # no new subpage, or the same one again
+    BAD_FRAME = 6  # a subpage whose temperatures cannot be right
+
+    @property
+    def is_error(self) -> bool:
+        return self > ThermalState.STARTING
+
+    @classmethod
+    def name_of(cls, value: int) -> str:
+        """The state's name in lower case, or what a newer app sent that this station does not know."""
+        try:
+            return cls(value).name.lower()
+        except ValueError:
+            return f"unknown ({value})"
 
 
 THERMAL_SHAPE = (24, 32)  # MLX90640: 24 rows of 32 pixels

@@ -114,7 +114,7 @@ FAST = Layout("beavis_fast", (
     LogVar("beavis.seq", LogType.U16, LogType.U16),  # last MotorCommand applied: round-trip time
 ))
 
-# 10 Hz: battery, state, the motor PWM echo (14 bytes).
+# 10 Hz: battery, state, the motor PWM echo, the app's own counters (19 bytes).
 SLOW = Layout("beavis_slow", (
     LogVar("pm.vbat", F, H),
     LogVar("pm.state", LogType.I8, LogType.I8),
@@ -124,4 +124,6 @@ SLOW = Layout("beavis_slow", (
     LogVar("motor.m3", LogType.U16, LogType.U16),
     LogVar("motor.m4", LogType.U16, LogType.U16),
     LogVar("supervisor.info", LogType.U16, LogType.U16),
+    LogVar("beavis.malformed", LogType.U32, LogType.U32),  # app-channel packets the app ignored
+    LogVar("beavis.thermal", LogType.U8, LogType.U8),  # its thermal camera: protocols.appchannel.ThermalState
 ))

@@ -188,6 +188,18 @@ class VehicleStatus:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class AppHealth:
+    """The BEAVIS app's own report in the 10 Hz block, published when it changes: the app-channel
+    packets it ignored as malformed, and its thermal camera's state (an error there: no frames)."""
+
+    TOPIC: ClassVar[str] = "/vehicle/app"
+    t_ns: int
+    malformed: int
+    thermal_state: int  # protocols.appchannel.ThermalState
+    thermal: str  # its name, lower case ("ok", "i2c_error", ...)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class ThermalFrame:
     """The downward thermal camera's newest whole frame (MLX90640: 32 x 24 pixels, deg C), as the
     vehicle sends it (4 Hz): reassembled from app-channel chunks and given out only whole and with
@@ -441,8 +453,8 @@ def as_json(cls: type) -> bool:
 
 TOPICS: dict[str, type[Message]] = {cls.TOPIC: cls for cls in (
     Telemetry, MotorCommandSent, FlightState, LinkEvent, LinkHealth, Setpoint, FaultStatus, FaultResiduals, Battery,
-    VehicleStatus, ThermalFrame, DutyCycle, MissionStatus, MissionEdit, SessionEvent, LogLine, RecorderStatus,
-    SurveyGrid, SurveyStatus, FrontFrame, CameraStats, Detections, TrackRequest)}
+    VehicleStatus, AppHealth, ThermalFrame, DutyCycle, MissionStatus, MissionEdit, SessionEvent, LogLine,
+    RecorderStatus, SurveyGrid, SurveyStatus, FrontFrame, CameraStats, Detections, TrackRequest)}
 
 
 def to_jsonable(msg: Any) -> dict[str, Any]:

@@ -11,12 +11,14 @@ class ConsolePort:
         self.pending: list[bytes] = []
 
     def say(self, text: bytes) -> None:
-        self.pending.append(text)
+        if text:
+            self.pending.append(text)
 
     def handle(self, channel: int, payload: bytes) -> list[Reply]:
         return []  # the host sends nothing here
 
     def drain(self) -> list[Reply]:
-        out = [(int(Port.CONSOLE), 0, line[:MAX_PAYLOAD]) for line in self.pending]
+        text = b"".join(self.pending)  # (cut into packets as the firmware's console cuts its buffer)
+        out = [(int(Port.CONSOLE), 0, text[i:i + MAX_PAYLOAD]) for i in range(0, len(text), MAX_PAYLOAD)]
         self.pending.clear()
         return out

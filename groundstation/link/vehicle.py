@@ -22,7 +22,7 @@ from groundstation.link.errors import LinkError
 from protocols import appchannel as app
 from protocols.errors import ProtocolError
 from protocols.logblocks import CTYPE, FAST, SLOW, Layout
-from protocols.messages import LinkEvent, LinkHealth, Telemetry, ThermalFrame, VehicleStatus
+from protocols.messages import AppHealth, LinkEvent, LinkHealth, Telemetry, ThermalFrame, VehicleStatus
 from protocols.status import ParamInfo
 
 ESB_OVERHEAD_BYTES = 10  # per packet on the radio: preamble, address, packet control, CRC
@@ -51,6 +51,7 @@ class VehicleLink:
         self._vbat = 0.0
         self._armed = False  # as the vehicle's supervisor.info says (10 Hz)
         self._armed_known = threading.Event()
+        self._app_health: tuple[int, int] | None = None  # (beavis.malformed, beavis.thermal) last published
         self._lock = threading.Lock()
         self._blocks: list[LogConfig] = []
         self._last_rx = 0.0
@@ -166,6 +167,11 @@ class VehicleLink:
         self._vbat = float(d["pm.vbat"])
         self._armed = bool(int(d["supervisor.info"]) & SUPERVISOR_ARMED)
         self._armed_known.set()
+        app_health = (int(d["beavis.malformed"]), int(d["beavis.thermal"]))
+        if app_health != self._app_health:
+            self._app_health = app_health
+            self.bus.publish(AppHealth(t_ns=time.monotonic_ns(), malformed=app_health[0], thermal_state=app_health[1],
+                                       thermal=app.ThermalState.name_of(app_health[1])))
         self._counts["down"] += 1
         self._counts["down_bytes"] += 1 + 4 + SLOW.size
 

@@ -16,6 +16,7 @@ import viser
 from groundstation.ui.client import ApiClient, Refused
 from groundstation.ui.messages import Toasts
 from protocols.messages import (
+    AppHealth,
     Battery,
     CameraStats,
     Detections,
@@ -52,6 +53,7 @@ class Now:
     thermal: ThermalFrame | None = None
     thermal_age_s: float = math.inf
     thermal_rgb: np.ndarray | None = None  # the frame as drawn (once for every browser)
+    app: AppHealth | None = None  # the vehicle's app: its thermal camera's state, malformed packets
     altitude: tuple[np.ndarray, ...] = ()  # (t, separation, height, setpoint) over the last 60 s
     residuals: FaultResiduals | None = None
     recorder: RecorderStatus | None = None

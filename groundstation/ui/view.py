@@ -32,6 +32,7 @@ from groundstation.ui.scene import TRAIL_HZ, Scene
 from groundstation.ui.survey_layer import SurveyLayer
 from protocols.control_lines import SimTruth
 from protocols.messages import (
+    AppHealth,
     Battery,
     CameraStats,
     Detections,
@@ -151,7 +152,7 @@ class StationView:
             health=bus.latest(LinkHealth), link_event=bus.latest(LinkEvent),
             mission=bus.latest(MissionStatus),
             thermal=thermal, thermal_age_s=(time.monotonic_ns() - thermal.t_ns) / 1e9 if thermal else float("inf"),
-            thermal_rgb=self._thermal[1] if self._thermal else None,
+            thermal_rgb=self._thermal[1] if self._thermal else None, app=bus.latest(AppHealth),
             altitude=tuple(np.ascontiguousarray(series[:, i] - (series[-1, 0] if i == 0 else 0.0)) for i in range(4)),
             residuals=bus.latest(FaultResiduals), residual_series=residual_series(self._residuals),
             recorder=bus.latest(RecorderStatus),

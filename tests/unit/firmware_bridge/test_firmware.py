@@ -106,3 +106,45 @@ def test_the_camera_sees_a_warm_patch_where_it_lies_and_a_roof_nearer() -> None:
     roof = camera.capture(np.array([0.0, 0.0, 1.5]), 0.0, Terrain([Box(0.2, 0.6, -0.2, 0.2, 1.0, temp_c=45.0)]), 1.0)
     assert (roof > 33.0).sum() > 2 * hot.sum()
     assert np.std(frame[:, :10]) < 0.7  # far from the patch, the sensor's noise alone (0.5 C)
+
+
+def _console(replies: list[tuple[int, int, bytes]]) -> bytes:
+    return b"".join(p for port, _ch, p in replies if port == Port.CONSOLE)
+
+
+def test_a_camera_that_answers_garbage_is_said_once_and_the_vehicle_flies_on() -> None:
+    fw = Firmware(seed=3)
+    assert fw.sensor is not None
+    fw.sensor.break_eeprom("random")
+    fw.handle(Port.PLATFORM, 2, app.Arm(1).encode())
+    said, chunks = b"", []
+    for i in range(500):  # 5 s: the app tries the camera again every 2 s
+        fw.handle(Port.PLATFORM, 2, app.MotorCommand(i + 2, 0, 20000, 20000, 20000, 20000).encode())
+        out = fw.tick()
+        said += _console(out)
+        chunks += _thermal_chunks(out)
+    assert said.count(b"thermal camera") == 1 and b"EEPROM" in said
+    assert fw.app.view.thermal == app.ThermalState.BAD_EEPROM and not chunks  # no made-up temperatures
+    assert fw.pwm.tolist() == [20000] * 4  # and it flies on
+    fw.sensor.present = False
+    for _ in range(300):
+        said = _console(fw.tick())
+        if said:
+            break
+    assert b"no answer on I2C" in said and fw.app.view.thermal == app.ThermalState.I2C_ERROR
+
+
+def test_a_stuck_camera_is_said_once_and_its_frames_come_back_when_it_does() -> None:
+    fw = Firmware(seed=4)
+    assert fw.sensor is not None
+    for _ in range(100):
+        fw.tick()
+    assert fw.app.view.thermal == app.ThermalState.OK and fw.thermal_frames >= 3
+    fw.sensor.freeze()
+    said = b"".join(_console(fw.tick()) for _ in range(400))
+    frames = fw.thermal_frames
+    assert said.count(b"stuck") == 1 and fw.app.view.thermal == app.ThermalState.STUCK
+    fw.sensor.thaw()
+    for _ in range(400):  # (re-configured within 2 s of the last try)
+        fw.tick()
+    assert fw.app.view.thermal == app.ThermalState.OK and fw.thermal_frames > frames

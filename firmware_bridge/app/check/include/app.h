@@ -1,0 +1,4 @@
+/* crazyflie-firmware src/modules/interface/app.h */
+#pragma once
+void appInit();
+void appMain();
