@@ -412,6 +412,13 @@ static float interpolate(const mlx90640_params *p, const float *out, int i, int 
     return n > 0 ? sum / (float)n : NAN;
 }
 
+/* A temperature the part can have measured: finite, within its object range and a margin for its
+ * error (a saturated or corrupted word gives hundreds of degrees off a room at 25 C). */
+static int measurable(float t)
+{
+    return isfinite(t) && t >= MLX90640_TO_MIN_C && t <= MLX90640_TO_MAX_C;
+}
+
 int mlx90640_subpage(const mlx90640_params *p, const uint16_t ram[MLX90640_RAM_WORDS], int subpage,
                      uint16_t control, float out[MLX90640_PIXELS], float *ta_c)
 {
@@ -433,14 +440,14 @@ int mlx90640_subpage(const mlx90640_params *p, const uint16_t ram[MLX90640_RAM_W
     for (int i = 0; i < MLX90640_PIXELS; i++) {
         if (pixel_pattern(i / MLX90640_COLS, i % MLX90640_COLS, f.chess) == subpage && !is_deviating(p, i)) {
             out[i] = pixel_celsius(p, &f, ram, i);
-            bad |= !isfinite(out[i]);
+            bad |= !measurable(out[i]);
         }
     }
     for (int k = 0; k < p->n_deviating; k++) {
         int i = p->deviating[k];
         if (pixel_pattern(i / MLX90640_COLS, i % MLX90640_COLS, f.chess) == subpage) {
             out[i] = interpolate(p, out, i, f.chess);
-            bad |= !isfinite(out[i]);
+            bad |= !measurable(out[i]);
         }
     }
     if (!bad) {

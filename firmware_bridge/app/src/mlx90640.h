@@ -66,6 +66,10 @@
 #define MLX90640_VDD_MIN_V 2.9f
 #define MLX90640_VDD_MAX_V 3.7f
 
+/* The object temperatures a subpage may hold: the datasheet's -40..300 C, widened for its accuracy. */
+#define MLX90640_TO_MIN_C (-50.0f)
+#define MLX90640_TO_MAX_C 320.0f
+
 #define MLX90640_MAX_DEVIATING 4    /* datasheet, "False pixel correction": at most 4, none adjacent */
 
 /* Return codes: 0 is success. */
@@ -76,7 +80,7 @@
 #define MLX90640_ERR_FRAME (-4)     /* the RAM read: blank, or gain / PTAT words no part gives */
 #define MLX90640_ERR_VDD (-5)       /* the measured supply outside MLX90640_VDD_MIN_V..MAX_V */
 #define MLX90640_ERR_TA (-6)        /* the measured Ta outside MLX90640_TA_MIN_C..MAX_C */
-#define MLX90640_ERR_RESULT (-7)    /* a pixel's temperature came out NaN or infinite */
+#define MLX90640_ERR_RESULT (-7)    /* a pixel's temperature came out NaN, infinite or out of range */
 
 /* Everything restored from the EEPROM (datasheet 11.1, "Restoring calibration data from EEPROM",
  * each field from the subsection of its name), in the datasheet's units: counts, volts, degrees
