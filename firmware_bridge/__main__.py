@@ -55,7 +55,8 @@ def add_arguments(e: argparse.ArgumentParser) -> None:
     e.add_argument("--latency-ms", type=float, default=0.0, help="added one-way latency")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--battery-pct", type=_percent, default=100.0, help="state of charge at power-on")
-    e.add_argument("--thermal", choices=("on", "off"), default="on", help="the downward MLX90640 thermal camera")
+    e.add_argument("--thermal", choices=ctl.THERMAL_SETTINGS, default="on",
+                   help="the downward MLX90640 thermal camera, or one broken from power-on (the app says so, flies on)")
     e.add_argument("--camera-port", type=int, default=None, metavar="P",
                    help="the AI-deck's front camera streamed on this TCP port (0: a free one; the URI is printed); "
                    "no camera without it")
@@ -127,8 +128,9 @@ def run(args: argparse.Namespace) -> int:
     from firmware_bridge.udp_server import UdpServer
 
     _check(args)
-    firmware = Firmware(seed=args.seed, soc=args.battery_pct / 100.0, thermal=args.thermal == "on",
+    firmware = Firmware(seed=args.seed, soc=args.battery_pct / 100.0, thermal=args.thermal != "off",
                         world=None if args.world is None else load(args.world))
+    firmware.break_camera(args.thermal)
     serial_server = None
     deck = _deck(args, firmware)
     try:

@@ -178,6 +178,17 @@ class Firmware:
         return [(Port.PLATFORM, PlatformChannel.APP, p) for p in self.app.packets()]
 
     # --- the emulated world (test rigs; never reachable over the radio) -------------------------
+    def break_camera(self, how: str) -> None:
+        """The thermal camera broken as `sitl --thermal` says ("on" and "off" leave it as it is)."""
+        if self.sensor is None:
+            return
+        if how == "no-answer":
+            self.sensor.present = False
+        elif how == "bad-eeprom":
+            self.sensor.break_eeprom("random")
+        elif how == "stuck":
+            self.sensor.freeze()
+
     def inject_gust(self, vx_mps: float, vy_mps: float, duration_s: float) -> None:
         """A 1 - cos gust starting now."""
         with self.lock:

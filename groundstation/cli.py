@@ -25,6 +25,7 @@ from groundstation.config import (
     default_data_dir,
 )
 from groundstation.sim.campaigns import CAMPAIGNS
+from protocols.control_lines import THERMAL_SETTINGS
 from protocols.world import WORLD_HELP
 
 
@@ -79,8 +80,8 @@ def _session_args(p: argparse.ArgumentParser, sim_camera: str = "on") -> None:
     p.add_argument("--detector", default="beavis", choices=("beavis", "paper"), help="rotor-fault detector")
     p.add_argument("--sim-battery-pct", type=_percent, default=100.0, help="emulated vehicle: charge at power-on")
     p.add_argument("--sim-seed", type=int, default=0, help="emulated vehicle: noise seed")
-    p.add_argument("--sim-thermal", choices=("on", "off"), default="on",
-                   help="emulated vehicle: the downward thermal camera")
+    p.add_argument("--sim-thermal", choices=THERMAL_SETTINGS, default="on",
+                   help="emulated vehicle: the downward thermal camera (or one broken from power-on)")
     p.add_argument("--sim-camera", choices=("on", "off"), default=sim_camera,
                    help=f"emulated vehicle: the AI-deck's front camera, streamed on a free loopback port "
                    f"(default {sim_camera})")
@@ -106,7 +107,7 @@ def _session_args(p: argparse.ArgumentParser, sim_camera: str = "on") -> None:
 
 def _session_config(args: argparse.Namespace) -> SessionConfig:
     return SessionConfig(link=args.link, detector=args.detector, seed=args.sim_seed,
-                         sim_battery_pct=args.sim_battery_pct, sim_thermal=args.sim_thermal == "on",
+                         sim_battery_pct=args.sim_battery_pct, sim_thermal=args.sim_thermal,
                          sim_camera=args.sim_camera == "on" and args.camera is None, camera=args.camera,
                          world=args.world,
                          log_dir=args.log_dir, camera_record_fps=args.camera_record_fps,

@@ -32,7 +32,7 @@ class SessionConfig:
     detector: str = "beavis"
     seed: int = 0  # emulated vehicle: noise seed
     sim_battery_pct: float = 100.0  # emulated vehicle: charge at power-on
-    sim_thermal: bool = True  # emulated vehicle: it carries the downward thermal camera
+    sim_thermal: str = "on"  # emulated vehicle: its downward thermal camera (protocols.control_lines.THERMAL_SETTINGS)
     sim_camera: bool = False  # emulated vehicle: it carries the AI-deck's front camera (serve turns it on)
     camera: str | None = None  # a real AI-deck's stream, tcp://HOST:PORT (camera_uri); None: the emulated one's
     world: str | None = None  # what the vehicle flies over (protocols.world.load's spec); None: an empty room

@@ -15,6 +15,10 @@ from typing import Any, ClassVar
 
 from protocols.errors import ProtocolError
 
+# The emulated vehicle's thermal camera (`sitl --thermal`, `serve --sim-thermal`): fitted and well, not
+# fitted, or fitted and broken from power-on in one of the ways the app must survive.
+THERMAL_SETTINGS = ("on", "off", "no-answer", "bad-eeprom", "stuck")
+
 
 @dataclass(frozen=True)
 class Loss:

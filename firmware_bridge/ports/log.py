@@ -83,8 +83,9 @@ class LogPort:
             return [self._reply(cmd, block_id, errno.ENOENT)]
         if create and len(self.blocks) >= self.MAX_BLOCKS:
             return [self._reply(cmd, block_id, errno.ENOMEM)]
-        if len(entries) % 3:
-            return [self._reply(cmd, block_id, errno.EINVAL)]
+        # Whole (type, id) entries only, as the firmware's log.c counts them ((size - 2) / 3): cflib ends a
+        # block's first packet with the type byte of the entry that did not fit, and sends it again next.
+        entries = entries[: len(entries) - len(entries) % 3]
         new = []
         for k in range(0, len(entries), 3):
             fetch, ident = entries[k] & 0x0F, struct.unpack("<H", entries[k + 1 : k + 3])[0]

@@ -20,7 +20,7 @@ from groundstation.session.control_loop import ControlLoop
 from protocols.messages import LinkHealth, MotorCommandSent, ThermalFrame
 
 
-def _hover(seconds: float, thermal: bool) -> dict[str, Any]:
+def _hover(seconds: float, thermal: str) -> dict[str, Any]:
     """Hold a hover at 1.5 m for `seconds` over the real link; what the link and the loop saw."""
     emulator = Emulator(Path(tempfile.mkdtemp(prefix="beavis-bench-")), seed=4, thermal=thermal)
     bus = Bus()
@@ -69,8 +69,8 @@ def _hover(seconds: float, thermal: bool) -> dict[str, Any]:
 def bench_link(seconds: float = 10.0) -> dict[str, Any]:
     """The vehicle as it flies (thermal camera on), and the same hover without the camera as the
     baseline, in one run: what the camera costs the radio, and that the loop loses no sample."""
-    bare = _hover(seconds, thermal=False)
-    out = _hover(seconds, thermal=True)
+    bare = _hover(seconds, thermal="off")
+    out = _hover(seconds, thermal="on")
     return {
         **out,
         "radio_bps": RADIO_BPS,

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from firmware_bridge import app_core
-from tests.stations import sitl
+from tests.stations import Pilot, follow, served, sitl
 
 HERE = Path(__file__).resolve().parents[2]
 SANITIZED = HERE / "firmware_bridge" / "app" / "build" / "host-sanitized" / "libbeavis.so"
@@ -41,3 +41,13 @@ def test_the_apps_core_survives_fuzzing_under_the_sanitizers() -> None:
                           "-x", *FUZZED], cwd=HERE, env=env, capture_output=True, text=True, timeout=240)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     assert " passed" in run.stdout
+
+
+def test_a_camera_broken_from_power_on_is_shown_by_the_station_and_the_vehicle_still_arms(tmp_path: Path) -> None:
+    with served(tmp_path, "--sim-thermal", "bad-eeprom") as (url, _):
+        pilot = Pilot(url)
+        with pilot.stream("/vehicle/app,/camera/thermal") as ws:
+            seen = follow(ws, lambda m: m["topic"] == "/vehicle/app" and m["data"]["thermal"] == "bad_eeprom", 20.0)
+        assert not [m for m in seen if m["topic"] == "/camera/thermal"]  # no frame it did not measure
+        pilot.wait_calibrated()
+        assert pilot.ok("POST", "/commands/arm")["state"] == "armed"  # (the camera is no reason to stay down)

@@ -148,3 +148,16 @@ def test_a_stuck_camera_is_said_once_and_its_frames_come_back_when_it_does() -> 
     for _ in range(400):  # (re-configured within 2 s of the last try)
         fw.tick()
     assert fw.app.view.thermal == app.ThermalState.OK and fw.thermal_frames > frames
+
+
+def test_a_block_split_as_cflib_splits_it_is_taken_whole() -> None:
+    fw = Firmware(thermal=False)
+    entry = bytes([0x22]) + struct.pack("<H", _log_id(fw, "beavis.seq"))  # u16 stored, u16 fetched
+    # cflib fills a create packet to 30 bytes: nine entries and the next one's type byte, which it sends again.
+    assert fw.handle(Port.LOG, 1, bytes([6, 3]) + entry * 9 + entry[:1])[0][2][2] == 0
+    assert fw.handle(Port.LOG, 1, bytes([7, 3]) + entry)[0][2][2] == 0
+    assert len(fw.log.blocks[3].variables) == 10
+
+
+def _log_id(fw: Firmware, name: str) -> int:
+    return next(i for i, v in enumerate(fw.log.variables) if v.name == name)
