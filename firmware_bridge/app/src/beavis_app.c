@@ -23,7 +23,7 @@
 
 #define TICK_MS 10u
 #define ARMING_WAIT_MS 500u         /* the supervisor has this long to follow an arming request */
-#define THERMAL_TASK_STACK 512u     /* words: the camera's buffers are static, not on its stack */
+#define THERMAL_TASK_STACK 768u     /* words: a frame is encoded on it (772 B); the calibration is static */
 #define THERMAL_TASK_PRIORITY 1u    /* below the app's task: a frame may wait, a motor command must not */
 
 static beavis_core core;
@@ -109,8 +109,8 @@ static void tick(void)
     for (int i = 0; i < 4; i++) {
         motor_out[i] = core.motors[i];
     }
-    if (core.stop_override) {
-        paramSetInt(override_enable, 0);
+    if (core.stop_override && paramGetInt(override_enable) != 0) {
+        paramSetInt(override_enable, 0); /* (once: a write tells the station, as the emulator's does) */
     }
     char text[BEAVIS_CONSOLE_BYTES];
     if (beavis_console_take(&core, text, sizeof(text)) > 0) {

@@ -13,6 +13,7 @@
 typedef struct paramVarId_s { uint16_t id; uint16_t index; } __attribute__((packed)) paramVarId_t;
 paramVarId_t paramGetVarId(const char* group, const char* name);
 float paramGetFloat(paramVarId_t varid);
+int paramGetInt(paramVarId_t varid);
 void paramSetInt(paramVarId_t varid, int valuei);
 struct check_param { const char *name; int type; void *address; };
 #define PARAM_GROUP_START(NAME) const struct check_param check_param_##NAME[] = { {#NAME, 0, 0},
