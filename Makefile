@@ -10,7 +10,7 @@ TEST_STAMP := $(VENV)/.installed-test
 PHOTO_DATA := usr/share/doc/opencv-doc/examples/data
 PHOTOS := .cache/opencv-doc/$(PHOTO_DATA)/vtest.avi
 
-.PHONY: run test lint fast clean app app-stm32
+.PHONY: run test lint fast clean app app-stm32 app-fuzz
 
 # The BEAVIS app (firmware_bridge/app): one portable core in C, built three ways. Here two of them:
 # the host's shared library the emulator loads (and a build of it with the sanitizers, fuzzed in
@@ -48,7 +48,7 @@ run: $(STAMP) $(APPLIB)
 # on flights in real time: the service tier took 6:41 three at a time against 7:52 two at a time,
 # the machine still 14 % idle), then the browser tier one at a time (software WebGL takes what
 # cores it gets).
-test: lint app-stm32 $(APPLIB) $(APPLIB_SANITIZED) /usr/bin/chromium $(PHOTOS)
+test: lint app-stm32 app-fuzz /usr/bin/chromium $(PHOTOS)
 	@status=0; \
 	$(BIN)/python -m pytest tests/unit tests/service -n 3 --dist worksteal || status=$$?; \
 	$(BIN)/python -m pytest tests/browser || status=$$?; \
@@ -76,6 +76,17 @@ $(APPLIB_SANITIZED): $(APP_DEPS) $(APPLIB)
 	mkdir -p $(@D)
 	$(CC) $(APP_CFLAGS) -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all \
 		-fPIC -shared -o $@ $(APP_CORE) $(APP)/host/beavis_host.c -lm
+
+# The app's own tests (its fuzzing among them) again on the sanitized library, in a Python started
+# with the sanitizer's runtime preloaded (libstdc++ too: matplotlib's C++ throws, which the sanitizer
+# must find to intercept). Run alone, before the tiers: the sanitizers' cost would starve their flights.
+SANITIZER_RUNTIME = $(shell $(CC) -print-file-name=libasan.so) $(shell $(CC) -print-file-name=libstdc++.so)
+app-fuzz: $(APPLIB_SANITIZED) $(TEST_STAMP)
+	grep -q __asan_report_load $(APPLIB_SANITIZED) && grep -q __ubsan_handle $(APPLIB_SANITIZED)
+	BEAVIS_APP_LIBRARY=$(CURDIR)/$(APPLIB_SANITIZED) LD_PRELOAD="$(SANITIZER_RUNTIME)" \
+		ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+		$(BIN)/python -m pytest -q -p no:cacheprovider tests/unit/firmware_bridge/test_app_core.py \
+		tests/unit/firmware_bridge/test_mlx90640.py
 
 # The core and the firmware's glue for the Crazyflie's STM32F405, warnings as errors; the glue
 # compiled against the project's declarations of the firmware functions it calls ($(APP)/check).
