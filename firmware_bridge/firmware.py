@@ -36,6 +36,7 @@ from firmware_bridge.terrain import Box, Terrain
 from firmware_bridge.thermal import ThermalCamera
 from firmware_bridge.wind import Gust, WindConfig
 from firmware_bridge.world import terrain
+from protocols.appchannel import MotorCommand
 from protocols.control_lines import SimTruth
 from protocols.crtp import ParamChannel, PlatformChannel, Port
 from protocols.errors import ProtocolError
@@ -47,7 +48,6 @@ FIRMWARE_VERSION = 0x0100  # BEAVIS app 1.0 (the app's BEAVIS_FIRMWARE_VERSION)
 TICK_S = 0.01
 VBAT_FILTER_S = 5.0
 PM_OK, PM_LOW, PM_SHUTDOWN = 0, 3, 4  # pm.state as the firmware reports it
-MOTOR_COMMAND = 0x01  # (the app channel's type byte: when the watchdog tests' commands arrived)
 CAMERA_DIE_C = 25.0  # the MLX90640's own temperature, which its reading compensates for
 
 
@@ -173,7 +173,7 @@ class Firmware:
         """An app-channel packet, to the app; its answer (a VehicleStatus) goes back at once."""
         malformed = self.app.view.malformed
         self.app.receive(d, self.ticks * 10)
-        if d[:1] == bytes([MOTOR_COMMAND]) and self.app.view.malformed == malformed:
+        if d[:1] == bytes([MotorCommand.TYPE]) and self.app.view.malformed == malformed:  # (for the watchdog tests)
             self._command_times.append(time.monotonic())
         return [(Port.PLATFORM, PlatformChannel.APP, p) for p in self.app.packets()]
 

@@ -20,7 +20,7 @@ from protocols.appchannel import THERMAL_FOV_DEG, THERMAL_SHAPE, thermal_rays
 class ThermalCameraParams:
     fov_across_deg: float = THERMAL_FOV_DEG[1]  # along the 32 columns (body y)
     fov_along_deg: float = THERMAL_FOV_DEG[0]  # along the 24 rows (body x)
-    rate_hz: float = 4.0  # MLX90640 refresh; 4 Hz fits the radio with control and telemetry (docs/BENCHMARKS.md)
+    rate_hz: float = 4.0  # whole frames a second (the app runs the MLX90640 at 8 Hz a subpage); fits the radio
     noise_c: float = 0.5  # 1 sigma: the datasheet's +-1 C at two sigma
     subpixels: int = 2  # rays a pixel side
 

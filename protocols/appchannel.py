@@ -253,10 +253,11 @@ THERMAL_MAX_STEP_C = 0.5  # the coarsest code step, reached when a frame spans 1
 
 
 def thermal_chunks(frame_id: int, celsius: np.ndarray) -> list[ThermalFrameChunk]:
-    """A 32x24 frame (deg C) as chunks. One byte a pixel, row-major: each pixel's code counts
-    steps up from the frame's coldest pixel, the step the frame's range over 255 (0.16 C for a
-    40 C range), never coarser than THERMAL_MAX_STEP_C: a wider range is clipped at its top.
-    37 chunks a frame instead of the 74 of int16 pixels, so 4 frames/s take a fifth of a 250 kbps
+    """A 32x24 frame (deg C) as chunks: the wire form's definition, which the vehicle's app implements in
+    C (firmware_bridge/app/src/thermal.c, held to this byte for byte by a test). One byte a pixel,
+    row-major: each pixel's code counts steps up from the frame's coldest pixel, the step the frame's
+    range over 255 (0.16 C for a 40 C range), never coarser than THERMAL_MAX_STEP_C: a wider range is
+    clipped at its top. 37 chunks a frame instead of the 74 of int16 pixels, so 4 frames/s take a fifth of a 250 kbps
     radio (docs/BENCHMARKS.md), at a resolution well under the sensor's +-1 C."""
     frame = np.asarray(celsius, dtype=float)
     if frame.shape != THERMAL_SHAPE or not np.all(np.isfinite(frame)):
