@@ -5,6 +5,7 @@ is copied into a new, finished file; the original is never touched."""
 
 from __future__ import annotations
 
+import errno
 import json
 import struct
 import zlib
@@ -71,6 +72,11 @@ def verify(path: Path) -> LogCheck:
             check.metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
     except DAMAGE as exc:
         raise LogError(f"{path}: damaged: {type(exc).__name__}: {exc}") from None
+    except OSError as exc:
+        if exc.errno != errno.EINVAL:
+            raise
+        # (mcap seeks where the file's own footer points: outside the file, the seek itself fails)
+        raise LogError(f"{path}: damaged: its footer points outside the file") from None
     counted = {summary.channels[ch].topic: n for ch, n in summary.statistics.channel_message_counts.items()}
     if counted != check.per_topic or summary.statistics.message_count != check.messages:
         raise LogError(f"{path}: its summary counts {summary.statistics.message_count} messages "

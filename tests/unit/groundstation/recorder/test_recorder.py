@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 from mcap.reader import make_reader
 
 from groundstation.bus import Bus
@@ -65,3 +66,25 @@ def test_front_frames_are_recorded_as_images_at_the_recorded_rate_and_never_as_j
     assert len(images) == 2 and all(i.format == "png" for i in images)
     decoded = cv2.imdecode(np.frombuffer(images[0].data, np.uint8), cv2.IMREAD_UNCHANGED)
     assert decoded is not None and (decoded == pixels).all()
+
+
+def test_a_footer_pointing_outside_its_file_is_damage_not_an_os_error(tmp_path: Path) -> None:
+    import struct
+
+    from mcap.writer import Writer
+
+    from groundstation.recorder.check import LogError, verify
+
+    path = tmp_path / "bent.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start()
+        channel = w.register_channel("/t", "json", w.register_schema("s", "jsonschema", b"{}"))
+        w.add_message(channel, 1, b"{}", 1)
+        w.finish()
+    data = bytearray(path.read_bytes())
+    at = len(data) - 8 - 29 + 9  # the footer's summary start (before its offset start, CRC and the magic)
+    data[at:at + 8] = struct.pack("<Q", 2**63 - 5)  # an offset the seek itself refuses (EINVAL)
+    path.write_bytes(bytes(data))
+    with pytest.raises(LogError, match="outside the file"):
+        verify(path)
