@@ -28,6 +28,7 @@ from firmware_bridge.people import Person, Walk, person_like, straight_walk
 from firmware_bridge.terrain import Box
 from protocols import control_lines as ctl
 from protocols import cpx
+from protocols.scheduling import ordinary
 from protocols.world import World, load
 
 CameraFormat = Literal["jpeg", "raw"]
@@ -93,6 +94,7 @@ class Deck:
 
 def _serve(config: DeckConfig, pose: SynchronizedArray[float], inbox: mp.Queue[Any], started: Any) -> None:
     """The deck's process: listen, then stream to one client at a time until the parent goes."""
+    ordinary()  # (the renderer keeps no deadline: never ahead of the vehicle's clock, which started it)
     try:
         listener = socket.create_server(("127.0.0.1", config.port), backlog=1)
     except OSError as exc:

@@ -60,7 +60,7 @@ def sitl(*args: str, uris: int = 1) -> Iterator[Sitl]:
         vehicle.stop()
 
 
-def _descendants(pid: int) -> set[int]:
+def descendants(pid: int) -> set[int]:
     out, todo = set(), [pid]
     while todo:
         p = todo.pop()
@@ -116,10 +116,10 @@ def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = sig
         line = proc.stdout.readline()
         m = re.search(r"(https?)://127\.0\.0\.1:(\d+)/", line)
         assert m, f"serve printed {line!r}; stderr: {err_path.read_text()[-3000:]}"
-        kids = _descendants(proc.pid)
+        kids = descendants(proc.pid)
         yield f"{m.group(1)}://127.0.0.1:{m.group(2)}", proc
     finally:
-        kids = _descendants(proc.pid) | (kids if "kids" in locals() else set())
+        kids = descendants(proc.pid) | (kids if "kids" in locals() else set())
         if stop == signal.SIGINT:  # as a terminal's Ctrl-C: to the whole process group
             os.killpg(proc.pid, signal.SIGINT)
         else:
@@ -156,7 +156,7 @@ def listening(pid: int) -> list[tuple[str, int, str]]:
     """Every socket that `pid` and its descendants listen on: (tcp or udp, port, the process's
     command line). UDP counts when it is bound but connected to no peer (it takes anyone's datagrams)."""
     owners: dict[str, str] = {}
-    for p in {pid, *_descendants(pid)}:
+    for p in {pid, *descendants(pid)}:
         try:
             cmdline = Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ").decode()
             for fd in Path(f"/proc/{p}/fd").iterdir():

@@ -15,7 +15,8 @@ from groundstation.bus import Bus
 from groundstation.flight.command import Command
 from groundstation.flight.controller import Mode
 from groundstation.link.emulator import Emulator
-from groundstation.link.vehicle import ESB_OVERHEAD_BYTES, RADIO_BPS, VehicleLink
+from groundstation.link.health import ESB_OVERHEAD_BYTES, RADIO_BPS
+from groundstation.link.vehicle import VehicleLink
 from groundstation.session.control_loop import ControlLoop
 from protocols.messages import LinkHealth, MotorCommandSent, ThermalFrame
 

@@ -23,19 +23,10 @@ from pathlib import Path
 
 from protocols import control_lines as ctl
 from protocols.errors import ProtocolError
+from protocols.scheduling import ordinary
 
 VEHICLE_FILE = "vehicle.json"
 IDLE_EXIT_S = 120.0  # an emulator nobody talks to (its station crashed and never came back) powers off
-
-
-def _ordinary_priority() -> None:
-    """The emulated vehicle stands for other hardware: it must not inherit the flight process's
-    real-time priority and compete with the loop it serves."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-        os.setpriority(os.PRIO_PROCESS, 0, 0)
-    except (AttributeError, PermissionError, OSError):
-        pass
 
 
 def _alive(pid: int) -> bool:
@@ -113,7 +104,7 @@ class Emulator:
             [sys.executable, "-m", "firmware_bridge", "--udp-port", "0", "--control", str(self.control),
              "--idle-exit-s", str(IDLE_EXIT_S), *vehicle_args],
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True, start_new_session=True,
-            preexec_fn=_ordinary_priority)
+            preexec_fn=ordinary)  # (it raises itself to the vehicle's own priority)
         assert proc.stdout is not None
         printed = _lines(proc, 2 if camera else 1, timeout_s) + ["", ""]
         uri, camera_uri = printed[0], printed[1] if camera else None

@@ -8,7 +8,6 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 from typing import Any
 
 import cflib.crtp
@@ -18,15 +17,15 @@ from cflib.crazyflie.log import LogConfig
 from groundstation.bus import Bus
 from groundstation.config import LINK_TIMEOUT_S
 from groundstation.link import params
+from groundstation.link.arrivals import ArrivalClock
 from groundstation.link.errors import LinkError
+from groundstation.link.health import LinkCounters
 from protocols import appchannel as app
 from protocols.errors import ProtocolError
 from protocols.logblocks import CTYPE, FAST, SLOW, Layout
-from protocols.messages import AppHealth, LinkEvent, LinkHealth, Telemetry, ThermalFrame, VehicleStatus
+from protocols.messages import AppHealth, LinkEvent, Telemetry, ThermalFrame, VehicleStatus
 from protocols.status import ParamInfo
 
-ESB_OVERHEAD_BYTES = 10  # per packet on the radio: preamble, address, packet control, CRC
-RADIO_BPS = 250_000
 SUPERVISOR_ARMED = 0x2  # supervisor.info's "is armed" bit
 FROZEN_S = 0.1  # a supervisor poll (every 20 ms) this late: the process itself was not running
 HEALTH_PERIOD_S = 1.0
@@ -54,15 +53,11 @@ class VehicleLink:
         self._app_health: tuple[int, int] | None = None  # (beavis.malformed, beavis.thermal) last published
         self._lock = threading.Lock()
         self._blocks: list[LogConfig] = []
-        self._last_rx = 0.0
+        self._arrivals = ArrivalClock()
         self._closing = threading.Event()
         self._supervisor: threading.Thread | None = None
         self._closers: list[threading.Thread] = []
-        self._sent_at: dict[int, int] = {}
-        self._counts = {"up": 0, "down": 0, "up_bytes": 0, "down_bytes": 0, "missing": 0}
-        self._last_ts: int | None = None
-        self._rtt_ms = float("nan")
-        self._health: LinkHealth | None = None
+        self._traffic = LinkCounters()
         self._thermal = app.ThermalReassembler()
         self._thermal_started: tuple[int, int] = (-1, 0)  # (frame id, when its first chunk came)
 
@@ -90,13 +85,15 @@ class VehicleLink:
         cf.connection_failed.add_callback(on_failed)
         cf.connection_lost.add_callback(lambda _uri, msg: self._event(False, f"lost: {msg}"))
         cf.appchannel.packet_received.add_callback(self._on_app)
+        self._arrivals.reset()
         cf.open_link(uri)
+        self._arrivals.watch(cf.link)
         if not ready.wait(timeout_s) or failed:
             self._close_later(cf)
             raise LinkError(f"could not connect to {uri}: {failed[0] if failed else f'no answer within {timeout_s} s'}")
         self.cf = cf
-        self._last_rx = time.monotonic()
-        self._last_ts = None
+        self._arrivals.reset()
+        self._traffic.reconnected()
         self._thermal = app.ThermalReassembler()  # (a frame half-sent before a reconnect is not this one's)
         self._blocks = [self._start_block(cf, FAST, 10, self._on_fast), self._start_block(cf, SLOW, 100, self._on_slow)]
         self.connected = True
@@ -112,12 +109,14 @@ class VehicleLink:
             prev = now
             if now >= next_health:
                 next_health += HEALTH_PERIOD_S
-                self._publish_health()
-            # After this process was frozen (swapped out, descheduled, a stalled VM), telemetry
-            # queued in the socket has not been read yet: give it FROZEN_S before judging silence.
-            if self.connected and now - self._last_rx > self.lost_after_s and now - woke > FROZEN_S:
+                self.bus.publish(self._traffic.report(self.uri, self.connected))
+            # Silence is judged from when packets arrived, not from when cflib's callbacks got to
+            # them (arrivals.py). After this process was frozen (swapped out, descheduled, a stalled
+            # VM), packets queued in the socket have not been read yet: give them FROZEN_S too.
+            silent = now - self._arrivals.last
+            if self.connected and silent > self.lost_after_s and now - woke > FROZEN_S:
                 self.connected = False
-                self._event(False, f"no telemetry for {now - self._last_rx:.2f} s")
+                self._event(False, f"nothing from the vehicle for {silent:.2f} s")
                 self._drop_cf()
                 backoff = 0.1
             if not self.connected and not self._closing.is_set():
@@ -142,16 +141,6 @@ class VehicleLink:
         closer.start()
         self._closers = [t for t in self._closers if t.is_alive()] + [closer]
 
-    def _publish_health(self) -> None:
-        c, self._counts = self._counts, {"up": 0, "down": 0, "up_bytes": 0, "down_bytes": 0, "missing": 0}
-        expected = c["down"] + c["missing"]  # (the missing count comes from the 100 Hz block's timestamps)
-        radio = (c["up_bytes"] + c["down_bytes"] + ESB_OVERHEAD_BYTES * (c["up"] + c["down"])) * 8
-        loss_pct = 100.0 * c["missing"] / expected if expected else 0.0
-        self._health = LinkHealth(t_ns=time.monotonic_ns(), uri=self.uri, connected=self.connected, up_pps=c["up"],
-                                  down_pps=c["down"], up_bps=8 * c["up_bytes"], down_bps=8 * c["down_bytes"],
-                                  loss_pct=loss_pct, rtt_ms=self._rtt_ms, radio_share=radio / RADIO_BPS)
-        self.bus.publish(self._health)
-
     @staticmethod
     def _start_block(cf: Crazyflie, layout: Layout, period_ms: int,
                      callback: Callable[[int, dict[str, Any]], None]) -> LogConfig:
@@ -172,29 +161,19 @@ class VehicleLink:
             self._app_health = app_health
             self.bus.publish(AppHealth(t_ns=time.monotonic_ns(), malformed=app_health[0], thermal_state=app_health[1],
                                        thermal=app.ThermalState.name_of(app_health[1])))
-        self._counts["down"] += 1
-        self._counts["down_bytes"] += 1 + 4 + SLOW.size
+        self._traffic.received(1 + 4 + SLOW.size)
 
     def _on_fast(self, ts: int, d: dict[str, Any]) -> None:
         now = time.monotonic_ns()
-        self._last_rx = now / 1e9
-        c = self._counts
-        c["down"] += 1
-        c["down_bytes"] += 1 + 4 + FAST.size
-        if self._last_ts is not None:
-            c["missing"] += max(0, round((ts - self._last_ts) / 10.0) - 1)
-        self._last_ts = ts
-        sent = self._sent_at.pop(d["beavis.seq"], None)
-        if sent is not None:
-            self._rtt_ms = (now - sent) / 1e6
+        self._traffic.received(1 + 4 + FAST.size)
+        self._traffic.sample(ts, d["beavis.seq"], now)
         self.bus.publish(Telemetry(t_ns=now, t_vehicle_ms=ts, gyro_z_dps=d["gyro.z"], acc_x_g=d["acc.x"],
                                    acc_y_g=d["acc.y"], acc_z_g=d["acc.z"], zrange_mm=d["range.zrange"],
                                    flow_dx=d["motion.deltaX"], flow_dy=d["motion.deltaY"], flow_squal=d["motion.squal"],
                                    vbat_v=self._vbat, last_seq=d["beavis.seq"]))
 
     def _on_app(self, data: bytes) -> None:
-        self._counts["down"] += 1
-        self._counts["down_bytes"] += 1 + len(data)
+        self._traffic.received(1 + len(data))
         try:
             msg = app.decode(bytes(data))
         except ProtocolError:
@@ -226,9 +205,9 @@ class VehicleLink:
     def _event(self, connected: bool, reason: str) -> None:
         now = time.monotonic_ns()
         self.bus.publish(LinkEvent(t_ns=now, uri=self.uri, connected=connected, reason=reason))
-        if self._health is not None:  # a loss is news now, not at the next report: the rates stay the last second's
-            self._health = replace(self._health, t_ns=now, uri=self.uri, connected=connected)
-            self.bus.publish(self._health)
+        health = self._traffic.changed(self.uri, connected, now)
+        if health is not None:
+            self.bus.publish(health)
 
     def _send(self, msg: app.AppMessage) -> None:
         cf = self.cf
@@ -248,11 +227,7 @@ class VehicleLink:
         seq = self._next_seq()
         msg = app.MotorCommand(seq, flags, *(int(p) for p in pwm))
         self._send(msg)
-        if len(self._sent_at) > 512:
-            self._sent_at.clear()
-        self._sent_at[seq] = time.monotonic_ns()
-        self._counts["up"] += 1
-        self._counts["up_bytes"] += 1 + 12
+        self._traffic.sent(1 + 12, seq)
         return seq
 
     def inject_fault(self, motor: int, health: float) -> None:

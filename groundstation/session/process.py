@@ -42,6 +42,7 @@ from groundstation.mission.model import Mission
 from groundstation.session.states import ON_THE_GROUND, CommandRefused
 from groundstation.tracking.follow import TrackStart
 from protocols.control_lines import Injection, SimTruth
+from protocols.scheduling import FLIGHT_PRIORITY, real_time
 from protocols.status import FlightSummary, LoopStats, ParamInfo, VehicleSnapshot
 
 BATCH_S = 0.02
@@ -125,22 +126,6 @@ class FlightProcessError(RuntimeError):
     """The flight process died or stopped answering."""
 
 
-def realtime() -> str:
-    """Ask the OS to run this process (and every thread it starts later) ahead of ordinary ones:
-    on a busy 2-core machine the scheduler, not the GIL, decides when a tick runs. Falls back to a
-    higher nice level, or to nothing where neither is permitted; says which it got."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(10))
-        return "SCHED_RR 10"
-    except (AttributeError, PermissionError, OSError):
-        pass
-    try:
-        os.setpriority(os.PRIO_PROCESS, 0, -10)
-        return "nice -10"
-    except (AttributeError, PermissionError, OSError):
-        return "normal"
-
-
 class _Bridge:
     """Every bus message, collected in the publishers' threads and sent on in batches; if the API
     process stops reading, the oldest give way and are counted."""
@@ -197,7 +182,7 @@ def _serve(methods: dict[str, Callable[..., object]], cmd: Connection,
 
 
 def _child(cfg: SessionConfig, cmd: Connection, topics: Connection) -> None:
-    priority = realtime()  # first, so that cflib's threads inherit it
+    priority = real_time(FLIGHT_PRIORITY)  # first, so that cflib's threads inherit it
     from groundstation import log_lines
     from groundstation.bus import Bus
     from groundstation.session.session import Session  # noqa: F811 - (the runtime import of the name typed above)

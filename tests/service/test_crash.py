@@ -17,7 +17,7 @@ import pytest
 from groundstation.recorder.check import verify
 from groundstation.session.process import STATION_LOST_S
 from protocols.control_lines import SimTruth
-from tests.stations import Pilot, _descendants, follow, is_event, served
+from tests.stations import Pilot, descendants, follow, is_event, served
 from tests.waiting import eventually
 
 pytestmark = pytest.mark.timeout(180)
@@ -44,7 +44,7 @@ def _driven(run_dir: Path, within_s: float = 3.0) -> None:
 def _processes(pid: int) -> tuple[int, int]:
     """(the flight process, the emulated vehicle) below `pid` (0 for one not there)."""
     flight = emulator = 0
-    for kid in _descendants(pid):
+    for kid in descendants(pid):
         try:
             cmd = Path(f"/proc/{kid}/cmdline").read_bytes()
         except OSError:

@@ -21,7 +21,7 @@ from groundstation.flight.controller import Mode
 from groundstation.link.errors import LinkError
 from groundstation.link.vehicle import VehicleLink
 from groundstation.session.control_loop import ControlLoop
-from groundstation.session.process import realtime
+from protocols.scheduling import FLIGHT_PRIORITY, real_time
 from tests.stations import Sitl, sitl
 
 
@@ -37,7 +37,7 @@ def _as_the_flight_process() -> Iterator[None]:
     runs at (on 2 cores shared with other tests' stations an ordinary thread can go 0.3 s without
     reading telemetry, and the link then counts as lost)."""
     policy, param, nice = os.sched_getscheduler(0), os.sched_getparam(0), os.getpriority(os.PRIO_PROCESS, 0)
-    realtime()
+    real_time(FLIGHT_PRIORITY)
     try:
         yield
     finally:
@@ -118,6 +118,11 @@ def _open_fds() -> int:
 
 
 def test_a_two_second_link_cut_stops_the_motors_and_the_link_recovers(tmp_path) -> None:
+    with _as_the_flight_process():  # (the vehicle in this process too: its threads at the loop's priority)
+        _cut_and_recover(tmp_path)
+
+
+def _cut_and_recover(tmp_path: Path) -> None:
     from firmware_bridge.firmware import Firmware
     from firmware_bridge.udp_server import UdpServer
     from protocols.messages import LinkEvent, LinkHealth
@@ -184,6 +189,37 @@ def test_a_frozen_host_is_not_a_lost_link(vehicle: Sitl, tmp_path: Path) -> None
         time.sleep(0.5)
         assert events.queue.empty(), [(e.connected, e.reason) for e in list(events.queue.queue)]
         assert link.connected
+    finally:
+        link.close()
+
+
+def test_telemetry_handled_late_is_not_a_lost_link(vehicle: Sitl, tmp_path: Path) -> None:
+    """cflib's handler thread held up for a second (a slow subscriber, a starved thread) while the
+    vehicle's packets keep arriving: the link judges silence from their arrival, so it is not lost;
+    then a real silence is still seen within the link timeout."""
+    from protocols.messages import LinkEvent, Telemetry
+
+    bus = Bus()
+    events = bus.subscribe(LinkEvent)
+    link = VehicleLink(bus, str(tmp_path))
+    held = threading.Event()
+
+    def slow_once(_tm: Telemetry) -> None:
+        if not held.is_set():
+            held.set()
+            time.sleep(1.0)  # (in cflib's thread: every packet after this one waits in its queue)
+
+    try:
+        link.open(vehicle.uri, timeout_s=10.0)
+        assert events.get(timeout=1.0).connected
+        time.sleep(0.5)
+        bus.on(Telemetry, slow_once)
+        time.sleep(2.0)
+        assert held.is_set() and events.queue.empty(), [(e.connected, e.reason) for e in list(events.queue.queue)]
+        t_cut = time.monotonic()
+        vehicle.send("cut 3")
+        lost = events.get(timeout=2.0)
+        assert not lost.connected and lost.t_ns / 1e9 - t_cut <= link.lost_after_s + 0.2, lost.reason
     finally:
         link.close()
 
