@@ -43,15 +43,15 @@ run: $(STAMP) $(APPLIB)
 
 # Lint and types first: a finding fails the suite like a failing test. The UI tests drive Debian's
 # Chromium, installed here when it is missing (CI runs as root on a clean machine); the detector's
-# tests read Debian's photographs of people, fetched here too. The tiers run
-# in two parts, both always: unit and service three at a time on 2 cores (most service tests wait
-# on flights in real time: the service tier took 6:41 three at a time against 7:52 two at a time,
-# the machine still 14 % idle), then the browser tier one at a time (software WebGL takes what
-# cores it gets).
+# tests read Debian's photographs of people, fetched here too. The tiers run in two parts, both
+# always: unit and service two at a time (a station under test takes about 0.7 of a core: two
+# fit on 2 cores, three starved each other's vehicles and failed flights), then, one at a time,
+# the service tests that need the machine to themselves (marked `alone`) and the browser tier
+# (software WebGL takes what cores it gets).
 test: lint app-stm32 app-fuzz /usr/bin/chromium $(PHOTOS)
 	@status=0; \
-	$(BIN)/python -m pytest tests/unit tests/service -n 3 --dist worksteal || status=$$?; \
-	$(BIN)/python -m pytest tests/browser || status=$$?; \
+	$(BIN)/python -m pytest tests/unit tests/service -m "not alone" -n 2 --dist worksteal || status=$$?; \
+	$(BIN)/python -m pytest tests/service tests/browser -m "alone or browser" || status=$$?; \
 	exit $$status
 
 /usr/bin/chromium:

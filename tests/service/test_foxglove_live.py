@@ -24,7 +24,7 @@ from websockets.sync.connection import Connection
 from websockets.typing import Subprotocol
 
 from groundstation.recorder.foxglove import TF
-from tests.stations import _descendants, _status
+from tests.stations import _status, descendants
 
 SUBPROTOCOL = Subprotocol("foxglove.sdk.v1")
 LEGACY = Subprotocol("foxglove.websocket.v1")  # @foxglove/ws-protocol's name
@@ -50,10 +50,10 @@ def served_foxglove(tmp_path: Path, *args: str) -> Iterator[tuple[str, int]]:
             fox = re.match(r"beavis-gs: foxglove on ws://127\.0\.0\.1:(\d+) ", first)
             http = re.match(r"beavis-gs: serving on http://127\.0\.0\.1:(\d+)/", second)
             assert fox and http, f"serve printed {first!r}, {second!r}; stderr: {err_path.read_text()[-3000:]}"
-            kids = _descendants(proc.pid)
+            kids = descendants(proc.pid)
             yield f"http://127.0.0.1:{http.group(1)}", int(fox.group(1))
         finally:
-            kids |= _descendants(proc.pid)
+            kids |= descendants(proc.pid)
             proc.send_signal(signal.SIGTERM)
             try:
                 assert proc.wait(timeout=20) == 0, err_path.read_text()[-3000:]
@@ -94,6 +94,7 @@ def _message_data(ws: Connection, want: set[int], timeout_s: float = 10.0) -> di
     return got
 
 
+@pytest.mark.alone  # (the emulated front camera on: its renderer and detector take more than a core of two)
 def test_foxglove_client_sees_subscribes_and_receives_the_live_topics(tmp_path):
     with served_foxglove(tmp_path, "--sim-camera", "on") as (_url, port):
         with connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=10, proxy=None) as ws:

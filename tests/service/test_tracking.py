@@ -21,6 +21,8 @@ from groundstation.recorder.flight_report import flight_report
 from tests.stations import Pilot, follow, is_event, served
 from tests.waiting import eventually
 
+pytestmark = pytest.mark.alone  # (the deck's renderer and the detector take more than a core of two)
+
 WALK = {"person_id": 1, "x": 2.5, "y": -1.5, "heading_deg": 90.0, "speed_mps": 0.6, "length_m": 6.0}
 
 
