@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from firmware_bridge.terrain import Box
 from protocols import control_lines as ctl
-from protocols.scheduling import VEHICLE_PRIORITY, real_time
+from protocols.scheduling import VEHICLE_NICE, raised
 from protocols.world import WORLD_HELP, WorldError, load
 
 if TYPE_CHECKING:  # (imported when it runs: the parser alone must stay light for `beavis-gs --help`)
@@ -129,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
     from firmware_bridge.udp_server import UdpServer
 
     _check(args)
-    real_time(VEHICLE_PRIORITY)  # (hardware with a processor of its own: protocols/scheduling.py)
+    raised(VEHICLE_NICE)  # (hardware with a processor of its own: protocols/scheduling.py)
     firmware = Firmware(seed=args.seed, soc=args.battery_pct / 100.0, thermal=args.thermal != "off",
                         world=None if args.world is None else load(args.world))
     firmware.break_camera(args.thermal)

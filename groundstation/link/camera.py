@@ -23,7 +23,6 @@ from groundstation.front_image import pixels
 from protocols import cpx
 from protocols.errors import ProtocolError
 from protocols.messages import CameraStats, FrontFrame
-from protocols.scheduling import ordinary
 
 SILENCE_S = 2.0  # a stream with nothing for this long is dropped and connected again
 BACKOFF_S = (0.25, 2.0)  # the pause before connecting again: from, doubling up to
@@ -68,7 +67,6 @@ class CameraLink:
 
     # --- the stream ---------------------------------------------------------------------------
     def _run(self) -> None:
-        ordinary()  # (a payload: never ahead of the flight process's loop, which started this thread)
         pause = BACKOFF_S[0]
         while not self._stop.is_set():
             try:

@@ -18,7 +18,6 @@ from groundstation.front_image import pixels
 from groundstation.tracking.detector import Detection, HogDetector, PersonDetector, timed
 from groundstation.tracking.tracker import BoxTracker
 from protocols.messages import Detections, FrontFrame, TrackRequest
-from protocols.scheduling import ordinary
 
 IDLE_HZ = 5.0
 
@@ -81,7 +80,6 @@ class LiveTracker:
             self._requests.append(request)
 
     def _run(self) -> None:
-        ordinary()  # (a payload: never ahead of the flight process's loop, which started this thread)
         while True:
             with self._cv:
                 self._cv.wait_for(lambda: self._stop or self._waiting is not None)

@@ -1,5 +1,4 @@
-"""The scheduling agreement: the vehicle below the flight process, each class asked for per thread
-and given back."""
+"""The scheduling agreement: each class asked for per thread, said, and given back."""
 
 from __future__ import annotations
 
@@ -7,34 +6,44 @@ import os
 import threading
 from collections.abc import Callable
 
-from protocols.scheduling import FLIGHT_PRIORITY, VEHICLE_PRIORITY, ordinary, real_time
+from protocols.scheduling import FLIGHT_PRIORITY, VEHICLE_NICE, ordinary, raised, real_time
 
-Classes = tuple[str, tuple[int, int, int], tuple[int, int, int]]
+Class = tuple[int, int, int]  # (policy, real-time priority, nice)
 
 
-def _in_a_thread(body: Callable[[], Classes]) -> Classes:  # (a class set here stays on that thread only)
-    out: list[Classes] = []
-    t = threading.Thread(target=lambda: out.append(body()))
+def _class() -> Class:
+    return os.sched_getscheduler(0), os.sched_getparam(0).sched_priority, os.getpriority(os.PRIO_PROCESS, 0)
+
+
+def _in_a_thread(ask: Callable[[], str]) -> tuple[str, Class, Class]:
+    """What `ask` said and got, then what `ordinary` gave back, on a thread of its own (a class set
+    here stays on that thread)."""
+    out: list[tuple[str, Class, Class]] = []
+
+    def body() -> None:
+        said = ask()
+        got = _class()
+        ordinary()
+        out.append((said, got, _class()))
+
+    t = threading.Thread(target=body)
     t.start()
     t.join()
     return out[0]
 
 
-def test_the_vehicle_runs_below_the_flight_process_and_ordinary_gives_the_class_back() -> None:
-    assert 0 < VEHICLE_PRIORITY < FLIGHT_PRIORITY
+def test_the_flight_process_is_real_time_where_permitted_and_ordinary_gives_it_back() -> None:
+    said, got, back = _in_a_thread(lambda: real_time(FLIGHT_PRIORITY))
+    assert said in (f"SCHED_RR {FLIGHT_PRIORITY}", "nice -10", "normal")
+    if said.startswith("SCHED_RR"):
+        assert got[:2] == (os.SCHED_RR, FLIGHT_PRIORITY)
+    assert back == (os.SCHED_OTHER, 0, max(0, back[2]))
 
-    def body() -> Classes:
-        got = real_time(VEHICLE_PRIORITY)
-        raised = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority, os.getpriority(os.PRIO_PROCESS, 0))
-        ordinary()
-        back = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority, os.getpriority(os.PRIO_PROCESS, 0))
-        return got, raised, back
 
-    got, raised, back = _in_a_thread(body)
-    assert got in (f"SCHED_RR {VEHICLE_PRIORITY}", "nice -5", "normal")
-    if got.startswith("SCHED_RR"):
-        assert raised[:2] == (os.SCHED_RR, VEHICLE_PRIORITY)
-    elif got == "nice -5":
-        assert raised[2] == -5
+def test_the_vehicle_is_ordinary_at_a_raised_nice_level() -> None:
+    said, got, back = _in_a_thread(lambda: raised(VEHICLE_NICE))
+    assert VEHICLE_NICE < 0 and said in (f"nice {VEHICLE_NICE}", "normal")
+    if said != "normal":
+        assert got == (os.SCHED_OTHER, 0, VEHICLE_NICE)
     assert back[:2] == (os.SCHED_OTHER, 0) and back[2] >= 0
-    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # (this thread untouched)
+    assert _class()[0] == os.SCHED_OTHER  # (this thread untouched)
