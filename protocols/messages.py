@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import base64
 import dataclasses
+import enum
 import math
 import types
 import typing
@@ -17,8 +18,7 @@ from typing import Any, ClassVar, Literal, Protocol
 import msgspec
 
 from protocols.errors import ProtocolError
-
-BatteryState = Literal["ok", "low", "critical"]
+from protocols.states import BatteryState, EventKind, MissionState, SessionState, Severity
 
 
 class Message(Protocol):
@@ -244,7 +244,7 @@ class MissionStatus:
     mission_id: str | None
     leg: int  # 0-based index of the waypoint flown to; == of_legs when done
     of_legs: int
-    state: str  # "idle", "climbing", "flying", "holding", "paused", "done"
+    state: MissionState
     distance_m: float | None
     eta_s: float | None
     energy_ok: bool
@@ -271,29 +271,30 @@ class SessionEvent:
 
     TOPIC: ClassVar[str] = "/session/event"
     t_ns: int
-    from_state: str
-    to_state: str
+    from_state: SessionState
+    to_state: SessionState
     reason: str
     by: str  # pilot id, or "auto"
-    kind: str  # "transition", "fault", "waypoint", "link", "battery", "lease", "geofence", "tracking", "target"
+    kind: EventKind
     motor: int | None = None  # 1..4 for fault events
-    severity: str = "info"  # "info", "warning" or "alarm" (one the pilot must acknowledge): `severity_of`
+    severity: Severity = Severity.INFO  # an alarm is one the pilot must acknowledge: `severity_of`
 
 
-ALARM_STATES = frozenset({"disconnected", "emergency_stopped", "fault_recovery"})
-WARNING_KINDS = frozenset({"fault", "battery", "geofence", "link", "recorder", "target"})  # (target: lost)
-ALARM_KINDS = frozenset({"geofence", "recorder", "station"})
+ALARM_STATES = frozenset({SessionState.DISCONNECTED, SessionState.EMERGENCY_STOPPED, SessionState.FAULT_RECOVERY})
+WARNING_KINDS = frozenset({EventKind.FAULT, EventKind.BATTERY, EventKind.GEOFENCE, EventKind.LINK, EventKind.RECORDER,
+                           EventKind.TARGET})  # (target: lost)
+ALARM_KINDS = frozenset({EventKind.GEOFENCE, EventKind.RECORDER, EventKind.STATION})
 
 
-def severity_of(kind: str, to_state: str, reason: str) -> str:
+def severity_of(kind: EventKind, to_state: SessionState, reason: str) -> Severity:
     """A session event's severity, judged once where it is made: an alarm (the geofence, the
     recorder stopped, the station's own trouble, a critical battery, the link lost, an emergency
     stop, a rotor fault's recovery) stays on the pilot's screen until acknowledged; a warning is
     worth a look; the rest is information."""
-    if kind in ALARM_KINDS or (kind == "battery" and "critical" in reason) or to_state in ALARM_STATES and (
-            kind == "transition"):
-        return "alarm"
-    return "warning" if kind in WARNING_KINDS else "info"
+    if kind in ALARM_KINDS or (kind == EventKind.BATTERY and "critical" in reason) or to_state in ALARM_STATES and (
+            kind == EventKind.TRANSITION):
+        return Severity.ALARM
+    return Severity.WARNING if kind in WARNING_KINDS else Severity.INFO
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -511,6 +512,11 @@ def from_jsonable(cls: type, data: dict[str, Any]) -> Any:
 def _restore(tp: Any, v: Any) -> Any:
     if v is None:
         return math.nan if tp is float else None
+    if isinstance(tp, type) and issubclass(tp, enum.Enum):
+        try:
+            return tp(v)
+        except ValueError:
+            raise ProtocolError(f"{v!r} is not a {tp.__name__}: one of {[m.value for m in tp]}") from None
     if tp is bytes and isinstance(v, str):
         return base64.b64decode(v)
     if isinstance(v, list):
@@ -531,6 +537,8 @@ def _schema_of(tp: Any) -> dict[str, Any]:
     origin = typing.get_origin(tp)
     if origin is Literal:
         return {"type": "string", "enum": list(typing.get_args(tp))}
+    if isinstance(tp, type) and issubclass(tp, enum.StrEnum):
+        return {"type": "string", "enum": [m.value for m in tp]}
     if origin in (types.UnionType, typing.Union):
         return {"anyOf": [_schema_of(a) for a in typing.get_args(tp)]}
     if origin is tuple:

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from protocols.messages import Battery
+from protocols.states import MissionState, SessionState
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,7 @@ class MissionProgress:
     mission_id: str | None
     leg: int  # 0-based index of the waypoint flown to; == of_legs when done
     of_legs: int
-    phase: str  # "climbing", "flying", "holding", "paused", "done"
+    phase: MissionState
     reached: tuple[Reached, ...]
     skipped: tuple[int, ...]  # 1-based waypoints skipped
 
@@ -84,7 +85,7 @@ class FlightSummary:
 
 @dataclass(frozen=True)
 class VehicleSnapshot:
-    state: str  # a SessionState value
+    state: SessionState
     link: LinkState
     emulated: bool
     position_m: tuple[float, ...]

@@ -22,6 +22,7 @@ from fastapi import HTTPException, Request
 from fastapi.responses import HTMLResponse, JSONResponse, Response
 
 from groundstation.recorder.progress import counting
+from protocols.states import JobState
 
 WAIT_S = 1.5  # a request answers within this (then 202 and the job), whatever its work takes
 KEEP = 32  # finished jobs kept for their answers, newest
@@ -39,10 +40,10 @@ class Job:
     done: threading.Event = field(default_factory=threading.Event)
 
     @property
-    def state(self) -> str:
+    def state(self) -> JobState:
         if self.answer is None:
-            return "running" if self.read_bytes else "waiting"
-        return "failed" if self.answer.status_code >= 400 else "done"
+            return JobState.RUNNING if self.read_bytes else JobState.WAITING
+        return JobState.FAILED if self.answer.status_code >= 400 else JobState.DONE
 
     @property
     def progress(self) -> float:

@@ -9,6 +9,7 @@ tell clients so: responses gain fields, they never lose or rename one.
 from __future__ import annotations
 
 import dataclasses
+import enum
 import types
 import typing
 from typing import Any, Literal
@@ -19,6 +20,7 @@ from groundstation.mission.energy import EnergyEstimate
 from groundstation.mission.model import Mission
 from protocols import messages, status
 from protocols.control_lines import SimTruth
+from protocols.states import JobState
 
 
 class Out(BaseModel):
@@ -31,9 +33,13 @@ _MODELS: dict[type, type[BaseModel]] = {}  # dataclass -> its generated model, f
 
 
 def _translate(tp: Any) -> Any:
-    """A dataclass field's type with every dataclass in it replaced by its generated model."""
+    """A dataclass field's type with every dataclass in it replaced by its generated model, and
+    every string enum by the Literal of its values (in /openapi.json a string with its `enum`, as
+    the field was a string before it was typed: the schema only grows)."""
     if tp in _MODELS:
         return _MODELS[tp]
+    if isinstance(tp, type) and issubclass(tp, enum.StrEnum):
+        return Literal[tuple(m.value for m in tp)]
     args = typing.get_args(tp)
     if not args:
         return tp
@@ -217,7 +223,7 @@ class JobOut(Out):
 
     job_id: str
     what: str
-    state: str  # waiting (its turn not come), running, done, failed
+    state: JobState
     progress: float  # 0..1 of the log read
     started_unix_s: float
     status_url: str

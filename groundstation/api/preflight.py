@@ -11,6 +11,7 @@ from groundstation.api.station import Station
 from groundstation.mission.model import Mission
 from groundstation.session.process import FlightApi
 from protocols.messages import RecorderStatus, ThermalFrame
+from protocols.states import BatteryState
 from protocols.status import Preflight, PreflightItem, VehicleSnapshot
 
 MIN_FREE_DISK_BYTES = 200_000_000  # the log of an hour's flight is well under this
@@ -22,8 +23,8 @@ def _battery(status: VehicleSnapshot) -> PreflightItem:
     the flight will be short, and the failsafe returns it at once)."""
     b = status.battery
     detail = f"{b.charge_pct:.0f} % ({b.vbat_v:.2f} V), {b.state}"
-    return PreflightItem("battery", b.state != "critical", detail + (": charge it first" if b.state == "critical"
-                                                                      else ""))
+    critical = b.state == BatteryState.CRITICAL
+    return PreflightItem("battery", not critical, detail + (": charge it first" if critical else ""))
 
 
 def _motors(status: VehicleSnapshot) -> PreflightItem:

@@ -16,6 +16,7 @@ from groundstation.mission.store import MissionStore
 from groundstation.recorder.replay import Replay
 from groundstation.session.process import FlightApi
 from protocols.messages import Message, MissionEdit, SessionEvent, severity_of
+from protocols.states import EventKind, SessionState
 
 EVENT_HISTORY = 500
 
@@ -49,16 +50,17 @@ class Station:
         holder = self.lease.drop(lease_id)
         if holder is None:
             return
-        self.note(f"the pilot's lease is free: {holder.pilot} {why}", holder.pilot, "lease")
+        self.note(f"the pilot's lease is free: {holder.pilot} {why}", holder.pilot, EventKind.LEASE)
         if self.flight is not None:
             try:
                 self.flight.pilot_lost(holder.pilot, why)
             except Exception as exc:  # noqa: BLE001 - (the flight process restarting): said, never raised
-                self.note(f"the pilot-lost action could not be started: {exc}", "station", "lease")
+                self.note(f"the pilot-lost action could not be started: {exc}", "station", EventKind.LEASE)
 
-    def note(self, reason: str, by: str, kind: str) -> None:
-        """A session event of the API's own (a lease taken over), in whatever state the session is."""
+    def note(self, reason: str, by: str, kind: EventKind) -> None:
+        """A session event of the API's own (a lease taken over), in whatever state the session is
+        (disconnected until the flight process has said)."""
         last = self.bus.latest(SessionEvent)
-        state = last.to_state if last else "unknown"
+        state = last.to_state if last else SessionState.DISCONNECTED
         self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=state, to_state=state, reason=reason, by=by,
                                       kind=kind, severity=severity_of(kind, state, reason)))

@@ -15,8 +15,9 @@ from groundstation.mission.model import Mission, MissionError, parse_mission
 from groundstation.recorder import Recorder
 from groundstation.recorder.metadata import mission_metadata, station_metadata
 from groundstation.session.session import Session
-from groundstation.session.states import CommandRefused, SessionState
+from groundstation.session.states import CommandRefused
 from protocols.messages import SessionEvent
+from protocols.states import SessionState
 
 S = SessionState
 _END = {S.LANDED, S.EMERGENCY_STOPPED}

@@ -44,6 +44,7 @@ from groundstation.recorder.replay import Replay
 from groundstation.session.process import FlightApi, FlightClient, FlightProcess, FlightProcessError
 from groundstation.session.states import CommandRefused
 from groundstation.ui import relay
+from protocols.states import EventKind
 from protocols.status import VehicleSnapshot
 
 
@@ -142,7 +143,7 @@ async def _fly(station: Station, settings: ServeSettings, parts: AsyncExitStack)
         return replay, replay.status()
     try:
         fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive,
-                                     on_event=lambda why: station.note(why, "station", "station"))
+                                     on_event=lambda why: station.note(why, "station", EventKind.STATION))
     except (CommandRefused, FlightProcessError) as exc:
         print(f"beavis-gs: the vehicle is not reachable: {getattr(exc, 'reason', exc)}", file=sys.stderr, flush=True)
         raise

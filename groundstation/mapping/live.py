@@ -17,6 +17,7 @@ from groundstation.bus import Bus
 from groundstation.mapping.mapper import SurveyMapper
 from groundstation.mission.model import Mission
 from protocols.messages import FlightState, MissionStatus, SurveyGrid, SurveyStatus, Telemetry, ThermalFrame
+from protocols.states import MissionState
 from protocols.world import covers
 
 PUBLISH_S = 1.0
@@ -39,7 +40,7 @@ class LiveSurvey:
         self.mapper: SurveyMapper | None = None
         self._inside: np.ndarray | None = None
         self._published = 0.0
-        self._last_state: str | None = None
+        self._last_state: MissionState | None = None
         ranges = bus.on(Telemetry, self._range)  # (each its own line: mypy infers each kind alone)
         poses = bus.on(FlightState, self._offer, interval_s=POSE_S)
         frames, missions = bus.on(ThermalFrame, self._offer), bus.on(MissionStatus, self._offer)
@@ -81,9 +82,9 @@ class LiveSurvey:
     def _status(self, m: MissionStatus) -> None:
         """A mission with a survey starting (another one, or this one again) starts a new map; one
         without leaves the last map shown."""
-        started = m.state == "climbing" and self._last_state != "climbing"
+        started = m.state == MissionState.CLIMBING and self._last_state != MissionState.CLIMBING
         self._last_state = m.state
-        if m.mission_id is None or m.state == "idle" or (m.mission_id == self.mission_id and not started):
+        if m.mission_id is None or m.state == MissionState.IDLE or (m.mission_id == self.mission_id and not started):
             return
         mission = self._mission(m.mission_id)
         mapper = SurveyMapper.for_mission(mission) if mission is not None else None

@@ -16,6 +16,9 @@ import math
 from groundstation.flight.command import Command
 from groundstation.flight.controller import Mode
 from groundstation.mission.model import Mission
+from protocols.states import MissionState
+
+M = MissionState
 
 Vec3 = tuple[float, float, float]
 STEP_M = 0.15  # a separation this far off its target is a step (a roof's edge) still settling
@@ -28,8 +31,8 @@ class MissionExecutor:
         self.mission_id = mission_id
         self.waypoints = mission.route()
         self.leg = 0
-        self.phase = "climbing"  # climbing, flying, holding, paused, done
-        self._resume_phase = "flying"
+        self.phase: MissionState = M.CLIMBING
+        self._resume_phase: MissionState = M.FLYING
         self._start = start
         self._hold_since: float | None = None
         self.reached: dict[int, float] = {}  # waypoint index -> error on first arrival (m)
@@ -37,31 +40,31 @@ class MissionExecutor:
 
     @property
     def done(self) -> bool:
-        return self.phase == "done"
+        return self.phase == M.DONE
 
     def target(self) -> Vec3 | None:
         if self.done:
             return None
-        if self.phase == "climbing":
+        if self.phase == M.CLIMBING:
             return (self._start[0], self._start[1], self.waypoints[0].z)
         w = self.waypoints[self.leg]
         return (w.x, w.y, w.z)
 
     def pause(self) -> None:
-        if self.phase not in ("paused", "done"):
-            self._resume_phase, self.phase = self.phase, "paused"
+        if self.phase not in (M.PAUSED, M.DONE):
+            self._resume_phase, self.phase = self.phase, M.PAUSED
             self._hold_since = None
 
     def resume(self) -> None:
-        if self.phase == "paused":
-            self.phase = "flying" if self._resume_phase == "holding" else self._resume_phase
+        if self.phase == M.PAUSED:
+            self.phase = M.FLYING if self._resume_phase == M.HOLDING else self._resume_phase
 
     def skip(self) -> None:
         """On to the next waypoint (the one flown to is not counted as reached)."""
         if self.done:
             return
-        if self.phase == "climbing":
-            self.phase = "flying"
+        if self.phase == M.CLIMBING:
+            self.phase = M.FLYING
         else:
             if self.leg not in self.reached:  # cutting a hold short is not skipping the waypoint
                 self.skipped.append(self.leg)
@@ -71,14 +74,14 @@ class MissionExecutor:
         self.leg += 1
         self._hold_since = None
         self.phase = (
-            "done" if self.leg >= len(self.waypoints) else ("flying" if self.phase != "paused" else "paused")
+            M.DONE if self.leg >= len(self.waypoints) else (M.FLYING if self.phase != M.PAUSED else M.PAUSED)
         )
 
     def tick(self, t_s: float, pos: Vec3, sep_m: float | None = None) -> tuple[Command | None, str | None]:
         """The command for now, and the name of an event that just happened ("reached N"). `sep_m`,
         the separation above what is below, is what a terrain-following waypoint's z is held as."""
         target = self.target()
-        if target is None or self.phase == "paused":
+        if target is None or self.phase == M.PAUSED:
             return None, None
         w = self.waypoints[self.leg]
         if w.follow_terrain and sep_m is not None:
@@ -86,16 +89,16 @@ class MissionExecutor:
         err = math.dist(pos, target)
         event = None
         r = self.mission.acceptance_radius_m
-        if self.phase == "climbing" and abs(pos[2] - target[2]) < r:
-            self.phase = "flying"
+        if self.phase == M.CLIMBING and abs(pos[2] - target[2]) < r:
+            self.phase = M.FLYING
             target = (w.x, w.y, w.z)
             err = math.dist(pos, target)
-        if self.phase == "flying" and err < r:
-            self.phase, self._hold_since = "holding", t_s
+        if self.phase == M.FLYING and err < r:
+            self.phase, self._hold_since = M.HOLDING, t_s
             if self.leg not in self.reached:  # (back at it after a pause: no second arrival)
                 self.reached[self.leg] = round(err, 3)
                 event = f"reached waypoint {self.leg + 1}"
-        if self.phase == "holding" and self._hold_since is not None and t_s - self._hold_since >= w.hold_s:
+        if self.phase == M.HOLDING and self._hold_since is not None and t_s - self._hold_since >= w.hold_s:
             self._advance()
             if self.done:
                 return None, event

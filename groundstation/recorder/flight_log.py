@@ -36,6 +36,7 @@ from protocols.messages import (
     Setpoint,
     from_jsonable,
 )
+from protocols.states import MissionState, SessionState
 
 READ = (FlightState.TOPIC, Setpoint.TOPIC, Battery.TOPIC, DutyCycle.TOPIC, FaultStatus.TOPIC, LinkHealth.TOPIC,
         SessionEvent.TOPIC, MissionStatus.TOPIC, Detections.TOPIC)
@@ -134,32 +135,34 @@ class Phase:
         return self.end_s - self.start_s
 
 
-def _label(state: str, mission_state: str, leg: int, before: str | None) -> tuple[str, str] | None:
+def _label(state: SessionState | None, mission_state: MissionState, leg: int,
+           before: str | None) -> tuple[str, str] | None:
     """The phase (label, kind) of the session in `state` with the mission in `mission_state` on
     `leg`; None on the ground."""
-    if state == "mission":
-        named = {"idle": ("take-off", "take-off") if before is None else ("mission", "other"),
-                 "climbing": ("take-off", "take-off"), "flying": (f"leg {leg + 1}: to waypoint {leg + 1}", "leg"),
-                 "holding": (f"hold at waypoint {leg + 1}", "hold"), "paused": ("mission paused", "hold")}
+    S, M = SessionState, MissionState
+    if state == S.MISSION:
+        named = {M.IDLE: ("take-off", "take-off") if before is None else ("mission", "other"),
+                 M.CLIMBING: ("take-off", "take-off"), M.FLYING: (f"leg {leg + 1}: to waypoint {leg + 1}", "leg"),
+                 M.HOLDING: (f"hold at waypoint {leg + 1}", "hold"), M.PAUSED: ("mission paused", "hold")}
         return named.get(mission_state, ("mission", "other"))
-    if state == "holding":
+    if state == S.HOLDING:
         return ("take-off and hold", "take-off") if before is None else ("hold", "hold")
-    return {"fault_recovery": ("fault recovery", "fault recovery"), "returning": ("return", "return"),
-            "landing": ("landing", "landing"), "disconnected": ("link lost", "link lost")}.get(state)
+    return {S.FAULT_RECOVERY: ("fault recovery", "fault recovery"), S.RETURNING: ("return", "return"),
+            S.LANDING: ("landing", "landing"), S.DISCONNECTED: ("link lost", "link lost")}.get(state) if state else None
 
 
 def _marks(log: FlightLog) -> list[tuple[int, str, Any]]:
     """The session's transitions and the mission's progress, in time order."""
-    marks: list[tuple[int, str, Any]] = [(e["t_ns"], "state", e["to_state"]) for e in log.rows[SessionEvent.TOPIC]
-                                         if e["from_state"] != e["to_state"]]
-    marks += [(m["t_ns"], "mission", (m["state"], m["leg"])) for m in log.rows[MissionStatus.TOPIC]]
+    marks: list[tuple[int, str, Any]] = [(e["t_ns"], "state", SessionState(e["to_state"]))
+                                         for e in log.rows[SessionEvent.TOPIC] if e["from_state"] != e["to_state"]]
+    marks += [(m["t_ns"], "mission", (MissionState(m["state"]), m["leg"])) for m in log.rows[MissionStatus.TOPIC]]
     return sorted(marks, key=lambda m: m[0])
 
 
 def phases(log: FlightLog) -> list[Phase]:
     """The flight cut where the session's state or the mission's leg and phase change."""
     out: list[Phase] = []
-    state, mission, current = "", ("idle", 0), None
+    state, mission, current = None, (MissionState.IDLE, 0), None
     last_s = float(log.t(FlightState.TOPIC)[-1])
     for t_ns, what, value in _marks(log):
         state, mission = (value, mission) if what == "state" else (state, value)

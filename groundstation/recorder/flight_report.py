@@ -35,15 +35,17 @@ from protocols.messages import (
     SessionEvent,
     Setpoint,
 )
+from protocols.states import EventKind, SessionState
 from protocols.telemetry import PWM_MAX
 
 MAX_POINTS = 3000  # per line drawn: a long flight is thinned, never its phases' figures
 PHASE_COLOURS = {"take-off": "#f5cba7", "leg": "#aed6f1", "hold": "#d5f5e3", "fault recovery": "#f5b7b1",
                  "return": "#d7bde2", "landing": "#fad7a0", "link lost": "#d5d8dc", "other": "#eaeded"}
-STATE_COLOURS = {"armed": "#d5d8dc", "holding": "#82e0aa", "mission": "#5dade2", "returning": "#af7ac5",
-                 "fault_recovery": "#ec7063", "landing": "#f5b041", "landed": "#abb2b9", "disconnected": "#566573",
-                 "emergency_stopped": "#922b21", "disarmed": "#abb2b9"}
-NOTABLE_KINDS = frozenset({"fault", "battery", "geofence", "link", "recorder"})
+S = SessionState
+STATE_COLOURS = {S.ARMED: "#d5d8dc", S.HOLDING: "#82e0aa", S.MISSION: "#5dade2", S.RETURNING: "#af7ac5",
+                 S.FAULT_RECOVERY: "#ec7063", S.LANDING: "#f5b041", S.LANDED: "#abb2b9", S.DISCONNECTED: "#566573",
+                 S.EMERGENCY_STOPPED: "#922b21", S.DISARMED: "#abb2b9"}
+NOTABLE_KINDS = frozenset({EventKind.FAULT, EventKind.BATTERY, EventKind.GEOFENCE, EventKind.LINK, EventKind.RECORDER})
 
 
 # --- the plots ----------------------------------------------------------------------------------
@@ -223,10 +225,11 @@ def _notable(log: FlightLog) -> dict[int, dict[str, Any]]:
 
 
 def _state_bands(ax: Any, log: FlightLog) -> None:
-    spans: list[tuple[float, str]] = [((e["t_ns"] - log.t0_ns) / 1e9, e["to_state"])
-                                      for e in log.rows[SessionEvent.TOPIC] if e["from_state"] != e["to_state"]]
+    spans = [((e["t_ns"] - log.t0_ns) / 1e9, SessionState(e["to_state"])) for e in log.rows[SessionEvent.TOPIC]
+             if e["from_state"] != e["to_state"]]
     end = float(log.t(FlightState.TOPIC)[-1])
-    for (t_a, state), (t_b, _) in zip(spans, [*spans[1:], (max(end, spans[-1][0]), "")], strict=True):
+    ends = [t for t, _ in spans[1:]] + [max(end, spans[-1][0])]
+    for (t_a, state), t_b in zip(spans, ends, strict=True):
         ax.barh(0, t_b - t_a, left=t_a, height=0.8, color=STATE_COLOURS.get(state, "#eaeded"), edgecolor="white")
         if t_b - t_a > 0.06 * max(end, 1e-9):
             ax.text((t_a + t_b) / 2, 0, state.replace("_", " "), ha="center", va="center", fontsize=8)

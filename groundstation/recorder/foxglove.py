@@ -34,6 +34,7 @@ from groundstation.bus import Interval
 from groundstation.config import BALLOON_DIAMETER_M
 from groundstation.thermal import thermal_rgb
 from protocols.messages import Detections, FlightState, FrontFrame, LogLine, SessionEvent, SurveyGrid, ThermalFrame
+from protocols.states import Severity
 
 TF, SCENE, THERMAL_IMAGE, LOG = "/tf", "/scene", "/camera/thermal/image", "/log"
 FRONT_IMAGE, FRONT_ANNOTATIONS = "/camera/front", "/camera/front/detections"
@@ -111,7 +112,8 @@ class FoxgloveView:
             return [(LOG, fm.Log(timestamp=_stamp(wall_ns), level=LEVELS.get(msg.level, fm.LogLevel.Info),
                                  message=msg.message, name=f"{msg.process}.{msg.name}", file="", line=0))]
         if isinstance(msg, SessionEvent):
-            level = {"alarm": fm.LogLevel.Error, "warning": fm.LogLevel.Warning}.get(msg.severity, fm.LogLevel.Info)
+            levels = {Severity.ALARM: fm.LogLevel.Error, Severity.WARNING: fm.LogLevel.Warning}
+            level = levels.get(msg.severity, fm.LogLevel.Info)
             text = msg.reason if msg.from_state == msg.to_state else f"{msg.from_state} -> {msg.to_state}: {msg.reason}"
             return [(LOG, fm.Log(timestamp=_stamp(wall_ns), level=level, message=text, name=f"session.{msg.kind}",
                                  file="", line=0))]

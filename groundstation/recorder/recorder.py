@@ -24,10 +24,11 @@ from groundstation.config import BALLOON_DIAMETER_M
 from groundstation.recorder.foxglove import CAMERA_FPS, FoxgloveView
 from groundstation.recorder.logfile import LogClock, LogFile, unused_path
 from groundstation.recorder.metadata import Metadata
-from groundstation.session.states import SessionState as S
 from protocols.messages import MissionStatus, RecorderStatus, SessionEvent, as_json, severity_of
+from protocols.states import EventKind
+from protocols.states import SessionState as S
 
-FLIGHT_ENDS = frozenset({S.DISARMED.value, S.LANDED.value, S.EMERGENCY_STOPPED.value})
+FLIGHT_ENDS = frozenset({S.DISARMED, S.LANDED, S.EMERGENCY_STOPPED})
 STATUS_S = 1.0
 
 
@@ -54,7 +55,7 @@ class Recorder:
         self.flights: list[Path] = []
         self.written = 0
         self.error: str | None = None
-        self._state = ""  # the session's, as its events tell it
+        self._state = S.DISCONNECTED  # the session's, as its events tell it
         self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
         self._inbox = Inbox(bus, depth)
         self._thread.start()
@@ -99,7 +100,7 @@ class Recorder:
         event = msg if isinstance(msg, SessionEvent) else None
         if event is not None:
             self._state = event.to_state
-        if event is not None and event.to_state == S.ARMED.value and self.flight is None:
+        if event is not None and event.to_state == S.ARMED and self.flight is None:
             self.ground.flush()
             self.flight = self._open("flight")
             self.files.append(self.flight.path)
@@ -143,8 +144,8 @@ class Recorder:
                     pass
         self._publish_status()
         self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=self._state, to_state=self._state,
-                                      reason=self.error, by="auto", kind="recorder",
-                                      severity=severity_of("recorder", self._state, self.error)))
+                                      reason=self.error, by="auto", kind=EventKind.RECORDER,
+                                      severity=severity_of(EventKind.RECORDER, self._state, self.error)))
 
     def _publish_status(self) -> None:
         self.bus.publish(RecorderStatus(t_ns=time.monotonic_ns(), file="" if self.error else str(self.path),

@@ -39,6 +39,7 @@ from protocols.messages import (
     SessionEvent,
     from_jsonable,
 )
+from protocols.states import BatteryState, SessionState
 from protocols.status import (
     Box,
     FaultRecord,
@@ -56,7 +57,7 @@ SPEEDS = (0.1, 10.0)
 BATCH_S = 0.02  # published in batches, as the flight process's bridge does
 FENCE = Box((-5.0, -5.0, 0.0), (5.0, 5.0, 4.0))  # (the session's default, for a flight without a mission)
 NO_BATTERY = Battery(t_ns=0, vbat_v=math.nan, charge_pct=math.nan, current_a=0.0, used_mAh=0.0, remaining_s=None,
-                     state="ok")
+                     state=BatteryState.OK)
 
 
 class Replay:
@@ -182,7 +183,7 @@ class Replay:
         mission = self._mission or {}
         fence = mission.get("geofence")
         return VehicleSnapshot(
-            state=event.to_state if event else "disarmed",
+            state=event.to_state if event else SessionState.DISARMED,
             link=LinkState(bool(health.connected) if health else False, f"replay of {self.path.name}"),
             emulated=False,
             position_m=(fs.x, fs.y, fs.z) if fs else (0.0, 0.0, 0.0),

@@ -13,7 +13,7 @@ from groundstation.flight.controller import Mode
 from groundstation.session.commands import Commands
 from groundstation.session.failsafe import failsafe
 from groundstation.session.machine import Machine
-from groundstation.session.states import AIRBORNE, ON_THE_GROUND, SessionState
+from groundstation.session.states import AIRBORNE, ON_THE_GROUND
 from groundstation.tracking.follow import STEER_WITHIN_S
 from protocols.messages import (
     Battery,
@@ -24,6 +24,7 @@ from protocols.messages import (
     MissionStatus,
     MotorCommandSent,
 )
+from protocols.states import BatteryState, EventKind, MissionState, SessionState
 from protocols.status import FaultRecord
 
 S = SessionState
@@ -72,7 +73,7 @@ class Autopilot:
             if s.executor is not None:
                 s.executor.pause()
             self._recovery_reached = False
-            s.note(f"rotor fault: motor {f.motor} (confidence {f.confidence:.2f})", "auto", "fault", f.motor)
+            s.note(f"rotor fault: motor {f.motor} (confidence {f.confidence:.2f})", "auto", EventKind.FAULT, f.motor)
             how = "spinning on the three motors left" if s.recover_spin else "on the three motors left, heading held"
             s.go(S.FAULT_RECOVERY, f"motor {f.motor} failed: {how}, to the recovery point", "auto")
 
@@ -134,7 +135,7 @@ class Autopilot:
             near = math.dist(s.pos[:2], s.recovery[:2]) < RECOVERY_REACH_M
             if st == S.FAULT_RECOVERY and not self._recovery_reached and near:
                 self._recovery_reached = True
-                s.note("recovery point reached", "auto", "fault")
+                s.note("recovery point reached", "auto", EventKind.FAULT)
             if s.state in (S.LANDING, S.FAULT_RECOVERY):
                 s.still_ticks = s.still_ticks + 1 if (fs.sep < LANDED_SEP_M and self._pwm_zero) else 0
                 if s.still_ticks >= LANDED_TICKS:
@@ -156,7 +157,8 @@ class Autopilot:
                                  i is not None and d.track_unseen_s[i] == 0)
             if fresh and go is not None:
                 if run.target_id != d.target_id:
-                    s.note(f"tracking person {d.target_id}, about {go.distance_m:.1f} m away", "auto", "tracking")
+                    s.note(f"tracking person {d.target_id}, about {go.distance_m:.1f} m away", "auto",
+                           EventKind.TRACKING)
                 run.target_id, run.last_seen_s = d.target_id, time.monotonic()
             if go is not None:
                 s.command(Command(Mode.GOTO, go.target, yaw_rad=go.yaw_rad, speed_mps=run.request.settings.speed_mps,
@@ -165,7 +167,7 @@ class Autopilot:
     def _target_lost(self) -> None:
         run = self.s.tracking
         if run is not None and time.monotonic() - run.last_seen_s > run.request.lost_after_s:
-            self.s.note(f"target lost: not seen for {run.request.lost_after_s:g} s", "auto", "target")
+            self.s.note(f"target lost: not seen for {run.request.lost_after_s:g} s", "auto", EventKind.TARGET)
             self.commands.stop_tracking("target lost: holding", "auto")
 
     def _settle(self) -> None:
@@ -182,7 +184,7 @@ class Autopilot:
         assert ex is not None
         cmd, event = ex.tick(fs.t_ns / 1e9, s.pos, s.sep)
         if event:
-            s.note(event, "auto", "waypoint")
+            s.note(event, "auto", EventKind.WAYPOINT)
             self.publish_mission_status(fs.t_ns)
         if cmd is not None:
             s.command(replace(cmd, recovery=s.recovery))
@@ -220,7 +222,7 @@ class Autopilot:
         with s.lock:
             ex = s.executor
             if ex is None:
-                s.bus.publish(MissionStatus(t_ns=t_ns, mission_id=None, leg=0, of_legs=0, state="idle",
+                s.bus.publish(MissionStatus(t_ns=t_ns, mission_id=None, leg=0, of_legs=0, state=MissionState.IDLE,
                                             distance_m=None, eta_s=None, energy_ok=True, reached=()))
                 return
             p, left = s.flight.predicted, None
@@ -230,7 +232,7 @@ class Autopilot:
                                         of_legs=len(ex.waypoints), state=ex.phase,
                                         distance_m=ex.distance_m(s.pos),
                                         eta_s=None if left is None else round(left, 1),
-                                        energy_ok=s.battery.state == "ok",
+                                        energy_ok=s.battery.state == BatteryState.OK,
                                         reached=tuple(ex.reached[i] for i in sorted(ex.reached)),
                                         predicted_energy_mAh=None if p is None else p.energy_mAh,
                                         predicted_flight_time_s=None if p is None else p.flight_time_s))

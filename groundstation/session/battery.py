@@ -13,7 +13,8 @@ import numpy as np
 
 from groundstation.bus import Bus
 from groundstation.mission.energy import EnergyProfile, motor_current_a
-from protocols.messages import Battery, BatteryState, MotorCommandSent, Setpoint, Telemetry
+from protocols.messages import Battery, MotorCommandSent, Setpoint, Telemetry
+from protocols.states import BatteryState
 
 RATE_HZ = 10.0
 
@@ -89,8 +90,8 @@ class BatteryMonitor:
     def state(self) -> BatteryState:
         pct = self.charge_pct
         if self.start_charge is None or pct > self.p.low_pct:
-            return "ok"
-        return "low" if pct > self.p.critical_pct else "critical"
+            return BatteryState.OK
+        return BatteryState.LOW if pct > self.p.critical_pct else BatteryState.CRITICAL
 
     def message(self, t_ns: int) -> Battery:
         rem = self.remaining_s()

@@ -15,9 +15,10 @@ from groundstation.mission.executor import MissionExecutor
 from groundstation.mission.model import RETURN_SPEED_MPS, Mission
 from groundstation.mission.survey import taller_roof
 from groundstation.session.machine import DEFAULT_FENCE, Machine
-from groundstation.session.states import AIRBORNE, CommandRefused, SessionState, allowed, require
+from groundstation.session.states import AIRBORNE, CommandRefused, allowed, require
 from groundstation.tracking.follow import TrackingRun, TrackStart
 from protocols.messages import TrackRequest
+from protocols.states import BatteryState, EventKind, SessionState
 from protocols.telemetry import TOF_MAX_M, TOF_MIN_M
 
 S = SessionState
@@ -41,7 +42,7 @@ class Commands:
         s = self.s
         with s.lock:
             require(s.state, "arm")
-            if s.battery.state == "critical":
+            if s.battery.state == BatteryState.CRITICAL:
                 raise CommandRefused(f"battery critical ({s.battery.charge_pct:.0f}%): charge it before arming")
             failed = next((f for f in s.faults if not f.cleared), None)
             if failed is not None:
@@ -69,7 +70,7 @@ class Commands:
             assert s.loop is not None
             s.loop.reset_faults()
             s.faults = [replace(f, cleared=True) for f in s.faults]
-            s.note("rotor faults cleared", by, "fault")
+            s.note("rotor faults cleared", by, EventKind.FAULT)
 
     def _check_calibrated(self) -> None:
         ticks = self.s.rest_ticks
@@ -156,7 +157,7 @@ class Commands:
             if s.executor is None or s.executor.done:
                 raise CommandRefused("there is no mission to skip a waypoint of")
             s.executor.skip()
-            s.note(f"skipped to waypoint {s.executor.leg + 1}", by, "waypoint")
+            s.note(f"skipped to waypoint {s.executor.leg + 1}", by, EventKind.WAYPOINT)
 
     def track(self, request: TrackStart, by: str = "pilot") -> None:
         """Follow a person the front camera sees: the largest in view, or the one under a pixel."""
@@ -233,10 +234,11 @@ class Commands:
             action, st = s.cfg.pilot_lost, s.state
             said = f"pilot {pilot} lost ({why})"
             if st not in AIRBORNE or action == "continue" or st == S.FAULT_RECOVERY:
-                s.note(f"{said}: {'the flight goes on' if st in AIRBORNE else 'on the ground'}", "auto", "pilot")
+                goes = "the flight goes on" if st in AIRBORNE else "on the ground"
+                s.note(f"{said}: {goes}", "auto", EventKind.PILOT)
             elif action == "hold" and st == S.MISSION:
                 self.pause(by="auto")
-                s.note(f"{said}: holding, the mission paused", "auto", "pilot")
+                s.note(f"{said}: holding, the mission paused", "auto", EventKind.PILOT)
             elif action == "hold" and st == S.TRACKING:
                 self.stop_tracking(f"{said}: tracking stopped, holding", "auto")
             elif action == "return" and st in (S.HOLDING, S.MISSION, S.TRACKING):
@@ -244,4 +246,4 @@ class Commands:
             elif action == "land" and st in (S.HOLDING, S.MISSION, S.TRACKING, S.RETURNING):
                 self.descend(f"{said}: landing", "auto")
             else:
-                s.note(f"{said}: {st.value} goes on", "auto", "pilot")
+                s.note(f"{said}: {st.value} goes on", "auto", EventKind.PILOT)

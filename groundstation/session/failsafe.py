@@ -7,15 +7,15 @@ from dataclasses import dataclass
 from typing import Literal
 
 from groundstation.mission.model import Geofence, Vec3
-from groundstation.session.states import SessionState
 from protocols.messages import Battery
+from protocols.states import BatteryState, EventKind, SessionState
 
 S = SessionState
 
 
 @dataclass(frozen=True)
 class Failsafe:
-    kind: Literal["geofence", "battery"]  # the session event's kind
+    kind: EventKind  # the session event's: geofence or battery
     event: str  # what happened
     action: Literal["return", "land"]
     reason: str  # why the session goes where it goes
@@ -27,14 +27,14 @@ def failsafe(state: SessionState, pos: Vec3, battery: Battery, fence: Geofence) 
     where the vehicle is."""
     breach = fence.breach(pos) if state in (S.HOLDING, S.MISSION, S.TRACKING) else None
     if breach:
-        return Failsafe("geofence", f"geofence breach: {breach}", "return", "geofence breach: returning")
-    if battery.state == "critical" and state in (S.HOLDING, S.MISSION, S.TRACKING, S.RETURNING):
+        return Failsafe(EventKind.GEOFENCE, f"geofence breach: {breach}", "return", "geofence breach: returning")
+    if battery.state == BatteryState.CRITICAL and state in (S.HOLDING, S.MISSION, S.TRACKING, S.RETURNING):
         return Failsafe(
-            "battery", f"battery critical ({battery.charge_pct:.1f}%)", "land", "battery critical: landing here"
+            EventKind.BATTERY, f"battery critical ({battery.charge_pct:.1f}%)", "land", "battery critical: landing here"
         )
-    if battery.state == "low" and state in (S.HOLDING, S.MISSION, S.TRACKING):
+    if battery.state == BatteryState.LOW and state in (S.HOLDING, S.MISSION, S.TRACKING):
         return Failsafe(
-            "battery",
+            EventKind.BATTERY,
             f"battery low ({battery.charge_pct:.1f}%)",
             "return",
             "battery low: returning to the recovery point",

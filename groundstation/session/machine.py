@@ -22,9 +22,10 @@ from groundstation.mission.energy import EnergyEstimate
 from groundstation.mission.executor import MissionExecutor
 from groundstation.mission.model import Geofence, Vec3
 from groundstation.session.control_loop import ControlLoop
-from groundstation.session.states import SessionState, check_transition
+from groundstation.session.states import check_transition
 from groundstation.tracking.follow import TrackingRun
 from protocols.messages import Battery, SessionEvent, TrackRequest, severity_of
+from protocols.states import BatteryState, EventKind, SessionState
 from protocols.status import FaultRecord, RoofOutline
 from protocols.telemetry import TOF_MAX_M
 from protocols.world import load, outlines
@@ -32,7 +33,7 @@ from protocols.world import load, outlines
 S = SessionState
 DEFAULT_FENCE = Geofence(min=(-5.0, -5.0, 0.0), max=(5.0, 5.0, TOF_MAX_M))  # a take-off's, without a mission
 _UNKNOWN_BATTERY = Battery(t_ns=0, vbat_v=0.0, charge_pct=0.0, current_a=0.0, used_mAh=0.0, remaining_s=None,
-                           state="ok")
+                           state=BatteryState.OK)
 
 
 @dataclass
@@ -87,12 +88,12 @@ class Machine:
             self.bus.publish(TrackRequest(t_ns=time.monotonic_ns(), choose="stop"))
         self._event(frm, to, reason, by)
 
-    def _event(self, frm: SessionState, to: SessionState, reason: str, by: str, kind: str = "transition",
-               motor: int | None = None) -> None:
-        self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=frm.value, to_state=to.value, reason=reason,
-                                      by=by, kind=kind, motor=motor, severity=severity_of(kind, to.value, reason)))
+    def _event(self, frm: SessionState, to: SessionState, reason: str, by: str,
+               kind: EventKind = EventKind.TRANSITION, motor: int | None = None) -> None:
+        self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=frm, to_state=to, reason=reason,
+                                      by=by, kind=kind, motor=motor, severity=severity_of(kind, to, reason)))
 
-    def note(self, reason: str, by: str, kind: str, motor: int | None = None) -> None:
+    def note(self, reason: str, by: str, kind: EventKind, motor: int | None = None) -> None:
         """An event that leaves the state as it is."""
         self._event(self.state, self.state, reason, by, kind, motor)
 

@@ -36,7 +36,7 @@ class Readouts:
                 tuple(Reached(i + 1, e) for i, e in sorted(ex.reached.items())),
                 tuple(i + 1 for i in ex.skipped))
             return VehicleSnapshot(
-                state=s.state.value,
+                state=s.state,
                 link=LinkState(s.link.connected, s.link.uri or s.cfg.link),
                 emulated=s.emulator is not None,
                 position_m=tuple(round(v, 3) for v in s.pos),

@@ -31,10 +31,11 @@ from groundstation.session.control_loop import ControlLoop
 from groundstation.session.duty_cycle import DutyMeter
 from groundstation.session.machine import Machine
 from groundstation.session.readouts import Readouts
-from groundstation.session.states import CommandRefused, SessionState
+from groundstation.session.states import CommandRefused
 from groundstation.session.vehicle_params import VehicleParams
 from groundstation.session.world import World
 from groundstation.tracking.live import LiveTracker
+from protocols.states import SessionState
 
 S = SessionState
 FIRST_TICKS = 25  # a new connection's first estimates (0.25 s): its separation is the ToF's by then

@@ -3,23 +3,7 @@ describes each state), and the refusal a command gets when the state does not al
 
 from __future__ import annotations
 
-from enum import StrEnum
-
-
-class SessionState(StrEnum):
-    DISCONNECTED = "disconnected"
-    CONNECTING = "connecting"
-    DISARMED = "disarmed"
-    ARMED = "armed"  # on the ground, motors enabled, idle
-    HOLDING = "holding"
-    MISSION = "mission"
-    TRACKING = "tracking"  # following a person the front camera sees
-    RETURNING = "returning"
-    FAULT_RECOVERY = "fault_recovery"
-    LANDING = "landing"
-    LANDED = "landed"  # touched down and disarmed
-    EMERGENCY_STOPPED = "emergency_stopped"
-
+from protocols.states import SessionState
 
 S = SessionState
 AIRBORNE = frozenset({S.HOLDING, S.MISSION, S.TRACKING, S.RETURNING, S.FAULT_RECOVERY, S.LANDING})

@@ -12,6 +12,7 @@ from groundstation.link.errors import LinkError
 from groundstation.session.machine import Machine
 from groundstation.session.states import CommandRefused
 from protocols import control_lines as injections
+from protocols.states import EventKind
 from protocols.status import TerrainBox
 
 
@@ -66,7 +67,8 @@ class World:
         if isinstance(what, injections.Obstacle):
             with self.s.lock:
                 self._terrain.append((what, time.monotonic() + what.duration_s))
-        self.s.note(described(what), "pilot", "inject" if isinstance(what, injections.Walker) else "fault")
+        kind = EventKind.INJECT if isinstance(what, injections.Walker) else EventKind.FAULT
+        self.s.note(described(what), "pilot", kind)
 
     def truth(self) -> injections.SimTruth:
         try:

@@ -22,6 +22,7 @@ from groundstation.api.guard import UI_HEADER, UI_HEADER_VALUE
 from groundstation.api.models import CommandOut, JobOut, LeaseGrant, LogOut, MissionListItem, MissionRecord
 from groundstation.mission.energy import EnergyEstimate
 from groundstation.mission.model import Mission
+from protocols.states import UNFINISHED_JOBS
 from protocols.status import ParamInfo, Preflight, ReplayState, VehicleSnapshot
 
 T = TypeVar("T")
@@ -181,7 +182,7 @@ class ApiClient:
         if "job_id" not in answer:
             return _as(LogOut, answer)
         job = _as(JobOut, answer)
-        while job.state in ("waiting", "running"):
+        while job.state in UNFINISHED_JOBS:
             progress(job)
             time.sleep(JOB_POLL_S)
             job = _as(JobOut, self._call("GET", f"/jobs/{job.job_id}"))

@@ -13,11 +13,11 @@ from typing import Literal
 import viser
 
 from protocols.messages import SessionEvent
+from protocols.states import EventKind, Severity
 
 Colour = Literal["red", "orange", "green"]
 INFO_S = 6.0  # an information toast closes by itself after this
-TITLES = {"fault": "Fault", "battery": "Battery", "geofence": "Geofence", "recorder": "Recorder",
-          "station": "Station", "pilot": "Pilot", "lease": "Lease", "waypoint": "Mission", "link": "Link"}
+TITLES = {EventKind.WAYPOINT: "Mission"}  # (the rest are titled by their kind)
 
 
 class Toasts:
@@ -47,10 +47,10 @@ class Toasts:
     def event(self, ev: SessionEvent) -> None:
         """A session event worth a toast: every one but plain transitions (the state is on screen)
         and rotor faults (the Faults pane raises that alarm itself)."""
-        if ev.kind == "fault" and ev.reason.startswith("rotor fault"):
+        if ev.kind == EventKind.FAULT and ev.reason.startswith("rotor fault"):
             return
-        alarm = ev.severity == "alarm"
-        if ev.kind == "transition" and not alarm:
+        alarm = ev.severity == Severity.ALARM
+        if ev.kind == EventKind.TRANSITION and not alarm:
             return
-        title = ev.to_state.replace("_", " ") if ev.kind == "transition" else TITLES.get(ev.kind, ev.kind)
+        title = ev.to_state.replace("_", " ") if ev.kind == EventKind.TRANSITION else TITLES.get(ev.kind, ev.kind)
         self.say(ev.kind, title.capitalize(), ev.reason, alarm=alarm)

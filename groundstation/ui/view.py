@@ -52,6 +52,7 @@ from protocols.messages import (
     SurveyStatus,
     ThermalFrame,
 )
+from protocols.states import MissionState, SessionState
 
 T = TypeVar("T")
 
@@ -126,7 +127,7 @@ class StationView:
 
     def _armed(self, ev: SessionEvent) -> None:
         """A new flight: the whole flight's trail starts again."""
-        if ev.to_state == "armed" and ev.from_state != "armed":
+        if ev.to_state == SessionState.ARMED and ev.from_state != SessionState.ARMED:
             self.scene.new_flight()
 
     def _sample(self, fs: FlightState) -> None:
@@ -168,7 +169,8 @@ class StationView:
         if self.emulated and flight is not None:
             self._truth = _quietly(flight.truth)
         self.scene.draw_state(self.station.bus.latest(MotorCommandSent), now.fault, now.snapshot, self._truth)
-        surveying = now.survey is not None and now.mission is not None and now.mission.state in ("flying", "holding")
+        flying = now.mission is not None and now.mission.state in (MissionState.FLYING, MissionState.HOLDING)
+        surveying = now.survey is not None and flying
         self.survey.draw(now.snapshot.roofs if now.snapshot is not None else (), now.flight, surveying)
         self.camera.draw(now.snapshot is not None and now.snapshot.camera_uri is not None, now.detections, now.flight)
         with self._lock:

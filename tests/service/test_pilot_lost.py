@@ -12,9 +12,9 @@ from groundstation.bus import Bus
 from groundstation.config import SessionConfig
 from groundstation.mission.model import Mission
 from groundstation.session.session import Session
-from groundstation.session.states import SessionState as S
 from protocols.control_lines import Cut
 from protocols.messages import SessionEvent
+from protocols.states import SessionState as S
 from tests.missions import SHORT
 from tests.waiting import eventually
 

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import time
 
-from groundstation.session.states import SessionState, allowed
+from groundstation.session.states import allowed
+from protocols.states import SessionState
 from tests.missions import MISSION5
 from tests.stations import Pilot, served
 

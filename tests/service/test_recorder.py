@@ -22,18 +22,19 @@ from groundstation.bus import Bus
 from groundstation.recorder import Recorder
 from groundstation.recorder.check import LogError, looks_finished, recover, verify
 from protocols.messages import Battery, RecorderStatus, SessionEvent
+from protocols.states import BatteryState, EventKind, SessionState
 from tests.logs import json_messages
 from tests.stations import SCRIPT, answer_of, served
 
 
 def _event(frm: str, to: str) -> SessionEvent:
-    return SessionEvent(t_ns=time.monotonic_ns(), from_state=frm, to_state=to, reason=f"{frm} -> {to}", by="pilot",
-                        kind="transition")
+    return SessionEvent(t_ns=time.monotonic_ns(), from_state=SessionState(frm), to_state=SessionState(to),
+                        reason=f"{frm} -> {to}", by="pilot", kind=EventKind.TRANSITION)
 
 
 def _battery(v: float) -> Battery:
     return Battery(t_ns=time.monotonic_ns(), vbat_v=v, charge_pct=80.0, current_a=0.1, used_mAh=10.0, remaining_s=600.0,
-                   state="ok")
+                   state=BatteryState.OK)
 
 
 def test_a_flight_gets_its_own_file_from_arming_to_touchdown(tmp_path: Path) -> None:

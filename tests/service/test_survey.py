@@ -27,6 +27,7 @@ from groundstation.bus import Bus
 from groundstation.mapping.live import LiveSurvey
 from groundstation.mission.model import Mission
 from protocols.messages import FlightState, MissionStatus, SurveyGrid, SurveyStatus, Telemetry, ThermalFrame
+from protocols.states import MissionState
 from tests.missions import MISSION5, SURVEY_F
 from tests.stations import RIDE_THROUGH_S, answer_of, served
 from tests.waiting import eventually
@@ -149,7 +150,7 @@ def test_the_flight_report_has_the_surveys_map_coverage_and_roofs(survey_log: Pa
 
 
 def _status(mission_id: str) -> MissionStatus:
-    return MissionStatus(t_ns=time.monotonic_ns(), mission_id=mission_id, leg=1, of_legs=9, state="flying",
+    return MissionStatus(t_ns=time.monotonic_ns(), mission_id=mission_id, leg=1, of_legs=9, state=MissionState.FLYING,
                          distance_m=None, eta_s=None, energy_ok=True, reached=())
 
 

@@ -6,6 +6,7 @@ take in at once."""
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -121,3 +122,34 @@ def test_every_module_imports_only_its_room_and_the_rooms_above_it() -> None:
             if mine and theirs and rooms.index(theirs) > rooms.index(mine):
                 wrong.append(f"{module} ({mine}) imports {dep} ({theirs}, below it)")
     assert wrong == []
+
+
+def _may_import() -> dict[str, set[str]]:
+    """Each room's "may import" column of docs/ARCHITECTURE.md's table, as names of our rooms and
+    modules (`session`, `api.station`, `thermal`; the libraries, and what a parenthesis says, left out)."""
+    text = (ROOT / "docs" / "ARCHITECTURE.md").read_text().split("## The layers of `groundstation/`", 1)[1]
+    table = text.split("| room |", 1)[1].split("\n\n", 1)[0]
+    out: dict[str, set[str]] = {}
+    for line in table.splitlines():
+        if line.startswith("| `"):
+            room, column = line.split("`")[1], line.rsplit("|", 2)[1]
+            names = {re.sub(r"\(.*?\)", "", n).strip().removesuffix(".py") for n in column.split(",")}
+            out[room] = {n for n in names if n}
+    return out
+
+
+def test_every_room_imports_only_what_its_row_says_it_may() -> None:
+    rooms, allowed = _layers(), _may_import()
+    wrong = set()
+    for module, deps in _ours().items():
+        mine = _room(module, rooms) if module.startswith("groundstation.") else None
+        if mine is None or "everything" in " ".join(allowed[mine]):
+            continue
+        for dep in deps:
+            theirs = _room(dep, rooms) if dep.startswith("groundstation.") else None
+            if theirs is None or theirs == mine:
+                continue
+            path = dep.removeprefix("groundstation.")
+            if not any(path == a or path.startswith(a + ".") for a in allowed[mine]):
+                wrong.add(f"{mine} imports {path}: its row does not say it may")
+    assert sorted(wrong) == []

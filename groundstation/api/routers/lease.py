@@ -10,6 +10,7 @@ from fastapi import Header, Response
 from groundstation.api.deps import StationDep
 from groundstation.api.models import LeaseGrant, LeaseIn, LeaseOut
 from groundstation.api.routers import router
+from protocols.states import EventKind
 
 api = router("lease")
 
@@ -24,7 +25,7 @@ def get_lease(station: StationDep) -> LeaseOut:
 def acquire_lease(body: LeaseIn, station: StationDep) -> LeaseGrant:
     h, previous = station.lease.acquire(body.pilot, body.takeover)
     if previous is not None:
-        station.note(f"{body.pilot} took the pilot lease over from {previous}", body.pilot, "lease")
+        station.note(f"{body.pilot} took the pilot lease over from {previous}", body.pilot, EventKind.LEASE)
     return LeaseGrant(held=True, pilot=h.pilot, since_unix_s=h.since_unix_s, lease_id=h.lease_id)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from groundstation.ui.cockpit import Cockpit, Now
 from groundstation.ui.messages import Colour
+from protocols.states import BatteryState
 
 STATE_COLOUR: dict[str, Colour] = {"ok": "green", "low": "orange", "critical": "red"}
 
@@ -22,7 +23,7 @@ class BatteryPane:
             return
         if b.state != self._state:
             self._state = b.state
-            if b.state != "ok":
+            if b.state != BatteryState.OK:
                 # (low stays too, in orange, until the pilot closes it: it means a short flight)
                 self.cockpit.toasts.say("battery", f"Battery {b.state}",
                                         f"{b.charge_pct:.0f} % left ({b.vbat_v:.2f} V)", alarm=True,

@@ -10,6 +10,7 @@ from groundstation.bus import Bus
 from groundstation.mission.energy import EnergyProfile
 from groundstation.session.battery import BatteryMeter, BatteryMonitor
 from protocols.messages import Battery
+from protocols.states import BatteryState
 from tests.unit.groundstation.session.ticks import TICK_NS, tick
 
 
@@ -17,17 +18,18 @@ def test_battery_monitor_counts_and_thresholds() -> None:
     prof = EnergyProfile()
     b = BatteryMonitor(prof)
     b.update(0.0, 3.74, np.zeros(4), 1.0)  # a resting cell at about 26 %
-    assert 20.0 < b.charge_pct < 32.0 and b.state == "ok"
+    assert 20.0 < b.charge_pct < 32.0 and b.state == BatteryState.OK
     t = 0.0
-    while b.state == "ok":
+    while b.state == BatteryState.OK:
         t += 0.01
         b.update(t, 3.70, np.full(4, 40000), 1.0)
     low_at = b.charge_pct
-    assert prof.critical_pct < low_at <= prof.low_pct and b.state == "low"
+    assert prof.critical_pct < low_at <= prof.low_pct and b.state == BatteryState.LOW
     full = b.remaining_s()
+    assert full is not None
     b.duty_cap = 0.5
     assert b.remaining_s() > full  # the same draw at half duty lasts longer
-    while b.state != "critical":
+    while b.state != BatteryState.CRITICAL:
         t += 0.01
         b.update(t, 3.60, np.full(4, 40000), 1.0)
     assert b.charge_pct <= prof.critical_pct
@@ -50,7 +52,7 @@ def test_battery_monitor_is_not_fooled_by_the_sag_after_a_burst() -> None:
         b.update(0.01 * k, lagged.pop(0), pwm, 1.0)
         lowest = min(lowest, b.charge_pct)
     true_pct = 100.0 * float(plant.battery.soc[0])
-    assert b.state == "ok" and lowest > true_pct - 10.0, (lowest, true_pct)
+    assert b.state == BatteryState.OK and lowest > true_pct - 10.0, (lowest, true_pct)
 
 
 def test_the_battery_meter_counts_every_command_and_publishes_at_10_hz() -> None:

@@ -10,12 +10,12 @@ from groundstation.session.states import (
     AIRBORNE,
     TRANSITIONS,
     CommandRefused,
-    SessionState,
     allowed,
     check_transition,
     require,
 )
-from protocols.messages import Battery, BatteryState
+from protocols.messages import Battery
+from protocols.states import BatteryState, SessionState
 
 S = SessionState
 FENCE = Geofence(min=(-1.0, -1.0, 0.0), max=(1.0, 1.0, 2.0))
@@ -57,26 +57,26 @@ def test_a_refusal_names_the_states_the_command_needs() -> None:
 
 @pytest.mark.parametrize("state", [S.HOLDING, S.MISSION, S.TRACKING])
 def test_a_geofence_breach_returns_and_comes_before_the_battery(state: SessionState) -> None:
-    due = failsafe(state, (1.3, 0.0, 1.0), _battery("critical", 5.0), FENCE)
+    due = failsafe(state, (1.3, 0.0, 1.0), _battery(BatteryState.CRITICAL, 5.0), FENCE)
     assert due is not None and due.kind == "geofence" and due.action == "return"
     assert due.event == "geofence breach: x = 1.30 m beyond max 1.0"
 
 
 def test_below_the_floor_face_is_no_breach_and_only_flight_is_fenced() -> None:
-    assert failsafe(S.HOLDING, (0.0, 0.0, -0.02), _battery("ok", 80.0), FENCE) is None
+    assert failsafe(S.HOLDING, (0.0, 0.0, -0.02), _battery(BatteryState.OK, 80.0), FENCE) is None
     for state in (S.RETURNING, S.LANDING, S.FAULT_RECOVERY, S.ARMED):
-        assert failsafe(state, (3.0, 0.0, 1.0), _battery("ok", 80.0), FENCE) is None
+        assert failsafe(state, (3.0, 0.0, 1.0), _battery(BatteryState.OK, 80.0), FENCE) is None
 
 
 def test_low_returns_and_critical_lands_where_it_is() -> None:
-    low = failsafe(S.MISSION, (0.0, 0.0, 1.0), _battery("low", 18.0), FENCE)
+    low = failsafe(S.MISSION, (0.0, 0.0, 1.0), _battery(BatteryState.LOW, 18.0), FENCE)
     assert low is not None and low.action == "return" and low.event == "battery low (18.0%)"
-    tracking = failsafe(S.TRACKING, (0.0, 0.0, 1.0), _battery("critical", 7.5), FENCE)
+    tracking = failsafe(S.TRACKING, (0.0, 0.0, 1.0), _battery(BatteryState.CRITICAL, 7.5), FENCE)
     assert tracking is not None and tracking.action == "land"  # (tracking a person is flight like a mission)
-    crit = failsafe(S.RETURNING, (0.0, 0.0, 1.0), _battery("critical", 7.5), FENCE)
+    crit = failsafe(S.RETURNING, (0.0, 0.0, 1.0), _battery(BatteryState.CRITICAL, 7.5), FENCE)
     assert crit is not None and crit.action == "land" and crit.reason == "battery critical: landing here"
-    assert failsafe(S.RETURNING, (0.0, 0.0, 1.0), _battery("low", 18.0), FENCE) is None  # already on its way back
-    assert failsafe(S.LANDING, (0.0, 0.0, 1.0), _battery("critical", 7.5), FENCE) is None  # already coming down
+    assert failsafe(S.RETURNING, (0.0, 0.0, 1.0), _battery(BatteryState.LOW, 18.0), FENCE) is None  # (on its way back)
+    assert failsafe(S.LANDING, (0.0, 0.0, 1.0), _battery(BatteryState.CRITICAL, 7.5), FENCE) is None  # (coming down)
 
 
 def test_the_state_table_says_what_each_state_allows() -> None:

@@ -12,13 +12,14 @@ import pytest
 
 from groundstation.api.models import CommandOut, LogOut
 from groundstation.mission.model import Mission
-from groundstation.session.states import SessionState, allowed
+from groundstation.session.states import allowed
 from groundstation.ui.client import Refused, _as
 from groundstation.ui.cockpit import Now
 from groundstation.ui.editor import edited
 from groundstation.ui.panes.commands import COMMANDS, CONFIRMED, checklist, likely_next
 from groundstation.ui.panes.flight import heading_dial, numbers
 from protocols.messages import FlightState, MissionStatus, severity_of
+from protocols.states import EventKind, MissionState, SessionState, Severity
 from protocols.status import Preflight, PreflightItem
 
 
@@ -53,7 +54,7 @@ def test_the_checklist_says_each_item_with_why_and_marks_the_red_ones() -> None:
 def test_the_flight_numbers_are_in_si_units_with_sensible_digits() -> None:
     assert numbers(Now()) == "no pose yet"
     fs = FlightState(t_ns=0, x=0.0, y=0.0, z=1.234, vx=0.3, vy=0.4, vz=-0.1, yaw=math.radians(90.0), sep=1.1, mode=1)
-    m = MissionStatus(t_ns=0, mission_id="0123456789ab", leg=1, of_legs=3, state="flying", distance_m=2.345,
+    m = MissionStatus(t_ns=0, mission_id="0123456789ab", leg=1, of_legs=3, state=MissionState.FLYING, distance_m=2.345,
                       eta_s=12.4, energy_ok=True, reached=(0.05,))
     text = numbers(Now(flight=fs, mission=m))
     for part in ("height **1.23 m**", "separation **1.10 m**", "speed **0.50 m/s**", "climb **-0.10 m/s**",
@@ -73,7 +74,7 @@ def test_the_heading_dial_turns_its_arrow_with_the_heading() -> None:
     ("geofence", "holding", "x beyond max", "alarm"), ("recorder", "holding", "disk full", "alarm"),
     ("waypoint", "mission", "waypoint 1 reached", "info"), ("lease", "armed", "bob took over", "info")])
 def test_each_event_has_its_severity(kind: str, to_state: str, reason: str, severity: str) -> None:
-    assert severity_of(kind, to_state, reason) == severity
+    assert severity_of(EventKind(kind), SessionState(to_state), reason) == Severity(severity)
 
 
 def test_an_edit_of_no_mission_starts_one_with_the_defaults_and_leaves_validation_to_the_api() -> None:
