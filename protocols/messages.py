@@ -9,9 +9,11 @@ from __future__ import annotations
 import base64
 import dataclasses
 import enum
+import functools
 import math
 import types
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal, Protocol
 
@@ -502,16 +504,26 @@ def encode_json(msg: Any) -> bytes:
 def from_jsonable(cls: type, data: dict[str, Any]) -> Any:
     """The message `to_jsonable` made `data` from: arrays back to tuples, and a null where the
     field is a plain float back to NaN. ProtocolError if the fields are not the class's."""
+    names, restorers = _fields(cls)
+    if data.keys() != names:
+        raise ProtocolError(f"{cls.__name__}: expected fields {sorted(names)}, got {sorted(data)}")
+    return cls(**{name: restore(data[name]) for name, restore in restorers})
+
+
+@functools.cache
+def _fields(cls: type) -> tuple[frozenset[str], tuple[tuple[str, Callable[[Any], Any]], ...]]:
+    """A message class's field names, and how each field's JSON value is restored, worked out once
+    per class (a log's reader asks per message)."""
     hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls)]
-    if set(data) != set(names):
-        raise ProtocolError(f"{cls.__name__}: expected fields {names}, got {sorted(data)}")
-    return cls(**{name: _restore(hints[name], data[name]) for name in names})
+    fields = [f.name for f in dataclasses.fields(cls)]
+    return frozenset(fields), tuple((name, functools.partial(_restore, hints[name])) for name in fields)
 
 
 def _restore(tp: Any, v: Any) -> Any:
     if v is None:
         return math.nan if tp is float else None
+    if tp is float or tp is int or tp is str or tp is bool:
+        return v
     if isinstance(tp, type) and issubclass(tp, enum.Enum):
         try:
             return tp(v)

@@ -10,9 +10,10 @@ read without matplotlib; the Foxglove channels are not read."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import msgspec
 import numpy as np
@@ -31,85 +32,91 @@ from protocols.messages import (
     FaultStatus,
     FlightState,
     LinkHealth,
+    Message,
     MissionStatus,
     SessionEvent,
     Setpoint,
     from_jsonable,
 )
-from protocols.states import MissionState, SessionState
+from protocols.states import EventKind, MissionState, SessionState
 
-READ = (FlightState.TOPIC, Setpoint.TOPIC, Battery.TOPIC, DutyCycle.TOPIC, FaultStatus.TOPIC, LinkHealth.TOPIC,
-        SessionEvent.TOPIC, MissionStatus.TOPIC, Detections.TOPIC)
-AIRBORNE_STATES = frozenset(s.value for s in AIRBORNE)
-TOUCHDOWN_STATES = frozenset({"landed", "emergency_stopped", "disarmed"})
+READ = (FlightState, Setpoint, Battery, DutyCycle, FaultStatus, LinkHealth, SessionEvent, MissionStatus, Detections)
+TOUCHDOWN_STATES = frozenset({SessionState.LANDED, SessionState.EMERGENCY_STOPPED, SessionState.DISARMED})
 MIN_PHASE_S = 0.05  # shorter is the mission's first status catching up with the session's transition
 UNREADABLE = (*DAMAGE, msgspec.DecodeError, KeyError)
 
 
 # --- reading the log ----------------------------------------------------------------------------
+M = TypeVar("M", bound=Message)
+
+
 @dataclass
 class FlightLog:
-    """One flight's messages (as their JSON fields, in time order, per topic) and metadata."""
+    """One flight's messages (typed, as the bus carried them, in time order, per class) and metadata."""
 
     path: Path
-    rows: dict[str, list[dict[str, Any]]]
+    messages: dict[type, list[Any]]  # (Any: each list holds its key's messages; `of` gives them typed)
     metadata: dict[str, dict[str, str]]
     t0_ns: int = 0  # arming (or the first message): the report's time zero
     mission: Mission | None = None
     mission_id: str | None = None
 
-    def t(self, topic: str) -> np.ndarray:
-        """Seconds since arming of each message of `topic`."""
-        return np.array([(r["t_ns"] - self.t0_ns) / 1e9 for r in self.rows[topic]], dtype=float)
+    def of(self, cls: type[M]) -> list[M]:
+        """Every message of class `cls`, in time order."""
+        return self.messages.get(cls, [])
 
-    def col(self, topic: str, name: str, index: int | None = None) -> np.ndarray:
-        """One field of every message of `topic` (an element of it for a tuple), null as NaN."""
-        vals = (r[name] if index is None else r[name][index] for r in self.rows[topic])
+    def t(self, cls: type[Message]) -> np.ndarray:
+        """Seconds since arming of each message of `cls`."""
+        return np.array([(m.t_ns - self.t0_ns) / 1e9 for m in self.of(cls)], dtype=float)
+
+    def values(self, cls: type[M], field_of: Callable[[M], float | None]) -> np.ndarray:
+        """One number of every message of `cls` (`field_of` picks it: typed, not named), None as NaN."""
+        vals = (field_of(m) for m in self.of(cls))
         return np.array([math.nan if v is None else float(v) for v in vals], dtype=float)
 
 
-def _decode(path: Path) -> tuple[dict[str, list[dict[str, Any]]], dict[str, dict[str, str]]]:
-    rows: dict[str, list[dict[str, Any]]] = {t: [] for t in READ}
+def _decode(path: Path) -> tuple[dict[type, list[Any]], dict[str, dict[str, str]]]:
+    messages: dict[type, list[Any]] = {cls: [] for cls in READ}
     try:
         with open_log(path) as f:
             reader = make_reader(f)
-            for _schema, channel, message in reader.iter_messages(topics=list(READ), log_time_order=True):
+            for _schema, channel, message in reader.iter_messages(topics=[c.TOPIC for c in READ],
+                                                                  log_time_order=True):
                 if channel.message_encoding == "json":
-                    rows[channel.topic].append(msgspec.json.decode(message.data))
+                    cls = TOPICS[channel.topic]
+                    try:
+                        messages[cls].append(from_jsonable(cls, msgspec.json.decode(message.data)))
+                    except (ProtocolError, TypeError) as exc:
+                        raise LogError(f"{path}: {channel.topic}: {exc} (written by another version of "
+                                       "beavis-gs?)") from None
             metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
     except UNREADABLE as exc:
         raise LogError(f"{path}: cannot read it: {type(exc).__name__}: {exc} (`beavis-gs logs check` says more; an "
                        "unfinished file needs `beavis-gs logs recover` first)") from None
-    for topic, msgs in rows.items():
-        if msgs:
-            try:
-                from_jsonable(TOPICS[topic], msgs[0])  # the fields are the ones this version reads
-            except (ProtocolError, TypeError) as exc:
-                raise LogError(f"{path}: {topic}: {exc} (written by another version of beavis-gs?)") from None
-    return rows, metadata
+    return messages, metadata
 
 
 def read_flight(path: Path) -> FlightLog:
     """The flight in an MCAP log (read whole with its CRCs first); LogError if it is not one, or
     holds no flight."""
     verify(path)
-    rows, metadata = _decode(path)
-    if not rows[FlightState.TOPIC]:
+    messages, metadata = _decode(path)
+    log = FlightLog(path, messages, metadata)
+    if not log.of(FlightState):
         raise LogError(f"{path}: no flight data (no {FlightState.TOPIC} message): the flights are the "
                        "*-flight.mcap files")
-    events = rows[SessionEvent.TOPIC]
-    if not any(e["to_state"] in AIRBORNE_STATES for e in events):
+    events = log.of(SessionEvent)
+    if not any(e.to_state in AIRBORNE for e in events):
         raise LogError(f"{path}: no flight data: the session never left the ground in this file")
-    log = FlightLog(path, rows, metadata)
-    armed = [e["t_ns"] for e in events if e["to_state"] == "armed"]
-    log.t0_ns = armed[0] if armed else min(msgs[0]["t_ns"] for msgs in rows.values() if msgs)
+    armed = [e.t_ns for e in events if e.to_state == SessionState.ARMED]
+    log.t0_ns = armed[0] if armed else min(msgs[0].t_ns for msgs in messages.values() if msgs)
     _attach_mission(log)
     return log
 
 
 def _attach_mission(log: FlightLog) -> None:
     """The mission the flight flew, from the file's metadata (None if it flew none, or it is unreadable)."""
-    ids = [r["mission_id"] for r in log.rows[MissionStatus.TOPIC] if r["mission_id"]]
+    ids = [m.mission_id for m in log.of(MissionStatus) if m.mission_id]
     for name, data in log.metadata.items():
         if name.startswith("mission ") and "mission" in data and (not ids or data.get("id") == ids[-1]):
             try:
@@ -153,9 +160,9 @@ def _label(state: SessionState | None, mission_state: MissionState, leg: int,
 
 def _marks(log: FlightLog) -> list[tuple[int, str, Any]]:
     """The session's transitions and the mission's progress, in time order."""
-    marks: list[tuple[int, str, Any]] = [(e["t_ns"], "state", SessionState(e["to_state"]))
-                                         for e in log.rows[SessionEvent.TOPIC] if e["from_state"] != e["to_state"]]
-    marks += [(m["t_ns"], "mission", (MissionState(m["state"]), m["leg"])) for m in log.rows[MissionStatus.TOPIC]]
+    marks: list[tuple[int, str, Any]] = [(e.t_ns, "state", e.to_state) for e in log.of(SessionEvent)
+                                         if e.from_state != e.to_state]
+    marks += [(m.t_ns, "mission", (m.state, m.leg)) for m in log.of(MissionStatus)]
     return sorted(marks, key=lambda m: m[0])
 
 
@@ -163,7 +170,7 @@ def phases(log: FlightLog) -> list[Phase]:
     """The flight cut where the session's state or the mission's leg and phase change."""
     out: list[Phase] = []
     state, mission, current = None, (MissionState.IDLE, 0), None
-    last_s = float(log.t(FlightState.TOPIC)[-1])
+    last_s = float(log.t(FlightState)[-1])
     for t_ns, what, value in _marks(log):
         state, mission = (value, mission) if what == "state" else (state, value)
         label = _label(state, mission[0], mission[1], out[-1].label if out else None)
@@ -184,11 +191,11 @@ def phases(log: FlightLog) -> list[Phase]:
 
 
 def _measure(log: FlightLog, p: Phase) -> None:
-    t = log.t(FlightState.TOPIC)
+    t = log.t(FlightState)
     inside = np.flatnonzero((t >= p.start_s) & (t <= p.end_s))
     if inside.size:
         lo, hi = max(int(inside[0]) - 1, 0), int(inside[-1]) + 1
-        xyz = np.stack([log.col(FlightState.TOPIC, k)[lo:hi] for k in "xyz"], axis=1)
+        xyz = np.array([(m.x, m.y, m.z) for m in log.of(FlightState)[lo:hi]], dtype=float)
         p.distance_m = float(np.linalg.norm(np.diff(xyz, axis=0), axis=1).sum())
         z = xyz[1:, 2] if hi - lo > 1 else xyz[:, 2]
         p.z_min_m, p.z_max_m = float(z.min()), float(z.max())
@@ -197,9 +204,9 @@ def _measure(log: FlightLog, p: Phase) -> None:
 
 def used_mAh(log: FlightLog, t_s: float) -> float:
     """Charge used since power-on at `t_s`, as the station counts it (0 without battery messages)."""
-    if not log.rows[Battery.TOPIC]:
+    if not log.of(Battery):
         return 0.0
-    return float(np.interp(t_s, log.t(Battery.TOPIC), log.col(Battery.TOPIC, "used_mAh")))
+    return float(np.interp(t_s, log.t(Battery), log.values(Battery, lambda b: b.used_mAh)))
 
 
 @dataclass
@@ -220,12 +227,11 @@ class Summary:
 
 def summarise(log: FlightLog) -> Summary:
     """Take-off to touchdown, waypoints reached, faults, energy against the prediction."""
-    events = log.rows[SessionEvent.TOPIC]
-    rel = [((e["t_ns"] - log.t0_ns) / 1e9, e) for e in events if e["from_state"] != e["to_state"]]
-    takeoff = next(t for t, e in rel if e["to_state"] in AIRBORNE_STATES)
-    down = next(((t, e["to_state"]) for t, e in rel if t > takeoff and e["to_state"] in TOUCHDOWN_STATES), None)
-    last_state = rel[-1][1]["to_state"] if rel else "unknown"
-    end_s, final = down if down else (float(log.t(FlightState.TOPIC)[-1]), f"{last_state} (the log ends in flight)")
+    rel = [((e.t_ns - log.t0_ns) / 1e9, e) for e in log.of(SessionEvent) if e.from_state != e.to_state]
+    takeoff = next(t for t, e in rel if e.to_state in AIRBORNE)
+    down = next(((t, str(e.to_state)) for t, e in rel if t > takeoff and e.to_state in TOUCHDOWN_STATES), None)
+    last_state = rel[-1][1].to_state if rel else "unknown"
+    end_s, final = down if down else (float(log.t(FlightState)[-1]), f"{last_state} (the log ends in flight)")
     s = Summary(takeoff, end_s, final)
     s.energy_mAh = used_mAh(log, end_s) - used_mAh(log, takeoff)
     s.reached = _reached(log)
@@ -238,31 +244,31 @@ def _reached(log: FlightLog) -> list[tuple[int, float, float]]:
     """Each waypoint as it was reached: the status's `reached` grows by one while `leg` still names it."""
     out: list[tuple[int, float, float]] = []
     seen = 0
-    for m in log.rows[MissionStatus.TOPIC]:
-        if len(m["reached"]) > seen:
-            out.append((m["leg"] + 1, float(m["reached"][-1]), (m["t_ns"] - log.t0_ns) / 1e9))
-        seen = max(seen, len(m["reached"]))
+    for m in log.of(MissionStatus):
+        if len(m.reached) > seen:
+            out.append((m.leg + 1, float(m.reached[-1]), (m.t_ns - log.t0_ns) / 1e9))
+        seen = max(seen, len(m.reached))
     return out
 
 
 def _faults(log: FlightLog) -> list[dict[str, Any]]:
     """Each detected rotor fault once, with how long after an injection (emulated vehicle) it came."""
-    injected = [(e["t_ns"] - log.t0_ns) / 1e9 for e in log.rows[SessionEvent.TOPIC]
-                if e["kind"] == "fault" and e["reason"].startswith("injected motor")]
+    injected = [(e.t_ns - log.t0_ns) / 1e9 for e in log.of(SessionEvent)
+                if e.kind == EventKind.FAULT and e.reason.startswith("injected motor")]
     out: list[dict[str, Any]] = []
-    for f in log.rows[FaultStatus.TOPIC]:
-        key = (f["motor"], f["t_detect_s"])
-        if f["detected"] and (not out or out[-1]["key"] != key):
-            t_s = (f["t_ns"] - log.t0_ns) / 1e9
+    for f in log.of(FaultStatus):
+        key = (f.motor, f.t_detect_s)
+        if f.detected and (not out or out[-1]["key"] != key):
+            t_s = (f.t_ns - log.t0_ns) / 1e9
             before = [i for i in injected if i <= t_s]
-            out.append({"key": key, "motor": f["motor"], "t_s": t_s, "confidence": f["confidence"],
-                        "detector": f["detector"], "after_injection_s": t_s - before[-1] if before else None})
+            out.append({"key": key, "motor": f.motor, "t_s": t_s, "confidence": f.confidence,
+                        "detector": f.detector, "after_injection_s": t_s - before[-1] if before else None})
     return out
 
 
 def _predict(log: FlightLog, s: Summary) -> None:
     """The pre-flight estimate the session made when the mission started (its energy profile, the
     charge then, from where the vehicle was), as /mission/status carried it."""
-    made = next((m for m in log.rows[MissionStatus.TOPIC] if m.get("predicted_energy_mAh") is not None), None)
+    made = next((m for m in log.of(MissionStatus) if m.predicted_energy_mAh is not None), None)
     if made is not None:
-        s.predicted_energy_mAh, s.predicted_time_s = made["predicted_energy_mAh"], made["predicted_flight_time_s"]
+        s.predicted_energy_mAh, s.predicted_time_s = made.predicted_energy_mAh, made.predicted_flight_time_s

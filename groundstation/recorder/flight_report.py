@@ -65,7 +65,7 @@ def _shade(ax: Any, ps: list[Phase], legend: bool = False) -> None:
 
 def _top_view(log: FlightLog, s: Summary) -> str:
     fig, ax = doc.new_figure(6.2, 5.4)
-    x, y = _thin(log.col(FlightState.TOPIC, "x"), log.col(FlightState.TOPIC, "y"))
+    x, y = _thin(log.values(FlightState, lambda m: m.x), log.values(FlightState, lambda m: m.y))
     m = log.mission
     if m is not None:
         lo, hi = m.geofence.min, m.geofence.max
@@ -98,10 +98,10 @@ def _rectangle(lo: Any, hi: Any) -> Any:
 
 
 def _mark_faults_xy(ax: Any, log: FlightLog, s: Summary) -> None:
-    t = log.t(FlightState.TOPIC)
+    t = log.t(FlightState)
     for i, f in enumerate(s.faults):
-        x = np.interp(f["t_s"], t, log.col(FlightState.TOPIC, "x"))
-        y = np.interp(f["t_s"], t, log.col(FlightState.TOPIC, "y"))
+        x = np.interp(f["t_s"], t, log.values(FlightState, lambda m: m.x))
+        y = np.interp(f["t_s"], t, log.values(FlightState, lambda m: m.y))
         ax.scatter([x], [y], marker="X", s=140, color="#c0392b", zorder=6,
                    label="rotor fault detected" if i == 0 else None)
 
@@ -112,7 +112,8 @@ def _three_d(log: FlightLog) -> str:
 
     fig = Figure(figsize=(6.2, 5.4), dpi=doc.FIGURE_DPI, layout="constrained")
     ax: Any = fig.add_subplot(projection="3d")
-    x, y, z = _thin(*(log.col(FlightState.TOPIC, k) for k in "xyz"))
+    x, y, z = _thin(log.values(FlightState, lambda s: s.x), log.values(FlightState, lambda s: s.y),
+                    log.values(FlightState, lambda s: s.z))
     m = log.mission
     if m is not None:
         for a, b in _box_edges(m.geofence.min, m.geofence.max):
@@ -140,9 +141,10 @@ def _box_edges(lo: Any, hi: Any) -> list[tuple[tuple[float, ...], tuple[float, .
 def _altitude(log: FlightLog, ps: list[Phase]) -> str:
     fig, ax = doc.new_figure(7.5, 4.0)
     _shade(ax, ps, legend=True)
-    t, z, sep = _thin(log.t(FlightState.TOPIC), log.col(FlightState.TOPIC, "z"), log.col(FlightState.TOPIC, "sep"))
-    if log.rows[Setpoint.TOPIC]:
-        ts, target = _thin(log.t(Setpoint.TOPIC), log.col(Setpoint.TOPIC, "target", 2))
+    t, z, sep = _thin(log.t(FlightState), log.values(FlightState, lambda s: s.z),
+                      log.values(FlightState, lambda s: s.sep))
+    if log.of(Setpoint):
+        ts, target = _thin(log.t(Setpoint), log.values(Setpoint, lambda m: m.target[2]))
         ax.step(ts, target, where="post", color="#2c3e50", linestyle="--", linewidth=1.3, label="setpoint (target z)")
     ax.plot(t, sep, color="#e67e22", linewidth=2.6, alpha=0.8, label="separation (ToF, to what is below)")
     ax.plot(t, z, color=doc.OURS, linewidth=1.4, label="altitude z (estimate)")
@@ -155,17 +157,17 @@ def _altitude(log: FlightLog, ps: list[Phase]) -> str:
 
 def _battery(log: FlightLog, ps: list[Phase]) -> str:
     fig, (ax1, ax2) = doc.new_figure(7.5, 4.6, rows=2)
-    t = log.t(Battery.TOPIC)
+    t = log.t(Battery)
     for ax in (ax1, ax2):
         _shade(ax, ps)
-    ax1.plot(t, log.col(Battery.TOPIC, "vbat_v"), color="#8e44ad", linewidth=1.6, label="voltage")
+    ax1.plot(t, log.values(Battery, lambda m: m.vbat_v), color="#8e44ad", linewidth=1.6, label="voltage")
     ax1.set_ylabel("V")
     charge = ax1.twinx()
-    charge.plot(t, log.col(Battery.TOPIC, "charge_pct"), color="#7f8c8d", linewidth=1, linestyle=":",
+    charge.plot(t, log.values(Battery, lambda m: m.charge_pct), color="#7f8c8d", linewidth=1, linestyle=":",
                 label="charge")
     charge.set_ylabel("charge (%)")
     ax1.legend(handles=ax1.get_lines() + charge.get_lines(), fontsize=8, loc="lower left")
-    remaining_min = log.col(Battery.TOPIC, "remaining_s") / 60.0
+    remaining_min = log.values(Battery, lambda m: m.remaining_s) / 60.0
     ax2.plot(t, remaining_min, color="#16a085", linewidth=1.6)
     ax2.set_ylabel("predicted remaining (min)")
     flying = np.zeros(t.shape, bool)
@@ -180,14 +182,14 @@ def _battery(log: FlightLog, ps: list[Phase]) -> str:
 
 def _duty(log: FlightLog, ps: list[Phase]) -> str:
     fig, (ax1, ax2) = doc.new_figure(7.5, 4.6, rows=2)
-    t = log.t(DutyCycle.TOPIC)
+    t = log.t(DutyCycle)
     for ax in (ax1, ax2):
         _shade(ax, ps)
+    on = np.array([d.on_fraction_1s for d in log.of(DutyCycle)], dtype=float).reshape(-1, 4)
+    pwm = np.array([d.mean_pwm_1s for d in log.of(DutyCycle)], dtype=float).reshape(-1, 4)
     for i, colour in enumerate(doc.MOTOR_COLOURS):
-        ax1.step(t, 100.0 * log.col(DutyCycle.TOPIC, "on_fraction_1s", i), where="post", color=colour,
-                 linewidth=1.5, label=f"M{i + 1}")
-        ax2.step(t, 100.0 * log.col(DutyCycle.TOPIC, "mean_pwm_1s", i) / PWM_MAX, where="post", color=colour,
-                 linewidth=1.5)
+        ax1.step(t, 100.0 * on[:, i], where="post", color=colour, linewidth=1.5, label=f"M{i + 1}")
+        ax2.step(t, 100.0 * pwm[:, i] / PWM_MAX, where="post", color=colour, linewidth=1.5)
     ax1.set_ylabel("on (% of ticks)")
     ax1.set_ylim(-3, 103)
     ax2.set_ylabel("mean PWM (%)")
@@ -199,13 +201,13 @@ def _duty(log: FlightLog, ps: list[Phase]) -> str:
 def _fault_timeline(log: FlightLog, s: Summary) -> str:
     fig, (ax1, ax2) = doc.new_figure(7.5, 4.2, rows=2, height_ratios=(1, 3))
     _state_bands(ax1, log)
-    if log.rows[FaultStatus.TOPIC]:
-        t = log.t(FaultStatus.TOPIC)
-        detected = log.col(FaultStatus.TOPIC, "detected")
-        ax2.plot(t, log.col(FaultStatus.TOPIC, "confidence"), color="#c0392b", linewidth=1.4, label="confidence")
+    if log.of(FaultStatus):
+        t = log.t(FaultStatus)
+        detected = log.values(FaultStatus, lambda m: m.detected)
+        ax2.plot(t, log.values(FaultStatus, lambda m: m.confidence), color="#c0392b", linewidth=1.4, label="confidence")
         ax2.fill_between(t, 0, detected, step="post", color="#f5b7b1", alpha=0.6, label="fault-tolerant mode")
     for number, e in _notable(log).items():
-        t_s = (e["t_ns"] - log.t0_ns) / 1e9
+        t_s = (e.t_ns - log.t0_ns) / 1e9
         ax2.axvline(t_s, color="#2c3e50", linewidth=0.8, linestyle=":")
         ax2.text(t_s, 0.92 - 0.12 * ((number - 1) % 4), f" {number}", fontsize=8, weight="bold", color="#2c3e50")
     ax2.set_ylim(-0.03, 1.05)
@@ -218,16 +220,15 @@ def _fault_timeline(log: FlightLog, s: Summary) -> str:
                            f"({n} rotor fault{'s' if n != 1 else ''})")
 
 
-def _notable(log: FlightLog) -> dict[int, dict[str, Any]]:
+def _notable(log: FlightLog) -> dict[int, SessionEvent]:
     """The fault, battery, geofence, link and recorder events, numbered from 1 in time order."""
-    notable = [e for e in log.rows[SessionEvent.TOPIC] if e["kind"] in NOTABLE_KINDS]
+    notable = [e for e in log.of(SessionEvent) if e.kind in NOTABLE_KINDS]
     return {i + 1: e for i, e in enumerate(notable)}
 
 
 def _state_bands(ax: Any, log: FlightLog) -> None:
-    spans = [((e["t_ns"] - log.t0_ns) / 1e9, SessionState(e["to_state"])) for e in log.rows[SessionEvent.TOPIC]
-             if e["from_state"] != e["to_state"]]
-    end = float(log.t(FlightState.TOPIC)[-1])
+    spans = [((e.t_ns - log.t0_ns) / 1e9, e.to_state) for e in log.of(SessionEvent) if e.from_state != e.to_state]
+    end = float(log.t(FlightState)[-1])
     ends = [t for t, _ in spans[1:]] + [max(end, spans[-1][0])]
     for (t_a, state), t_b in zip(spans, ends, strict=True):
         ax.barh(0, t_b - t_a, left=t_a, height=0.8, color=STATE_COLOURS.get(state, "#eaeded"), edgecolor="white")
@@ -240,17 +241,18 @@ def _state_bands(ax: Any, log: FlightLog) -> None:
 
 def _link(log: FlightLog, ps: list[Phase]) -> str:
     fig, (ax1, ax2) = doc.new_figure(7.5, 4.2, rows=2)
-    t = log.t(LinkHealth.TOPIC)
+    t = log.t(LinkHealth)
     for ax in (ax1, ax2):
         _shade(ax, ps)
-    ax1.plot(t, log.col(LinkHealth.TOPIC, "rtt_ms"), color="#2980b9", marker=".", linewidth=1.4, label="round trip")
+    ax1.plot(t, log.values(LinkHealth, lambda h: h.rtt_ms), color="#2980b9", marker=".", linewidth=1.4,
+             label="round trip")
     ax1.set_ylabel("round trip (ms)")
     loss = ax1.twinx()
-    loss.plot(t, log.col(LinkHealth.TOPIC, "loss_pct"), color="#c0392b", marker=".", linewidth=1.2, label="loss")
+    loss.plot(t, log.values(LinkHealth, lambda m: m.loss_pct), color="#c0392b", marker=".", linewidth=1.2, label="loss")
     loss.set_ylabel("loss (%)")
     loss.set_ylim(bottom=0)
     ax1.legend(handles=ax1.get_lines() + loss.get_lines(), fontsize=8, loc="upper left")
-    ax2.plot(t, 100.0 * log.col(LinkHealth.TOPIC, "radio_share"), color="#27ae60", marker=".", linewidth=1.4)
+    ax2.plot(t, 100.0 * log.values(LinkHealth, lambda m: m.radio_share), color="#27ae60", marker=".", linewidth=1.4)
     ax2.set_ylabel("radio share (%)")
     ax2.set_ylim(bottom=0)
     ax2.set_xlabel("time since arming (s)")
@@ -291,19 +293,19 @@ def _ratio(actual: float, predicted: float | None) -> str:
 
 
 def _battery_rows(log: FlightLog) -> list[tuple[str, Any]]:
-    if not log.rows[Battery.TOPIC]:
+    if not log.of(Battery):
         return [("battery", "no battery messages")]
-    c, v = log.col(Battery.TOPIC, "charge_pct"), log.col(Battery.TOPIC, "vbat_v")
+    c, v = log.values(Battery, lambda m: m.charge_pct), log.values(Battery, lambda m: m.vbat_v)
     return [("charge (%), first to last", f"{c[0]:.1f} -> {c[-1]:.1f}"),
             ("lowest voltage (V)", round(float(v.min()), 3)),
-            ("battery state at the end", log.rows[Battery.TOPIC][-1]["state"])]
+            ("battery state at the end", log.of(Battery)[-1].state)]
 
 
 def _link_rows(log: FlightLog) -> list[tuple[str, Any]]:
-    if not log.rows[LinkHealth.TOPIC]:
+    if not log.of(LinkHealth):
         return [("link", "no link messages")]
-    rtt, loss = log.col(LinkHealth.TOPIC, "rtt_ms"), log.col(LinkHealth.TOPIC, "loss_pct")
-    share = log.col(LinkHealth.TOPIC, "radio_share")
+    rtt, loss = log.values(LinkHealth, lambda m: m.rtt_ms), log.values(LinkHealth, lambda m: m.loss_pct)
+    share = log.values(LinkHealth, lambda m: m.radio_share)
     return [("link loss (%), mean / worst", f"{np.nanmean(loss):.1f} / {np.nanmax(loss):.1f}"),
             ("round trip (ms), p50 / p95", f"{np.nanpercentile(rtt, 50):.1f} / {np.nanpercentile(rtt, 95):.1f}"),
             ("radio share (%), most", round(100.0 * float(np.nanmax(share)), 1))]
@@ -339,9 +341,9 @@ def _fault_table(s: Summary) -> str:
 
 def _event_table(log: FlightLog) -> str:
     number = {id(e): n for n, e in _notable(log).items()}
-    rows = [(number.get(id(e), ""), round((e["t_ns"] - log.t0_ns) / 1e9, 2), e["kind"],
-             f"{e['from_state']} -> {e['to_state']}" if e["from_state"] != e["to_state"] else e["to_state"],
-             e["reason"], e["by"]) for e in log.rows[SessionEvent.TOPIC]]
+    rows = [(number.get(id(e), ""), round((e.t_ns - log.t0_ns) / 1e9, 2), str(e.kind),
+             f"{e.from_state} -> {e.to_state}" if e.from_state != e.to_state else str(e.to_state),
+             e.reason, e.by) for e in log.of(SessionEvent)]
     return doc.table(["#", "at (s)", "kind", "state", "what", "by"], rows)
 
 
@@ -364,22 +366,22 @@ def _survey(log: FlightLog) -> str:
 
 
 def _tracked(log: FlightLog) -> bool:
-    return any(e["to_state"] == "tracking" for e in log.rows[SessionEvent.TOPIC])
+    return any(e.to_state == SessionState.TRACKING for e in log.of(SessionEvent))
 
 
 def tracking_errors(log: FlightLog) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """While tracking, each frame whose target was detected in it: its time, and the paper's lateral
     and height errors (the target's centre from the frame's, % of the frame's width and height)."""
     t, lateral, height = [], [], []
-    for d in log.rows[Detections.TOPIC]:
-        if d["target_id"] is None or d["target_id"] not in d["track_id"]:
+    for d in log.of(Detections):
+        if d.target_id is None or d.target_id not in d.track_id:
             continue
-        i = d["track_id"].index(d["target_id"])
-        if d["track_unseen_s"][i] > 0:
+        i = d.track_id.index(d.target_id)
+        if d.track_unseen_s[i] > 0:
             continue
-        box = (d["track_x0"][i], d["track_y0"][i], d["track_x1"][i], d["track_y1"][i])
-        lat, hgt = errors(box, d["width"], d["height"])
-        t.append((d["t_ns"] - log.t0_ns) / 1e9)
+        box = (d.track_x0[i], d.track_y0[i], d.track_x1[i], d.track_y1[i])
+        lat, hgt = errors(box, d.width, d.height)
+        t.append((d.t_ns - log.t0_ns) / 1e9)
         lateral.append(100 * lat)
         height.append(100 * hgt)
     return np.array(t), np.array(lateral), np.array(height)

@@ -57,8 +57,8 @@ def _mapper(log: FlightLog) -> SurveyMapper:
     mapper = SurveyMapper.for_mission(log.mission) if log.mission is not None else None
     if mapper is not None:
         return mapper
-    x, y = log.col(FlightState.TOPIC, "x"), log.col(FlightState.TOPIC, "y")
-    margin = footprint_m(float(np.nanmax(log.col(FlightState.TOPIC, "sep"))))[1] / 2.0
+    x, y = log.values(FlightState, lambda m: m.x), log.values(FlightState, lambda m: m.y)
+    margin = footprint_m(float(np.nanmax(log.values(FlightState, lambda m: m.sep))))[1] / 2.0
     return SurveyMapper(Grid.around((float(x.min()), float(y.min())), (float(x.max()), float(y.max())), CELL_M,
                                     margin), SPREAD_M)
 
