@@ -35,7 +35,7 @@ def _big_log(path: Path, messages: int = 120_000) -> None:
     log.close()
 
 
-@pytest.mark.timeout(420)
+@pytest.mark.alone  # (three jobs' CPU work on a 6 MB log: 45 s with the cores, 160 s shared three ways)
 def test_work_on_a_large_log_never_holds_its_client(tmp_path: Path) -> None:
     logs = tmp_path / "logs"
     logs.mkdir()
@@ -59,9 +59,7 @@ def test_work_on_a_large_log_never_holds_its_client(tmp_path: Path) -> None:
         assert {j["what"] for j in listed} >= {f"export of {big.name}", f"report of {big.name}",
                                                 f"recovery of {cut.name}"}
         seen: dict[str, list[tuple[str, float]]] = {r.json()["job_id"]: [] for r in asked}
-        # The jobs' own time is not what is tested (45 s alone; 160 s was seen with the cores shared
-        # three ways): only that each finishes, answering its client all along.
-        deadline = time.monotonic() + 300
+        deadline = time.monotonic() + 120
         while any(not states or states[-1][0] in ("waiting", "running") for states in seen.values()):
             assert time.monotonic() < deadline, seen
             for job_id, states in seen.items():
