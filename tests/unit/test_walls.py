@@ -15,6 +15,7 @@ ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("groundstation", "protocols", "firmware_bridge")
 
 
+MAX_CLASS_LINES = 250  # (a class past this does several jobs: split it by job)
 MAX_FUNCTION_LINES = 60
 
 
@@ -80,16 +81,27 @@ def test_no_two_modules_import_each_other() -> None:
     assert pairs == []
 
 
-def test_no_function_is_longer_than_a_screen() -> None:
+Named = ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef
+
+
+def _longer_than(kinds: type[Named] | tuple[type[Named], ...], most: int) -> list[str]:
     long = []
-    for pkg in ("groundstation", "firmware_bridge"):
+    for pkg in ("groundstation", "firmware_bridge", "protocols"):
         for path in (ROOT / pkg).rglob("*.py"):
             for node in ast.walk(ast.parse(path.read_text())):
-                if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.end_lineno is not None:
+                if isinstance(node, Named) and isinstance(node, kinds) and node.end_lineno is not None:
                     lines = node.end_lineno - node.lineno + 1
-                    if lines > MAX_FUNCTION_LINES:
+                    if lines > most:
                         long.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({lines} lines)")
-    assert long == []
+    return long
+
+
+def test_no_function_is_longer_than_a_screen() -> None:
+    assert _longer_than((ast.FunctionDef, ast.AsyncFunctionDef), MAX_FUNCTION_LINES) == []
+
+
+def test_no_class_is_past_its_size() -> None:
+    assert _longer_than(ast.ClassDef, MAX_CLASS_LINES) == []
 
 
 def _layers() -> list[str]:
