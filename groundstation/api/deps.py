@@ -9,7 +9,7 @@ from typing import Annotated
 from fastapi import Depends, Header, HTTPException, Request, WebSocket
 
 from groundstation.api.station import Station
-from groundstation.session.process import FlightApi
+from groundstation.session.boundary import FlightApi
 
 
 def get_station(request: Request) -> Station:

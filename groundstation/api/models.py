@@ -133,30 +133,6 @@ class Problem(BaseModel):
     detail: str
 
 
-class TakeoffIn(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    height_m: float = Field(ge=0.1, le=4.0)
-
-
-class TrackIn(BaseModel):
-    """Whom to track: the largest person in view, or (`at`) the one under the pixel (u_px, v_px) of
-    the front camera's frame; how long a lost target is waited for before holding; how far to
-    keep from the person."""
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    target: Literal["largest", "at"] = "largest"
-    u_px: float = Field(default=0.0, ge=0.0, le=1024.0)
-    v_px: float = Field(default=0.0, ge=0.0, le=1024.0)
-    lost_after_s: float = Field(default=3.0, gt=0.0, le=60.0)
-    distance_m: float = Field(default=2.5, ge=1.0, le=6.0)
-
-
-class StartIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    mission_id: str = Field(pattern=r"^[0-9a-f]{12}$")
-    override_energy: bool = False
-
-
 class MissionRecord(BaseModel):
     id: str
     mission: Mission

@@ -9,7 +9,7 @@ import time
 
 from groundstation.api.station import Station
 from groundstation.mission.model import Mission
-from groundstation.session.process import FlightApi
+from groundstation.session.boundary import FlightApi
 from protocols.messages import RecorderStatus, ThermalFrame
 from protocols.states import BatteryState
 from protocols.status import Preflight, PreflightItem, VehicleSnapshot

@@ -14,7 +14,7 @@ from groundstation.config import ServeSettings
 from groundstation.mission.model import Mission
 from groundstation.mission.store import MissionStore
 from groundstation.recorder.replay import Replay
-from groundstation.session.process import FlightApi
+from groundstation.session.boundary import FlightApi
 from protocols.messages import Message, MissionEdit, SessionEvent, severity_of
 from protocols.states import EventKind, SessionState
 

@@ -41,7 +41,8 @@ from groundstation.recorder import Recorder
 from groundstation.recorder.live import BridgeError, LiveBridge
 from groundstation.recorder.metadata import Metadata, mission_metadata, station_metadata
 from groundstation.recorder.replay import Replay
-from groundstation.session.process import FlightApi, FlightClient, FlightProcess, FlightProcessError
+from groundstation.session.boundary import FlightApi, FlightProcessError
+from groundstation.session.process import FlightClient, FlightProcess
 from groundstation.session.states import CommandRefused
 from groundstation.ui import relay
 from protocols.states import EventKind
@@ -94,6 +95,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
     app.include_router(relay.page)
     for module in (state, missions, commands, params, emulated, logs, jobs, lease, replay, stream):
         app.include_router(module.api)
+    app.include_router(commands.command_routes())
     app.add_exception_handler(CommandRefused, _refused)
     app.add_exception_handler(LeaseRefused, _refused)
     app.add_exception_handler(FlightProcessError, _flight_gone)

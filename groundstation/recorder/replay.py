@@ -25,7 +25,7 @@ from groundstation.mission.energy import EnergyEstimate
 from groundstation.mission.model import Mission
 from groundstation.recorder.check import LogError, verify
 from groundstation.session.states import CommandRefused
-from groundstation.tracking.follow import TrackStart
+from protocols.commands import COMMANDS
 from protocols.control_lines import Injection
 from protocols.errors import ProtocolError
 from protocols.messages import (
@@ -218,22 +218,12 @@ class Replay:
     def _refuse(self, what: str) -> NoReturn:
         raise CommandRefused(f"this is a replay of {self.path.name}: it commands no vehicle ({what} refused)")
 
-    # Every command: refused, whoever asks.
-    def arm(self, by: str = "pilot") -> None: self._refuse("arm")
-    def disarm(self, by: str = "pilot") -> None: self._refuse("disarm")
-    def clear_faults(self, by: str = "pilot") -> None: self._refuse("clear faults")
-    def takeoff(self, height_m: float, by: str = "pilot") -> None: self._refuse("take-off")
+    # Every command: refused, whoever asks, named as the table names it.
+    def command(self, /, name: str, by: str = "pilot", **args: object) -> object:
+        spec = COMMANDS.get(name)
+        return self._refuse(spec.noun if spec else name)
+
     def check_mission(self, mission: Mission) -> EnergyEstimate: return self._refuse("mission check")
-    def start_mission(self, mission: Mission, mission_id: str | None = None, override_energy: bool = False,
-                      by: str = "pilot") -> EnergyEstimate: return self._refuse("mission")
-    def pause(self, by: str = "pilot") -> None: self._refuse("pause")
-    def resume(self, by: str = "pilot") -> None: self._refuse("resume")
-    def skip(self, by: str = "pilot") -> None: self._refuse("skip")
-    def track(self, request: TrackStart, by: str = "pilot") -> None: self._refuse("tracking")
-    def track_stop(self, by: str = "pilot") -> None: self._refuse("stopping tracking")
-    def return_home(self, by: str = "pilot") -> None: self._refuse("return")
-    def land(self, by: str = "pilot") -> None: self._refuse("land")
-    def emergency_stop(self, by: str = "pilot") -> None: self._refuse("emergency stop")
     def set_param(self, name: str, value: float) -> float: return self._refuse(f"writing {name}")
     def inject(self, what: Injection) -> None: self._refuse("injection")
 

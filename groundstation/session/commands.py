@@ -1,12 +1,15 @@
 """The session's commands: what the pilot (or the API on the pilot's behalf) may ask, each refused
-with a reason unless the state allows it (states.ALLOWED), and the automatic returns and landings
-the autopilot and the failsafes order. Every one ends in a transition or a noted event."""
+with a reason unless the state allows it (the table, `protocols.commands`), and the automatic
+returns and landings the autopilot and the failsafes order. Every one ends in a transition or a
+noted event."""
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import replace
+from typing import Literal
 
 from groundstation.flight.command import Command
 from groundstation.flight.controller import Mode
@@ -16,7 +19,8 @@ from groundstation.mission.model import RETURN_SPEED_MPS, Mission
 from groundstation.mission.survey import taller_roof
 from groundstation.session.machine import DEFAULT_FENCE, Machine
 from groundstation.session.states import AIRBORNE, CommandRefused, allowed, require
-from groundstation.tracking.follow import TrackingRun, TrackStart
+from groundstation.tracking.follow import FollowSettings, TrackingRun, TrackStart
+from protocols.commands import COMMANDS
 from protocols.messages import TrackRequest
 from protocols.states import BatteryState, EventKind, SessionState
 from protocols.telemetry import TOF_MAX_M, TOF_MIN_M
@@ -37,6 +41,14 @@ class Commands:
         ex = self.s.executor
         no_mission = ("resume", "skip") if ex is None or ex.done else ()
         return tuple(c for c in allowed(self.s.state) if c not in no_mission)
+
+    def command(self, /, name: str, by: str = "pilot", **args: object) -> object:
+        """The table's command `name` with its arguments (its body model's fields), as the API and
+        the flight process's proxy give it; what its handler returns."""
+        if name not in COMMANDS:
+            raise CommandRefused(f"no command named {name!r}", 404)
+        handler: Callable[..., object] = getattr(self, name)
+        return handler(by=by, **args)
 
     def arm(self, by: str = "pilot") -> None:
         s = self.s
@@ -159,8 +171,11 @@ class Commands:
             s.executor.skip()
             s.note(f"skipped to waypoint {s.executor.leg + 1}", by, EventKind.WAYPOINT)
 
-    def track(self, request: TrackStart, by: str = "pilot") -> None:
-        """Follow a person the front camera sees: the largest in view, or the one under a pixel."""
+    def track(self, *, target: Literal["largest", "at"], u_px: float, v_px: float, lost_after_s: float,
+              distance_m: float, by: str = "pilot") -> None:
+        """Follow a person the front camera sees: the largest in view, or the one under a pixel
+        (`protocols.commands.TrackIn`'s fields)."""
+        request = TrackStart(target, u_px, v_px, lost_after_s, FollowSettings(distance_m=distance_m))
         s = self.s
         with s.lock:
             require(s.state, "track")

@@ -1,8 +1,10 @@
 """The flight session's states and the transitions between them: a pure table (docs/SERVICE.md
-describes each state), and the refusal a command gets when the state does not allow it."""
+describes each state), and the refusal a command gets when the state does not allow it (the
+commands' states are `protocols.commands`')."""
 
 from __future__ import annotations
 
+from protocols.commands import COMMANDS
 from protocols.states import SessionState
 
 S = SessionState
@@ -25,25 +27,6 @@ TRANSITIONS: dict[SessionState, frozenset[SessionState]] = {
 }
 
 
-# What each command needs: the one place that says what a state allows (the API and the UI ask it,
-# the session refuses by it). Each entry: the command's name in a refusal, and its states.
-ALLOWED: dict[str, tuple[str, frozenset[SessionState]]] = {
-    "arm": ("arm", frozenset({S.DISARMED, S.LANDED, S.EMERGENCY_STOPPED})),
-    "disarm": ("disarm", frozenset({S.ARMED, S.LANDED, S.EMERGENCY_STOPPED, S.DISARMED})),
-    "clear_faults": ("clearing faults", frozenset({S.DISARMED, S.LANDED, S.EMERGENCY_STOPPED})),
-    "takeoff": ("take-off", frozenset({S.ARMED})),
-    "start_mission": ("starting a mission", frozenset({S.ARMED, S.HOLDING})),
-    "pause": ("pause", frozenset({S.MISSION})),
-    "resume": ("resume", frozenset({S.HOLDING})),
-    "skip": ("skip", frozenset({S.MISSION, S.HOLDING})),
-    "track": ("tracking", frozenset({S.HOLDING, S.MISSION, S.TRACKING})),
-    "track_stop": ("stopping tracking", frozenset({S.TRACKING})),
-    "return_home": ("return", frozenset({S.HOLDING, S.MISSION, S.TRACKING, S.LANDING})),
-    "land": ("land", frozenset({S.HOLDING, S.MISSION, S.TRACKING, S.RETURNING})),
-    "emergency_stop": ("emergency stop", frozenset(set(S) - {S.DISCONNECTED, S.CONNECTING, S.EMERGENCY_STOPPED})),
-}
-
-
 class CommandRefused(Exception):
     """A command the session cannot carry out now; `reason` says why, `status` is the HTTP status
     the API answers with (409 by default: not in this state)."""
@@ -60,13 +43,13 @@ def check_transition(frm: SessionState, to: SessionState) -> None:
 
 
 def allowed(state: SessionState) -> tuple[str, ...]:
-    """The commands ALLOWED lets run in `state`, in its order."""
-    return tuple(command for command, (_, states) in ALLOWED.items() if state in states)
+    """The commands the table (`protocols.commands`) lets run in `state`, in its order."""
+    return tuple(name for name, c in COMMANDS.items() if state in c.states)
 
 
 def require(state: SessionState, command: str) -> None:
-    """Refuse `command` unless ALLOWED lets it run in `state`, naming the states that do."""
-    what, states = ALLOWED[command]
-    if state not in states:
-        names = ", ".join(sorted(s.value for s in states))
-        raise CommandRefused(f"{what} is not possible while {state.value} (only while {names})")
+    """Refuse `command` unless the table lets it run in `state`, naming the states that do."""
+    c = COMMANDS[command]
+    if state not in c.states:
+        names = ", ".join(sorted(s.value for s in c.states))
+        raise CommandRefused(f"{c.noun} is not possible while {state.value} (only while {names})")

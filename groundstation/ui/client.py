@@ -22,6 +22,7 @@ from groundstation.api.guard import UI_HEADER, UI_HEADER_VALUE
 from groundstation.api.models import CommandOut, JobOut, LeaseGrant, LogOut, MissionListItem, MissionRecord
 from groundstation.mission.energy import EnergyEstimate
 from groundstation.mission.model import Mission
+from protocols.commands import CommandSpec
 from protocols.states import UNFINISHED_JOBS
 from protocols.status import ParamInfo, Preflight, ReplayState, VehicleSnapshot
 
@@ -103,47 +104,13 @@ class ApiClient:
         params = {} if mission_id is None else {"mission_id": mission_id}
         return _as(Preflight, self._call("GET", "/preflight", params=params))
 
-    def _command(self, path: str, body: dict[str, Any] | None = None,
-                 params: dict[str, str] | None = None) -> CommandOut:
-        return _as(CommandOut, self._call("POST", f"/commands/{path}", json=body, params=params))
-
-    def arm(self, mission_id: str | None = None) -> CommandOut:
-        """Armed if the pre-flight checklist (for `mission_id`'s mission, if given) has no red item."""
-        return self._command("arm", params=None if mission_id is None else {"mission_id": mission_id})
-
-    def disarm(self) -> CommandOut:
-        return self._command("disarm")
-
-    def takeoff(self, height_m: float) -> CommandOut:
-        return self._command("takeoff", {"height_m": height_m})
-
-    def start(self, mission_id: str, override_energy: bool = False) -> CommandOut:
-        return self._command("start", {"mission_id": mission_id, "override_energy": override_energy})
-
-    def pause(self) -> CommandOut:
-        return self._command("pause")
-
-    def resume(self) -> CommandOut:
-        return self._command("resume")
-
-    def skip(self) -> CommandOut:
-        return self._command("skip")
-
-    def track(self, target: str = "largest", u_px: float = 0.0, v_px: float = 0.0) -> CommandOut:
-        """Follow the largest person in view, or (`at`) the one under the frame's pixel (u_px, v_px)."""
-        return self._command("track", {"target": target, "u_px": u_px, "v_px": v_px})
-
-    def track_stop(self) -> CommandOut:
-        return self._command("track/stop")
-
-    def return_home(self) -> CommandOut:
-        return self._command("return")
-
-    def land(self) -> CommandOut:
-        return self._command("land")
-
-    def emergency_stop(self) -> CommandOut:
-        return self._command("emergency_stop")
+    def command(self, spec: CommandSpec, query: dict[str, str] | None = None, **args: object) -> CommandOut:
+        """Command `spec` (a row of `protocols.commands`) with its body's fields, `query` its query
+        parameters (arm's mission_id)."""
+        if args and spec.body is None:
+            raise TypeError(f"{spec.name} takes no arguments, got {sorted(args)}")
+        body = args if spec.body is not None else None
+        return _as(CommandOut, self._call("POST", f"/commands/{spec.path}", json=body, params=query))
 
     # --- missions --------------------------------------------------------------------------
     def missions(self) -> list[MissionListItem]:

@@ -34,6 +34,7 @@ from groundstation.ui.panes.station import StationPane
 from groundstation.ui.panes.survey import SurveyPane
 from groundstation.ui.panes.thermal import ThermalPane
 from groundstation.ui.scene import Scene
+from protocols.commands import EMERGENCY_STOP
 
 TABS = ("Fly", "Plan", "Logs", "Vehicle")
 
@@ -47,7 +48,7 @@ class Console:
         self.cockpit = c = Cockpit(client, api)
         gui = client.gui
         self.stop = gui.add_button("EMERGENCY STOP", color="red", hint="motors off and disarmed at once: BEAVIS floats")
-        self.stop.on_click(lambda _: c.attempt(api.emergency_stop))
+        self.stop.on_click(lambda _: c.attempt(lambda: api.command(EMERGENCY_STOP)))
         self.lease = gui.add_markdown("observing")
         self.take = gui.add_button("Take control", hint="take the pilot lease (the pilot who holds it is told)")
         self.take.on_click(lambda _: c.attempt(api.take_over))

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from groundstation.recorder.check import verify
-from groundstation.session.process import STATION_LOST_S
+from groundstation.session.child import STATION_LOST_S
 from protocols.control_lines import SimTruth
 from tests.stations import Pilot, descendants, follow, is_event, served
 from tests.waiting import eventually

@@ -1,20 +1,29 @@
-"""The pilot's commands (each needs the lease), and the pre-flight checklist. A command the
-session's state does not allow is answered 409, naming the states it needs; so is an arm with a
-red item on the checklist, naming the item."""
+"""The pilot's commands (each needs the lease), one route per row of the table
+(`protocols.commands`), and the pre-flight checklist. A command the session's state does not allow
+is answered 409, naming the states it needs; so is an arm with a red item on the checklist,
+naming the item. Two commands do something here before the session does: arm reads the
+checklist, start fetches the stored mission; every other row is a generated route."""
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
+from collections.abc import Callable
+from typing import Any
+
+from fastapi import APIRouter
+from pydantic import BaseModel
 
 from groundstation.api.deps import FlightApiDep, Pilot, StationDep
-from groundstation.api.models import CommandOut, PreflightOut, StartIn, StartOut, TakeoffIn, TrackIn
+from groundstation.api.models import CommandOut, PreflightOut, StartOut
 from groundstation.api.preflight import preflight
 from groundstation.api.routers import router
 from groundstation.api.routers.missions import stored
 from groundstation.api.station import Station
-from groundstation.session.process import FlightApi
+from groundstation.mission.energy import EnergyEstimate
+from groundstation.session.boundary import FlightApi
 from groundstation.session.states import CommandRefused
-from groundstation.tracking.follow import FollowSettings, TrackStart
+from protocols.commands import ARM, COMMANDS, START_MISSION, CommandSpec, StartIn
 from protocols.status import Preflight
 
 api = router("commands")
@@ -36,100 +45,45 @@ def get_preflight(flight: FlightApiDep, station: StationDep, mission_id: str | N
     return _checklist(station, flight, mission_id)
 
 
-@api.post("/commands/arm", response_model=CommandOut)
 def arm(flight: FlightApiDep, station: StationDep, by: Pilot, mission_id: str | None = None) -> CommandOut:
-    """Arm, once every required item of the pre-flight checklist (`mission_id`: also the mission's)
-    is green; refused naming the first red one."""
-    if "arm" in flight.status().allowed_commands:
+    if ARM.name in flight.status().allowed_commands:
         red = next((i for i in _checklist(station, flight, mission_id).items if i.required and not i.ok), None)
         if red is not None:
             raise CommandRefused(f"pre-flight check: {red.name}: {red.detail}")
-    flight.arm(by)
+    flight.command(ARM.name, by)
     return done(flight)
 
 
-@api.post("/commands/disarm", response_model=CommandOut)
-def disarm(flight: FlightApiDep, by: Pilot) -> CommandOut:
-    flight.disarm(by)
-    return done(flight)
-
-
-@api.post("/commands/takeoff", response_model=CommandOut)
-def takeoff(body: TakeoffIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
-    """Take off to height_m above the floor and hold there."""
-    flight.takeoff(body.height_m, by)
-    return done(flight)
-
-
-@api.post("/commands/start", response_model=StartOut)
 def start(body: StartIn, flight: FlightApiDep, station: StationDep, by: Pilot) -> StartOut:
-    """Start a stored mission (from the floor, armed, or from a hold); refused when the pre-flight
-    energy check fails unless override_energy."""
-    check = flight.start_mission(stored(station, body.mission_id), body.mission_id, body.override_energy, by)
+    check = flight.command(START_MISSION.name, by, mission=stored(station, body.mission_id),
+                           mission_id=body.mission_id, override_energy=body.override_energy)
+    assert isinstance(check, EnergyEstimate)  # (what start_mission returns)
     return StartOut(ok=True, state=flight.status().state, detail=check.message, energy=dataclasses.asdict(check))
 
 
-@api.post("/commands/pause", response_model=CommandOut)
-def pause(flight: FlightApiDep, by: Pilot) -> CommandOut:
-    """Hold where it is; resume continues."""
-    flight.pause(by)
-    return done(flight)
+SPECIAL: dict[str, tuple[Callable[..., Any], type[BaseModel]]] = {
+    ARM.name: (arm, CommandOut), START_MISSION.name: (start, StartOut)}
 
 
-@api.post("/commands/resume", response_model=CommandOut)
-def resume(flight: FlightApiDep, by: Pilot) -> CommandOut:
-    """Continue a paused mission."""
-    flight.resume(by)
-    return done(flight)
+def generated(spec: CommandSpec) -> Callable[..., CommandOut]:
+    """The route of a command that needs nothing of the API process: its body's fields to the handler."""
+    def endpoint(flight: FlightApi, by: str, body: BaseModel | None = None) -> CommandOut:
+        flight.command(spec.name, by, **({} if body is None else body.model_dump()))
+        return done(flight)
+
+    params = [inspect.Parameter("flight", inspect.Parameter.KEYWORD_ONLY, annotation=FlightApiDep),
+              inspect.Parameter("by", inspect.Parameter.KEYWORD_ONLY, annotation=Pilot)]
+    if spec.body is not None:
+        params.insert(0, inspect.Parameter("body", inspect.Parameter.KEYWORD_ONLY, annotation=spec.body))
+    endpoint.__signature__ = inspect.Signature(params, return_annotation=CommandOut)  # type: ignore[attr-defined]
+    return endpoint
 
 
-@api.post("/commands/skip", response_model=CommandOut)
-def skip(flight: FlightApiDep, by: Pilot) -> CommandOut:
-    """On to the next waypoint."""
-    flight.skip(by)
-    return done(flight)
-
-
-@api.post("/commands/track", response_model=CommandOut)
-def track(body: TrackIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
-    """Follow a person the front camera sees (from a hold or a mission, which it pauses): the
-    heading and height keep them centred, the distance is held from their size; a target unseen
-    for lost_after_s makes the vehicle hold. The geofence, battery and fault failsafes apply."""
-    settings = FollowSettings(distance_m=body.distance_m)
-    flight.track(TrackStart(body.target, body.u_px, body.v_px, body.lost_after_s, settings), by)
-    return done(flight)
-
-
-@api.post("/commands/track/stop", response_model=CommandOut)
-def track_stop(flight: FlightApiDep, by: Pilot) -> CommandOut:
-    """Let the person go and hold where it is."""
-    flight.track_stop(by)
-    return done(flight)
-
-
-@api.post("/commands/return", response_model=CommandOut, name="return")
-def return_home(flight: FlightApiDep, by: Pilot) -> CommandOut:
-    """Fly to the recovery point and land."""
-    flight.return_home(by)
-    return done(flight)
-
-
-@api.post("/commands/land", response_model=CommandOut)
-def land(flight: FlightApiDep, by: Pilot) -> CommandOut:
-    """Descend where it is and disarm on touchdown."""
-    flight.land(by)
-    return done(flight)
-
-
-@api.post("/commands/emergency_stop", response_model=CommandOut)
-def emergency_stop(flight: FlightApiDep, by: Pilot) -> CommandOut:
-    """Motors off and disarmed at once: BEAVIS floats."""
-    flight.emergency_stop(by)
-    return done(flight)
-
-
-@api.post("/commands/clear_faults", response_model=CommandOut)
-def clear_faults(flight: FlightApiDep, by: Pilot) -> CommandOut:
-    """On the ground, after checking the failed motor: forget the fault."""
-    flight.clear_faults(by)
-    return done(flight)
+def command_routes() -> APIRouter:
+    """A route per row of the table as it is now: POST /api/v1/commands/<path>."""
+    routes = router("commands")
+    for spec in COMMANDS.values():
+        endpoint, model = SPECIAL.get(spec.name) or (generated(spec), CommandOut)
+        routes.add_api_route(f"/commands/{spec.path}", endpoint, methods=["POST"], name=spec.route_name,
+                             response_model=model, description=spec.help)
+    return routes

@@ -11,6 +11,7 @@ import numpy as np
 
 from groundstation.front_image import pixels
 from groundstation.ui.cockpit import Cockpit, Now
+from protocols.commands import TRACK, TRACK_STOP
 from protocols.messages import Detections, FrontFrame
 
 NO_CAMERA_S = 3.0
@@ -49,8 +50,8 @@ class CameraPane:
         with gui.add_folder("Front camera"):
             self.image = gui.add_image(np.zeros((324, 324, 3), np.uint8), format="jpeg")
             self.text = gui.add_markdown("no front camera")
-            self.track = c.button("Track", lambda: c.api.track(), "follow the largest person in view")
-            self.stop = c.button("Stop tracking", c.api.track_stop, "let the person go and hold")
+            self.track = c.button("Track", lambda: c.api.command(TRACK), "follow the largest person in view")
+            self.stop = c.button("Stop tracking", lambda: c.api.command(TRACK_STOP), "let the person go and hold")
             self.pick = c.control(gui.add_text(PICK_LABEL, "", hint="a click on a person in the picture"))
             self.pick.on_update(lambda _: self._picked())
         self._shown: np.ndarray | None = None  # the picture on the page (drawn once per frame for all)
@@ -60,7 +61,7 @@ class CameraPane:
             u, v = (float(x) for x in self.pick.value.split(","))
         except ValueError:
             return  # (cleared, or not a pixel)
-        self.cockpit.attempt(lambda: self.cockpit.api.track("at", u, v))
+        self.cockpit.attempt(lambda: self.cockpit.api.command(TRACK, target="at", u_px=u, v_px=v))
 
     def draw(self, now: Now) -> None:
         stats, d = now.camera, now.detections

@@ -1,8 +1,9 @@
 """The Commands pane: the vehicle's state and mission progress, the pre-flight checklist, and the
-pilot's commands, each enabled only while the session's state table allows it (the API's
-`allowed_commands`), the likely next one in green. Arm, Take off, Start mission, Land and Disarm
-ask for a confirmation no stray click gives (as QGroundControl's slider: dragged all the way);
-the EMERGENCY STOP at the top of the page never asks."""
+pilot's commands (the table's rows with a button, `protocols.commands`), each enabled only while
+the session's state table allows it (the API's `allowed_commands`), the likely next one in green.
+A row with a confirmation (Arm, Take off, Start mission, Land, Disarm) asks for it as
+QGroundControl's slider does, dragged all the way, which no stray click gives; the EMERGENCY STOP
+at the top of the page never asks."""
 
 from __future__ import annotations
 
@@ -11,24 +12,24 @@ import time
 import traceback
 from collections.abc import Callable
 from functools import partial
+from typing import Any
 
 import viser
 
 from groundstation.ui.client import Refused
 from groundstation.ui.cockpit import Cockpit, Now, set_value
 from groundstation.ui.editor import MissionEditor
+from protocols.commands import ARM, COMMANDS, START_MISSION, TAKEOFF, CommandSpec
 from protocols.status import Preflight, VehicleSnapshot
 
-COMMANDS = (("Arm", "arm"), ("Take off", "takeoff"), ("Start mission", "start_mission"), ("Pause", "pause"),
-            ("Resume", "resume"), ("Skip", "skip"), ("Return", "return_home"), ("Land", "land"),
-            ("Disarm", "disarm"))  # (label, the state table's name)
-CONFIRMED = {"arm": "arm", "takeoff": "take off", "start_mission": "start the mission", "land": "land",
-             "disarm": "disarm"}  # command -> what the slider says it does
-HINTS = {"disarm": "on the ground only; in the air, the EMERGENCY STOP cuts the motors",
-         "arm": "after the pre-flight checklist", "return_home": "fly to the mission's recovery point and land"}
 ASK_S = 15.0  # a confirmation left this long untouched (asked, or last slid) lapses
 SLID = 100  # the slider's end: the confirmation
 TRAVEL_STEPS = 2  # values on the way there first (a drag sends several, viser throttling them; a click one)
+
+
+def buttons() -> tuple[CommandSpec, ...]:
+    """The table's rows with a button here, in its order."""
+    return tuple(c for c in COMMANDS.values() if c.button is not None)
 
 
 def likely_next(state: str, allowed: set[str], mission_id: str | None) -> str | None:
@@ -53,17 +54,17 @@ def checklist(p: Preflight) -> str:
 class CommandsPane:
     def __init__(self, cockpit: Cockpit, editor: MissionEditor) -> None:
         self.cockpit, self.editor = cockpit, editor
-        api, gui = cockpit.api, cockpit.gui
-        self.actions: dict[str, Callable[[], object]] = {
-            "arm": lambda: api.arm(editor.mission_id), "takeoff": lambda: api.takeoff(float(self.height.value)),
-            "start_mission": self._start, "pause": api.pause, "resume": api.resume, "skip": api.skip,
-            "return_home": api.return_home, "land": api.land, "disarm": api.disarm}
+        gui = cockpit.gui
+        # (what the commands with arguments take from this pane; any other is sent as it is)
+        self.arguments: dict[str, Callable[[], dict[str, Any]]] = {
+            ARM.name: lambda: {"query": None if editor.mission_id is None else {"mission_id": editor.mission_id}},
+            TAKEOFF.name: lambda: {"height_m": float(self.height.value)}, START_MISSION.name: self._start}
         with gui.add_folder("Commands"):
             self.state = gui.add_markdown("state unknown")
             self.buttons: dict[str, viser.GuiButtonHandle] = {}
-            for label, command in COMMANDS:
-                self.buttons[command] = b = gui.add_button(label, hint=HINTS.get(command))
-                b.on_click(partial(self._pressed, command))
+            for spec in buttons():
+                self.buttons[spec.name] = b = gui.add_button(spec.button or spec.name, hint=spec.hint)
+                b.on_click(partial(self._pressed, spec))
             self.ask = gui.add_markdown("", visible=False)
             self.slider = gui.add_slider("confirm", min=0, max=SLID, step=1, initial_value=0, visible=False,
                                          hint="drag it all the way to the right")
@@ -76,25 +77,28 @@ class CommandsPane:
                 self.checklist = gui.add_markdown("not checked yet")
         self.slider.on_update(self._slid)
         self.cancel.on_click(lambda _: self._close())
-        self._asking: str | None = None
+        self._asking: CommandSpec | None = None
         self._asked_at = 0.0
         self._steps = 0  # values the slider passed through on its way to the end
         self._snapshot: VehicleSnapshot | None = None
 
-    def _start(self) -> None:
+    def _start(self) -> dict[str, Any]:
         if self.editor.mission_id is None:
             raise Refused("no mission to start: plan one on Plan (click on the ground) or pick a stored one", 409)
-        self.cockpit.api.start(self.editor.mission_id, bool(self.override.value))
+        return {"mission_id": self.editor.mission_id, "override_energy": bool(self.override.value)}
+
+    def _send(self, spec: CommandSpec) -> None:
+        self.cockpit.api.command(spec, **self.arguments.get(spec.name, dict)())
 
     # --- the confirmation --------------------------------------------------------------------
-    def _pressed(self, command: str, _: object) -> None:
-        if command not in CONFIRMED:
-            self.cockpit.attempt(self.actions[command])
+    def _pressed(self, spec: CommandSpec, _: object) -> None:
+        if spec.confirm is None:
+            self.cockpit.attempt(partial(self._send, spec))
             return
-        if command == "arm" and not self._ready():
+        if spec is ARM and not self._ready():
             return
-        self._asking, self._asked_at, self._steps = command, time.monotonic(), 0
-        self.ask.content = f"**Slide to {CONFIRMED[command]}** (or Cancel)"
+        self._asking, self._asked_at, self._steps = spec, time.monotonic(), 0
+        self.ask.content = f"**Slide to {spec.confirm}** (or Cancel)"
         set_value(self.slider, 0)
         self.ask.visible = self.slider.visible = self.cancel.visible = True
 
@@ -124,13 +128,13 @@ class CommandsPane:
             return
         if self._steps < TRAVEL_STEPS:
             self._steps = 0
-            self.ask.content = (f"**Slide to {CONFIRMED[self._asking]}**: drag the slider, a click at its end is "
+            self.ask.content = (f"**Slide to {self._asking.confirm}**: drag the slider, a click at its end is "
                                 "not enough")
             set_value(self.slider, 0)
             return
-        command = self._asking
+        spec = self._asking
         self._close()
-        done = asyncio.get_running_loop().run_in_executor(None, self.cockpit.attempt, self.actions[command])
+        done = asyncio.get_running_loop().run_in_executor(None, self.cockpit.attempt, partial(self._send, spec))
         done.add_done_callback(_reported)  # (off the loop: the command waits on the API)
 
     def _close(self) -> None:
@@ -154,7 +158,7 @@ class CommandsPane:
         for command, button in self.buttons.items():
             button.disabled = not mine or command not in allowed
             button.color = "green" if mine and command == following else None
-        if self._asking is not None and (self._asking not in allowed or not mine
+        if self._asking is not None and (self._asking.name not in allowed or not mine
                                          or time.monotonic() - self._asked_at > ASK_S):
             self._close()  # (the state moved on, the lease went, or the pilot let it lapse)
         self.state.content = _progress(now)

@@ -16,7 +16,7 @@ from groundstation.session.states import allowed
 from groundstation.ui.client import Refused, _as
 from groundstation.ui.cockpit import Now
 from groundstation.ui.editor import edited
-from groundstation.ui.panes.commands import COMMANDS, CONFIRMED, checklist, likely_next
+from groundstation.ui.panes.commands import checklist, likely_next
 from groundstation.ui.panes.flight import heading_dial, numbers
 from protocols.messages import FlightState, MissionStatus, severity_of
 from protocols.states import EventKind, MissionState, SessionState, Severity
@@ -32,12 +32,6 @@ def test_the_likely_next_command_is_always_one_the_state_allows() -> None:
     assert likely_next("disarmed", set(allowed(SessionState.DISARMED)), None) == "arm"
     assert likely_next("armed", set(allowed(SessionState.ARMED)), "0123456789ab") == "start_mission"
     assert likely_next("armed", set(allowed(SessionState.ARMED)), None) == "takeoff"
-
-
-def test_every_command_button_is_one_of_the_state_tables_and_the_risky_ones_ask() -> None:
-    table = {c for s in SessionState for c in allowed(s)}
-    assert {command for _, command in COMMANDS} <= table
-    assert set(CONFIRMED) == {"arm", "takeoff", "start_mission", "land", "disarm"}  # (never the emergency stop)
 
 
 def test_the_checklist_says_each_item_with_why_and_marks_the_red_ones() -> None:
