@@ -170,7 +170,7 @@ class Firmware:
                 return []
 
     def _app(self, d: bytes) -> list[Reply]:
-        """An app-channel packet, to the app; its answer (a VehicleStatus) goes back at once."""
+        """An app-channel packet, to the app; its answer (a StatusReply) goes back at once."""
         malformed = self.app.view.malformed
         self.app.receive(d, self.ticks * 10)
         if d[:1] == bytes([MotorCommand.TYPE]) and self.app.view.malformed == malformed:  # (for the watchdog tests)

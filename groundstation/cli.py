@@ -24,7 +24,7 @@ from groundstation.config import (
     camera_uri,
     default_data_dir,
 )
-from groundstation.sim.campaigns import CAMPAIGNS
+from groundstation.lockstep.campaigns import CAMPAIGNS
 from protocols.control_lines import THERMAL_SETTINGS
 from protocols.world import WORLD_HELP
 

@@ -84,7 +84,7 @@ class ServeSettings:
     token: str | None = None  # every call and the WebSocket need `Authorization: Bearer <token>`
     api_url: str | None = None  # where this service answers (the browser UI calls it); None: no UI
     balloon_diameter_m: float = BALLOON_DIAMETER_M  # drawn in the 3D view and the logs' scene
-    # The live Foxglove bridge (recorder/live.py): off with None, 0 picks a free port. The Foxglove
+    # The live Foxglove bridge (recorder/foxglove_live.py): off with None, 0 picks a free port. The Foxglove
     # protocol has no authentication (the token does not reach it): loopback unless --token.
     foxglove_port: int | None = None
     foxglove_host: str = "127.0.0.1"

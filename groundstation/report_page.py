@@ -1,6 +1,6 @@
 """One self-contained HTML page of SVG plots and tables (inline SVG, inline CSS, nothing fetched:
 it opens offline and can be mailed on): what the flight report (groundstation/recorder/flight_report.py)
-and the campaign reports (groundstation/sim/campaign_report.py) are built of.
+and the campaign reports (groundstation/lockstep/campaign_report.py) are built of.
 
 Only the standard library and matplotlib; matplotlib is imported only when a figure is drawn, so
 importing this module does not load it (the command line's start-up and the pure layers never do)."""

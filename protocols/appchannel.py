@@ -2,7 +2,7 @@
 type byte first, little-endian fields.
 
 The host drives the motors with `MotorCommand`s at the control rate; the vehicle answers with
-`VehicleStatus`, and streams the thermal camera as `ThermalFrameChunk`s. `decode` raises
+`StatusReply`, and streams the thermal camera as `ThermalFrameChunk`s. `decode` raises
 `ProtocolError`, and only that, on anything malformed.
 """
 
@@ -128,7 +128,9 @@ class FaultInject(_Message):
 
 
 @dataclass(frozen=True)
-class VehicleStatus(_Message):
+class StatusReply(_Message):
+    """The vehicle's answer to every arm, disarm, stop and fault injection (on the bus, `messages.VehicleStatus`)."""
+
     TYPE: ClassVar[int] = 0x10
     _FMT: ClassVar[str] = "BBBHH"
     armed: int
@@ -228,9 +230,9 @@ class ThermalFrameChunk:
         return msg
 
 
-AppMessage = MotorCommand | Arm | Disarm | EmergencyStop | FaultInject | VehicleStatus | ThermalFrameChunk
+AppMessage = MotorCommand | Arm | Disarm | EmergencyStop | FaultInject | StatusReply | ThermalFrameChunk
 _BY_TYPE: dict[int, Any] = {
-    c.TYPE: c for c in (MotorCommand, Arm, Disarm, EmergencyStop, FaultInject, VehicleStatus, ThermalFrameChunk)
+    c.TYPE: c for c in (MotorCommand, Arm, Disarm, EmergencyStop, FaultInject, StatusReply, ThermalFrameChunk)
 }
 
 

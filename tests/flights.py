@@ -6,8 +6,8 @@ from collections.abc import Callable
 
 from firmware_bridge.plant import Plant
 from groundstation.flight.core import FlightCore
-from groundstation.sim.harness import lockstep
-from groundstation.sim.scenario import take_off_at
+from groundstation.lockstep.harness import lockstep
+from groundstation.lockstep.scenario import take_off_at
 
 
 def hover_flight(plant: Plant, core: FlightCore, duration_s: float, height_m: float = 1.5,

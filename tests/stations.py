@@ -301,14 +301,14 @@ def connect_cflib(uri: str, cache: str):
 
 
 def status_reply(replies: list[bytes], timeout_s: float = 3.0):
-    """The first VehicleStatus among the app-channel packets `replies` gathers, waiting up to
+    """The first StatusReply among the app-channel packets `replies` gathers, waiting up to
     timeout_s: the thermal camera's chunks share the channel and may come first."""
     from protocols import appchannel
 
-    def statuses() -> list[appchannel.VehicleStatus]:
-        return [m for m in map(appchannel.decode, list(replies)) if isinstance(m, appchannel.VehicleStatus)]
+    def statuses() -> list[appchannel.StatusReply]:
+        return [m for m in map(appchannel.decode, list(replies)) if isinstance(m, appchannel.StatusReply)]
 
-    eventually(lambda: bool(statuses()), timeout_s, "a VehicleStatus reply", 0.02)
+    eventually(lambda: bool(statuses()), timeout_s, "a StatusReply", 0.02)
     return statuses()[0]
 
 

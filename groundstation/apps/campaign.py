@@ -10,9 +10,9 @@ from pathlib import Path
 from typing import Any
 
 from groundstation.apps.progress_bar import progress_bar
-from groundstation.sim import campaigns
-from groundstation.sim.campaign_report import write_campaign_report
-from groundstation.sim.campaigns import CAMPAIGNS
+from groundstation.lockstep import campaigns
+from groundstation.lockstep.campaign_report import write_campaign_report
+from groundstation.lockstep.campaigns import CAMPAIGNS
 
 
 def _refuse(name: str, diameter_cm: float | None, report: Path | None, world: str | None) -> None:

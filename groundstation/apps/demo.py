@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 
 from groundstation.apps.progress_bar import progress_bar
+from groundstation.lockstep.campaigns.common import gusty
+from groundstation.lockstep.harness import fly_mission
 from groundstation.mission.model import Mission
-from groundstation.sim.campaigns.common import gusty
-from groundstation.sim.harness import fly_mission
 
 # x, y, z (m), heading (deg, None = free), hold (s), speed (m/s)
 DEMO_WAYPOINTS = (

@@ -10,7 +10,7 @@ from typing import Any
 
 from groundstation.bus import Bus, Subscription
 from groundstation.config import SessionConfig
-from groundstation.mapping.live import LiveSurvey
+from groundstation.mapping.live_survey import LiveSurvey
 from groundstation.mission.model import Mission, MissionError, parse_mission
 from groundstation.recorder import Recorder
 from groundstation.recorder.metadata import mission_metadata, station_metadata

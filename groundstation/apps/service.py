@@ -35,10 +35,10 @@ from groundstation.api.routers import (
 )
 from groundstation.api.station import Station
 from groundstation.config import VERSION, ServeSettings
-from groundstation.mapping.live import LiveSurvey
+from groundstation.mapping.live_survey import LiveSurvey
 from groundstation.mission.model import Mission, MissionError
 from groundstation.recorder import Recorder
-from groundstation.recorder.live import BridgeError, LiveBridge
+from groundstation.recorder.foxglove_live import BridgeError, LiveBridge
 from groundstation.recorder.metadata import Metadata, mission_metadata, station_metadata
 from groundstation.recorder.replay import Replay
 from groundstation.session.boundary import FlightApi, FlightProcessError
@@ -94,7 +94,7 @@ def create_app(settings: ServeSettings) -> FastAPI:
     app.state.foxglove_url = None
     app.include_router(relay.page)
     for module in (state, missions, commands, params, emulated, logs, jobs, lease, replay, stream):
-        app.include_router(module.api)
+        app.include_router(module.routes)
     app.include_router(commands.command_routes())
     app.add_exception_handler(CommandRefused, _refused)
     app.add_exception_handler(LeaseRefused, _refused)

@@ -11,9 +11,9 @@ import numpy as np
 
 from firmware_bridge.plant import Plant
 from groundstation.flight.core import FlightCore
-from groundstation.sim.campaigns.common import gusty
-from groundstation.sim.harness import DT
-from groundstation.sim.scenario import take_off_at
+from groundstation.lockstep.campaigns.common import gusty
+from groundstation.lockstep.harness import DT
+from groundstation.lockstep.scenario import take_off_at
 
 
 def _flying_pair(n: int, seed: int) -> tuple[Plant, FlightCore, np.ndarray]:

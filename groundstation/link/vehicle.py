@@ -180,7 +180,7 @@ class VehicleLink:
             return
         if isinstance(msg, app.ThermalFrameChunk):
             self._on_thermal(msg)
-        elif isinstance(msg, app.VehicleStatus):
+        elif isinstance(msg, app.StatusReply):
             self.bus.publish(VehicleStatus(t_ns=time.monotonic_ns(), armed=msg.armed,
                                            watchdog_tripped=msg.watchdog_tripped,
                                            motor_enable_mask=msg.motor_enable_mask, last_seq=msg.last_seq,

@@ -34,7 +34,7 @@ from groundstation.session.readouts import Readouts
 from groundstation.session.states import CommandRefused
 from groundstation.session.vehicle_params import VehicleParams
 from groundstation.session.world import World
-from groundstation.tracking.live import LiveTracker
+from groundstation.tracking.live_tracker import LiveTracker
 from protocols.states import SessionState
 
 S = SessionState

@@ -14,7 +14,7 @@ import numpy as np
 import viser
 
 from groundstation.ui.client import ApiClient, Refused
-from groundstation.ui.messages import Toasts
+from groundstation.ui.toasts import Toasts
 from protocols.messages import (
     AppHealth,
     Battery,

@@ -10,8 +10,8 @@ import sys
 
 import pytest
 
-from groundstation.sim.campaigns import faults, lifetime, recovery_bound
-from tests.unit.groundstation.sim.test_campaigns import within
+from groundstation.lockstep.campaigns import faults, lifetime, recovery_bound
+from tests.unit.groundstation.lockstep.test_campaigns import within
 
 
 def test_faults_reports_both_detectors_with_every_key() -> None:

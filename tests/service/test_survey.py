@@ -24,7 +24,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoders
 
 from groundstation.bus import Bus
-from groundstation.mapping.live import LiveSurvey
+from groundstation.mapping.live_survey import LiveSurvey
 from groundstation.mission.model import Mission
 from protocols.messages import FlightState, MissionStatus, SurveyGrid, SurveyStatus, Telemetry, ThermalFrame
 from protocols.states import MissionState

@@ -63,7 +63,7 @@ def test_the_vehicle_does_not_know_its_station() -> None:
 
 
 def test_only_the_simulation_the_benchmarks_and_the_sitl_delegation_import_the_vehicle() -> None:
-    allowed = ("groundstation.sim", "groundstation.bench", "groundstation.cli")
+    allowed = ("groundstation.lockstep", "groundstation.bench", "groundstation.cli")
     for module, names in _ours().items():
         if module.startswith("groundstation") and any(n.startswith("firmware_bridge") for n in names):
             assert module.startswith(allowed), module

@@ -100,7 +100,7 @@ void beavis_pop(beavis_core *c);
  * or its state, which is logged and, for an error, said once on the console. */
 void beavis_thermal_update(beavis_core *c, const beavis_camera *cam, int whole);
 
-/* Bit i: motor i + 1 may run (VehicleStatus.motor_enable_mask). */
+/* Bit i: motor i + 1 may run (StatusReply.motor_enable_mask). */
 uint8_t beavis_motor_mask(const beavis_core *c);
 
 /* What the app said on the console since the last call (NUL-terminated, then emptied). */

@@ -26,7 +26,7 @@ from groundstation.session.states import CommandRefused
 from protocols.commands import ARM, COMMANDS, START_MISSION, CommandSpec, StartIn
 from protocols.status import Preflight
 
-api = router("commands")
+routes = router("commands")
 
 
 def done(flight: FlightApi, detail: str = "") -> CommandOut:
@@ -38,7 +38,7 @@ def _checklist(station: Station, flight: FlightApi, mission_id: str | None) -> P
     return preflight(station, flight, None if mission_id is None else stored(station, mission_id))
 
 
-@api.get("/preflight", response_model=PreflightOut)
+@routes.get("/preflight", response_model=PreflightOut)
 def get_preflight(flight: FlightApiDep, station: StationDep, mission_id: str | None = None) -> Preflight:
     """The checklist before arming: link, calibration, battery, the recorder and its disk, the
     thermal camera, and with `mission_id` the mission's geofence and energy check."""
@@ -81,9 +81,9 @@ def generated(spec: CommandSpec) -> Callable[..., CommandOut]:
 
 def command_routes() -> APIRouter:
     """A route per row of the table as it is now: POST /api/v1/commands/<path>."""
-    routes = router("commands")
+    made = router("commands")
     for spec in COMMANDS.values():
         endpoint, model = SPECIAL.get(spec.name) or (generated(spec), CommandOut)
-        routes.add_api_route(f"/commands/{spec.path}", endpoint, methods=["POST"], name=spec.route_name,
+        made.add_api_route(f"/commands/{spec.path}", endpoint, methods=["POST"], name=spec.route_name,
                              response_model=model, description=spec.help)
-    return routes
+    return made

@@ -12,30 +12,30 @@ from groundstation.api.routers import router
 from groundstation.api.routers.commands import done
 from protocols import control_lines as lines
 
-api = router("emulator")
+routes = router("emulator")
 
 
-@api.post("/inject/motor", response_model=CommandOut)
+@routes.post("/inject/motor", response_model=CommandOut)
 def inject_motor(body: MotorFaultIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
     """Emulated vehicle only: motor keeps `health` of its thrust (0 stops it), sent over the radio."""
     flight.inject(lines.MotorFault(body.motor, body.health))
     return done(flight, "injected motor")
 
 
-@api.post("/inject/clear", response_model=CommandOut)
+@routes.post("/inject/clear", response_model=CommandOut)
 def inject_clear(flight: FlightApiDep, by: Pilot) -> CommandOut:
     """Emulated vehicle only: every motor back to full health."""
     flight.inject(lines.MotorFault(0, 1.0))
     return done(flight)
 
 
-@api.post("/inject/gust", response_model=CommandOut)
+@routes.post("/inject/gust", response_model=CommandOut)
 def inject_gust(body: GustIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
     flight.inject(lines.Gust(body.vx_mps, body.vy_mps, body.duration_s))
     return done(flight, "injected gust")
 
 
-@api.post("/inject/obstacle", response_model=CommandOut)
+@routes.post("/inject/obstacle", response_model=CommandOut)
 def inject_obstacle(body: ObstacleIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
     """Emulated vehicle only: a box on the floor (a table, a roof; top_m 0: a patch on the floor) from now for
     duration_s, at temp_c for the thermal camera."""
@@ -46,21 +46,21 @@ def inject_obstacle(body: ObstacleIn, flight: FlightApiDep, by: Pilot) -> Comman
     return done(flight, "injected obstacle")
 
 
-@api.post("/inject/person", response_model=CommandOut)
+@routes.post("/inject/person", response_model=CommandOut)
 def inject_person(body: PersonIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
     """Emulated vehicle with its front camera only: a person added or moved, walking or standing."""
     flight.inject(lines.Walker(body.person_id, body.x, body.y, body.heading_deg, body.speed_mps, body.length_m))
     return done(flight, "injected person")
 
 
-@api.post("/inject/link_cut", response_model=CommandOut)
+@routes.post("/inject/link_cut", response_model=CommandOut)
 def inject_link_cut(body: LinkCutIn, flight: FlightApiDep, by: Pilot) -> CommandOut:
     """Emulated vehicle only: the radio goes silent both ways for duration_s."""
     flight.inject(lines.Cut(body.duration_s))
     return done(flight, "injected link_cut")
 
 
-@api.get("/sim/truth", response_model=TruthOut)
+@routes.get("/sim/truth", response_model=TruthOut)
 def sim_truth(flight: FlightApiDep) -> lines.SimTruth:
     """Emulated vehicle only: where the simulated vehicle really is (the station flies on its estimate)."""
     return flight.truth()

@@ -9,21 +9,21 @@ from groundstation.api.deps import StationDep
 from groundstation.api.models import JobOut, Problem
 from groundstation.api.routers import router
 
-api = router("jobs")
+routes = router("jobs")
 
 
-@api.get("/jobs", response_model=list[JobOut])
+@routes.get("/jobs", response_model=list[JobOut])
 def list_jobs(station: StationDep) -> list[JobOut]:
     """The log work of this run, oldest first (finished ones kept for their answers)."""
     return [JobOut.model_validate(job.out()) for job in station.jobs.listing()]
 
 
-@api.get("/jobs/{job_id}", response_model=JobOut, responses={404: {"model": Problem}})
+@routes.get("/jobs/{job_id}", response_model=JobOut, responses={404: {"model": Problem}})
 def get_job(job_id: str, station: StationDep) -> JobOut:
     return JobOut.model_validate(station.jobs.get(job_id).out())
 
 
-@api.get("/jobs/{job_id}/result", response_class=Response,
+@routes.get("/jobs/{job_id}/result", response_class=Response,
          responses={200: {"description": "the answer the request would have given (its own status and type)"},
                     202: {"model": JobOut, "description": "not done yet"}, 404: {"model": Problem}})
 async def job_result(job_id: str, station: StationDep, request: Request) -> Response:

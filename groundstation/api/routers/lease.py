@@ -12,16 +12,16 @@ from groundstation.api.models import LeaseGrant, LeaseIn, LeaseOut
 from groundstation.api.routers import router
 from protocols.states import EventKind
 
-api = router("lease")
+routes = router("lease")
 
 
-@api.get("/lease", response_model=LeaseOut)
+@routes.get("/lease", response_model=LeaseOut)
 def get_lease(station: StationDep) -> LeaseOut:
     h = station.lease.holder
     return LeaseOut(held=False) if h is None else LeaseOut(held=True, pilot=h.pilot, since_unix_s=h.since_unix_s)
 
 
-@api.post("/lease", response_model=LeaseGrant)
+@routes.post("/lease", response_model=LeaseGrant)
 def acquire_lease(body: LeaseIn, station: StationDep) -> LeaseGrant:
     h, previous = station.lease.acquire(body.pilot, body.takeover)
     if previous is not None:
@@ -29,7 +29,7 @@ def acquire_lease(body: LeaseIn, station: StationDep) -> LeaseGrant:
     return LeaseGrant(held=True, pilot=h.pilot, since_unix_s=h.since_unix_s, lease_id=h.lease_id)
 
 
-@api.delete("/lease", status_code=204)
+@routes.delete("/lease", status_code=204)
 def release_lease(station: StationDep, x_lease_id: Annotated[str | None, Header()] = None) -> Response:
     station.lease.release(x_lease_id)
     return Response(status_code=204)

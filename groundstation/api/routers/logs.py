@@ -29,7 +29,7 @@ from groundstation.recorder.progress import READS
 from groundstation.recorder.survey import log_products
 from protocols.world import load, outlines
 
-api = router("logs")
+routes = router("logs")
 JOB = {"model": JobOut, "description": "taking longer than a moment: the job (poll its status_url, then fetch "
        "its result_url); a browser asking for text/html gets a page that reloads into the answer"}
 MEDIA = {".mcap": "application/octet-stream", ".csv": "text/csv", ".zip": "application/zip"}
@@ -53,7 +53,7 @@ def _unusable(source: Path, exc: LogError) -> HTTPException:
     return HTTPException(422, str(exc).replace(str(source.parent) + "/", ""))
 
 
-@api.get("/logs", response_model=list[LogOut])
+@routes.get("/logs", response_model=list[LogOut])
 def logs(station: StationDep) -> list[LogOut]:
     log_dir = station.settings.log_dir
     if log_dir is None or not log_dir.exists():
@@ -61,7 +61,7 @@ def logs(station: StationDep) -> list[LogOut]:
     return [LogOut(**dataclasses.asdict(log)) for log in listing(log_dir)]
 
 
-@api.post(
+@routes.post(
     "/logs/{name}/recover",
     response_model=LogOut,
     status_code=201,
@@ -96,7 +96,7 @@ async def _as_job(station: Station, request: Request, kind: str, name: str, sour
     return await station.jobs.reply(job, request)
 
 
-@api.get(
+@routes.get(
     "/logs/{name}",
     response_class=FileResponse,
     responses={
@@ -127,7 +127,7 @@ def _first_bytes(file: BinaryIO, size: int, chunk: int = 1 << 16) -> Iterator[by
             yield data
 
 
-@api.get(
+@routes.get(
     "/logs/{name}/export",
     response_class=Response,
     responses={
@@ -164,7 +164,7 @@ async def log_export(
     return await _as_job(station, request, "export", name, source, work)
 
 
-@api.get(
+@routes.get(
     "/logs/{name}/report",
     response_class=HTMLResponse,
     responses={
@@ -188,7 +188,7 @@ async def log_report(name: str, station: StationDep, request: Request) -> Respon
     return await _as_job(station, request, "report", name, source, work)
 
 
-@api.get(
+@routes.get(
     "/logs/{name}/survey",
     response_class=Response,
     responses={

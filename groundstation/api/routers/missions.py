@@ -13,7 +13,7 @@ from groundstation.api.routers import ERRORS, router
 from groundstation.api.station import Station
 from groundstation.mission.model import Mission, MissionError, parse_mission
 
-api = router("missions")
+routes = router("missions")
 
 
 def stored(station: Station, mission_id: str) -> Mission:
@@ -25,7 +25,7 @@ def stored(station: Station, mission_id: str) -> Mission:
         raise HTTPException(409, f"stored mission {mission_id} no longer validates: {exc}") from None
 
 
-@api.get("/missions", response_model=list[MissionListItem])
+@routes.get("/missions", response_model=list[MissionListItem])
 def list_missions(station: StationDep) -> list[MissionListItem]:
     return [
         MissionListItem(
@@ -35,14 +35,14 @@ def list_missions(station: StationDep) -> list[MissionListItem]:
     ]
 
 
-@api.post("/missions", response_model=MissionRecord, status_code=201)
+@routes.post("/missions", response_model=MissionRecord, status_code=201)
 def create_mission(mission: Mission, station: StationDep) -> MissionRecord:
     mission_id = station.store.create(mission)
     station.edited("created", mission_id, mission)
     return MissionRecord(id=mission_id, mission=mission)
 
 
-@api.post(
+@routes.post(
     "/missions/import",
     response_model=MissionRecord,
     status_code=201,
@@ -62,12 +62,12 @@ async def import_mission(request: Request, station: StationDep) -> MissionRecord
     return MissionRecord(id=mission_id, mission=mission)
 
 
-@api.get("/missions/{mission_id}", response_model=Mission)
+@routes.get("/missions/{mission_id}", response_model=Mission)
 def get_mission(mission_id: str, station: StationDep) -> Mission:
     return stored(station, mission_id)
 
 
-@api.get(
+@routes.get(
     "/missions/{mission_id}/export",
     response_class=Response,
     responses={200: {"content": {"application/json": {}}, "description": "the mission file"}, **ERRORS},
@@ -81,7 +81,7 @@ def export_mission(mission_id: str, station: StationDep) -> Response:
     )
 
 
-@api.put("/missions/{mission_id}", response_model=MissionRecord)
+@routes.put("/missions/{mission_id}", response_model=MissionRecord)
 def put_mission(mission_id: str, mission: Mission, station: StationDep) -> MissionRecord:
     try:
         station.store.put(mission_id, mission)
@@ -91,7 +91,7 @@ def put_mission(mission_id: str, mission: Mission, station: StationDep) -> Missi
     return MissionRecord(id=mission_id, mission=mission)
 
 
-@api.delete("/missions/{mission_id}", status_code=204)
+@routes.delete("/missions/{mission_id}", status_code=204)
 def delete_mission(mission_id: str, station: StationDep) -> Response:
     try:
         station.store.delete(mission_id)
@@ -101,7 +101,7 @@ def delete_mission(mission_id: str, station: StationDep) -> Response:
     return Response(status_code=204)
 
 
-@api.get("/missions/{mission_id}/energy", response_model=EnergyOut)
+@routes.get("/missions/{mission_id}/energy", response_model=EnergyOut)
 def mission_energy(mission_id: str, station: StationDep, flight: FlightApiDep) -> Any:
     """The pre-flight energy check against the battery as it is now."""
     return flight.check_mission(stored(station, mission_id))

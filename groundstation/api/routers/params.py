@@ -10,15 +10,15 @@ from groundstation.api.models import ParamIn, ParamList, ParamOut
 from groundstation.api.routers import router
 from protocols.status import ParamInfo
 
-api = router("params")
+routes = router("params")
 
 
-@api.get("/params", response_model=ParamList)
+@routes.get("/params", response_model=ParamList)
 def params(flight: FlightApiDep) -> list[ParamInfo]:
     return list(flight.params().values())
 
 
-@api.get("/params/{name}", response_model=ParamOut)
+@routes.get("/params/{name}", response_model=ParamOut)
 def get_param(name: str, flight: FlightApiDep) -> ParamInfo:
     known = flight.params()
     if name not in known:
@@ -26,7 +26,7 @@ def get_param(name: str, flight: FlightApiDep) -> ParamInfo:
     return known[name]
 
 
-@api.put("/params/{name}", response_model=ParamOut)
+@routes.put("/params/{name}", response_model=ParamOut)
 def set_param(name: str, body: ParamIn, flight: FlightApiDep, by: Pilot) -> ParamInfo:
     flight.set_param(name, body.value)
     return get_param(name, flight)

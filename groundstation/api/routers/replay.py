@@ -13,7 +13,7 @@ from groundstation.api.routers import router
 from groundstation.recorder.replay import Replay
 from protocols.status import ReplayState
 
-api = router("replay")
+routes = router("replay")
 NOT_A_REPLAY: dict[int | str, dict[str, Any]] = {
     404: {"model": Problem, "description": "this station flies a vehicle: it is not a replay"}}
 
@@ -24,12 +24,12 @@ def _replay(station: StationDep) -> Replay:
     return station.replay
 
 
-@api.get("/replay", response_model=ReplayOut, responses=NOT_A_REPLAY)
+@routes.get("/replay", response_model=ReplayOut, responses=NOT_A_REPLAY)
 def replay_state(station: StationDep) -> ReplayState:
     return _replay(station).state()
 
 
-@api.post("/replay", response_model=ReplayOut,
+@routes.post("/replay", response_model=ReplayOut,
           responses={**NOT_A_REPLAY, 422: {"model": Problem, "description": "a position outside the flight"}})
 def replay_control(body: ReplayIn, station: StationDep) -> ReplayState:
     try:

@@ -15,7 +15,7 @@ from groundstation.api.routers import V1
 from groundstation.api.station import Station
 from protocols.messages import TOPICS, LinkEvent, SessionEvent, as_json, to_jsonable
 
-api = APIRouter(prefix=V1)
+routes = APIRouter(prefix=V1)
 EVENTS = (SessionEvent, LinkEvent)  # delivered whole, never decimated
 
 
@@ -29,7 +29,7 @@ def _refusal(topics: str, rate_hz: float) -> str | None:
     return None
 
 
-@api.websocket("/ws")
+@routes.websocket("/ws")
 async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: str | None = None,
                  lease_id: str | None = None) -> None:
     """Messages {"topic", "data"} of the topics asked for (comma-separated; empty: all but the front

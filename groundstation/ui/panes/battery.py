@@ -4,7 +4,7 @@ battery's state (low and critical also said as an alarm that stays until closed)
 from __future__ import annotations
 
 from groundstation.ui.cockpit import Cockpit, Now
-from groundstation.ui.messages import Colour
+from groundstation.ui.toasts import Colour
 from protocols.states import BatteryState
 
 STATE_COLOUR: dict[str, Colour] = {"ok": "green", "low": "orange", "critical": "red"}

@@ -28,13 +28,13 @@ def test_every_command_is_read_as_the_station_writes_it() -> None:
     core.tick(10, 0)
     core.receive(app.Arm(7).encode(), 10)
     (status,) = _replies(core)
-    assert status == app.VehicleStatus(1, 0, 0x0F, 7, 0x0100)
+    assert status == app.StatusReply(1, 0, 0x0F, 7, 0x0100)
     core.receive(app.MotorCommand(9, 0, 1000, 20000, 30000, 65535).encode(), 20)
     core.tick(30, 0)
     assert list(core.view.motors) == [1000, 20000, 30000, 65535] and core.view.last_seq == 9
     assert _replies(core) == []  # a motor command has no answer
     core.receive(app.FaultInject(2, 0.25).encode(), 30)
-    assert _replies(core) == [app.VehicleStatus(1, 0, 0x0F, 9, 0x0100)]  # a quarter of its thrust: still runs
+    assert _replies(core) == [app.StatusReply(1, 0, 0x0F, 9, 0x0100)]  # a quarter of its thrust: still runs
     core.tick(40, 0)
     assert core.view.motors[1] == 10000  # sqrt(0.25) of the PWM: a quarter of the thrust
     core.receive(app.FaultInject(3, 0.0).encode(), 40)
@@ -47,7 +47,7 @@ def test_every_command_is_read_as_the_station_writes_it() -> None:
     for stop in (app.Disarm(11), app.EmergencyStop(12)):
         core.receive(app.Arm(1).encode(), 70)
         core.receive(stop.encode(), 70)
-        assert _replies(core)[-1] == app.VehicleStatus(0, 0, 0x0F, stop.seq, 0x0100)
+        assert _replies(core)[-1] == app.StatusReply(0, 0, 0x0F, stop.seq, 0x0100)
 
 
 def test_a_command_one_byte_short_or_long_is_counted_and_ignored() -> None:
@@ -132,8 +132,8 @@ def test_the_status_layout_is_the_stations() -> None:
     core = AppCore()
     core.receive(app.Arm(0xBEEF).encode(), 0)
     (wire,) = core.packets()
-    assert len(wire) == 1 + struct.calcsize("<" + app.VehicleStatus._FMT) and wire[0] == app.VehicleStatus.TYPE
-    assert app.decode(wire) == app.VehicleStatus(1, 0, 0x0F, 0xBEEF, 0x0100)
+    assert len(wire) == 1 + struct.calcsize("<" + app.StatusReply._FMT) and wire[0] == app.StatusReply.TYPE
+    assert app.decode(wire) == app.StatusReply(1, 0, 0x0F, 0xBEEF, 0x0100)
 
 
 def test_the_thermal_states_are_the_apps() -> None:

@@ -101,10 +101,10 @@ def test_a_replay_refuses_every_command_naming_it_as_the_table_does(tmp_path: Pa
     try:
         _, client = _station(tmp_path, replay)
         stored = client.create_mission(Mission.model_validate(SHORT)).id
+        bodies: dict[str, dict[str, Any]] = {"takeoff": {"height_m": 1.0}, "start_mission": {"mission_id": stored}}
         for c in COMMANDS.values():
-            args = {"takeoff": {"height_m": 1.0}, "start_mission": {"mission_id": stored}}.get(c.name, {})
             with pytest.raises(Refused, match=rf"\({c.noun} refused\)") as refused:
-                client.command(c, **args)
+                client.command(c, **bodies.get(c.name, {}))
             assert refused.value.status == 409, c.name
     finally:
         replay.close()

@@ -23,7 +23,7 @@ messages = st.one_of(
     st.builds(app.Disarm, u16),
     st.builds(app.EmergencyStop, u16),
     st.builds(app.FaultInject, st.integers(0, 4), st.sampled_from([0.0, 0.25, 0.5, 1.0])),
-    st.builds(app.VehicleStatus, st.integers(0, 1), st.integers(0, 1), st.integers(0, 15), u16, u16),
+    st.builds(app.StatusReply, st.integers(0, 1), st.integers(0, 1), st.integers(0, 15), u16, u16),
 )
 
 

@@ -104,7 +104,7 @@ def test_origins_and_hosts_are_normalised() -> None:
 
 
 def test_the_foxglove_door_renames_only_the_older_subprotocol() -> None:
-    from groundstation.recorder.legacy import NEW, OLD, rename
+    from groundstation.recorder.foxglove_door import NEW, OLD, rename
 
     head = b"GET / HTTP/1.1\r\nHost: x\r\nSec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n"
     renamed, did = rename(head, OLD, NEW)

@@ -13,9 +13,9 @@ from firmware_bridge.thermal import ThermalCamera, ThermalCameraParams
 from firmware_bridge.wind import WindConfig
 from firmware_bridge.world import terrain
 from groundstation.flight.core import FlightCore
+from groundstation.lockstep.harness import DT, MissionRun, fly_mission
 from groundstation.mapping.mapper import SurveyMapper
 from groundstation.mission.model import Mission
-from groundstation.sim.harness import DT, MissionRun, fly_mission
 from protocols.world import World
 
 POSE_EVERY = 10  # ticks between the poses the mapper is given (the height map at 10 Hz)

@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 
 from firmware_bridge.people import Person, person_like, random_walk, straight_walk
-from groundstation.sim.campaigns.common import Progress, beside
-from groundstation.sim.scenario import CALIBRATE_S, percentile
-from groundstation.sim.tracking_flight import CLIMB_S, TrackingFlight, fly_tracking
+from groundstation.lockstep.campaigns.common import Progress, beside
+from groundstation.lockstep.scenario import CALIBRATE_S, percentile
+from groundstation.lockstep.tracking_flight import CLIMB_S, TrackingFlight, fly_tracking
 from groundstation.tracking.detector import HogDetector, recall
 from groundstation.tracking.photos import PhotosMissing, on_photos, photo_dir
 from protocols.world import Walls, World

@@ -8,9 +8,9 @@ import numpy as np
 from firmware_bridge.plant import Plant
 from firmware_bridge.terrain import Box, Terrain
 from groundstation.flight.core import FlightCore
-from groundstation.sim.campaigns.common import Progress, gusty
-from groundstation.sim.harness import lockstep
-from groundstation.sim.scenario import percentile, take_off_at
+from groundstation.lockstep.campaigns.common import Progress, gusty
+from groundstation.lockstep.harness import lockstep
+from groundstation.lockstep.scenario import percentile, take_off_at
 
 STEP_FROM_M = 1.75
 STEP_TO_M = 0.75

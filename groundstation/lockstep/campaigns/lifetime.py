@@ -12,9 +12,9 @@ from firmware_bridge.battery import LipoCell
 from firmware_bridge.params import PlantParams
 from firmware_bridge.plant import Plant
 from groundstation.flight.core import FlightCore
-from groundstation.sim.campaigns.common import HOVER_HEIGHT_M, Progress, gusty
-from groundstation.sim.harness import lockstep
-from groundstation.sim.scenario import Patrol, take_off_at
+from groundstation.lockstep.campaigns.common import HOVER_HEIGHT_M, Progress, gusty
+from groundstation.lockstep.harness import lockstep
+from groundstation.lockstep.scenario import Patrol, take_off_at
 
 LIFETIME_CAPS_PCT = (0, 25, 50, 75, 100)
 PATROL_SPEED_MPS = 0.4

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from groundstation.bench.sim import bench_sim
-from groundstation.sim.campaigns import altitude_step, balloon, speed
+from groundstation.lockstep.campaigns import altitude_step, balloon, speed
 
 
 def within(value: float, target: float, tolerance: float) -> bool:

@@ -47,11 +47,11 @@ from groundstation.recorder.foxglove import (
     THERMAL_IMAGE,
     FoxgloveView,
 )
-from groundstation.recorder.legacy import LegacyDoor
+from groundstation.recorder.foxglove_door import LegacyDoor
 from groundstation.recorder.logfile import LogClock
 from protocols.messages import TOPICS, MissionStatus, ThermalFrame, as_json, encode_json, json_schema
 
-SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk 0.30's server accepts; legacy.py adds foxglove.websocket.v1
+SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk 0.30's server accepts; foxglove_door.py adds foxglove.websocket.v1
 BACKLOG = 1024  # outgoing messages the server buffers per client (it drops a slow client's oldest)
 
 

@@ -13,10 +13,10 @@ from firmware_bridge.params import PlantParams
 from firmware_bridge.plant import FaultPlan, Plant
 from groundstation.flight.controller import Mode
 from groundstation.flight.core import FlightCore
+from groundstation.lockstep.campaigns.common import HOVER_HEIGHT_M, Progress, beside, gusty
+from groundstation.lockstep.harness import lockstep
+from groundstation.lockstep.scenario import Patrol, percentile, take_off_at
 from groundstation.mission.model import Geofence
-from groundstation.sim.campaigns.common import HOVER_HEIGHT_M, Progress, beside, gusty
-from groundstation.sim.harness import lockstep
-from groundstation.sim.scenario import Patrol, percentile, take_off_at
 
 FAULT_FLIGHT_S = 60.0
 RECOVERY_POINT = (0.0, 0.0, 0.0)

@@ -10,9 +10,9 @@ import numpy as np
 from firmware_bridge.params import PAPER_AXIS_SPEED_MPS, PAPER_PLANE_SPEED_MPS, PAPER_YAW_RATE_DPS, PlantParams
 from firmware_bridge.plant import Plant
 from groundstation.flight.core import FlightCore
-from groundstation.sim.campaigns.common import HOVER_HEIGHT_M, Progress, gusty
-from groundstation.sim.harness import DT, lockstep
-from groundstation.sim.scenario import percentile, take_off_at
+from groundstation.lockstep.campaigns.common import HOVER_HEIGHT_M, Progress, gusty
+from groundstation.lockstep.harness import DT, lockstep
+from groundstation.lockstep.scenario import percentile, take_off_at
 
 
 def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = None) -> dict:

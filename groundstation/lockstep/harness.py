@@ -14,10 +14,10 @@ from firmware_bridge.wind import WindConfig
 from groundstation.flight.command import Command, apply_command
 from groundstation.flight.controller import Mode
 from groundstation.flight.core import FlightCore
+from groundstation.lockstep.scenario import CALIBRATE_S
 from groundstation.mission.energy import EnergyProfile, motor_current_a
 from groundstation.mission.executor import MissionExecutor
 from groundstation.mission.model import Mission
-from groundstation.sim.scenario import CALIBRATE_S
 
 DT = 0.01
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from firmware_bridge.people import Person, straight_walk
-from groundstation.sim.campaigns.tracking import WORLD
-from groundstation.sim.scenario import CALIBRATE_S
-from groundstation.sim.tracking_flight import CLIMB_S, fly_tracking
+from groundstation.lockstep.campaigns.tracking import WORLD
+from groundstation.lockstep.scenario import CALIBRATE_S
+from groundstation.lockstep.tracking_flight import CLIMB_S, fly_tracking
 
 WALK_S = 6.0
 

@@ -23,8 +23,8 @@ from firmware_bridge.plant import Plant
 from groundstation.flight.command import Command, apply_command
 from groundstation.flight.controller import Mode
 from groundstation.flight.core import FlightCore
-from groundstation.sim.harness import DT
-from groundstation.sim.scenario import CALIBRATE_S
+from groundstation.lockstep.harness import DT
+from groundstation.lockstep.scenario import CALIBRATE_S
 from groundstation.tracking.detector import PERSON_IN_WINDOW, Detection, HogDetector, timed
 from groundstation.tracking.follow import STEER_WITHIN_S, FollowSettings, Pursuit, errors
 from groundstation.tracking.tracker import BoxTracker

@@ -15,7 +15,7 @@ from typing import Any
 
 @dataclass(frozen=True)
 class Campaign:
-    module: str  # groundstation.sim.campaigns.<module>
+    module: str  # groundstation.lockstep.campaigns.<module>
     default_n: int  # keeps each campaign under ~10 s
     default_wind_mps: float
 

@@ -9,11 +9,11 @@ from typing import Any
 
 import numpy as np
 
+from groundstation.lockstep.campaigns.common import Progress
+from groundstation.lockstep.harness import fly_mission
+from groundstation.lockstep.scenario import percentile
 from groundstation.mission.energy import EnergyProfile, estimate_mission, mission_features
 from groundstation.mission.model import Mission
-from groundstation.sim.campaigns.common import Progress
-from groundstation.sim.harness import fly_mission
-from groundstation.sim.scenario import percentile
 
 
 def random_mission(rng: np.random.Generator) -> Mission:

@@ -11,10 +11,16 @@ from groundstation.flight.allocation import recovery_motors
 from groundstation.flight.controller import Mode
 from groundstation.flight.core import FlightCore
 from groundstation.flight.nominal import MOTOR_DIRECTIONS
-from groundstation.sim.campaigns.common import HOVER_HEIGHT_M, Progress, beside, gusty
-from groundstation.sim.campaigns.faults import FAULT_FLIGHT_S, RECOVERY_POINT, Landings, fault_batch, fault_scenario
-from groundstation.sim.harness import lockstep
-from groundstation.sim.scenario import Patrol, take_off_at
+from groundstation.lockstep.campaigns.common import HOVER_HEIGHT_M, Progress, beside, gusty
+from groundstation.lockstep.campaigns.faults import (
+    FAULT_FLIGHT_S,
+    RECOVERY_POINT,
+    Landings,
+    fault_batch,
+    fault_scenario,
+)
+from groundstation.lockstep.harness import lockstep
+from groundstation.lockstep.scenario import Patrol, take_off_at
 
 
 def run(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress: Progress = None) -> dict:

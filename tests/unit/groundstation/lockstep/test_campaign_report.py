@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from typing import Any, cast
 
-from groundstation.sim.campaign_report import campaign_report
-from groundstation.sim.campaigns.lifetime import PAPER_LIFETIME_MIN
+from groundstation.lockstep.campaign_report import campaign_report
+from groundstation.lockstep.campaigns.lifetime import PAPER_LIFETIME_MIN
 
 
 def test_the_paper_is_marked_on_the_faults_and_lifetime_reports() -> None:

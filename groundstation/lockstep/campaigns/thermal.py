@@ -13,13 +13,13 @@ import cv2
 import numpy as np
 
 from firmware_bridge.world import terrain
+from groundstation.lockstep.campaigns import altitude_step
+from groundstation.lockstep.campaigns.common import Progress, gusty
+from groundstation.lockstep.scenario import percentile
+from groundstation.lockstep.survey_flight import SurveyRun, fly_survey
 from groundstation.mapping.roofs import against_world
 from groundstation.mission.energy import estimate_mission
 from groundstation.mission.model import Mission
-from groundstation.sim.campaigns import altitude_step
-from groundstation.sim.campaigns.common import Progress, gusty
-from groundstation.sim.scenario import percentile
-from groundstation.sim.survey_flight import SurveyRun, fly_survey
 from protocols.world import World, block, covers, outlines, random_world
 
 # Held above whatever is below, and so, over the ground, this high: above the tallest roof (1.2 m)
