@@ -3,6 +3,7 @@ screenshots kept as artifacts, and waiting for what a page shows."""
 
 from __future__ import annotations
 
+import base64
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -18,6 +19,9 @@ from tests.waiting import eventually  # noqa: F401 - (the browser tests' way to 
 # software WebGL on a 2-core CI machine, a page freshly opened took more than 5 s to show its lease.
 # (A wait, not a timing claim: the figures a user feels are `bench ui`'s.)
 PAGE_S = 20.0
+# How long Playwright waits for the page to act (a click delivered, a screenshot's next frame): a
+# page drawn in software beside a busy program took over 30 s, Playwright's default, for either.
+ACT_S = 120.0
 
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"  # screenshots kept after the run (not in git)
 
@@ -52,6 +56,7 @@ class Chromium:
 
         query = f"/?fixedDpr={DPR}" + (f"&token={token}" if token else "")
         page: Page = open_page(self.browser, url + query, self.outside, before_load, viewport=viewport)
+        page.set_default_timeout(ACT_S * 1000)
         return page
 
 
@@ -83,6 +88,17 @@ def pixels_of(page: Page, element: Locator) -> np.ndarray:
     assert box is not None, "the element is not on the page"
     pixels = cv2.imdecode(np.frombuffer(page.screenshot(clip=box), np.uint8), cv2.IMREAD_COLOR)
     assert pixels is not None
+    return np.asarray(pixels)
+
+
+def picture_of(image: Locator) -> np.ndarray:
+    """An <img>'s picture as the page decoded it, BGR: drawn onto a canvas of the page and read
+    back, so no screenshot and no wait for the page's next frame."""
+    url = image.evaluate("""i => { const c = document.createElement('canvas');
+        c.width = i.naturalWidth; c.height = i.naturalHeight; c.getContext('2d').drawImage(i, 0, 0);
+        return c.toDataURL('image/png'); }""")
+    pixels = cv2.imdecode(np.frombuffer(base64.b64decode(url.split(",", 1)[1]), np.uint8), cv2.IMREAD_COLOR)
+    assert pixels is not None, "the picture does not decode"
     return np.asarray(pixels)
 
 

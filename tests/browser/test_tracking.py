@@ -12,7 +12,7 @@ import pytest
 from playwright.sync_api import Locator, Page
 from websockets.sync.client import connect
 
-from tests.pages import PAGE_S, chromium, confirm, eventually, pixels_of, screenshot
+from tests.pages import PAGE_S, chromium, confirm, eventually, picture_of, screenshot
 from tests.stations import served
 
 
@@ -25,7 +25,7 @@ def _camera(page: Page) -> Locator:
 
 def _boxes_drawn(page: Page) -> int:
     """Pixels of the tracker's colours (green, or red for the target) in the Camera pane's picture."""
-    bgr = pixels_of(page, _camera(page))
+    bgr = picture_of(_camera(page))
     b, g, r = (bgr[..., k].astype(int) for k in range(3))
     return int((((g > 170) & (r < 120) & (b < 140)) | ((r > 200) & (g < 110) & (b < 110))).sum())
 
@@ -34,7 +34,7 @@ def _state(url: str) -> str:
     return httpx.get(url + "/api/v1/vehicle").json()["state"]
 
 
-@pytest.mark.timeout(300)
+@pytest.mark.timeout(420)  # (220 s with a busy program beside it: the page drawn in software waits longest)
 def test_tracking_is_started_picked_and_stopped_from_the_camera_pane(tmp_path) -> None:
     with served(tmp_path, "--sim-camera", "on") as (url, _), chromium() as browser:
         page = browser.page(url)
