@@ -14,7 +14,7 @@ import math
 import types
 import typing
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import Field, dataclass
 from typing import Any, ClassVar, Literal, Protocol
 
 import msgspec
@@ -29,6 +29,7 @@ class Message(Protocol):
     message's."""
 
     TOPIC: ClassVar[str]
+    __dataclass_fields__: ClassVar[dict[str, Field[Any]]]  # (a dataclass: `dataclasses.replace` takes it)
 
     @property
     def t_ns(self) -> int: ...

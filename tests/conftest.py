@@ -34,8 +34,8 @@ def short_flight(tmp_path_factory: pytest.TempPathFactory, worker_id: str) -> Pa
     """A real flight's log, shared read-only: the short two-waypoint mission flown by `fly` on the
     emulated vehicle through the session (copy it before changing anything). Flown once a run:
     the workers of one `pytest -n` run share it (the first to ask flies it, under a lock)."""
-    from groundstation.apps.fly import fly
-    from groundstation.config import SessionConfig
+    from groundstation.core.config import SessionConfig
+    from groundstation.programs.apps.fly import fly
     from tests.missions import SHORT
 
     base = tmp_path_factory.getbasetemp()

@@ -5,9 +5,9 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from firmware_bridge.plant import Plant
-from groundstation.flight.core import FlightCore
-from groundstation.lockstep.harness import lockstep
-from groundstation.lockstep.scenario import take_off_at
+from groundstation.core.flight.core import FlightCore
+from groundstation.programs.lockstep.harness import lockstep
+from groundstation.programs.lockstep.scenario import take_off_at
 
 
 def hover_flight(plant: Plant, core: FlightCore, duration_s: float, height_m: float = 1.5,

@@ -1,4 +1,4 @@
-"""The browser tests' Chromium (groundstation.bench.chromium: Debian's, headless, loopback only),
+"""The browser tests' Chromium (groundstation.programs.bench.chromium: Debian's, headless, loopback only),
 screenshots kept as artifacts, and waiting for what a page shows."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 from playwright.sync_api import Browser, Locator, Page, sync_playwright
 
-from groundstation.bench.chromium import launch, open_page
+from groundstation.programs.bench.chromium import launch, open_page
 from tests.waiting import eventually  # noqa: F401 - (the browser tests' way to wait, re-exported)
 
 # How long a page may take to show what the station did, or to deliver a click: with two pages in

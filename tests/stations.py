@@ -33,7 +33,7 @@ class Sitl:
     """`beavis-gs sitl` as a child process on a free port: the URIs it printed, and its control stdin."""
 
     def __init__(self, *args: str, uris: int = 1) -> None:
-        self.proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--udp-port", "0", *args],
+        self.proc = subprocess.Popen([sys.executable, "-m", "groundstation", "sitl", "--udp-port", "0", *args],
                                      stdout=subprocess.PIPE, stdin=subprocess.PIPE, text=True)
         assert self.proc.stdout is not None and self.proc.stdin is not None
         self._stdin = self.proc.stdin
@@ -94,7 +94,7 @@ def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = sig
     # (the emulated front camera only where a test asks for it: its renderer and detector take a
     # core's third that the other tests on 2 cores would miss)
     camera = () if any(a.startswith(("--sim-camera", "--camera")) for a in args) else ("--sim-camera", "off")
-    cmd = [sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir", str(tmp_path / "data"),
+    cmd = [sys.executable, "-m", "groundstation", "serve", "--port", "0", "--data-dir", str(tmp_path / "data"),
            "--log-dir", str(tmp_path / "logs"), *args, *camera, *(() if shadows else ("--no-shadows",))]
     if link_timeout_s is not None:
         cmd += ["--link-timeout-s", str(link_timeout_s)]
@@ -314,5 +314,5 @@ def status_reply(replies: list[bytes], timeout_s: float = 3.0):
 
 def cli(*args: str) -> subprocess.CompletedProcess[str]:
     """`beavis-gs ARGS...` in a subprocess, its output captured."""
-    return subprocess.run([sys.executable, "-m", "groundstation.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "groundstation", *args], capture_output=True, text=True,
                           timeout=120)

@@ -1,1 +1,1 @@
-"""What the station adds to viser's page (served by `groundstation.ui.relay`)."""
+"""What the station adds to viser's page (served by `groundstation.service.ui.relay`)."""

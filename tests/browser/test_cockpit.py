@@ -13,8 +13,8 @@ import time
 import pytest
 from playwright.sync_api import Page
 
-from groundstation.ui.console import TABS
-from groundstation.ui.toasts import INFO_S
+from groundstation.service.ui.console import TABS
+from groundstation.service.ui.toasts import INFO_S
 from tests.missions import MISSION5
 from tests.pages import PAGE_S, chromium, commands_as_the_state_allows, confirm, eventually, screenshot, tab
 from tests.stations import Pilot, served

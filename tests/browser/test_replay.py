@@ -20,7 +20,7 @@ import httpx
 import pytest
 from mcap.reader import make_reader
 
-from groundstation.bench.ui import PageProbe, viser_messages
+from groundstation.programs.bench.ui import PageProbe, viser_messages
 from tests.pages import chromium, eventually, screenshot
 
 
@@ -28,7 +28,7 @@ from tests.pages import chromium, eventually, screenshot
 def replayed(log: Path, tmp_path: Path, *args: str) -> Iterator[str]:
     """`beavis-gs replay` on a free loopback port; its URL. Stopped (SIGTERM) and reaped after."""
     err = open(tmp_path / "replay.stderr", "w")
-    proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "replay", str(log), "--port", "0",
+    proc = subprocess.Popen([sys.executable, "-m", "groundstation", "replay", str(log), "--port", "0",
                              "--data-dir", str(tmp_path / "data"), *args], stdout=subprocess.PIPE, stderr=err,
                             text=True, start_new_session=True)
     try:

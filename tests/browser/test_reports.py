@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from playwright.sync_api import Browser, Page, sync_playwright
 
-from groundstation.bench.chromium import LOOPBACK, VIEWPORT, launch
+from groundstation.programs.bench.chromium import LOOPBACK, VIEWPORT, launch
 from tests.pages import ARTIFACTS, colours, eventually
 from tests.stations import Pilot, answer_of, cli, follow, is_event, served
 

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from playwright.sync_api import Page
 
-from groundstation.recorder.check import verify
-from groundstation.ui.editor import SELECTED_COLOUR, WAYPOINT_COLOUR
-from groundstation.ui.panes.thermal import THERMAL_SCALE
-from groundstation.ui.scene import FENCE_COLOUR, TRAIL_COLOUR
+from groundstation.adapters.recorder.check import verify
+from groundstation.service.ui.editor import SELECTED_COLOUR, WAYPOINT_COLOUR
+from groundstation.service.ui.panes.thermal import THERMAL_SCALE
+from groundstation.service.ui.scene import FENCE_COLOUR, TRAIL_COLOUR
 from tests.pages import (
     PAGE_S,
     chromium,
@@ -318,7 +318,7 @@ def test_a_vehicle_at_low_charge_shows_it_in_the_battery_pane_and_says_so(tmp_pa
 def test_bench_ui_measures_what_a_page_receives() -> None:
     """The benchmark's figures come from real pages (every pose matched to its telemetry sample in
     the flight log); its targets are checked by running it, not here."""
-    out = subprocess.run([sys.executable, "-m", "groundstation.cli", "bench", "ui", "--json", "--browsers", "1",
+    out = subprocess.run([sys.executable, "-m", "groundstation", "bench", "ui", "--json", "--browsers", "1",
                           "--seconds", "5"], capture_output=True, text=True, timeout=280)
     assert out.returncode == 0, out.stderr[-2000:]
     got = json.loads(out.stdout)

@@ -152,7 +152,7 @@ def test_missions_validate_persist_and_round_trip(tmp_path):
 
 
 def test_refuses_a_non_loopback_bind_without_a_token(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "groundstation.cli", "serve", "--host", "0.0.0.0", "--port", "0",
+    r = subprocess.run([sys.executable, "-m", "groundstation", "serve", "--host", "0.0.0.0", "--port", "0",
                         "--data-dir", str(tmp_path)], capture_output=True, text=True, timeout=60)
     assert r.returncode != 0 and "--token" in r.stderr
 
@@ -180,7 +180,7 @@ def test_a_vehicle_switched_on_after_the_station_is_picked_up(tmp_path):
         assert p.status()["state"] in ("disconnected", "connecting")
         r = p.http.post("/commands/arm")
         assert r.status_code == 409
-        vehicle = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--udp-port", str(port)],
+        vehicle = subprocess.Popen([sys.executable, "-m", "groundstation", "sitl", "--udp-port", str(port)],
                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
             deadline = time.monotonic() + 20

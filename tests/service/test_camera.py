@@ -13,8 +13,8 @@ from contextlib import contextmanager
 import cv2
 import numpy as np
 
-from groundstation.bus import Bus
-from groundstation.link.camera import CameraLink
+from groundstation.adapters.link.camera import CameraLink
+from groundstation.core.bus import Bus
 from protocols import cpx
 from protocols.messages import FrontFrame
 from tests.stations import sitl

@@ -10,8 +10,8 @@ import sys
 
 import pytest
 
-from groundstation.lockstep.campaigns import faults, lifetime, recovery_bound
-from tests.unit.groundstation.lockstep.test_campaigns import within
+from groundstation.programs.lockstep.campaigns import faults, lifetime, recovery_bound
+from tests.unit.groundstation.programs.lockstep.test_campaigns import within
 
 
 def test_faults_reports_both_detectors_with_every_key() -> None:
@@ -47,7 +47,7 @@ def test_recovery_bound_flies_the_faults_campaigns_flights_and_free_turns_help()
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "groundstation.cli", *args], capture_output=True, text=True, timeout=120
+        [sys.executable, "-m", "groundstation", *args], capture_output=True, text=True, timeout=120
     )
 
 

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from groundstation.recorder.check import verify
-from groundstation.session.child import STATION_LOST_S
+from groundstation.adapters.recorder.check import verify
+from groundstation.service.session.child import STATION_LOST_S
 from protocols.control_lines import SimTruth
 from tests.stations import Pilot, descendants, follow, is_event, served
 from tests.waiting import eventually
@@ -137,7 +137,7 @@ def test_with_the_api_process_killed_the_vehicle_flies_on_and_a_new_station_take
 def test_a_second_station_on_the_same_data_directory_is_refused_and_touches_nothing(tmp_path) -> None:
     with served(tmp_path) as (url, proc):
         flight, emulator = _processes(proc.pid)
-        r = subprocess.run([sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir",
+        r = subprocess.run([sys.executable, "-m", "groundstation", "serve", "--port", "0", "--data-dir",
                             str(tmp_path / "data"), "--log-dir", str(tmp_path / "logs2")],
                            capture_output=True, text=True, timeout=60)
         assert r.returncode != 0 and "another station" in r.stderr and "--data-dir" in r.stderr, r.stderr[-2000:]

@@ -22,13 +22,13 @@ import httpx
 import pytest
 from mcap.reader import make_reader
 
-from groundstation.recorder.check import verify
-from groundstation.recorder.export import csv_name, flatten
+from groundstation.adapters.recorder.check import verify
+from groundstation.adapters.recorder.export import csv_name, flatten
 from tests.stations import answer_of, served
 
 
 def _cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "groundstation.cli", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "groundstation", *map(str, args)],
                           capture_output=True, text=True, timeout=120)
 
 
@@ -199,8 +199,8 @@ def test_damaged_logs_raise_only_log_error(logs: Path, flight: Path, tmp_path: P
     or a LogError naming it, for the check, the recovery and the export alike; nothing else escapes."""
     import random
 
-    from groundstation.recorder.check import LogError, recover
-    from groundstation.recorder.export import Selection, export, plan
+    from groundstation.adapters.recorder.check import LogError, recover
+    from groundstation.adapters.recorder.export import Selection, export, plan
 
     r = _cli("logs", "export", flight.name, "--log-dir", logs, "--topics", "/flight/state,/session/event,/tf",
              "--start", "1", "--end", "2")

@@ -23,7 +23,7 @@ from websockets.sync.client import connect
 from websockets.sync.connection import Connection
 from websockets.typing import Subprotocol
 
-from groundstation.recorder.foxglove import TF
+from groundstation.adapters.recorder.foxglove import TF
 from tests.stations import _status, descendants
 
 SUBPROTOCOL = Subprotocol("foxglove.sdk.v1")
@@ -37,7 +37,7 @@ def served_foxglove(tmp_path: Path, *args: str) -> Iterator[tuple[str, int]]:
     serving one; here the Foxglove line comes first). Yields (base_url, foxglove_port); on exit
     SIGTERM, and no child may be left."""
     camera = () if any(a.startswith("--sim-camera") for a in args) else ("--sim-camera", "off")  # (as `served`)
-    cmd = [sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--foxglove-port", "0",
+    cmd = [sys.executable, "-m", "groundstation", "serve", "--port", "0", "--foxglove-port", "0",
            "--data-dir", str(tmp_path / "data"), "--log-dir", str(tmp_path / "logs"), *args, *camera]
     err_path = tmp_path / "serve.stderr"
     with open(err_path, "w") as err:
@@ -155,7 +155,7 @@ def test_unsubscribe_stops_the_messages_and_older_clients_get_in_too(tmp_path):
 
 def _refused(tmp_path: Path, *args: str) -> str:
     """serve with these arguments must exit non-zero at once; its stderr."""
-    r = subprocess.run([sys.executable, "-m", "groundstation.cli", "serve", "--port", "0", "--data-dir",
+    r = subprocess.run([sys.executable, "-m", "groundstation", "serve", "--port", "0", "--data-dir",
                         str(tmp_path / "data"), *args], capture_output=True, text=True, timeout=30)
     assert r.returncode != 0 and not r.stdout, (r.returncode, r.stdout, r.stderr)
     return r.stderr

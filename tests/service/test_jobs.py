@@ -1,4 +1,4 @@
-"""Log work as jobs (groundstation/api/jobs.py): an answer within a moment or the job, the job's
+"""Log work as jobs (groundstation/service/api/jobs.py): an answer within a moment or the job, the job's
 progress as the log is read, its answer once done, the same request joining its running job;
 and against a real `serve`, a large log's report, export and recovery each answered at once."""
 
@@ -13,8 +13,8 @@ from pathlib import Path
 import httpx
 import pytest
 
-from groundstation.recorder.check import verify
-from groundstation.recorder.logfile import LogClock, LogFile
+from groundstation.adapters.recorder.check import verify
+from groundstation.adapters.recorder.logfile import LogClock, LogFile
 from protocols.messages import Telemetry
 from tests.stations import SCRIPT, answer_of, served
 

@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from cflib.crazyflie.log import LogConfig
 
-from groundstation.bus import Bus
-from groundstation.flight.command import Command
-from groundstation.flight.controller import Mode
-from groundstation.link.errors import LinkError
-from groundstation.link.vehicle import VehicleLink
-from groundstation.session.control_loop import ControlLoop
+from groundstation.adapters.link.errors import LinkError
+from groundstation.adapters.link.vehicle import VehicleLink
+from groundstation.core.bus import Bus
+from groundstation.core.flight.command import Command
+from groundstation.core.flight.controller import Mode
+from groundstation.service.session.control_loop import ControlLoop
 from protocols.scheduling import FLIGHT_PRIORITY, real_time
 from tests.stations import Sitl, sitl
 
@@ -228,7 +228,7 @@ def test_bench_link_reports_the_cameras_share_of_the_radio_beside_a_vehicle_with
     """The keys of `bench link --json` (an interface), and the budget: with the thermal camera the
     radio carries at most half of 250 kbps, 4 frames a second arrive whole, and the 100 Hz loop
     loses no sample (a count of packets and samples, not a timing)."""
-    from groundstation.bench.link import bench_link
+    from groundstation.programs.bench.link import bench_link
 
     out = bench_link(seconds=5.0)
     for key in ("up_pps", "down_pps", "radio_share", "loss_pct", "rtt_ms_p50", "tick_latency_ms", "seconds",

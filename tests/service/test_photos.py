@@ -1,11 +1,11 @@
 """The person detector on real photographs (Debian's opencv-doc example data, which `make test`
-fetches as it does Chromium; the boxes labelled once by hand in groundstation.tracking.photos):
+fetches as it does Chromium; the boxes labelled once by hand in groundstation.core.tracking.photos):
 every labelled person found, the box over the person."""
 
 from __future__ import annotations
 
-from groundstation.tracking.detector import HogDetector, matches
-from groundstation.tracking.photos import on_photos, photo_dir
+from groundstation.core.tracking.detector import HogDetector, matches
+from groundstation.core.tracking.photos import on_photos, photo_dir
 
 
 def test_the_detector_finds_the_people_on_real_photographs() -> None:

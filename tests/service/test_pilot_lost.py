@@ -8,10 +8,10 @@ import time
 
 import pytest
 
-from groundstation.bus import Bus
-from groundstation.config import SessionConfig
-from groundstation.mission.model import Mission
-from groundstation.session.session import Session
+from groundstation.core.bus import Bus
+from groundstation.core.config import SessionConfig
+from groundstation.core.mission.model import Mission
+from groundstation.service.session.session import Session
 from protocols.control_lines import Cut
 from protocols.messages import SessionEvent
 from protocols.states import SessionState as S

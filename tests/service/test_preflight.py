@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import time
 
-from groundstation.session.states import allowed
+from groundstation.core.state_table import allowed
 from protocols.states import SessionState
 from tests.missions import MISSION5
 from tests.stations import Pilot, served

@@ -18,9 +18,9 @@ from typing import Any
 import httpx
 import pytest
 
-from groundstation.bus import Bus
-from groundstation.recorder import Recorder
-from groundstation.recorder.check import LogError, looks_finished, recover, verify
+from groundstation.adapters.recorder import Recorder
+from groundstation.adapters.recorder.check import LogError, looks_finished, recover, verify
+from groundstation.core.bus import Bus
 from protocols.messages import Battery, RecorderStatus, SessionEvent
 from protocols.states import BatteryState, EventKind, SessionState
 from tests.logs import json_messages
@@ -82,7 +82,7 @@ def test_bad_files_are_named_and_nothing_is_overwritten(tmp_path: Path) -> None:
     with pytest.raises(LogError, match="exists already"):
         recover(cut, taken)
     assert taken.read_bytes() == b"mine"
-    r = subprocess.run([sys.executable, "-m", "groundstation.cli", "logs", "recover", str(text)],
+    r = subprocess.run([sys.executable, "-m", "groundstation", "logs", "recover", str(text)],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 1 and "not an MCAP file" in r.stderr and r.stdout == ""
 
@@ -91,8 +91,8 @@ FULL_DISK = textwrap.dedent("""
     import resource, signal, sys, threading, time
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG instead
     resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
-    from groundstation.bus import Bus
-    from groundstation.recorder import Recorder
+    from groundstation.core.bus import Bus
+    from groundstation.adapters.recorder import Recorder
     from protocols.messages import Battery, SessionEvent
     bus = Bus()
     events = bus.subscribe(SessionEvent)
@@ -184,10 +184,10 @@ def test_a_station_killed_mid_flight_loses_at_most_a_second(tmp_path: Path) -> N
         tmp_path / "serve.stderr").read_text()
     by_rest = logs / rest.json()["name"]
     assert by_rest == flight.with_name(flight.name.replace(".mcap", ".recovered.mcap"))
-    r = subprocess.run([sys.executable, "-m", "groundstation.cli", "logs", "recover", str(flight)],
+    r = subprocess.run([sys.executable, "-m", "groundstation", "logs", "recover", str(flight)],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 1 and "exists already" in r.stderr  # the one the API made stays
-    r = subprocess.run([sys.executable, "-m", "groundstation.cli", "logs", "recover", str(flight), "-o",
+    r = subprocess.run([sys.executable, "-m", "groundstation", "logs", "recover", str(flight), "-o",
                         str(tmp_path / "again.mcap")], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     made = Path(r.stdout.strip())
@@ -197,7 +197,7 @@ def test_a_station_killed_mid_flight_loses_at_most_a_second(tmp_path: Path) -> N
     assert check.per_topic["/vehicle/telemetry"] > 300 and check.end_ns is not None
     assert {"station", "link", "parameters"} <= set(check.metadata)  # the metadata recovered too
     assert killed_ns - check.end_ns <= 1e9, (killed_ns - check.end_ns) / 1e9  # the open chunk, no more, lost
-    listed = subprocess.run([sys.executable, "-m", "groundstation.cli", "logs", "list", "--log-dir", str(logs)],
+    listed = subprocess.run([sys.executable, "-m", "groundstation", "logs", "list", "--log-dir", str(logs)],
                             capture_output=True, text=True, timeout=60)
     finished = {f["name"]: f["finished"] for f in json.loads(listed.stdout)}
     assert finished[flight.name] is False and finished[by_rest.name] is True
@@ -205,8 +205,8 @@ def test_a_station_killed_mid_flight_loses_at_most_a_second(tmp_path: Path) -> N
 
 @pytest.mark.timeout(180)
 def test_every_message_of_a_real_flight_decodes_back_to_what_was_published(tmp_path: Path) -> None:
-    from groundstation.apps.fly import fly
-    from groundstation.config import SessionConfig
+    from groundstation.core.config import SessionConfig
+    from groundstation.programs.apps.fly import fly
     from protocols.messages import TOPICS, from_jsonable
     from tests.missions import SHORT
 

@@ -21,9 +21,9 @@ def flight(short_flight: Path) -> Path:
 def test_a_replay_of_a_bad_file_is_refused_by_name(tmp_path: Path) -> None:
     junk = tmp_path / "notes.mcap"
     junk.write_text("not a log\n")
-    r = subprocess.run([sys.executable, "-m", "groundstation.cli", "replay", str(junk), "--port", "0"],
+    r = subprocess.run([sys.executable, "-m", "groundstation", "replay", str(junk), "--port", "0"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 1 and "notes.mcap" in r.stderr and "not an MCAP file" in r.stderr
-    r = subprocess.run([sys.executable, "-m", "groundstation.cli", "replay", str(junk), "--speed", "20"],
+    r = subprocess.run([sys.executable, "-m", "groundstation", "replay", str(junk), "--speed", "20"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "between 0.1 and 10" in r.stderr

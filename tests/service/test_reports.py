@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from groundstation.lockstep.campaign_report import write_campaign_report
-from groundstation.report_page import table
+from groundstation.core.report_page import table
+from groundstation.programs.lockstep.campaign_report import write_campaign_report
 from tests.stations import cli
 
 
@@ -42,8 +42,9 @@ def test_campaign_report_refuses_an_existing_file_before_the_campaign_runs(tmp_p
 
 def test_text_from_a_log_is_escaped_and_no_report_module_loads_matplotlib_until_drawing() -> None:
     assert "&lt;script&gt;" in table(["what"], [["<script>alert(1)</script>"]])
-    code = ("import sys, groundstation.cli, groundstation.report_page, groundstation.recorder.flight_log, "
-            "groundstation.recorder.flight_report, groundstation.lockstep.campaign_report, groundstation.apps.logs, "
-            "groundstation.apps.campaign; print('matplotlib' in sys.modules)")
+    code = ("import sys, groundstation.programs.cli, groundstation.core.report_page, "
+            "groundstation.adapters.recorder.flight_log, groundstation.adapters.recorder.flight_report, "
+            "groundstation.programs.lockstep.campaign_report, groundstation.programs.apps.logs, "
+            "groundstation.programs.apps.campaign; print('matplotlib' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
     assert out.stdout.strip() == "False"

@@ -19,8 +19,8 @@ from websockets.exceptions import InvalidStatus
 from websockets.sync.client import ClientConnection, connect
 from websockets.typing import Origin
 
-from groundstation.apps.serve import PING_S, PONG_S
-from groundstation.bench.wsfuzz import VISER, fuzz
+from groundstation.programs.apps.serve import PING_S, PONG_S
+from groundstation.programs.bench.wsfuzz import VISER, fuzz
 from tests.missions import MISSION5
 from tests.stations import SCRIPT, Pilot, follow, is_event, listening, served
 

@@ -24,7 +24,7 @@ def test_fly_prints_the_summary_and_writes_a_readable_log(tmp_path):
         [
             sys.executable,
             "-m",
-            "groundstation.cli",
+            "groundstation",
             "fly",
             str(path),
             "--log-dir",
@@ -106,7 +106,7 @@ def test_fly_names_a_bad_mission_field(tmp_path):
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(bad))
     r = subprocess.run(
-        [sys.executable, "-m", "groundstation.cli", "fly", str(path)], capture_output=True, text=True, timeout=60
+        [sys.executable, "-m", "groundstation", "fly", str(path)], capture_output=True, text=True, timeout=60
     )
     assert r.returncode != 0 and "waypoints.1.speed_mps" in r.stderr
 

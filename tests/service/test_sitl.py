@@ -128,8 +128,8 @@ def test_thermal_frames_cross_the_link_whole_and_show_what_lies_below(tmp_path) 
     """Through cflib to the station's link: 4 frames a second, the floor at room temperature, then
     a warm patch put under the vehicle; with datagrams corrupted, frames are lost and counted but
     none is shown wrong."""
-    from groundstation.bus import Bus
-    from groundstation.link.vehicle import VehicleLink
+    from groundstation.adapters.link.vehicle import VehicleLink
+    from groundstation.core.bus import Bus
     from protocols.messages import ThermalFrame
 
     bus = Bus()
@@ -164,8 +164,8 @@ def test_thermal_frames_cross_the_link_whole_and_show_what_lies_below(tmp_path) 
 def test_the_vehicle_stands_on_and_sees_the_world_it_is_given(tmp_path) -> None:
     """`sitl --world FILE`: powered on over a warm roof, the vehicle stands on it and its camera
     sees the roof; the ground's temperature is the file's."""
-    from groundstation.bus import Bus
-    from groundstation.link.vehicle import VehicleLink
+    from groundstation.adapters.link.vehicle import VehicleLink
+    from groundstation.core.bus import Bus
     from protocols.control_lines import SimTruth
     from protocols.messages import Telemetry, ThermalFrame
 

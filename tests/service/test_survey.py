@@ -23,9 +23,9 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoders
 
-from groundstation.bus import Bus
-from groundstation.mapping.live_survey import LiveSurvey
-from groundstation.mission.model import Mission
+from groundstation.core.bus import Bus
+from groundstation.core.mapping.live_survey import LiveSurvey
+from groundstation.core.mission.model import Mission
 from protocols.messages import FlightState, MissionStatus, SurveyGrid, SurveyStatus, Telemetry, ThermalFrame
 from protocols.states import MissionState
 from tests.missions import MISSION5, SURVEY_F
@@ -34,7 +34,7 @@ from tests.waiting import eventually
 
 
 def _cli(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "groundstation.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "groundstation", *args], capture_output=True, text=True,
                           timeout=timeout)
 
 

@@ -17,7 +17,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from groundstation.recorder.flight_report import flight_report
+from groundstation.adapters.recorder.flight_report import flight_report
 from tests.stations import Pilot, follow, is_event, served
 from tests.waiting import eventually
 

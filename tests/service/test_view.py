@@ -9,8 +9,8 @@ from typing import Any
 
 from websockets.sync.client import connect
 
-from groundstation.bench.ui import viser_messages
-from groundstation.bench.wsfuzz import VISER
+from groundstation.programs.bench.ui import viser_messages
+from groundstation.programs.bench.wsfuzz import VISER
 from tests.stations import served
 
 

@@ -12,7 +12,8 @@ import pytest
 from tests.unit.test_walls import ROOT, _ours
 
 
-@pytest.mark.parametrize("package", ["groundstation.flight", "groundstation.mission", "groundstation.lockstep"])
+@pytest.mark.parametrize("package", ["groundstation.core.flight", "groundstation.core.mission",
+                                     "groundstation.programs.lockstep"])
 def test_the_pure_layers_load_no_link_web_or_log_library(package: str) -> None:
     """Checked in a fresh interpreter, through what importing the package and all its modules
     actually loads (an import hidden in a chain shows here, not in the source)."""

@@ -53,7 +53,14 @@ def test_protocols_imports_nothing_of_ours() -> None:
 
 def test_flight_core_imports_no_plant_and_no_io() -> None:
     banned = {"firmware_bridge", "cflib", "fastapi", "viser", "mcap", "serial", "socket", "asyncio"}
-    for path, names in top_level("groundstation/flight").items():
+    for path, names in top_level("groundstation/core/flight").items():
+        assert not names & banned, (path, names & banned)
+
+
+def test_the_core_opens_no_door_and_starts_no_process() -> None:
+    banned = {"firmware_bridge", "cflib", "fastapi", "starlette", "uvicorn", "viser", "mcap", "serial", "httpx",
+              "socket", "subprocess", "multiprocessing"}
+    for path, names in top_level("groundstation/core").items():
         assert not names & banned, (path, names & banned)
 
 
@@ -63,7 +70,7 @@ def test_the_vehicle_does_not_know_its_station() -> None:
 
 
 def test_only_the_simulation_the_benchmarks_and_the_sitl_delegation_import_the_vehicle() -> None:
-    allowed = ("groundstation.lockstep", "groundstation.bench", "groundstation.cli")
+    allowed = ("groundstation.programs.lockstep", "groundstation.programs.bench", "groundstation.programs.cli")
     for module, names in _ours().items():
         if module.startswith("groundstation") and any(n.startswith("firmware_bridge") for n in names):
             assert module.startswith(allowed), module
@@ -72,7 +79,7 @@ def test_only_the_simulation_the_benchmarks_and_the_sitl_delegation_import_the_v
 def test_only_the_link_imports_cflib() -> None:
     for path, names in top_level("groundstation").items():
         if "cflib" in names:
-            assert path.startswith("groundstation/link/"), path
+            assert path.startswith("groundstation/adapters/link/"), path
 
 
 def test_no_two_modules_import_each_other() -> None:
@@ -111,19 +118,37 @@ def _layers() -> list[str]:
     return [line.split("`")[1] for line in table.splitlines() if line.startswith("| `")]
 
 
+LAYERS = ("core", "adapters", "service", "programs")  # the folders of groundstation/, top-down
+
+
 def _room(module: str, rooms: list[str]) -> str | None:
-    """The room of a module of groundstation (None for the package itself)."""
+    """The room of a module of groundstation, `layer/room/` or `layer/module.py` (None for the
+    package, its `__main__` and a layer's own package)."""
     parts = module.split(".")
-    if len(parts) == 1:
+    if len(parts) <= 2:
         return None
-    found = [r for r in rooms if r in (parts[1] + "/", parts[1] + ".py")]
+    here = "/".join(parts[1:3])
+    found = [r for r in rooms if r in (here + "/", here + ".py")]
     assert found, f"{module} is in no row of docs/ARCHITECTURE.md's table of layers"
     return found[0]
 
 
+def test_the_tree_shows_the_layers_in_order_with_nothing_loose_beside_them() -> None:
+    rooms = _layers()
+    layers = [r.split("/")[0] for r in rooms]
+    assert sorted(set(layers), key=layers.index) == list(LAYERS), layers  # (each layer's rooms together, in order)
+    assert all(layers.index(a) <= layers.index(b) for a, b in zip(layers, layers[1:], strict=False)), layers
+    top = {p.name for p in (ROOT / "groundstation").iterdir() if p.name != "__pycache__"}
+    assert top == {*LAYERS, "__init__.py", "__main__.py"}, top - {*LAYERS, "__init__.py", "__main__.py"}
+    for layer in LAYERS:
+        inside = {p.name for p in (ROOT / "groundstation" / layer).iterdir()} - {"__init__.py", "__pycache__"}
+        assert {f"{layer}/{n}" + ("/" if (ROOT / "groundstation" / layer / n).is_dir() else "") for n in inside} \
+            == {r for r in rooms if r.startswith(layer + "/")}, layer
+
+
 def test_every_module_imports_only_its_room_and_the_rooms_above_it() -> None:
     rooms = _layers()
-    assert rooms[-1] == "cli.py" and len(rooms) == len(set(rooms)), rooms
+    assert rooms[-1] == "programs/cli.py" and len(rooms) == len(set(rooms)), rooms
     wrong = []
     for module, deps in _ours().items():
         if not module.startswith("groundstation."):
@@ -161,7 +186,7 @@ def test_every_room_imports_only_what_its_row_says_it_may() -> None:
             theirs = _room(dep, rooms) if dep.startswith("groundstation.") else None
             if theirs is None or theirs == mine:
                 continue
-            path = dep.removeprefix("groundstation.")
+            path = dep.split(".", 2)[2]  # (without the package and its layer, as the column names it)
             if not any(path == a or path.startswith(a + ".") for a in allowed[mine]):
                 wrong.add(f"{mine} imports {path}: its row does not say it may")
     assert sorted(wrong) == []

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from firmware_bridge.params import PlantParams
 from firmware_bridge.plant import Plant
 from firmware_bridge.wind import WindConfig
-from groundstation.flight.nominal import NominalModel
+from groundstation.core.flight.nominal import NominalModel
 
 FULL = 65535.0
 

@@ -14,18 +14,18 @@ import pytest
 from fastapi.testclient import TestClient
 from pydantic import BaseModel
 
-from groundstation.apps.service import create_app
-from groundstation.bus import Bus
-from groundstation.config import ServeSettings, SessionConfig
-from groundstation.mission.model import Mission
-from groundstation.recorder import Recorder
-from groundstation.recorder.replay import Replay
-from groundstation.session.commands import Commands
-from groundstation.session.machine import Machine
-from groundstation.session.process import FlightClient
-from groundstation.session.states import CommandRefused, allowed, require
-from groundstation.ui.client import ApiClient, Refused
-from groundstation.ui.panes.commands import buttons
+from groundstation.adapters.recorder import Recorder
+from groundstation.adapters.recorder.replay import Replay
+from groundstation.core.bus import Bus
+from groundstation.core.config import ServeSettings, SessionConfig
+from groundstation.core.mission.model import Mission
+from groundstation.core.state_table import CommandRefused, allowed, require
+from groundstation.programs.apps.service import create_app
+from groundstation.service.session.commands import Commands
+from groundstation.service.session.machine import Machine
+from groundstation.service.session.process import FlightClient
+from groundstation.service.ui.client import ApiClient, Refused
+from groundstation.service.ui.panes.commands import buttons
 from protocols.commands import COMMANDS, EMERGENCY_STOP, CommandSpec
 from protocols.messages import Battery
 from protocols.states import BatteryState, SessionState

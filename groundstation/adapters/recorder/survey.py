@@ -1,0 +1,155 @@
+"""A recorded flight's survey: the log's poses, ToF ranges and thermal frames fed to the station's
+own `SurveyMapper` in the order they were recorded (the live map's code path), the roofs found,
+and the products written: `thermal_map.png`, `height_map.png`, `roofs.csv` and `survey.json`.
+
+The grid is the flown mission's surveys' (cell and extent); a flight that flew no survey is mapped
+over where it flew, at 5 cm."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import msgspec
+import numpy as np
+from mcap.reader import make_reader
+
+from groundstation.adapters.recorder.check import LogError
+from groundstation.adapters.recorder.flight_log import UNREADABLE, FlightLog, read_flight
+from groundstation.adapters.recorder.progress import open_log
+from groundstation.core.mapping.grid import Grid
+from groundstation.core.mapping.mapper import SurveyMapper
+from groundstation.core.mapping.products import map_png, roof_table_csv
+from groundstation.core.mapping.roofs import RoofMatch, Roofs, against_world
+from groundstation.core.mission.survey import footprint_m
+from protocols.json_types import JsonObject
+from protocols.messages import FlightState, Telemetry, ThermalFrame
+from protocols.status import RoofOutline
+from protocols.world import covers
+
+CELL_M = 0.05  # a flight with no survey is mapped at the survey's default cell
+SPREAD_M = 0.6  # and its ToF samples spread this far (about a default survey's transect spacing)
+FILES = ("thermal_map.png", "height_map.png", "roofs.csv", "survey.json")
+
+
+@dataclass
+class SurveyResult:
+    log: FlightLog
+    mapper: SurveyMapper
+    roofs: Roofs
+    coverage_pct: float | None  # of the surveys' polygons, imaged; None: the flight flew no survey
+    surveyed_m2: float | None
+    matches: list[RoofMatch]
+
+    def summary(self) -> JsonObject:
+        g = self.mapper.grid
+        return {"log": self.log.path.name, "frames": self.mapper.frames_placed,
+                "frames_unplaced": self.mapper.frames_unplaced, "coverage_pct": self.coverage_pct,
+                "surveyed_m2": self.surveyed_m2, "cell_m": g.cell_m, "origin_m": [g.x0, g.y0], "cells": [g.nx, g.ny],
+                "roofs": [dataclasses.asdict(r) for r in self.roofs.roofs],
+                "world_roofs": [dataclasses.asdict(m) for m in self.matches]}
+
+
+def _mapper(log: FlightLog) -> SurveyMapper:
+    mapper = SurveyMapper.for_mission(log.mission) if log.mission is not None else None
+    if mapper is not None:
+        return mapper
+    x, y = log.values(FlightState, lambda m: m.x), log.values(FlightState, lambda m: m.y)
+    margin = footprint_m(float(np.nanmax(log.values(FlightState, lambda m: m.sep))))[1] / 2.0
+    return SurveyMapper(Grid.around((float(x.min()), float(y.min())), (float(x.max()), float(y.max())), CELL_M,
+                                    margin), SPREAD_M)
+
+
+def _feed(path: Path, mapper: SurveyMapper) -> None:
+    """The log's messages to the mapper as they were recorded: each pose with the ToF's range then."""
+    range_m = float("nan")
+    topics = [FlightState.TOPIC, Telemetry.TOPIC, ThermalFrame.TOPIC]
+    try:
+        with open_log(path) as f:
+            for _s, channel, message in make_reader(f).iter_messages(topics=topics, log_time_order=True):
+                if channel.message_encoding != "json":
+                    continue
+                m = msgspec.json.decode(message.data)
+                if channel.topic == Telemetry.TOPIC:
+                    range_m = m["zrange_mm"] / 1000.0
+                elif channel.topic == FlightState.TOPIC:
+                    mapper.pose(m["t_ns"], m["x"], m["y"], m["z"], m["yaw"], range_m)
+                else:
+                    celsius = np.asarray(m["celsius"], dtype=float).reshape(m["height"], m["width"])
+                    mapper.frame(m.get("first_chunk_t_ns") or m["t_ns"], celsius)
+    except UNREADABLE as exc:
+        raise LogError(f"{path}: cannot read it: {type(exc).__name__}: {exc}") from None
+
+
+def map_log(path: Path, warm_threshold_c: float | None = None,
+            world: tuple[RoofOutline, ...] = ()) -> SurveyResult:
+    """The survey of the flight in `path` (LogError naming the problem: not a flight, damaged, or
+    no thermal frame in it); with `world`, the roofs found against the world's."""
+    return map_flight(read_flight(path), warm_threshold_c, world)
+
+
+def map_flight(log: FlightLog, warm_threshold_c: float | None = None,
+               world: tuple[RoofOutline, ...] = ()) -> SurveyResult:
+    """`map_log` of a flight already read."""
+    path = log.path
+    mapper = _mapper(log)
+    _feed(path, mapper)
+    if mapper.frames_placed == 0:
+        raise LogError(f"{path}: no thermal frames to map ({mapper.frames_unplaced} with no pose near them): "
+                       "the vehicle flew without its thermal camera, or the log holds none")
+    roofs = mapper.roofs(warm_threshold_c)
+    xs, ys = mapper.grid.centres()
+    coverage = surveyed = None
+    inside = None
+    if log.mission is not None and log.mission.surveys:
+        inside = np.zeros(mapper.grid.shape, bool)
+        for s in log.mission.surveys:
+            inside |= covers(s.polygon, xs, ys)
+        surveyed = round(float(inside.sum() * mapper.grid.cell_area_m2), 2)
+        coverage = round(100.0 * float((np.isfinite(mapper.thermal.mean_c()) & inside).sum() / inside.sum()), 1)
+    matches = against_world(roofs, mapper.grid, [(r.name, r.corners) for r in world], inside) if world else []
+    return SurveyResult(log, mapper, roofs, coverage, surveyed, matches)
+
+
+def products(result: SurveyResult) -> dict[str, bytes]:
+    """The files a survey gives, by name."""
+    m = result.mapper
+    return {
+        "thermal_map.png": map_png(m.thermal.mean_c(), result.roofs, "C"),
+        "height_map.png": map_png(m.heights.filled(m.within_m)[0], result.roofs, "m"),
+        "roofs.csv": roof_table_csv(result.roofs.roofs, result.matches).encode(),
+        "survey.json": json.dumps(result.summary(), indent=1).encode(),
+    }
+
+
+@functools.lru_cache(maxsize=4)
+def _cached(path: Path, _stat: tuple[int, int], warm_threshold_c: float | None,
+            world: tuple[RoofOutline, ...]) -> dict[str, bytes]:
+    return products(map_log(path, warm_threshold_c, world))
+
+
+def log_products(path: Path, warm_threshold_c: float | None = None,
+                 world: tuple[RoofOutline, ...] = ()) -> dict[str, bytes]:
+    """`products(map_log(...))`, kept for the last few logs asked for (a file that changed is mapped
+    again): the API's survey of a log is asked for once per format."""
+    st = path.stat()
+    return _cached(path, (st.st_mtime_ns, st.st_size), warm_threshold_c, world)
+
+
+def write_products(result: SurveyResult, out_dir: Path) -> list[Path]:
+    """The products into `out_dir` (made if missing); LogError, with nothing written, if any of
+    them is there already."""
+    there = [out_dir / name for name in FILES if (out_dir / name).exists()]
+    if there:
+        raise LogError(f"{there[0]} exists already: nothing was overwritten (choose another -o DIR)")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, data in products(result).items():
+        tmp = out_dir / f".{name}.part"
+        tmp.write_bytes(data)
+        tmp.replace(out_dir / name)
+        written.append(out_dir / name)
+    return written

@@ -1,0 +1,177 @@
+"""`beavis-gs serve`: the ground-station service (API + flight process) under uvicorn."""
+
+from __future__ import annotations
+
+import faulthandler
+import signal
+import socket
+import ssl
+import sys
+import webbrowser
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import uvicorn
+from fastapi import FastAPI
+
+from groundstation.adapters.recorder.check import LogError, verify
+from groundstation.core.config import (
+    BALLOON_DIAMETER_M,
+    Access,
+    ServeSettings,
+    SessionConfig,
+    default_data_dir,
+    is_loopback,
+)
+from groundstation.programs.apps.logs import unfinished_notice
+from groundstation.programs.apps.service import create_app
+
+PING_S = 3.0  # each WebSocket (a browser's page, a stream client) is pinged this often
+PONG_S = 5.0  # and dropped when it has not answered for this long
+
+
+def clear_text_warning(host: str, access: Access) -> str | None:
+    """What `serve` warns of when it listens beyond this machine without TLS."""
+    if is_loopback(host) or access.tls:
+        return None
+    return (f"beavis-gs: warning: serving on {host} without TLS: the token and the flight travel in clear over the "
+            "network (give --tls-cert and --tls-key)")
+
+
+def _check_tls(access: Access) -> None:
+    """Both halves of TLS or neither, each a file that loads: a clear refusal before anything starts."""
+    if (access.tls_cert is None) != (access.tls_key is None):
+        raise SystemExit("beavis-gs: --tls-cert and --tls-key go together")
+    if access.tls_cert is None or access.tls_key is None:
+        return
+    try:
+        ssl.create_default_context(ssl.Purpose.CLIENT_AUTH).load_cert_chain(access.tls_cert, access.tls_key)
+    except (OSError, ssl.SSLError) as exc:
+        raise SystemExit(f"beavis-gs: cannot use the TLS certificate {access.tls_cert} with the key "
+                         f"{access.tls_key}: {exc}") from None
+
+
+def _listen(host: str, port: int) -> socket.socket:
+    """The listening socket, bound before uvicorn starts, so that port 0's choice can be printed."""
+    try:
+        sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind((host, port))
+    except OSError as exc:
+        raise SystemExit(f"beavis-gs: cannot listen on {host}:{port}: {exc.strerror}") from None
+    return sock
+
+
+def _announce(server: uvicorn.Server, app: FastAPI, url: str, log_dir: str | None, open_browser: bool) -> None:
+    """Print the URL once the vehicle answered and the socket is served (scripts wait for that line);
+    with `open_browser`, open the user's browser there, so it starts like a desktop app."""
+    original = server.startup
+
+    async def startup(sockets: list[socket.socket] | None = None) -> None:
+        await original(sockets=sockets)
+        if server.started:
+            if app.state.foxglove_url is not None:  # (before the serving line, which scripts wait for)
+                print(f"beavis-gs: foxglove on {app.state.foxglove_url} (read-only, no authentication)", flush=True)
+            replay = app.state.station.replay
+            waiting = "" if app.state.vehicle_connected else ", not reachable yet: retrying"
+            if replay is not None:
+                print(f"beavis-gs: serving on {url} (REPLAY of {replay.path.name}, {replay.duration_s:.1f} s; "
+                      "no vehicle, no commands)", flush=True)
+            else:
+                camera = f", front camera {app.state.camera_uri}" if app.state.camera_uri else ""
+                print(f"beavis-gs: serving on {url} (vehicle {app.state.vehicle_uri}{waiting}{camera}, "
+                      f"logs in {log_dir})", flush=True)
+            if open_browser:
+                webbrowser.open(url)
+
+    server.startup = startup  # type: ignore[method-assign]
+
+
+def _clean_signals(server: uvicorn.Server) -> None:
+    """Ctrl-C or SIGTERM: a clean shutdown (flight process, emulator, the log's footer); a second
+    one forces it. (uvicorn's own handling re-raises the signal afterwards, which interrupts the
+    shutdown it just did and prints a traceback.)"""
+
+    @contextmanager
+    def signals() -> Iterator[None]:
+        def stop(*_: Any) -> None:
+            if server.should_exit:
+                server.force_exit = True
+            server.should_exit = True
+
+        old = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield
+        finally:
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
+
+    server.capture_signals = signals  # type: ignore[method-assign]
+
+
+def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None,
+          open_browser: bool = False, balloon_diameter_m: float = BALLOON_DIAMETER_M, foxglove_port: int | None = None,
+          foxglove_host: str = "127.0.0.1", replay: Path | None = None, replay_speed: float = 1.0,
+          access: Access | None = None, shadows: bool = True) -> int:
+    """The service; with `replay`, the same service showing that flight log instead of flying."""
+    faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
+    access = access or Access()
+    _check_tls(access)
+    if foxglove_port is not None and not is_loopback(foxglove_host) and not token:
+        raise SystemExit(
+            f"beavis-gs: refusing to serve Foxglove on {foxglove_host} without --token: the Foxglove protocol has no "
+            "authentication, so anyone on that network could watch the flight (keep --foxglove-host 127.0.0.1, or "
+            "pass --token to show this is a deliberate, token-protected deployment)"
+        )
+    if not is_loopback(host) and not token:
+        raise SystemExit(
+            f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
+            "vehicle (bind 127.0.0.1, or pass --token)"
+        )
+    warning = clear_text_warning(host, access)
+    if warning:
+        print(warning, file=sys.stderr, flush=True)
+    data_dir = data_dir or default_data_dir()
+    if session.log_dir is None:
+        session.log_dir = str(data_dir / "logs")
+    session.run_dir = str(data_dir / "run")  # (a restarted station finds its vehicle and flight process here)
+    notice = unfinished_notice(Path(session.log_dir)) if replay is None else None
+    if notice:
+        print(notice, file=sys.stderr, flush=True)
+    sock = _listen(host, port)
+    shown, bound = f"[{host}]" if ":" in host else host, sock.getsockname()[1]
+    scheme = "https" if access.tls else "http"
+    url = f"{scheme}://{shown}:{bound}/"
+    # The UI calls the API as any client would: over loopback when the service listens on every address.
+    local = url if host not in ("0.0.0.0", "::") else f"{scheme}://127.0.0.1:{bound}/"
+    app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token, api_url=local.rstrip("/"),
+                                     balloon_diameter_m=balloon_diameter_m, foxglove_port=foxglove_port,
+                                     foxglove_host=foxglove_host, replay=replay, replay_speed=replay_speed,
+                                     bind_host=host, port=bound, access=access, shadows=shadows))
+    # A page that stops answering is dropped within PING_S + PONG_S (its lease goes with it: ui/view.py).
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio",
+                                           lifespan="on", timeout_graceful_shutdown=5, ws_ping_interval=PING_S,
+                                           ws_ping_timeout=PONG_S,
+                                           ssl_certfile=access.tls_cert, ssl_keyfile=access.tls_key))
+    _announce(server, app, url, session.log_dir, open_browser)
+    _clean_signals(server)
+    try:
+        server.run(sockets=[sock])
+    finally:
+        sock.close()
+    return 0 if server.started else 1
+
+
+def serve_replay(path: Path, host: str, port: int, data_dir: Path | None, token: str | None,
+                 open_browser: bool = False, balloon_diameter_m: float = BALLOON_DIAMETER_M, speed: float = 1.0,
+                 access: Access | None = None, shadows: bool = True) -> int:
+    """`beavis-gs replay`: the service showing the flight log at `path`, which is checked whole first
+    (a bad file is named, not a failed start-up)."""
+    try:
+        verify(path)
+    except LogError as exc:
+        raise SystemExit(f"beavis-gs: replay: {exc}") from None
+    return serve(host, port, SessionConfig(log_dir=None), data_dir, token, open_browser, balloon_diameter_m,
+                 replay=path, replay_speed=speed, access=access, shadows=shadows)

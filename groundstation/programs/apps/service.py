@@ -1,0 +1,167 @@
+"""The service put together: the REST and WebSocket API under /api/v1 behind its guard, and in its
+lifespan the recorder, the live Foxglove bridge, the flight process (or a replay) and the browser
+UI, started with it and stopped with it; and how refusals become HTTP answers. Here, not in api/,
+because it is the one place that knows every room it joins (the API itself knows no UI).
+
+The session itself runs in the flight process; this process serves HTTP, records the bridged
+bus, and fans it out to WebSocket clients at the rate each asks for.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import sys
+from collections.abc import AsyncIterator
+from contextlib import AsyncExitStack, asynccontextmanager
+from dataclasses import replace
+
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse
+
+from groundstation.adapters.recorder import Recorder
+from groundstation.adapters.recorder.foxglove_live import BridgeError, LiveBridge
+from groundstation.adapters.recorder.metadata import Metadata, mission_metadata, station_metadata
+from groundstation.adapters.recorder.replay import Replay
+from groundstation.core import log_lines
+from groundstation.core.config import VERSION, ServeSettings
+from groundstation.core.mapping.live_survey import LiveSurvey
+from groundstation.core.mission.model import Mission, MissionError
+from groundstation.core.state_table import CommandRefused
+from groundstation.service.api.guard import Doors, Guard
+from groundstation.service.api.lease import LeaseRefused
+from groundstation.service.api.routers import (
+    commands,
+    emulated,
+    jobs,
+    lease,
+    logs,
+    missions,
+    params,
+    replay,
+    state,
+    stream,
+)
+from groundstation.service.api.station import Station
+from groundstation.service.session.boundary import FlightApi, FlightProcessError
+from groundstation.service.session.process import FlightClient, FlightProcess
+from groundstation.service.ui import relay
+from protocols.states import EventKind
+from protocols.status import VehicleSnapshot
+
+
+def create_app(settings: ServeSettings) -> FastAPI:
+    station = Station(settings)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        async with AsyncExitStack() as parts:  # each part closed in reverse, however far start-up got
+            parts.callback(log_lines.uninstall, log_lines.install(station.bus, "api"))
+            parts.callback(station.jobs.close)
+            _record(station, settings, parts)
+            if settings.replay is None:  # (a replay plays the recorded maps)
+                survey = LiveSurvey(station.bus, lambda mid: _stored(station, mid))
+                parts.push_async_callback(asyncio.to_thread, survey.close)
+            app.state.foxglove_url = _bridge(station, settings, parts)
+            flight, status = await _fly(station, settings, parts)
+            station.flight = flight
+            app.state.vehicle_uri = status.link.uri
+            app.state.camera_uri = status.camera_uri
+            app.state.vehicle_connected = status.link.connected or status.replay
+            if settings.api_url is not None:  # (the UI is the API's client: it needs the API's address)
+                from groundstation.service.ui.view import StationView
+
+                view = StationView(station, settings.api_url, settings.token, status.emulated,
+                                   settings.balloon_diameter_m, replay=status.replay, tls_cert=settings.access.tls_cert,
+                                   shadows=settings.shadows)
+                parts.push_async_callback(asyncio.to_thread, view.stop)
+                app.state.viser_port, app.state.viser_secret = view.port, view.secret
+            yield
+
+    app = FastAPI(
+        title="beavis-gs",
+        version=VERSION,
+        lifespan=lifespan,
+        docs_url=None,
+        redoc_url=None,
+        description="Ground station for BEAVIS. Control calls need the pilot lease (header X-Lease-Id); "
+        "with a token configured every call needs Authorization: Bearer <token>.",
+    )
+    app.state.station = station
+    app.state.viser_port = None
+    access = settings.access
+    app.add_middleware(Guard, doors=Doors.of(settings.bind_host, settings.port, access.tls, access.allowed_hosts,
+                                             access.allowed_origins))
+    app.state.foxglove_url = None
+    app.include_router(relay.page)
+    for module in (state, missions, commands, params, emulated, logs, jobs, lease, replay, stream):
+        app.include_router(module.routes)
+    app.include_router(commands.command_routes())
+    app.add_exception_handler(CommandRefused, _refused)
+    app.add_exception_handler(LeaseRefused, _refused)
+    app.add_exception_handler(FlightProcessError, _flight_gone)
+    return app
+
+
+def _stored(station: Station, mission_id: str) -> Mission | None:
+    try:
+        return station.store.get(mission_id)
+    except (KeyError, MissionError):
+        return None
+
+
+def _record(station: Station, settings: ServeSettings, parts: AsyncExitStack) -> None:
+    """The recorder, on the bridged bus (here, not in the flight process: its encoding and
+    compression would compete with the 100 Hz loop for that process's GIL). A replay records nothing."""
+    if settings.log_dir is None or settings.replay is not None:
+        return
+    recorder = Recorder(
+        station.bus, settings.log_dir, metadata=lambda: _metadata(station.flight),
+        mission=lambda mid: mission_metadata(mid, station.store.get(mid).model_dump_json()),
+        balloon_diameter_m=settings.balloon_diameter_m, camera_fps=settings.session.camera_record_fps,
+    )
+    parts.push_async_callback(asyncio.to_thread, recorder.close)
+
+
+def _bridge(station: Station, settings: ServeSettings, parts: AsyncExitStack) -> str | None:
+    """The live Foxglove bridge, beside the recorder on the same bus; its URL."""
+    if settings.foxglove_port is None:
+        return None
+    try:
+        bridge = LiveBridge(station.bus, settings.foxglove_host, settings.foxglove_port, settings.balloon_diameter_m,
+                            mission_json=lambda mid: station.store.get(mid).model_dump_json())
+    except BridgeError as exc:
+        print(f"beavis-gs: {exc}", file=sys.stderr, flush=True)
+        raise
+    parts.push_async_callback(asyncio.to_thread, bridge.close)
+    return bridge.url
+
+
+async def _fly(station: Station, settings: ServeSettings, parts: AsyncExitStack) -> tuple[FlightApi, VehicleSnapshot]:
+    """The flight process, or a replay in its place; and how it stands at start."""
+    if settings.replay is not None:
+        replay = await asyncio.to_thread(Replay, settings.replay, station.receive, settings.replay_speed)
+        parts.push_async_callback(asyncio.to_thread, replay.close)
+        station.replay = replay
+        return replay, replay.status()
+    try:
+        fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive,
+                                     on_event=lambda why: station.note(why, "station", EventKind.STATION))
+    except (CommandRefused, FlightProcessError) as exc:
+        print(f"beavis-gs: the vehicle is not reachable: {getattr(exc, 'reason', exc)}", file=sys.stderr, flush=True)
+        raise
+    parts.push_async_callback(asyncio.to_thread, fp.close)
+    return FlightClient(fp), fp.initial_status
+
+
+async def _refused(_request: Request, exc: Exception) -> JSONResponse:
+    """A command the session or the lease refused: its reason, with the status it names."""
+    assert isinstance(exc, CommandRefused | LeaseRefused)
+    return JSONResponse({"detail": exc.reason}, status_code=exc.status)
+
+
+async def _flight_gone(_request: Request, exc: Exception) -> JSONResponse:
+    return JSONResponse({"detail": str(exc)}, status_code=503)
+
+
+def _metadata(flight: FlightApi | None) -> Metadata:
+    return station_metadata() if flight is None else station_metadata(flight.status(), flight.params())

@@ -1,0 +1,54 @@
+"""`campaign altitude-step`: the paper's acrylic sheet: the ToF separation steps from 1.75 m to 0.75 m
+at t = 0.5 s; how long until the vehicle is back at 1.75 m above it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from firmware_bridge.plant import Plant
+from firmware_bridge.terrain import Box, Terrain
+from groundstation.core.flight.core import FlightCore
+from groundstation.programs.lockstep.campaigns.common import Progress, gusty
+from groundstation.programs.lockstep.harness import lockstep
+from groundstation.programs.lockstep.scenario import percentile, take_off_at
+
+STEP_FROM_M = 1.75
+STEP_TO_M = 0.75
+STEP_BAND_M = 0.10
+
+
+def run(n: int = 200, seed: int = 0, wind_mps: float = 0.5, progress: Progress = None) -> dict:
+    """The paper's acrylic sheet: at t = 0.5 s a 1 m tall sheet under the vehicle cuts the ToF
+    separation from 1.75 m to 0.75 m; time until the separation is back within 0.1 m of 1.75 m."""
+    settle_s = 15.0
+    t_step = settle_s + 0.5
+    sheet = Box(-3.0, 3.0, -3.0, 3.0, STEP_FROM_M - STEP_TO_M, appears_s=t_step)
+    plant = Plant(n, seed=seed, wind=gusty(wind_mps), terrain=Terrain([sheet]))
+    core = FlightCore(n, seed=seed + 1)
+    core.setpoints.follow_terrain[:] = True
+    back = np.full(n, np.nan)
+    min_sep = np.full(n, np.inf)
+
+    def hook(t: float, p: Plant, c: FlightCore) -> None:
+        take_off_at(c, t, STEP_FROM_M)
+        if t >= t_step:
+            sep = p.pos[:, 2] - p.floor_m
+            np.minimum(min_sep, sep, out=min_sep)
+            hit = np.isnan(back) & (np.abs(sep - STEP_FROM_M) <= STEP_BAND_M)
+            back[hit] = t - t_step
+
+    lockstep(plant, core, t_step + 10.0, hook, progress)
+    return {
+        "response_p50_s": percentile(back, 50),
+        "response_p90_s": percentile(back, 90),
+        "n": n,
+        "not_back_in_10_s": int(np.isnan(back).sum()),
+        "min_separation_m": round(float(min_sep.min()), 3),
+        # every trial's time back in the band (those never back are left out), for the campaign report's CDF
+        "response_times_s": sorted(round(float(v), 3) for v in back[np.isfinite(back)]),
+        "wind_mps": wind_mps,
+        "band_m": STEP_BAND_M,
+        "paper": {"response_p90_s": 2.1},
+    }
+
+

@@ -1,0 +1,135 @@
+"""`campaign thermal`: the paper's rooftop thermal survey (Sec. 6.1) flown in lockstep over random
+blocks (or the built-in one), each survey's map and roofs made by the station's own mapper and
+held against the world's truth: coverage of the roofs, the map's error, the leaks found, the
+roofs found in the height map and their areas, the survey's pace and energy beside its
+pre-flight estimate; with the paper's altitude step (1.75 m -> 0.75 m) from `altitude-step`."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from firmware_bridge.world import terrain
+from groundstation.core.mapping.roofs import against_world
+from groundstation.core.mission.energy import estimate_mission
+from groundstation.core.mission.model import Mission
+from groundstation.programs.lockstep.campaigns import altitude_step
+from groundstation.programs.lockstep.campaigns.common import Progress, gusty
+from groundstation.programs.lockstep.scenario import percentile
+from groundstation.programs.lockstep.survey_flight import SurveyRun, fly_survey
+from protocols.json_types import JsonObject
+from protocols.world import World, block, covers, outlines, random_world
+
+# Held above whatever is below, and so, over the ground, this high: above the tallest roof (1.2 m)
+# with room to spare. The ToF looks straight down: at a lower separation the vehicle would fly
+# into the side of a roof taller than it (in the first runs, at 0.75 m, it did).
+SEPARATION_M = 1.5
+SPEED_MPS = 0.5
+MARGIN_M = 0.3  # the polygon round the block's roofs
+LEAK_NEAR_M = 0.1  # a warm region whose centre is this near a leak's patch found it
+EDGE_CELLS = 3  # "away from an edge": this many cells (15 cm, a pixel's footprint at 1.5 m) clear of it
+STEP_TRIALS = 50
+PAPER = {"altitude_step_p90_s": 2.1, "sensor_accuracy_c": 1.0}
+TARGETS = {"altitude_step_p90_s": 2.1, "coverage_pct": 95.0, "map_rmse_c": 1.0, "leak_recall": 0.9,
+           "leak_precision": 0.9, "roof_area_error_pct": 10.0}
+
+
+def survey_mission(world: World) -> Mission:
+    """A survey of the block: the roofs' bounding box and a margin, after a climb above the start."""
+    pts = np.array([c for r in world.roofs for c in r.corners()])
+    (x0, y0), (x1, y1) = pts.min(axis=0) - MARGIN_M, pts.max(axis=0) + MARGIN_M
+    (wx0, wy0), (wx1, wy1) = world.walls.min, world.walls.max
+    x0, y0, x1, y1 = max(x0, wx0), max(y0, wy0), min(x1, wx1), min(y1, wy1)
+    return Mission.model_validate({
+        "name": "thermal survey", "geofence": {"min": [wx0, wy0, 0.0], "max": [wx1, wy1, world.walls.height_m]},
+        "recovery": [0.0, 0.0, 1.0], "waypoints": [{"x": 0.0, "y": 0.0, "z": 0.8}], "on_complete": "land",
+        "surveys": [{"polygon": [[x0, y0], [x1, y0], [x1, y1], [x0, y1]], "separation_m": SEPARATION_M,
+                     "speed_mps": SPEED_MPS, "after_waypoint": 1}]})
+
+
+def _truth(world: World, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The top surface's temperature at each cell, and which cells are roof."""
+    temp, roof = np.full(xs.shape, world.ground_c), np.zeros(xs.shape, bool)
+    for b in terrain(world).boxes:
+        temp = np.where(b.covers(xs, ys), world.ground_c if b.temp_c is None else b.temp_c, temp)
+    for r in world.roofs:
+        roof |= r.covers(xs, ys)
+    return temp, roof
+
+
+def score(world: World, mission: Mission, flown: SurveyRun) -> JsonObject:
+    """One survey's figures against the world's truth."""
+    m = flown.mapper
+    xs, ys = m.grid.centres()
+    inside = covers(mission.surveys[0].polygon, xs, ys)
+    temp_true, roof = _truth(world, xs, ys)
+    temp = m.thermal.mean_c()
+    imaged = roof & inside & np.isfinite(temp)
+    # The cells a pixel's footprint away from any edge (roof, leak): where no pixel mixes two surfaces.
+    uniform = cv2.erode((np.abs(np.diff(temp_true, axis=0, prepend=temp_true[:1])) +
+                         np.abs(np.diff(temp_true, axis=1, prepend=temp_true[:, :1])) == 0).astype(np.uint8),
+                        np.ones((2 * EDGE_CELLS + 1, 2 * EDGE_CELLS + 1), np.uint8)).astype(bool) & imaged
+    found = m.roofs()
+    matches = against_world(found, m.grid, [(o.name, o.corners) for o in outlines(world)], inside)
+    leaks = [(lk.x, lk.y, lk.size_m / 2.0) for r in world.roofs for lk in r.leaks]
+    regions = [w for r in found.roofs for w in r.warm_regions]
+    near = [[abs(w.x_m - x) <= h + LEAK_NEAR_M and abs(w.y_m - y) <= h + LEAK_NEAR_M for x, y, h in leaks]
+            for w in regions]
+    roof_m2 = float((roof & inside).sum() * m.grid.cell_area_m2)
+    return {
+        "coverage_pct": 100.0 * float(imaged.sum() / max((roof & inside).sum(), 1)),
+        "map_rmse_c": float(np.sqrt(np.mean((temp - temp_true)[imaged] ** 2))) if imaged.any() else math.nan,
+        "map_rmse_away_from_edges_c": float(np.sqrt(np.mean((temp - temp_true)[uniform] ** 2)))
+        if uniform.any() else math.nan,
+        "leaks": len(leaks), "leaks_found": sum(any(n[i] for n in near) for i in range(len(leaks))),
+        "regions": len(regions), "regions_on_a_leak": sum(any(n) for n in near),
+        "roofs": len(matches), "roofs_found": sum(x.found is not None for x in matches),
+        "area_errors_pct": [abs(x.area_error_pct) for x in matches if x.area_error_pct is not None],
+        "roof_m2": roof_m2, "flight_s": flown.run.flight_time_s, "energy_mAh": flown.run.energy_mAh,
+        "predicted_mAh": estimate_mission(mission, 100.0).energy_mAh,
+    }
+
+
+def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = None,
+        world: str = "random") -> JsonObject:
+    """`n` surveys, each over `random:SEED+i` (or the built-in `block` each time)."""
+    if world not in ("random", "block"):
+        raise ValueError(f"--world takes random or block for a campaign, got {world!r}")
+    trials = []
+    for i in range(n):
+        w = block() if world == "block" else random_world(seed + i)
+        mission = survey_mission(w)
+        part = None if progress is None else (lambda f, i=i: progress((i + f) / (n + 1)))
+        trials.append(score(w, mission, fly_survey(mission, w, seed=seed + i, wind=gusty(wind_mps), progress=part)))
+    step = altitude_step.run(n=STEP_TRIALS, seed=seed, wind_mps=wind_mps)
+    if progress is not None:
+        progress(1.0)
+    return _summary(trials, step, n, seed, wind_mps, world)
+
+
+def _summary(trials: list[JsonObject], step: JsonObject, n: int, seed: int, wind_mps: float,
+             world: str) -> JsonObject:
+    leaks, regions = sum(t["leaks"] for t in trials), sum(t["regions"] for t in trials)
+    errors = np.array([e for t in trials for e in t["area_errors_pct"]])
+    roof_m2, flight_s = sum(t["roof_m2"] for t in trials), sum(t["flight_s"] for t in trials)
+    out = {
+        "altitude_step_p90_s": step["response_p90_s"],
+        "coverage_pct": round(min(t["coverage_pct"] for t in trials), 1),
+        "map_rmse_c": round(max(t["map_rmse_c"] for t in trials), 3),
+        "map_rmse_away_from_edges_c": round(max(t["map_rmse_away_from_edges_c"] for t in trials), 3),
+        "leak_recall": round(sum(t["leaks_found"] for t in trials) / leaks, 3) if leaks else None,
+        "leak_precision": round(sum(t["regions_on_a_leak"] for t in trials) / regions, 3) if regions else None,
+        "roof_area_error_pct": percentile(errors, 50),
+        "roofs_found_pct": round(100.0 * sum(t["roofs_found"] for t in trials) / sum(t["roofs"] for t in trials), 1),
+        "minutes_per_100_m2": round(flight_s / 60.0 / roof_m2 * 100.0, 2),
+        "energy_mAh_per_survey": round(sum(t["energy_mAh"] for t in trials) / n, 1),
+        "predicted_mAh_per_survey": round(sum(t["predicted_mAh"] for t in trials) / n, 1),
+        "n": n, "seed": seed, "wind_mps": wind_mps, "world": world,
+        "trials": [{k: (round(v, 3) if isinstance(v, float) else v) for k, v in t.items()} for t in trials],
+        "paper": PAPER, "targets": TARGETS,
+    }
+    out["met"] = {k: out[k] is not None and (out[k] >= v if k in ("coverage_pct", "leak_recall", "leak_precision")
+                                              else out[k] <= v) for k, v in TARGETS.items()}
+    return out

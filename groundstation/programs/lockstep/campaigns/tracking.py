@@ -1,0 +1,129 @@
+"""`campaign tracking`: the paper's people tracking (Sec. 6.1, Fig. 14) flown in lockstep: a person
+walks 20 m at 1 m/s (trial 0: the paper's straight walk, away and across; later trials: random
+walks), the emulated AI-deck's frames rendered from the true pose, the station's own HOG detector,
+tracker and follow law on them. Errors as the paper measures them: the detected person's centre
+from the frame's, as a share of the frame's width (lateral) and height. Beside it, the same
+flights with the renderer's own boxes for a detector (the ideal one), and the detector's recall on
+the rendered frames beside its recall on real photographs (Debian's opencv-doc, labelled by hand).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from firmware_bridge.people import Person, person_like, random_walk, straight_walk
+from groundstation.core.tracking.detector import HogDetector, recall
+from groundstation.core.tracking.photos import PhotosMissing, on_photos, photo_dir
+from groundstation.programs.lockstep.campaigns.common import Progress, beside
+from groundstation.programs.lockstep.scenario import CALIBRATE_S, percentile
+from groundstation.programs.lockstep.tracking_flight import CLIMB_S, TrackingFlight, fly_tracking
+from protocols.json_types import JsonObject
+from protocols.world import Walls, World
+
+WALK_M, WALK_MPS = 20.0, 1.0
+START_M = 2.5  # the person's start, ahead of the vehicle
+ACROSS_RAD = math.radians(40.0)  # the paper's walk: away from the vehicle, and across its view at this angle
+WORLD = World(walls=Walls(min=(-8.0, -14.0), max=(30.0, 14.0), height_m=4.0))
+PAPER = {"lateral_error_p90_pct": 12.5, "height_error_p90_pct": 21.0, "success_pct": 80.0}
+TARGETS = {"lateral_error_p90_pct": 10.0, "height_error_p90_pct": 15.0}
+SEEN_FOR_RECALL = 0.8  # a rendered person counts for the recall when this much of them shows
+
+
+def _people(trial: int, seed: int) -> list[Person]:
+    rng = np.random.default_rng([seed, trial, 77])
+    walk_start = CALIBRATE_S + CLIMB_S
+    if trial == 0:
+        walk = straight_walk((START_M, 0.0), ACROSS_RAD, WALK_M, WALK_MPS, walk_start)
+    else:
+        walk = random_walk(rng, (1.0, -6.0), (20.0, 6.0), legs=6, speed_mps=WALK_MPS, start_s=walk_start)
+        first = (START_M, float(rng.uniform(-1.0, 1.0)))
+        walk = type(walk)((first, *walk.corners), walk.speed_mps, walk.start_s)
+    return [person_like(1, walk, rng)]
+
+
+def _fly(trial: int, seed: int, ideal: bool) -> TrackingFlight:
+    return fly_tracking(_people(trial, seed), 1, WALK_M / WALK_MPS, WORLD, seed=seed + trial, ideal=ideal)
+
+
+def _fly_all(n: int, seed: int, ideal: bool) -> list[TrackingFlight]:
+    return [_fly(i, seed, ideal) for i in range(n)]
+
+
+def _figures(flights: list[TrackingFlight]) -> JsonObject:
+    frames = [f for fl in flights for f in fl.frames]
+    lateral = [100 * abs(f.lateral) for f in frames if f.lateral is not None]
+    height = [100 * abs(f.height) for f in frames if f.height is not None]
+    true_lat = [100 * abs(f.true_lateral) for f in frames if f.true_lateral is not None]
+    true_h = [100 * abs(f.true_height) for f in frames if f.true_height is not None]
+    latency = [f.frame_to_command_ms for f in frames if f.frame_to_command_ms is not None]
+    ms = [f.detector_ms for f in frames]
+
+    def p(values: list[float], q: float) -> float | None:
+        value = percentile(np.asarray(values, dtype=float), q) if values else None
+        return None if value is None else round(value, 2)
+
+    return {
+        "lateral_error_p90_pct": p(lateral, 90), "height_error_p90_pct": p(height, 90),
+        "lateral_error_truth_p90_pct": p(true_lat, 90), "height_error_truth_p90_pct": p(true_h, 90),
+        "measured_frames_pct": round(100 * len(lateral) / max(1, len(frames)), 1),
+        "target_in_view_pct": round(100 * sum(f.in_view for f in frames) / max(1, len(frames)), 1),
+        "track_lost_count": sum(fl.lost_count for fl in flights),
+        "success_pct": round(100 * sum(_succeeded(fl) for fl in flights) / len(flights), 1),
+        "final_distance_m": [round(fl.final_distance_m, 2) for fl in flights],
+        "detector_ms_p50": p(ms, 50), "detector_ms_p95": p(ms, 95), "frame_to_command_ms_p95": p(latency, 95),
+        "lateral_error_cdf_pct": _cdf(lateral), "height_error_cdf_pct": _cdf(height),
+    }
+
+
+def _succeeded(flight: TrackingFlight) -> bool:
+    """The walk tracked to its end: the person in view for 90 % of it, the track never lost."""
+    shown = sum(f.in_view for f in flight.frames) / max(1, len(flight.frames))
+    return shown >= 0.9 and flight.lost_count == 0
+
+
+def _cdf(values: list[float]) -> list[list[float]]:
+    """Twenty points of the errors' CDF: [error %, share]."""
+    if not values:
+        return []
+    v = np.sort(values)
+    idx = np.linspace(0, len(v) - 1, 20).round().astype(int)
+    return [[round(float(v[i]), 2), round((i + 1) / len(v), 3)] for i in idx]
+
+
+def _recall_rendered(flights: list[TrackingFlight]) -> float | None:
+    found, boxes = [], []
+    for f in (f for fl in flights for f in fl.frames):
+        if f.seen is not None and f.seen.visible_fraction >= SEEN_FOR_RECALL:
+            found.append(f.detections)
+            boxes.append([f.seen.box])
+    value = recall(found, boxes)
+    return None if math.isnan(value) else round(value, 3)
+
+
+def _recall_photos(photos: str | None) -> tuple[float | None, str]:
+    try:
+        directory = photo_dir(photos)
+    except PhotosMissing as exc:
+        return None, str(exc)
+    return round(on_photos(HogDetector(), directory)[0], 3), str(directory)
+
+
+def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = None,
+        photos: str | None = None) -> JsonObject:
+    if wind_mps:
+        raise ValueError("the tracking campaign flies in still air (indoors, as the paper's)")
+    flights, ideal = beside(lambda: _fly_all(n, seed, False), _fly_all, n, seed, True)
+    ours, best = _figures(flights), _figures(ideal)
+    photo_recall, where = _recall_photos(photos)
+    out: JsonObject = {
+        "campaign": "tracking", "n": n, "seed": seed, "walk_m": WALK_M, "walk_mps": WALK_MPS,
+        "detector": "hog", **ours,
+        "ideal_detector": best,
+        "detector_recall_rendered": _recall_rendered(flights),
+        "detector_recall_photos": photo_recall, "photos": where,
+        "paper": PAPER, "targets": TARGETS,
+    }
+    out["met"] = {k: ours[k] is not None and ours[k] <= v for k, v in TARGETS.items()}
+    return out

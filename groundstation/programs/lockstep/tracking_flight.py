@@ -1,0 +1,146 @@
+"""A tracking flight in lockstep: the vehicle up at its height, a person walking, the AI-deck's
+frames rendered from the plant's true pose at the camera's rate, the station's own detector,
+tracker and follow law on them, steering from the estimate as the live session does (the tracking
+campaign, no sockets).
+
+A command reaches the flight core the detector's measured time after its frame (plus the frame's
+crossing, FRAME_CROSSING_S), as it would live; with `ideal`, the renderer's own box of the person
+stands in for the detector (no detector time), to part the controller's share of the error from
+the detector's.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from firmware_bridge.front_camera import FrontCamera, FrontCameraParams, Seen
+from firmware_bridge.people import Person
+from firmware_bridge.plant import Plant
+from groundstation.core.flight.command import Command, apply_command
+from groundstation.core.flight.controller import Mode
+from groundstation.core.flight.core import FlightCore
+from groundstation.core.tracking.detector import PERSON_IN_WINDOW, Detection, HogDetector, timed
+from groundstation.core.tracking.follow import STEER_WITHIN_S, FollowSettings, Pursuit, errors
+from groundstation.core.tracking.tracker import BoxTracker
+from groundstation.programs.lockstep.harness import DT
+from groundstation.programs.lockstep.scenario import CALIBRATE_S
+from protocols.world import World
+
+FRAME_CROSSING_S = 0.02  # a 13 kB JPEG over the deck's Wi-Fi to the station
+HEIGHT_M = 1.0
+CLIMB_S = 6.0  # from take-off to the walk's start
+
+
+@dataclass
+class FrameRecord:
+    """One frame of the walk: the errors measured (None where the detector had no box of the
+    target), the truth's, and the detector's time."""
+
+    t_s: float
+    lateral: float | None  # the detected target's centre from the frame's, a fraction of its width
+    height: float | None
+    true_lateral: float | None  # the renderer's box of the person, where it shows
+    true_height: float | None
+    in_view: bool
+    detector_ms: float
+    frame_to_command_ms: float | None
+    seen: Seen | None
+    detections: list[Detection] = field(default_factory=list)
+
+
+@dataclass
+class TrackingFlight:
+    frames: list[FrameRecord]
+    lost_count: int
+    final_distance_m: float
+
+
+def ideal_detections(seen: list[Seen]) -> list[Detection]:
+    """The renderer's boxes as a detector's windows (the person PERSON_IN_WINDOW of its height)."""
+    out = []
+    for s in seen:
+        x0, y0, x1, y1 = s.box
+        cx, cy, h = (x0 + x1) / 2, (y0 + y1) / 2, (y1 - y0) / PERSON_IN_WINDOW
+        out.append(Detection((cx - h / 4, cy - h / 2, cx + h / 4, cy + h / 2), 1.0))
+    return out
+
+
+def fly_tracking(people: list[Person], target_id: int, walk_s: float, world: World, *, seed: int = 0,
+                 ideal: bool = False, fps: float = 15.0, settings: FollowSettings | None = None,
+                 progress: Callable[[float], None] | None = None) -> TrackingFlight:
+    """Up to HEIGHT_M at the origin facing +x, then tracking the largest person for `walk_s`; the
+    walk's clock starts at CALIBRATE_S + CLIMB_S (people's walks are given in that time)."""
+    plant, core = Plant(1, seed=seed), FlightCore(1, seed=seed)
+    camera = FrontCamera(FrontCameraParams(rate_hz=fps), world, np.random.default_rng([seed, 1010]))
+    detector = None if ideal else HogDetector()
+    tracker, pursuit = BoxTracker(), Pursuit(settings or FollowSettings())
+    pwm = np.zeros((1, 4))
+    start = CALIBRATE_S + CLIMB_S
+    end = start + walk_s
+    next_frame = start - 1.0  # (a second of frames before the walk: the tracker finds the person)
+    pending: list[tuple[float, Command]] = []
+    frames: list[FrameRecord] = []
+    lost = 0
+    had_target = False
+    steps = int(end / DT)
+    for k in range(steps):
+        sample = plant.step(pwm, DT)
+        t = plant.t
+        if abs(t - CALIBRATE_S) < DT / 2:
+            apply_command(core, 0, Command(Mode.HOLD, (0.0, 0.0, HEIGHT_M), yaw_rad=0.0, speed_mps=0.5))
+        while pending and pending[0][0] <= t:
+            apply_command(core, 0, pending.pop(0)[1])
+        if t >= next_frame:
+            next_frame += 1.0 / fps
+            record, cmd = _frame(camera, detector, (tracker, pursuit), plant, core, people, target_id, t)
+            if cmd is not None and record.frame_to_command_ms is not None:
+                pending.append((t + record.frame_to_command_ms / 1000.0, cmd))
+            if t >= start:
+                frames.append(record)
+                lost += had_target and tracker.target_id is None
+            had_target = tracker.target_id is not None
+        pwm = core.step(sample)
+        if progress is not None and k % 200 == 0:
+            progress(k / steps)
+    x, y, *_ = plant.pos[0]
+    px, py, *_ = next(p for p in people if p.person_id == target_id).walk.at(plant.t)
+    return TrackingFlight(frames, lost, float(np.hypot(px - x, py - y)))
+
+
+def _frame(camera: FrontCamera, detector: HogDetector | None, chase: tuple[BoxTracker, Pursuit], plant: Plant,
+           core: FlightCore, people: list[Person], target_id: int, t: float) -> tuple[FrameRecord, Command | None]:
+    """One frame: rendered from the truth, seen by the detector, tracked, steered from the estimate
+    as the session's autopilot steers (tracking mode's `_on_detections`)."""
+    tracker, pursuit = chase
+    img, seen = camera.render(plant.pos[0], float(plant.psi[0]), t, people)
+    started = time.perf_counter()
+    if detector is None:
+        found, ms = ideal_detections(seen), 0.0
+    else:
+        found, ms = timed(detector, img, tracker.expected(t))
+    tracker.update(t, found)
+    if tracker.target_id is None:
+        tracker.choose_largest()
+    w, h = camera.p.width_px, camera.p.height_px
+    target_seen = next((s for s in seen if s.person_id == target_id), None)
+    true = errors(target_seen.box, w, h) if target_seen is not None else (None, None)
+    in_view = target_seen is not None and target_seen.visible_fraction > 0.5
+    track = tracker.target
+    detected = None
+    if track is not None:  # the detection the target's track took this frame: the paper's measure
+        detected = next((d for d in found if track.last_seen_s == t and d.centred_in(track.box)), None)
+    lateral, vertical = errors(detected.box, w, h) if detected is not None else (None, None)
+    s = core.state
+    pose = (float(s.x[0]), float(s.y[0]), float(s.z[0]), float(s.yaw[0]))
+    fresh = track is not None and t - track.last_seen_s <= STEER_WITHIN_S
+    go = pursuit.aim(t, pose, track.box if track is not None and fresh else None, (w, h),
+                     track is not None and track.last_seen_s == t)
+    speed = pursuit.settings.speed_mps
+    cmd = None if go is None else Command(Mode.GOTO, go.target, yaw_rad=go.yaw_rad, speed_mps=speed)
+    working_ms = 0.0 if detector is None else 1000.0 * (time.perf_counter() - started)  # (the ideal takes none)
+    latency = None if cmd is None else working_ms + 1000.0 * FRAME_CROSSING_S
+    return FrameRecord(t, lateral, vertical, true[0], true[1], in_view, ms, latency, target_seen, found), cmd

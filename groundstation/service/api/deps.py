@@ -1,0 +1,63 @@
+"""The API's dependencies: the bearer token, the pilot lease, and the station's parts, as FastAPI
+injects them into the routers."""
+
+from __future__ import annotations
+
+import secrets
+from typing import Annotated
+
+from fastapi import Depends, Header, HTTPException, Request, WebSocket
+
+from groundstation.service.api.station import Station
+from groundstation.service.session.boundary import FlightApi
+
+
+def get_station(request: Request) -> Station:
+    station: Station = request.app.state.station
+    return station
+
+
+StationDep = Annotated[Station, Depends(get_station)]
+
+
+def authorized(station: Station, authorization: str | None) -> bool:
+    token = station.settings.token
+    if token is None:
+        return True
+    scheme, _, given = (authorization or "").partition(" ")
+    return scheme.lower() == "bearer" and secrets.compare_digest(given.strip().encode(), token.encode())
+
+
+BROWSER_COOKIE = "beavis_token"  # what a browser that opened /?token= carries instead of the header
+
+
+def auth(request: Request, station: StationDep, authorization: Annotated[str | None, Header()] = None) -> None:
+    """The bearer token, or the browser's cookie of it (a download link can set no header)."""
+    cookie = request.cookies.get(BROWSER_COOKIE)
+    if not authorized(station, authorization) and not (cookie and authorized(station, f"Bearer {cookie}")):
+        raise HTTPException(401, "missing or wrong bearer token", headers={"WWW-Authenticate": "Bearer"})
+
+
+def ws_authorized(ws: WebSocket, token: str | None) -> bool:
+    """The WebSocket takes the token as a header or, for browsers (which cannot set one), ?token=
+    or the station's page's cookie of it (the guard has checked the Origin by then)."""
+    station: Station = ws.app.state.station
+    cookie = ws.cookies.get(BROWSER_COOKIE)
+    return (authorized(station, ws.headers.get("authorization") or (f"Bearer {token}" if token else None))
+            or bool(cookie and authorized(station, f"Bearer {cookie}")))
+
+
+def pilot(station: StationDep,
+          x_lease_id: Annotated[str | None, Header(description="the lease_id from POST /api/v1/lease")] = None) -> str:
+    """The pilot holding the lease this call carries (LeaseRefused otherwise)."""
+    return station.lease.check(x_lease_id)
+
+
+def get_flight(station: StationDep) -> FlightApi:
+    if station.flight is None:
+        raise HTTPException(503, "the flight session is not running")
+    return station.flight
+
+
+Pilot = Annotated[str, Depends(pilot)]
+FlightApiDep = Annotated[FlightApi, Depends(get_flight)]

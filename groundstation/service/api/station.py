@@ -1,0 +1,66 @@
+"""What the API process keeps: its own bus, onto which the flight process's traffic is published as
+it arrives (the recorder and the WebSocket clients subscribe there), the recent session events,
+the pilot lease, the mission store, and the client of the flight session."""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+
+from groundstation.adapters.recorder.replay import Replay
+from groundstation.core.bus import Bus
+from groundstation.core.config import ServeSettings
+from groundstation.core.mission.model import Mission
+from groundstation.core.mission.store import MissionStore
+from groundstation.service.api.jobs import Jobs
+from groundstation.service.api.lease import Lease
+from groundstation.service.session.boundary import FlightApi
+from protocols.messages import Message, MissionEdit, SessionEvent, severity_of
+from protocols.states import EventKind, SessionState
+
+EVENT_HISTORY = 500
+
+
+class Station:
+    def __init__(self, settings: ServeSettings) -> None:
+        self.settings = settings
+        self.bus = Bus()
+        self.lease = Lease()
+        self.store = MissionStore(settings.data_dir / "missions")
+        self.jobs = Jobs()
+        self.events: deque[SessionEvent] = deque(maxlen=EVENT_HISTORY)
+        self.flight: FlightApi | None = None  # set once the flight process answers
+        self.replay: Replay | None = None  # set when the "flight" is a replay of a log
+        self.bus.on(SessionEvent, self.events.append)
+
+    def receive(self, batch: list[tuple[str, Message]]) -> None:
+        """A batch of the flight process's bus traffic (from the bridge's reader thread)."""
+        for _topic, msg in batch:
+            self.bus.publish(msg)
+
+    def edited(self, action: str, mission_id: str, mission: Mission | None) -> None:
+        """A change to the mission store, on the bus (so into the log)."""
+        self.bus.publish(MissionEdit(t_ns=time.monotonic_ns(), mission_id=mission_id, action=action,
+                                     mission_json=mission.model_dump_json() if mission is not None else ""))
+
+    def pilot_gone(self, lease_id: str | None, why: str) -> None:
+        """The page or connection holding lease `lease_id` went away: the lease is free at once (an
+        observer may take over) and the session does its pilot-lost action. A lease that is no
+        longer that one (released, or taken over) is left alone."""
+        holder = self.lease.drop(lease_id)
+        if holder is None:
+            return
+        self.note(f"the pilot's lease is free: {holder.pilot} {why}", holder.pilot, EventKind.LEASE)
+        if self.flight is not None:
+            try:
+                self.flight.pilot_lost(holder.pilot, why)
+            except Exception as exc:  # noqa: BLE001 - (the flight process restarting): said, never raised
+                self.note(f"the pilot-lost action could not be started: {exc}", "station", EventKind.LEASE)
+
+    def note(self, reason: str, by: str, kind: EventKind) -> None:
+        """A session event of the API's own (a lease taken over), in whatever state the session is
+        (disconnected until the flight process has said)."""
+        last = self.bus.latest(SessionEvent)
+        state = last.to_state if last else SessionState.DISCONNECTED
+        self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=state, to_state=state, reason=reason, by=by,
+                                      kind=kind, severity=severity_of(kind, state, reason)))

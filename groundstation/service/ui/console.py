@@ -1,0 +1,102 @@
+"""One browser's cockpit: the EMERGENCY STOP, the lease and the camera above four tabs
+(QGroundControl's Fly / Plan / Analyze views, for this vehicle): **Fly** (commands, the flight's
+numbers, battery, altitude, duty cycle, thermal camera, faults, link, and the emulated world's
+injections), **Plan** (the mission editor and the stored missions), **Logs** (logs, reports,
+export, recovery) and **Vehicle** (parameters, the station); a replay's controls above them all.
+The plan stays in the scene on every tab; the status bar (`web/overlay.html`) stays on top of
+every one. Controls act through the REST API with this browser's own lease; an observer sees
+everything and its controls stay disabled."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import viser
+
+from groundstation.service.ui.camera import CameraPresets
+from groundstation.service.ui.client import ApiClient
+from groundstation.service.ui.cockpit import Cockpit, Listed, Now, Pane
+from groundstation.service.ui.panes.altitude import AltitudePane
+from groundstation.service.ui.panes.battery import BatteryPane
+from groundstation.service.ui.panes.camera import CameraPane
+from groundstation.service.ui.panes.commands import CommandsPane
+from groundstation.service.ui.panes.duty import DutyPane
+from groundstation.service.ui.panes.faults import FaultsPane
+from groundstation.service.ui.panes.flight import FlightPane
+from groundstation.service.ui.panes.inject import InjectPane
+from groundstation.service.ui.panes.link import LinkPane
+from groundstation.service.ui.panes.logs import LogsPane
+from groundstation.service.ui.panes.mission import MissionPane
+from groundstation.service.ui.panes.parameters import ParametersPane
+from groundstation.service.ui.panes.replay import ReplayPane
+from groundstation.service.ui.panes.station import StationPane
+from groundstation.service.ui.panes.survey import SurveyPane
+from groundstation.service.ui.panes.thermal import ThermalPane
+from groundstation.service.ui.scene import Scene
+from protocols.commands import EMERGENCY_STOP
+
+TABS = ("Fly", "Plan", "Logs", "Vehicle")
+
+
+class Console:
+    """The cockpit of one connected browser."""
+
+    def __init__(self, client: viser.ClientHandle, api: ApiClient, scene: Scene, emulated: bool,
+                 replay: bool = False) -> None:
+        self.client, self.api = client, api
+        self.cockpit = c = Cockpit(client, api)
+        gui = client.gui
+        self.stop = gui.add_button("EMERGENCY STOP", color="red", hint="motors off and disarmed at once: BEAVIS floats")
+        self.stop.on_click(lambda _: c.attempt(lambda: api.command(EMERGENCY_STOP)))
+        self.lease = gui.add_markdown("observing")
+        self.take = gui.add_button("Take control", hint="take the pilot lease (the pilot who holds it is told)")
+        self.take.on_click(lambda _: c.attempt(api.take_over))
+        self.camera = CameraPresets(c, scene)
+        self.replay = ReplayPane(c) if replay else None  # (above the tabs: in a replay it is the one control)
+        tabs = gui.add_tab_group()
+        fly, plan, logs, vehicle = (tabs.add_tab(name) for name in TABS)
+        with plan:
+            self.mission = MissionPane(c)
+        with fly:
+            self.commands = CommandsPane(c, self.mission.editor)
+            panes: list[Pane] = [self.commands, FlightPane(c), BatteryPane(c), AltitudePane(c), DutyPane(c),
+                                 ThermalPane(c), CameraPane(c), SurveyPane(c), FaultsPane(c), LinkPane(c)]
+            if emulated:
+                panes.append(InjectPane(c))
+        with logs:
+            self.logs = LogsPane(c)
+        with vehicle:
+            self.params = ParametersPane(c)
+            self.station = StationPane(c, scene)
+        self.panes: list[Pane] = [*panes, self.mission, self.logs, self.params, self.station,
+                                  *([self.replay] if self.replay else [])]
+        self.listed: list[Listed] = [self.commands, self.mission, self.params, self.logs]
+        self._seen_t_ns = time.monotonic_ns()  # events before this browser came are history, not news
+        if self.replay is not None and self.replay.mission is not None:
+            self.mission.editor.show(self.replay.mission)  # (the flight's plan in the scene, as it was flown)
+
+    def refresh_lists(self) -> None:
+        """What is read from the API rather than the bus (every few seconds, on a thread of its own)."""
+        for pane in self.listed:
+            self.cockpit.attempt(pane.refresh)
+
+    def draw(self, now: Now, vehicle: np.ndarray) -> None:
+        c = self.cockpit
+        mine = now.pilot is not None and now.pilot == self.api.pilot and self.api.is_pilot and now.replay is None
+        c.mine = mine
+        self.lease.content = "**pilot** (you hold the lease)" if mine else (
+            f"observing: **{now.pilot}** holds the lease" if now.pilot else "observing: nobody holds the lease")
+        if now.replay is not None:
+            self.lease.content = "**REPLAY**: a recorded flight, no vehicle; every command is refused"
+        self.take.visible = not mine and now.replay is None
+        self.stop.disabled = not mine
+        for control in c.controls:
+            control.disabled = not mine
+        for ev in (e for e in now.events if e.t_ns > self._seen_t_ns):
+            c.toasts.event(ev)
+            self._seen_t_ns = ev.t_ns
+        for pane in self.panes:
+            pane.draw(now)
+        self.camera.draw(now, vehicle)
+

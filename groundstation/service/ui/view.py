@@ -1,0 +1,219 @@
+"""The browser UI: viser on loopback behind the API (relay.py gives it the station's one URL), in
+the API process, fed from that process's bus like every other consumer. The pose, the panes and
+the lists read from the API (missions, parameters, logs) are drawn on threads of their own, each
+on a fixed schedule from latest values; nothing here reaches the flight process but the API's
+calls (and, for the emulated vehicle's ghost, the truth it serves)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+import numpy as np
+import viser
+
+from groundstation.core.thermal import thermal_rgb
+from groundstation.service.api.station import Station
+from groundstation.service.ui.camera_layer import CameraLayer
+from groundstation.service.ui.client import ApiClient
+from groundstation.service.ui.cockpit import Now
+from groundstation.service.ui.console import Console
+from groundstation.service.ui.panes.camera import annotated
+from groundstation.service.ui.panes.faults import RESIDUALS_HZ, RESIDUALS_S, residual_series
+from groundstation.service.ui.panes.thermal import THERMAL_SCALE
+from groundstation.service.ui.relay import behind_relay
+from groundstation.service.ui.scene import TRAIL_HZ, Scene
+from groundstation.service.ui.survey_layer import SurveyLayer
+from protocols.control_lines import SimTruth
+from protocols.messages import (
+    AppHealth,
+    Battery,
+    CameraStats,
+    Detections,
+    DutyCycle,
+    FaultResiduals,
+    FaultStatus,
+    FlightState,
+    FrontFrame,
+    LinkEvent,
+    LinkHealth,
+    MissionStatus,
+    MotorCommandSent,
+    RecorderStatus,
+    SessionEvent,
+    Setpoint,
+    SurveyGrid,
+    SurveyStatus,
+    ThermalFrame,
+)
+from protocols.states import MissionState, SessionState
+
+T = TypeVar("T")
+
+# Drawn above the 30 Hz (pose) and 10 Hz (panes) a page must receive, for a late frame's sake.
+POSE_HZ = 40.0
+PANE_HZ = 12.5
+PLOT_S = 60.0
+PLOT_HZ = PANE_HZ  # (the altitude plot gains a sample at every refresh)
+LISTS_HZ = 0.5  # stored missions, parameters and logs: API calls, not bus messages
+
+
+class StationView:
+    def __init__(self, station: Station, api_url: str, token: str | None, emulated: bool,
+                 balloon_diameter_m: float, replay: bool = False, tls_cert: Path | None = None,
+                 shadows: bool = True) -> None:
+        self.station, self.api_url, self.token, self.emulated = station, api_url, token, emulated
+        self.tls_cert = tls_cert
+        self.replay = replay
+        # viser prints a banner whatever `verbose` says, and stdout is the station's (scripts read its URL line).
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server, self.secret = behind_relay(
+                lambda: viser.ViserServer(host="127.0.0.1", port=0, label="beavis-gs", verbose=False))
+        self.server.request_share_url = lambda verbose=True: None  # type: ignore[method-assign]  # no tunnel, ever
+        self.server.gui.configure_theme(show_share_button=False, show_logo=False, titlebar_content=None)
+        self.server.scene.configure_default_lights(cast_shadow=shadows)
+        self.server.initial_camera.position = (4.0, -4.0, 3.0)
+        self.server.initial_camera.look_at = (0.0, 0.0, 1.0)
+        self.scene = Scene(self.server, balloon_diameter_m)
+        self.survey = SurveyLayer(self.server.scene)
+        self.camera = CameraLayer(self.server.scene)
+        self.consoles: dict[int, Console] = {}
+        self._lock = threading.Lock()
+        self._altitude: deque[tuple[float, float, float, float]] = deque(maxlen=int(PLOT_S * PLOT_HZ))
+        self._residuals: deque[FaultResiduals] = deque(maxlen=int(RESIDUALS_S * RESIDUALS_HZ))
+        self._truth: SimTruth | None = None
+        self._thermal: tuple[int, np.ndarray] | None = None  # (frame id, as drawn)
+        self._front: tuple[int, int, np.ndarray | None] | None = None  # (frame id, detections' frame id, as drawn)
+        self._stop = threading.Event()
+        bus = station.bus
+        bus.on(FlightState, self._sample, interval_s=1.0 / PLOT_HZ)
+        bus.on(FlightState, self.scene.add_trail_point, interval_s=1.0 / TRAIL_HZ)
+        bus.on(FaultResiduals, self._residuals.append)
+        bus.on(SessionEvent, self._armed)
+        bus.on(SurveyGrid, self.survey.offer)
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+        self._threads = [threading.Thread(target=self._every, args=(POSE_HZ, self._pose), name="ui-pose", daemon=True),
+                         threading.Thread(target=self._every, args=(PANE_HZ, self._refresh), name="ui-panes",
+                                          daemon=True),  # (a slow pane refresh never holds up the pose)
+                         threading.Thread(target=self._every, args=(LISTS_HZ, self._refresh_lists), name="ui-lists",
+                                          daemon=True)]
+        for t in self._threads:
+            t.start()
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        console = Console(client, ApiClient(self.api_url, self.token, self.tls_cert), self.scene, self.emulated,
+                          self.replay)
+        with self._lock:
+            self.consoles[client.client_id] = console
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        """A page closed, or stopped answering the relay's pings: its lease goes with it."""
+        with self._lock:
+            console = self.consoles.pop(client.client_id, None)
+        if console is not None:
+            self.station.pilot_gone(console.api.lease_id, "closed the page or stopped answering")
+            console.api.close()
+
+    def _armed(self, ev: SessionEvent) -> None:
+        """A new flight: the whole flight's trail starts again."""
+        if ev.to_state == SessionState.ARMED and ev.from_state != SessionState.ARMED:
+            self.scene.new_flight()
+
+    def _sample(self, fs: FlightState) -> None:
+        sp = self.station.bus.latest(Setpoint)
+        self._altitude.append((fs.t_ns / 1e9, fs.sep, fs.z, sp.target[2] if sp is not None else float("nan")))
+
+    def _now(self) -> Now:
+        bus, flight = self.station.bus, self.station.flight
+        thermal = bus.latest(ThermalFrame)
+        if thermal is not None and (self._thermal is None or self._thermal[0] != thermal.frame_id):
+            self._thermal = (thermal.frame_id, thermal_rgb(thermal, THERMAL_SCALE))
+        frame, detections = bus.latest(FrontFrame), bus.latest(Detections)
+        if frame is not None:
+            seen = detections.frame_id if detections is not None else -1
+            if self._front is None or self._front[:2] != (frame.frame_id, seen):
+                self._front = (frame.frame_id, seen, annotated(frame, detections))
+        series = np.array(self._altitude) if self._altitude else np.zeros((1, 4))
+        holder = self.station.lease.holder
+        return Now(
+            snapshot=flight.status() if flight is not None else None, pilot=holder.pilot if holder else None,
+            flight=bus.latest(FlightState),
+            battery=bus.latest(Battery), duty=bus.latest(DutyCycle), fault=bus.latest(FaultStatus),
+            health=bus.latest(LinkHealth), link_event=bus.latest(LinkEvent),
+            mission=bus.latest(MissionStatus),
+            thermal=thermal, thermal_age_s=(time.monotonic_ns() - thermal.t_ns) / 1e9 if thermal else float("inf"),
+            thermal_rgb=self._thermal[1] if self._thermal else None, app=bus.latest(AppHealth),
+            altitude=tuple(np.ascontiguousarray(series[:, i] - (series[-1, 0] if i == 0 else 0.0)) for i in range(4)),
+            residuals=bus.latest(FaultResiduals), residual_series=residual_series(self._residuals),
+            recorder=bus.latest(RecorderStatus),
+            events=list(self.station.events),
+            replay=self.station.replay.state() if self.station.replay is not None else None,
+            survey=bus.latest(SurveyStatus), camera=bus.latest(CameraStats), detections=detections,
+            front_rgb=self._front[2] if self._front else None)
+
+    def _refresh(self) -> None:
+        """The panes and the slower parts of the scene (PANE_HZ)."""
+        now = self._now()
+        flight = self.station.flight
+        if self.emulated and flight is not None:
+            self._truth = _quietly(flight.truth)
+        self.scene.draw_state(self.station.bus.latest(MotorCommandSent), now.fault, now.snapshot, self._truth)
+        flying = now.mission is not None and now.mission.state in (MissionState.FLYING, MissionState.HOLDING)
+        surveying = now.survey is not None and flying
+        self.survey.draw(now.snapshot.roofs if now.snapshot is not None else (), now.flight, surveying)
+        self.camera.draw(now.snapshot is not None and now.snapshot.camera_uri is not None, now.detections, now.flight)
+        with self._lock:
+            consoles = list(self.consoles.values())
+        for console in consoles:
+            console.draw(now, self.scene.position)
+
+    def _pose(self) -> None:
+        bus = self.station.bus
+        self.scene.draw_pose(bus.latest(FlightState), bus.latest(Setpoint))
+
+    def _refresh_lists(self) -> None:
+        with self._lock:
+            consoles = list(self.consoles.values())
+        for console in consoles:
+            console.refresh_lists()
+
+    def _every(self, hz: float, draw: Callable[[], object]) -> None:
+        """`draw` at `hz` on a fixed schedule (a slow draw delays the next, never the rate after)."""
+        period = 1.0 / hz
+        due = time.monotonic()
+        while True:
+            due += period
+            now = time.monotonic()
+            if due < now - period:  # more than a period behind: start the schedule again
+                due = now
+            if self._stop.wait(max(0.0, due - now)):
+                return
+            _quietly(draw)
+
+    def stop(self) -> None:
+        self._stop.set()
+        for t in self._threads:
+            t.join(timeout=5.0)
+        with self._lock:
+            for console in self.consoles.values():
+                console.api.close()
+        self.server.stop()
+
+
+def _quietly(fn: Callable[[], T]) -> T | None:
+    """A refresh that fails (the flight process restarting, a browser gone mid-draw) draws next time."""
+    try:
+        return fn()
+    except Exception:  # noqa: BLE001 - the UI must outlive any one frame
+        return None
