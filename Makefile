@@ -105,9 +105,11 @@ lint: $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
-# The fast loop: the unit tier (in-process only), two at a time, in under a minute.
+# The fast loop: the unit tier (in-process only), two at a time. Work-stealing: the tier's few
+# long flights (the lockstep holds and walks, 5-9 s each) left one worker idle at the end of
+# xdist's default chunks (88 s against 63 s).
 fast: lint $(APPLIB)
-	$(BIN)/python -m pytest tests/unit -n 2
+	$(BIN)/python -m pytest tests/unit -n 2 --dist worksteal
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .cache build *.egg-info $(APP)/build
