@@ -105,9 +105,8 @@ lint: $(TEST_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
-# The fast loop: the unit tier (in-process only), two at a time. Work-stealing: the tier's few
-# long flights (the lockstep holds and walks, 5-9 s each) left one worker idle at the end of
-# xdist's default chunks (88 s against 63 s).
+# The fast loop: the unit tier (in-process only), two at a time, work-stealing so that the tier's
+# few long flights (the lockstep holds and walks, 5-9 s each) cannot leave one worker idle at the end.
 fast: lint $(APPLIB)
 	$(BIN)/python -m pytest tests/unit -n 2 --dist worksteal
 
