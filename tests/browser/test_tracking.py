@@ -34,7 +34,7 @@ def _state(url: str) -> str:
     return httpx.get(url + "/api/v1/vehicle").json()["state"]
 
 
-@pytest.mark.timeout(420)  # (220 s with a busy program beside it: the page drawn in software waits longest)
+@pytest.mark.timeout(300)
 def test_tracking_is_started_picked_and_stopped_from_the_camera_pane(tmp_path) -> None:
     with served(tmp_path, "--sim-camera", "on") as (url, _), chromium() as browser:
         page = browser.page(url)

@@ -103,6 +103,14 @@ def _longer_than(kinds: type[Named] | tuple[type[Named], ...], most: int) -> lis
     return long
 
 
+def test_no_state_is_compared_as_a_string_and_no_log_field_read_by_name() -> None:
+    """States are the enums of protocols/states.py and a flight log's messages are typed
+    (`FlightLog.of`), so neither a `state == "..."` nor a `.col(topic, "field")` has a place."""
+    found = [f"{p.relative_to(ROOT)}:{n}" for p in (ROOT / "groundstation").rglob("*.py")
+             for n, line in enumerate(p.read_text().splitlines(), 1) if re.search(r'state == "|\.col\(', line)]
+    assert found == []
+
+
 def test_no_function_is_longer_than_a_screen() -> None:
     assert _longer_than((ast.FunctionDef, ast.AsyncFunctionDef), MAX_FUNCTION_LINES) == []
 
