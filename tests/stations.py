@@ -76,19 +76,15 @@ def descendants(pid: int) -> set[int]:
     return out
 
 
-# The VMs these tests run on now and then stop the emulator for longer than the service's default
-# link timeout (0.3 s), and the session then holds until a pilot resumes, as it must. Tests of
-# missions, not of link loss, give the link the stock firmware's own 1 s, so that such a stall is
-# a blip the mission rides through (the watchdog still stops the motors for it).
-RIDE_THROUGH_S = 1.0
 
 
 @contextmanager
 def served(tmp_path: Path, *args: str, token: str | None = None, stop: int = signal.SIGTERM,
-           link_timeout_s: float | None = RIDE_THROUGH_S, file_size_limit: int | None = None, shadows: bool = False):
+           link_timeout_s: float | None = None, file_size_limit: int | None = None, shadows: bool = False):
     """Yields (base_url, process). On exit: `stop` (SIGTERM), and every child must be gone.
-    link_timeout_s=None runs the service's default. file_size_limit: no file the service writes may
-    grow past this many bytes (RLIMIT_FSIZE, the signal ignored: a write fails as on a full disk)."""
+    link_timeout_s: the link timeout the test sets (None: the service's own, as users run it).
+    file_size_limit: no file the service writes may grow past this many bytes (RLIMIT_FSIZE, the
+    signal ignored: a write fails as on a full disk)."""
     # (--no-shadows: half of a software-rendered frame, which the browser tests' pages then do not
     # take from the station under test; tests/test_view.py checks both ways.)
     # (the emulated front camera only where a test asks for it: its renderer and detector take a

@@ -93,7 +93,7 @@ def _the_checklist_refuses_then_allows(page: Page, pilot: Pilot, mid: str) -> No
 
 @pytest.mark.timeout(300)
 def test_the_status_bar_is_in_sight_on_every_tab_and_true_to_the_vehicle(tmp_path) -> None:
-    with served(tmp_path, link_timeout_s=None) as (url, _), chromium() as browser:  # (the service's own 0.3 s)
+    with served(tmp_path) as (url, _), chromium() as browser:
         pilot = Pilot(url, "alice")
         for width, height in SCREENS:
             page = browser.page(url, viewport={"width": width, "height": height})

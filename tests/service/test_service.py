@@ -101,7 +101,7 @@ def test_rotor_fault_mid_mission_recovers_and_lands(tmp_path, recovery):
 
 
 def test_link_cut_floats_then_holds_until_the_pilot_resumes(tmp_path):
-    with served(tmp_path, link_timeout_s=None) as (url, _):  # as the service ships
+    with served(tmp_path) as (url, _):
         p = Pilot(url)
         mid = p.ready(MISSION5)
         with p.stream("/session/event", rate_hz=10) as ws:

@@ -14,7 +14,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoders
 
 from tests.missions import MISSION5, SHORT
-from tests.stations import RIDE_THROUGH_S, Pilot, follow, is_event, served
+from tests.stations import Pilot, follow, is_event, served
 
 
 def test_fly_prints_the_summary_and_writes_a_readable_log(tmp_path):
@@ -30,8 +30,6 @@ def test_fly_prints_the_summary_and_writes_a_readable_log(tmp_path):
             "--log-dir",
             str(tmp_path / "logs"),
             "--json",
-            "--link-timeout-s",
-            str(RIDE_THROUGH_S),
         ],
         capture_output=True,
         text=True,
@@ -111,8 +109,12 @@ def test_fly_names_a_bad_mission_field(tmp_path):
     assert r.returncode != 0 and "waypoints.1.speed_mps" in r.stderr
 
 
+# (a link timeout this test sets, to see a dropout shorter than it ridden through)
+RIDE_THROUGH_S = 1.0
+
+
 def test_pause_resume_skip_and_return(tmp_path):
-    with served(tmp_path) as (url, _):
+    with served(tmp_path, link_timeout_s=RIDE_THROUGH_S) as (url, _):
         p = Pilot(url)
         mid = p.ready(MISSION5)
         with p.stream("/session/event,/flight/duty_cycle", rate_hz=10) as ws:
@@ -126,7 +128,7 @@ def test_pause_resume_skip_and_return(tmp_path):
             p.ok("POST", "/commands/skip")
             follow(ws, lambda m: is_event(m, kind="waypoint") and "skipped to waypoint 4" in m["data"]["reason"], 5)
             follow(ws, lambda m: is_event(m, reason="reached waypoint 4"), 60)
-            p.ok("POST", "/inject/link_cut", json={"duration_s": 0.5})  # a dropout shorter than the link timeout
+            p.ok("POST", "/inject/link_cut", json={"duration_s": RIDE_THROUGH_S / 2})  # ridden through
             seen = follow(ws, lambda m: m["topic"] == "/flight/duty_cycle", 5)
             duty = seen[-1]["data"]
             assert (

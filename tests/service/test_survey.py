@@ -29,7 +29,7 @@ from groundstation.core.mission.model import Mission
 from protocols.messages import FlightState, MissionStatus, SurveyGrid, SurveyStatus, Telemetry, ThermalFrame
 from protocols.states import MissionState
 from tests.missions import MISSION5, SURVEY_F
-from tests.stations import RIDE_THROUGH_S, answer_of, served
+from tests.stations import answer_of, served
 from tests.waiting import eventually
 
 
@@ -44,7 +44,7 @@ def survey_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     d = tmp_path_factory.mktemp("survey")
     (d / "survey.json").write_text(json.dumps(SURVEY_F))
     r = _cli("fly", str(d / "survey.json"), "--world", "block", "--log-dir", str(d / "logs"),
-             "--link-timeout-s", str(RIDE_THROUGH_S), timeout=240.0)
+             timeout=240.0)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["completed"] and out["waypoints_reached"] == out["waypoints"] > 8, out
