@@ -10,7 +10,7 @@ TEST_STAMP := $(VENV)/.installed-test
 PHOTO_DATA := usr/share/doc/opencv-doc/examples/data
 PHOTOS := .cache/opencv-doc/$(PHOTO_DATA)/vtest.avi
 
-.PHONY: run test lint fast clean app app-stm32 app-fuzz
+.PHONY: run test lint fast clean app app-stm32 app-fuzz kernels
 
 # The BEAVIS app (firmware_bridge/app): one portable core in C, built three ways. Here two of them:
 # the host's shared library the emulator loads (and a build of it with the sanitizers, fuzzed in
@@ -38,8 +38,14 @@ $(TEST_STAMP): pyproject.toml | $(BIN)/python
 	touch $@ $(STAMP)
 
 # The main job: the ground-station service on the emulated vehicle (prints its URL).
-run: $(STAMP) $(APPLIB)
+run: $(STAMP) $(APPLIB) kernels
 	$(BIN)/beavis-gs serve
+
+# The plant's and the flight core's numba kernels compiled into numba's cache (beside their
+# modules, in __pycache__) once, before the processes that use them start: a second or two when
+# they are cached, 15-30 s on a clean clone.
+kernels: $(STAMP)
+	$(BIN)/python -c "from groundstation.programs.lockstep.harness import compile_kernels; compile_kernels()"
 
 # Lint and types first: a finding fails the suite like a failing test. The UI tests drive Debian's
 # Chromium, installed here when it is missing (CI runs as root on a clean machine); the detector's
@@ -48,7 +54,7 @@ run: $(STAMP) $(APPLIB)
 # fit on 2 cores, three starved each other's vehicles and failed flights), then, one at a time,
 # the service tests that need the machine to themselves (marked `alone`) and the browser tier
 # (software WebGL takes what cores it gets).
-test: lint app-stm32 app-fuzz /usr/bin/chromium $(PHOTOS)
+test: lint kernels app-stm32 app-fuzz /usr/bin/chromium $(PHOTOS)
 	@status=0; \
 	$(BIN)/python -m pytest tests/unit tests/service -m "not alone" -n 2 --dist worksteal || status=$$?; \
 	$(BIN)/python -m pytest tests/service tests/browser -m "alone or browser" || status=$$?; \
@@ -107,7 +113,7 @@ lint: $(TEST_STAMP)
 
 # The fast loop: the unit tier (in-process only), two at a time, work-stealing so that the tier's
 # few long flights (the lockstep holds and walks, 5-9 s each) cannot leave one worker idle at the end.
-fast: lint $(APPLIB)
+fast: lint kernels $(APPLIB)
 	$(BIN)/python -m pytest tests/unit -n 2 --dist worksteal
 
 clean:

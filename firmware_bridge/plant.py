@@ -22,8 +22,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from firmware_bridge.battery import LipoCell
+from firmware_bridge.battery import LipoCell, cell_step
 from firmware_bridge.motors import Motors
 from firmware_bridge.params import PlantParams
 from firmware_bridge.sensors import Sensors
@@ -49,6 +50,69 @@ class FaultPlan:
     @classmethod
     def none(cls, n: int) -> FaultPlan:
         return cls(np.full(n, -1), np.full(n, np.inf), np.ones(n))
+
+
+@njit(cache=True)
+def _vertical_drive1(c_adj: float, m1: float, m2: float, m3: float, m4: float) -> float:
+    root = np.sqrt(m1 * m2 * m3 * m4)
+    q1q2 = (m1 + m3) * (m2 + m4)
+    return 12.0 * root - 4.0 * (m1 * m3 + m2 * m4) - c_adj * (q1q2 - 4.0 * root)
+
+
+@njit(cache=True)
+def _vertical_drive(c_adj: float, m: np.ndarray) -> np.ndarray:
+    return np.array([_vertical_drive1(c_adj, m[i, 0], m[i, 1], m[i, 2], m[i, 3]) for i in range(m.shape[0])])
+
+
+@njit(cache=True)
+def _move(dt: float, mass: float, cd: float, cdz: float, cz: float, cpsi: float, dpsi: float, net_accel: float,
+          c_adj: float, thrust: np.ndarray, wind_v: np.ndarray, wind_yaw: np.ndarray, external_yaw: np.ndarray,
+          on_ground: np.ndarray, pos: np.ndarray, vel: np.ndarray, accel: np.ndarray, psi: np.ndarray,
+          wz: np.ndarray, cos_psi: np.ndarray, sin_psi: np.ndarray) -> None:
+    """Forces to motion for every vehicle, before ground contact."""
+    for i in range(psi.size):
+        t1, t2, t3, t4 = thrust[i, 0], thrust[i, 1], thrust[i, 2], thrust[i, 3]
+        fb0 = t1 * MOTOR_DIRECTIONS[0, 0] + t2 * MOTOR_DIRECTIONS[1, 0] + t3 * MOTOR_DIRECTIONS[2, 0] \
+            + t4 * MOTOR_DIRECTIONS[3, 0]  # body-frame push, N
+        fb1 = t1 * MOTOR_DIRECTIONS[0, 1] + t2 * MOTOR_DIRECTIONS[1, 1] + t3 * MOTOR_DIRECTIONS[2, 1] \
+            + t4 * MOTOR_DIRECTIONS[3, 1]
+        c, s = cos_psi[i], sin_psi[i]
+        accel[i, 0] = (c * fb0 - s * fb1) / mass - cd * (vel[i, 0] - wind_v[i, 0])
+        accel[i, 1] = (s * fb0 + c * fb1) / mass - cd * (vel[i, 1] - wind_v[i, 1])
+        accel[i, 2] = cz * _vertical_drive1(c_adj, t1, t2, t3, t4) - net_accel - cdz * (vel[i, 2] - wind_v[i, 2])
+        yaw_acc = (cpsi * (t1 * MOTOR_YAW_SIGN[0] + t2 * MOTOR_YAW_SIGN[1] + t3 * MOTOR_YAW_SIGN[2]
+                           + t4 * MOTOR_YAW_SIGN[3]) - dpsi * wz[i] + wind_yaw[i] + external_yaw[i])
+        # Friction holds a vehicle the net force presses onto the floor: it does not slide (the
+        # clamp below alone would still let it creep by a dt^2 each step).
+        if on_ground[i] and accel[i, 2] <= 0.0:
+            accel[i, 0], accel[i, 1] = 0.0, 0.0
+            vel[i, 0], vel[i, 1] = 0.0, 0.0
+        for k in range(3):
+            vel[i, k] += accel[i, k] * dt
+            pos[i, k] += vel[i, k] * dt
+        wz[i] += yaw_acc * dt
+        psi[i] += wz[i] * dt
+        cos_psi[i], sin_psi[i] = np.cos(psi[i]), np.sin(psi[i])
+
+
+@njit(cache=True)
+def _land(floor_m: np.ndarray, pos: np.ndarray, vel: np.ndarray, accel: np.ndarray, wz: np.ndarray,
+          on_ground: np.ndarray, touchdown_mps: np.ndarray, motor_a: np.ndarray, base_a: float, radio_a: float,
+          radio_active: np.ndarray, current_a: np.ndarray) -> None:
+    """Ground contact (the floor, or a box, stops the fall and friction the slide), and the current
+    every vehicle draws."""
+    for i in range(wz.size):
+        below = pos[i, 2] <= floor_m[i]
+        if below:
+            if not on_ground[i]:
+                touchdown_mps[i] = max(touchdown_mps[i], -vel[i, 2])
+            pos[i, 2] = floor_m[i]
+            vel[i, 0], vel[i, 1], vel[i, 2] = 0.0, 0.0, max(vel[i, 2], 0.0)
+            accel[i, 0], accel[i, 1], accel[i, 2] = 0.0, 0.0, 0.0
+            wz[i] *= 0.9
+        on_ground[i] = below
+        current_a[i] = (motor_a[i, 0] + motor_a[i, 1] + motor_a[i, 2] + motor_a[i, 3] + base_a
+                        + radio_a * (1.0 if radio_active[i] else 0.0))
 
 
 class Plant:
@@ -97,13 +161,11 @@ class Plant:
         self._cz = p.cz
         self._cpsi = p.cpsi
         self._dpsi = p.yaw_drag_per_s
+        self._current = np.zeros(n)
 
     def vertical_drive(self, m: np.ndarray) -> np.ndarray:
         """The CFD-consistent vertical term V(M1..M4) in N^2 (see the module docstring)."""
-        m1, m2, m3, m4 = m[:, 0], m[:, 1], m[:, 2], m[:, 3]
-        root = np.sqrt(m1 * m2 * m3 * m4)
-        q1q2 = (m1 + m3) * (m2 + m4)
-        return 12.0 * root - 4.0 * (m1 * m3 + m2 * m4) - self.p.adjacent_sink_ratio * (q1q2 - 4.0 * root)
+        return _vertical_drive(self.p.adjacent_sink_ratio, np.asarray(m, dtype=float))
 
     def _apply_faults(self) -> None:
         due = self._fault_pending & (self.t >= self.faults.t_s)
@@ -119,54 +181,19 @@ class Plant:
         if self._fault_pending.any():
             self._apply_faults()
         self.motors.step(pwm, dt)
-        thrust = self.motors.thrust_n
-        c, s = self.cos_psi, self.sin_psi
-
-        fb = thrust @ MOTOR_DIRECTIONS  # body-frame push, N
-        rel = self.vel - self.wind.velocity
-        a = self.accel
-        a[:, 0] = (c * fb[:, 0] - s * fb[:, 1]) / self._m - self._cd * rel[:, 0]
-        a[:, 1] = (s * fb[:, 0] + c * fb[:, 1]) / self._m - self._cd * rel[:, 1]
-        a[:, 2] = self._cz * self.vertical_drive(thrust) - self.p.net_accel_mps2 - self._cdz * rel[:, 2]
-        yaw_acc = (self._cpsi * (thrust @ MOTOR_YAW_SIGN) - self._dpsi * self.wz + self.wind.yaw_accel
-                   + self.external_yaw_accel)
-        # Friction holds a vehicle the net force presses onto the floor: it does not slide (the
-        # clamp below alone would still let it creep by a dt^2 each step).
-        resting = self.on_ground & (a[:, 2] <= 0.0)
-        if resting.any():
-            a[resting, :2] = 0.0
-            self.vel[resting, :2] = 0.0
-
-        self.vel += a * dt
-        self.pos += self.vel * dt
-        self.wz += yaw_acc * dt
-        self.psi += self.wz * dt
-        self.cos_psi, self.sin_psi = np.cos(self.psi), np.sin(self.psi)
-
-        # Ground contact: the floor (or a box) stops the fall and friction stops the slide.
+        w = self.wind
+        _move(dt, self._m, self._cd, self._cdz, self._cz, self._cpsi, self._dpsi, self.p.net_accel_mps2,
+              self.p.adjacent_sink_ratio, self.motors.thrust_n, w.velocity, np.broadcast_to(w.yaw_accel, (self.n,)),
+              self.external_yaw_accel, self.on_ground, self.pos, self.vel, self.accel, self.psi, self.wz,
+              self.cos_psi, self.sin_psi)
         if self.terrain.boxes:
             self.floor_m = self.terrain.height(self.pos[:, 0], self.pos[:, 1], self.t)
-        below = self.pos[:, 2] <= self.floor_m
-        if below.any():
-            self.touchdown_speed_mps = np.where(
-                below & ~self.on_ground, np.maximum(self.touchdown_speed_mps, -self.vel[:, 2]), self.touchdown_speed_mps
-            )
-            self.pos[:, 2] = np.where(below, self.floor_m, self.pos[:, 2])
-            self.vel[below] = np.where(self.vel[below] > 0, self.vel[below], 0.0) * np.array([0.0, 0.0, 1.0])
-            a[below] = 0.0
-            self.wz[below] *= 0.9
-        self.on_ground = below
-
-        i_m = self.motors.current_a  # summed column by column: a reduction over rows of four costs ten times as much
-        current = (
-            i_m[:, 0]
-            + i_m[:, 1]
-            + i_m[:, 2]
-            + i_m[:, 3]
-            + self.p.electronics_current_a
-            + self.p.radio_current_a * self.radio_active
-        )
-        self.battery.step(current, dt)
+        current = self._current
+        _land(self.floor_m, self.pos, self.vel, self.accel, self.wz, self.on_ground, self.touchdown_speed_mps,
+              self.motors.current_a, self.p.electronics_current_a, self.p.radio_current_a, self.radio_active, current)
+        b = self.battery
+        cell_step(current, dt, self.p.battery_capacity_ah, self.p.battery_resistance_ohm, b.soc, b.used_ah,
+                  b.voltage_v, b.current_a)
         return self.sensors.read(self, dt)
 
     @property

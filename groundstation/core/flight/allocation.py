@@ -4,13 +4,93 @@ Derived from Eq. 1 (the paper's printed mixing neither keeps M1 + M3 = q1 nor in
     M3 - M1 = (a_x + a_y) / (2 k),  M4 - M2 = (a_x - a_y) / (2 k),  M1 + M3 = q1,  M2 + M4 = q2
 with k = Eq. 1's lateral gain. Altitude and yaw take priority: q1 and q2 are kept and the lateral
 request is scaled down, its direction kept, until every motor fits.
+
+Each allocation is a compiled function of one vehicle (`mix1`, `mix_recovery1`, `mix_spin1`),
+which the controller's compiled step calls per vehicle; `mix`, `mix_recovery` and `mix_spin` run
+it over a batch for everything else.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from groundstation.core.flight.nominal import MOTOR_DIRECTIONS, MOTOR_YAW_SIGN, NominalModel
+from groundstation.core.flight.nominal import (
+    MOTOR_DIRECTIONS,
+    MOTOR_YAW_SIGN,
+    ModelPack,
+    NominalModel,
+    f1_inverse_q2,
+    vertical_split1,
+)
+
+Thrusts = tuple[float, float, float, float]
+
+
+@njit(cache=True)
+def mix1(mp: ModelPack, ax_b: float, ay_b: float, az: float, tau: float, m_max: float, m_floor: float,
+         free_yaw: bool, iterations: int) -> tuple[float, float, float, float, float]:
+    """One vehicle's motor thrusts for body (a_x, a_y), a_z and tau_z, and the fraction of the
+    lateral request that fitted (1 = all of it); see `mix`."""
+    a = az / mp.cz
+    pair_max = 2.0 * m_max
+    # A pair has most room for a split at q = M_max (M_max - floor): ask no more than that, or the
+    # pairs are driven to full to make room and all four motors at full lift it away.
+    half = 0.5 / mp.k_lat
+    s1 = half * (ax_b + ay_b)
+    s2 = half * (ax_b - ay_b)
+    pre = min(1.0, (m_max - m_floor) / max(max(abs(s1), abs(s2)), 1e-12))
+    s1 = s1 * pre
+    s2 = s2 * pre
+
+    # d = q1 - q2 for the yaw torque. Yaw torque costs lift (Eq. 1: -Cz d^2): at the requested a_z
+    # no pair can exceed 2 M_max only while |d| <= (-P + sqrt(5 P^2 - 4 a)) / 2, P = 2 M_max (from
+    # q_hi = P); beyond that the torque is cut, not the altitude.
+    d_max = min(pair_max, 0.5 * (-pair_max + np.sqrt(max(5.0 * pair_max**2 - 4.0 * a, pair_max**2))))
+    d = tau / mp.cpsi
+    if free_yaw:
+        d = abs(s1) - abs(s2) + d
+    d = min(max(d, -d_max), d_max)
+
+    # q1 and q2 that give a_z with the pairs split: F1^-1, then Newton steps on q2 from above, d held.
+    q2_0 = f1_inverse_q2(mp, az, mp.cpsi * d)
+    lo = max(abs(s2), abs(s1) - d)
+    q2 = max(q2_0, lo) + 0.5 * (abs(s1) + abs(s2)) * (q2_0 > 0)
+    s1_sq, s2_sq = s1 * s1, s2 * s2
+    for _ in range(iterations):
+        v, dv = vertical_split1(mp.adjacent_sink_ratio, q2 + d, q2, s1_sq, s2_sq)
+        q2 = max(q2 - (v - a) / max(dv, 1e-6), lo)
+    q1 = min(max(q2 + d, 0.0), pair_max)
+    q2 = min(q2, pair_max)
+
+    # The share of the split that fits: room for |s| in each pair keeps both motors within
+    # [floor, m_max] (floor only where it fits); altitude and yaw come first.
+    f1 = min(m_floor, 0.5 * q1)
+    f2 = min(m_floor, 0.5 * q2)
+    room1 = min(q1 - 2.0 * f1, pair_max - q1)
+    room2 = min(q2 - 2.0 * f2, pair_max - q2)
+    scale = 1.0 / max(max(abs(s1) / max(room1, 1e-12), abs(s2) / max(room2, 1e-12)), 1.0)
+    lateral = pre * scale
+    s1 = s1 * scale
+    s2 = s2 * scale
+    # Where the split had to shrink, the pairs come back down with it (no lift bought for a
+    # push that was not made); the lift lost to the smaller split is left to the feedback.
+    if scale < 0.999:  # a real cut, not the Newton tolerance on the floor boundary
+        q2 = min(max(q2_0, max(abs(s2), abs(s1) - d)), pair_max)
+        q1 = min(max(q2 + d, 0.0), pair_max)
+    return (min(max((q1 - s1) * 0.5, 0.0), m_max), min(max((q2 - s2) * 0.5, 0.0), m_max),
+            min(max((q1 + s1) * 0.5, 0.0), m_max), min(max((q2 + s2) * 0.5, 0.0), m_max), lateral)
+
+
+@njit(cache=True)
+def _mix_batch(mp: ModelPack, ax_b: np.ndarray, ay_b: np.ndarray, az: np.ndarray, tau: np.ndarray, m_max: float,
+               m_floor: np.ndarray, free_yaw: np.ndarray, iterations: int) -> tuple[np.ndarray, np.ndarray]:
+    m = np.empty((ax_b.size, 4))
+    lateral = np.empty(ax_b.size)
+    for i in range(ax_b.size):
+        m[i, 0], m[i, 1], m[i, 2], m[i, 3], lateral[i] = mix1(
+            mp, ax_b[i], ay_b[i], az[i], tau[i], m_max, m_floor[i], free_yaw[i], iterations)
+    return m, lateral
 
 
 def mix(
@@ -35,101 +115,55 @@ def mix(
     turns the body until the push is along a two-motor axis, where it vanishes (the paper's
     cheaper "translation only").
     """
-    a = az / model.cz
-    pair_max = 2.0 * m_max
-    # A pair has most room for a split at q = M_max (M_max - floor): ask no more than that, or the
-    # pairs are driven to full to make room and all four motors at full lift it away.
-    s1, s2, pre = _split(model, ax_b, ay_b, m_max - m_floor)
-    d = _pair_difference(model, a, tau, s1, s2, pair_max, free_yaw)
-    q1, q2, q2_0 = _pair_sums(model, az, a, d, s1, s2, pair_max, iterations)
-    scale = _fit(q1, q2, s1, s2, m_floor, pair_max)
-    lateral = pre * scale
-    s1 = s1 * scale
-    s2 = s2 * scale
-    # Where the split had to shrink, the pairs come back down with it (no lift bought for a
-    # push that was not made); the lift lost to the smaller split is left to the feedback.
-    cut = scale < 0.999  # a real cut, not the Newton tolerance on the floor boundary
-    if cut.any():
-        q2 = np.where(cut, np.minimum(np.maximum(q2_0, np.maximum(np.abs(s2), np.abs(s1) - d)), pair_max), q2)
-        q1 = np.where(cut, np.minimum(np.maximum(q2 + d, 0.0), pair_max), q1)
-    m = np.empty(q1.shape + (4,))
-    m[..., 0] = q1 - s1
-    m[..., 1] = q2 - s2
-    m[..., 2] = q1 + s1
-    m[..., 3] = q2 + s2
-    m *= 0.5
-    return np.minimum(np.maximum(m, 0.0), m_max), lateral
+    free = False if free_yaw is None else free_yaw
+    args = np.broadcast_arrays(ax_b, ay_b, az, tau, m_floor, free)
+    shape = args[0].shape
+    ax, ay, a_z, t_z, floor = (np.ascontiguousarray(x, dtype=float).ravel() for x in args[:5])
+    m, lateral = _mix_batch(model.packed, ax, ay, a_z, t_z, m_max, floor,
+                            np.ascontiguousarray(args[5], dtype=bool).ravel(), iterations)
+    return m.reshape(shape + (4,)), lateral.reshape(shape)
 
 
-def _split(model: NominalModel, ax_b: np.ndarray, ay_b: np.ndarray,
-           split_max: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Each pair's split for the lateral request (M3 - M1 and M4 - M2, halved), no more than
-    `split_max`; (s1, s2, the share of the request kept)."""
-    half = 0.5 / model.k_lat
-    s1 = half * (ax_b + ay_b)
-    s2 = half * (ax_b - ay_b)
-    pre = np.minimum(1.0, split_max / np.maximum(np.maximum(np.abs(s1), np.abs(s2)), 1e-12))
-    return s1 * pre, s2 * pre, pre
-
-
-def _pair_difference(
-    model: NominalModel,
-    a: np.ndarray,
-    tau: np.ndarray,
-    s1: np.ndarray,
-    s2: np.ndarray,
-    pair_max: float,
-    free_yaw: np.ndarray | None,
-) -> np.ndarray:
-    """d = q1 - q2 for the yaw torque. Yaw torque costs lift (Eq. 1: -Cz d^2): at the requested
-    a_z no pair can exceed 2 M_max only while |d| <= (-P + sqrt(5 P^2 - 4 a)) / 2, P = 2 M_max
-    (from q_hi = P); beyond that the torque is cut, not the altitude."""
-    d_max = np.minimum(pair_max, 0.5 * (-pair_max + np.sqrt(np.maximum(5.0 * pair_max**2 - 4.0 * a, pair_max**2))))
-    d = tau / model.cpsi
-    if free_yaw is not None:
-        d = np.where(free_yaw, np.abs(s1) - np.abs(s2) + d, d)
-    return np.minimum(np.maximum(d, -d_max), d_max)
-
-
-def _pair_sums(
-    model: NominalModel,
-    az: np.ndarray,
-    a: np.ndarray,
-    d: np.ndarray,
-    s1: np.ndarray,
-    s2: np.ndarray,
-    pair_max: float,
-    iterations: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """q1 and q2 that give a_z with the pairs split: F1^-1, then Newton steps on q2 from above,
-    d held; (q1, q2, F1^-1's q2)."""
-    _, q2_0 = model.f1_inverse(az, model.cpsi * d)
-    lo = np.maximum(np.abs(s2), np.abs(s1) - d)
-    q2 = np.maximum(q2_0, lo) + 0.5 * (np.abs(s1) + np.abs(s2)) * (q2_0 > 0)  # Newton from above
-    s1_sq, s2_sq = s1 * s1, s2 * s2
-    for _ in range(iterations):
-        v, dv = model.vertical_split(q2 + d, q2, s1_sq, s2_sq)
-        q2 = np.maximum(q2 - (v - a) / np.maximum(dv, 1e-6), lo)
-    return np.minimum(np.maximum(q2 + d, 0.0), pair_max), np.minimum(q2, pair_max), q2_0
-
-
-def _fit(
-    q1: np.ndarray, q2: np.ndarray, s1: np.ndarray, s2: np.ndarray, m_floor: np.ndarray | float, pair_max: float
-) -> np.ndarray:
-    """The share of the split that fits: room for |s| in each pair keeps both motors within
-    [floor, m_max] (floor only where it fits); altitude and yaw come first."""
-    f1 = np.minimum(m_floor, 0.5 * q1)
-    f2 = np.minimum(m_floor, 0.5 * q2)
-    room1 = np.minimum(q1 - 2.0 * f1, pair_max - q1)
-    room2 = np.minimum(q2 - 2.0 * f2, pair_max - q2)
-    need = np.maximum(np.abs(s1) / np.maximum(room1, 1e-12), np.abs(s2) / np.maximum(room2, 1e-12))
-    return 1.0 / np.maximum(need, 1.0)
-
-
-def recovery_motors(failed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+@njit(cache=True)
+def recovery_motors1(failed: int) -> tuple[int, int, int]:
     """For a failed motor (0..3): its two neighbours A and C (opposite each other) and B, the
     motor opposite the failed one."""
     return (failed + 1) % 4, (failed + 2) % 4, (failed + 3) % 4
+
+
+def recovery_motors(failed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`recovery_motors1` for an array of failed motors."""
+    return (failed + 1) % 4, (failed + 2) % 4, (failed + 3) % 4
+
+
+@njit(cache=True)
+def mix_recovery1(mp: ModelPack, failed: int, fx: float, fy: float, tau: float, a_turn: float) -> Thrusts:
+    """One vehicle's fault-tolerant allocation (see `mix_recovery`)."""
+    ia, ib, ic = recovery_motors1(failed)
+    fa = fx * MOTOR_DIRECTIONS[ia, 0] + fy * MOTOR_DIRECTIONS[ia, 1]
+    fb = fx * MOTOR_DIRECTIONS[ib, 0] + fy * MOTOR_DIRECTIONS[ib, 1]
+    t_max = mp.thrust_max_n
+    delta = MOTOR_YAW_SIGN[ib] * tau / mp.cpsi
+    b = fb if abs(fa) <= fb - delta else 0.5 * (abs(fa) + delta + fb)
+    b = min(max(b, max(delta, 0.0)), t_max)
+    shared = min(max(b - delta, 0.0), t_max)
+    across = min(max(fa, -shared), shared)
+    # A runs for the share (1 + across / shared) / 2 of the time, C for the rest, at `shared`.
+    a_on = a_turn < 0.5 * (1.0 + across / max(shared, 1e-9))
+    m = [0.0, 0.0, 0.0, 0.0]
+    m[ib] = b
+    m[ia if a_on else ic] = shared
+    return m[0], m[1], m[2], m[3]
+
+
+@njit(cache=True)
+def _mix_recovery_batch(mp: ModelPack, failed: np.ndarray, f_body: np.ndarray, tau: np.ndarray,
+                        a_turn: np.ndarray) -> np.ndarray:
+    m = np.empty((failed.size, 4))
+    for i in range(failed.size):
+        m[i, 0], m[i, 1], m[i, 2], m[i, 3] = mix_recovery1(mp, failed[i], f_body[i, 0], f_body[i, 1], tau[i],
+                                                           a_turn[i])
+    return m
 
 
 def mix_recovery(
@@ -145,22 +179,41 @@ def mix_recovery(
     alternating at equal thrust turn the vehicle with no net push, so the turn B does not make
     is free.
     """
-    ia, ib, ic = recovery_motors(failed)
-    ua, ub = MOTOR_DIRECTIONS[ia], MOTOR_DIRECTIONS[ib]
-    fa = f_body[:, 0] * ua[:, 0] + f_body[:, 1] * ua[:, 1]
-    fb = f_body[:, 0] * ub[:, 0] + f_body[:, 1] * ub[:, 1]
-    t_max = model.thrust_max_n
-    delta = MOTOR_YAW_SIGN[ib] * tau / model.cpsi
-    b = np.where(np.abs(fa) <= fb - delta, fb, 0.5 * (np.abs(fa) + delta + fb))
-    b = np.clip(b, np.maximum(delta, 0.0), t_max)
-    shared = np.clip(b - delta, 0.0, t_max)
-    across = np.clip(fa, -shared, shared)
-    # A runs for the share (1 + across / shared) / 2 of the time, C for the rest, at `shared`.
-    a_on = a_turn < 0.5 * (1.0 + across / np.maximum(shared, 1e-9))
-    m = np.zeros(failed.shape + (4,))
-    rows = np.arange(failed.shape[0])
-    m[rows, ib] = b
-    m[rows, np.where(a_on, ia, ic)] = shared
+    return _mix_recovery_batch(model.packed, np.asarray(failed, dtype=np.int64), np.asarray(f_body, dtype=float),
+                               np.asarray(tau, dtype=float), np.asarray(a_turn, dtype=float))
+
+
+@njit(cache=True)
+def mix_spin1(mp: ModelPack, failed: int, fx: float, fy: float, yaw_rate: float, window_rad: float, push_gain: float,
+              spin_ref: float, spin_gain: float, spin_max: float) -> Thrusts:
+    """One vehicle's spinning fault-tolerant allocation (see `mix_spin`)."""
+    ia, ib, ic = recovery_motors1(failed)
+    spin_rate = -MOTOR_YAW_SIGN[ib] * yaw_rate
+    t_max = mp.thrust_max_n
+    size = np.hypot(fx, fy)
+    hx = fx / max(size, 1e-12)
+    hy = fy / max(size, 1e-12)
+    edge = np.cos(window_rad)
+    align_a = hx * MOTOR_DIRECTIONS[ia, 0] + hy * MOTOR_DIRECTIONS[ia, 1]
+    align_b = hx * MOTOR_DIRECTIONS[ib, 0] + hy * MOTOR_DIRECTIONS[ib, 1]
+    m = [0.0, 0.0, 0.0, 0.0]
+    for j, align in ((ia, align_a), (ib, align_b), (ic, -align_a)):
+        m[j] = min(t_max, push_gain * size * min(max((align - edge) / (1.0 - edge), 0.0), 1.0))
+    spinner = ia if align_a >= 0.0 else ic
+    m[spinner] = min(t_max, m[spinner] + min(max(spin_gain * (spin_ref - spin_rate), 0.0), t_max))
+    if spin_rate > spin_max:
+        m[ia] *= 0.5
+        m[ic] *= 0.5
+    return m[0], m[1], m[2], m[3]
+
+
+@njit(cache=True)
+def _mix_spin_batch(mp: ModelPack, failed: np.ndarray, f_body: np.ndarray, yaw_rate: np.ndarray, window_rad: float,
+                    push_gain: float, spin_ref: float, spin_gain: float, spin_max: float) -> np.ndarray:
+    m = np.empty((failed.size, 4))
+    for i in range(failed.size):
+        m[i, 0], m[i, 1], m[i, 2], m[i, 3] = mix_spin1(mp, failed[i], f_body[i, 0], f_body[i, 1], yaw_rate[i],
+                                                       window_rad, push_gain, spin_ref, spin_gain, spin_max)
     return m
 
 
@@ -187,21 +240,5 @@ def mix_spin(
     thrust for the spin, above `spin_max` they ease off. A and C are opposite each other and
     never fire together (an opposite pair sinks hard); adjacent windows overlap only near their edges.
     """
-    ia, ib, ic = recovery_motors(failed)
-    spin_rate = -MOTOR_YAW_SIGN[ib] * yaw_rate
-    t_max = model.thrust_max_n
-    size = np.hypot(f_body[:, 0], f_body[:, 1])
-    hx = f_body[:, 0] / np.maximum(size, 1e-12)
-    hy = f_body[:, 1] / np.maximum(size, 1e-12)
-    edge = np.cos(window_rad)
-    rows = np.arange(failed.shape[0])
-    m = np.zeros(failed.shape + (4,))
-    align_a = hx * MOTOR_DIRECTIONS[ia, 0] + hy * MOTOR_DIRECTIONS[ia, 1]
-    for j, align in ((ia, align_a), (ib, hx * MOTOR_DIRECTIONS[ib, 0] + hy * MOTOR_DIRECTIONS[ib, 1]), (ic, -align_a)):
-        m[rows, j] = np.minimum(t_max, push_gain * size * np.clip((align - edge) / (1.0 - edge), 0.0, 1.0))
-    spinner = np.where(align_a >= 0.0, ia, ic)
-    m[rows, spinner] = np.minimum(t_max, m[rows, spinner] + np.clip(spin_gain * (spin_ref - spin_rate), 0.0, t_max))
-    fast = spin_rate > spin_max
-    m[rows[fast], ia[fast]] *= 0.5
-    m[rows[fast], ic[fast]] *= 0.5
-    return m
+    return _mix_spin_batch(model.packed, np.asarray(failed, dtype=np.int64), np.asarray(f_body, dtype=float),
+                           np.asarray(yaw_rate, dtype=float), window_rad, push_gain, spin_ref, spin_gain, spin_max)

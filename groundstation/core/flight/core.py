@@ -4,12 +4,51 @@ controller), and the switch into fault-tolerant flight when a motor is isolated.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from groundstation.core.flight.controller import IDLE, RECOVER, Controller, ControllerConfig, Mode, Setpoints
+from groundstation.core.flight.controller import IDLE, RECOVER, Controller, ControllerConfig, Setpoints
 from groundstation.core.flight.estimator import Estimator, EstimatorConfig, State
 from groundstation.core.flight.fault_monitor import DETECTORS, FaultMonitor, FaultVerdict
-from groundstation.core.flight.nominal import NominalModel
+from groundstation.core.flight.nominal import NominalModel, pwm_from_thrust1
 from protocols.telemetry import SensorSample
+
+AT_REST_ZRANGE_MM = 60.0  # a disarmed vehicle this close to what is below sits on it
+FLYING_SEP_M = 0.2  # the fault monitors judge a vehicle this far up with its motors on
+
+
+@njit(cache=True)
+def _at_rest(mode: np.ndarray, zrange_mm: np.ndarray, out: np.ndarray) -> np.ndarray:
+    for i in range(mode.size):
+        out[i] = mode[i] == IDLE and zrange_mm[i] < AT_REST_ZRANGE_MM
+    return out
+
+
+@njit(cache=True)
+def _flying(motors_on: np.ndarray, sep: np.ndarray, out: np.ndarray) -> np.ndarray:
+    for i in range(sep.size):
+        out[i] = motors_on[i] and sep[i] > FLYING_SEP_M
+    return out
+
+
+@njit(cache=True)
+def _isolate(fault_tolerant: bool, detected: np.ndarray, motor: np.ndarray, mode: np.ndarray,
+             failed: np.ndarray) -> np.ndarray:
+    """The isolated motor per vehicle (-1 none); a vehicle flying when its fault is found switches
+    into fault-tolerant flight."""
+    for i in range(mode.size):
+        failed[i] = motor[i] if detected[i] else -1
+        if fault_tolerant and detected[i] and mode[i] != RECOVER and mode[i] != IDLE:
+            mode[i] = RECOVER
+    return failed
+
+
+@njit(cache=True)
+def _pwm(thrust_max_n: float, thrust: np.ndarray) -> np.ndarray:
+    pwm = np.empty_like(thrust)
+    for i in range(thrust.shape[0]):
+        for j in range(4):
+            pwm[i, j] = pwm_from_thrust1(thrust_max_n, thrust[i, j])
+    return pwm
 
 
 class FlightCore:
@@ -45,6 +84,7 @@ class FlightCore:
         self.fault_tolerant = fault_tolerant
         self.thrust = np.zeros((n, 4))
         self.pwm = np.zeros((n, 4))
+        self._rest, self._flying, self._failed = np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, np.int64)
         self.state: State = self.estimator.s
 
     @property
@@ -61,18 +101,13 @@ class FlightCore:
 
     def step(self, sample: SensorSample) -> np.ndarray:
         """One 100 Hz tick for every vehicle; returns u16 PWM (N, 4) as floats."""
-        sp = self.setpoints
-        idle = sp.mode == IDLE
-        s = self.estimator.update(sample, at_rest=idle & (sample.zrange_mm < 60))
-        flying = self.controller.motors_on & (s.sep > 0.2)
-        status = self.monitor.update(s, self.thrust, flying, float(sample.t_s[0]))
+        sp, t = self.setpoints, float(sample.t_s[0])
+        s = self.estimator.update(sample, _at_rest(sp.mode, np.asarray(sample.zrange_mm, float), self._rest))
+        flying = _flying(self.controller.motors_on, s.sep, self._flying)
+        status = self.monitor.update(s, self.thrust, flying, t)
         for shadow in self.shadows:
-            shadow.update(s, self.thrust, flying, float(sample.t_s[0]))
-        failed = np.where(status.detected, status.motor, -1)
-        if self.fault_tolerant:
-            switch = status.detected & (sp.mode != RECOVER) & (sp.mode != IDLE)
-            if switch.any():
-                sp.mode[switch] = Mode.RECOVER
-        self.thrust = self.controller.step(s, sp, failed, float(sample.t_s[0]))
-        self.pwm = self.model.pwm_from_thrust(self.thrust)
+            shadow.update(s, self.thrust, flying, t)
+        failed = _isolate(self.fault_tolerant, status.detected, status.motor, sp.mode, self._failed)
+        self.thrust = self.controller.step(s, sp, failed, t)
+        self.pwm = _pwm(self.model.thrust_max_n, self.thrust)
         return self.pwm

@@ -16,10 +16,12 @@ M1 pushes (-x,-y), M2 (-x,+y), M3 (+x,+y), M4 (+x,-y).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TypeVar
+from dataclasses import asdict, dataclass
+from functools import cached_property
+from typing import NamedTuple, TypeVar
 
 import numpy as np
+from numba import njit
 
 from protocols.telemetry import PWM_MAX
 
@@ -32,6 +34,72 @@ MOTOR_YAW_SIGN = np.array([1.0, -1.0, 1.0, -1.0])
 def wrap(a: AngleT) -> AngleT:
     """Angle to [-pi, pi) (elementwise; a plain float gives a numpy float)."""
     return np.remainder(a + np.pi, 2.0 * np.pi) - np.pi
+
+
+class ModelPack(NamedTuple):
+    """`NominalModel`'s coefficients as the compiled kernels take them (numba reads a NamedTuple's
+    fields as constants of the call, not a dataclass)."""
+
+    thrust_max_n: float
+    mass_kg: float
+    drag_per_s: float
+    vertical_drag_ratio: float
+    cz: float
+    cpsi: float
+    yaw_drag_per_s: float
+    adjacent_sink_ratio: float
+    motor_tau_s: float
+    k_lat: float
+
+
+@njit(cache=True)
+def forward1(mp: ModelPack, m1: float, m2: float, m3: float, m4: float) -> tuple[float, float, float, float]:
+    """F for one vehicle's thrusts: body (a_x, a_y), a_z and tau_z, drag excluded (`NominalModel.forward`)."""
+    q1, q2 = m1 + m3, m2 + m4
+    root = np.sqrt(max(m1 * m2 * m3 * m4, 0.0))
+    v = 12.0 * root - 4.0 * (m1 * m3 + m2 * m4) - mp.adjacent_sink_ratio * (q1 * q2 - 4.0 * root)
+    k = mp.k_lat
+    return k * (m3 + m4 - m1 - m2), k * (m3 + m2 - m1 - m4), mp.cz * v, mp.cpsi * (q1 - q2)
+
+
+@njit(cache=True)
+def _forward_batch(mp: ModelPack, m1: np.ndarray, m2: np.ndarray, m3: np.ndarray, m4: np.ndarray) -> np.ndarray:
+    out = np.empty((4, m1.size))
+    for i in range(m1.size):
+        out[0, i], out[1, i], out[2, i], out[3, i] = forward1(mp, m1[i], m2[i], m3[i], m4[i])
+    return out
+
+
+@njit(cache=True)
+def vertical_split1(c_adj: float, q1: float, q2: float, s1_sq: float, s2_sq: float) -> tuple[float, float]:
+    """`NominalModel.vertical_split` for one vehicle."""
+    r1 = np.sqrt(max(q1 * q1 - s1_sq, 1e-10))
+    r2 = np.sqrt(max(q2 * q2 - s2_sq, 1e-10))
+    c3 = 3.0 + c_adj
+    r12 = r1 * r2
+    v = c3 * r12 - r1 * r1 - r2 * r2 - c_adj * q1 * q2
+    dv = c3 * (q1 * r2 / r1 + q2 * r1 / r2) - (2.0 + c_adj) * (q1 + q2)
+    return v, dv
+
+
+@njit(cache=True)
+def f1_inverse_q2(mp: ModelPack, az: float, tau: float) -> float:
+    """F1^-1's q2 for one vehicle (`NominalModel.f1_inverse`; q1 is q2 + tau / Cpsi, floored at 0)."""
+    d = tau / mp.cpsi
+    a = max(az / mp.cz, -d * d)
+    q2 = 0.5 * (-d + np.sqrt(max(5.0 * d * d + 4.0 * a, 0.0)))
+    return max(q2, 0.0)
+
+
+@njit(cache=True)
+def _f1_inverse_batch(mp: ModelPack, az: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    return np.array([f1_inverse_q2(mp, az[i], tau[i]) for i in range(az.size)])
+
+
+@njit(cache=True)
+def pwm_from_thrust1(thrust_max_n: float, m: float) -> float:
+    """u16 PWM for one motor's thrust (thrust ~ RPM^2, RPM ~ PWM)."""
+    return np.rint(np.sqrt(min(max(m / thrust_max_n, 0.0), 1.0)) * PWM_MAX)
 
 
 @dataclass(frozen=True)
@@ -53,6 +121,11 @@ class NominalModel:
         """Eq. 1's 1/m with the X mounting's 1/sqrt(2): body acceleration per N of (M3 + M4 - M1 - M2)."""
         return 1.0 / (SQRT2 * self.mass_kg)
 
+    @cached_property
+    def packed(self) -> ModelPack:
+        """The coefficients for the compiled kernels."""
+        return ModelPack(**asdict(self), k_lat=self.k_lat)
+
     @property
     def max_speed_mps(self) -> float:
         """Fastest steady speed: two motors at full thrust along a body axis against drag."""
@@ -67,30 +140,15 @@ class NominalModel:
         self, m1: np.ndarray, m2: np.ndarray, m3: np.ndarray, m4: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """`forward` with the four motors' thrusts apart, e.g. the rows of a motor-first (4, N) array."""
-        q1, q2 = m1 + m3, m2 + m4
-        root = np.sqrt(np.maximum(m1 * m2 * m3 * m4, 0.0))
-        v = 12.0 * root - 4.0 * (m1 * m3 + m2 * m4) - self.adjacent_sink_ratio * (q1 * q2 - 4.0 * root)
-        return *self.lateral(m1, m2, m3, m4), self.cz * v, self.cpsi * (q1 - q2)
+        b = np.broadcast_arrays(*(np.asarray(m, dtype=float) for m in (m1, m2, m3, m4)))
+        out = _forward_batch(self.packed, *(np.ascontiguousarray(x).ravel() for x in b))
+        ax, ay, az, tau = (row.reshape(b[0].shape) for row in out)
+        return ax, ay, az, tau
 
     def lateral(self, m1: np.ndarray, m2: np.ndarray, m3: np.ndarray, m4: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """F's body (a_x, a_y) alone."""
         k = self.k_lat
         return k * (m3 + m4 - m1 - m2), k * (m3 + m2 - m1 - m4)
-
-    def vertical_split(
-        self, q1: np.ndarray, q2: np.ndarray, s1_sq: np.ndarray, s2_sq: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """a_z / Cz for pair sums q1, q2 split by M3 - M1 = s1, M4 - M2 = s2 (given squared: the
-        mixer's Newton steps hold them), and its derivative along q2 with q1 - q2 held (the yaw
-        torque kept)."""
-        r1 = np.sqrt(np.maximum(q1 * q1 - s1_sq, 1e-10))
-        r2 = np.sqrt(np.maximum(q2 * q2 - s2_sq, 1e-10))
-        c3 = 3.0 + self.adjacent_sink_ratio
-        c = self.adjacent_sink_ratio
-        r12 = r1 * r2
-        v = c3 * r12 - r1 * r1 - r2 * r2 - c * q1 * q2
-        dv = c3 * (q1 * r2 / r1 + q2 * r1 / r2) - (2.0 + c) * (q1 + q2)
-        return v, dv
 
     def f1(self, q1: np.ndarray, q2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """F1 (Eq. 1, STEP 1 with M1 = M3, M2 = M4): pair sums -> (a_z, tau_z)."""
@@ -103,11 +161,9 @@ class NominalModel:
         Where the request is infeasible (a_z < -Cz d^2: more descent than that yaw torque gives),
         it returns the nearest feasible pair, the one pair off and the other at |d|.
         """
-        d = tau / self.cpsi
-        a = np.maximum(az / self.cz, -d * d)
-        q2 = 0.5 * (-d + np.sqrt(np.maximum(5.0 * d * d + 4.0 * a, 0.0)))
-        q2 = np.maximum(q2, 0.0)
-        return np.maximum(q2 + d, 0.0), q2
+        az, tau = (np.ascontiguousarray(x, dtype=float) for x in np.broadcast_arrays(az, tau))
+        q2 = _f1_inverse_batch(self.packed, az.ravel(), tau.ravel()).reshape(az.shape)
+        return np.maximum(q2 + tau / self.cpsi, 0.0), q2
 
     def f1_inverse_newton(self, az: np.ndarray, tau: np.ndarray, iterations: int = 30) -> tuple[np.ndarray, np.ndarray]:
         """F1^-1 by Newton-Raphson, as the paper does it; agrees with `f1_inverse` where feasible."""
@@ -127,11 +183,6 @@ class NominalModel:
         return q1, q2
 
     # --- the motor curve -------------------------------------------------------------------------
-    def pwm_from_thrust(self, m: np.ndarray) -> np.ndarray:
-        """u16 PWM for a thrust (thrust ~ RPM^2, RPM ~ PWM)."""
-        frac = np.sqrt(np.minimum(np.maximum(m / self.thrust_max_n, 0.0), 1.0))
-        return np.rint(frac * PWM_MAX)
-
     def thrust_from_pwm(self, pwm: np.ndarray) -> np.ndarray:
         frac = np.clip(pwm / PWM_MAX, 0.0, 1.0)
         return self.thrust_max_n * frac * frac

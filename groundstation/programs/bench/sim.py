@@ -3,6 +3,10 @@ against the same work one vehicle at a time, measured in the same run."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 from typing import Any
@@ -84,9 +88,42 @@ def _ms_per_part(n: int, min_s: float) -> dict[str, float]:
     return out
 
 
-def bench_sim(min_s: float = 3.0, sizes: tuple[int, ...] = (1, 100, 1000), loop_vehicles: int = 100) -> dict:
+def _core_tick_us(min_s: float, windows: int = 5) -> float:
+    """The live station's tick: the flight core alone at N = 1 (the plant stepped apart, untimed),
+    the median over windows of its mean time per step, in microseconds."""
+    plant, core, pwm = _flying_pair(1, 2)
+    samples = [plant.step(pwm, DT) for _ in range(100)]
+    means = []
+    for _ in range(windows):
+        steps, t0 = 0, time.perf_counter()
+        while (elapsed := time.perf_counter() - t0) < min_s / windows or steps < 100:
+            core.step(samples[steps % 100])
+            steps += 1
+        means.append(1e6 * elapsed / steps)
+    return round(float(np.median(means)), 1)
+
+
+_FIRST_STEP = ("import time; t0 = time.perf_counter(); from groundstation.programs.bench.sim import _flying_pair; "
+               "_flying_pair(1, 0); print(time.perf_counter() - t0)")
+
+
+def _compile_s() -> dict[str, float]:
+    """Seconds from a fresh interpreter's import to the first flown steps: with numba's cache
+    emptied (every kernel compiled, as on a clean clone's first run) and with it as that run left it."""
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        for name in ("cold", "cached"):
+            r = subprocess.run([sys.executable, "-c", _FIRST_STEP], capture_output=True, text=True, check=True,
+                               env={**os.environ, "NUMBA_CACHE_DIR": cache})
+            out[name] = round(float(r.stdout.split()[-1]), 2)
+    return out
+
+
+def bench_sim(min_s: float = 3.0, sizes: tuple[int, ...] = (1, 100, 1000, 10000), loop_vehicles: int = 100,
+              compile_time: bool = True) -> dict:
     """Each N and the loop baseline for min_s, in interleaved windows; rates are the medians over
-    the windows, the ratio the median of the windows' ratios."""
+    the windows, the ratio the median of the windows' ratios. Also the live tick (`core_tick_us`)
+    and, with `compile_time`, the kernels' cold-start compile time (`compile_s`)."""
     runs = {str(n): [_flying_pair(n, 1)] for n in sizes}
     runs["loop"] = [_flying_pair(1, 100 + i) for i in range(loop_vehicles)]
     rates = _interleaved(runs, min_s)
@@ -100,4 +137,6 @@ def bench_sim(min_s: float = 3.0, sizes: tuple[int, ...] = (1, 100, 1000), loop_
         "dt_s": DT,
         "includes": "plant (motors, aero, wind, battery, sensors) + estimator + controller + beavis fault monitor",
         "ms_per_step_by_part": {str(n): _ms_per_part(n, min_s / 2) for n in (min(sizes), max(sizes))},
+        "core_tick_us": _core_tick_us(min_s / 2),
+        **({"compile_s": _compile_s()} if compile_time else {}),
     }

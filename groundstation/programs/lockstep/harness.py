@@ -111,3 +111,18 @@ def fly_mission(mission: Mission, *, seed: int = 0, wind: WindConfig | None = No
         float(plant.battery.used_ah[0] * 1000.0),
         float(plant.touchdown_speed_mps[0]),
     )
+
+
+def compile_kernels() -> None:
+    """Compile (or load from numba's cache) every kernel of the plant and the flight core, as a
+    hover of a few seconds with a motor lost and a descent exercises them: `make` runs this once
+    before the programs and the tests start, so that no two processes compile the same kernels at
+    once and no station's first tick waits for a compiler."""
+    from firmware_bridge.plant import FaultPlan
+    from groundstation.programs.lockstep.scenario import take_off_at
+
+    for spin in (True, False):
+        plant = Plant(1, faults=FaultPlan(np.zeros(1, int), np.full(1, 6.0), np.zeros(1)))
+        core = FlightCore(1, shadows=("paper",))
+        core.setpoints.recover_spin[:] = spin
+        lockstep(plant, core, 7.0, lambda t, p, c: take_off_at(c, t, 1.0))

@@ -51,7 +51,7 @@ class Patrol:
             self.laps += nxt >= self.wp.shape[1]
             self.idx = nxt % self.wp.shape[1]
             tgt = self.wp[self.rows, self.idx]
-        sp.target = np.where(flying[:, None], tgt, sp.target)
+        sp.target[:] = np.where(flying[:, None], tgt, sp.target)
 
 
 def take_off_at(core: FlightCore, t: float, height_m: float) -> None:

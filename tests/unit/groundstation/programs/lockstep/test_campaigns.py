@@ -42,10 +42,11 @@ def test_balloon_sizes_the_papers_vehicle() -> None:
 def test_bench_sim_reports_its_keys_and_where_a_step_goes() -> None:
     """The keys of `bench sim --json` (an interface); a tiny run, so no figure is judged, but the
     parts timed must add up to no more than the whole step."""
-    out = bench_sim(min_s=0.05, sizes=(1, 10), loop_vehicles=2)
+    out = bench_sim(min_s=0.05, sizes=(1, 10), loop_vehicles=2, compile_time=False)  # (no subprocess here)
     assert set(out["steps_per_s"]) == {"1", "10"} and min(out["steps_per_s"].values()) > 0
     assert out["loop_steps_per_s"] > 0 and out["ratio_1000_vs_loop"] > 0
     for parts in out["ms_per_step_by_part"].values():
         assert set(parts) == {"plant", "estimator", "fault_monitor", "controller", "total"}
         assert min(parts.values()) > 0
         assert sum(v for k, v in parts.items() if k != "total") <= parts["total"] + 0.005  # each rounded to 1 us
+    assert out["core_tick_us"] > 0
