@@ -3,15 +3,16 @@ frames rendered from the plant's true pose at the camera's rate, the station's o
 tracker and follow law on them, steering from the estimate as the live session does (the tracking
 campaign, no sockets).
 
-A command reaches the flight core the detector's measured time after its frame (plus the frame's
-crossing, FRAME_CROSSING_S), as it would live; with `ideal`, the renderer's own box of the person
-stands in for the detector (no detector time), to part the controller's share of the error from
-the detector's.
+A command reaches the flight core a detector's time after its frame (plus the frame's crossing,
+FRAME_CROSSING_S), as it would live. That time is drawn from a seeded model of the times the
+detector was measured to take (`DetectorLatency`), not the time it takes on the machine flying the
+campaign: the same seed flies the same flight on any machine, however busy (the live path keeps
+its real clock). With `ideal`, the renderer's own box of the person stands in for the detector (no
+detector time), to part the controller's share of the error from the detector's.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -31,6 +32,20 @@ from groundstation.programs.lockstep.scenario import CALIBRATE_S
 from protocols.world import World
 
 FRAME_CROSSING_S = 0.02  # a 13 kB JPEG over the deck's Wi-Fi to the station
+
+
+@dataclass(frozen=True)
+class DetectorLatency:
+    """A log-normal model of the detector's time per frame, from its measured median and 95th
+    percentile (`campaign tracking`'s `detector_ms_p50` and `_p95` on the project's machine,
+    docs/BENCHMARKS.md)."""
+
+    median_ms: float = 34.2
+    p95_ms: float = 66.8
+
+    def draw(self, rng: np.random.Generator) -> float:
+        sigma = np.log(self.p95_ms / self.median_ms) / 1.6448536269514722  # (the normal's 95th percentile)
+        return float(self.median_ms * np.exp(sigma * rng.standard_normal()))
 HEIGHT_M = 1.0
 CLIMB_S = 6.0  # from take-off to the walk's start
 
@@ -71,12 +86,14 @@ def ideal_detections(seen: list[Seen]) -> list[Detection]:
 
 def fly_tracking(people: list[Person], target_id: int, walk_s: float, world: World, *, seed: int = 0,
                  ideal: bool = False, fps: float = 15.0, settings: FollowSettings | None = None,
+                 latency: DetectorLatency | None = None,
                  progress: Callable[[float], None] | None = None) -> TrackingFlight:
     """Up to HEIGHT_M at the origin facing +x, then tracking the largest person for `walk_s`; the
     walk's clock starts at CALIBRATE_S + CLIMB_S (people's walks are given in that time)."""
     plant, core = Plant(1, seed=seed), FlightCore(1, seed=seed)
     camera = FrontCamera(FrontCameraParams(rate_hz=fps), world, np.random.default_rng([seed, 1010]))
     detector = None if ideal else HogDetector()
+    delay = _Delay(latency or DetectorLatency(), np.random.default_rng([seed, 2020]), ideal)
     tracker, pursuit = BoxTracker(), Pursuit(settings or FollowSettings())
     pwm = np.zeros((1, 4))
     start = CALIBRATE_S + CLIMB_S
@@ -96,7 +113,7 @@ def fly_tracking(people: list[Person], target_id: int, walk_s: float, world: Wor
             apply_command(core, 0, pending.pop(0)[1])
         if t >= next_frame:
             next_frame += 1.0 / fps
-            record, cmd = _frame(camera, detector, (tracker, pursuit), plant, core, people, target_id, t)
+            record, cmd = _frame(camera, detector, (tracker, pursuit), plant, core, people, target_id, t, delay)
             if cmd is not None and record.frame_to_command_ms is not None:
                 pending.append((t + record.frame_to_command_ms / 1000.0, cmd))
             if t >= start:
@@ -111,13 +128,26 @@ def fly_tracking(people: list[Person], target_id: int, walk_s: float, world: Wor
     return TrackingFlight(frames, lost, float(np.hypot(px - x, py - y)))
 
 
+@dataclass
+class _Delay:
+    """Each frame's time from its capture to its command: the latency model's draw (none for the
+    ideal detector) plus the frame's crossing."""
+
+    model: DetectorLatency
+    rng: np.random.Generator
+    ideal: bool
+
+    def next_ms(self) -> float:
+        return (0.0 if self.ideal else self.model.draw(self.rng)) + 1000.0 * FRAME_CROSSING_S
+
+
 def _frame(camera: FrontCamera, detector: HogDetector | None, chase: tuple[BoxTracker, Pursuit], plant: Plant,
-           core: FlightCore, people: list[Person], target_id: int, t: float) -> tuple[FrameRecord, Command | None]:
+           core: FlightCore, people: list[Person], target_id: int, t: float,
+           delay: _Delay) -> tuple[FrameRecord, Command | None]:
     """One frame: rendered from the truth, seen by the detector, tracked, steered from the estimate
     as the session's autopilot steers (tracking mode's `_on_detections`)."""
     tracker, pursuit = chase
     img, seen = camera.render(plant.pos[0], float(plant.psi[0]), t, people)
-    started = time.perf_counter()
     if detector is None:
         found, ms = ideal_detections(seen), 0.0
     else:
@@ -141,6 +171,6 @@ def _frame(camera: FrontCamera, detector: HogDetector | None, chase: tuple[BoxTr
                      track is not None and track.last_seen_s == t)
     speed = pursuit.settings.speed_mps
     cmd = None if go is None else Command(Mode.GOTO, go.target, yaw_rad=go.yaw_rad, speed_mps=speed)
-    working_ms = 0.0 if detector is None else 1000.0 * (time.perf_counter() - started)  # (the ideal takes none)
-    latency = None if cmd is None else working_ms + 1000.0 * FRAME_CROSSING_S
+    drawn = delay.next_ms()  # (drawn for every frame, steering or not: the draws keep in step with the frames)
+    latency = None if cmd is None else drawn
     return FrameRecord(t, lateral, vertical, true[0], true[1], in_view, ms, latency, target_seen, found), cmd
