@@ -133,22 +133,12 @@ class NominalModel:
 
     # --- Eq. 1 with the CFD vertical ------------------------------------------------------------
     def forward(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """F: motor thrusts (N, 4) -> body (a_x, a_y), a_z and yaw acceleration tau_z, drag excluded."""
-        return self.forward_motors(m[..., 0], m[..., 1], m[..., 2], m[..., 3])
-
-    def forward_motors(
-        self, m1: np.ndarray, m2: np.ndarray, m3: np.ndarray, m4: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """`forward` with the four motors' thrusts apart, e.g. the rows of a motor-first (4, N) array."""
-        b = np.broadcast_arrays(*(np.asarray(m, dtype=float) for m in (m1, m2, m3, m4)))
-        out = _forward_batch(self.packed, *(np.ascontiguousarray(x).ravel() for x in b))
-        ax, ay, az, tau = (row.reshape(b[0].shape) for row in out)
+        """F: motor thrusts (..., 4) -> body (a_x, a_y), a_z and yaw acceleration tau_z, drag
+        excluded (`forward1` over the batch)."""
+        m = np.asarray(m, dtype=float)
+        rows = (np.ascontiguousarray(m[..., j]).ravel() for j in range(4))
+        ax, ay, az, tau = (row.reshape(m.shape[:-1]) for row in _forward_batch(self.packed, *rows))
         return ax, ay, az, tau
-
-    def lateral(self, m1: np.ndarray, m2: np.ndarray, m3: np.ndarray, m4: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """F's body (a_x, a_y) alone."""
-        k = self.k_lat
-        return k * (m3 + m4 - m1 - m2), k * (m3 + m2 - m1 - m4)
 
     def f1(self, q1: np.ndarray, q2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """F1 (Eq. 1, STEP 1 with M1 = M3, M2 = M4): pair sums -> (a_z, tau_z)."""
@@ -181,8 +171,3 @@ class NominalModel:
             q1 = q1 - (j22 * g1 - j12 * g2) / det
             q2 = q2 - (-j21 * g1 + j11 * g2) / det
         return q1, q2
-
-    # --- the motor curve -------------------------------------------------------------------------
-    def thrust_from_pwm(self, pwm: np.ndarray) -> np.ndarray:
-        frac = np.clip(pwm / PWM_MAX, 0.0, 1.0)
-        return self.thrust_max_n * frac * frac
