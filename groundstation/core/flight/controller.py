@@ -17,7 +17,7 @@ from numba import njit
 
 from groundstation.core.flight.allocation import mix1, mix_recovery1, mix_spin1, recovery_motors1
 from groundstation.core.flight.estimator import State
-from groundstation.core.flight.nominal import MOTOR_DIRECTIONS, MOTOR_YAW_SIGN, SQRT2, ModelPack, NominalModel
+from groundstation.core.flight.nominal import MOTOR_DIRECTIONS, MOTOR_YAW_SIGN, SQRT2, ModelPack, NominalModel, wrap1
 
 
 class Mode(IntEnum):
@@ -31,7 +31,6 @@ class Mode(IntEnum):
 # Plain ints to compare the int8 mode array with: numpy converts an IntEnum member anew at every
 # comparison, four times the cost of the comparison itself (and the compiled step takes no enum).
 IDLE, DESCEND, RECOVER = int(Mode.IDLE), int(Mode.DESCEND), int(Mode.RECOVER)
-TWO_PI = 2.0 * np.pi
 
 
 class ControllerConfig(NamedTuple):
@@ -100,11 +99,6 @@ class Setpoints:
 
 
 @njit(cache=True)
-def _wrap(a: float) -> float:
-    return np.remainder(a + np.pi, TWO_PI) - np.pi
-
-
-@njit(cache=True)
 def _blimp(cfg: ControllerConfig, mp: ModelPack, f: int, yaw: float, wz: float, vx: float, vy: float, vz: float,
            fbx: float, fby: float, vdx: float, vdy: float, fx: float, fy: float, ux: float, uy: float,
            wind_x: float, wind_y: float, ref_x: float, ref_y: float, turn: float) -> tuple[
@@ -130,7 +124,7 @@ def _blimp(cfg: ControllerConfig, mp: ModelPack, f: int, yaw: float, wz: float, 
     k = dt / cfg.recover_ref_tau_s
     ref_x += k * (fx + closing * ux - ref_x)
     ref_y += k * (fy + closing * uy - ref_y)
-    herr = _wrap(np.arctan2(ref_y, ref_x) - yaw - np.arctan2(MOTOR_DIRECTIONS[ib, 1], MOTOR_DIRECTIONS[ib, 0]))
+    herr = wrap1(np.arctan2(ref_y, ref_x) - yaw - np.arctan2(MOTOR_DIRECTIONS[ib, 1], MOTOR_DIRECTIONS[ib, 0]))
     if np.hypot(ref_x, ref_y) < cfg.recover_min_accel:
         herr = 0.0
     sb = MOTOR_YAW_SIGN[ib]
@@ -310,7 +304,7 @@ def _step(cfg: ControllerConfig, mp: ModelPack, t: float, failed: np.ndarray,
         ax_b, ay_b = _lateral(cfg, mp, ex, ey, v0, v1, vx[i], vy[i], c, sn, int_xy[i, 0], int_xy[i, 1],
                               disturbance[i, 0], disturbance[i, 1])
         m1, m2, m3, m4, lateral_scale[i], descent_pair[i] = _allocate(
-            cfg, mp, ez, v2, vz[i], int_z[i], _wrap(yaw_sp[i] - yaw[i]), wz[i], ax_b, ay_b, heading_free[i],
+            cfg, mp, ez, v2, vz[i], int_z[i], wrap1(yaw_sp[i] - yaw[i]), wz[i], ax_b, ay_b, heading_free[i],
             descent_pair[i])
         if recover:
             m1, m2, m3, m4, recover_ref[i, 0], recover_ref[i, 1], recover_turn[i] = _recover(

@@ -36,6 +36,12 @@ def wrap(a: AngleT) -> AngleT:
     return np.remainder(a + np.pi, 2.0 * np.pi) - np.pi
 
 
+@njit(cache=True)
+def wrap1(a: float) -> float:
+    """`wrap` of one angle, for the compiled kernels."""
+    return np.remainder(a + np.pi, 2.0 * np.pi) - np.pi
+
+
 class ModelPack(NamedTuple):
     """`NominalModel`'s coefficients as the compiled kernels take them (numba reads a NamedTuple's
     fields as constants of the call, not a dataclass)."""
@@ -72,7 +78,9 @@ def _forward_batch(mp: ModelPack, m1: np.ndarray, m2: np.ndarray, m3: np.ndarray
 
 @njit(cache=True)
 def vertical_split1(c_adj: float, q1: float, q2: float, s1_sq: float, s2_sq: float) -> tuple[float, float]:
-    """`NominalModel.vertical_split` for one vehicle."""
+    """a_z / Cz for pair sums q1, q2 split by M3 - M1 = s1, M4 - M2 = s2 (given squared: the
+    mixer's Newton steps hold them), and its derivative along q2 with q1 - q2 held (the yaw torque
+    kept)."""
     r1 = np.sqrt(max(q1 * q1 - s1_sq, 1e-10))
     r2 = np.sqrt(max(q2 * q2 - s2_sq, 1e-10))
     c3 = 3.0 + c_adj
