@@ -13,6 +13,7 @@ import time
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoders
 
+from groundstation.core.config import LINK_TIMEOUT_S
 from tests.missions import MISSION5, SHORT
 from tests.stations import Pilot, follow, is_event, served
 
@@ -109,12 +110,8 @@ def test_fly_names_a_bad_mission_field(tmp_path):
     assert r.returncode != 0 and "waypoints.1.speed_mps" in r.stderr
 
 
-# (a link timeout this test sets, to see a dropout shorter than it ridden through)
-RIDE_THROUGH_S = 1.0
-
-
 def test_pause_resume_skip_and_return(tmp_path):
-    with served(tmp_path, link_timeout_s=RIDE_THROUGH_S) as (url, _):
+    with served(tmp_path) as (url, _):
         p = Pilot(url)
         mid = p.ready(MISSION5)
         with p.stream("/session/event,/flight/duty_cycle", rate_hz=10) as ws:
@@ -128,7 +125,7 @@ def test_pause_resume_skip_and_return(tmp_path):
             p.ok("POST", "/commands/skip")
             follow(ws, lambda m: is_event(m, kind="waypoint") and "skipped to waypoint 4" in m["data"]["reason"], 5)
             follow(ws, lambda m: is_event(m, reason="reached waypoint 4"), 60)
-            p.ok("POST", "/inject/link_cut", json={"duration_s": RIDE_THROUGH_S / 2})  # ridden through
+            p.ok("POST", "/inject/link_cut", json={"duration_s": LINK_TIMEOUT_S / 3})  # under the timeout
             seen = follow(ws, lambda m: m["topic"] == "/flight/duty_cycle", 5)
             duty = seen[-1]["data"]
             assert (
