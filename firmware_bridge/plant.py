@@ -54,14 +54,10 @@ class FaultPlan:
 
 @njit(cache=True)
 def _vertical_drive1(c_adj: float, m1: float, m2: float, m3: float, m4: float) -> float:
+    """The CFD-consistent vertical term V(M1..M4) in N^2 (see the module docstring)."""
     root = np.sqrt(m1 * m2 * m3 * m4)
     q1q2 = (m1 + m3) * (m2 + m4)
     return 12.0 * root - 4.0 * (m1 * m3 + m2 * m4) - c_adj * (q1q2 - 4.0 * root)
-
-
-@njit(cache=True)
-def _vertical_drive(c_adj: float, m: np.ndarray) -> np.ndarray:
-    return np.array([_vertical_drive1(c_adj, m[i, 0], m[i, 1], m[i, 2], m[i, 3]) for i in range(m.shape[0])])
 
 
 @njit(cache=True)
@@ -162,10 +158,6 @@ class Plant:
         self._cpsi = p.cpsi
         self._dpsi = p.yaw_drag_per_s
         self._current = np.zeros(n)
-
-    def vertical_drive(self, m: np.ndarray) -> np.ndarray:
-        """The CFD-consistent vertical term V(M1..M4) in N^2 (see the module docstring)."""
-        return _vertical_drive(self.p.adjacent_sink_ratio, np.asarray(m, dtype=float))
 
     def _apply_faults(self) -> None:
         due = self._fault_pending & (self.t >= self.faults.t_s)

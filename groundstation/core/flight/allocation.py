@@ -118,9 +118,10 @@ def mix(
     free = False if free_yaw is None else free_yaw
     args = np.broadcast_arrays(ax_b, ay_b, az, tau, m_floor, free)
     shape = args[0].shape
-    ax, ay, a_z, t_z, floor = (np.ascontiguousarray(x, dtype=float).ravel() for x in args[:5])
-    m, lateral = _mix_batch(model.packed, ax, ay, a_z, t_z, m_max, floor,
-                            np.ascontiguousarray(args[5], dtype=bool).ravel(), iterations)
+    # (copies: a broadcast view is not an array numba may be handed)
+    ax, ay, a_z, t_z, floor = (np.array(x, dtype=float).ravel() for x in args[:5])
+    m, lateral = _mix_batch(model.packed, ax, ay, a_z, t_z, m_max, floor, np.array(args[5], dtype=bool).ravel(),
+                            iterations)
     return m.reshape(shape + (4,)), lateral.reshape(shape)
 
 
