@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+from typing import Any
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
@@ -49,17 +50,20 @@ async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: 
     if refused:
         await ws.close(code=4422, reason=refused)
         return
-    await ws.accept()
     loop, wake = asyncio.get_running_loop(), asyncio.Event()
 
     def wake_up() -> None:  # (in the publisher's thread)
         loop.call_soon_threadsafe(wake.set)
 
     wanted = {t for t in topics.split(",") if t} or {t for t, cls in TOPICS.items() if as_json(cls)}
+    # Subscribed before the handshake completes: an event published the moment the client sees
+    # the stream open (a crash it has just caused) is in the stream, never between the two.
     sub = station.bus.subscribe_latest([TOPICS[t] for t in wanted], whole=EVENTS, wake=wake_up)
-    # Listen as well as talk: a client that leaves while nothing is due must still end this task.
-    incoming = asyncio.ensure_future(ws.receive())
+    incoming: asyncio.Future[Any] | None = None
     try:
+        await ws.accept()
+        # Listen as well as talk: a client that leaves while nothing is due must still end this task.
+        incoming = asyncio.ensure_future(ws.receive())
         while True:
             woken = asyncio.ensure_future(wake.wait())
             done, _ = await asyncio.wait({incoming, woken}, timeout=1.0 / rate_hz, return_when=asyncio.FIRST_COMPLETED)
@@ -74,7 +78,8 @@ async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: 
     except (WebSocketDisconnect, RuntimeError):
         pass
     finally:
-        incoming.cancel()
+        if incoming is not None:
+            incoming.cancel()
         station.bus.unsubscribe(sub)
         if lease_id is not None:
             await asyncio.to_thread(station.pilot_gone, lease_id, "closed its stream or stopped answering")
