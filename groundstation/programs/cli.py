@@ -25,6 +25,7 @@ from groundstation.core.config import (
     default_data_dir,
 )
 from groundstation.programs.lockstep.campaigns import CAMPAIGNS
+from groundstation.programs.lockstep.engine import ENGINES
 from protocols.control_lines import THERMAL_SETTINGS
 from protocols.world import WORLD_HELP
 
@@ -129,6 +130,12 @@ def _add_campaign(sub: Any) -> None:
                    help="thermal: survey random blocks (random:SEED+i, the default) or the built-in block each time")
     c.add_argument("--json", action="store_true", help="print the result as one JSON object (the default output)")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
+    c.add_argument("--engine", choices=ENGINES, default="local",
+                   help="where the flights run: local (this machine's cores, the default) or ray (ray.init() as Ray "
+                        "resolves it: RAY_ADDRESS or `ray job submit` put it on a cluster; pip install "
+                        "'beavis-gs[ray]'). The same seed gives the same JSON on either")
+    c.add_argument("--workers", type=_positive_int, default=None,
+                   help="local: processes flying at once (default: every core here)")
     c.add_argument("--report", default=None, metavar="FILE.html", help="also write the result as a self-contained "
                    "HTML report: its distributions drawn as the paper's figures are, the paper's figure marked (a new "
                    "file: an existing one is refused before the campaign runs)")
@@ -303,7 +310,7 @@ def _campaign(args: argparse.Namespace) -> int:
 
     return _print_json(run_campaign(args.name, n=args.n, seed=args.seed, wind_mps=args.wind,
                                     diameter_cm=args.diameter_cm, report=Path(args.report) if args.report else None,
-                                    quiet=args.quiet, world=args.world))
+                                    quiet=args.quiet, world=args.world, engine=args.engine, workers=args.workers))
 
 
 def _bench(args: argparse.Namespace) -> int:

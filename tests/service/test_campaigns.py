@@ -26,7 +26,7 @@ def test_faults_reports_both_detectors_with_every_key() -> None:
     assert ours["missed"] == 0 and ours["false_alarms"] == 0
     assert ours["isolation_accuracy"] == 1.0 and ours["detect_p90_s"] <= 1.5
     assert "observability" in r and r["paper"]["detect_p90_s"] == 5.5
-    assert r["detectors"]["paper"] == faults.fault_batch(12, 2, 1.0, "paper", None)  # flown in the second process
+    assert r["detectors"]["paper"] == faults.fault_batch(12, 2, 1.0, "paper")  # flown in the second process
     ref = r["four_motor_reference"]
     assert 0.0 <= ref["landed_within_0_5_m_fraction"] <= 1.0
     assert ref["landing_distance_p50_m"] <= ref["landing_distance_p90_m"]
@@ -36,10 +36,10 @@ def test_recovery_bound_flies_the_faults_campaigns_flights_and_free_turns_help()
     """The spinning copy is the `faults` campaign's own fault flights (same figure), the blimp
     copy is them flown heading-held, and instant free turns land at least as many blimps."""
     r = recovery_bound.run(n=16, seed=2, wind_mps=2.0)
-    assert r["recovered_fraction"] == faults.fault_batch(16, 2, 2.0, "beavis", None)["recovered_fraction"]
+    assert r["recovered_fraction"] == faults.fault_batch(16, 2, 2.0, "beavis")["recovered_fraction"]
     assert (
         r["blimp_recovered_fraction"]
-        == faults.fault_batch(16, 2, 2.0, "beavis", None, spin=False)["recovered_fraction"]
+        == faults.fault_batch(16, 2, 2.0, "beavis", spin=False)["recovered_fraction"]
     )
     assert r["blimp_recovered_fraction"] <= r["free_turn_recovered_fraction"] <= 1.0
     assert r["free_turn_recovered_fraction"] > 0.5

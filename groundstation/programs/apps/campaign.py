@@ -8,15 +8,17 @@ import sys
 import time
 from pathlib import Path
 
-from groundstation.programs.apps.progress_bar import progress_bar
 from groundstation.programs.lockstep import campaigns
 from groundstation.programs.lockstep.campaign_report import write_campaign_report
 from groundstation.programs.lockstep.campaigns import CAMPAIGNS
+from groundstation.programs.lockstep.engine import Engine, EngineError
 from protocols.json_types import JsonObject
 
 
-def _refuse(name: str, diameter_cm: float | None, report: Path | None, world: str | None) -> None:
+def _refuse(name: str, diameter_cm: float | None, report: Path | None, world: str | None, engine: str) -> None:
     """SystemExit naming what cannot be done, before anything runs."""
+    if engine != "local" and name == "balloon":
+        raise SystemExit(f"beavis-gs: --engine {engine}: the balloon campaign is arithmetic, it flies nothing")
     if diameter_cm is not None and name != "balloon":
         raise SystemExit(f"beavis-gs: --diameter-cm applies to the balloon campaign only, not {name!r}")
     if world is not None and name != "thermal":
@@ -29,28 +31,32 @@ def _refuse(name: str, diameter_cm: float | None, report: Path | None, world: st
 
 def run_campaign(name: str, *, n: int | None = None, seed: int = 0, wind_mps: float | None = None,
                  diameter_cm: float | None = None, report: Path | None = None, quiet: bool = False,
-                 world: str | None = None) -> JsonObject:
-    """The campaign's result, with its name and wall time; `n` and `wind_mps` default to the
-    campaign's own."""
+                 world: str | None = None, engine: str = "local", workers: int | None = None) -> JsonObject:
+    """The campaign's result, with its name, where it ran and its wall time; `n` and `wind_mps`
+    default to the campaign's own."""
     spec = CAMPAIGNS[name]
-    _refuse(name, diameter_cm, report, world)
-    progress, close = progress_bar(f"campaign {name}", quiet)
+    _refuse(name, diameter_cm, report, world, engine)
+    try:
+        where = Engine(engine, workers, quiet, f"campaign {name}")
+    except EngineError as exc:
+        raise SystemExit(f"beavis-gs: {exc}") from None
     wind = spec.default_wind_mps if wind_mps is None else wind_mps
     kwargs: JsonObject = (
         {"diameter_cm": diameter_cm}
         if name == "balloon"
-        else {"n": n or spec.default_n, "seed": seed, "wind_mps": wind, "progress": progress}
+        else {"n": n or spec.default_n, "seed": seed, "wind_mps": wind, "engine": where}
     )
     if world is not None:
         kwargs["world"] = world
     t0 = time.perf_counter()
     try:
         result = campaigns.run(name, **kwargs)
-    except ValueError as exc:
+    except (ValueError, EngineError) as exc:
         raise SystemExit(f"beavis-gs: {exc}") from None
-    finally:
-        close()
     result["campaign"] = name
+    result["engine"] = engine
+    if where.retried:
+        result["retried"] = where.retried  # the chunks a dead worker had, flown again
     result["wall_s"] = round(time.perf_counter() - t0, 2)
     if report is not None:
         _write_report(result, report)

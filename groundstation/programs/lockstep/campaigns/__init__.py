@@ -1,7 +1,8 @@
 """Campaigns: lockstep batch simulations that reproduce the paper's evaluation, one module each,
 each returning one JSON-ready dict with the paper's figure beside ours under "paper".
 
-A campaign module's `run(n=, seed=, wind_mps=, progress=)` flies it (`balloon` is arithmetic and
+A campaign module's `run(n=, seed=, wind_mps=, engine=)` flies it (its chunks of flights as the
+engine's tasks, engine.py) (`balloon` is arithmetic and
 takes `diameter_cm=` instead; `thermal` also `world=`). This table is what the command line offers; it imports a module
 only when its campaign runs.
 """

@@ -8,7 +8,8 @@ import numpy as np
 from firmware_bridge.plant import Plant
 from firmware_bridge.terrain import Box, Terrain
 from groundstation.core.flight.core import FlightCore
-from groundstation.programs.lockstep.campaigns.common import Progress, gusty
+from groundstation.programs.lockstep.campaigns.common import gusty
+from groundstation.programs.lockstep.engine import Engine, Task
 from groundstation.programs.lockstep.harness import lockstep
 from groundstation.programs.lockstep.scenario import percentile, take_off_at
 
@@ -17,7 +18,12 @@ STEP_TO_M = 0.75
 STEP_BAND_M = 0.10
 
 
-def run(n: int = 200, seed: int = 0, wind_mps: float = 0.5, progress: Progress = None) -> dict:
+def run(n: int = 200, seed: int = 0, wind_mps: float = 0.5, engine: Engine | None = None) -> dict:
+    """The step response of `n` vehicles, in one task (one batch)."""
+    return (engine or Engine()).map([Task(step_response, (n, seed, wind_mps), n, "the step flights")])[0]
+
+
+def step_response(n: int, seed: int, wind_mps: float) -> dict:
     """The paper's acrylic sheet: at t = 0.5 s a 1 m tall sheet under the vehicle cuts the ToF
     separation from 1.75 m to 0.75 m; time until the separation is back within 0.1 m of 1.75 m."""
     settle_s = 15.0
@@ -37,7 +43,7 @@ def run(n: int = 200, seed: int = 0, wind_mps: float = 0.5, progress: Progress =
             hit = np.isnan(back) & (np.abs(sep - STEP_FROM_M) <= STEP_BAND_M)
             back[hit] = t - t_step
 
-    lockstep(plant, core, t_step + 10.0, hook, progress)
+    lockstep(plant, core, t_step + 10.0, hook)
     return {
         "response_p50_s": percentile(back, 50),
         "response_p90_s": percentile(back, 90),

@@ -9,7 +9,7 @@ import numpy as np
 
 from groundstation.core.mission.energy import EnergyProfile, estimate_mission, mission_features
 from groundstation.core.mission.model import Mission
-from groundstation.programs.lockstep.campaigns.common import Progress
+from groundstation.programs.lockstep.engine import Engine, Task
 from groundstation.programs.lockstep.harness import fly_mission
 from groundstation.programs.lockstep.scenario import percentile
 from protocols.json_types import JsonObject
@@ -30,22 +30,23 @@ def random_mission(rng: np.random.Generator) -> Mission:
                                    "waypoints": wps})
 
 
-def run(n: int = 8, seed: int = 0, wind_mps: float = 0.0, progress: Progress = None,
+def _flown(mission: Mission, seed: int, profile: EnergyProfile) -> JsonObject:
+    """One mission flown, beside its pre-flight estimate."""
+    flown = fly_mission(mission, seed=seed, profile=profile)
+    est = estimate_mission(mission, 100.0, profile=profile)
+    actual = {"flight_time_s": flown.flight_time_s, "energy_mAh": flown.energy_mAh, "landed": flown.landed,
+              "reached": len(flown.reached)}
+    return {"actual": actual, "predicted_time_s": est.flight_time_s, "predicted_mAh": est.energy_mAh,
+            "features": mission_features(mission, profile)}
+
+
+def run(n: int = 8, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None,
         profile: EnergyProfile | None = None, records: bool = False) -> JsonObject:
     profile = profile or EnergyProfile()
     rng = np.random.default_rng(seed)
-    rows: list[JsonObject] = []
-    for i in range(n):
-        mission = random_mission(rng)
-        flown = fly_mission(mission, seed=seed + i, profile=profile)
-        est = estimate_mission(mission, 100.0, profile=profile)
-        actual = {"flight_time_s": flown.flight_time_s, "energy_mAh": flown.energy_mAh, "landed": flown.landed,
-                  "reached": len(flown.reached)}
-        rows.append({"actual": actual,
-                     "predicted_time_s": est.flight_time_s, "predicted_mAh": est.energy_mAh,
-                     "features": mission_features(mission, profile)})
-        if progress is not None:
-            progress((i + 1) / n)
+    missions = [random_mission(rng) for _ in range(n)]  # (drawn in order, one rng: as they always were)
+    tasks = [Task(_flown, (m, seed + i, profile), 1, f"mission {i}") for i, m in enumerate(missions)]
+    rows: list[JsonObject] = (engine or Engine()).map(tasks)
     t_err = np.array([abs(r["predicted_time_s"] / r["actual"]["flight_time_s"] - 1.0) for r in rows])
     e_err = np.array([abs(r["predicted_mAh"] / r["actual"]["energy_mAh"] - 1.0) for r in rows])
     out: JsonObject = {

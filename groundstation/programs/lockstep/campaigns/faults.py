@@ -13,7 +13,8 @@ from firmware_bridge.plant import FaultPlan, Plant
 from groundstation.core.flight.controller import Mode
 from groundstation.core.flight.core import FlightCore
 from groundstation.core.mission.model import Geofence
-from groundstation.programs.lockstep.campaigns.common import HOVER_HEIGHT_M, Progress, beside, gusty
+from groundstation.programs.lockstep.campaigns.common import HOVER_HEIGHT_M, gusty
+from groundstation.programs.lockstep.engine import Engine, Task, chunk_seed, chunks
 from groundstation.programs.lockstep.harness import lockstep
 from groundstation.programs.lockstep.scenario import Patrol, percentile, take_off_at
 from protocols.json_types import JsonObject
@@ -66,10 +67,13 @@ class Landings:
         }
 
 
-def _four_motor_reference(n: int, seed: int, wind_mps: float, progress: Progress) -> dict:
+CHUNK_TRIALS = 5000  # fault trials per task (a batch of up to 10 000 vehicles, where the kernels run fastest)
+
+
+def _four_motor_reference(n: int, seed: int, wind_mps: float) -> dict[str, np.ndarray]:
     """The fault flights again with no fault: at the fault's time the vehicle flies back on all
     four motors and descends onto the recovery point. The same landing test as a recovery, so the
-    share that passes is what full actuation achieves in the same gusts."""
+    share that passes is what full actuation achieves in the same gusts. Per flight."""
     _, _, t_fault, hover, wp = (a[:n] for a in fault_scenario(n, seed))
     plant = Plant(n, seed=seed + 1, wind=gusty(wind_mps))
     core = FlightCore(n, seed=seed + 2)
@@ -95,8 +99,11 @@ def _four_motor_reference(n: int, seed: int, wind_mps: float, progress: Progress
         sp.mode[over] = Mode.DESCEND
         landings.tick(p, returning & (sp.mode == Mode.DESCEND))
 
-    lockstep(plant, core, FAULT_FLIGHT_S, hook, progress)
-    j = landings.judge(plant)
+    lockstep(plant, core, FAULT_FLIGHT_S, hook)
+    return landings.judge(plant)
+
+
+def _reference_figures(j: dict[str, np.ndarray]) -> JsonObject:
     return {
         "landed_within_0_5_m_fraction": round(float(j["ok"].mean()), 4),
         "landing_distance_p50_m": percentile(j["dist"], 50),
@@ -105,9 +112,10 @@ def _four_motor_reference(n: int, seed: int, wind_mps: float, progress: Progress
     }
 
 
-def fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Progress, spin: bool = True) -> dict:
+def fault_flights(n: int, seed: int, wind_mps: float, detector: str, spin: bool = True) -> dict[str, np.ndarray]:
     """2n flights (n with a motor cut, n without) with one detector driving the fault-tolerant
-    switch; the recovery spins, or (`spin=False`) flies the heading-held blimp."""
+    switch; the recovery spins, or (`spin=False`) flies the heading-held blimp. Per flight: the
+    fault flown, what the detector said, and the landing's judgement."""
     has_fault, motor, t_fault, hover, wp = fault_scenario(n, seed)
     total = 2 * n
     plant = Plant(total, seed=seed + 1, wind=gusty(wind_mps), faults=FaultPlan(motor, t_fault, np.zeros(total)))
@@ -122,55 +130,86 @@ def fault_batch(n: int, seed: int, wind_mps: float, detector: str, progress: Pro
         patrol.tick(t)
         landings.tick(p, c.setpoints.mode == Mode.RECOVER)
 
-    lockstep(plant, core, FAULT_FLIGHT_S, hook, progress)
-
+    lockstep(plant, core, FAULT_FLIGHT_S, hook)
     st = core.faults
-    detected_after = st.detected & (st.t_detect >= t_fault)
-    early = st.detected & (st.t_detect < t_fault)
-    dt_detect = np.where(detected_after & has_fault, st.t_detect - t_fault, np.nan)
-    correct = detected_after & (st.motor == motor)
-    j = landings.judge(plant)
-    recovered = has_fault & correct & j["ok"]
+    return {"has_fault": has_fault, "motor": motor, "t_fault": t_fault, "detected": st.detected.copy(),
+            "t_detect": st.t_detect.copy(), "isolated": st.motor.copy(), "breached": landings.breached,
+            "touchdown_mps": plant.touchdown_speed_mps.copy(), **landings.judge(plant)}
+
+
+def detector_figures(f: dict[str, np.ndarray]) -> JsonObject:
+    """One detector's figures over its flights (`fault_flights`, chunks concatenated)."""
+    has_fault, t_fault, motor, detected = f["has_fault"], f["t_fault"], f["motor"], f["detected"]
+    detected_after = detected & (f["t_detect"] >= t_fault)
+    early = detected & (f["t_detect"] < t_fault)
+    dt_detect = np.where(detected_after & has_fault, f["t_detect"] - t_fault, np.nan)
+    correct = detected_after & (f["isolated"] == motor)
+    recovered = has_fault & correct & f["ok"]
     nf = int(has_fault.sum())
     n_det = int((detected_after & has_fault).sum())
     return {
         "detect_p50_s": percentile(dt_detect, 50),
         "detect_p90_s": percentile(dt_detect, 90),
         "isolation_accuracy": round(float(correct[has_fault].sum()) / n_det, 4) if n_det else None,
-        "missed": int((has_fault & ~st.detected).sum()),
-        "false_alarms": int((~has_fault & st.detected).sum()),
+        "missed": int((has_fault & ~detected).sum()),
+        "false_alarms": int((~has_fault & detected).sum()),
         "early_alarms": int((has_fault & early).sum()),
         "fault_flights": nf,
-        "no_fault_flights": total - nf,
+        "no_fault_flights": len(has_fault) - nf,
         "recovered_fraction": round(float(recovered.sum()) / nf, 4) if nf else None,
-        "recovered_at_flight_end_fraction": round(float((has_fault & correct & j["ok_end"]).sum()) / nf, 4)
+        "recovered_at_flight_end_fraction": round(float((has_fault & correct & f["ok_end"]).sum()) / nf, 4)
         if nf
         else None,
         # every detected fault's delay after the cut, for the campaign report's CDF
         "detect_times_s": sorted(round(float(v), 3) for v in dt_detect[np.isfinite(dt_detect)]),
         "recovery_failures": {
             "wrong_or_no_isolation": int((has_fault & ~correct).sum()),
-            "far_from_recovery_point": int((has_fault & correct & (j["dist"] > 0.5)).sum()),
-            "not_landed": int((has_fault & correct & ~j["landed"]).sum()),
-            "geofence_breach": int((has_fault & correct & landings.breached).sum()),
-            "hard_touchdown": int((has_fault & correct & (plant.touchdown_speed_mps > 0.5)).sum()),
+            "far_from_recovery_point": int((has_fault & correct & (f["dist"] > 0.5)).sum()),
+            "not_landed": int((has_fault & correct & ~f["landed"]).sum()),
+            "geofence_breach": int((has_fault & correct & f["breached"]).sum()),
+            "hard_touchdown": int((has_fault & correct & (f["touchdown_mps"] > 0.5)).sum()),
         },
     }
 
 
-def _paper_and_reference(n: int, seed: int, wind_mps: float) -> tuple[dict, dict]:
-    """The `faults` campaign's other two batches, flown one after the other (in the second process)."""
-    return fault_batch(n, seed, wind_mps, "paper", None), _four_motor_reference(n, seed, wind_mps, None)
+def fault_batch(n: int, seed: int, wind_mps: float, detector: str, spin: bool = True) -> JsonObject:
+    """One detector's figures over one batch of 2n flights (`fault_flights`)."""
+    return detector_figures(fault_flights(n, seed, wind_mps, detector, spin))
 
 
-def run(n: int = 100, seed: int = 0, wind_mps: float = 1.0, progress: Progress = None) -> dict:
+def joined(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Chunks' per-flight results as one, in chunk order."""
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def _tasks(n: int, seed: int, wind_mps: float) -> list[Task[dict[str, np.ndarray]]]:
+    """The campaign's chunks: ours, the paper's and the four-motor reference, chunk by chunk."""
+    out: list[Task[dict[str, np.ndarray]]] = []
+    for j, c in chunks(n, CHUNK_TRIALS):
+        s = chunk_seed(seed, j)
+        out += [Task(fault_flights, (c, s, wind_mps, "beavis"), 2 * c, f"chunk {j} of the beavis detector"),
+                Task(fault_flights, (c, s, wind_mps, "paper"), 2 * c, f"chunk {j} of the paper's detector"),
+                Task(_four_motor_reference, (c, s, wind_mps), c, f"chunk {j} of the four-motor reference")]
+    return out
+
+
+def _running(done: dict[int, dict[str, np.ndarray]]) -> str:
+    """The running summary: ours so far."""
+    ours = [done[i] for i in sorted(done) if i % 3 == 0]
+    if not ours:
+        return ""
+    f = joined(ours)
+    fig = detector_figures(f)
+    return f"recovered {fig['recovered_fraction']}, false alarms {fig['false_alarms']}"
+
+
+def run(n: int = 100, seed: int = 0, wind_mps: float = 1.0, engine: Engine | None = None) -> dict:
     """Rotor-fault detection, isolation and recovery, the paper's detector beside ours."""
     p = PlantParams()
     hover_frac = math.sqrt(p.net_accel_mps2 / (4 * p.cz)) / p.thrust_max_n
-    sub = None if progress is None else (lambda f: progress(0.6 * f))  # 2n flights here, 3n beside
-    beavis, others = beside(
-        lambda: fault_batch(n, seed, wind_mps, "beavis", sub), _paper_and_reference, n, seed, wind_mps)
-    paper, reference = others  # (unpacked apart: mypy infers nothing from a nested target)
+    results = (engine or Engine()).map(_tasks(n, seed, wind_mps), _running)
+    beavis, paper = (detector_figures(joined(results[k::3])) for k in (0, 1))
+    reference = _reference_figures(joined(results[2::3]))
     out: JsonObject = {"detectors": {"paper": paper, "beavis": beavis}, "four_motor_reference": reference}
     out.update(
         {

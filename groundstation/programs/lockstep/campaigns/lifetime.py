@@ -12,7 +12,8 @@ from firmware_bridge.battery import LipoCell
 from firmware_bridge.params import PlantParams
 from firmware_bridge.plant import Plant
 from groundstation.core.flight.core import FlightCore
-from groundstation.programs.lockstep.campaigns.common import HOVER_HEIGHT_M, Progress, gusty
+from groundstation.programs.lockstep.campaigns.common import HOVER_HEIGHT_M, gusty
+from groundstation.programs.lockstep.engine import Engine, Task
 from groundstation.programs.lockstep.harness import lockstep
 from groundstation.programs.lockstep.scenario import Patrol, take_off_at
 
@@ -46,7 +47,14 @@ def crazyflie_current_a(p: PlantParams) -> float:
     return 4.0 * p.motor_current_full_a * frac**3 + p.electronics_current_a + p.radio_current_a
 
 
-def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = None, window_s: float = 120.0) -> dict:
+def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None,
+        window_s: float = 120.0) -> dict:
+    """`_flown`, in one task."""
+    return (engine or Engine()).map([Task(_flown, (seed, wind_mps, window_s), 2 * len(LIFETIME_CAPS_PCT),
+                                          "the lifetime flights")])[0]
+
+
+def _flown(seed: int, wind_mps: float, window_s: float) -> dict:
     """Flight minutes on one battery for duty-cycle caps 0..100 %, heading held or free, flying a
     diagonal patrol at 0.8 m/s; beside them a Crazyflie 2.1 on the same battery.
 
@@ -76,7 +84,7 @@ def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = N
             used_before[:] = pl.battery.used_ah
             c.setpoints.duty_cap[:] = caps  # duty-cycle caps from here on, after a full-power take-off
 
-    lockstep(plant, core, t_measure + window_s, hook, progress)
+    lockstep(plant, core, t_measure + window_s, hook)
     mean_a = (plant.battery.used_ah - used_before) * 3600.0 / window_s
     minutes = [round(discharge_minutes(float(i), p), 1) for i in mean_a]
     labels = [str(c) for c in LIFETIME_CAPS_PCT]

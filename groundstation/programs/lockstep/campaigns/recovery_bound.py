@@ -4,6 +4,8 @@ simulator): what turning costs a three-motor vehicle."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from firmware_bridge.plant import FaultPlan, Plant
@@ -11,19 +13,21 @@ from groundstation.core.flight.allocation import recovery_motors
 from groundstation.core.flight.controller import Mode
 from groundstation.core.flight.core import FlightCore
 from groundstation.core.flight.nominal import MOTOR_DIRECTIONS
-from groundstation.programs.lockstep.campaigns.common import HOVER_HEIGHT_M, Progress, beside, gusty
+from groundstation.programs.lockstep.campaigns.common import HOVER_HEIGHT_M, gusty
 from groundstation.programs.lockstep.campaigns.faults import (
     FAULT_FLIGHT_S,
     RECOVERY_POINT,
     Landings,
-    fault_batch,
+    detector_figures,
+    fault_flights,
     fault_scenario,
 )
+from groundstation.programs.lockstep.engine import Engine, Task
 from groundstation.programs.lockstep.harness import lockstep
 from groundstation.programs.lockstep.scenario import Patrol, take_off_at
 
 
-def run(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress: Progress = None) -> dict:
+def run(n: int = 100, seed: int = 0, wind_mps: float = 2.0, engine: Engine | None = None) -> dict:
     """How much of the recovery shortfall of the paper's heading-held blimp is the cost of turning,
     and how the spinning recovery compares: the `faults` campaign's fault flights flown spinning
     (as `faults` flies them), as the blimp, and as the blimp with instant, free turns.
@@ -34,6 +38,34 @@ def run(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress: Progress =
     controller's, from its sensors. It is an experiment on the limit of the heading-held strategy,
     not a way to fly: what it misses is out of reach of any heading law with this guidance.
     """
+    tasks: list[Task[Any]] = [
+        Task(_spinning_and_free, (n, seed, wind_mps), 2 * n, "the spinning and free-turn flights"),
+        Task(fault_flights, (n, seed, wind_mps, "beavis", False), 2 * n, "the blimp's flights")]
+    ok, blimp_flights = (engine or Engine()).map(tasks)
+    blimp = detector_figures(blimp_flights)
+    as_flown, free = ok[:n], ok[n:]
+    hover = fault_scenario(n, seed)[3][:n]
+
+    def share(x: np.ndarray) -> float | None:
+        return round(float(x.mean()), 4) if x.size else None
+
+    return {
+        "n": n, "seed": seed, "wind_mps": wind_mps,
+        "recovered_fraction": share(as_flown),
+        "blimp_recovered_fraction": blimp["recovered_fraction"],
+        "free_turn_recovered_fraction": share(free),
+        "free_turn_hover_recovered_fraction": share(free[hover]),
+        "free_turn_patrol_recovered_fraction": share(free[~hover]),
+        "recovered_means": "spinning, as `campaign faults` flies them (the same flights, the same figure)",
+        "blimp_means": "the paper's blimp: B's heading held along the force it needs, turning when that leaves "
+                       "the cone",
+        "free_turn_means": ("the blimp with the heading set each tick to where its heading loop wants it, at no cost "
+                            "in push or time; an upper bound for any heading law on this guidance"),
+    }
+
+
+def _spinning_and_free(n: int, seed: int, wind_mps: float) -> np.ndarray:
+    """The fault flights flown spinning, then again as the blimp with free turns: recovered or not."""
     _, motor, t_fault, hover, wp = (np.concatenate([a[:n], a[:n]]) for a in fault_scenario(n, seed))
     total = 2 * n
     plant = Plant(total, seed=seed + 1, wind=gusty(wind_mps), faults=FaultPlan(motor, t_fault, np.zeros(total)))
@@ -53,31 +85,10 @@ def run(n: int = 100, seed: int = 0, wind_mps: float = 2.0, progress: Progress =
         if turn.any():
             _turn_for_free(p, c, turn)
 
-    def fly() -> np.ndarray:
-        lockstep(plant, core, FAULT_FLIGHT_S, hook, progress)
-        st = core.faults
-        return st.detected & (st.t_detect >= t_fault) & (st.motor == motor) & landings.judge(plant)["ok"]
-
-    ok, blimp = beside(fly, fault_batch, n, seed, wind_mps, "beavis", None, False)
-    as_flown, free = ok[:n], ok[n:]
-    hover = hover[:n]
-
-    def share(x: np.ndarray) -> float | None:
-        return round(float(x.mean()), 4) if x.size else None
-
-    return {
-        "n": n, "seed": seed, "wind_mps": wind_mps,
-        "recovered_fraction": share(as_flown),
-        "blimp_recovered_fraction": blimp["recovered_fraction"],
-        "free_turn_recovered_fraction": share(free),
-        "free_turn_hover_recovered_fraction": share(free[hover]),
-        "free_turn_patrol_recovered_fraction": share(free[~hover]),
-        "recovered_means": "spinning, as `campaign faults` flies them (the same flights, the same figure)",
-        "blimp_means": "the paper's blimp: B's heading held along the force it needs, turning when that leaves "
-                       "the cone",
-        "free_turn_means": ("the blimp with the heading set each tick to where its heading loop wants it, at no cost "
-                            "in push or time; an upper bound for any heading law on this guidance"),
-    }
+    lockstep(plant, core, FAULT_FLIGHT_S, hook)
+    st = core.faults
+    ok: np.ndarray = st.detected & (st.t_detect >= t_fault) & (st.motor == motor) & landings.judge(plant)["ok"]
+    return ok
 
 
 def _turn_for_free(p: Plant, c: FlightCore, turn: np.ndarray) -> None:

@@ -10,12 +10,18 @@ import numpy as np
 from firmware_bridge.params import PAPER_AXIS_SPEED_MPS, PAPER_PLANE_SPEED_MPS, PAPER_YAW_RATE_DPS, PlantParams
 from firmware_bridge.plant import Plant
 from groundstation.core.flight.core import FlightCore
-from groundstation.programs.lockstep.campaigns.common import HOVER_HEIGHT_M, Progress, gusty
+from groundstation.programs.lockstep.campaigns.common import HOVER_HEIGHT_M, gusty
+from groundstation.programs.lockstep.engine import Engine, Task
 from groundstation.programs.lockstep.harness import DT, lockstep
 from groundstation.programs.lockstep.scenario import percentile, take_off_at
 
 
-def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = None) -> dict:
+def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None) -> dict:
+    """Top speeds at full thrust and the spin recovery, in one task."""
+    return (engine or Engine()).map([Task(_flown, (n, seed, wind_mps), n + 4, "the speed flights")])[0]
+
+
+def _flown(n: int, seed: int, wind_mps: float) -> dict:
     """Top speeds at full thrust (motors commanded directly, as the paper measured them) and the
     closed-loop recovery from a 50 deg/s spin."""
     p = PlantParams()
@@ -23,11 +29,9 @@ def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = N
     # +x: M3 + M4; +y: M2 + M3; diagonal: M3 alone; yaw: the q1 pair (M1 + M3, lateral cancels).
     pwm = np.array([[0, 0, full, full], [0, full, full, 0], [0, 0, full, 0], [full, 0, full, 0]])
     plant = Plant(4, seed=seed, start_pos=np.array([0.0, 0.0, 100.0]))  # high: the ground plays no part
-    for k in range(2000):
+    for _ in range(2000):
         plant.step(pwm, DT)
         plant.wz[2] = 0.0  # M3 alone also turns it: hold the diagonal's heading (as a yaw loop would)
-        if progress is not None and k % 100 == 0:
-            progress(0.5 * k / 2000)
     v = np.hypot(plant.vel[:, 0], plant.vel[:, 1])
 
     # Spin recovery: hovering with heading held, a 50 deg/s spin is imposed; recovered when the
@@ -45,7 +49,7 @@ def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = N
         if t > t_kick:
             last_fast[np.abs(pl.yaw_rate_dps) >= 5.0] = t
 
-    lockstep(sp_plant, core, t_kick + 20.0, hook, None if progress is None else (lambda f: progress(0.5 + 0.5 * f)))
+    lockstep(sp_plant, core, t_kick + 20.0, hook)
     passive = math.log(50.0 / 5.0) / p.yaw_drag_per_s
     return {
         "vx_max_mps": round(float(v[0]), 3),

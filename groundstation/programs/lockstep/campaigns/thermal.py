@@ -16,7 +16,8 @@ from groundstation.core.mapping.roofs import against_world
 from groundstation.core.mission.energy import estimate_mission
 from groundstation.core.mission.model import Mission
 from groundstation.programs.lockstep.campaigns import altitude_step
-from groundstation.programs.lockstep.campaigns.common import Progress, gusty
+from groundstation.programs.lockstep.campaigns.common import gusty
+from groundstation.programs.lockstep.engine import Engine, Task
 from groundstation.programs.lockstep.scenario import percentile
 from groundstation.programs.lockstep.survey_flight import SurveyRun, fly_survey
 from protocols.json_types import JsonObject
@@ -92,20 +93,22 @@ def score(world: World, mission: Mission, flown: SurveyRun) -> JsonObject:
     }
 
 
-def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = None,
+def _survey(i: int, seed: int, wind_mps: float, world: str) -> JsonObject:
+    """Survey `i` flown and scored."""
+    w = block() if world == "block" else random_world(seed + i)
+    mission = survey_mission(w)
+    return score(w, mission, fly_survey(mission, w, seed=seed + i, wind=gusty(wind_mps)))
+
+
+def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None,
         world: str = "random") -> JsonObject:
-    """`n` surveys, each over `random:SEED+i` (or the built-in `block` each time)."""
+    """`n` surveys, each over `random:SEED+i` (or the built-in `block` each time), one task each,
+    and the altitude step beside them."""
     if world not in ("random", "block"):
         raise ValueError(f"--world takes random or block for a campaign, got {world!r}")
-    trials = []
-    for i in range(n):
-        w = block() if world == "block" else random_world(seed + i)
-        mission = survey_mission(w)
-        part = None if progress is None else (lambda f, i=i: progress((i + f) / (n + 1)))
-        trials.append(score(w, mission, fly_survey(mission, w, seed=seed + i, wind=gusty(wind_mps), progress=part)))
-    step = altitude_step.run(n=STEP_TRIALS, seed=seed, wind_mps=wind_mps)
-    if progress is not None:
-        progress(1.0)
+    tasks: list[Task[JsonObject]] = [Task(_survey, (i, seed, wind_mps, world), 1, f"survey {i}") for i in range(n)]
+    tasks.append(Task(altitude_step.step_response, (STEP_TRIALS, seed, wind_mps), 1, "the altitude step"))
+    *trials, step = (engine or Engine()).map(tasks)
     return _summary(trials, step, n, seed, wind_mps, world)
 
 

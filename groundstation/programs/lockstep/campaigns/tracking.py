@@ -16,7 +16,7 @@ import numpy as np
 from firmware_bridge.people import Person, person_like, random_walk, straight_walk
 from groundstation.core.tracking.detector import HogDetector, recall
 from groundstation.core.tracking.photos import PhotosMissing, on_photos, photo_dir
-from groundstation.programs.lockstep.campaigns.common import Progress, beside
+from groundstation.programs.lockstep.engine import Engine, Task
 from groundstation.programs.lockstep.scenario import CALIBRATE_S, percentile
 from groundstation.programs.lockstep.tracking_flight import CLIMB_S, TrackingFlight, fly_tracking
 from protocols.json_types import JsonObject
@@ -45,10 +45,6 @@ def _people(trial: int, seed: int) -> list[Person]:
 
 def _fly(trial: int, seed: int, ideal: bool) -> TrackingFlight:
     return fly_tracking(_people(trial, seed), 1, WALK_M / WALK_MPS, WORLD, seed=seed + trial, ideal=ideal)
-
-
-def _fly_all(n: int, seed: int, ideal: bool) -> list[TrackingFlight]:
-    return [_fly(i, seed, ideal) for i in range(n)]
 
 
 def _figures(flights: list[TrackingFlight]) -> JsonObject:
@@ -110,11 +106,15 @@ def _recall_photos(photos: str | None) -> tuple[float | None, str]:
     return round(on_photos(HogDetector(), directory)[0], 3), str(directory)
 
 
-def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, progress: Progress = None,
+def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None,
         photos: str | None = None) -> JsonObject:
+    """`n` walks tracked with our detector, and the same walks with the ideal one: a task each."""
     if wind_mps:
         raise ValueError("the tracking campaign flies in still air (indoors, as the paper's)")
-    flights, ideal = beside(lambda: _fly_all(n, seed, False), _fly_all, n, seed, True)
+    tasks = [Task(_fly, (i, seed, ideal), 1, f"walk {i}{' (ideal detector)' if ideal else ''}")
+             for ideal in (False, True) for i in range(n)]
+    both = (engine or Engine()).map(tasks)
+    flights, ideal = both[:n], both[n:]
     ours, best = _figures(flights), _figures(ideal)
     photo_recall, where = _recall_photos(photos)
     out: JsonObject = {
