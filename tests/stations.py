@@ -3,7 +3,6 @@ tests, on a free loopback port, stopped with SIGTERM and checked to leave no pro
 
 from __future__ import annotations
 
-import ctypes
 import json
 import math
 import os
@@ -23,6 +22,7 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
+from groundstation.programs.children import dies_with_parent
 from tests.waiting import eventually
 
 # A script's POST without a JSON body says it is no form (api/guard.py refuses what a form could send).
@@ -175,14 +175,10 @@ def _child_of_the_test(file_size_limit: int | None) -> None:
     """In the service's process before it runs: it gets SIGTERM (and stops as Ctrl-C stops it,
     taking its flight process and vehicle along) if the test's process dies, so a run that is
     killed leaves no station behind; and, if asked, no file it writes grows past the limit."""
-    libc = ctypes.CDLL(None, use_errno=True)
-    libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    dies_with_parent()
     if file_size_limit is not None:
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (file_size_limit, file_size_limit))
-
-
-PR_SET_PDEATHSIG = 1  # (linux/prctl.h)
 
 
 def _status(pid: int) -> str:

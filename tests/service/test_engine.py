@@ -17,6 +17,8 @@ from typing import Any
 
 import pytest
 
+from tests.waiting import eventually
+
 FAULTS = ("campaign", "faults", "--n", "40", "--seed", "3", "--quiet")
 
 
@@ -88,3 +90,17 @@ def test_a_ray_address_that_does_not_answer_is_named_and_nothing_flies() -> None
     out = _cli(*FAULTS, "--engine", "ray", env=_env(RAY_ADDRESS=f"127.0.0.1:{port}"))
     assert out.returncode == 1 and out.stdout == ""
     assert f"Ray at 127.0.0.1:{port} did not answer" in out.stderr and "nothing was flown" in out.stderr
+
+
+def test_a_campaign_stopped_takes_its_workers_with_it() -> None:
+    proc = subprocess.Popen([sys.executable, "-m", "groundstation", "campaign", "faults", "--n", "3000", "--quiet"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env())
+    try:
+        eventually(lambda: len(_pool_workers(proc.pid)) > 0, 60, "a pool worker")
+        workers = _pool_workers(proc.pid)
+        proc.terminate()
+        proc.wait(timeout=30)
+        eventually(lambda: not any(Path(f"/proc/{w}").exists() for w in workers), 10, "the workers gone")
+    finally:
+        proc.kill()
+        proc.wait()

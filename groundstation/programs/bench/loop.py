@@ -7,10 +7,8 @@ is the machine's CPU, not the loop's process)."""
 
 from __future__ import annotations
 
-import ctypes
 import json
 import re
-import signal
 import subprocess
 import sys
 import tempfile
@@ -23,6 +21,7 @@ from websockets.sync.client import connect
 from websockets.typing import Subprotocol
 
 from groundstation.programs.bench.wsfuzz import fuzz
+from groundstation.programs.children import dies_with_parent
 from protocols.json_types import JsonObject
 
 TARGET_P99_MS = 2.0
@@ -119,16 +118,6 @@ def start_service(data_dir: str | None = None) -> tuple[subprocess.Popen[str], s
     return proc, url
 
 
-def _dies_with_the_bench() -> None:
-    """In the service's process before it runs: SIGTERM when the bench's process dies (the service
-    then stops as on Ctrl-C, its flight process and vehicle with it), so a benchmark that is killed
-    leaves no station flying behind."""
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-
-
-PR_SET_PDEATHSIG = 1  # (linux/prctl.h)
-
-
 def _start_service(data_dir: str | None = None, foxglove: bool = False, world: str | None = None,
                    camera: bool = False) -> tuple[subprocess.Popen[str], str, int]:
     """As start_service; with `foxglove`, the live Foxglove bridge on a free port too (its port, else
@@ -138,7 +127,7 @@ def _start_service(data_dir: str | None = None, foxglove: bool = False, world: s
         "--sim-camera", "on" if camera else "off"]
     proc = subprocess.Popen([sys.executable, "-m", "groundstation", "serve", "--port", "0", "--data-dir", tmp,
                              *extra], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-                            preexec_fn=_dies_with_the_bench)
+                            preexec_fn=dies_with_parent)
     assert proc.stdout is not None
     line = proc.stdout.readline()
     fox = re.search(r"foxglove on ws://127\.0\.0\.1:(\d+)", line) if foxglove else None

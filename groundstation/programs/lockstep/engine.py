@@ -26,6 +26,8 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 
+from groundstation.programs.children import dies_with_parent
+
 ENGINES = ("local", "ray")
 R = TypeVar("R")
 
@@ -111,7 +113,8 @@ def _on_pool(tasks: Sequence[Task[Any]], workers: int, finished: Callable[[int, 
     takes the chunks left, each at most once more."""
     left, attempts = list(range(len(tasks))), dict.fromkeys(range(len(tasks)), 0)
     while left:
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=dies_with_parent) as pool:
             running: dict[Future[Any], int] = {pool.submit(tasks[i].fn, *tasks[i].args): i for i in left}
             broken: list[int] = []
             while running:
