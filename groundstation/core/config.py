@@ -10,6 +10,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from urllib.parse import urlsplit
 
+from groundstation.core.flight.params import FlightParams
 from groundstation.core.mission.energy import EnergyProfile
 
 try:
@@ -45,6 +46,7 @@ class SessionConfig:
     # station finds them (serve: the data directory's run/); None: a private one, found by nobody.
     run_dir: str | None = None
     profile: EnergyProfile = field(default_factory=EnergyProfile)
+    params: FlightParams | None = None  # a tuned set for the flight core (--params FILE); None: the defaults
 
 
 def camera_uri(text: str) -> tuple[str, int]:

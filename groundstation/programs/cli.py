@@ -24,6 +24,7 @@ from groundstation.core.config import (
     camera_uri,
     default_data_dir,
 )
+from groundstation.core.flight.params import FlightParams, ParamsError
 from groundstation.programs.lockstep.campaigns import CAMPAIGNS
 from groundstation.programs.lockstep.engine import ENGINES
 from protocols.control_lines import THERMAL_SETTINGS
@@ -74,11 +75,25 @@ def _camera(text: str) -> str:
     return text
 
 
+def _params(text: str) -> FlightParams:
+    from groundstation.programs.apps.params_file import read_params
+
+    try:
+        return read_params(text)
+    except ParamsError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+PARAMS_HELP = ("a parameter file (`beavis-gs tune` writes one): our fault detector's thresholds and the "
+               "recovery controller's gains; default: the built-in ones")
+
+
 def _session_args(p: argparse.ArgumentParser, sim_camera: str = "on") -> None:
     p.add_argument("--link", default="sim", help='"sim" (the default) starts the emulated vehicle; else a cflib URI, '
                    "e.g. radio://0/80/250K/E7E7E7E7E7")
     p.add_argument("--log-dir", default=None, metavar="DIR", help="write the flight log (MCAP) here")
     p.add_argument("--detector", default="beavis", choices=("beavis", "paper"), help="rotor-fault detector")
+    p.add_argument("--params", type=_params, default=None, metavar="FILE", help=PARAMS_HELP)
     p.add_argument("--sim-battery-pct", type=_percent, default=100.0, help="emulated vehicle: charge at power-on")
     p.add_argument("--sim-seed", type=int, default=0, help="emulated vehicle: noise seed")
     p.add_argument("--sim-thermal", choices=THERMAL_SETTINGS, default="on",
@@ -114,7 +129,7 @@ def _session_config(args: argparse.Namespace) -> SessionConfig:
                          log_dir=args.log_dir, camera_record_fps=args.camera_record_fps,
                          link_timeout_s=args.link_timeout_s,
                          resume_after_loss_s=args.resume_after_loss_s,
-                         pilot_lost=getattr(args, "pilot_lost", "hold"))
+                         pilot_lost=getattr(args, "pilot_lost", "hold"), params=args.params)
 
 
 def _add_campaign(sub: Any) -> None:
@@ -134,6 +149,7 @@ def _add_campaign(sub: Any) -> None:
                    help="where the flights run: local (this machine's cores, the default) or ray (ray.init() as Ray "
                         "resolves it: RAY_ADDRESS or `ray job submit` put it on a cluster; pip install "
                         "'beavis-gs[ray]'). The same seed gives the same JSON on either")
+    c.add_argument("--params", type=_params, default=None, metavar="FILE", help=PARAMS_HELP)
     c.add_argument("--workers", type=_positive_int, default=None,
                    help="local: processes flying at once (default: every core here)")
     c.add_argument("--report", default=None, metavar="FILE.html", help="also write the result as a self-contained "
@@ -310,7 +326,8 @@ def _campaign(args: argparse.Namespace) -> int:
 
     return _print_json(run_campaign(args.name, n=args.n, seed=args.seed, wind_mps=args.wind,
                                     diameter_cm=args.diameter_cm, report=Path(args.report) if args.report else None,
-                                    quiet=args.quiet, world=args.world, engine=args.engine, workers=args.workers))
+                                    quiet=args.quiet, world=args.world, engine=args.engine, workers=args.workers,
+                                    params=args.params))
 
 
 def _bench(args: argparse.Namespace) -> int:

@@ -8,8 +8,9 @@ from numba import njit
 
 from groundstation.core.flight.controller import IDLE, RECOVER, Controller, ControllerConfig, Setpoints
 from groundstation.core.flight.estimator import Estimator, EstimatorConfig, State
-from groundstation.core.flight.fault_monitor import DETECTORS, FaultMonitor, FaultVerdict
+from groundstation.core.flight.fault_monitor import DETECTORS, BeavisDetector, FaultMonitor, FaultVerdict
 from groundstation.core.flight.nominal import NominalModel, pwm_from_thrust1
+from groundstation.core.flight.params import FlightParams
 from protocols.telemetry import SensorSample
 
 AT_REST_ZRANGE_MM = 60.0  # a disarmed vehicle this close to what is below sits on it
@@ -65,9 +66,11 @@ class FlightCore:
         fault_tolerant: bool = True,
         seed: int = 0,
         shadows: tuple[str, ...] = (),
+        params: FlightParams | None = None,
     ) -> None:
         """`shadows`: detectors that watch the same flight without acting on it (a live vehicle
-        runs every detector, so the pilot sees each one's evidence; a campaign runs none)."""
+        runs every detector, so the pilot sees each one's evidence; a campaign runs none).
+        `params`: a tuned set (params.py) for our detector and the controller, else the defaults."""
         for name in (detector, *shadows):
             if name not in DETECTORS:
                 raise ValueError(f"unknown detector {name!r}; choose one of {sorted(DETECTORS)}")
@@ -75,7 +78,9 @@ class FlightCore:
         self.dt = dt
         self.model = model or NominalModel()
         self.estimator = Estimator(n, EstimatorConfig(dt=dt))
-        self.controller = Controller(n, self.model, controller or ControllerConfig(dt=dt), seed=seed)
+        self._beavis = params.fault_monitor if params is not None else None
+        chosen = controller or (params.controller if params is not None else ControllerConfig())
+        self.controller = Controller(n, self.model, chosen._replace(dt=dt), seed=seed)
         self._detectors = (detector, *shadows)
         self.monitor: FaultMonitor
         self.shadows: list[FaultMonitor]
@@ -93,7 +98,9 @@ class FlightCore:
 
     def reset_faults(self) -> None:
         """Forget the fault monitor's verdict and evidence (after the motor was checked on the ground)."""
-        self.monitor, *self.shadows = (DETECTORS[name](self.n, self.model, dt=self.dt) for name in self._detectors)
+        self.monitor, *self.shadows = (
+            BeavisDetector(self.n, self.model, self._beavis, dt=self.dt) if name == "beavis"
+            else DETECTORS[name](self.n, self.model, dt=self.dt) for name in self._detectors)
 
     def restart(self, i: int) -> None:
         """Vehicle i starts its setpoint afresh from where it is, integrators cleared (after a float)."""

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+from groundstation.core.flight.params import FlightParams
 from groundstation.programs.lockstep import campaigns
 from groundstation.programs.lockstep.campaign_report import write_campaign_report
 from groundstation.programs.lockstep.campaigns import CAMPAIGNS
@@ -15,8 +16,11 @@ from groundstation.programs.lockstep.engine import Engine, EngineError
 from protocols.json_types import JsonObject
 
 
-def _refuse(name: str, diameter_cm: float | None, report: Path | None, world: str | None, engine: str) -> None:
+def _refuse(name: str, diameter_cm: float | None, report: Path | None, world: str | None, engine: str,
+            params: FlightParams | None) -> None:
     """SystemExit naming what cannot be done, before anything runs."""
+    if params is not None and name == "balloon":
+        raise SystemExit("beavis-gs: --params: the balloon campaign is arithmetic, it flies nothing")
     if engine != "local" and name == "balloon":
         raise SystemExit(f"beavis-gs: --engine {engine}: the balloon campaign is arithmetic, it flies nothing")
     if diameter_cm is not None and name != "balloon":
@@ -31,11 +35,12 @@ def _refuse(name: str, diameter_cm: float | None, report: Path | None, world: st
 
 def run_campaign(name: str, *, n: int | None = None, seed: int = 0, wind_mps: float | None = None,
                  diameter_cm: float | None = None, report: Path | None = None, quiet: bool = False,
-                 world: str | None = None, engine: str = "local", workers: int | None = None) -> JsonObject:
+                 world: str | None = None, engine: str = "local", workers: int | None = None,
+                 params: FlightParams | None = None) -> JsonObject:
     """The campaign's result, with its name, where it ran and its wall time; `n` and `wind_mps`
     default to the campaign's own."""
     spec = CAMPAIGNS[name]
-    _refuse(name, diameter_cm, report, world, engine)
+    _refuse(name, diameter_cm, report, world, engine, params)
     try:
         where = Engine(engine, workers, quiet, f"campaign {name}")
     except EngineError as exc:
@@ -48,6 +53,8 @@ def run_campaign(name: str, *, n: int | None = None, seed: int = 0, wind_mps: fl
     )
     if world is not None:
         kwargs["world"] = world
+    if params is not None:
+        kwargs["params"] = params
     t0 = time.perf_counter()
     try:
         result = campaigns.run(name, **kwargs)

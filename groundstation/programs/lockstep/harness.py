@@ -14,6 +14,7 @@ from firmware_bridge.wind import WindConfig
 from groundstation.core.flight.command import Command, apply_command
 from groundstation.core.flight.controller import Mode
 from groundstation.core.flight.core import FlightCore
+from groundstation.core.flight.params import FlightParams
 from groundstation.core.mission.energy import EnergyProfile, motor_current_a
 from groundstation.core.mission.executor import MissionExecutor
 from groundstation.core.mission.model import Mission
@@ -60,13 +61,14 @@ def fly_mission(mission: Mission, *, seed: int = 0, wind: WindConfig | None = No
                 profile: EnergyProfile | None = None, timeout_s: float = 400.0,
                 on_event: Callable[[str, np.ndarray], None] | None = None,
                 progress: Callable[[float], None] | None = None, terrain: Terrain | None = None,
-                on_tick: Callable[[Plant, FlightCore], None] | None = None) -> MissionRun:
+                on_tick: Callable[[Plant, FlightCore], None] | None = None,
+                params: FlightParams | None = None) -> MissionRun:
     """One vehicle flies `mission` through the service's own executor: calibrate at rest, climb,
     the waypoints, then descend where it is. `on_event(event, true_position)` hears each
     waypoint reached; `on_tick(plant, core)` sees every tick once the core has stepped, over
-    `terrain` (the floor's boxes and roofs; none by default)."""
+    `terrain` (the floor's boxes and roofs; none by default), the flight core on `params`."""
     profile = profile or EnergyProfile()
-    plant, core = Plant(1, seed=seed, wind=wind, terrain=terrain), FlightCore(1, seed=seed)
+    plant, core = Plant(1, seed=seed, wind=wind, terrain=terrain), FlightCore(1, seed=seed, params=params)
     ex = MissionExecutor(mission, None, (0.0, 0.0, 0.0))
     pwm = np.zeros((1, 4))
     t_start = t_land = None

@@ -13,6 +13,7 @@ from firmware_bridge.thermal import ThermalCamera, ThermalCameraParams
 from firmware_bridge.wind import WindConfig
 from firmware_bridge.world import terrain
 from groundstation.core.flight.core import FlightCore
+from groundstation.core.flight.params import FlightParams
 from groundstation.core.mapping.mapper import SurveyMapper
 from groundstation.core.mission.model import Mission
 from groundstation.programs.lockstep.harness import DT, MissionRun, fly_mission
@@ -28,7 +29,7 @@ class SurveyRun:
 
 
 def fly_survey(mission: Mission, world: World, seed: int = 0, wind: WindConfig | None = None,
-               progress: Callable[[float], None] | None = None) -> SurveyRun:
+               progress: Callable[[float], None] | None = None, params: FlightParams | None = None) -> SurveyRun:
     mapper = SurveyMapper.for_mission(mission)
     if mapper is None:
         raise ValueError("the mission has no survey")
@@ -48,5 +49,5 @@ def fly_survey(mission: Mission, world: World, seed: int = 0, wind: WindConfig |
             mapper.frame(t_ns, frame)
 
     run = fly_mission(mission, seed=seed, wind=wind, terrain=ground, on_tick=tick, progress=progress,
-                      timeout_s=1800.0)
+                      timeout_s=1800.0, params=params)
     return SurveyRun(run, mapper)

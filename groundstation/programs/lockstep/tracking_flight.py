@@ -24,6 +24,7 @@ from firmware_bridge.plant import Plant
 from groundstation.core.flight.command import Command, apply_command
 from groundstation.core.flight.controller import Mode
 from groundstation.core.flight.core import FlightCore
+from groundstation.core.flight.params import FlightParams
 from groundstation.core.tracking.detector import PERSON_IN_WINDOW, Detection, HogDetector, timed
 from groundstation.core.tracking.follow import STEER_WITHIN_S, FollowSettings, Pursuit, errors
 from groundstation.core.tracking.tracker import BoxTracker
@@ -87,10 +88,11 @@ def ideal_detections(seen: list[Seen]) -> list[Detection]:
 def fly_tracking(people: list[Person], target_id: int, walk_s: float, world: World, *, seed: int = 0,
                  ideal: bool = False, fps: float = 15.0, settings: FollowSettings | None = None,
                  latency: DetectorLatency | None = None,
-                 progress: Callable[[float], None] | None = None) -> TrackingFlight:
+                 progress: Callable[[float], None] | None = None,
+                 params: FlightParams | None = None) -> TrackingFlight:
     """Up to HEIGHT_M at the origin facing +x, then tracking the largest person for `walk_s`; the
     walk's clock starts at CALIBRATE_S + CLIMB_S (people's walks are given in that time)."""
-    plant, core = Plant(1, seed=seed), FlightCore(1, seed=seed)
+    plant, core = Plant(1, seed=seed), FlightCore(1, seed=seed, params=params)
     camera = FrontCamera(FrontCameraParams(rate_hz=fps), world, np.random.default_rng([seed, 1010]))
     detector = None if ideal else HogDetector()
     delay = _Delay(latency or DetectorLatency(), np.random.default_rng([seed, 2020]), ideal)

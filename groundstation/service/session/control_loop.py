@@ -19,6 +19,7 @@ from groundstation.core.flight.command import Command, apply_command
 from groundstation.core.flight.controller import Mode
 from groundstation.core.flight.core import FlightCore
 from groundstation.core.flight.fault_monitor import DETECTORS
+from groundstation.core.flight.params import FlightParams
 from protocols.messages import FaultResiduals, FaultStatus, FlightState, MotorCommandSent, Setpoint, Telemetry
 from protocols.status import LoopStats
 from protocols.telemetry import SensorSample
@@ -29,10 +30,12 @@ FAULT_RATE_HZ = 10.0  # FaultStatus between changes (a change goes out at once)
 
 
 class ControlLoop:
-    def __init__(self, bus: Bus, link: VehicleLink, core: FlightCore | None = None, detector: str = "beavis") -> None:
+    def __init__(self, bus: Bus, link: VehicleLink, core: FlightCore | None = None, detector: str = "beavis",
+                 params: FlightParams | None = None) -> None:
         self.bus = bus
         self.link = link
-        self.core = core or FlightCore(1, detector=detector, shadows=tuple(d for d in DETECTORS if d != detector))
+        self.core = core or FlightCore(1, detector=detector, shadows=tuple(d for d in DETECTORS if d != detector),
+                                       params=params)
         self.detector = detector
         self.ticks = 0
         self.send_errors = 0

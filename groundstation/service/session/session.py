@@ -98,7 +98,7 @@ class Session(Machine):
             with self.lock:
                 self.go(S.DISCONNECTED, str(exc), "auto")
             raise
-        self.loop = ControlLoop(self.bus, self.link, detector=self.cfg.detector)
+        self.loop = ControlLoop(self.bus, self.link, detector=self.cfg.detector, params=self.cfg.params)
         self._found(uri)
 
     def _found(self, uri: str) -> None:

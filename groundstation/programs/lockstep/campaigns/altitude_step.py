@@ -8,6 +8,7 @@ import numpy as np
 from firmware_bridge.plant import Plant
 from firmware_bridge.terrain import Box, Terrain
 from groundstation.core.flight.core import FlightCore
+from groundstation.core.flight.params import FlightParams
 from groundstation.programs.lockstep.campaigns.common import gusty
 from groundstation.programs.lockstep.engine import Engine, Task
 from groundstation.programs.lockstep.harness import lockstep
@@ -18,19 +19,20 @@ STEP_TO_M = 0.75
 STEP_BAND_M = 0.10
 
 
-def run(n: int = 200, seed: int = 0, wind_mps: float = 0.5, engine: Engine | None = None) -> dict:
+def run(n: int = 200, seed: int = 0, wind_mps: float = 0.5, engine: Engine | None = None,
+        params: FlightParams | None = None) -> dict:
     """The step response of `n` vehicles, in one task (one batch)."""
-    return (engine or Engine()).map([Task(step_response, (n, seed, wind_mps), n, "the step flights")])[0]
+    return (engine or Engine()).map([Task(step_response, (n, seed, wind_mps, params), n, "the step flights")])[0]
 
 
-def step_response(n: int, seed: int, wind_mps: float) -> dict:
+def step_response(n: int, seed: int, wind_mps: float, params: FlightParams | None = None) -> dict:
     """The paper's acrylic sheet: at t = 0.5 s a 1 m tall sheet under the vehicle cuts the ToF
     separation from 1.75 m to 0.75 m; time until the separation is back within 0.1 m of 1.75 m."""
     settle_s = 15.0
     t_step = settle_s + 0.5
     sheet = Box(-3.0, 3.0, -3.0, 3.0, STEP_FROM_M - STEP_TO_M, appears_s=t_step)
     plant = Plant(n, seed=seed, wind=gusty(wind_mps), terrain=Terrain([sheet]))
-    core = FlightCore(n, seed=seed + 1)
+    core = FlightCore(n, seed=seed + 1, params=params)
     core.setpoints.follow_terrain[:] = True
     back = np.full(n, np.nan)
     min_sep = np.full(n, np.inf)

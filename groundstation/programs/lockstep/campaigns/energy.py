@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from groundstation.core.flight.params import FlightParams
 from groundstation.core.mission.energy import EnergyProfile, estimate_mission, mission_features
 from groundstation.core.mission.model import Mission
 from groundstation.programs.lockstep.engine import Engine, Task
@@ -30,9 +31,9 @@ def random_mission(rng: np.random.Generator) -> Mission:
                                    "waypoints": wps})
 
 
-def _flown(mission: Mission, seed: int, profile: EnergyProfile) -> JsonObject:
+def _flown(mission: Mission, seed: int, profile: EnergyProfile, params: FlightParams | None) -> JsonObject:
     """One mission flown, beside its pre-flight estimate."""
-    flown = fly_mission(mission, seed=seed, profile=profile)
+    flown = fly_mission(mission, seed=seed, profile=profile, params=params)
     est = estimate_mission(mission, 100.0, profile=profile)
     actual = {"flight_time_s": flown.flight_time_s, "energy_mAh": flown.energy_mAh, "landed": flown.landed,
               "reached": len(flown.reached)}
@@ -41,11 +42,12 @@ def _flown(mission: Mission, seed: int, profile: EnergyProfile) -> JsonObject:
 
 
 def run(n: int = 8, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None,
-        profile: EnergyProfile | None = None, records: bool = False) -> JsonObject:
+        profile: EnergyProfile | None = None, records: bool = False, params: FlightParams | None = None
+        ) -> JsonObject:
     profile = profile or EnergyProfile()
     rng = np.random.default_rng(seed)
     missions = [random_mission(rng) for _ in range(n)]  # (drawn in order, one rng: as they always were)
-    tasks = [Task(_flown, (m, seed + i, profile), 1, f"mission {i}") for i, m in enumerate(missions)]
+    tasks = [Task(_flown, (m, seed + i, profile, params), 1, f"mission {i}") for i, m in enumerate(missions)]
     rows: list[JsonObject] = (engine or Engine()).map(tasks)
     t_err = np.array([abs(r["predicted_time_s"] / r["actual"]["flight_time_s"] - 1.0) for r in rows])
     e_err = np.array([abs(r["predicted_mAh"] / r["actual"]["energy_mAh"] - 1.0) for r in rows])

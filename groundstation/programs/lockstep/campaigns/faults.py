@@ -12,6 +12,7 @@ from firmware_bridge.params import PlantParams
 from firmware_bridge.plant import FaultPlan, Plant
 from groundstation.core.flight.controller import Mode
 from groundstation.core.flight.core import FlightCore
+from groundstation.core.flight.params import FlightParams
 from groundstation.core.mission.model import Geofence
 from groundstation.programs.lockstep.campaigns.common import HOVER_HEIGHT_M, gusty
 from groundstation.programs.lockstep.engine import Engine, Task, chunk_seed, chunks
@@ -70,13 +71,14 @@ class Landings:
 CHUNK_TRIALS = 5000  # fault trials per task (a batch of up to 10 000 vehicles, where the kernels run fastest)
 
 
-def _four_motor_reference(n: int, seed: int, wind_mps: float) -> dict[str, np.ndarray]:
+def _four_motor_reference(n: int, seed: int, wind_mps: float, params: FlightParams | None = None
+                          ) -> dict[str, np.ndarray]:
     """The fault flights again with no fault: at the fault's time the vehicle flies back on all
     four motors and descends onto the recovery point. The same landing test as a recovery, so the
     share that passes is what full actuation achieves in the same gusts. Per flight."""
     _, _, t_fault, hover, wp = (a[:n] for a in fault_scenario(n, seed))
     plant = Plant(n, seed=seed + 1, wind=gusty(wind_mps))
-    core = FlightCore(n, seed=seed + 2)
+    core = FlightCore(n, seed=seed + 2, params=params)
     patrol = Patrol(core, wp, hover, start_s=6.0, speed_mps=0.4)
     landings = Landings(n)
     returning = np.zeros(n, bool)
@@ -112,14 +114,15 @@ def _reference_figures(j: dict[str, np.ndarray]) -> JsonObject:
     }
 
 
-def fault_flights(n: int, seed: int, wind_mps: float, detector: str, spin: bool = True) -> dict[str, np.ndarray]:
+def fault_flights(n: int, seed: int, wind_mps: float, detector: str, spin: bool = True,
+                  params: FlightParams | None = None) -> dict[str, np.ndarray]:
     """2n flights (n with a motor cut, n without) with one detector driving the fault-tolerant
     switch; the recovery spins, or (`spin=False`) flies the heading-held blimp. Per flight: the
     fault flown, what the detector said, and the landing's judgement."""
     has_fault, motor, t_fault, hover, wp = fault_scenario(n, seed)
     total = 2 * n
     plant = Plant(total, seed=seed + 1, wind=gusty(wind_mps), faults=FaultPlan(motor, t_fault, np.zeros(total)))
-    core = FlightCore(total, detector=detector, seed=seed + 2)
+    core = FlightCore(total, detector=detector, seed=seed + 2, params=params)
     core.setpoints.recovery[:] = RECOVERY_POINT
     core.setpoints.recover_spin[:] = spin
     patrol = Patrol(core, wp, hover, start_s=6.0, speed_mps=0.4)
@@ -182,14 +185,15 @@ def joined(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
-def _tasks(n: int, seed: int, wind_mps: float) -> list[Task[dict[str, np.ndarray]]]:
+def _tasks(n: int, seed: int, wind_mps: float, params: FlightParams | None = None
+           ) -> list[Task[dict[str, np.ndarray]]]:
     """The campaign's chunks: ours, the paper's and the four-motor reference, chunk by chunk."""
     out: list[Task[dict[str, np.ndarray]]] = []
     for j, c in chunks(n, CHUNK_TRIALS):
         s = chunk_seed(seed, j)
-        out += [Task(fault_flights, (c, s, wind_mps, "beavis"), 2 * c, f"chunk {j} of the beavis detector"),
-                Task(fault_flights, (c, s, wind_mps, "paper"), 2 * c, f"chunk {j} of the paper's detector"),
-                Task(_four_motor_reference, (c, s, wind_mps), c, f"chunk {j} of the four-motor reference")]
+        out += [Task(fault_flights, (c, s, wind_mps, name, True, params), 2 * c, f"chunk {j} of the {name} detector")
+                for name in ("beavis", "paper")]
+        out.append(Task(_four_motor_reference, (c, s, wind_mps, params), c, f"chunk {j} of the four-motor reference"))
     return out
 
 
@@ -203,11 +207,12 @@ def _running(done: dict[int, dict[str, np.ndarray]]) -> str:
     return f"recovered {fig['recovered_fraction']}, false alarms {fig['false_alarms']}"
 
 
-def run(n: int = 100, seed: int = 0, wind_mps: float = 1.0, engine: Engine | None = None) -> dict:
+def run(n: int = 100, seed: int = 0, wind_mps: float = 1.0, engine: Engine | None = None,
+        params: FlightParams | None = None) -> dict:
     """Rotor-fault detection, isolation and recovery, the paper's detector beside ours."""
     p = PlantParams()
     hover_frac = math.sqrt(p.net_accel_mps2 / (4 * p.cz)) / p.thrust_max_n
-    results = (engine or Engine()).map(_tasks(n, seed, wind_mps), _running)
+    results = (engine or Engine()).map(_tasks(n, seed, wind_mps, params), _running)
     beavis, paper = (detector_figures(joined(results[k::3])) for k in (0, 1))
     reference = _reference_figures(joined(results[2::3]))
     out: JsonObject = {"detectors": {"paper": paper, "beavis": beavis}, "four_motor_reference": reference}

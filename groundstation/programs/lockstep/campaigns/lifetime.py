@@ -12,6 +12,7 @@ from firmware_bridge.battery import LipoCell
 from firmware_bridge.params import PlantParams
 from firmware_bridge.plant import Plant
 from groundstation.core.flight.core import FlightCore
+from groundstation.core.flight.params import FlightParams
 from groundstation.programs.lockstep.campaigns.common import HOVER_HEIGHT_M, gusty
 from groundstation.programs.lockstep.engine import Engine, Task
 from groundstation.programs.lockstep.harness import lockstep
@@ -48,13 +49,13 @@ def crazyflie_current_a(p: PlantParams) -> float:
 
 
 def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None,
-        window_s: float = 120.0) -> dict:
+        window_s: float = 120.0, params: FlightParams | None = None) -> dict:
     """`_flown`, in one task."""
-    return (engine or Engine()).map([Task(_flown, (seed, wind_mps, window_s), 2 * len(LIFETIME_CAPS_PCT),
+    return (engine or Engine()).map([Task(_flown, (seed, wind_mps, window_s, params), 2 * len(LIFETIME_CAPS_PCT),
                                           "the lifetime flights")])[0]
 
 
-def _flown(seed: int, wind_mps: float, window_s: float) -> dict:
+def _flown(seed: int, wind_mps: float, window_s: float, params: FlightParams | None) -> dict:
     """Flight minutes on one battery for duty-cycle caps 0..100 %, heading held or free, flying a
     diagonal patrol at 0.8 m/s; beside them a Crazyflie 2.1 on the same battery.
 
@@ -69,7 +70,7 @@ def _flown(seed: int, wind_mps: float, window_s: float) -> dict:
     plant = Plant(k, p, seed=seed, wind=gusty(wind_mps))
     # No motors ever and no heading to hold: the station drops telemetry to 1 Hz.
     plant.radio_active = (caps > 0) | ~free
-    core = FlightCore(k, seed=seed + 1)
+    core = FlightCore(k, seed=seed + 1, params=params)
     wp = np.tile(np.array([[[-2.0, -2.0, HOVER_HEIGHT_M], [2.0, 2.0, HOVER_HEIGHT_M]]]), (k, 1, 1))
     patrol = Patrol(
         core, wp, np.zeros(k, bool), start_s=6.0, speed_mps=PATROL_SPEED_MPS, heading_free=free, duty_cap=1.0

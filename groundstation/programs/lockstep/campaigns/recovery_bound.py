@@ -13,6 +13,7 @@ from groundstation.core.flight.allocation import recovery_motors
 from groundstation.core.flight.controller import Mode
 from groundstation.core.flight.core import FlightCore
 from groundstation.core.flight.nominal import MOTOR_DIRECTIONS
+from groundstation.core.flight.params import FlightParams
 from groundstation.programs.lockstep.campaigns.common import HOVER_HEIGHT_M, gusty
 from groundstation.programs.lockstep.campaigns.faults import (
     FAULT_FLIGHT_S,
@@ -27,7 +28,8 @@ from groundstation.programs.lockstep.harness import lockstep
 from groundstation.programs.lockstep.scenario import Patrol, take_off_at
 
 
-def run(n: int = 100, seed: int = 0, wind_mps: float = 2.0, engine: Engine | None = None) -> dict:
+def run(n: int = 100, seed: int = 0, wind_mps: float = 2.0, engine: Engine | None = None,
+        params: FlightParams | None = None) -> dict:
     """How much of the recovery shortfall of the paper's heading-held blimp is the cost of turning,
     and how the spinning recovery compares: the `faults` campaign's fault flights flown spinning
     (as `faults` flies them), as the blimp, and as the blimp with instant, free turns.
@@ -39,8 +41,8 @@ def run(n: int = 100, seed: int = 0, wind_mps: float = 2.0, engine: Engine | Non
     not a way to fly: what it misses is out of reach of any heading law with this guidance.
     """
     tasks: list[Task[Any]] = [
-        Task(_spinning_and_free, (n, seed, wind_mps), 2 * n, "the spinning and free-turn flights"),
-        Task(fault_flights, (n, seed, wind_mps, "beavis", False), 2 * n, "the blimp's flights")]
+        Task(_spinning_and_free, (n, seed, wind_mps, params), 2 * n, "the spinning and free-turn flights"),
+        Task(fault_flights, (n, seed, wind_mps, "beavis", False, params), 2 * n, "the blimp's flights")]
     ok, blimp_flights = (engine or Engine()).map(tasks)
     blimp = detector_figures(blimp_flights)
     as_flown, free = ok[:n], ok[n:]
@@ -64,12 +66,12 @@ def run(n: int = 100, seed: int = 0, wind_mps: float = 2.0, engine: Engine | Non
     }
 
 
-def _spinning_and_free(n: int, seed: int, wind_mps: float) -> np.ndarray:
+def _spinning_and_free(n: int, seed: int, wind_mps: float, params: FlightParams | None) -> np.ndarray:
     """The fault flights flown spinning, then again as the blimp with free turns: recovered or not."""
     _, motor, t_fault, hover, wp = (np.concatenate([a[:n], a[:n]]) for a in fault_scenario(n, seed))
     total = 2 * n
     plant = Plant(total, seed=seed + 1, wind=gusty(wind_mps), faults=FaultPlan(motor, t_fault, np.zeros(total)))
-    core = FlightCore(total, seed=seed + 2)
+    core = FlightCore(total, seed=seed + 2, params=params)
     core.setpoints.recovery[:] = RECOVERY_POINT
     free_turns = np.arange(total) >= n  # the first n spin, the rest fly the blimp with free turns
     core.setpoints.recover_spin[:] = ~free_turns

@@ -10,18 +10,20 @@ import numpy as np
 from firmware_bridge.params import PAPER_AXIS_SPEED_MPS, PAPER_PLANE_SPEED_MPS, PAPER_YAW_RATE_DPS, PlantParams
 from firmware_bridge.plant import Plant
 from groundstation.core.flight.core import FlightCore
+from groundstation.core.flight.params import FlightParams
 from groundstation.programs.lockstep.campaigns.common import HOVER_HEIGHT_M, gusty
 from groundstation.programs.lockstep.engine import Engine, Task
 from groundstation.programs.lockstep.harness import DT, lockstep
 from groundstation.programs.lockstep.scenario import percentile, take_off_at
 
 
-def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None) -> dict:
+def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None,
+        params: FlightParams | None = None) -> dict:
     """Top speeds at full thrust and the spin recovery, in one task."""
-    return (engine or Engine()).map([Task(_flown, (n, seed, wind_mps), n + 4, "the speed flights")])[0]
+    return (engine or Engine()).map([Task(_flown, (n, seed, wind_mps, params), n + 4, "the speed flights")])[0]
 
 
-def _flown(n: int, seed: int, wind_mps: float) -> dict:
+def _flown(n: int, seed: int, wind_mps: float, params: FlightParams | None) -> dict:
     """Top speeds at full thrust (motors commanded directly, as the paper measured them) and the
     closed-loop recovery from a 50 deg/s spin."""
     p = PlantParams()
@@ -38,7 +40,7 @@ def _flown(n: int, seed: int, wind_mps: float) -> dict:
     # yaw rate stays under 5 deg/s.
     m = max(n, 1)
     sp_plant = Plant(m, seed=seed + 1, wind=gusty(wind_mps))
-    core = FlightCore(m, seed=seed + 2)
+    core = FlightCore(m, seed=seed + 2, params=params)
     t_kick = 12.0
     last_fast = np.full(m, t_kick)
 

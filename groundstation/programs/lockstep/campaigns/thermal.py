@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 
 from firmware_bridge.world import terrain
+from groundstation.core.flight.params import FlightParams
 from groundstation.core.mapping.roofs import against_world
 from groundstation.core.mission.energy import estimate_mission
 from groundstation.core.mission.model import Mission
@@ -93,21 +94,22 @@ def score(world: World, mission: Mission, flown: SurveyRun) -> JsonObject:
     }
 
 
-def _survey(i: int, seed: int, wind_mps: float, world: str) -> JsonObject:
+def _survey(i: int, seed: int, wind_mps: float, world: str, params: FlightParams | None) -> JsonObject:
     """Survey `i` flown and scored."""
     w = block() if world == "block" else random_world(seed + i)
     mission = survey_mission(w)
-    return score(w, mission, fly_survey(mission, w, seed=seed + i, wind=gusty(wind_mps)))
+    return score(w, mission, fly_survey(mission, w, seed=seed + i, wind=gusty(wind_mps), params=params))
 
 
 def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None,
-        world: str = "random") -> JsonObject:
+        world: str = "random", params: FlightParams | None = None) -> JsonObject:
     """`n` surveys, each over `random:SEED+i` (or the built-in `block` each time), one task each,
     and the altitude step beside them."""
     if world not in ("random", "block"):
         raise ValueError(f"--world takes random or block for a campaign, got {world!r}")
-    tasks: list[Task[JsonObject]] = [Task(_survey, (i, seed, wind_mps, world), 1, f"survey {i}") for i in range(n)]
-    tasks.append(Task(altitude_step.step_response, (STEP_TRIALS, seed, wind_mps), 1, "the altitude step"))
+    tasks: list[Task[JsonObject]] = [Task(_survey, (i, seed, wind_mps, world, params), 1, f"survey {i}")
+                                     for i in range(n)]
+    tasks.append(Task(altitude_step.step_response, (STEP_TRIALS, seed, wind_mps, params), 1, "the altitude step"))
     *trials, step = (engine or Engine()).map(tasks)
     return _summary(trials, step, n, seed, wind_mps, world)
 

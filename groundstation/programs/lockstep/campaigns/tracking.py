@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from firmware_bridge.people import Person, person_like, random_walk, straight_walk
+from groundstation.core.flight.params import FlightParams
 from groundstation.core.tracking.detector import HogDetector, recall
 from groundstation.core.tracking.photos import PhotosMissing, on_photos, photo_dir
 from groundstation.programs.lockstep.engine import Engine, Task
@@ -43,8 +44,9 @@ def _people(trial: int, seed: int) -> list[Person]:
     return [person_like(1, walk, rng)]
 
 
-def _fly(trial: int, seed: int, ideal: bool) -> TrackingFlight:
-    return fly_tracking(_people(trial, seed), 1, WALK_M / WALK_MPS, WORLD, seed=seed + trial, ideal=ideal)
+def _fly(trial: int, seed: int, ideal: bool, params: FlightParams | None) -> TrackingFlight:
+    return fly_tracking(_people(trial, seed), 1, WALK_M / WALK_MPS, WORLD, seed=seed + trial, ideal=ideal,
+                        params=params)
 
 
 def _figures(flights: list[TrackingFlight]) -> JsonObject:
@@ -107,11 +109,11 @@ def _recall_photos(photos: str | None) -> tuple[float | None, str]:
 
 
 def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None,
-        photos: str | None = None) -> JsonObject:
+        photos: str | None = None, params: FlightParams | None = None) -> JsonObject:
     """`n` walks tracked with our detector, and the same walks with the ideal one: a task each."""
     if wind_mps:
         raise ValueError("the tracking campaign flies in still air (indoors, as the paper's)")
-    tasks = [Task(_fly, (i, seed, ideal), 1, f"walk {i}{' (ideal detector)' if ideal else ''}")
+    tasks = [Task(_fly, (i, seed, ideal, params), 1, f"walk {i}{' (ideal detector)' if ideal else ''}")
              for ideal in (False, True) for i in range(n)]
     both = (engine or Engine()).map(tasks)
     flights, ideal = both[:n], both[n:]

@@ -24,9 +24,9 @@ def test_chunks_cover_the_trials_once() -> None:
 
 def test_the_faults_campaign_is_the_same_tasks_whoever_flies_it() -> None:
     tasks = faults._tasks(12_000, 5, 1.0)
-    assert [t.args for t in tasks[::3]] == [(5000, 5, 1.0, "beavis"), (5000, chunk_seed(5, 1), 1.0, "beavis"),
-                                            (2000, chunk_seed(5, 2), 1.0, "beavis")]
-    assert [t.args[3] for t in tasks[:2]] == ["beavis", "paper"] and tasks[2].args == (5000, 5, 1.0)
+    assert [t.args[:4] for t in tasks[::3]] == [(5000, 5, 1.0, "beavis"), (5000, chunk_seed(5, 1), 1.0, "beavis"),
+                                                (2000, chunk_seed(5, 2), 1.0, "beavis")]
+    assert [t.args[3] for t in tasks[:2]] == ["beavis", "paper"] and tasks[2].args == (5000, 5, 1.0, None)
     assert sum(t.flights for t in tasks) == 5 * 12_000  # 2n flights per detector, n for the reference
 
 
