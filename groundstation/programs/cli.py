@@ -157,6 +157,23 @@ def _add_campaign(sub: Any) -> None:
                    "file: an existing one is refused before the campaign runs)")
 
 
+def _add_tune(sub: Any) -> None:
+    t = sub.add_parser("tune", help="search our fault detector's thresholds and the recovery controller's gains "
+                       "(Ray Tune, Optuna) and write the best set as a parameter file, checked on held-out seeds")
+    t.add_argument("--out", required=True, metavar="FILE.json",
+                   help="the parameter file to write (a new file: an existing one is refused before anything runs)")
+    t.add_argument("--trials", type=_positive_int, default=48, help="sets tried (default 48)")
+    t.add_argument("--n", type=_positive_int, default=100,
+                   help="fault trials per set tried: 2n flights, half with a motor cut (default 100)")
+    t.add_argument("--wind", type=_wind, default=2.5, metavar="MPS", help="the tuning wind (default 2.5 m/s)")
+    t.add_argument("--seed", type=int, default=1000, help="the training seed (default 1000)")
+    t.add_argument("--held-out-n", type=_positive_int, default=500, help="fault trials of the held-out check")
+    t.add_argument("--held-out-seed", type=int, default=0, help="the seed the search never sees (default 0)")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.add_argument("--report", default=None, metavar="FILE.html",
+                   help="also write the run as a report: the search's curve, held-out figures before and after")
+
+
 def _add_logs(sub: Any) -> None:
     lg = sub.add_parser("logs", help="the recorded flights: list, check, recover, export")
     cmds = lg.add_subparsers(dest="logs_command", required=True)
@@ -281,6 +298,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     sub = ap.add_subparsers(dest="command", required=True)
     _add_campaign(sub)
+    _add_tune(sub)
     b = sub.add_parser("bench", help="throughput benchmarks, each against its baseline in the same run")
     b.add_argument("what", choices=("sim", "link", "loop", "ui", "recorder"))
     b.add_argument(
@@ -328,6 +346,14 @@ def _campaign(args: argparse.Namespace) -> int:
                                     diameter_cm=args.diameter_cm, report=Path(args.report) if args.report else None,
                                     quiet=args.quiet, world=args.world, engine=args.engine, workers=args.workers,
                                     params=args.params))
+
+
+def _tune(args: argparse.Namespace) -> int:
+    from groundstation.programs.apps.tune import tune
+
+    return _print_json(tune(Path(args.out), trials=args.trials, n=args.n, wind_mps=args.wind, seed=args.seed,
+                            held_out_n=args.held_out_n, held_out_seed=args.held_out_seed, quiet=args.quiet,
+                            report=Path(args.report) if args.report else None))
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -385,8 +411,8 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
-    "campaign": _campaign, "bench": _bench, "sitl": sitl.run, "serve": _serve, "replay": _replay, "logs": _logs,
-    "fly": _fly, "demo": _demo, "survey": _survey,
+    "campaign": _campaign, "tune": _tune, "bench": _bench, "sitl": sitl.run, "serve": _serve, "replay": _replay,
+    "logs": _logs, "fly": _fly, "demo": _demo, "survey": _survey,
 }
 
 

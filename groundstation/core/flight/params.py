@@ -35,6 +35,8 @@ TUNABLE: dict[str, dict[str, tuple[float, float]]] = {
     "controller": {
         "recover_speed": (0.05, 2.0),  # m/s
         "recover_speed_gain": (0.01, 3.0),  # 1/s
+        "recover_sink_floor": (0.02, 0.5),  # m/s
+        "recover_min_time_s": (0.1, 5.0),
         "recover_kv": (0.0, 5.0),  # 1/s
         "recover_sink_limit": (0.05, 1.5),  # m/s
         "recover_window_rad": (0.1, 1.57),

@@ -156,6 +156,34 @@ def _fractions(r: JsonObject) -> Figures:
     return [figure(fig, "Recovered, by how the three-motor vehicle flies")]
 
 
+def _tuning(r: JsonObject) -> Figures:
+    """The search's curve (each set tried, the best so far) and the held-out figures before and after."""
+    curve = r.get("curve", [])
+    fig, ax = new_figure(7.5, 3.8)
+    xs = range(1, len(curve) + 1)
+    ax.scatter(xs, [max(c[0], 0.0) for c in curve], s=12, color=REFERENCE, label="a set tried (false alarms: at 0)")
+    ax.step(xs, [c[1] for c in curve], where="post", color=OURS, label="the best so far")
+    ax.set_xlabel("trial, in the order it finished")
+    ax.set_ylabel("recovered share, training seed")
+    ax.set_ylim(max(0.0, min((c[1] for c in curve), default=0.0) - 0.05), 1.01)
+    ax.legend(loc="lower right")
+    out = [figure(fig, f"The search: {r['trials']} sets of {r['flights_per_trial']} flights each at wind "
+                       f"{r['wind_mps']} m/s (seed {r['seed']})")]
+    held = r.get("held_out", {})
+    pairs = [(k, held[k]) for k in ("built_in", "tuned") if k in held]
+    if pairs:
+        fig, ax = new_figure(7.5, 2.2)
+        ax.barh([k.replace("_", "-") for k, _ in pairs], [h["recovered_fraction"] or 0.0 for _, h in pairs],
+                color=[REFERENCE, OURS][:len(pairs)])
+        for i, (_, h) in enumerate(pairs):
+            ax.text((h["recovered_fraction"] or 0.0) + 0.005, i, f"{h['recovered_fraction']}, "
+                    f"{h['false_alarms']} false alarms", va="center", fontsize=9)
+        ax.set_xlim(0.8, 1.1)
+        ax.set_xlabel("recovered share on the held-out seed")
+        out.append(figure(fig, f"Held out: {held['n']} fault trials of seed {held['seed']}, never seen by the search"))
+    return out
+
+
 def against_paper(r: JsonObject) -> Figures:
     """Every scalar figure the paper gives beside ours of the same name, one small plot per figure."""
     pairs = [(k, r[k], v) for k, v in r.get("paper", {}).items()
@@ -174,7 +202,7 @@ def against_paper(r: JsonObject) -> Figures:
 
 DRAWN: dict[str, Callable[[JsonObject], Figures]] = {
     "faults": _faults, "altitude-step": _altitude_step, "lifetime": _lifetime, "energy": _errors_cdf,
-    "balloon": _balloon, "recovery-bound": _fractions,
+    "balloon": _balloon, "recovery-bound": _fractions, "tune": _tuning,
 }
 
 

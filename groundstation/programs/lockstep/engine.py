@@ -6,8 +6,8 @@ seed gives the same JSON on one worker, two, or a cluster. Results come back in 
 gathered as they finish behind a progress bar with the campaign's running summary.
 
 A worker that dies (killed, out of memory) costs only the chunks it was flying: those are flown
-again once, the chunks already done are kept; a chunk lost twice ends the campaign with an
-`EngineError` naming it. An error raised by a task itself is the campaign's and is raised as it is.
+again once, the chunks already done are kept, not flown again; a chunk lost twice ends the
+campaign with an `EngineError` naming it. An error raised by a task itself is the campaign's and is raised as it is.
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ class Engine:
 
     def map(self, tasks: Sequence[Task[R]], summary: Summary | None = None) -> list[R]:
         """Every task's result, in task order."""
-        bar = _Bar(f"{self.label}", sum(t.flights for t in tasks), self.quiet)
+        bar = ProgressBar(f"{self.label}", sum(t.flights for t in tasks), self.quiet)
         done: dict[int, Any] = {}
 
         def finished(i: int, result: Any) -> None:
@@ -113,28 +113,33 @@ def _on_pool(tasks: Sequence[Task[Any]], workers: int, finished: Callable[[int, 
     takes the chunks left, each at most once more."""
     left, attempts = list(range(len(tasks))), dict.fromkeys(range(len(tasks)), 0)
     while left:
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=dies_with_parent) as pool:
+        pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=dies_with_parent)
+        broken: list[int] = []
+        try:
             running: dict[Future[Any], int] = {pool.submit(tasks[i].fn, *tasks[i].args): i for i in left}
-            broken: list[int] = []
             while running:
                 ready, _ = wait(running, return_when=FIRST_COMPLETED)
                 for fut in ready:
                     i = running.pop(fut)
                     try:
-                        finished(i, fut.result())
+                        result = fut.result()
                     except BrokenProcessPool:
                         broken.append(i)
+                        continue
+                    finished(i, result)
+        finally:  # (a task's own error: the chunks still queued are not flown for nothing)
+            pool.shutdown(wait=True, cancel_futures=True)
         for i in broken:
             attempts[i] += 1
             if attempts[i] > 1:
-                raise EngineError(f"{tasks[i].name}: its worker died twice; the chunks done were kept "
-                                  f"({len(tasks) - len(broken)} of {len(tasks)}), the campaign stopped")
+                raise EngineError(f"{tasks[i].name}: its worker died twice; the campaign stopped "
+                                  f"({len(tasks) - len(broken)} of {len(tasks)} chunks had finished)")
         retried.extend(tasks[i].name for i in broken)
         left = sorted(broken)
 
 
-def _ray() -> Any:  # (Any: the ray module, optional and untyped)
+def ray_runtime() -> Any:  # (Any: the ray module, optional and untyped)
     """Ray, started or joined as `ray.init()` resolves it. A local instance started here listens
     on loopback only (Ray's single-machine mode), a cluster is whatever RAY_ADDRESS names."""
     if not os.environ.get("RAY_ADDRESS"):
@@ -173,7 +178,7 @@ def _answers(address: str | None, timeout_s: float = 5.0) -> None:
 
 def _on_ray(tasks: Sequence[Task[Any]], finished: Callable[[int, Any], None], retried: list[str]) -> None:
     """The tasks as Ray tasks (Ray retries one whose worker died, once), gathered as they finish."""
-    ray = _ray()
+    ray = ray_runtime()
     remote = ray.remote(max_retries=1)(_call)
     running = {remote.remote(t.fn, t.args): i for i, t in enumerate(tasks)}
     while running:
@@ -182,9 +187,9 @@ def _on_ray(tasks: Sequence[Task[Any]], finished: Callable[[int, Any], None], re
         try:
             finished(i, ray.get(ready[0]))
         except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError) as exc:
-            raise EngineError(f"{tasks[i].name}: its Ray worker died twice; the chunks done were kept "
-                              f"({len(tasks) - len(running) - 1} of {len(tasks)}), the campaign stopped "
-                              f"({type(exc).__name__})") from None
+            raise EngineError(f"{tasks[i].name}: its Ray worker died twice; the campaign stopped "
+                              f"({len(tasks) - len(running) - 1} of {len(tasks)} chunks had finished; "
+                              f"{type(exc).__name__})") from None
         except ray.exceptions.RayTaskError as exc:
             raise exc.as_instanceof_cause() from None
 
@@ -193,15 +198,15 @@ def _call(fn: Callable[..., Any], args: tuple[Any, ...]) -> Any:
     return fn(*args)
 
 
-class _Bar:
+class ProgressBar:
     """The flights done, on stderr through tqdm, with the campaign's running summary beside it."""
 
-    def __init__(self, label: str, total: int, quiet: bool) -> None:
+    def __init__(self, label: str, total: int, quiet: bool, unit: str = "flight") -> None:
         self._bar: Any = None
         if not quiet:
             from tqdm import tqdm
 
-            self._bar = tqdm(total=total, desc=label, unit="flight", file=sys.stderr, leave=False)
+            self._bar = tqdm(total=total, desc=label, unit=unit, file=sys.stderr, leave=False)
         self._t0 = time.perf_counter()
 
     def advance(self, flights: int, summary: str) -> None:

@@ -127,17 +127,20 @@ def fault_flights(n: int, seed: int, wind_mps: float, detector: str, spin: bool 
     core.setpoints.recover_spin[:] = spin
     patrol = Patrol(core, wp, hover, start_s=6.0, speed_mps=0.4)
     landings = Landings(total)
+    peak = np.zeros(total)  # the detector's largest statistic over its threshold, flight by flight
 
     def hook(t: float, p: Plant, c: FlightCore) -> None:
         take_off_at(c, t, HOVER_HEIGHT_M)
         patrol.tick(t)
         landings.tick(p, c.setpoints.mode == Mode.RECOVER)
+        for _, value, threshold in c.monitor.statistics():
+            np.maximum(peak, value / threshold, out=peak)
 
     lockstep(plant, core, FAULT_FLIGHT_S, hook)
     st = core.faults
     return {"has_fault": has_fault, "motor": motor, "t_fault": t_fault, "detected": st.detected.copy(),
             "t_detect": st.t_detect.copy(), "isolated": st.motor.copy(), "breached": landings.breached,
-            "touchdown_mps": plant.touchdown_speed_mps.copy(), **landings.judge(plant)}
+            "touchdown_mps": plant.touchdown_speed_mps.copy(), "peak": peak, **landings.judge(plant)}
 
 
 def detector_figures(f: dict[str, np.ndarray]) -> JsonObject:
@@ -156,6 +159,10 @@ def detector_figures(f: dict[str, np.ndarray]) -> JsonObject:
         "isolation_accuracy": round(float(correct[has_fault].sum()) / n_det, 4) if n_det else None,
         "missed": int((has_fault & ~detected).sum()),
         "false_alarms": int((~has_fault & detected).sum()),
+        # how near the flights without a fault came to an alarm: the detector's largest statistic over
+        # its threshold (an alarm needs more than 1; for the paper's, residuals crossing theirs is not yet one)
+        "alarm_margin_p99": percentile(f["peak"][~has_fault], 99),
+        "alarm_margin_max": percentile(f["peak"][~has_fault], 100),
         "early_alarms": int((has_fault & early).sum()),
         "fault_flights": nf,
         "no_fault_flights": len(has_fault) - nf,
