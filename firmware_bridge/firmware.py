@@ -201,7 +201,8 @@ class Firmware:
         with self.lock:
             t = self.plant.t
             placed = replace(box, appears_s=t + box.appears_s, removed_s=t + box.removed_s)
-            self.plant.terrain = Terrain(self.plant.terrain.boxes + (placed,), self.plant.terrain.floor_c)
+            ground = self.plant.terrain.of(0)
+            self.plant.terrain = Terrain(ground.boxes + (placed,), ground.floor_c)
 
     def truth(self) -> SimTruth:
         """True position, the PWM the motors get, and whether the vehicle is armed."""
@@ -258,7 +259,7 @@ class Firmware:
         if self.plant.t + 1e-9 < self._measured_t + self.sensor.subpage_period_s:
             return
         self._measured_t += self.sensor.subpage_period_s
-        frame = self.camera.capture(self.plant.pos[0], float(self.plant.psi[0]), self.plant.terrain, self.plant.t)
+        frame = self.camera.capture(self.plant.pos[0], float(self.plant.psi[0]), self.plant.terrain.of(0), self.plant.t)
         self.sensor.measure(frame, CAMERA_DIE_C)
 
 

@@ -28,7 +28,7 @@ from firmware_bridge.battery import LipoCell, cell_step
 from firmware_bridge.motors import Motors
 from firmware_bridge.params import PlantParams
 from firmware_bridge.sensors import Sensors
-from firmware_bridge.terrain import Terrain
+from firmware_bridge.terrain import Terrain, Terrains
 from firmware_bridge.wind import Wind, WindConfig
 from protocols.telemetry import SensorSample
 
@@ -121,7 +121,7 @@ class Plant:
         *,
         seed: int = 0,
         wind: WindConfig | None = None,
-        terrain: Terrain | None = None,
+        terrain: Terrain | Terrains | None = None,
         start_pos: np.ndarray | None = None,
         start_yaw: np.ndarray | float = 0.0,
         soc: float | np.ndarray = 1.0,
@@ -140,7 +140,9 @@ class Plant:
         self.motors = Motors(self.p, n)
         self.battery = LipoCell(self.p, n, soc)
         self.wind = Wind(wind or WindConfig(), n, self.rng)
-        self.terrain = terrain or Terrain()
+        if isinstance(terrain, Terrains) and len(terrain.per_vehicle) != n:
+            raise ValueError(f"{len(terrain.per_vehicle)} terrains for {n} vehicles")
+        self.terrain: Terrain | Terrains = terrain or Terrain()
         self.floor_m = self.terrain.height(self.pos[:, 0], self.pos[:, 1], 0.0)
         self.pos[:, 2] = np.maximum(self.pos[:, 2], self.floor_m)
         self.faults = faults or FaultPlan.none(n)

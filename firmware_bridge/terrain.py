@@ -53,6 +53,10 @@ class Terrain:
         self.boxes = tuple(boxes)
         self.floor_c = floor_c
 
+    def of(self, i: int) -> Terrain:
+        """Vehicle i's terrain: this one, every vehicle's (`Terrains` gives each its own)."""
+        return self
+
     def height(self, x: np.ndarray, y: np.ndarray, t: float) -> np.ndarray:
         h = np.zeros_like(x)
         for b in self.boxes:
@@ -73,3 +77,27 @@ class Terrain:
             best = np.where(hit, b.top_m, best)
             temp = np.where(hit, self.floor_c if b.temp_c is None else b.temp_c, temp)
         return temp
+
+
+class Terrains:
+    """A terrain for each vehicle of one batch: surveys of different blocks (or walks through
+    different rooms) flown side by side in lockstep, each vehicle's ToF over its own floor. The
+    plant asks it what it asks a `Terrain`; the cameras take their vehicle's `of(i)`."""
+
+    def __init__(self, per_vehicle: Sequence[Terrain]) -> None:
+        self.per_vehicle = tuple(per_vehicle)
+        self.boxes = tuple(b for t in {id(t): t for t in self.per_vehicle}.values() for b in t.boxes)
+        same: dict[int, list[int]] = {}
+        for i, t in enumerate(self.per_vehicle):
+            same.setdefault(id(t), []).append(i)
+        self._groups = [(self.per_vehicle[idx[0]], np.array(idx)) for idx in same.values()]
+
+    def of(self, i: int) -> Terrain:
+        return self.per_vehicle[i]
+
+    def height(self, x: np.ndarray, y: np.ndarray, t: float) -> np.ndarray:
+        """Each vehicle's height of what is under it, on its own terrain (x, y: one per vehicle)."""
+        h = np.zeros_like(x)
+        for terrain, idx in self._groups:
+            h[idx] = terrain.height(x[idx], y[idx], t)
+        return h

@@ -113,8 +113,8 @@ def _on_pool(tasks: Sequence[Task[Any]], workers: int, finished: Callable[[int, 
     takes the chunks left, each at most once more."""
     left, attempts = list(range(len(tasks))), dict.fromkeys(range(len(tasks)), 0)
     while left:
-        pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=dies_with_parent)
+        pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker,
+                                   initargs=(os.getpid(),))
         broken: list[int] = []
         try:
             running: dict[Future[Any], int] = {pool.submit(tasks[i].fn, *tasks[i].args): i for i in left}
@@ -195,7 +195,23 @@ def _on_ray(tasks: Sequence[Task[Any]], finished: Callable[[int, Any], None], re
 
 
 def _call(fn: Callable[..., Any], args: tuple[Any, ...]) -> Any:
+    _one_thread()
     return fn(*args)
+
+
+def _worker(campaign: int) -> None:
+    """A local pool's worker, before its first task (`campaign`: the pid that started it)."""
+    dies_with_parent(campaign)
+    _one_thread()
+
+
+def _one_thread() -> None:
+    """OpenCV's own threads off in a worker: the workers already take every core, and the person
+    detector's threads of two workers on two cores made each frame three times slower (104 ms
+    against 34 ms alone), the pair slower than one worker."""
+    import cv2
+
+    cv2.setNumThreads(1)
 
 
 class ProgressBar:

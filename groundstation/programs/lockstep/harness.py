@@ -3,13 +3,13 @@ the world and the ground station's flight core meet (campaigns, the benchmark, t
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from firmware_bridge.plant import Plant
-from firmware_bridge.terrain import Terrain
+from firmware_bridge.terrain import Terrain, Terrains
 from firmware_bridge.wind import WindConfig
 from groundstation.core.flight.command import Command, apply_command
 from groundstation.core.flight.controller import Mode
@@ -63,56 +63,104 @@ def fly_mission(mission: Mission, *, seed: int = 0, wind: WindConfig | None = No
                 progress: Callable[[float], None] | None = None, terrain: Terrain | None = None,
                 on_tick: Callable[[Plant, FlightCore], None] | None = None,
                 params: FlightParams | None = None) -> MissionRun:
-    """One vehicle flies `mission` through the service's own executor: calibrate at rest, climb,
-    the waypoints, then descend where it is. `on_event(event, true_position)` hears each
-    waypoint reached; `on_tick(plant, core)` sees every tick once the core has stepped, over
-    `terrain` (the floor's boxes and roofs; none by default), the flight core on `params`."""
+    """One vehicle flies `mission` (`fly_missions` of one): `on_event(event, true_position)`
+    hears each waypoint reached; `on_tick(plant, core)` sees every tick once the core has stepped."""
+    (run,) = fly_missions(
+        [mission], seed=seed, wind=wind, profile=profile, timeout_s=timeout_s, progress=progress, terrain=terrain,
+        on_event=None if on_event is None else (lambda _i, event, pos: on_event(event, pos)),
+        on_tick=None if on_tick is None else (lambda plant, core, _flying: on_tick(plant, core)), params=params)
+    return run
+
+
+class _Missions:
+    """Each vehicle's executor and where its run stands; what its run says is taken at its
+    touchdown (the batch flies on without it)."""
+
+    def __init__(self, missions: Sequence[Mission]) -> None:
+        n = len(missions)
+        self.executors = [MissionExecutor(m, None, (0.0, 0.0, 0.0)) for m in missions]
+        self.landing, self.flying = np.zeros(n, bool), np.ones(n, bool)
+        self.t_land: list[float | None] = [None] * n
+        self.faults: list[list[tuple[int, float]]] = [[] for _ in range(n)]
+        self.battery_v, self.used_mAh, self.touchdown_mps = np.zeros(n), np.zeros(n), np.zeros(n)
+
+    def tick(self, t: float, plant: Plant, core: FlightCore,
+             on_event: Callable[[int, str, np.ndarray], None] | None) -> None:
+        """The executors of the vehicles still flying, on the estimate; a touchdown ends a run."""
+        s = core.state
+        for i in map(int, np.flatnonzero(self.flying)):
+            pos = (float(s.x[i]), float(s.y[i]), float(s.z[i]))
+            if not self.landing[i]:
+                ex = self.executors[i]
+                cmd, event = ex.tick(t, pos, float(s.sep[i]))
+                if event is not None and on_event is not None:
+                    on_event(i, event, plant.pos[i].copy())
+                if cmd is not None:
+                    apply_command(core, i, cmd)
+                if ex.done:
+                    self.landing[i] = True
+                    apply_command(core, i, Command(Mode.DESCEND, pos, yaw_rad=float(s.yaw[i])))
+            elif plant.on_ground[i] and not core.controller.motors_on[i]:
+                self.flying[i] = False
+                self.take(i, t, plant, core)
+
+    def take(self, i: int, t: float | None, plant: Plant, core: FlightCore) -> None:
+        f = core.faults
+        self.t_land[i] = t
+        self.faults[i] = [(int(f.motor[i]) + 1, float(f.t_detect[i]))] if f.detected[i] else []
+        self.battery_v[i] = plant.battery.voltage_v[i]
+        self.used_mAh[i] = plant.battery.used_ah[i] * 1000.0
+        self.touchdown_mps[i] = plant.touchdown_speed_mps[i]
+
+    def runs(self, t_end: float, t_start: float | None, motor_as: np.ndarray, base_a: float) -> list[MissionRun]:
+        out = []
+        for i, ex in enumerate(self.executors):
+            t_land = self.t_land[i]
+            flight_s = (t_land or t_end) - (t_start or 0.0)
+            out.append(MissionRun(flight_s, (motor_as[i] + base_a * flight_s) / 3.6, t_land is not None,
+                                  dict(ex.reached), self.faults[i], float(self.battery_v[i]),
+                                  float(self.used_mAh[i]), float(self.touchdown_mps[i])))
+        return out
+
+
+def fly_missions(missions: Sequence[Mission], *, seed: int = 0, wind: WindConfig | None = None,
+                 profile: EnergyProfile | None = None, timeout_s: float = 400.0,
+                 on_event: Callable[[int, str, np.ndarray], None] | None = None,
+                 progress: Callable[[float], None] | None = None, terrain: Terrain | Terrains | None = None,
+                 on_tick: Callable[[Plant, FlightCore, np.ndarray], None] | None = None,
+                 params: FlightParams | None = None) -> list[MissionRun]:
+    """A batch of vehicles, vehicle i flying `missions[i]` through the service's own executor
+    (one each): calibrate at rest, climb, the waypoints, then descend where it is, over `terrain`
+    (one for all, or `Terrains`, one each; none by default), the flight core on `params`.
+    `on_event(i, event, true_position)` hears each waypoint reached; `on_tick(plant, core, flying)`
+    sees every tick once the core has stepped, `flying` the vehicles not yet down. A vehicle's run
+    ends at its touchdown (or the timeout); the batch flies until the last is down."""
     profile = profile or EnergyProfile()
-    plant, core = Plant(1, seed=seed, wind=wind, terrain=terrain), FlightCore(1, seed=seed, params=params)
-    ex = MissionExecutor(mission, None, (0.0, 0.0, 0.0))
-    pwm = np.zeros((1, 4))
-    t_start = t_land = None
-    motor_as = 0.0
-    landing = False
+    n = len(missions)
+    plant, core = Plant(n, seed=seed, wind=wind, terrain=terrain), FlightCore(n, seed=seed, params=params)
+    fleet = _Missions(missions)
+    pwm = np.zeros((n, 4))
+    t_start: float | None = None
+    motor_as = np.zeros(n)
     steps = int(timeout_s / DT)
     for k in range(steps):
         sample = plant.step(pwm, DT)
-        t, s = plant.t, core.state
-        pos = (float(s.x[0]), float(s.y[0]), float(s.z[0]))
-        if t >= CALIBRATE_S:
-            if t_start is None:
-                t_start = t
-            if not landing:
-                cmd, event = ex.tick(t, pos, float(s.sep[0]))
-                if event is not None and on_event is not None:
-                    on_event(event, plant.pos[0].copy())
-                if cmd is not None:
-                    apply_command(core, 0, cmd)
-                if ex.done:
-                    landing = True
-                    apply_command(core, 0, Command(Mode.DESCEND, pos, yaw_rad=float(s.yaw[0])))
-            elif plant.on_ground[0] and not core.controller.motors_on[0]:
-                t_land = t
+        if plant.t >= CALIBRATE_S:
+            t_start = plant.t if t_start is None else t_start
+            fleet.tick(plant.t, plant, core, on_event)
+            if not fleet.flying.any():
                 break
         pwm = core.step(sample)
         if on_tick is not None:
-            on_tick(plant, core)
+            on_tick(plant, core, fleet.flying)
         if t_start is not None:
-            motor_as += motor_current_a(pwm[0], profile) * DT
+            for i in map(int, np.flatnonzero(fleet.flying)):
+                motor_as[i] += motor_current_a(pwm[i], profile) * DT
         if progress is not None and k % 100 == 0:
             progress(k / steps)
-    flight_s = (t_land or plant.t) - (t_start or 0.0)
-    f = core.faults
-    return MissionRun(
-        flight_s,
-        (motor_as + profile.base_current_a * flight_s) / 3.6,
-        t_land is not None,
-        dict(ex.reached),
-        [(int(f.motor[0]) + 1, float(f.t_detect[0]))] if f.detected[0] else [],
-        float(plant.battery.voltage_v[0]),
-        float(plant.battery.used_ah[0] * 1000.0),
-        float(plant.touchdown_speed_mps[0]),
-    )
+    for i in map(int, np.flatnonzero(fleet.flying)):  # (the timeout: as they are at the end)
+        fleet.take(i, None, plant, core)
+    return fleet.runs(plant.t, t_start, motor_as, profile.base_current_a)
 
 
 def compile_kernels() -> None:

@@ -7,6 +7,7 @@ pre-flight estimate; with the paper's altitude step (1.75 m -> 0.75 m) from `alt
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import cv2
 import numpy as np
@@ -18,9 +19,9 @@ from groundstation.core.mission.energy import estimate_mission
 from groundstation.core.mission.model import Mission
 from groundstation.programs.lockstep.campaigns import altitude_step
 from groundstation.programs.lockstep.campaigns.common import gusty
-from groundstation.programs.lockstep.engine import Engine, Task
+from groundstation.programs.lockstep.engine import Engine, Task, chunk_seed, chunks
 from groundstation.programs.lockstep.scenario import percentile
-from groundstation.programs.lockstep.survey_flight import SurveyRun, fly_survey
+from groundstation.programs.lockstep.survey_flight import SurveyRun, fly_surveys
 from protocols.json_types import JsonObject
 from protocols.world import World, block, covers, outlines, random_world
 
@@ -94,24 +95,31 @@ def score(world: World, mission: Mission, flown: SurveyRun) -> JsonObject:
     }
 
 
-def _survey(i: int, seed: int, wind_mps: float, world: str, params: FlightParams | None) -> JsonObject:
-    """Survey `i` flown and scored."""
-    w = block() if world == "block" else random_world(seed + i)
-    mission = survey_mission(w)
-    return score(w, mission, fly_survey(mission, w, seed=seed + i, wind=gusty(wind_mps), params=params))
+SURVEYS_PER_TASK = 5  # surveys of different blocks flown side by side in one batch, a task each
+
+
+def _surveys(first: int, count: int, seed: int, batch_seed: int, wind_mps: float, world: str,
+             params: FlightParams | None) -> list[JsonObject]:
+    """Surveys first .. first + count - 1 flown side by side (survey i over `random:SEED+i`), scored."""
+    worlds = [block() if world == "block" else random_world(seed + i) for i in range(first, first + count)]
+    missions = [survey_mission(w) for w in worlds]
+    flown = fly_surveys(missions, worlds, seed=batch_seed, wind=gusty(wind_mps), params=params)
+    return [score(w, m, f) for w, m, f in zip(worlds, missions, flown, strict=True)]
 
 
 def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None,
         world: str = "random", params: FlightParams | None = None) -> JsonObject:
-    """`n` surveys, each over `random:SEED+i` (or the built-in `block` each time), one task each,
-    and the altitude step beside them."""
+    """`n` surveys, each over `random:SEED+i` (or the built-in `block` each time), SURVEYS_PER_TASK
+    to a batch and a task, and the altitude step beside them."""
     if world not in ("random", "block"):
         raise ValueError(f"--world takes random or block for a campaign, got {world!r}")
-    tasks: list[Task[JsonObject]] = [Task(_survey, (i, seed, wind_mps, world, params), 1, f"survey {i}")
-                                     for i in range(n)]
+    tasks: list[Task[Any]] = [
+        Task(_surveys, (j * SURVEYS_PER_TASK, c, seed, chunk_seed(seed, j), wind_mps, world, params), c,
+             f"surveys {j * SURVEYS_PER_TASK}..{j * SURVEYS_PER_TASK + c - 1}")
+        for j, c in chunks(n, SURVEYS_PER_TASK)]
     tasks.append(Task(altitude_step.step_response, (STEP_TRIALS, seed, wind_mps, params), 1, "the altitude step"))
-    *trials, step = (engine or Engine()).map(tasks)
-    return _summary(trials, step, n, seed, wind_mps, world)
+    *batches, step = (engine or Engine()).map(tasks)
+    return _summary([t for b in batches for t in b], step, n, seed, wind_mps, world)
 
 
 def _summary(trials: list[JsonObject], step: JsonObject, n: int, seed: int, wind_mps: float,
