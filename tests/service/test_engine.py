@@ -5,6 +5,7 @@ flies."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -95,6 +96,7 @@ def test_a_ray_address_that_does_not_answer_is_named_and_nothing_flies() -> None
 def test_a_campaign_stopped_takes_its_workers_with_it() -> None:
     proc = subprocess.Popen([sys.executable, "-m", "groundstation", "campaign", "faults", "--n", "3000", "--quiet"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env())
+    workers: list[int] = []
     try:
         eventually(lambda: len(_pool_workers(proc.pid)) > 0, 60, "a pool worker")
         workers = _pool_workers(proc.pid)
@@ -104,3 +106,6 @@ def test_a_campaign_stopped_takes_its_workers_with_it() -> None:
     finally:
         proc.kill()
         proc.wait()
+        for w in workers:  # (a failed run leaves nothing flying either)
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(w, signal.SIGKILL)

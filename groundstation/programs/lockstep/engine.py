@@ -7,7 +7,8 @@ gathered as they finish behind a progress bar with the campaign's running summar
 
 A worker that dies (killed, out of memory) costs only the chunks it was flying: those are flown
 again once, the chunks already done are kept, not flown again; a chunk lost twice ends the
-campaign with an `EngineError` naming it. An error raised by a task itself is the campaign's and is raised as it is.
+campaign with an `EngineError` naming it. An error raised by a task itself is the campaign's and
+is raised as it is.
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ import multiprocessing
 import os
 import socket
 import sys
-import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -86,7 +86,7 @@ class Engine:
 
     def map(self, tasks: Sequence[Task[R]], summary: Summary | None = None) -> list[R]:
         """Every task's result, in task order."""
-        bar = ProgressBar(f"{self.label}", sum(t.flights for t in tasks), self.quiet)
+        bar = ProgressBar(self.label, sum(t.flights for t in tasks), self.quiet)
         done: dict[int, Any] = {}
 
         def finished(i: int, result: Any) -> None:
@@ -223,7 +223,6 @@ class ProgressBar:
             from tqdm import tqdm
 
             self._bar = tqdm(total=total, desc=label, unit=unit, file=sys.stderr, leave=False)
-        self._t0 = time.perf_counter()
 
     def advance(self, flights: int, summary: str) -> None:
         if self._bar is not None:

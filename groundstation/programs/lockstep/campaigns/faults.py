@@ -209,8 +209,7 @@ def _running(done: dict[int, dict[str, np.ndarray]]) -> str:
     ours = [done[i] for i in sorted(done) if i % 3 == 0]
     if not ours:
         return ""
-    f = joined(ours)
-    fig = detector_figures(f)
+    fig = detector_figures(joined(ours))
     return f"recovered {fig['recovered_fraction']}, false alarms {fig['false_alarms']}"
 
 
