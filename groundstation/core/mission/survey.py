@@ -49,6 +49,9 @@ class Survey(BaseModel):
     @field_validator("polygon")
     @classmethod
     def _simple(cls, polygon: list[Vec2]) -> list[Vec2]:
+        polygon = distinct_corners(polygon)
+        if len(polygon) < 3:
+            raise ValueError(f"the polygon has {len(polygon)} distinct corners: it needs at least 3")
         crossing = self_intersection(polygon)
         if crossing is not None:
             i, j = crossing
@@ -56,6 +59,18 @@ class Survey(BaseModel):
         if abs(area_m2(polygon)) < 1e-6:
             raise ValueError("the polygon encloses no area")
         return polygon
+
+
+def distinct_corners(polygon: list[Vec2]) -> list[Vec2]:
+    """The polygon without a corner repeated next to itself, the last one repeating the first
+    included (the closed ring that GeoJSON and most exporters write): the same outline."""
+    out: list[Vec2] = []
+    for corner in polygon:
+        if not out or tuple(corner) != tuple(out[-1]):
+            out.append((float(corner[0]), float(corner[1])))
+    while len(out) > 1 and out[-1] == out[0]:
+        out.pop()
+    return out
 
 
 def area_m2(polygon: list[Vec2]) -> float:

@@ -85,10 +85,22 @@ def test_a_concave_polygons_transects_split_where_they_leave_it() -> None:
     assert area_m2(U) == pytest.approx(7.0)
 
 
+@pytest.mark.parametrize("polygon", [
+    [*RECT, RECT[0]],  # closed, as GeoJSON and most exporters write it
+    [RECT[0], RECT[1], RECT[1], RECT[2], RECT[3]],  # a corner clicked twice
+    [RECT[0], RECT[0], *RECT[1:], RECT[0], RECT[0]],
+])
+def test_a_closed_ring_or_a_repeated_corner_is_the_same_survey(polygon: list[tuple[float, float]]) -> None:
+    survey = Survey(polygon=polygon, separation_m=0.5)
+    assert survey.polygon == RECT
+    assert expand(survey).legs == expand(Survey(polygon=RECT, separation_m=0.5)).legs
+
+
 @pytest.mark.parametrize(("change", "field", "words"), [
     ({"polygon": [(0, 0), (1, 1), (1, 0), (0, 1)]}, "polygon", "crosses itself"),
     ({"polygon": [(0, 0), (1, 0)]}, "polygon", "at least 3"),
     ({"polygon": [(0, 0), (1, 0), (2, 0)]}, "polygon", "no area"),
+    ({"polygon": [(0, 0), (1, 0), (1, 0), (0, 0)]}, "polygon", "2 distinct corners: it needs at least 3"),
     ({"separation_m": 4.5}, "separation_m", "less than 4"),
     ({"side_overlap_pct": 90}, "side_overlap_pct", "less than or equal to 85"),
     ({"front_overlap_pct": -5}, "front_overlap_pct", "greater than or equal to 0"),
