@@ -5,6 +5,7 @@ A test that needs any of them belongs in tests/service."""
 from __future__ import annotations
 
 import multiprocessing.process
+import os
 import socket
 import subprocess
 import time
@@ -21,6 +22,16 @@ FORBIDDEN: list[tuple[object, str, str]] = [
     (multiprocessing.process.BaseProcess, "start", "starts a process"),
     (time, "sleep", "sleeps"),
 ]
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _one_opencv_thread() -> None:
+    """Two workers on two cores: the person detector's own threads would only take turns with the
+    other worker's tests (the campaigns' pool workers run it so, for the same reason)."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        import cv2
+
+        cv2.setNumThreads(1)
 
 
 @pytest.fixture(autouse=True, scope="session")
