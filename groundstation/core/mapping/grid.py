@@ -8,7 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-MAX_CELLS = 4_000_000  # 100 m x 100 m at 5 cm: a map past this is a mistake, not a survey
+from groundstation.core.mission.survey import MAP_CELLS_MAX
+
+MAX_CELLS = MAP_CELLS_MAX  # (a mission whose map would pass it is refused before it is stored)
 
 
 class GridError(ValueError):

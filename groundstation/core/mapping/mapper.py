@@ -20,7 +20,7 @@ from groundstation.core.mapping.height_map import HeightMap
 from groundstation.core.mapping.roofs import Roofs, find_roofs
 from groundstation.core.mapping.thermal_map import ThermalMap
 from groundstation.core.mission.model import Mission
-from groundstation.core.mission.survey import Survey, footprint_m, spacing_m
+from groundstation.core.mission.survey import Survey, map_area, spacing_m
 from protocols.telemetry import TOF_MAX_M, TOF_MIN_M
 
 POSE_KEEP_S = 5.0
@@ -30,9 +30,8 @@ MAX_POSE_GAP_NS = 200_000_000  # a frame with no pose this near it is not placed
 
 def survey_grid(surveys: Sequence[Survey]) -> Grid:
     """The cells over the surveys' polygons and what their frames see beyond the edges."""
-    pts = np.array([p for s in surveys for p in s.polygon], dtype=float)
-    margin = max(footprint_m(s.separation_m)[1] for s in surveys) / 2.0
-    return Grid.around(tuple(pts.min(axis=0)), tuple(pts.max(axis=0)), surveys[0].cell_m, margin)
+    lo, hi, cell_m = map_area(surveys)
+    return Grid.around(lo, hi, cell_m)
 
 
 class SurveyMapper:

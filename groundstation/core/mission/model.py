@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from groundstation.core.flight.nominal import NominalModel
-from groundstation.core.mission.survey import Survey, expand
+from groundstation.core.mission.survey import MAP_CELLS_MAX, Survey, expand, map_cells
 from protocols.telemetry import TOF_MAX_M, TOF_MIN_M
 
 MAX_SPEED_MPS = round(NominalModel().max_speed_mps, 2)
@@ -118,6 +118,9 @@ class Mission(_Strict):
                     raise ValueError(f"surveys.{i}.polygon.{k} ({x}, {y}) lies outside the geofence")
             if s.separation_m > z1:
                 raise ValueError(f"surveys.{i}.separation_m ({s.separation_m}) is above the geofence's top ({z1})")
+        if self.surveys and (cells := map_cells(self.surveys)) > MAP_CELLS_MAX:
+            raise ValueError(f"surveys: their map would be {cells} cells of {self.surveys[0].cell_m} m, more than "
+                             f"{MAP_CELLS_MAX}: a coarser cell_m or a smaller polygon")
         return self
 
     def route(self) -> list[Waypoint]:

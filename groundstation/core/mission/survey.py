@@ -29,6 +29,7 @@ from protocols.world import covers
 Vec2 = tuple[float, float]
 OVERLAP_MAX_PCT = 85.0  # QGC's own ceiling: beyond it a survey is all turns
 SEPARATION_MIN_M = 0.3  # clear of a roof's edge at the ToF's near end (0.1 m)
+MAP_CELLS_MAX = 4_000_000  # 100 m x 100 m at 5 cm: a map past this is a mistake, not a survey
 
 
 class Survey(BaseModel):
@@ -108,6 +109,21 @@ def self_intersection(polygon: list[Vec2]) -> tuple[int, int] | None:
             if _segments_meet(p[i], p[(i + 1) % n], p[j], p[(j + 1) % n]):
                 return i, j
     return None
+
+
+def map_area(surveys: Sequence[Survey]) -> tuple[Vec2, Vec2, float]:
+    """The floor the surveys' maps cover (lower-left, upper-right corner) and their cell: the
+    polygons' box and half the widest footprint round it (what the frames see beyond the edges)."""
+    pts = np.array([p for s in surveys for p in s.polygon], dtype=float)
+    margin = max(footprint_m(s.separation_m)[1] for s in surveys) / 2.0
+    (x0, y0), (x1, y1) = pts.min(axis=0), pts.max(axis=0)
+    return (float(x0) - margin, float(y0) - margin), (float(x1) + margin, float(y1) + margin), surveys[0].cell_m
+
+
+def map_cells(surveys: Sequence[Survey]) -> int:
+    """How many cells the surveys' maps take (as mapping/grid.py's `Grid.around` counts them)."""
+    (x0, y0), (x1, y1), cell = map_area(surveys)
+    return max(1, math.ceil((x1 - x0) / cell)) * max(1, math.ceil((y1 - y0) / cell))
 
 
 def footprint_m(separation_m: float) -> tuple[float, float]:

@@ -14,7 +14,7 @@ from groundstation.core.mission.energy import estimate_mission
 from groundstation.core.mission.executor import MissionExecutor
 from groundstation.core.mission.model import Mission, MissionError, parse_mission
 from groundstation.core.mission.store import MissionStore
-from groundstation.core.mission.survey import expand
+from groundstation.core.mission.survey import MAP_CELLS_MAX, expand, map_cells
 from tests.missions import MISSION5, SURVEY_F
 
 
@@ -128,6 +128,18 @@ def test_a_bad_survey_in_a_mission_file_is_refused_naming_the_field(change: dict
     bad = {**SURVEY_F, "surveys": [{**SURVEY_F["surveys"][0], **change}]}
     with pytest.raises(MissionError, match=where):
         parse_mission(json.dumps(bad))
+
+
+def test_a_survey_whose_map_would_pass_four_million_cells_is_refused_before_it_is_stored() -> None:
+    """A 100 m square at 1 cm cells: once stored, its map would have killed the live map's
+    thread (GridError) the moment it flew; it is refused as the file is read, naming its size."""
+    big = {**SURVEY_F, "geofence": {"min": [-60, -60, 0], "max": [60, 60, 3]},
+           "surveys": [{**SURVEY_F["surveys"][0], "polygon": [[-50, -50], [50, -50], [50, 50], [-50, 50]],
+                        "cell_m": 0.01}]}
+    with pytest.raises(MissionError, match=r"surveys: their map would be \d+ cells of 0\.01 m, more than 4000000"):
+        parse_mission(json.dumps(big))
+    big["surveys"][0]["cell_m"] = 0.1  # the same survey at 10 cm: about a million cells, taken
+    assert map_cells(parse_mission(json.dumps(big)).surveys) <= MAP_CELLS_MAX
 
 
 def test_over_a_survey_the_executor_holds_the_separation_and_creeps_while_a_step_settles() -> None:
