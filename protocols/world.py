@@ -191,6 +191,8 @@ def load(spec: str) -> World:
         raise WorldError(f"{path}: cannot read it: {exc.strerror}") from None
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise WorldError(f"{path}: not a JSON world file: {exc}") from None
+    except RecursionError:  # (json's decoder recurses once per level)
+        raise WorldError(f"{path}: nested too deeply to be a world file") from None
     try:
         return World.model_validate(data)
     except ValidationError as exc:

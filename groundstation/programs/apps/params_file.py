@@ -24,6 +24,8 @@ def read_params(path: str | Path) -> FlightParams:
         obj = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ParamsError(f"{path}: not JSON ({exc.msg} at line {exc.lineno})") from None
+    except RecursionError:  # (json's decoder recurses once per level)
+        raise ParamsError(f"{path}: nested too deeply to be a parameter file") from None
     return from_json(obj, str(path))
 
 

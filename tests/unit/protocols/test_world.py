@@ -47,6 +47,7 @@ def test_a_world_file_loads_and_a_bad_one_is_refused_naming_the_field(tmp_path) 
                                 "leak 1 at (3.0, 3.0) is not on the roof"),
         "outside the walls": ({"roofs": [{"box": [0, 0, 9, 1], "height_m": 0.5, "temp_c": 10}]}, "outside the walls"),
         "a misspelt field": ({"ground_C": 5}, "ground_C: Extra inputs"),
+        "nested past the decoder": ('{"roofs": ' + "[" * 100_000 + "]" * 100_000 + "}", "nested too deeply"),
     }
     for what, (content, words) in cases.items():
         bad = tmp_path / "bad.json"

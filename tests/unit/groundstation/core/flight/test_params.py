@@ -90,6 +90,9 @@ def test_a_file_is_never_written_over_and_an_unreadable_one_is_named(tmp_path: P
     with pytest.raises(ParamsError, match="not JSON"):
         (tmp_path / "bad.json").write_text("{not json")
         read_params(tmp_path / "bad.json")
+    with pytest.raises(ParamsError, match="nested too deeply"):
+        (tmp_path / "deep.json").write_text("[" * 100_000 + "]" * 100_000)
+        read_params(tmp_path / "deep.json")
     with pytest.raises(ParamsError, match="nowhere.json: cannot read it"):
         read_params(tmp_path / "nowhere.json")
     with pytest.raises(ParamsError, match="no such directory"):
