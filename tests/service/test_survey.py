@@ -28,8 +28,9 @@ from groundstation.core.mapping.live_survey import LiveSurvey
 from groundstation.core.mission.model import Mission
 from protocols.messages import FlightState, MissionStatus, SurveyGrid, SurveyStatus, Telemetry, ThermalFrame
 from protocols.states import MissionState
+from protocols.world import block
 from tests.missions import MISSION5, SURVEY_F
-from tests.stations import answer_of, served
+from tests.stations import Pilot, answer_of, served
 from tests.waiting import eventually
 
 
@@ -119,8 +120,12 @@ def test_the_api_maps_a_logs_survey_and_the_roofs_against_the_stations_world(sur
                                                                              tmp_path: Path) -> None:
     (tmp_path / "logs").mkdir()
     shutil.copy(survey_log, tmp_path / "logs" / survey_log.name)
-    with served(tmp_path, "--world", "block") as (url, _):
+    world = tmp_path / "block.json"
+    world.write_text(json.dumps(block().model_dump(mode="json")))
+    with served(tmp_path, "--world", str(world)) as (url, _):
         api = f"{url}/api/v1/logs/{survey_log.name}/survey"
+        eventually(lambda: Pilot(url, "alice").status()["link"]["connected"], 30, "the vehicle up, its world read")
+        world.write_text('{"roofs": [')  # (edited after the start, and broken: the station keeps what it read)
         r = answer_of(httpx.get(api, timeout=60.0))  # (mapping takes seconds: 202 and a job)
         assert r.status_code == 200, r.text
         body = r.json()

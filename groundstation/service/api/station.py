@@ -17,6 +17,7 @@ from groundstation.service.api.lease import Lease
 from groundstation.service.session.boundary import FlightApi
 from protocols.messages import Message, MissionEdit, SessionEvent, severity_of
 from protocols.states import EventKind, SessionState
+from protocols.world import RoofOutline, load, outlines
 
 EVENT_HISTORY = 500
 
@@ -31,6 +32,10 @@ class Station:
         self.events: deque[SessionEvent] = deque(maxlen=EVENT_HISTORY)
         self.flight: FlightApi | None = None  # set once the flight process answers
         self.replay: Replay | None = None  # set when the "flight" is a replay of a log
+        # The world's roofs as the station started with them: a world file edited (or broken) later
+        # changes nothing the station says of the flight it was started for.
+        world = settings.session.world
+        self.world_roofs: tuple[RoofOutline, ...] = outlines(load(world)) if world else ()
         self.bus.on(SessionEvent, self.events.append)
 
     def receive(self, batch: list[tuple[str, Message]]) -> None:

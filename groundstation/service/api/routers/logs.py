@@ -27,7 +27,6 @@ from groundstation.service.api.deps import StationDep
 from groundstation.service.api.models import JobOut, LogOut, Problem
 from groundstation.service.api.routers import ERRORS, router
 from groundstation.service.api.station import Station
-from protocols.world import load, outlines
 
 routes = router("logs")
 JOB = {"model": JobOut, "description": "taking longer than a moment: the job (poll its status_url, then fetch "
@@ -214,8 +213,7 @@ async def log_survey(
     the height map, the roofs found and their figures. With the station's `--world`, each roof
     found is set against the world's."""
     source = _log(station, name)
-    spec = station.settings.session.world
-    world = outlines(load(spec)) if spec else ()
+    world = station.world_roofs
 
     def work() -> Response:
         try:
