@@ -243,13 +243,29 @@ def taller_roof(s: Survey, roofs: Sequence[tuple[str, Sequence[Vec2], float]]) -
     roof under or beside its polygon stands within CLEARANCE_M of its separation. The ToF looks
     straight down, so the vehicle, holding the separation over the ground, would fly into the
     roof's side."""
-    p = np.asarray(s.polygon, dtype=float)
-    lo, hi = p.min(axis=0) - BESIDE_M, p.max(axis=0) + BESIDE_M
     for name, corners, height in sorted(roofs, key=lambda r: -r[2]):
-        c = np.asarray(corners, dtype=float)
-        near = bool((c.max(axis=0) >= lo).all() and (c.min(axis=0) <= hi).all())
-        if near and height > s.separation_m - CLEARANCE_M:
+        if height > s.separation_m - CLEARANCE_M and _apart_m(s.polygon, corners) <= BESIDE_M:
             return (f"roof {name or '?'} ({height:g} m) stands within {CLEARANCE_M} m of the survey's "
                     f"{s.separation_m:g} m separation: holding it over the ground, the vehicle would fly into "
                     f"the roof's side (the ToF looks straight down); survey at {height + CLEARANCE_M:.2f} m or more")
     return None
+
+
+def _apart_m(a: Sequence[Vec2], b: Sequence[Vec2]) -> float:
+    """How far apart two polygons are on the floor (0 where they overlap or touch): their outlines,
+    not their bounding boxes, so a roof in a concave polygon's notch is as far as it really is."""
+    pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if covers(a, pb[:, 0], pb[:, 1]).any() or covers(b, pa[:, 0], pa[:, 1]).any():
+        return 0.0
+    edges_a = list(zip(pa, np.roll(pa, -1, axis=0), strict=True))
+    edges_b = list(zip(pb, np.roll(pb, -1, axis=0), strict=True))
+    if any(_segments_meet(p1, p2, q1, q2) for p1, p2 in edges_a for q1, q2 in edges_b):
+        return 0.0
+    return min(min(_to_segment(p, q1, q2) for p in pa for q1, q2 in edges_b),
+               min(_to_segment(q, p1, p2) for q in pb for p1, p2 in edges_a))
+
+
+def _to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    t = float(np.clip(np.dot(p - a, ab) / max(float(np.dot(ab, ab)), 1e-18), 0.0, 1.0))
+    return float(np.hypot(*(p - (a + t * ab))))

@@ -123,3 +123,15 @@ def test_a_survey_below_a_known_roof_near_it_is_refused_with_the_height_it_needs
     problem = taller_roof(s, [low, tall, far])
     assert problem is not None and "roof tall (1.2 m)" in problem and "survey at 1.40 m or more" in problem
     assert taller_roof(Survey.model_validate({"polygon": RECT, "separation_m": 1.5}), [low, tall]) is None
+
+
+def test_a_tall_roof_in_a_concave_polygons_notch_is_as_far_as_it_really_is() -> None:
+    """The U's notch runs from x = 1 to 2, y = 1 to 3: a tall roof standing in it, clear of the U's
+    arms by more than the balloon's radius, is beside no part of the survey (its bounding box
+    would have refused it); nearer an arm, or on the U, it is refused."""
+    s = Survey.model_validate({"polygon": U, "separation_m": 0.75})
+    in_notch = ("notch", [(1.35, 1.5), (1.65, 1.5), (1.65, 2.5), (1.35, 2.5)], 1.2)  # 0.35 m from each arm
+    near_arm = ("near", [(1.2, 1.5), (1.65, 1.5), (1.65, 2.5), (1.2, 2.5)], 1.2)  # 0.2 m from the left arm
+    on_base = ("base", [(1.2, 0.2), (1.8, 0.2), (1.8, 0.8), (1.2, 0.8)], 1.2)  # inside the U's base
+    assert taller_roof(s, [in_notch]) is None
+    assert "roof near" in (taller_roof(s, [near_arm]) or "") and "roof base" in (taller_roof(s, [on_base]) or "")
