@@ -16,8 +16,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import pytest
-
 from tests.waiting import eventually
 
 FAULTS = ("campaign", "faults", "--n", "40", "--seed", "3", "--quiet")
@@ -30,7 +28,7 @@ def _env(**extra: str) -> dict[str, str]:
 
 def _cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "groundstation", *args], capture_output=True, text=True,
-                          timeout=240, env=env or _env())
+                          timeout=120, env=env or _env())
 
 
 def _figures(out: subprocess.CompletedProcess) -> dict[str, Any]:
@@ -41,7 +39,6 @@ def _figures(out: subprocess.CompletedProcess) -> dict[str, Any]:
     return result
 
 
-@pytest.mark.timeout(600)
 def test_the_same_seed_gives_the_same_json_on_one_worker_two_and_ray() -> None:
     one = _figures(_cli(*FAULTS, "--workers", "1"))
     assert one["detectors"]["beavis"]["fault_flights"] == 40
@@ -65,7 +62,6 @@ def _pool_workers(parent: int) -> list[int]:
     return found
 
 
-@pytest.mark.timeout(600)
 def test_a_worker_killed_mid_campaign_has_its_chunks_flown_again_and_the_json_is_the_same() -> None:
     proc = subprocess.Popen([sys.executable, "-m", "groundstation", *FAULTS, "--workers", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
@@ -75,7 +71,7 @@ def test_a_worker_killed_mid_campaign_has_its_chunks_flown_again_and_the_json_is
             assert time.monotonic() < deadline and proc.poll() is None, "no pool worker started"
             time.sleep(0.05)
         os.kill(workers[0], signal.SIGKILL)
-        stdout, stderr = proc.communicate(timeout=300)
+        stdout, stderr = proc.communicate(timeout=120)
     finally:
         proc.kill()
         proc.wait()

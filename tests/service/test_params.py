@@ -21,7 +21,7 @@ def _tuned(tmp_path: Path, **values: float) -> Path:
 
 def _faults(*args: str) -> dict:
     out = subprocess.run([sys.executable, "-m", "groundstation", "campaign", "faults", "--n", "12", "--seed", "2",
-                          "--wind", "2", "--quiet", *args], capture_output=True, text=True, timeout=240)
+                          "--wind", "2", "--quiet", *args], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     return json.loads(out.stdout)["detectors"]["beavis"]
 

@@ -18,10 +18,9 @@ from groundstation.programs.apps.params_file import read_params
 def _tune(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")}
     return subprocess.run([sys.executable, "-m", "groundstation", "tune", "--quiet", *args], capture_output=True,
-                          text=True, timeout=400, cwd=cwd, env=env)
+                          text=True, timeout=120, cwd=cwd, env=env)
 
 
-@pytest.mark.timeout(600)
 def test_a_small_search_writes_a_parameter_file_checked_on_held_out_seeds(tmp_path: Path) -> None:
     out = _tune("--out", "tuned.json", "--report", "tuned.html", "--trials", "3", "--n", "10", "--held-out-n", "10",
                 cwd=tmp_path)

@@ -61,8 +61,8 @@ class FlightParams(NamedTuple):
 
     def values(self) -> dict[str, float]:
         """The tunable values, as "section.key"."""
-        return {f"{section}.{key}": float(getattr(getattr(self, section), key))
-                for section, keys in TUNABLE.items() for key in keys}
+        sections = self.to_json()
+        return {f"{section}.{key}": v for section in TUNABLE for key, v in sections[section].items()}
 
     def with_values(self, values: Mapping[str, float]) -> FlightParams:
         """These values ("section.key") in place of the current ones (ParamsError for a key that is

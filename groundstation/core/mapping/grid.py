@@ -8,9 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from groundstation.core.mission.survey import MAP_CELLS_MAX
-
-MAX_CELLS = MAP_CELLS_MAX  # (a mission whose map would pass it is refused before it is stored)
+from groundstation.core.mission.survey import MAP_CELLS_MAX  # (a mission whose map would pass it is refused)
 
 
 class GridError(ValueError):
@@ -33,9 +31,9 @@ class Grid:
         x0, y0 = float(lo[0]) - margin_m, float(lo[1]) - margin_m  # (plain floats: they go into messages)
         nx = max(1, math.ceil((hi[0] + margin_m - x0) / cell_m))
         ny = max(1, math.ceil((hi[1] + margin_m - y0) / cell_m))
-        if nx * ny > MAX_CELLS:
+        if nx * ny > MAP_CELLS_MAX:
             raise GridError(f"a {nx * cell_m:.0f} m x {ny * cell_m:.0f} m map at {cell_m} m cells is "
-                            f"{nx * ny} cells, more than {MAX_CELLS}")
+                            f"{nx * ny} cells, more than {MAP_CELLS_MAX}")
         return cls(x0, y0, cell_m, nx, ny)
 
     @property

@@ -19,10 +19,9 @@ from protocols.json_types import JsonObject
 def _refuse(name: str, diameter_cm: float | None, report: Path | None, world: str | None, engine: str,
             params: FlightParams | None) -> None:
     """SystemExit naming what cannot be done, before anything runs."""
-    if params is not None and name == "balloon":
-        raise SystemExit("beavis-gs: --params: the balloon campaign is arithmetic, it flies nothing")
-    if engine != "local" and name == "balloon":
-        raise SystemExit(f"beavis-gs: --engine {engine}: the balloon campaign is arithmetic, it flies nothing")
+    if name == "balloon" and (params is not None or engine != "local"):
+        given = "--params" if params is not None else f"--engine {engine}"
+        raise SystemExit(f"beavis-gs: {given}: the balloon campaign is arithmetic, it flies nothing")
     if diameter_cm is not None and name != "balloon":
         raise SystemExit(f"beavis-gs: --diameter-cm applies to the balloon campaign only, not {name!r}")
     if world is not None and name != "thermal":
