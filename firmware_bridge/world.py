@@ -20,9 +20,20 @@ class _Prism:
     roof: Roof
     top_m: float
     temp_c: float | None
+    appears_s: float = 0.0
+    removed_s: float = float("inf")  # (a world's roofs stand for the whole flight)
+
+    @property
+    def outline(self) -> list[tuple[float, float]]:
+        return self.roof.corners()
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        xs, ys = zip(*self.roof.corners(), strict=True)
+        return min(xs), min(ys), max(xs), max(ys)
 
     def there(self, t: float) -> bool:
-        return True  # (a world's roofs stand for the whole flight)
+        return True
 
     def covers(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         return self.roof.covers(x, y)

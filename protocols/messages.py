@@ -285,7 +285,7 @@ class SessionEvent:
 
 ALARM_STATES = frozenset({SessionState.DISCONNECTED, SessionState.EMERGENCY_STOPPED, SessionState.FAULT_RECOVERY})
 WARNING_KINDS = frozenset({EventKind.FAULT, EventKind.BATTERY, EventKind.GEOFENCE, EventKind.LINK, EventKind.RECORDER,
-                           EventKind.TARGET})  # (target: lost)
+                           EventKind.TARGET, EventKind.SURVEY})  # (target: lost)
 ALARM_KINDS = frozenset({EventKind.GEOFENCE, EventKind.RECORDER, EventKind.STATION})
 
 
@@ -364,6 +364,7 @@ class SurveyStatus:
     roof_mean_c: tuple[float, ...]  # NaN (null) for a roof not imaged yet
     roof_max_c: tuple[float, ...]
     roof_warm_share_pct: tuple[float, ...]
+    error: str = ""  # why the map stopped ("" while it maps): the figures above are the last it made
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

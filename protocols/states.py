@@ -46,6 +46,7 @@ class EventKind(StrEnum):
     PILOT = "pilot"  # the pilot gone, and what the session did about it
     RECORDER = "recorder"  # the recorder stopped
     STATION = "station"  # the station's own trouble (the flight process died, came back)
+    SURVEY = "survey"  # the live survey map stopped: what it could not do
 
 
 class Severity(StrEnum):

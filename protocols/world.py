@@ -10,6 +10,7 @@ camera to find: the station never shows them."""
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -30,6 +31,14 @@ def covers(corners: Sequence[Vec2], x: np.ndarray, y: np.ndarray) -> np.ndarray:
         with np.errstate(divide="ignore", invalid="ignore"):
             inside ^= ((y0 > y) != (y1 > y)) & (x < x0 + (y - y0) * (x1 - x0) / (y1 - y0))
     return inside
+
+
+# What one world may hold, all told: the emulated camera scans the surfaces under its footprint
+# every subpage, inside the vehicle's 10 ms tick. At these limits, everything in view from the
+# ToF's full range, a frame costs a few milliseconds (`beavis-gs bench world`); a world of 200
+# roofs x 50 leaks cost 28 ms, and 850 ms before the scan was compiled.
+LEAKS_MAX = 1000
+CORNERS_MAX = 2000  # every roof's corners (a box has four)
 
 
 class WorldError(ValueError):
@@ -108,6 +117,14 @@ class World(_Strict):
             xs, ys = zip(*roof.corners(), strict=True)
             if min(xs) < x0 or max(xs) > x1 or min(ys) < y0 or max(ys) > y1:
                 raise ValueError(f"roof {i + 1} ({roof.name or 'unnamed'}) stands outside the walls")
+        leaks = sum(len(roof.leaks) for roof in self.roofs)
+        if leaks > LEAKS_MAX:
+            raise ValueError(f"{leaks} leaks in all: a world holds at most {LEAKS_MAX}, so that the emulated "
+                             "camera keeps the vehicle's 10 ms tick")
+        corners = sum(len(roof.corners()) for roof in self.roofs)
+        if corners > CORNERS_MAX:
+            raise ValueError(f"{corners} roof corners in all (a box has four): a world holds at most "
+                             f"{CORNERS_MAX}, so that the emulated camera keeps the vehicle's 10 ms tick")
         return self
 
 
@@ -155,6 +172,24 @@ def random_world(seed: int) -> World:
         roofs.append({"name": chr(ord("A") + len(roofs)), "box": box, "leaks": leaks,
                       "height_m": round(float(rng.uniform(0.2, 1.2)), 2),
                       "temp_c": round(float(rng.uniform(9.0, 13.0)), 1)})
+    return World.model_validate({"ground_c": 8.0, "roofs": roofs})
+
+
+def crowded() -> World:
+    """A world at every limit at once, all of it under the camera from the ToF's full range over
+    the origin: 200 ten-cornered roofs in a 10 m x 5 m block, ten leaks on each (the benchmark's
+    and the limit test's worst case)."""
+    corners = CORNERS_MAX // 200
+    ring = [(0.22 * math.cos(2 * math.pi * k / corners), 0.22 * math.sin(2 * math.pi * k / corners))
+            for k in range(corners)]
+    per_roof = LEAKS_MAX // 200
+    roofs = []
+    for i in range(200):
+        cx, cy = -4.75 + 0.5 * (i % 20), -2.25 + 0.5 * (i // 20)
+        roofs.append({"name": f"R{i + 1}", "polygon": [[cx + dx, cy + dy] for dx, dy in ring],
+                      "height_m": 0.2 + 0.1 * (i % 11), "temp_c": 11.0,
+                      "leaks": [{"x": cx + 0.12 * math.cos(k), "y": cy + 0.12 * math.sin(k), "size_m": 0.04,
+                                 "temp_c": 25.0} for k in range(per_roof)]})
     return World.model_validate({"ground_c": 8.0, "roofs": roofs})
 
 

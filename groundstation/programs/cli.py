@@ -300,13 +300,13 @@ def _parser() -> argparse.ArgumentParser:
     _add_campaign(sub)
     _add_tune(sub)
     b = sub.add_parser("bench", help="throughput benchmarks, each against its baseline in the same run")
-    b.add_argument("what", choices=("sim", "link", "loop", "ui", "recorder"))
+    b.add_argument("what", choices=("sim", "link", "loop", "ui", "recorder", "world"))
     b.add_argument(
         "--seconds",
         type=float,
         default=None,
         help="measuring time per configuration (sim 3, link 10, loop 60 with a third of it as the baseline, "
-        "ui 20 for the baseline and 20 with the browsers)",
+        "ui 20 for the baseline and 20 with the browsers, world 5 of vehicle time a world and height)",
     )
     b.add_argument("--browsers", type=int, default=3, help="bench ui: headless Chromium pages to open (default 3)")
     b.add_argument("--foxglove", action="store_true", help="bench loop: serve with the live Foxglove bridge, and add "

@@ -14,6 +14,7 @@ import shutil
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -26,8 +27,16 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoders
 from groundstation.core.bus import Bus
 from groundstation.core.mapping.live_survey import LiveSurvey
 from groundstation.core.mission.model import Mission
-from protocols.messages import FlightState, MissionStatus, SurveyGrid, SurveyStatus, Telemetry, ThermalFrame
-from protocols.states import MissionState
+from protocols.messages import (
+    FlightState,
+    MissionStatus,
+    SessionEvent,
+    SurveyGrid,
+    SurveyStatus,
+    Telemetry,
+    ThermalFrame,
+)
+from protocols.states import EventKind, MissionState, Severity
 from protocols.world import block
 from tests.missions import MISSION5, SURVEY_F
 from tests.stations import Pilot, answer_of, served
@@ -196,5 +205,37 @@ def test_a_survey_missions_map_grows_on_the_bus_and_another_mission_maps_nothing
         last = status.drain()[-1]
         assert last.mission_id == "s" and last.frames >= 10 and 0.0 < last.coverage_pct < 100.0
         assert last.roof_area_m2 == () and not math.isnan(last.surveyed_m2)  # flown over the bare floor
+    finally:
+        live.close()
+
+
+def test_a_frame_the_map_cannot_read_stops_that_map_says_why_and_the_next_survey_maps() -> None:
+    """The live map's thread never dies of what it is given: a frame whose size is not its pixels
+    ends this mission's map with a survey event and the status's error naming it, and the same
+    thread maps the survey flown next."""
+    bus = Bus()
+    missions = {"s": Mission.model_validate(SURVEY_F)}
+    events, status = bus.subscribe(SessionEvent, depth=100), bus.subscribe(SurveyStatus, depth=100)
+    live = LiveSurvey(bus, missions.get)
+    try:
+        t0 = time.monotonic_ns()
+        bus.publish(_status("s"))
+        _fly_over(bus, 0.5, t0)
+        eventually(lambda: live.mapper is not None and live.mapper.frames_placed >= 2, 5, "the first frames mapped")
+        bus.publish(ThermalFrame(t_ns=t0 + 600_000_000, frame_id=99, width=32, height=24, celsius=(10.0,) * 700,
+                                 min_c=10.0, max_c=10.0, dropped=0, first_chunk_t_ns=t0 + 600_000_000))
+        eventually(lambda: live.mapper is None, 5, "the map stopped")
+        said = [e for e in events.drain() if e.kind == EventKind.SURVEY]
+        assert len(said) == 1 and said[0].severity == Severity.WARNING
+        assert said[0].reason.startswith("the survey map stopped placing a frame: ValueError: cannot reshape")
+        last = status.drain()[-1]
+        assert last.error == said[0].reason and last.mission_id == "s" and last.frames >= 2
+        bus.publish(_status("s"))  # (the same flight going on: its map stays stopped)
+        time.sleep(0.2)
+        assert live.mapper is None and not [e for e in events.drain() if e.kind == EventKind.SURVEY]
+        bus.publish(replace(_status("s"), state=MissionState.CLIMBING))  # (flown again)
+        _fly_over(bus, 0.5, t0 + 2_000_000_000)
+        eventually(lambda: live.mapper is not None and live.mapper.frames_placed >= 2, 5, "the next survey mapped")
+        assert live._thread.is_alive()
     finally:
         live.close()

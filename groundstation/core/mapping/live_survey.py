@@ -1,7 +1,9 @@
 """The live survey on the station: while a mission with a survey flies, its frames and poses from
 the bus go to a `SurveyMapper` on a thread of its own (never in the 100 Hz loop's path, nor the
 bus's), and the growing maps and the roofs found so far go back on the bus once a second
-(`SurveyGrid`, `SurveyStatus`) for the browsers, the logs and Foxglove."""
+(`SurveyGrid`, `SurveyStatus`) for the browsers, the logs and Foxglove. What the mapper cannot do
+(a frame it cannot read, a map it cannot make) stops this mission's map, is said on the bus (a
+survey `SessionEvent` and the status's `error`), and leaves the thread for the next survey."""
 
 from __future__ import annotations
 
@@ -16,8 +18,17 @@ import numpy as np
 from groundstation.core.bus import Bus
 from groundstation.core.mapping.mapper import SurveyMapper
 from groundstation.core.mission.model import Mission
-from protocols.messages import FlightState, MissionStatus, SurveyGrid, SurveyStatus, Telemetry, ThermalFrame
-from protocols.states import MissionState
+from protocols.messages import (
+    FlightState,
+    MissionStatus,
+    SessionEvent,
+    SurveyGrid,
+    SurveyStatus,
+    Telemetry,
+    ThermalFrame,
+    severity_of,
+)
+from protocols.states import EventKind, MissionState, SessionState
 from protocols.world import covers
 
 PUBLISH_S = 1.0
@@ -66,18 +77,43 @@ class LiveSurvey:
 
     def _run(self) -> None:
         while (msg := self._queue.get()) is not None:
-            if isinstance(msg, MissionStatus):
-                self._status(msg)
-            elif self.mapper is None:
-                continue
-            elif isinstance(msg, FlightState):
-                self.mapper.pose(msg.t_ns, msg.x, msg.y, msg.z, msg.yaw, self._range_m)
-            else:
-                celsius = np.asarray(msg.celsius, dtype=float).reshape(msg.height, msg.width)
-                self.mapper.frame(msg.first_chunk_t_ns or msg.t_ns, celsius)
-            if self.mapper is not None and time.monotonic() - self._published >= PUBLISH_S:
-                self._published = time.monotonic()
-                self.publish()
+            try:
+                self._take(msg)
+            except Exception as exc:  # noqa: BLE001 - (any of the mapper's failures): said, and the thread goes on
+                self._stopped(msg, exc)
+
+    def _take(self, msg: FlightState | ThermalFrame | MissionStatus) -> None:
+        if isinstance(msg, MissionStatus):
+            self._status(msg)
+        elif self.mapper is None:
+            return
+        elif isinstance(msg, FlightState):
+            self.mapper.pose(msg.t_ns, msg.x, msg.y, msg.z, msg.yaw, self._range_m)
+        else:
+            celsius = np.asarray(msg.celsius, dtype=float).reshape(msg.height, msg.width)
+            self.mapper.frame(msg.first_chunk_t_ns or msg.t_ns, celsius)
+        if self.mapper is not None and time.monotonic() - self._published >= PUBLISH_S:
+            self._published = time.monotonic()
+            self.publish()
+
+    def _stopped(self, msg: FlightState | ThermalFrame | MissionStatus, exc: Exception) -> None:
+        """This mission's map ends where it failed: the last maps stay shown, the reason beside them."""
+        what = {MissionStatus: "starting the map", FlightState: "placing a pose"}.get(type(msg), "placing a frame")
+        error = f"the survey map stopped {what}: {type(exc).__name__}: {exc}"
+        mid = msg.mission_id if isinstance(msg, MissionStatus) else self.mission_id
+        try:
+            self.publish(error)  # (the last figures, with the reason)
+        except Exception:  # noqa: BLE001 - (no map, or one past publishing): the reason alone
+            self.bus.publish(SurveyStatus(t_ns=time.monotonic_ns(), mission_id=mid, frames=0, coverage_pct=0.0,
+                                          surveyed_m2=0.0, roof_x_m=(), roof_y_m=(), roof_area_m2=(),
+                                          roof_height_m=(), roof_mean_c=(), roof_max_c=(), roof_warm_share_pct=(),
+                                          error=error))
+        self.mission_id, self.mapper, self._inside = mid, None, None
+        last = self.bus.latest(SessionEvent)
+        state = last.to_state if last else SessionState.DISCONNECTED
+        self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=state, to_state=state, reason=error,
+                                      by="auto", kind=EventKind.SURVEY,
+                                      severity=severity_of(EventKind.SURVEY, state, error)))
 
     def _status(self, m: MissionStatus) -> None:
         """A mission with a survey starting (another one, or this one again) starts a new map; one
@@ -96,8 +132,8 @@ class LiveSurvey:
         for s in mission.surveys:
             self._inside |= covers(s.polygon, xs, ys)
 
-    def publish(self) -> None:
-        """The maps and the roofs so far, on the bus."""
+    def publish(self, error: str = "") -> None:
+        """The maps and the roofs so far, on the bus (`error`: why they stop here)."""
         m, inside = self.mapper, self._inside
         assert m is not None and inside is not None
         t_ns, g = time.monotonic_ns(), m.grid
@@ -116,4 +152,4 @@ class LiveSurvey:
             roof_area_m2=tuple(r.area_m2 for r in roofs), roof_height_m=tuple(r.height_m for r in roofs),
             roof_mean_c=tuple(nan if r.mean_c is None else r.mean_c for r in roofs),
             roof_max_c=tuple(nan if r.max_c is None else r.max_c for r in roofs),
-            roof_warm_share_pct=tuple(r.warm_share_pct for r in roofs)))
+            roof_warm_share_pct=tuple(r.warm_share_pct for r in roofs), error=error))

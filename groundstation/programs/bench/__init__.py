@@ -23,6 +23,10 @@ def run_bench(what: str, seconds: float | None = None, browsers: int = 3, foxglo
         from groundstation.programs.bench.recorder import bench_recorder
 
         return bench_recorder()
+    if what == "world":
+        from groundstation.programs.bench.world import bench_world
+
+        return bench_world(seconds=seconds or 5.0)
     if what == "ui":
         from groundstation.programs.bench.ui import bench_ui
 

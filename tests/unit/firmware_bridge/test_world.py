@@ -6,6 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from firmware_bridge.terrain import Box, Terrain
+from firmware_bridge.thermal import ThermalCamera
 from firmware_bridge.world import terrain
 from protocols.world import block
 
@@ -51,3 +53,43 @@ def test_two_blocks_in_one_batch_give_each_vehicle_its_own_tof_and_frames() -> N
     assert abs(np.median(frames[1]) - room.ground_c) < 1.5 and abs(np.median(frames[0]) - w.ground_c) < 1.5
     with pytest.raises(ValueError, match="1 terrains for 2 vehicles"):
         Plant(2, terrain=Terrains([Terrain()]))
+
+
+def _seen_by_definition(t: Terrain, origin: np.ndarray, rays: np.ndarray, at_s: float) -> np.ndarray:
+    """What each ray meets, surface by surface from each surface's own `there` and `covers`: the
+    highest top it crosses on that surface (the first given of equal tops), else the floor."""
+    temp, best = np.full(len(rays), t.floor_c), np.full(len(rays), -np.inf)
+    for b in t.boxes:
+        if b.there(at_s) and b.top_m <= origin[2]:
+            s = (origin[2] - b.top_m) / -rays[:, 2]
+            hit = b.covers(origin[0] + s * rays[:, 0], origin[1] + s * rays[:, 1]) & (b.top_m > best)
+            best = np.where(hit, b.top_m, best)
+            temp = np.where(hit, t.floor_c if b.temp_c is None else b.temp_c, temp)
+    return temp
+
+
+@pytest.mark.parametrize("world", ["block", "crowded"])
+def test_the_compiled_scans_see_what_each_surface_says_it_covers(world: str) -> None:
+    """The terrain's compiled height and ray scans (which stop at the first surface, highest first,
+    and skip what lies outside the footprint) against every surface asked in turn: the built-in
+    block and the world at every limit, with a box that comes and goes and one under another."""
+    from protocols.world import crowded
+
+    rng = np.random.default_rng(5)
+    base = terrain(block() if world == "block" else crowded())
+    extra = (Box(-1.0, 1.0, -1.0, 1.0, 0.7, appears_s=2.0, removed_s=4.0, temp_c=40.0),
+             Box(-0.5, 0.5, -0.5, 0.5, 0.7, temp_c=30.0), Box(-3.0, 3.0, -0.2, 0.2, 0.0, temp_c=50.0))
+    t = Terrain(base.boxes + extra, floor_c=base.floor_c)
+    xs, ys = rng.uniform(-6, 6, 4000), rng.uniform(-5, 5, 4000)
+    camera = ThermalCamera(np.random.default_rng(0))
+    for at_s in (0.0, 3.0, 5.0):
+        want = np.zeros_like(xs)
+        for b in t.boxes:
+            if b.there(at_s):
+                want = np.where(b.covers(xs, ys), np.maximum(want, b.top_m), want)
+        assert np.array_equal(t.height(xs, ys, at_s), want)
+        for origin in (np.array([0.1, -0.2, 3.9]), np.array([-2.6, 1.1, 1.0]), np.array([0.0, 0.0, 0.65])):
+            yaw = rng.uniform(0, 2 * np.pi)
+            rays = np.c_[camera._body @ np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]]),
+                         -np.ones(len(camera._body))]
+            assert np.array_equal(t.seen_from_above(origin, rays, at_s), _seen_by_definition(t, origin, rays, at_s))

@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from protocols.world import World, WorldError, block, load, random_world
+from protocols.world import CORNERS_MAX, LEAKS_MAX, World, WorldError, block, crowded, load, random_world
 
 
 def test_the_block_is_lab_scale_with_roofs_of_different_heights_and_a_few_leaks() -> None:
@@ -61,3 +61,24 @@ def test_a_world_file_loads_and_a_bad_one_is_refused_naming_the_field(tmp_path) 
     with pytest.raises(WorldError, match="whole number"):
         load("random:x")
     assert isinstance(World.model_validate({}), World)  # (an empty room is a world)
+
+
+def test_a_world_at_every_limit_loads_and_one_leak_or_corner_more_is_refused(tmp_path) -> None:
+    """The limits that keep the emulated camera inside the vehicle's tick (`bench world` times
+    them): the crowded world holds as many leaks and corners as a world may, and loads from its file."""
+    world = crowded().model_dump(mode="json")
+    assert sum(len(r["leaks"]) for r in world["roofs"]) == LEAKS_MAX and len(world["roofs"]) == 200
+    assert sum(len(r["polygon"]) for r in world["roofs"]) == CORNERS_MAX
+    path = tmp_path / "crowded.json"
+    path.write_text(json.dumps(world))
+    assert load(str(path)) == crowded()
+    leaky = json.loads(json.dumps(world))
+    roof = leaky["roofs"][0]
+    roof["leaks"].append(dict(roof["leaks"][0]))
+    cornered = json.loads(json.dumps(world))
+    cornered["roofs"][0]["polygon"].insert(1, cornered["roofs"][0]["polygon"][0])
+    for content, words in ((leaky, f"{LEAKS_MAX + 1} leaks in all: a world holds at most {LEAKS_MAX}"),
+                           (cornered, f"{CORNERS_MAX + 1} roof corners in all")):
+        path.write_text(json.dumps(content))
+        with pytest.raises(WorldError, match=words):
+            load(str(path))

@@ -1,7 +1,7 @@
 """The Survey pane (Fly): while a survey flies and after, its progress (the leg flown of the
 route), the frames mapped, the share of the polygons imaged so far, and the roofs the height map
 shows with their figures (area, height, mean and maximum temperature, warm share): what the
-municipality will read, as it grows. The map itself is draped in the scene."""
+municipality will read, as it grows; and why the map stopped, when it did. The map itself is draped in the scene."""
 
 from __future__ import annotations
 
@@ -26,7 +26,8 @@ class SurveyPane:
         leg = "" if m is None or m.mission_id != s.mission_id else f"leg {min(m.leg + 1, m.of_legs)} of {m.of_legs} · "
         set_value(self.progress, s.coverage_pct)
         self.text.content = (f"{leg}**{s.frames} frames** mapped · coverage **{s.coverage_pct:.0f} %** of "
-                             f"{s.surveyed_m2:.1f} m2 · {len(s.roof_area_m2)} roof(s) found")
+                             f"{s.surveyed_m2:.1f} m2 · {len(s.roof_area_m2)} roof(s) found"
+                             + (f"  \n**{s.error}**" if s.error else ""))
         rows = []
         for k in range(len(s.roof_area_m2)):
             mean, hot = s.roof_mean_c[k], s.roof_max_c[k]
