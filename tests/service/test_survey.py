@@ -27,6 +27,7 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoders
 from groundstation.core.bus import Bus
 from groundstation.core.mapping.live_survey import LiveSurvey
 from groundstation.core.mission.model import Mission
+from groundstation.programs.lockstep.campaigns import thermal
 from protocols.messages import (
     FlightState,
     MissionStatus,
@@ -123,6 +124,14 @@ def test_a_log_without_thermal_frames_a_damaged_world_and_a_roof_too_tall_are_re
     refused = _cli("fly", str(tmp_path / "beside-e.json"), "--world", "block", timeout=120.0)
     assert refused.returncode != 0 and "surveys.0: roof E (1.2 m) stands within 0.2 m" in refused.stderr
     assert "survey at 1.40 m or more" in refused.stderr
+    # The block's survey needs 121 mAh with its climbs onto the roofs (118 flown), 72 without them:
+    # at 50 % the battery holds 90 mAh above its reserve, so it is refused before it arms.
+    whole = tmp_path / "block-survey.json"
+    whole.write_text(thermal.survey_mission(block()).model_dump_json())
+    short = _cli("fly", str(whole), "--world", "block", "--sim-battery-pct", "50", timeout=120.0)
+    assert short.returncode != 0 and "not enough energy: needs about 3.4 min and 121 mAh" in short.stderr
+    held = re.search(r"holds about [\d.]+ min \((\d+) mAh above the 20% low-battery return\)", short.stderr)
+    assert held is not None and 72 < int(held.group(1)) < 121 and short.stdout == ""
 
 
 def test_the_api_maps_a_logs_survey_and_the_roofs_against_the_stations_world(survey_log: Path,

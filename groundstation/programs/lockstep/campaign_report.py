@@ -115,13 +115,15 @@ def _lifetime(r: JsonObject) -> Figures:
 
 def _errors_cdf(r: JsonObject) -> Figures:
     fig, ax = new_figure(7.5, 4.0)
-    for key, label, colour in (("time_errors", "flight time", OURS), ("energy_errors", "energy", "#e67e22")):
+    for key, label, colour in (("time_errors", "flight time", OURS), ("energy_errors", "energy", "#e67e22"),
+                               ("survey_energy_errors", "energy, surveys", "#8e44ad")):
         samples = [100.0 * e for e in r.get(key, [])]
         cdf(ax, samples, len(samples), f"{label}: p90 {_fmt_pct(_p(samples, 90))}", colour)
     ax.set_xlabel("error of the pre-flight estimate (%)")
     ax.legend(loc="lower right")
-    return [figure(fig, f"CDF of the pre-flight estimate's errors over {r['n']} random missions (the paper has no "
-                        "such estimate: no paper figure to mark)")]
+    return [figure(fig, f"CDF of the pre-flight estimate's errors over {r['n']} random missions and "
+                        f"{r.get('surveys', 0)} surveys of random blocks (the paper has no such estimate: no paper "
+                        "figure to mark)")]
 
 
 def _fmt_pct(v: float | None) -> str:

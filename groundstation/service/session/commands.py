@@ -110,7 +110,8 @@ class Commands:
         """The pre-flight energy check of `mission` flown from here, against the battery as it is now."""
         s = self.s
         z = s.pos[2] if s.state in AIRBORNE else 0.0
-        return estimate_mission(mission, s.battery.charge_pct, start=(s.pos[0], s.pos[1], z), profile=s.cfg.profile)
+        return estimate_mission(mission, s.battery.charge_pct, start=(s.pos[0], s.pos[1], z), profile=s.cfg.profile,
+                                roofs=s.roofs)
 
     def start_mission(
         self, mission: Mission, mission_id: str | None = None, override_energy: bool = False, by: str = "pilot"

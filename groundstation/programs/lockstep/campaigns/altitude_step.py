@@ -3,6 +3,8 @@ at t = 0.5 s; how long until the vehicle is back at 1.75 m above it."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from firmware_bridge.plant import Plant
@@ -12,14 +14,25 @@ from groundstation.core.flight.params import FlightParams
 from groundstation.programs.lockstep.campaigns.common import gusty
 from groundstation.programs.lockstep.engine import Engine, Task
 from groundstation.programs.lockstep.harness import lockstep
-from groundstation.programs.lockstep.scenario import percentile, take_off_at
+from groundstation.programs.lockstep.scenario import take_off_at
 
 STEP_FROM_M = 1.75
 STEP_TO_M = 0.75
 STEP_BAND_M = 0.10
+STEP_WIND_MPS = 0.5  # the room's draughts: the paper's sheet was shown indoors, never in still air
 
 
-def run(n: int = 200, seed: int = 0, wind_mps: float = 0.5, engine: Engine | None = None,
+def over_every(times_s: np.ndarray, q: float) -> float | None:
+    """The q-th percentile of every trial's time, a trial never back counted as slower than all
+    (NaN: not back); None when the percentile falls on such a trial (it cannot be given in seconds)."""
+    ranked = np.sort(np.where(np.isnan(times_s), np.inf, times_s))
+    at = q / 100.0 * (ranked.size - 1)
+    if ranked.size == 0 or not math.isfinite(ranked[math.ceil(at)]):
+        return None
+    return round(float(np.percentile(ranked[: math.ceil(at) + 1], 100.0 * at / max(math.ceil(at), 1))), 3)
+
+
+def run(n: int = 200, seed: int = 0, wind_mps: float = STEP_WIND_MPS, engine: Engine | None = None,
         params: FlightParams | None = None) -> dict:
     """The step response of `n` vehicles, in one task (one batch)."""
     return (engine or Engine()).map([Task(step_response, (n, seed, wind_mps, params), n, "the step flights")])[0]
@@ -47,8 +60,9 @@ def step_response(n: int, seed: int, wind_mps: float, params: FlightParams | Non
 
     lockstep(plant, core, t_step + 10.0, hook)
     return {
-        "response_p50_s": percentile(back, 50),
-        "response_p90_s": percentile(back, 90),
+        "response_p50_s": over_every(back, 50),
+        "response_p90_s": over_every(back, 90),
+        "recovered_pct": round(100.0 * float(np.isfinite(back).mean()), 1),
         "n": n,
         "not_back_in_10_s": int(np.isnan(back).sum()),
         "min_separation_m": round(float(min_sep.min()), 3),

@@ -14,7 +14,7 @@ import numpy as np
 
 from firmware_bridge.world import terrain
 from groundstation.core.flight.params import FlightParams
-from groundstation.core.mapping.roofs import against_world
+from groundstation.core.mapping.roofs import RoofMatch, against_world
 from groundstation.core.mission.energy import estimate_mission
 from groundstation.core.mission.model import Mission
 from groundstation.programs.lockstep.campaigns import altitude_step
@@ -35,8 +35,16 @@ LEAK_NEAR_M = 0.1  # a warm region whose centre is this near a leak's patch foun
 EDGE_CELLS = 3  # "away from an edge": this many cells (15 cm, a pixel's footprint at 1.5 m) clear of it
 STEP_TRIALS = 50
 PAPER = {"altitude_step_p90_s": 2.1, "sensor_accuracy_c": 1.0}
-TARGETS = {"altitude_step_p90_s": 2.1, "coverage_pct": 95.0, "map_rmse_c": 1.0, "leak_recall": 0.9,
-           "leak_precision": 0.9, "roof_area_error_pct": 10.0}
+TARGETS = {"altitude_step_p90_s": 2.1, "altitude_step_recovered_pct": 100.0, "coverage_pct": 95.0, "map_rmse_c": 1.0,
+           "leak_recall": 0.9, "leak_precision": 0.9, "roof_area_error_pct": 10.0}
+
+DEFINITIONS = {
+    "coverage_pct": "the share of the survey's polygon imaged (the worst survey)",
+    "roof_coverage_pct": "the share of the roof cells inside the polygon imaged (the worst survey)",
+    "map_rmse_c": "the map against the truth over every imaged roof cell, edges and leaks included (the worst survey)",
+    "roof_area_error_pct": "the median over the surveyed roofs of the found area's error, a roof not found 100 %",
+    "altitude_step_p90_s": "over every step trial, at the room's draughts; null when more than a tenth never came back",
+}
 
 
 def survey_mission(world: World) -> Mission:
@@ -62,36 +70,58 @@ def _truth(world: World, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np
     return temp, roof
 
 
+def map_figures(temp: np.ndarray, temp_true: np.ndarray, roof: np.ndarray, inside: np.ndarray) -> JsonObject:
+    """The map against the truth, cell by cell (NaN in `temp`: not imaged): the share of the
+    survey's polygon imaged, the share of its roof cells imaged, and the map's error over every
+    imaged roof cell and over those a pixel's footprint from any edge (roof or leak)."""
+    seen = np.isfinite(temp)
+    imaged = roof & inside & seen
+    flat = (np.abs(np.diff(temp_true, axis=0, prepend=temp_true[:1]))
+            + np.abs(np.diff(temp_true, axis=1, prepend=temp_true[:, :1])) == 0)
+    uniform = cv2.erode(flat.astype(np.uint8),
+                        np.ones((2 * EDGE_CELLS + 1, 2 * EDGE_CELLS + 1), np.uint8)).astype(bool) & imaged
+
+    def rmse(cells: np.ndarray) -> float:
+        return float(np.sqrt(np.mean((temp - temp_true)[cells] ** 2))) if cells.any() else math.nan
+
+    return {
+        "coverage_pct": 100.0 * float((inside & seen).sum() / max(inside.sum(), 1)),
+        "roof_coverage_pct": 100.0 * float(imaged.sum() / max((roof & inside).sum(), 1)),
+        "map_rmse_c": rmse(imaged), "map_rmse_away_from_edges_c": rmse(uniform),
+    }
+
+
+def leak_figures(leaks: list[tuple[float, float, float]], regions: list[tuple[float, float]]) -> JsonObject:
+    """Leaks (x, y, half side) found by the warm regions (x, y) whose centres lie near their patch,
+    and the regions that lie near a leak."""
+    near = [[abs(wx - x) <= h + LEAK_NEAR_M and abs(wy - y) <= h + LEAK_NEAR_M for x, y, h in leaks]
+            for wx, wy in regions]
+    return {"leaks": len(leaks), "leaks_found": sum(any(n[i] for n in near) for i in range(len(leaks))),
+            "regions": len(regions), "regions_on_a_leak": sum(any(n) for n in near)}
+
+
+def area_errors_pct(matches: list[RoofMatch]) -> list[float]:
+    """Each surveyed roof's area error, a roof not found counted as wholly wrong (100 %)."""
+    return [100.0 if x.area_error_pct is None else abs(x.area_error_pct) for x in matches]
+
+
 def score(world: World, mission: Mission, flown: SurveyRun) -> JsonObject:
     """One survey's figures against the world's truth."""
     m = flown.mapper
     xs, ys = m.grid.centres()
     inside = covers(mission.surveys[0].polygon, xs, ys)
     temp_true, roof = _truth(world, xs, ys)
-    temp = m.thermal.mean_c()
-    imaged = roof & inside & np.isfinite(temp)
-    # The cells a pixel's footprint away from any edge (roof, leak): where no pixel mixes two surfaces.
-    uniform = cv2.erode((np.abs(np.diff(temp_true, axis=0, prepend=temp_true[:1])) +
-                         np.abs(np.diff(temp_true, axis=1, prepend=temp_true[:, :1])) == 0).astype(np.uint8),
-                        np.ones((2 * EDGE_CELLS + 1, 2 * EDGE_CELLS + 1), np.uint8)).astype(bool) & imaged
     found = m.roofs()
     matches = against_world(found, m.grid, [(o.name, o.corners) for o in outlines(world)], inside)
     leaks = [(lk.x, lk.y, lk.size_m / 2.0) for r in world.roofs for lk in r.leaks]
-    regions = [w for r in found.roofs for w in r.warm_regions]
-    near = [[abs(w.x_m - x) <= h + LEAK_NEAR_M and abs(w.y_m - y) <= h + LEAK_NEAR_M for x, y, h in leaks]
-            for w in regions]
-    roof_m2 = float((roof & inside).sum() * m.grid.cell_area_m2)
     return {
-        "coverage_pct": 100.0 * float(imaged.sum() / max((roof & inside).sum(), 1)),
-        "map_rmse_c": float(np.sqrt(np.mean((temp - temp_true)[imaged] ** 2))) if imaged.any() else math.nan,
-        "map_rmse_away_from_edges_c": float(np.sqrt(np.mean((temp - temp_true)[uniform] ** 2)))
-        if uniform.any() else math.nan,
-        "leaks": len(leaks), "leaks_found": sum(any(n[i] for n in near) for i in range(len(leaks))),
-        "regions": len(regions), "regions_on_a_leak": sum(any(n) for n in near),
+        **map_figures(m.thermal.mean_c(), temp_true, roof, inside),
+        **leak_figures(leaks, [(w.x_m, w.y_m) for r in found.roofs for w in r.warm_regions]),
         "roofs": len(matches), "roofs_found": sum(x.found is not None for x in matches),
-        "area_errors_pct": [abs(x.area_error_pct) for x in matches if x.area_error_pct is not None],
-        "roof_m2": roof_m2, "flight_s": flown.run.flight_time_s, "energy_mAh": flown.run.energy_mAh,
-        "predicted_mAh": estimate_mission(mission, 100.0).energy_mAh,
+        "area_errors_pct": area_errors_pct(matches),
+        "roof_m2": float((roof & inside).sum() * m.grid.cell_area_m2), "flight_s": flown.run.flight_time_s,
+        "energy_mAh": flown.run.energy_mAh,
+        "predicted_mAh": estimate_mission(mission, 100.0, roofs=outlines(world)).energy_mAh,
     }
 
 
@@ -117,7 +147,8 @@ def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None 
         Task(_surveys, (j * SURVEYS_PER_TASK, c, seed, chunk_seed(seed, j), wind_mps, world, params), c,
              f"surveys {j * SURVEYS_PER_TASK}..{j * SURVEYS_PER_TASK + c - 1}")
         for j, c in chunks(n, SURVEYS_PER_TASK)]
-    tasks.append(Task(altitude_step.step_response, (STEP_TRIALS, seed, wind_mps, params), 1, "the altitude step"))
+    step_wind = max(wind_mps, altitude_step.STEP_WIND_MPS)  # (never the calm a survey campaign defaults to)
+    tasks.append(Task(altitude_step.step_response, (STEP_TRIALS, seed, step_wind, params), 1, "the altitude step"))
     *batches, step = (engine or Engine()).map(tasks)
     return _summary([t for b in batches for t in b], step, n, seed, wind_mps, world)
 
@@ -129,11 +160,13 @@ def _summary(trials: list[JsonObject], step: JsonObject, n: int, seed: int, wind
     roof_m2, flight_s = sum(t["roof_m2"] for t in trials), sum(t["flight_s"] for t in trials)
     out = {
         "altitude_step_p90_s": step["response_p90_s"],
+        "altitude_step_recovered_pct": step["recovered_pct"], "altitude_step_wind_mps": step["wind_mps"],
         "coverage_pct": round(min(t["coverage_pct"] for t in trials), 1),
         "map_rmse_c": round(max(t["map_rmse_c"] for t in trials), 3),
         "map_rmse_away_from_edges_c": round(max(t["map_rmse_away_from_edges_c"] for t in trials), 3),
         "leak_recall": round(sum(t["leaks_found"] for t in trials) / leaks, 3) if leaks else None,
         "leak_precision": round(sum(t["regions_on_a_leak"] for t in trials) / regions, 3) if regions else None,
+        "roof_coverage_pct": round(min(t["roof_coverage_pct"] for t in trials), 1),
         "roof_area_error_pct": percentile(errors, 50),
         "roofs_found_pct": round(100.0 * sum(t["roofs_found"] for t in trials) / sum(t["roofs"] for t in trials), 1),
         "minutes_per_100_m2": round(flight_s / 60.0 / roof_m2 * 100.0, 2),
@@ -141,8 +174,9 @@ def _summary(trials: list[JsonObject], step: JsonObject, n: int, seed: int, wind
         "predicted_mAh_per_survey": round(sum(t["predicted_mAh"] for t in trials) / n, 1),
         "n": n, "seed": seed, "wind_mps": wind_mps, "world": world,
         "trials": [{k: (round(v, 3) if isinstance(v, float) else v) for k, v in t.items()} for t in trials],
-        "paper": PAPER, "targets": TARGETS,
+        "paper": PAPER, "targets": TARGETS, "definitions": DEFINITIONS,
     }
-    out["met"] = {k: out[k] is not None and (out[k] >= v if k in ("coverage_pct", "leak_recall", "leak_precision")
-                                              else out[k] <= v) for k, v in TARGETS.items()}
+    at_least = ("altitude_step_recovered_pct", "coverage_pct", "leak_recall", "leak_precision")
+    out["met"] = {k: out[k] is not None and (out[k] >= v if k in at_least else out[k] <= v)
+                  for k, v in TARGETS.items()}
     return out

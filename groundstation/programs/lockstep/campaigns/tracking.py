@@ -1,8 +1,12 @@
 """`campaign tracking`: the paper's people tracking (Sec. 6.1, Fig. 14) flown in lockstep: a person
 walks 20 m at 1 m/s (trial 0: the paper's straight walk, away and across; later trials: random
 walks), the emulated AI-deck's frames rendered from the true pose, the station's own HOG detector,
-tracker and follow law on them. Errors as the paper measures them: the detected person's centre
-from the frame's, as a share of the frame's width (lateral) and height. Beside it, the same
+tracker and follow law on them. The headline errors are the true person's: the centre of the box
+the renderer drew them in from the frame's, as a share of the frame's width (lateral) and height,
+over every frame of every walk, a frame the person is not in counted as a 100 % error. Beside
+them, the errors as the paper measures them: the detected box's centre, over the frames the
+detector found the person in (which flatters: the frames it missed, often the hardest, are left
+out). Beside both, the same
 flights with the renderer's own boxes for a detector (the ideal one), and the detector's recall on
 the rendered frames beside its recall on real photographs (Debian's opencv-doc, labelled by hand).
 """
@@ -28,7 +32,17 @@ START_M = 2.5  # the person's start, ahead of the vehicle
 ACROSS_RAD = math.radians(40.0)  # the paper's walk: away from the vehicle, and across its view at this angle
 WORLD = World(walls=Walls(min=(-8.0, -14.0), max=(30.0, 14.0), height_m=4.0))
 PAPER = {"lateral_error_p90_pct": 12.5, "height_error_p90_pct": 21.0, "success_pct": 80.0}
-TARGETS = {"lateral_error_p90_pct": 10.0, "height_error_p90_pct": 15.0}
+TARGETS = {"lateral_error_truth_p90_pct": 10.0, "height_error_truth_p90_pct": 15.0}
+MISSED_PCT = 100.0  # the truth's error of a frame the person is not in
+DEFINITIONS = {
+    "lateral_error_truth_p90_pct": "the headline: the true person's box centre from the frame's centre, as a share "
+    "of its width, over every frame of the walks; a frame without the person counts 100 %",
+    "height_error_truth_p90_pct": "the same, up and down, as a share of the frame's height",
+    "lateral_error_p90_pct": "the paper's definition: the detected box's centre, over the frames with a detection "
+    "of the tracked person only",
+    "height_error_p90_pct": "the paper's definition, up and down",
+    "missed_frames_pct": "frames of the walks the person is not in at all",
+}
 SEEN_FOR_RECALL = 0.8  # a rendered person counts for the recall when this much of them shows
 
 
@@ -49,12 +63,12 @@ def _fly(trial: int, seed: int, ideal: bool, params: FlightParams | None) -> Tra
                         params=params)
 
 
-def _figures(flights: list[TrackingFlight]) -> JsonObject:
+def figures(flights: list[TrackingFlight]) -> JsonObject:
     frames = [f for fl in flights for f in fl.frames]
     lateral = [100 * abs(f.lateral) for f in frames if f.lateral is not None]
     height = [100 * abs(f.height) for f in frames if f.height is not None]
-    true_lat = [100 * abs(f.true_lateral) for f in frames if f.true_lateral is not None]
-    true_h = [100 * abs(f.true_height) for f in frames if f.true_height is not None]
+    true_lat = [MISSED_PCT if f.true_lateral is None else 100 * abs(f.true_lateral) for f in frames]
+    true_h = [MISSED_PCT if f.true_height is None else 100 * abs(f.true_height) for f in frames]
     latency = [f.frame_to_command_ms for f in frames if f.frame_to_command_ms is not None]
     ms = [f.detector_ms for f in frames]
 
@@ -66,6 +80,7 @@ def _figures(flights: list[TrackingFlight]) -> JsonObject:
         "lateral_error_p90_pct": p(lateral, 90), "height_error_p90_pct": p(height, 90),
         "lateral_error_truth_p90_pct": p(true_lat, 90), "height_error_truth_p90_pct": p(true_h, 90),
         "measured_frames_pct": round(100 * len(lateral) / max(1, len(frames)), 1),
+        "missed_frames_pct": round(100 * sum(f.true_lateral is None for f in frames) / max(1, len(frames)), 1),
         "target_in_view_pct": round(100 * sum(f.in_view for f in frames) / max(1, len(frames)), 1),
         "track_lost_count": sum(fl.lost_count for fl in flights),
         "success_pct": round(100 * sum(_succeeded(fl) for fl in flights) / len(flights), 1),
@@ -117,7 +132,7 @@ def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None 
              for ideal in (False, True) for i in range(n)]
     both = (engine or Engine()).map(tasks)
     flights, ideal = both[:n], both[n:]
-    ours, best = _figures(flights), _figures(ideal)
+    ours, best = figures(flights), figures(ideal)
     photo_recall, where = _recall_photos(photos)
     out: JsonObject = {
         "campaign": "tracking", "n": n, "seed": seed, "walk_m": WALK_M, "walk_mps": WALK_MPS,
@@ -125,7 +140,7 @@ def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None 
         "ideal_detector": best,
         "detector_recall_rendered": _recall_rendered(flights),
         "detector_recall_photos": photo_recall, "photos": where,
-        "paper": PAPER, "targets": TARGETS,
+        "paper": PAPER, "targets": TARGETS, "definitions": DEFINITIONS,
     }
     out["met"] = {k: ours[k] is not None and ours[k] <= v for k, v in TARGETS.items()}
     return out

@@ -50,3 +50,22 @@ def test_bench_sim_reports_its_keys_and_where_a_step_goes() -> None:
         assert min(parts.values()) > 0
         assert sum(v for k, v in parts.items() if k != "total") <= parts["total"] + 0.005  # each rounded to 1 us
     assert out["core_tick_us"] > 0
+
+
+def test_a_surveys_estimate_counts_its_climbs_onto_the_roofs_and_meets_the_flown_energy() -> None:
+    """The built-in block's survey flown in lockstep over the block: the pre-flight estimate that
+    knows the roofs is within 10 % of the energy flown; without them it is short by more than a third."""
+    from firmware_bridge.world import terrain
+    from groundstation.core.mission.energy import estimate_mission
+    from groundstation.programs.lockstep.campaigns.thermal import survey_mission
+    from groundstation.programs.lockstep.harness import fly_mission
+    from protocols.world import block, outlines
+
+    world = block()
+    mission = survey_mission(world)
+    flown = fly_mission(mission, seed=3, terrain=terrain(world), timeout_s=1800.0)
+    assert flown.landed
+    known = estimate_mission(mission, 100.0, roofs=outlines(world))
+    assert abs(known.energy_mAh / flown.energy_mAh - 1.0) <= 0.10
+    assert abs(known.flight_time_s / flown.flight_time_s - 1.0) <= 0.10
+    assert estimate_mission(mission, 100.0).energy_mAh < 0.65 * flown.energy_mAh
