@@ -117,9 +117,10 @@ def map_flight(log: FlightLog, warm_threshold_c: float | None = None,
 def products(result: SurveyResult) -> dict[str, bytes]:
     """The files a survey gives, by name."""
     m = result.mapper
+    names = {x.found: x.name for x in result.matches if x.found is not None and x.name}
     return {
-        "thermal_map.png": map_png(m.thermal.mean_c(), result.roofs, "C"),
-        "height_map.png": map_png(m.heights.filled(m.within_m)[0], result.roofs, "m"),
+        "thermal_map.png": map_png(m.thermal.mean_c(), result.roofs, "C", m.grid, names),
+        "height_map.png": map_png(m.heights.filled(m.within_m)[0], result.roofs, "m", m.grid, names),
         "roofs.csv": roof_table_csv(result.roofs.roofs, result.matches).encode(),
         "survey.json": json.dumps(result.summary(), indent=1).encode(),
     }

@@ -1,6 +1,11 @@
-"""What a survey gives its user: the thermal map as a PNG with its colour scale and the roofs
-outlined and numbered, the height map likewise, and the per-roof table as CSV with units in the
-header (the table a municipality reads the heat escaping from)."""
+"""What a survey gives its user: the thermal map as a PNG with its colour scale, axes in metres in
+the room's frame and the roofs outlined, numbered and (where the station knows the block) named,
+the height map likewise, and the per-roof table as CSV with units in the header (the table a
+municipality reads the heat escaping from).
+
+The colour scale keeps both the roofs' few degrees and the leaks: its lower four fifths span the
+1st to the 99th percentile of what was seen, its top fifth from there to the hottest cell, so a
+leak is never clipped to the scale's end and the roofs are not washed out by it."""
 
 from __future__ import annotations
 
@@ -11,6 +16,7 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 
+from groundstation.core.mapping.grid import Grid
 from groundstation.core.mapping.roofs import FoundRoof, RoofMatch, Roofs
 from groundstation.core.thermal import inferno
 
@@ -18,6 +24,8 @@ UNKNOWN_RGB = (200, 200, 200)
 OUTLINE_RGB = (0, 220, 255)
 SCALE_PX = 4  # screen pixels a cell (5 cm cells: 20 px a metre)
 BAR_PX = 70
+AXIS_PX = 44  # the margins the axes' ticks and labels are written in (left, and below)
+KNEE = 0.8  # the share of the colour scale the 1st-99th percentile takes; the top is the hottest cells'
 
 ROOF_COLUMNS = (
     ("roof", "", lambda r: r.roof), ("x", "m", lambda r: r.x_m), ("y", "m", lambda r: r.y_m),
@@ -29,24 +37,34 @@ ROOF_COLUMNS = (
 )
 
 
-def colour_range(values: np.ndarray) -> tuple[float, float]:
-    """The colour scale's ends: the 1st and 99.5th percentiles of what was seen (one hot leak
-    does not wash the rest of the map out)."""
+def colour_range(values: np.ndarray) -> tuple[float, float, float]:
+    """The colour scale's low end, its knee and its high end: the 1st and 99th percentiles of
+    what was seen and its maximum (the knee sits at the top when nothing stands out)."""
     seen = values[np.isfinite(values)]
     if not len(seen):
-        return 0.0, 1.0
-    lo, hi = (float(v) for v in np.percentile(seen, [1.0, 99.5]))
-    return lo, max(hi, lo + 0.5)
+        return 0.0, 1.0, 1.0
+    lo, knee = (float(v) for v in np.percentile(seen, [1.0, 99.0]))
+    knee = max(knee, lo + 0.5)
+    return lo, knee, max(float(seen.max()), knee)
 
 
-def _picture(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
+def shade(values: np.ndarray, lo: float, knee: float, hi: float) -> np.ndarray:
+    """Values as inferno RGB on the two-part scale."""
+    if hi > knee:
+        share = np.interp(values, [lo, knee, hi], [0.0, KNEE, 1.0])
+    else:
+        share = np.interp(values, [lo, knee], [0.0, 1.0])
+    return inferno(share, 0.0, 1.0)
+
+
+def _picture(values: np.ndarray, scale: tuple[float, float, float]) -> np.ndarray:
     """The map as RGB, +y up, each cell SCALE_PX square, unknown cells grey."""
-    rgb = inferno(np.nan_to_num(values, nan=lo), lo, hi).copy()
+    rgb = shade(np.nan_to_num(values, nan=scale[0]), *scale).copy()
     rgb[~np.isfinite(values)] = UNKNOWN_RGB
     return np.repeat(np.repeat(rgb[::-1], SCALE_PX, axis=0), SCALE_PX, axis=1)
 
 
-def _outline(rgb: np.ndarray, roofs: Roofs) -> None:
+def _outline(rgb: np.ndarray, roofs: Roofs, names: dict[int, str]) -> None:
     for roof in roofs.roofs:
         mask = (roofs.labels[::-1] == roof.roof).astype(np.uint8)
         mask = np.repeat(np.repeat(mask, SCALE_PX, axis=0), SCALE_PX, axis=1)
@@ -54,30 +72,64 @@ def _outline(rgb: np.ndarray, roofs: Roofs) -> None:
         cv2.drawContours(rgb, contours, -1, OUTLINE_RGB, 2)
         ys, xs = np.nonzero(mask)
         if len(xs):
-            cv2.putText(rgb, str(roof.roof), (int(xs.mean()) - 6, int(ys.mean()) + 6), cv2.FONT_HERSHEY_SIMPLEX,
+            label = f"{roof.roof} {names[roof.roof]}" if names.get(roof.roof) else str(roof.roof)
+            cv2.putText(rgb, label, (int(xs.mean()) - 6, int(ys.mean()) + 6), cv2.FONT_HERSHEY_SIMPLEX,
                         0.6, OUTLINE_RGB, 2, cv2.LINE_AA)
 
 
-def _bar(height: int, lo: float, hi: float, unit: str) -> np.ndarray:
-    """The colour scale: its unit on top, hottest at the top, its ends and middle written beside it."""
+def _ticks_m(start: float, length: float) -> np.ndarray:
+    """Round positions (m) along an axis from `start` over `length`: every metre, or half metre on a small map."""
+    step = 0.5 if length < 3.0 else 1.0 if length < 15.0 else 5.0
+    return np.arange(np.ceil(start / step) * step, start + length + 1e-9, step)
+
+
+def _axes(rgb: np.ndarray, grid: Grid) -> np.ndarray:
+    """The picture with a margin left and below, ticked and labelled in metres (the room's frame)."""
+    h, w = rgb.shape[:2]
+    out = np.full((h + AXIS_PX, w + AXIS_PX, 3), 255, np.uint8)
+    out[:h, AXIS_PX:] = rgb
+    black, px_m = (0, 0, 0), SCALE_PX / grid.cell_m
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for x in _ticks_m(grid.x0, grid.nx * grid.cell_m):
+        col = AXIS_PX + round((x - grid.x0) * px_m)
+        cv2.line(out, (col, h), (col, h + 5), black, 1)
+        cv2.putText(out, f"{x:g}", (col - 8, h + 18), font, 0.38, black, 1, cv2.LINE_AA)
+    for y in _ticks_m(grid.y0, grid.ny * grid.cell_m):
+        row = h - round((y - grid.y0) * px_m)
+        cv2.line(out, (AXIS_PX - 5, row), (AXIS_PX, row), black, 1)
+        cv2.putText(out, f"{y:g}", (4, row + 4), font, 0.38, black, 1, cv2.LINE_AA)
+    cv2.putText(out, "x (m)", (AXIS_PX + w // 2 - 16, h + 36), font, 0.42, black, 1, cv2.LINE_AA)
+    cv2.putText(out, "y (m)", (2, 12), font, 0.42, black, 1, cv2.LINE_AA)
+    return out
+
+
+def _bar(height: int, scale: tuple[float, float, float], unit: str) -> np.ndarray:
+    """The colour scale: its unit on top, hottest at the top, its ends, knee and middle written beside it."""
+    lo, knee, hi = scale
     bar = np.full((height, BAR_PX, 3), 255, np.uint8)
     top = 24
-    ramp = np.linspace(hi, lo, max(height - top - 8, 2))[:, None]
-    bar[top:top + len(ramp), 6:22] = inferno(np.repeat(ramp, 16, axis=1), lo, hi)
+    share = np.linspace(1.0, 0.0, max(height - top - 8, 2))
+    bar[top:top + len(share), 6:22] = inferno(np.repeat(share[:, None], 16, axis=1), 0.0, 1.0)
     cv2.putText(bar, unit, (8, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
-    for frac in (0.0, 0.5, 1.0):
-        y = int(top + frac * (len(ramp) - 1))
-        cv2.putText(bar, f"{hi - frac * (hi - lo):.1f}", (25, y + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (0, 0, 0), 1,
-                    cv2.LINE_AA)
+    marks = [(0.0, lo), (KNEE / 2, (lo + knee) / 2), (KNEE, knee), (1.0, hi)] if hi > knee else [
+        (0.0, lo), (0.5, (lo + knee) / 2), (1.0, knee)]
+    for at, value in marks:
+        y = int(top + (1.0 - at) * (len(share) - 1))
+        cv2.putText(bar, f"{value:.1f}", (25, y + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (0, 0, 0), 1, cv2.LINE_AA)
     return bar
 
 
-def map_png(values: np.ndarray, roofs: Roofs, unit: str) -> bytes:
-    """A map (+y up) as PNG bytes: colour-mapped, the roofs outlined and numbered, its scale beside it."""
-    lo, hi = colour_range(values)
-    rgb = _picture(values, lo, hi)
-    _outline(rgb, roofs)
-    rgb = np.concatenate([rgb, _bar(rgb.shape[0], lo, hi, unit)], axis=1)
+def map_png(values: np.ndarray, roofs: Roofs, unit: str, grid: Grid | None = None,
+            names: dict[int, str] | None = None) -> bytes:
+    """A map (+y up) as PNG bytes: colour-mapped, the roofs outlined and numbered (and named:
+    `names`, found roof -> the world's name), its scale beside it, and with `grid` its axes in
+    metres."""
+    scale = colour_range(values)
+    rgb = _picture(values, scale)
+    _outline(rgb, roofs, names or {})
+    if grid is not None:
+        rgb = _axes(rgb, grid)
+    rgb = np.concatenate([rgb, _bar(rgb.shape[0], scale, unit)], axis=1)
     ok, png = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
     assert ok
     return png.tobytes()

@@ -8,9 +8,8 @@ from __future__ import annotations
 import numpy as np
 import viser
 
-from groundstation.core.mapping.products import colour_range
+from groundstation.core.mapping.products import colour_range, shade
 from groundstation.core.mission.survey import footprint_corners
-from groundstation.core.thermal import inferno
 from protocols.messages import FlightState, SurveyGrid
 from protocols.status import RoofOutline
 from protocols.world import covers
@@ -20,14 +19,15 @@ LIFT_M = 0.004  # above the surface it drapes, so that it is not hidden in it
 FOOTPRINT_COLOUR = (0, 220, 255)
 
 
-def map_rgba(grid: SurveyGrid) -> tuple[np.ndarray, tuple[float, float]]:
-    """The map as an RGBA image, row 0 at the top (+y), unseen cells clear; and the colour range."""
+def map_rgba(grid: SurveyGrid) -> tuple[np.ndarray, tuple[float, float, float]]:
+    """The map as an RGBA image, row 0 at the top (+y), unseen cells clear; and the colour scale
+    (low end, knee, high end: the survey PNG's)."""
     values = np.array(grid.values, dtype=float).reshape(grid.height, grid.width)
-    lo, hi = colour_range(values)
+    scale = colour_range(values)
     rgba = np.zeros((grid.height, grid.width, 4), np.uint8)
-    rgba[..., :3] = inferno(np.nan_to_num(values, nan=lo), lo, hi)
+    rgba[..., :3] = shade(np.nan_to_num(values, nan=scale[0]), *scale)
     rgba[..., 3] = np.where(np.isfinite(values), ALPHA, 0)
-    return rgba[::-1].copy(), (lo, hi)
+    return rgba[::-1].copy(), scale
 
 
 class SurveyLayer:
@@ -36,7 +36,7 @@ class SurveyLayer:
         self._images: list[viser.ImageHandle] = []
         self._shown_t = -1
         self.latest: SurveyGrid | None = None  # the newest thermal layer
-        self.range_c: tuple[float, float] | None = None
+        self.range_c: tuple[float, float, float] | None = None
         self._footprint = scene.add_line_segments("/survey/footprint", np.zeros((4, 2, 3)), FOOTPRINT_COLOUR,
                                                   thickness=3.0, thickness_units="screen", visible=False)
 

@@ -16,7 +16,15 @@ from firmware_bridge.thermal import ThermalCamera
 from firmware_bridge.world import terrain
 from groundstation.core.mapping.grid import Grid, GridError
 from groundstation.core.mapping.height_map import HeightMap
-from groundstation.core.mapping.products import OUTLINE_RGB, SCALE_PX, map_png, roof_table_csv
+from groundstation.core.mapping.products import (
+    AXIS_PX,
+    OUTLINE_RGB,
+    SCALE_PX,
+    colour_range,
+    map_png,
+    roof_table_csv,
+    shade,
+)
 from groundstation.core.mapping.roofs import against_world, find_roofs
 from groundstation.core.mapping.thermal_map import ThermalMap
 from protocols.world import World, outlines
@@ -119,6 +127,30 @@ def test_the_map_picture_and_the_table_say_what_they_show() -> None:
     assert rows[0][:4] == ["roof", "x [m]", "y [m]", "area [m2]"] and "warm_share [%]" in rows[0]
     assert "world_roof" in rows[0] and {r[rows[0].index("world_roof")] for r in rows[1:]} == {"low", "high"}
     assert len(rows) == 3
+
+
+def test_the_picture_has_axes_in_metres_named_roofs_and_a_scale_that_keeps_the_leak() -> None:
+    """The leak (25 C) on roofs of 10.5-12 C over 8 C ground: the scale's top is the leak, not a
+    percentile below it, and the roofs keep the lower four fifths; the axes' margins hold the
+    room's metres, and the roofs are labelled with the world's names where given."""
+    temp, _ = _truth()
+    lo, knee, hi = colour_range(temp)
+    assert hi == 25.0 and lo == 8.0 and knee < 25.0
+    leak_rgb, roof_rgb = shade(np.array([25.0, 12.0]), lo, knee, hi)
+    assert tuple(leak_rgb) == tuple(shade(np.array([1.0]), 0.0, 1.0, 1.0)[0])  # (the scale's hottest colour)
+    assert tuple(roof_rgb) != tuple(leak_rgb)
+    found = find_roofs(_height_map(), temp, within_m=0.6)
+    plain = cv2.imdecode(np.frombuffer(map_png(temp, found, "C", GRID), np.uint8), cv2.IMREAD_COLOR)
+    assert plain is not None and plain.shape[0] == GRID.ny * SCALE_PX + AXIS_PX
+    row = GRID.ny * SCALE_PX + 2  # just under the map: the ticks, one a metre (x from -2.6 to 2.4: -2 .. 2)
+    ticks = np.flatnonzero(np.all(plain[row, :AXIS_PX + GRID.nx * SCALE_PX] == 0, axis=1))
+    want = [AXIS_PX + round((x - GRID.x0) / GRID.cell_m * SCALE_PX) for x in (-2.0, -1.0, 0.0, 1.0, 2.0)]
+    assert list(ticks) == want
+    matches = against_world(found, GRID, [(o.name, o.corners) for o in outlines(WORLD)])
+    names = {m.found: m.name for m in matches if m.found is not None}
+    named = cv2.imdecode(np.frombuffer(map_png(temp, found, "C", GRID, names), np.uint8), cv2.IMREAD_COLOR)
+    assert named is not None and set(names.values()) == {"low", "high"} and named.shape == plain.shape
+    assert (np.all(named == OUTLINE_RGB[::-1], axis=2)).sum() > (np.all(plain == OUTLINE_RGB[::-1], axis=2)).sum()
 
 
 def test_a_grid_past_any_survey_is_refused_naming_its_size() -> None:
