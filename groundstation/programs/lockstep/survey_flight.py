@@ -1,6 +1,8 @@
 """Surveys flown in lockstep, side by side in one batch, each over its own world: each vehicle's
 camera frames and estimated poses fed to its own `SurveyMapper` as the link would feed them (the
-thermal campaign, no sockets)."""
+thermal campaign, no sockets). A frame is what the station gets over the radio: the MLX90640's two
+subpages, the chessboard's halves measured an eighth of a second apart while the vehicle moves,
+sent in the app's 8-bit codes (`protocols.appchannel`'s own codec, both ways)."""
 
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from firmware_bridge.mlx90640 import pixel_pattern
 from firmware_bridge.plant import Plant
 from firmware_bridge.terrain import Terrains
 from firmware_bridge.thermal import ThermalCamera, ThermalCameraParams
@@ -19,6 +22,7 @@ from groundstation.core.flight.params import FlightParams
 from groundstation.core.mapping.mapper import SurveyMapper
 from groundstation.core.mission.model import Mission
 from groundstation.programs.lockstep.harness import DT, MissionRun, fly_missions
+from protocols.appchannel import ThermalReassembler, thermal_chunks
 from protocols.world import World
 
 POSE_EVERY = 10  # ticks between the poses the mapper is given (the height map at 10 Hz)
@@ -39,8 +43,11 @@ def fly_surveys(missions: Sequence[Mission], worlds: Sequence[World], seed: int 
         raise ValueError("a mission has no survey")
     grounds = Terrains([terrain(w) for w in worlds])
     cameras = [ThermalCamera(np.random.default_rng([seed + i, 90640])) for i in range(len(missions))]
-    every = round(1.0 / (ThermalCameraParams().rate_hz * DT))
+    every = round(1.0 / (2.0 * ThermalCameraParams().rate_hz * DT))  # (ticks a subpage: two a frame)
     ticks = [0]
+    halves = pixel_pattern(chess=True).astype(bool)  # the part's default mode: the subpage of each pixel
+    pending: list[np.ndarray | None] = [None] * len(missions)  # each vehicle's first subpage, measured
+    radios = [ThermalReassembler() for _ in missions]
 
     def tick(plant: Plant, core: FlightCore, flying: np.ndarray) -> None:
         ticks[0] += 1
@@ -52,7 +59,16 @@ def fly_surveys(missions: Sequence[Mission], worlds: Sequence[World], seed: int 
                 mapper.pose(t_ns, float(s.x[i]), float(s.y[i]), float(s.z[i]), float(s.yaw[i]),
                             float(plant.sensors.zrange_mm[i]) / 1000.0)
             if ticks[0] % every == 0 and plant.pos[i, 2] > 0.2:
-                mapper.frame(t_ns, cameras[i].capture(plant.pos[i], float(plant.psi[i]), grounds.of(i), plant.t))
+                scene = cameras[i].capture(plant.pos[i], float(plant.psi[i]), grounds.of(i), plant.t)
+                first = pending[i]
+                if first is None:
+                    pending[i] = scene
+                    continue
+                pending[i] = None
+                frame = np.where(halves, scene, first)  # subpage 1 now, subpage 0 as it was measured before
+                sent = [radios[i].feed(c) for c in thermal_chunks(ticks[0], frame)][-1]
+                assert sent is not None
+                mapper.frame(t_ns, sent[1])
 
     runs = fly_missions(missions, seed=seed, wind=wind, terrain=grounds, on_tick=tick, progress=progress,
                         timeout_s=1800.0, params=params)
