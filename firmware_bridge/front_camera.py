@@ -77,8 +77,9 @@ class FrontCamera:
         self._light = (1.0 - self.p.vignetting * r2).astype(np.float32)
 
     def render(self, pos: Sequence[float], psi: float, t: float, people: Sequence[Person] = (),
-               boxes: Sequence[Box] = ()) -> tuple[np.ndarray, list[Seen]]:
-        """The frame (uint8, height x width) from the camera at `pos` facing `psi`, at time t."""
+               boxes: Sequence[Box] = (), light: float = 1.0) -> tuple[np.ndarray, list[Seen]]:
+        """The frame (uint8, height x width) from the camera at `pos` facing `psi`, at time t, the
+        room's light `light` times the camera's own gain (a lamp dimmed, a cloud: < 1)."""
         c = np.asarray(pos, dtype=np.float32)
         fwd = np.array([math.cos(psi), math.sin(psi), 0.0], dtype=np.float32)
         right = np.array([math.sin(psi), -math.cos(psi), 0.0], dtype=np.float32)
@@ -92,7 +93,7 @@ class FrontCamera:
         img = shade.reshape(self.p.height_px, self.p.width_px)
         along = depth.reshape(img.shape)  # (a ray's t is its distance along the axis: ahead is 1)
         seen = self._people(img, along, c, fwd, right, people, t)
-        return self._sensor(img), seen
+        return self._sensor(img, light), seen
 
     # --- the room -----------------------------------------------------------------------------
     def _room(self, c: np.ndarray, dx: np.ndarray, dy: np.ndarray,
@@ -238,10 +239,10 @@ class FrontCamera:
         return layer * (0.62 + 0.38 * np.clip(2.0 * inner - 0.6, 0.0, 1.0)) * top_down
 
     # --- the sensor -----------------------------------------------------------------------------
-    def _sensor(self, img: np.ndarray) -> np.ndarray:
+    def _sensor(self, img: np.ndarray, light: float = 1.0) -> np.ndarray:
         """The lens's blur and fall-off, the sensor's noise, and its 8 bits."""
         p = self.p
-        dn = cv2.GaussianBlur(img, (0, 0), p.blur_sigma_px) * (255.0 * p.gain) * self._light.reshape(img.shape)
+        dn = cv2.GaussianBlur(img, (0, 0), p.blur_sigma_px) * (255.0 * p.gain * light) * self._light.reshape(img.shape)
         sigma = np.sqrt(p.read_noise_dn ** 2 + p.shot_noise * np.maximum(dn, 0.0))
         dn = dn + sigma * self.rng.standard_normal(dn.shape, dtype=np.float32)
         return np.clip(dn, 0, 255).astype(np.uint8)

@@ -13,7 +13,7 @@ detector time), to part the controller's share of the error from the detector's.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,6 +21,7 @@ import numpy as np
 from firmware_bridge.front_camera import FrontCamera, FrontCameraParams, Seen
 from firmware_bridge.people import Person
 from firmware_bridge.plant import Plant
+from firmware_bridge.terrain import Box
 from groundstation.core.flight.command import Command, apply_command
 from groundstation.core.flight.controller import Mode
 from groundstation.core.flight.core import FlightCore
@@ -66,13 +67,15 @@ class FrameRecord:
     frame_to_command_ms: float | None
     seen: Seen | None
     detections: list[Detection] = field(default_factory=list)
+    on_person: int | None = None  # whose true box the target's track took its detection on (the truth's id)
 
 
 @dataclass
 class TrackingFlight:
     frames: list[FrameRecord]
-    lost_count: int
+    lost_count: int  # the track lost, or gone over to another person (`switches` of them)
     final_distance_m: float
+    switches: int = 0
 
 
 def ideal_detections(seen: list[Seen]) -> list[Detection]:
@@ -89,9 +92,12 @@ def fly_tracking(people: list[Person], target_id: int, walk_s: float, world: Wor
                  ideal: bool = False, fps: float = 15.0, settings: FollowSettings | None = None,
                  latency: DetectorLatency | None = None,
                  progress: Callable[[float], None] | None = None,
-                 params: FlightParams | None = None) -> TrackingFlight:
+                 params: FlightParams | None = None, boxes: Sequence[Box] = (),
+                 light: Callable[[float], float] | None = None) -> TrackingFlight:
     """Up to HEIGHT_M at the origin facing +x, then tracking the largest person for `walk_s`; the
-    walk's clock starts at CALIBRATE_S + CLIMB_S (people's walks are given in that time)."""
+    walk's clock starts at CALIBRATE_S + CLIMB_S (people's walks are given in that time). `boxes`
+    stand in the camera's view (walls that hide people); `light(t)` is the room's light then. A
+    track that goes over to another person counts as lost, as one that ends does."""
     plant, core = Plant(1, seed=seed), FlightCore(1, seed=seed, params=params)
     camera = FrontCamera(FrontCameraParams(rate_hz=fps), world, np.random.default_rng([seed, 1010]))
     detector = None if ideal else HogDetector()
@@ -115,7 +121,8 @@ def fly_tracking(people: list[Person], target_id: int, walk_s: float, world: Wor
             apply_command(core, 0, pending.pop(0)[1])
         if t >= next_frame:
             next_frame += 1.0 / fps
-            record, cmd = _frame(camera, detector, (tracker, pursuit), plant, core, people, target_id, t, delay)
+            scene = (people, boxes, 1.0 if light is None else light(t))
+            record, cmd = _frame(camera, detector, (tracker, pursuit), plant, core, scene, target_id, t, delay)
             if cmd is not None and record.frame_to_command_ms is not None:
                 pending.append((t + record.frame_to_command_ms / 1000.0, cmd))
             if t >= start:
@@ -127,7 +134,21 @@ def fly_tracking(people: list[Person], target_id: int, walk_s: float, world: Wor
             progress(k / steps)
     x, y, *_ = plant.pos[0]
     px, py, *_ = next(p for p in people if p.person_id == target_id).walk.at(plant.t)
-    return TrackingFlight(frames, lost, float(np.hypot(px - x, py - y)))
+    switches = identity_switches([r.on_person for r in frames], target_id)
+    return TrackingFlight(frames, lost + switches, float(np.hypot(px - x, py - y)), switches)
+
+
+def identity_switches(on_person: Sequence[int | None], target_id: int) -> int:
+    """How many times the track went over to someone else: each spell of frames whose detection
+    lay on another person than the target, counted once (a frame with no detection continues
+    whichever spell it falls in)."""
+    count, away = 0, False
+    for who in on_person:
+        if who is None:
+            continue
+        count += who != target_id and not away
+        away = who != target_id
+    return count
 
 
 @dataclass
@@ -143,13 +164,25 @@ class _Delay:
         return (0.0 if self.ideal else self.model.draw(self.rng)) + 1000.0 * FRAME_CROSSING_S
 
 
+def _whose(detection: Detection, seen: list[Seen]) -> int | None:
+    """The person whose true box holds the detection's centre (the nearest centre, where boxes overlap)."""
+    x0, y0, x1, y1 = detection.box
+    cx, cy = (x0 + x1) / 2.0, (y0 + y1) / 2.0
+    holding = [s for s in seen if s.box[0] <= cx <= s.box[2] and s.box[1] <= cy <= s.box[3]]
+    if not holding:
+        return None
+    return min(holding, key=lambda s: (cx - (s.box[0] + s.box[2]) / 2) ** 2 + (cy - (s.box[1] + s.box[3]) / 2) ** 2
+               ).person_id
+
+
 def _frame(camera: FrontCamera, detector: HogDetector | None, chase: tuple[BoxTracker, Pursuit], plant: Plant,
-           core: FlightCore, people: list[Person], target_id: int, t: float,
+           core: FlightCore, scene: tuple[list[Person], Sequence[Box], float], target_id: int, t: float,
            delay: _Delay) -> tuple[FrameRecord, Command | None]:
     """One frame: rendered from the truth, seen by the detector, tracked, steered from the estimate
     as the session's autopilot steers (tracking mode's `_on_detections`)."""
     tracker, pursuit = chase
-    img, seen = camera.render(plant.pos[0], float(plant.psi[0]), t, people)
+    people, boxes, light = scene
+    img, seen = camera.render(plant.pos[0], float(plant.psi[0]), t, people, boxes, light)
     if detector is None:
         found, ms = ideal_detections(seen), 0.0
     else:
@@ -175,4 +208,5 @@ def _frame(camera: FrontCamera, detector: HogDetector | None, chase: tuple[BoxTr
     cmd = None if go is None else Command(Mode.GOTO, go.target, yaw_rad=go.yaw_rad, speed_mps=speed)
     drawn = delay.next_ms()  # (drawn for every frame, steering or not: the draws keep in step with the frames)
     latency = None if cmd is None else drawn
-    return FrameRecord(t, lateral, vertical, true[0], true[1], in_view, ms, latency, target_seen, found), cmd
+    on = None if detected is None else _whose(detected, seen)
+    return FrameRecord(t, lateral, vertical, true[0], true[1], in_view, ms, latency, target_seen, found, on), cmd

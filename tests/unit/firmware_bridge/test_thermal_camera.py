@@ -32,10 +32,11 @@ def test_the_mounting_tilt_moves_what_the_middle_pixels_see() -> None:
     """A hot strip along y at x = 0 under the camera at 1 m: the nominal camera sees it in the two
     middle rows; the part, pitched 2 degrees, sees it 3.5 cm (tan 2 deg) off, half a row along."""
     strip = Terrain([Box(-0.02, 0.02, -5.0, 5.0, 0.0, temp_c=60.0)], floor_c=10.0)
-    quiet = dict(noise_c=0.0, pattern_offset_c=0.0, pattern_gain=0.0, fov_error=(0.0, 0.0))
     rows = {}
     for pitch in (0.0, 2.0):
-        cam = ThermalCamera(np.random.default_rng(0), ThermalCameraParams(tilt_deg=(0.0, pitch), **quiet))
+        part = ThermalCameraParams(tilt_deg=(0.0, pitch), noise_c=0.0, pattern_offset_c=0.0, pattern_gain=0.0,
+                                   fov_error=(0.0, 0.0))
+        cam = ThermalCamera(np.random.default_rng(0), part)
         frame = cam.capture(np.array([0.0, 0.0, 1.0]), 0.0, strip, 0.0)
         profile = frame.mean(axis=1)  # along the rows, front (+x) first
         rows[pitch] = float(np.sum(np.arange(THERMAL_SHAPE[0]) * (profile - 10.0)) / np.sum(profile - 10.0))

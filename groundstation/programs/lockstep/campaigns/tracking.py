@@ -14,10 +14,12 @@ the rendered frames beside its recall on real photographs (Debian's opencv-doc, 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_bridge.people import Person, person_like, random_walk, straight_walk
+from firmware_bridge.people import Person, Walk, person_like, random_walk, straight_walk
+from firmware_bridge.terrain import Box
 from groundstation.core.flight.params import FlightParams
 from groundstation.core.tracking.detector import HogDetector, recall
 from groundstation.core.tracking.photos import PhotosMissing, on_photos, photo_dir
@@ -42,25 +44,75 @@ DEFINITIONS = {
     "of the tracked person only",
     "height_error_p90_pct": "the paper's definition, up and down",
     "missed_frames_pct": "frames of the walks the person is not in at all",
+    "track_lost_count": "the track ended, or went over to another person (an identity switch), counted each time",
+    "success_pct": "walks tracked to their end: the person in view 90 % of the walk, the track never lost",
 }
 SEEN_FOR_RECALL = 0.8  # a rendered person counts for the recall when this much of them shows
 
 
-def _people(trial: int, seed: int) -> list[Person]:
+SCENES = ("random", "crossing", "hidden", "turn_and_stop", "dimming")  # trial 0 is the paper's walk, then these in turn
+CROSS_AHEAD_S = 7.0  # into the walk, a second person crosses the line of sight ...
+CROSS_BEHIND_M = 1.0  # ... this far in front of the target, from this far to one side
+CROSS_FROM_M = 4.0
+WALL_TOP_M = 0.7  # a garden wall: the target's legs behind it
+
+
+@dataclass(frozen=True)
+class Scene:
+    """What one walk is flown through: its people (the target is person 1), the walls in view,
+    and the room's light over time."""
+
+    name: str
+    people: list[Person]
+    boxes: tuple[Box, ...] = ()
+    dim_to: float = 1.0  # the light at the walk's end (1: steady), from 1 at its start
+
+    def light(self, t: float) -> float:
+        start = CALIBRATE_S + CLIMB_S
+        return 1.0 - (1.0 - self.dim_to) * min(max((t - start) / (WALK_M / WALK_MPS), 0.0), 1.0)
+
+
+def scene_of(trial: int, seed: int) -> Scene:
+    """Trial 0: the paper's walk. Then, in turn: a random walk; a walk away with a second person
+    crossing between it and the vehicle; a walk across the view behind a garden wall, then away; a
+    walk that turns back towards the camera and stops; a random walk as the light dims to a third."""
     rng = np.random.default_rng([seed, trial, 77])
     walk_start = CALIBRATE_S + CLIMB_S
     if trial == 0:
-        walk = straight_walk((START_M, 0.0), ACROSS_RAD, WALK_M, WALK_MPS, walk_start)
-    else:
+        return Scene("paper", [person_like(1, straight_walk((START_M, 0.0), ACROSS_RAD, WALK_M, WALK_MPS, walk_start),
+                                           rng)])
+    name = SCENES[(trial - 1) % len(SCENES)]
+    if name in ("random", "dimming"):
         walk = random_walk(rng, (1.0, -6.0), (20.0, 6.0), legs=6, speed_mps=WALK_MPS, start_s=walk_start)
         first = (START_M, float(rng.uniform(-1.0, 1.0)))
-        walk = type(walk)((first, *walk.corners), walk.speed_mps, walk.start_s)
-    return [person_like(1, walk, rng)]
+        walk = Walk((first, *walk.corners), walk.speed_mps, walk.start_s)
+        return Scene(name, [person_like(1, walk, rng)], dim_to=0.35 if name == "dimming" else 1.0)
+    if name == "crossing":
+        heading = float(rng.uniform(-0.3, 0.3))
+        target = person_like(1, straight_walk((START_M, 0.0), heading, WALK_M, WALK_MPS, walk_start), rng)
+        ahead = (START_M + (CROSS_AHEAD_S * WALK_MPS - CROSS_BEHIND_M) * math.cos(heading),
+                 (CROSS_AHEAD_S * WALK_MPS - CROSS_BEHIND_M) * math.sin(heading))
+        side = float(rng.choice([-1.0, 1.0]))
+        across = heading + side * math.pi / 2.0
+        start = (ahead[0] - CROSS_FROM_M * math.cos(across), ahead[1] - CROSS_FROM_M * math.sin(across))
+        crosser = person_like(2, straight_walk(start, across, 2 * CROSS_FROM_M, WALK_MPS,
+                                               walk_start + CROSS_AHEAD_S - CROSS_FROM_M / WALK_MPS), rng)
+        return Scene(name, [target, crosser])
+    if name == "hidden":
+        side = float(rng.choice([-1.0, 1.0]))
+        x = START_M + float(rng.uniform(0.5, 1.5))
+        walk = Walk(((x, -side * 2.0), (x, side * 10.0), (x + 8.0, side * 10.0)), WALK_MPS, walk_start)  # (in the room)
+        wall = Box(x - 0.9, x - 0.7, -3.0, 3.0, WALL_TOP_M)  # between the vehicle and the walk's first 5 m
+        return Scene(name, [person_like(1, walk, rng)], (wall,))
+    out = float(rng.uniform(6.0, 10.0))  # turn_and_stop: away, back towards the camera at an angle, then standing
+    back = (START_M + out - 2.0, float(rng.choice([-2.0, 2.0])))
+    return Scene(name, [person_like(1, Walk(((START_M, 0.0), (START_M + out, 0.0), back), WALK_MPS, walk_start), rng)])
 
 
 def _fly(trial: int, seed: int, ideal: bool, params: FlightParams | None) -> TrackingFlight:
-    return fly_tracking(_people(trial, seed), 1, WALK_M / WALK_MPS, WORLD, seed=seed + trial, ideal=ideal,
-                        params=params)
+    scene = scene_of(trial, seed)
+    return fly_tracking(scene.people, 1, WALK_M / WALK_MPS, WORLD, seed=seed + trial, ideal=ideal,
+                        params=params, boxes=scene.boxes, light=scene.light)
 
 
 def figures(flights: list[TrackingFlight]) -> JsonObject:
@@ -83,6 +135,7 @@ def figures(flights: list[TrackingFlight]) -> JsonObject:
         "missed_frames_pct": round(100 * sum(f.true_lateral is None for f in frames) / max(1, len(frames)), 1),
         "target_in_view_pct": round(100 * sum(f.in_view for f in frames) / max(1, len(frames)), 1),
         "track_lost_count": sum(fl.lost_count for fl in flights),
+        "identity_switches": sum(fl.switches for fl in flights),
         "success_pct": round(100 * sum(_succeeded(fl) for fl in flights) / len(flights), 1),
         "final_distance_m": [round(fl.final_distance_m, 2) for fl in flights],
         "detector_ms_p50": p(ms, 50), "detector_ms_p95": p(ms, 95), "frame_to_command_ms_p95": p(latency, 95),
@@ -133,10 +186,14 @@ def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None 
     both = (engine or Engine()).map(tasks)
     flights, ideal = both[:n], both[n:]
     ours, best = figures(flights), figures(ideal)
+    names = [scene_of(i, seed).name for i in range(n)]
+    by_scene = {name: [f for f, m in zip(flights, names, strict=True) if m == name] for name in dict.fromkeys(names)}
+    scenes = {name: {"walks": len(fl), "success_pct": figures(fl)["success_pct"],
+                     "identity_switches": sum(f.switches for f in fl)} for name, fl in by_scene.items()}
     photo_recall, where = _recall_photos(photos)
     out: JsonObject = {
         "campaign": "tracking", "n": n, "seed": seed, "walk_m": WALK_M, "walk_mps": WALK_MPS,
-        "detector": "hog", **ours,
+        "detector": "hog", **ours, "scenes": scenes,
         "ideal_detector": best,
         "detector_recall_rendered": _recall_rendered(flights),
         "detector_recall_photos": photo_recall, "photos": where,

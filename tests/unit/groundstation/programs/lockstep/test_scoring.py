@@ -75,3 +75,31 @@ def test_the_tracking_headline_is_the_truths_with_frames_without_the_person_coun
     assert most["lateral_error_truth_p90_pct"] == 5.0 and most["missed_frames_pct"] == 5.0
     assert most["success_pct"] == 100.0
     assert tracking.figures([TrackingFlight(one_out, 1, 1.0)])["success_pct"] == 0.0  # (the track lost once)
+
+
+def test_an_identity_switch_is_a_spell_on_someone_else_counted_once() -> None:
+    from groundstation.programs.lockstep.tracking_flight import identity_switches
+
+    assert identity_switches([1, 1, None, 1], 1) == 0
+    assert identity_switches([1, 2, 2, None, 2, 1, 1, 2, None], 1) == 2  # two spells on person 2
+    assert identity_switches([None, 3, 1], 1) == 1
+
+
+def test_the_harder_scenes_are_flown_in_turn_and_the_crosser_passes_between() -> None:
+    from groundstation.programs.lockstep.scenario import CALIBRATE_S
+    from groundstation.programs.lockstep.tracking_flight import CLIMB_S
+
+    names = [tracking.scene_of(i, 0).name for i in range(11)]
+    assert names == ["paper", *tracking.SCENES, *tracking.SCENES]
+    crossing = tracking.scene_of(2, 0)
+    target, crosser = crossing.people
+    at = CALIBRATE_S + CLIMB_S + tracking.CROSS_AHEAD_S
+    tx, ty, *_ = target.walk.at(at)
+    cx, cy, *_ = crosser.walk.at(at)
+    assert math.hypot(tx - cx, ty - cy) == pytest.approx(tracking.CROSS_BEHIND_M, abs=1e-6)
+    assert math.hypot(cx, cy) < math.hypot(tx, ty)  # (nearer the vehicle's start: in the line of sight)
+    hidden = tracking.scene_of(3, 0)
+    assert len(hidden.boxes) == 1 and hidden.boxes[0].top_m == tracking.WALL_TOP_M
+    dim = tracking.scene_of(5, 0)
+    assert dim.light(0.0) == 1.0 and dim.light(1e6) == pytest.approx(0.35)
+    assert tracking.scene_of(1, 0).light(1e6) == 1.0
