@@ -76,13 +76,15 @@ class BatteryMonitor:
         return 100.0 * max(0.0, min(counted, rest + 0.15))
 
     def remaining_s(self) -> float | None:
-        """At the last 10 s's draw while the motors ran, scaled to the active duty cap."""
+        """Flight time left: at the last 10 s's draw while the motors ran, scaled to the active duty
+        cap; with the motors still (on the ground), at hover's draw, which is what a pilot about to
+        take off asks (the idle draw would promise hours: 689 min on a full cell against 17 flown)."""
         if self._n == 0:
             return None
         motor = self._recent[: min(self._n, len(self._recent))]
         on = motor[:, 1] > 0
-        motor_on_a = float(motor[on, 0].mean()) if on.any() else 0.0
-        draw = self.p.base_current_a + motor_on_a * (self.duty_cap if on.any() else 0.0)
+        motor_on_a = float(motor[on, 0].mean()) if on.any() else self.p.hover_motor_current_a
+        draw = self.p.base_current_a + motor_on_a * self.duty_cap
         left_mAh = max(0.0, self.charge_pct - self.p.critical_pct) / 100.0 * self.p.capacity_mAh
         return 3.6 * left_mAh / draw
 

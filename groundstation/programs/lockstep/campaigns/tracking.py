@@ -1,6 +1,7 @@
 """`campaign tracking`: the paper's people tracking (Sec. 6.1, Fig. 14) flown in lockstep: a person
-walks 20 m at 1 m/s (trial 0: the paper's straight walk, away and across; later trials: random
-walks), the emulated AI-deck's frames rendered from the true pose, the station's own HOG detector,
+walks 20 m at 1 m/s (trial 0: the paper's straight walk, away and across; later trials: the
+`SCENES` in turn, a random walk, a second person crossing, a garden wall, a turn and a stop, a
+dimming light), the emulated AI-deck's frames rendered from the true pose, the station's own HOG detector,
 tracker and follow law on them. The headline errors are the true person's: the centre of the box
 the renderer drew them in from the frame's, as a share of the frame's width (lateral) and height,
 over every frame of every walk, a frame the person is not in counted as a 100 % error. Beside

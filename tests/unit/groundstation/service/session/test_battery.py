@@ -78,3 +78,17 @@ def test_the_battery_meter_scales_the_remaining_time_to_the_duty_cap() -> None:
     a, b = full.latest(Battery), capped.latest(Battery)
     assert a is not None and b is not None and a.remaining_s is not None and b.remaining_s is not None
     assert b.remaining_s > 1.5 * a.remaining_s
+
+
+def test_on_the_ground_the_time_left_is_a_flights_at_hover_not_the_idle_draws() -> None:
+    """A full cell at rest: the minutes a hover would last (the usable charge over hover's draw),
+    not the hours the board alone would run."""
+    prof = EnergyProfile()
+    b = BatteryMonitor(prof)
+    for k in range(100):
+        b.update(0.01 * k, 4.2, np.zeros(4), 1.0)
+    left = b.remaining_s()
+    assert left is not None
+    hover_s = 3.6 * (b.charge_pct - prof.critical_pct) / 100.0 * prof.capacity_mAh / (
+        prof.base_current_a + prof.hover_motor_current_a)
+    assert abs(left - hover_s) < 1.0 and 15 * 60 < left < 30 * 60
