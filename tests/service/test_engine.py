@@ -80,6 +80,36 @@ def test_a_worker_killed_mid_campaign_has_its_chunks_flown_again_and_the_json_is
     assert _figures(killed) == _figures(_cli(*FAULTS, "--workers", "2"))
 
 
+def _ray_tasks_running() -> list[int]:
+    """Ray workers running one of the campaign's tasks (Ray names a busy worker after its function)."""
+    found = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if cmdline.read_bytes().startswith(b"ray::_call"):
+                found.append(int(cmdline.parent.name))
+        except (OSError, ValueError):
+            continue
+    return found
+
+
+def test_a_ray_worker_killed_mid_task_has_its_task_flown_again_and_the_json_is_the_same() -> None:
+    proc = subprocess.Popen([sys.executable, "-m", "groundstation", *FAULTS, "--engine", "ray"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
+    try:
+        deadline = time.monotonic() + 90.0
+        while not (busy := _ray_tasks_running()):
+            assert time.monotonic() < deadline and proc.poll() is None, "no Ray task started"
+            time.sleep(0.05)
+        os.kill(busy[0], signal.SIGKILL)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+        proc.wait()
+    killed = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
+    assert json.loads(stdout)["engine"] == "ray"
+    assert _figures(killed) == _figures(_cli(*FAULTS, "--workers", "1"))
+
+
 def test_a_ray_address_that_does_not_answer_is_named_and_nothing_flies() -> None:
     with socket.socket() as s:  # a port on loopback that nobody listens on
         s.bind(("127.0.0.1", 0))

@@ -38,6 +38,10 @@ def test_campaign_report_refuses_an_existing_file_before_the_campaign_runs(tmp_p
     with pytest.raises(FileExistsError):  # a file appearing while the campaign runs is not replaced either
         write_campaign_report({"campaign": "speed", "n": 1}, taken)
     assert taken.read_bytes() == mine
+    fresh = tmp_path / "fresh.html"  # written whole beside its name and linked in: no part file left
+    write_campaign_report({"campaign": "speed", "n": 1}, fresh)
+    assert fresh.read_text().startswith("<!DOCTYPE html>") and sorted(p.name for p in tmp_path.iterdir()) == [
+        "fresh.html", "taken.html"]
 
 
 def test_text_from_a_log_is_escaped_and_no_report_module_loads_matplotlib_until_drawing() -> None:

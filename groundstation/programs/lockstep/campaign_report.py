@@ -7,6 +7,7 @@ command line's start-up and the pure layers never load it."""
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -256,7 +257,14 @@ def campaign_report(result: JsonObject) -> str:
 
 def write_campaign_report(result: JsonObject, path: Path) -> None:
     """Write the report to a new file (FileExistsError if `path` exists: never overwritten; OSError
-    if it cannot be written)."""
+    if it cannot be written). It is written beside `path` and linked into place, so a reader, or a
+    disk that fills, never leaves half a report under its name."""
     text = campaign_report(result)  # drawn first: no empty file left behind if drawing fails
-    with open(path, "x", encoding="utf-8") as f:
-        f.write(text)
+    if path.exists() or path.is_symlink():
+        raise FileExistsError(f"{path} exists")
+    part = path.with_name(f".{path.name}.{os.getpid()}.part")
+    try:
+        part.write_text(text, encoding="utf-8")
+        os.link(part, path)
+    finally:
+        part.unlink(missing_ok=True)

@@ -13,6 +13,7 @@ is raised as it is.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import os
@@ -95,7 +96,10 @@ class Engine:
 
         try:
             if self.kind == "ray":
-                _on_ray(tasks, finished, self.retried)
+                # (Ray's driver prints what its raylet says, a worker's death among it, on stdout:
+                # a campaign's stdout is its JSON)
+                with contextlib.redirect_stdout(sys.stderr):
+                    _on_ray(tasks, finished, self.retried)
             elif (self.workers or cores()) == 1 or len(tasks) == 1:
                 for i, t in enumerate(tasks):
                     finished(i, t.fn(*t.args))
