@@ -11,9 +11,9 @@ a larger passer-by.
 
 Given the frame's pixels, each track also keeps its person's look (the grey levels of their upper
 body and legs, as appearance-aware trackers such as DeepSORT keep a descriptor, here a cheap one a
-greyscale camera affords), and a detection that overlaps a track but looks like someone else, while
-another track is there to claim it, is not given to it: a passer-by who crosses in front of the
-target takes none of its boxes (the target coasts on its motion until it shows again).
+greyscale camera affords), and a detection that overlaps a track but looks like someone else is
+not given to it: a passer-by who crosses in front of the target takes no box of theirs
+(the target coasts on its motion until it shows again).
 """
 
 from __future__ import annotations
@@ -47,9 +47,8 @@ def iou(a: Box, b: Box) -> float:
 
 def look(pixels: np.ndarray, box: Box) -> np.ndarray | None:
     """A person's look: the median grey level of their upper body and of their legs (a shirt and
-    trousers), each over the middle third of the box's width, where the person and not the
-    background mostly is (HOG's window is wider than the person in it); None for a box past the
-    frame's edge."""
+    trousers), each over the middle of the box's width, where the person and not the background
+    is, even side on (HOG's window is wider than the person in it)."""
     x0, y0, x1, y1 = box
     w, h = x1 - x0, y1 - y0
     c0, c1 = int(x0 + w * (0.5 - LOOK_WIDTH / 2)), int(x0 + w * (0.5 + LOOK_WIDTH / 2))
@@ -84,7 +83,7 @@ class Track:
     hits: int = 1
     kf: cv2.KalmanFilter = field(default_factory=lambda: cv2.KalmanFilter(6, 3))
     t_s: float = 0.0
-    look: np.ndarray | None = None  # the person's upper body and legs' grey levels, followed as frames come
+    look: np.ndarray | None = None  # the person's grey-level histogram, followed as frames come
 
     @property
     def box(self) -> Box:
