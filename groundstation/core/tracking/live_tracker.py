@@ -100,7 +100,7 @@ class LiveTracker:
             return
         t_s = frame.t_ns / 1e9
         found, ms = timed(self.detector, image, self.tracker.expected(t_s))
-        self.tracker.update(t_s, found, image)
+        self.tracker.update(t_s, found)
         for r in requests:
             self._mode = None if r.choose == "stop" else r.choose
             self.tracker.target_id = None

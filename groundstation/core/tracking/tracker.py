@@ -8,12 +8,6 @@ merged), and the target, left without a detection, takes the nearest one of its 
 The target is one track: the largest when tracking starts (as the paper keeps the largest person
 centred), or the one the pilot clicked; it stays the target until it is lost, never swapped for
 a larger passer-by.
-
-Given the frame's pixels, each track also keeps its person's look (the grey levels of their upper
-body and legs, as appearance-aware trackers such as DeepSORT keep a descriptor, here a cheap one a
-greyscale camera affords), and a detection that overlaps a track but looks like someone else is
-not given to it: a passer-by who crosses in front of the target takes no box of theirs
-(the target coasts on its motion until it shows again).
 """
 
 from __future__ import annotations
@@ -31,10 +25,6 @@ CONFIRM_HITS = 2  # detections before a track counts (one false window is no per
 DROP_AFTER_S = 1.5  # a track unseen this long is forgotten
 POS_NOISE_PX = 4.0  # a window's centre and height, one standard deviation
 ACCEL_PX = 200.0  # how fast a box may change its motion (px/s^2): the process noise
-LOOK_BANDS = ((0.25, 0.45), (0.62, 0.82))  # a box's upper body and legs, as shares of its height from the top
-LOOK_WIDTH = 1.0 / 3.0  # the bands' share of the box's width, about its middle (the person's, not the background)
-LOOK_UPDATE = 0.2  # each matched frame's pull on a track's look (a light that dims is followed)
-LOOK_APART_DN = 30.0  # grey levels by which a band's median differs for someone else
 
 
 def iou(a: Box, b: Box) -> float:
@@ -43,25 +33,6 @@ def iou(a: Box, b: Box) -> float:
     inter = ix * iy
     union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
     return inter / union if union > 0 else 0.0
-
-
-def look(pixels: np.ndarray, box: Box) -> np.ndarray | None:
-    """A person's look: the median grey level of their upper body and of their legs (a shirt and
-    trousers), each over the middle of the box's width, where the person and not the background
-    is, even side on (HOG's window is wider than the person in it)."""
-    x0, y0, x1, y1 = box
-    w, h = x1 - x0, y1 - y0
-    c0, c1 = int(x0 + w * (0.5 - LOOK_WIDTH / 2)), int(x0 + w * (0.5 + LOOK_WIDTH / 2))
-    bands = [(int(y0 + a * h), int(y0 + b * h)) for a, b in LOOK_BANDS]
-    rows, cols = pixels.shape[:2]
-    if c0 < 0 or c1 > cols or c1 - c0 < 2 or any(r0 < 0 or r1 > rows or r1 - r0 < 2 for r0, r1 in bands):
-        return None  # (a box past the frame's edge: its bands would hold whatever is beside it)
-    return np.array([float(np.median(pixels[r0:r1, c0:c1])) for r0, r1 in bands])
-
-
-def _unlike(a: np.ndarray | None, b: np.ndarray | None) -> float:
-    """How far apart two looks are (grey levels, the larger band's difference; unknown: 0)."""
-    return 0.0 if a is None or b is None else float(np.abs(a - b).max())
 
 
 def _near(box: Box, detections: list[Detection], used: set[int]) -> int | None:
@@ -83,7 +54,6 @@ class Track:
     hits: int = 1
     kf: cv2.KalmanFilter = field(default_factory=lambda: cv2.KalmanFilter(6, 3))
     t_s: float = 0.0
-    look: np.ndarray | None = None  # the person's grey-level histogram, followed as frames come
 
     @property
     def box(self) -> Box:
@@ -104,13 +74,12 @@ class BoxTracker:
         self.target_id: int | None = None
         self._next_id = 1
 
-    def update(self, t_s: float, detections: list[Detection], pixels: np.ndarray | None = None) -> list[Track]:
-        """The confirmed tracks after the frame taken at t_s (`pixels`, the frame: the people's looks)."""
+    def update(self, t_s: float, detections: list[Detection]) -> list[Track]:
+        """The confirmed tracks after the frame taken at t_s."""
         for tr in self.tracks:
             self._predict(tr, t_s)
-        looks = [None if pixels is None else look(pixels, d.box) for d in detections]
         pairs = sorted(((iou(tr.box, d.box), i, j) for i, tr in enumerate(self.tracks)
-                        for j, d in enumerate(detections) if not self._someone_else(tr, d, looks[j])), reverse=True)
+                        for j, d in enumerate(detections)), reverse=True)
         used_tracks: set[int] = set()
         used_dets: set[int] = set()
         for overlap, i, j in pairs:
@@ -118,28 +87,20 @@ class BoxTracker:
                 continue
             used_tracks.add(i)
             used_dets.add(j)
-            self._correct(self.tracks[i], detections[j], t_s, looks[j])
+            self._correct(self.tracks[i], detections[j], t_s)
         target = self.target
         if target is not None and self.tracks.index(target) not in used_tracks:
-            unlike = used_dets | {j for j, d in enumerate(detections) if self._someone_else(target, d, looks[j])}
-            nearest = _near(target.box, detections, unlike)
+            nearest = _near(target.box, detections, used_dets)
             if nearest is not None:
                 used_dets.add(nearest)
-                self._correct(target, detections[nearest], t_s, looks[nearest])
+                self._correct(target, detections[nearest], t_s)
         for j, d in enumerate(detections):
             if j not in used_dets and not any(d.centred_in(tr.box) for tr in self.tracks):
-                self.tracks.append(self._new(d, t_s, looks[j]))
+                self.tracks.append(self._new(d, t_s))
         self.tracks = [tr for tr in self.tracks if t_s - tr.last_seen_s < DROP_AFTER_S]
         if self.target_id is not None and self.target is None:
             self.target_id = None
         return [tr for tr in self.tracks if tr.confirmed]
-
-    def _someone_else(self, tr: Track, d: Detection, seen: np.ndarray | None) -> bool:
-        """Whether a detection is another person's than the track's: it looks unlike the track's
-        person and another track is there to claim it (alone, a look that changed, a person
-        turning, is still theirs: a track is never locked out of its own person)."""
-        return _unlike(tr.look, seen) > LOOK_APART_DN and any(
-            other is not tr and iou(other.box, d.box) > 0.1 for other in self.tracks)
 
     def expected(self, t_s: float) -> Box | None:
         """Where the target's box should be at t_s (its motion carried on), where there is a target."""
@@ -173,9 +134,9 @@ class BoxTracker:
         return best
 
     # --- the filter --------------------------------------------------------------------------
-    def _new(self, d: Detection, t_s: float, seen: np.ndarray | None = None) -> Track:
+    def _new(self, d: Detection, t_s: float) -> Track:
         x0, y0, x1, y1 = d.box
-        tr = Track(self._next_id, (x1 - x0) / max(y1 - y0, 1.0), t_s, t_s=t_s, look=seen)
+        tr = Track(self._next_id, (x1 - x0) / max(y1 - y0, 1.0), t_s, t_s=t_s)
         self._next_id += 1
         kf = tr.kf
         kf.measurementMatrix = np.eye(3, 6, dtype=np.float32)
@@ -196,10 +157,8 @@ class BoxTracker:
         tr.kf.statePost = tr.kf.statePre.copy()  # (a frame without its detection keeps the prediction)
         tr.kf.errorCovPost = tr.kf.errorCovPre.copy()
 
-    def _correct(self, tr: Track, d: Detection, t_s: float, seen: np.ndarray | None = None) -> None:
+    def _correct(self, tr: Track, d: Detection, t_s: float) -> None:
         x0, y0, x1, y1 = d.box
-        if seen is not None:
-            tr.look = seen if tr.look is None else (1.0 - LOOK_UPDATE) * tr.look + LOOK_UPDATE * seen
         tr.kf.correct(np.array([[(x0 + x1) / 2], [(y0 + y1) / 2], [y1 - y0]], dtype=np.float32))
         tr.aspect += 0.3 * ((x1 - x0) / max(y1 - y0, 1.0) - tr.aspect)
         tr.hits += 1

@@ -138,20 +138,16 @@ def fly_tracking(people: list[Person], target_id: int, walk_s: float, world: Wor
     return TrackingFlight(frames, lost + switches, float(np.hypot(px - x, py - y)), switches)
 
 
-SWITCH_FRAMES = 5  # a third of a second at 15 frames/s on someone else: the track has gone over to them
-
-
 def identity_switches(on_person: Sequence[int | None], target_id: int) -> int:
-    """How many times the track went over to someone else: each spell of at least SWITCH_FRAMES
-    frames whose detection lay on another person than the target, counted once (a frame with no
-    detection continues whichever spell it falls in; a frame or two on a passer-by whose box
-    overlaps the target's, the track back on the target next, is not a switch)."""
-    count, spell = 0, 0
+    """How many times the track went over to someone else: each spell of frames whose detection
+    lay on another person than the target, counted once (a frame with no detection continues
+    whichever spell it falls in)."""
+    count, away = 0, False
     for who in on_person:
         if who is None:
             continue
-        spell = spell + 1 if who != target_id else 0
-        count += spell == SWITCH_FRAMES
+        count += who != target_id and not away
+        away = who != target_id
     return count
 
 
@@ -191,7 +187,7 @@ def _frame(camera: FrontCamera, detector: HogDetector | None, chase: tuple[BoxTr
         found, ms = ideal_detections(seen), 0.0
     else:
         found, ms = timed(detector, img, tracker.expected(t))
-    tracker.update(t, found, img)
+    tracker.update(t, found)
     if tracker.target_id is None:
         tracker.choose_largest()
     w, h = camera.p.width_px, camera.p.height_px

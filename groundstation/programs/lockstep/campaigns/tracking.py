@@ -45,8 +45,7 @@ DEFINITIONS = {
     "of the tracked person only",
     "height_error_p90_pct": "the paper's definition, up and down",
     "missed_frames_pct": "frames of the walks the person is not in at all",
-    "track_lost_count": "the track ended, or went over to another person (an identity switch: a third of a second "
-    "or more of its detections on someone else), counted each time",
+    "track_lost_count": "the track ended, or went over to another person (an identity switch), counted each time",
     "success_pct": "walks tracked to their end: the person in view 90 % of the walk, the track never lost",
 }
 SEEN_FOR_RECALL = 0.8  # a rendered person counts for the recall when this much of them shows

@@ -99,39 +99,3 @@ def test_recall_counts_each_detection_for_one_person_only() -> None:
     assert all(matches(one, p) for p in people)
     assert recall([[one]], [people]) == 0.5 and math.isnan(recall([], []))
     assert Person(1, Walk(((0.0, 0.0),), 0.0)).height_m == 1.75
-
-
-def _frame_of(people: list[tuple[float, float, float, int, int]]) -> np.ndarray:
-    """A grey frame with people drawn as a shirt over trousers: (cx, cy, h, shirt, trousers)."""
-    img = np.full((324, 324), 90, np.uint8)
-    for cx, cy, h, shirt, trousers in people:
-        x0, x1, top = int(cx - h / 8), int(cx + h / 8), int(cy - h / 2)
-        img[top:top + int(h / 2), x0:x1] = shirt
-        img[top + int(h / 2):int(cy + h / 2), x0:x1] = trousers
-    return img
-
-
-def test_a_passer_by_who_crosses_in_front_takes_none_of_the_targets_boxes() -> None:
-    """The target (light shirt, light trousers) stands; a passer-by (grey shirt, dark trousers),
-    tracked since they came into view, walks across in front of them, hiding them, so that the
-    only detection near the target's box is the passer-by's. Given the pixels, the target's track
-    takes none of those boxes and coasts; it takes the target's again once they show. Without the
-    pixels (no looks) it would follow the passer-by."""
-    target, h = (160.0, 160.0), 150.0
-    for with_pixels, kept in ((True, True), (False, False)):
-        tr = BoxTracker()
-        for k in range(4):
-            img = _frame_of([(*target, h, 200, 170)])
-            tr.update(k / 15, [_det(*target, h)], img if with_pixels else None)
-        assert tr.choose_largest() is not None and tr.target_id == 1
-        for k in range(4, 12):  # the passer-by, nearer (taller), from the left across the target's box
-            cx = 40.0 + 20.0 * (k - 4) if k < 8 else 130.0 + 8.0 * (k - 8)
-            img = _frame_of([(*target, h, 200, 170), (cx, 160.0, 170.0, 120, 40)])
-            tr.update(k / 15, [_det(cx, 160.0, 170.0)], img if with_pixels else None)
-        target_track = tr.target
-        assert target_track is not None
-        took_none = target_track.last_seen_s == 3 / 15
-        assert took_none == kept, with_pixels
-        if with_pixels:  # the passer-by gone: the target shows again, and its track takes the box
-            tr.update(12 / 15, [_det(*target, h)], _frame_of([(*target, h, 200, 170)]))
-            assert tr.target_id == 1 and tr.target is not None and tr.target.last_seen_s == 12 / 15

@@ -78,13 +78,11 @@ def test_the_tracking_headline_is_the_truths_with_frames_without_the_person_coun
 
 
 def test_an_identity_switch_is_a_spell_on_someone_else_counted_once() -> None:
-    from groundstation.programs.lockstep.tracking_flight import SWITCH_FRAMES, identity_switches
+    from groundstation.programs.lockstep.tracking_flight import identity_switches
 
-    away = [2] * SWITCH_FRAMES
     assert identity_switches([1, 1, None, 1], 1) == 0
-    assert identity_switches([1, *away, None, 2, 1, 1, *away, None], 1) == 2  # two spells on person 2
-    assert identity_switches([None, *away[:-1], None, 2, 1], 1) == 1  # (a frame without a detection: the spell goes on)
-    assert identity_switches([1, 2, 1, *away[:-1], 1], 1) == 0  # a frame or two on a passer-by, back on the target
+    assert identity_switches([1, 2, 2, None, 2, 1, 1, 2, None], 1) == 2  # two spells on person 2
+    assert identity_switches([None, 3, 1], 1) == 1
 
 
 def test_the_harder_scenes_are_flown_in_turn_and_the_crosser_passes_between() -> None:
