@@ -13,6 +13,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -62,21 +63,27 @@ def _pool_workers(parent: int) -> list[int]:
     return found
 
 
-def test_a_worker_killed_mid_campaign_has_its_chunks_flown_again_and_the_json_is_the_same() -> None:
-    proc = subprocess.Popen([sys.executable, "-m", "groundstation", *FAULTS, "--workers", "2"],
+def _killed_mid_run(args: tuple[str, ...], busy: Callable[[int], list[int]], what: str
+                    ) -> subprocess.CompletedProcess:
+    """The campaign run with one of its workers (the first `busy(campaign pid)` names) SIGKILLed."""
+    proc = subprocess.Popen([sys.executable, "-m", "groundstation", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
     try:
         deadline = time.monotonic() + 60.0
-        while not (workers := _pool_workers(proc.pid)):
-            assert time.monotonic() < deadline and proc.poll() is None, "no pool worker started"
+        while not (workers := busy(proc.pid)):
+            assert time.monotonic() < deadline and proc.poll() is None, f"no {what} started"
             time.sleep(0.05)
         os.kill(workers[0], signal.SIGKILL)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
         proc.kill()
         proc.wait()
-    killed = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
-    assert json.loads(stdout)["retried"], "no chunk was flown again"
+    return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
+
+
+def test_a_worker_killed_mid_campaign_has_its_chunks_flown_again_and_the_json_is_the_same() -> None:
+    killed = _killed_mid_run((*FAULTS, "--workers", "2"), _pool_workers, "pool worker")
+    assert json.loads(killed.stdout)["retried"], "no chunk was flown again"
     assert _figures(killed) == _figures(_cli(*FAULTS, "--workers", "2"))
 
 
@@ -93,20 +100,8 @@ def _ray_tasks_running() -> list[int]:
 
 
 def test_a_ray_worker_killed_mid_task_has_its_task_flown_again_and_the_json_is_the_same() -> None:
-    proc = subprocess.Popen([sys.executable, "-m", "groundstation", *FAULTS, "--engine", "ray"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
-    try:
-        deadline = time.monotonic() + 90.0
-        while not (busy := _ray_tasks_running()):
-            assert time.monotonic() < deadline and proc.poll() is None, "no Ray task started"
-            time.sleep(0.05)
-        os.kill(busy[0], signal.SIGKILL)
-        stdout, stderr = proc.communicate(timeout=120)
-    finally:
-        proc.kill()
-        proc.wait()
-    killed = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
-    assert json.loads(stdout)["engine"] == "ray"
+    killed = _killed_mid_run((*FAULTS, "--engine", "ray"), lambda _campaign: _ray_tasks_running(), "Ray task")
+    assert json.loads(killed.stdout)["engine"] == "ray"
     assert _figures(killed) == _figures(_cli(*FAULTS, "--workers", "1"))
 
 
