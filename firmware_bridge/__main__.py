@@ -6,6 +6,7 @@ connect to; lines on stdin change the link and the simulated world (protocols/co
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -38,6 +39,17 @@ def _percent(text: str) -> float:
     return value
 
 
+def home_spec(text: str) -> tuple[float, float]:
+    """An argparse type: X,Y in metres, finite."""
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a home is X,Y in metres, not {text!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise argparse.ArgumentTypeError(f"a home is X,Y in finite metres, not {text!r}")
+    return x, y
+
+
 def world_spec(text: str) -> str:
     """An argparse type: a world `load` accepts, kept as given (the vehicle loads it again)."""
     try:
@@ -55,6 +67,8 @@ def add_arguments(e: argparse.ArgumentParser) -> None:
     e.add_argument("--loss", type=float, default=0.0, help="packet loss probability, both ways")
     e.add_argument("--latency-ms", type=float, default=0.0, help="added one-way latency")
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--home", type=home_spec, default=(0.0, 0.0), metavar="X,Y",
+                   help="where on the floor it is set down, in metres (a fleet's vehicles stand apart)")
     e.add_argument("--battery-pct", type=_percent, default=100.0, help="state of charge at power-on")
     e.add_argument("--thermal", choices=ctl.THERMAL_SETTINGS, default="on",
                    help="the downward MLX90640 thermal camera, or one broken from power-on (the app says so, flies on)")
@@ -131,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     _check(args)
     raised(VEHICLE_NICE)  # (hardware with a processor of its own: protocols/scheduling.py)
     firmware = Firmware(seed=args.seed, soc=args.battery_pct / 100.0, thermal=args.thermal != "off",
-                        world=None if args.world is None else load(args.world))
+                        world=None if args.world is None else load(args.world), home_m=args.home)
     firmware.break_camera(args.thermal)
     serial_server = None
     deck = _deck(args, firmware)

@@ -55,10 +55,11 @@ class Firmware:
     """State of one emulated vehicle; thread-safe (`handle` from the transport, `tick` from the clock)."""
 
     def __init__(self, seed: int = 0, wind: WindConfig | None = None, soc: float = 1.0, thermal: bool = True,
-                 world: World | None = None) -> None:
+                 world: World | None = None, home_m: tuple[float, float] = (0.0, 0.0)) -> None:
+        """`home_m`: where on the world's floor it is set down (a fleet's vehicles stand apart)."""
         self.lock = threading.Lock()
         self.plant = Plant(1, seed=seed, wind=wind, soc=soc, faults=FaultPlan.none(1),
-                           terrain=None if world is None else terrain(world))
+                           terrain=None if world is None else terrain(world), start_pos=np.array([*home_m, 0.0]))
         self.sample = self.plant.step(np.zeros((1, 4)), TICK_S)
         self.ticks = 0
         self.pwm = np.zeros(4)  # what the motors are given

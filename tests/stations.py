@@ -191,9 +191,11 @@ def _status(pid: int) -> str:
 class Pilot:
     """An HTTP client holding the pilot lease."""
 
-    def __init__(self, url: str, name: str = "tester", token: str | None = None) -> None:
+    def __init__(self, url: str, name: str = "tester", token: str | None = None, vehicle: str | None = None) -> None:
+        """`vehicle`: that one of a fleet's, through its own routes (/api/v1/vehicles/ID/...)."""
         headers = {"Authorization": f"Bearer {token}"} if token else {}
-        self.http = httpx.Client(base_url=url + "/api/v1", headers=headers, timeout=15.0)
+        self.api = "/api/v1" + ("" if vehicle is None else f"/vehicles/{vehicle}")
+        self.http = httpx.Client(base_url=url + self.api, headers=headers, timeout=15.0)
         self.url = url
         self.token = token
         r = self.http.post("/lease", json={"pilot": name})
@@ -225,7 +227,7 @@ class Pilot:
         return self.ok("GET", "/sim/truth")
 
     def stream(self, topics: str, rate_hz: float = 10.0):
-        ws_url = self.url.replace("http://", "ws://") + f"/api/v1/ws?topics={topics}&rate_hz={rate_hz}"
+        ws_url = self.url.replace("http://", "ws://") + f"{self.api}/ws?topics={topics}&rate_hz={rate_hz}"
         headers = {"Authorization": f"Bearer {self.token}"} if self.token else None
         return connect(ws_url, additional_headers=headers, open_timeout=10)
 

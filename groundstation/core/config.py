@@ -47,6 +47,9 @@ class SessionConfig:
     run_dir: str | None = None
     profile: EnergyProfile = field(default_factory=EnergyProfile)
     params: FlightParams | None = None  # a tuned set for the flight core (--params FILE); None: the defaults
+    # Where the vehicle is set down, in the world's frame (metres): its estimate starts there, as a
+    # Crazyflie's from kalman.initialX/Y, and the emulated one is put there. A fleet's stand apart.
+    home_m: tuple[float, float] = (0.0, 0.0)
 
 
 def camera_uri(text: str) -> tuple[str, int]:

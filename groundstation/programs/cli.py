@@ -25,6 +25,7 @@ from groundstation.core.config import (
     default_data_dir,
 )
 from groundstation.core.flight.params import FlightParams, ParamsError
+from groundstation.core.vehicles import VEHICLES_MAX
 from groundstation.programs.lockstep.campaigns import CAMPAIGNS
 from groundstation.programs.lockstep.engine import ENGINES
 from protocols.control_lines import THERMAL_SETTINGS
@@ -251,6 +252,10 @@ def _add_service(sub: Any) -> None:
     v.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN on every call and WebSocket "
                    "(a browser opens the UI as /?token=TOKEN)")
     v.add_argument("--open", action="store_true", help="also open the browser at the station's URL")
+    v.add_argument("--vehicles", type=int, default=1, metavar="N",
+                   help=f"fly N emulated vehicles (1..{VEHICLES_MAX}; with --link sim), each its own emulator, "
+                   "flight process, lease and logs, set down 1.5 m apart: GET /api/v1/vehicles lists them, "
+                   "/api/v1/vehicles/ID/... are each one's routes (the browser UI shows the first)")
     v.add_argument("--foxglove-port", type=int, default=None, metavar="PORT",
                    help="also serve the live topics to Foxglove or Lichtblick over the Foxglove WebSocket protocol "
                    "(read-only; 0 picks a free port; the ws:// URL is printed). Off by default")
@@ -369,7 +374,8 @@ def _serve(args: argparse.Namespace) -> int:
     data_dir = Path(args.data_dir) if args.data_dir else None
     return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open,
                  args.balloon_diameter_cm / 100.0, foxglove_port=args.foxglove_port,
-                 foxglove_host=args.foxglove_host, access=_access(args), shadows=not args.no_shadows)
+                 foxglove_host=args.foxglove_host, access=_access(args), shadows=not args.no_shadows,
+                 vehicles=args.vehicles)
 
 
 def _replay(args: argparse.Namespace) -> int:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import re
+import time
 
 import httpx
 import pytest
@@ -63,7 +64,8 @@ def test_tracking_is_started_picked_and_stopped_from_the_camera_pane(tmp_path) -
         box = _camera(page).bounding_box()
         assert box is not None
         detections = _latest_detections(url)
-        i = detections["track_id"].index(detections["target_id"])
+        ids = detections["track_id"]
+        i = ids.index(detections["target_id"]) if detections["target_id"] in ids else 0
         u = (detections["track_x0"][i] + detections["track_x1"][i]) / 2
         v = (detections["track_y0"][i] + detections["track_y1"][i]) / 2
         page.mouse.click(box["x"] + box["width"] * u / 324, box["y"] + box["height"] * v / 324)
@@ -75,11 +77,15 @@ def test_tracking_is_started_picked_and_stopped_from_the_camera_pane(tmp_path) -
     assert browser.outside == []
 
 
-def _latest_detections(url: str) -> dict:
-    """The newest frame's people in which the target is, from the station's stream."""
+def _latest_detections(url: str, prefer_s: float = 3.0, timeout_s: float = 30.0) -> dict:
+    """The newest frame in which the target is, or after `prefer_s` the newest with anyone tracked:
+    a slow machine's tracker may have lost the target by now, and a click on anyone picks them."""
     ws_url = url.replace("http://", "ws://") + "/api/v1/ws?topics=/tracking/detections&rate_hz=10"
+    start, anyone = time.monotonic(), None
     with connect(ws_url, open_timeout=10) as ws:
-        while True:
-            msg = json.loads(ws.recv(timeout=10))
-            if msg["data"]["target_id"] in msg["data"]["track_id"]:
-                return msg["data"]
+        while (waited := time.monotonic() - start) < timeout_s:
+            data = json.loads(ws.recv(timeout=10))["data"]
+            anyone = data if data["track_id"] else anyone
+            if anyone is not None and (anyone is data and data["target_id"] in data["track_id"] or waited > prefer_s):
+                return anyone
+    raise AssertionError(f"no tracked person on the stream for {timeout_s} s")

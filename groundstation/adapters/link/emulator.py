@@ -64,7 +64,8 @@ class EmulatorError(RuntimeError):
 
 class Emulator:
     def __init__(self, run_dir: Path, seed: int = 0, battery_pct: float = 100.0, thermal: str = "on",
-                 world: str | None = None, camera: bool = False, start_timeout_s: float = 20.0) -> None:
+                 world: str | None = None, camera: bool = False, start_timeout_s: float = 20.0,
+                 home_m: tuple[float, float] = (0.0, 0.0)) -> None:
         """The emulated vehicle a station before us left running in `run_dir` (`adopted`), or a new one."""
         self.run_dir = run_dir
         run_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
@@ -82,7 +83,7 @@ class Emulator:
             extra = ([] if world is None else ["--world", world]) + (["--camera-port", "0"] if camera else [])
             self.uri, self.pid, self.camera_uri = self._spawn([
                 "--seed", str(seed), "--battery-pct", str(battery_pct), "--thermal", thermal,
-                *extra], start_timeout_s, camera)
+                "--home", f"{home_m[0]!r},{home_m[1]!r}", *extra], start_timeout_s, camera)
 
     def _find(self) -> tuple[str, int, str | None] | None:
         """The vehicle `vehicle.json` names, if it is still there and answers."""

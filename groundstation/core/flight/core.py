@@ -96,6 +96,12 @@ class FlightCore:
     def faults(self) -> FaultVerdict:
         return self.monitor.status
 
+    def start_at(self, i: int, x: float, y: float) -> None:
+        """Vehicle i's estimate starts at (x, y) on the floor, where it was set down, with its
+        setpoint there too (a Crazyflie's kalman.initialX/Y)."""
+        self.estimator.s.x[i], self.estimator.s.y[i] = x, y
+        self.setpoints.target[i, :2] = x, y
+
     def reset_faults(self) -> None:
         """Forget the fault monitor's verdict and evidence (after the motor was checked on the ground)."""
         self.monitor, *self.shadows = (

@@ -25,6 +25,7 @@ from groundstation.core.config import (
     default_data_dir,
     is_loopback,
 )
+from groundstation.core.vehicles import VEHICLES_MAX
 from groundstation.programs.apps.logs import unfinished_notice
 from groundstation.programs.apps.service import create_app
 
@@ -51,6 +52,18 @@ def _check_tls(access: Access) -> None:
     except (OSError, ssl.SSLError) as exc:
         raise SystemExit(f"beavis-gs: cannot use the TLS certificate {access.tls_cert} with the key "
                          f"{access.tls_key}: {exc}") from None
+
+
+def _check_fleet(vehicles: int, session: SessionConfig, foxglove_port: int | None) -> None:
+    """A fleet the station can fly, refused by name before anything starts."""
+    if not 1 <= vehicles <= VEHICLES_MAX:
+        raise SystemExit(f"beavis-gs: --vehicles must be 1..{VEHICLES_MAX}, not {vehicles}")
+    if vehicles > 1 and session.link != "sim":
+        raise SystemExit("beavis-gs: --vehicles flies emulated vehicles (--link sim); several real ones on one "
+                         f"Crazyradio are not flown yet, and {session.link} is one")
+    if vehicles > 1 and foxglove_port is not None:
+        raise SystemExit("beavis-gs: the live Foxglove bridge carries one vehicle's topics: leave out "
+                         "--foxglove-port with --vehicles (each vehicle's logs open in Foxglove)")
 
 
 def _listen(host: str, port: int) -> socket.socket:
@@ -83,10 +96,23 @@ def _announce(server: uvicorn.Server, app: FastAPI, url: str, log_dir: str | Non
                 camera = f", front camera {app.state.camera_uri}" if app.state.camera_uri else ""
                 print(f"beavis-gs: serving on {url} (vehicle {app.state.vehicle_uri}{waiting}{camera}, "
                       f"logs in {log_dir})", flush=True)
+                _announce_fleet(app)
             if open_browser:
                 webbrowser.open(url)
 
     server.startup = startup  # type: ignore[method-assign]
+
+
+def _announce_fleet(app: FastAPI) -> None:
+    """A line per vehicle of a fleet, after the serving line (the one that scripts wait for)."""
+    fleet = app.state.fleet
+    if len(fleet) == 1:
+        return
+    for station in fleet:
+        flight, v = station.flight, station.vehicle
+        uri = flight.status().link.uri if flight is not None else "?"
+        print(f"beavis-gs: vehicle {v.id} set down at {v.home_m} m on {uri}, logs in {station.settings.log_dir}",
+              flush=True)
 
 
 def _clean_signals(server: uvicorn.Server) -> None:
@@ -114,8 +140,9 @@ def _clean_signals(server: uvicorn.Server) -> None:
 def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None,
           open_browser: bool = False, balloon_diameter_m: float = BALLOON_DIAMETER_M, foxglove_port: int | None = None,
           foxglove_host: str = "127.0.0.1", replay: Path | None = None, replay_speed: float = 1.0,
-          access: Access | None = None, shadows: bool = True) -> int:
-    """The service; with `replay`, the same service showing that flight log instead of flying."""
+          access: Access | None = None, shadows: bool = True, vehicles: int = 1) -> int:
+    """The service; with `replay`, the same service showing that flight log instead of flying;
+    with `vehicles` > 1, that many emulated vehicles flown side by side."""
     faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
     access = access or Access()
     _check_tls(access)
@@ -130,6 +157,7 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
             f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
             "vehicle (bind 127.0.0.1, or pass --token)"
         )
+    _check_fleet(vehicles, session, foxglove_port)
     warning = clear_text_warning(host, access)
     if warning:
         print(warning, file=sys.stderr, flush=True)
@@ -149,7 +177,7 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token, api_url=local.rstrip("/"),
                                      balloon_diameter_m=balloon_diameter_m, foxglove_port=foxglove_port,
                                      foxglove_host=foxglove_host, replay=replay, replay_speed=replay_speed,
-                                     bind_host=host, port=bound, access=access, shadows=shadows))
+                                     bind_host=host, port=bound, access=access, shadows=shadows), vehicles)
     # A page that stops answering is dropped within PING_S + PONG_S (its lease goes with it: ui/view.py).
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio",
                                            lifespan="on", timeout_graceful_shutdown=5, ws_ping_interval=PING_S,

@@ -14,9 +14,11 @@ import sys
 from collections.abc import AsyncIterator
 from contextlib import AsyncExitStack, asynccontextmanager
 from dataclasses import replace
+from typing import Annotated
 
-from fastapi import FastAPI, Request
+from fastapi import Depends, FastAPI, Header, Path, Request
 from fastapi.responses import JSONResponse
+from starlette.requests import HTTPConnection
 
 from groundstation.adapters.recorder import Recorder
 from groundstation.adapters.recorder.foxglove_live import BridgeError, LiveBridge
@@ -27,9 +29,12 @@ from groundstation.core.config import VERSION, ServeSettings
 from groundstation.core.mapping.live_survey import LiveSurvey
 from groundstation.core.mission.model import Mission, MissionError
 from groundstation.core.state_table import CommandRefused
+from groundstation.core.vehicles import fleet_settings
+from groundstation.service.api.deps import auth
 from groundstation.service.api.guard import Doors, Guard
 from groundstation.service.api.lease import LeaseRefused
 from groundstation.service.api.routers import (
+    V1,
     commands,
     emulated,
     jobs,
@@ -40,8 +45,10 @@ from groundstation.service.api.routers import (
     replay,
     state,
     stream,
+    vehicles,
 )
-from groundstation.service.api.station import Station
+from groundstation.service.api.routers.vehicles import VEHICLE_PATH
+from groundstation.service.api.station import Fleet, Station, UnknownVehicle
 from groundstation.service.session.boundary import FlightApi, FlightProcessError
 from groundstation.service.session.process import FlightClient, FlightProcess
 from groundstation.service.ui import relay
@@ -49,21 +56,23 @@ from protocols.states import EventKind
 from protocols.status import VehicleSnapshot
 
 
-def create_app(settings: ServeSettings) -> FastAPI:
-    station = Station(settings)
+def create_app(settings: ServeSettings, vehicles: int = 1) -> FastAPI:
+    """The service of a station flying `vehicles` emulated vehicles (or the one `settings` names)."""
+    fleet = Fleet([Station(each, vehicle) for vehicle, each in fleet_settings(settings, vehicles)])
+    station = fleet.first
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         async with AsyncExitStack() as parts:  # each part closed in reverse, however far start-up got
             parts.callback(log_lines.uninstall, log_lines.install(station.bus, "api"))
-            parts.callback(station.jobs.close)
-            _record(station, settings, parts)
-            if settings.replay is None:  # (a replay plays the recorded maps)
-                survey = LiveSurvey(station.bus, lambda mid: _stored(station, mid))
-                parts.push_async_callback(asyncio.to_thread, survey.close)
+            for each in fleet:
+                parts.callback(each.jobs.close)
+                _record(each, parts)
+                if settings.replay is None:  # (a replay plays the recorded maps)
+                    survey = LiveSurvey(each.bus, lambda mid, each=each: _stored(each, mid))  # type: ignore[misc]
+                    parts.push_async_callback(asyncio.to_thread, survey.close)
             app.state.foxglove_url = _bridge(station, settings, parts)
-            flight, status = await _fly(station, settings, parts)
-            station.flight = flight
+            status = await _fly_all(fleet, parts)
             app.state.vehicle_uri = status.link.uri
             app.state.camera_uri = status.camera_uri
             app.state.vehicle_connected = status.link.connected or status.replay
@@ -84,8 +93,11 @@ def create_app(settings: ServeSettings) -> FastAPI:
         docs_url=None,
         redoc_url=None,
         description="Ground station for BEAVIS. Control calls need the pilot lease (header X-Lease-Id); "
-        "with a token configured every call needs Authorization: Bearer <token>.",
+        "with a token configured every call needs Authorization: Bearer <token>. A station flying several "
+        "vehicles serves each one's routes under /api/v1/vehicles/{vehicle_id}/ (GET /api/v1/vehicles lists "
+        "them); the routes without a vehicle are the first's.",
     )
+    app.state.fleet = fleet
     app.state.station = station
     app.state.viser_port = None
     access = settings.access
@@ -93,13 +105,30 @@ def create_app(settings: ServeSettings) -> FastAPI:
                                              access.allowed_origins))
     app.state.foxglove_url = None
     app.include_router(relay.page)
-    for module in (state, missions, commands, params, emulated, logs, jobs, lease, replay, stream):
-        app.include_router(module.routes)
-    app.include_router(commands.command_routes())
-    app.add_exception_handler(CommandRefused, _refused)
-    app.add_exception_handler(LeaseRefused, _refused)
+    _routes(app)
+    for error in (CommandRefused, LeaseRefused, UnknownVehicle):
+        app.add_exception_handler(error, _refused)
     app.add_exception_handler(FlightProcessError, _flight_gone)
     return app
+
+
+def _vehicle(conn: HTTPConnection, vehicle_id: Annotated[str, Path(description="b1, b2, ...: GET /api/v1/vehicles")],
+             authorization: Annotated[str | None, Header()] = None) -> None:
+    """The vehicle a path names, after the token (a caller without it learns no vehicle's name).
+    The stream checks both itself, and answers with its close codes."""
+    if conn.scope["type"] == "http":
+        auth(conn, authorization)
+        conn.app.state.fleet.get(vehicle_id)
+
+
+def _routes(app: FastAPI) -> None:
+    """Every resource under /api/v1, and each vehicle's own again under /api/v1/vehicles/{id}."""
+    own = (state.routes, missions.routes, commands.routes, commands.command_routes(), params.routes,
+           emulated.routes, logs.routes, jobs.routes, lease.routes, stream.routes)
+    for routes in (*own, replay.routes, vehicles.routes):
+        app.include_router(routes, prefix=V1)
+    for routes in own:
+        app.include_router(routes, prefix=V1 + VEHICLE_PATH, dependencies=[Depends(_vehicle)])
 
 
 def _stored(station: Station, mission_id: str) -> Mission | None:
@@ -109,13 +138,14 @@ def _stored(station: Station, mission_id: str) -> Mission | None:
         return None
 
 
-def _record(station: Station, settings: ServeSettings, parts: AsyncExitStack) -> None:
+def _record(station: Station, parts: AsyncExitStack) -> None:
     """The recorder, on the bridged bus (here, not in the flight process: its encoding and
     compression would compete with the 100 Hz loop for that process's GIL). A replay records nothing."""
+    settings = station.settings
     if settings.log_dir is None or settings.replay is not None:
         return
     recorder = Recorder(
-        station.bus, settings.log_dir, metadata=lambda: _metadata(station.flight),
+        station.bus, settings.log_dir, metadata=lambda: _metadata(station),
         mission=lambda mid: mission_metadata(mid, station.store.get(mid).model_dump_json()),
         balloon_diameter_m=settings.balloon_diameter_m, camera_fps=settings.session.camera_record_fps,
     )
@@ -136,6 +166,20 @@ def _bridge(station: Station, settings: ServeSettings, parts: AsyncExitStack) ->
     return bridge.url
 
 
+async def _fly_all(fleet: Fleet, parts: AsyncExitStack) -> VehicleSnapshot:
+    """Every vehicle's flight process started side by side (each waits seconds for its vehicle);
+    the first's status at start. The first failure is raised once all have answered, so that
+    every process started is in `parts` to be stopped."""
+    started = await asyncio.gather(*(_fly(each, each.settings, parts) for each in fleet), return_exceptions=True)
+    for each, result in zip(fleet, started, strict=True):
+        if isinstance(result, BaseException):
+            raise result
+        each.flight = result[0]
+    first = started[0]
+    assert not isinstance(first, BaseException)
+    return first[1]
+
+
 async def _fly(station: Station, settings: ServeSettings, parts: AsyncExitStack) -> tuple[FlightApi, VehicleSnapshot]:
     """The flight process, or a replay in its place; and how it stands at start."""
     if settings.replay is not None:
@@ -147,7 +191,8 @@ async def _fly(station: Station, settings: ServeSettings, parts: AsyncExitStack)
         fp = await asyncio.to_thread(FlightProcess, replace(settings.session, log_dir=None), station.receive,
                                      on_event=lambda why: station.note(why, "station", EventKind.STATION))
     except (CommandRefused, FlightProcessError) as exc:
-        print(f"beavis-gs: the vehicle is not reachable: {getattr(exc, 'reason', exc)}", file=sys.stderr, flush=True)
+        print(f"beavis-gs: the vehicle {station.vehicle.id} is not reachable: {getattr(exc, 'reason', exc)}",
+              file=sys.stderr, flush=True)
         raise
     parts.push_async_callback(asyncio.to_thread, fp.close)
     return FlightClient(fp), fp.initial_status
@@ -155,7 +200,7 @@ async def _fly(station: Station, settings: ServeSettings, parts: AsyncExitStack)
 
 async def _refused(_request: Request, exc: Exception) -> JSONResponse:
     """A command the session or the lease refused: its reason, with the status it names."""
-    assert isinstance(exc, CommandRefused | LeaseRefused)
+    assert isinstance(exc, CommandRefused | LeaseRefused | UnknownVehicle)
     return JSONResponse({"detail": exc.reason}, status_code=exc.status)
 
 
@@ -163,5 +208,7 @@ async def _flight_gone(_request: Request, exc: Exception) -> JSONResponse:
     return JSONResponse({"detail": str(exc)}, status_code=503)
 
 
-def _metadata(flight: FlightApi | None) -> Metadata:
-    return station_metadata() if flight is None else station_metadata(flight.status(), flight.params())
+def _metadata(station: Station) -> Metadata:
+    flight, vehicle = station.flight, station.vehicle
+    meta = station_metadata() if flight is None else station_metadata(flight.status(), flight.params())
+    return meta | {"vehicle": {"id": vehicle.id, "colour": vehicle.colour, "home_m": repr(vehicle.home_m)}}

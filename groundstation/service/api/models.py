@@ -133,6 +133,18 @@ class Problem(BaseModel):
     detail: str
 
 
+class FleetVehicleOut(Out):
+    """One of the station's vehicles: who it is, where its routes are, and how it stands."""
+
+    id: str = Field(description="stable across restarts: b1, b2, ... in the fleet's order")
+    colour: str = Field(description="its colour on every page, #rrggbb")
+    home_m: tuple[float, float] = Field(description="where it was set down, in the world's frame (m)")
+    path: str = Field(description="its routes: /api/v1/vehicles/{id}/... (the first's also at /api/v1/...)")
+    pilot: str | None = Field(description="who holds its lease")
+    status: VehicleOut | None = Field(  # type: ignore[valid-type]
+        description="its /vehicle; null while its flight process does not answer")
+
+
 class MissionRecord(BaseModel):
     id: str
     mission: Mission

@@ -1,17 +1,20 @@
-"""What the API process keeps: its own bus, onto which the flight process's traffic is published as
-it arrives (the recorder and the WebSocket clients subscribe there), the recent session events,
-the pilot lease, the mission store, and the client of the flight session."""
+"""What the API process keeps of each vehicle: its own bus, onto which the flight process's traffic
+is published as it arrives (the recorder and the WebSocket clients subscribe there), the recent
+session events, the pilot lease, the mission store, and the client of the flight session; and the
+fleet of them, one per vehicle, when the station flies several."""
 
 from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Iterator
 
 from groundstation.adapters.recorder.replay import Replay
 from groundstation.core.bus import Bus
 from groundstation.core.config import ServeSettings
 from groundstation.core.mission.model import Mission
 from groundstation.core.mission.store import MissionStore
+from groundstation.core.vehicles import Vehicle, vehicle_of
 from groundstation.service.api.jobs import Jobs
 from groundstation.service.api.lease import Lease
 from groundstation.service.session.boundary import FlightApi
@@ -23,8 +26,9 @@ EVENT_HISTORY = 500
 
 
 class Station:
-    def __init__(self, settings: ServeSettings) -> None:
+    def __init__(self, settings: ServeSettings, vehicle: Vehicle | None = None) -> None:
         self.settings = settings
+        self.vehicle = vehicle or vehicle_of(1, settings.session.home_m)
         self.bus = Bus()
         self.lease = Lease()
         self.store = MissionStore(settings.data_dir / "missions")
@@ -69,3 +73,37 @@ class Station:
         state = last.to_state if last else SessionState.DISCONNECTED
         self.bus.publish(SessionEvent(t_ns=time.monotonic_ns(), from_state=state, to_state=state, reason=reason, by=by,
                                       kind=kind, severity=severity_of(kind, state, reason)))
+
+
+class UnknownVehicle(LookupError):
+    """A vehicle id the fleet has not: the API answers 404 with `reason`."""
+
+    def __init__(self, vehicle_id: str, known: list[str]) -> None:
+        self.reason = f"no vehicle {vehicle_id!r} on this station (it flies {', '.join(known)})"
+        self.status = 404
+        super().__init__(self.reason)
+
+
+class Fleet:
+    """The stations of the fleet's vehicles, in order. The first answers the routes that name no
+    vehicle (`/api/v1/vehicle`), as a single vehicle's station always has; the mission store is
+    one directory that all of them share."""
+
+    def __init__(self, stations: list[Station]) -> None:
+        self._stations = {s.vehicle.id: s for s in stations}
+        self.first = stations[0]
+
+    def __iter__(self) -> Iterator[Station]:
+        return iter(self._stations.values())
+
+    def __len__(self) -> int:
+        return len(self._stations)
+
+    def get(self, vehicle_id: str | None) -> Station:
+        """The vehicle's station; None: the first's. UnknownVehicle names an id it has not."""
+        if vehicle_id is None:
+            return self.first
+        try:
+            return self._stations[vehicle_id]
+        except KeyError:
+            raise UnknownVehicle(vehicle_id, list(self._stations)) from None

@@ -31,11 +31,12 @@ FAULT_RATE_HZ = 10.0  # FaultStatus between changes (a change goes out at once)
 
 class ControlLoop:
     def __init__(self, bus: Bus, link: VehicleLink, core: FlightCore | None = None, detector: str = "beavis",
-                 params: FlightParams | None = None) -> None:
+                 params: FlightParams | None = None, home_m: tuple[float, float] = (0.0, 0.0)) -> None:
         self.bus = bus
         self.link = link
         self.core = core or FlightCore(1, detector=detector, shadows=tuple(d for d in DETECTORS if d != detector),
                                        params=params)
+        self.core.start_at(0, *home_m)
         self.detector = detector
         self.ticks = 0
         self.send_errors = 0

@@ -60,13 +60,13 @@ class Machine:
         self.fence = DEFAULT_FENCE
         # The world's roofs the station was given (`--world`; checked by the CLI), as a map shows them.
         self.roofs: tuple[RoofOutline, ...] = () if cfg.world is None else outlines(load(cfg.world))
-        self.recovery: Vec3 = (0.0, 0.0, 1.0)
+        self.recovery: Vec3 = (*cfg.home_m, 1.0)
         self.recover_spin = True  # the mission's `fault_recovery`
         self.faults: list[FaultRecord] = []
         self.flight = FlightTimes()
         self.battery = _UNKNOWN_BATTERY
         # The vehicle as last estimated, and the counts of ticks the parts judge it by.
-        self.pos: Vec3 = (0.0, 0.0, 0.0)
+        self.pos: Vec3 = (*cfg.home_m, 0.0)
         self.yaw = 0.0
         self.sep = 0.0
         self.rest_ticks = 0  # consecutive ticks at rest on the floor

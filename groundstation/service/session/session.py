@@ -67,7 +67,8 @@ class Session(Machine):
             if self.cfg.link == "sim":
                 cfg = self.cfg
                 self.emulator = Emulator(self.run_dir, seed=cfg.seed, battery_pct=cfg.sim_battery_pct,
-                                         thermal=cfg.sim_thermal, world=cfg.world, camera=cfg.sim_camera)
+                                         thermal=cfg.sim_thermal, world=cfg.world, camera=cfg.sim_camera,
+                                         home_m=cfg.home_m)
             self._connect(timeout_s)
             self._start_camera()
         except (LinkError, EmulatorError) as exc:
@@ -98,7 +99,8 @@ class Session(Machine):
             with self.lock:
                 self.go(S.DISCONNECTED, str(exc), "auto")
             raise
-        self.loop = ControlLoop(self.bus, self.link, detector=self.cfg.detector, params=self.cfg.params)
+        self.loop = ControlLoop(self.bus, self.link, detector=self.cfg.detector, params=self.cfg.params,
+                                home_m=self.cfg.home_m)
         self._found(uri)
 
     def _found(self, uri: str) -> None:

@@ -15,5 +15,6 @@ ERRORS: dict[int | str, dict[str, Any]] = {code: {"model": Problem} for code in 
 
 
 def router(tag: str) -> APIRouter:
-    """A router of the /api/v1 resources tagged `tag`, every call behind the bearer token."""
-    return APIRouter(prefix=V1, tags=[tag], dependencies=[Depends(auth)], responses=ERRORS)
+    """A router of the resources tagged `tag`, every call behind the bearer token: served under
+    /api/v1, and a vehicle's also under /api/v1/vehicles/{vehicle_id} (service.py mounts them)."""
+    return APIRouter(tags=[tag], dependencies=[Depends(auth)], responses=ERRORS)

@@ -10,13 +10,12 @@ from typing import Any
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
-from groundstation.service.api.deps import ws_authorized
+from groundstation.service.api.deps import station_of, ws_authorized
 from groundstation.service.api.lease import LeaseRefused
-from groundstation.service.api.routers import V1
-from groundstation.service.api.station import Station
+from groundstation.service.api.station import Station, UnknownVehicle
 from protocols.messages import TOPICS, LinkEvent, SessionEvent, as_json, to_jsonable
 
-routes = APIRouter(prefix=V1)
+routes = APIRouter()
 EVENTS = (SessionEvent, LinkEvent)  # delivered whole, never decimated
 
 
@@ -33,7 +32,7 @@ def _refusal(topics: str, rate_hz: float) -> str | None:
 @routes.websocket("/ws")
 async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: str | None = None,
                  lease_id: str | None = None) -> None:
-    """Messages {"topic", "data"} of the topics asked for (comma-separated; empty: all but the front
+    """Messages {"topic", "vehicle", "data"} of the topics asked for (comma-separated; empty: all but the front
     camera's frames, /camera/front/frame, whose JPEG comes base64-encoded to whoever names it:
     `AS_JSON`), each at
     most rate_hz (1..100); session and link events arrive whole and at once. With `lease_id` (the
@@ -43,7 +42,11 @@ async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: 
     if not ws_authorized(ws, token):
         await ws.close(code=4401, reason="missing or wrong bearer token")
         return
-    station: Station = ws.app.state.station
+    try:
+        station = station_of(ws)
+    except UnknownVehicle as exc:
+        await ws.close(code=4404, reason=exc.reason)
+        return
     refused = _refusal(topics, rate_hz)
     if lease_id is not None and not _holds(station, lease_id):
         refused = "lease_id is not the current pilot lease"
@@ -74,7 +77,7 @@ async def stream(ws: WebSocket, topics: str = "", rate_hz: float = 10.0, token: 
                 return
             wake.clear()
             for t, m in sub.take():
-                await ws.send_json({"topic": t, "data": to_jsonable(m)})
+                await ws.send_json({"topic": t, "vehicle": station.vehicle.id, "data": to_jsonable(m)})
     except (WebSocketDisconnect, RuntimeError):
         pass
     finally:

@@ -15,7 +15,7 @@ from starlette.websockets import WebSocket
 
 from groundstation.core.config import ServeSettings, SessionConfig
 from groundstation.service.api.routers.stream import stream
-from groundstation.service.api.station import Station
+from groundstation.service.api.station import Fleet, Station
 from protocols.messages import SessionEvent
 from protocols.states import EventKind, SessionState, Severity
 
@@ -43,7 +43,7 @@ def test_an_event_published_as_the_handshake_goes_out_is_streamed(tmp_path: Path
                 await inbox.put({"type": "websocket.disconnect", "code": 1000})
 
         scope = {"type": "websocket", "path": "/api/v1/ws", "headers": [], "query_string": b"",
-                 "app": SimpleNamespace(state=SimpleNamespace(station=station))}
+                 "app": SimpleNamespace(state=SimpleNamespace(fleet=Fleet([station])))}
         ws = WebSocket(scope, inbox.get, send)
         await asyncio.wait_for(stream(ws, topics="/session/event"), timeout=5.0)
 

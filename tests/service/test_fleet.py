@@ -1,0 +1,96 @@
+"""A fleet on one station (`serve --vehicles 3`): three emulated vehicles, each its own emulator,
+link, flight process, lease and logs, flying three missions at once and landing; the routes of an
+unknown vehicle and of one whose lease another pilot holds refused by name."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+from mcap.reader import make_reader
+
+from tests.missions import SHORT
+from tests.stations import Pilot, cli, served
+
+
+def _moved(mission: dict[str, Any], dx: float, dy: float) -> dict[str, Any]:
+    """The mission flown from a home at (dx, dy) instead of the origin."""
+    m = copy.deepcopy(mission)
+    m["geofence"]["min"][:2] = [m["geofence"]["min"][0] + dx, m["geofence"]["min"][1] + dy]
+    m["geofence"]["max"][:2] = [m["geofence"]["max"][0] + dx, m["geofence"]["max"][1] + dy]
+    m["recovery"][:2] = [m["recovery"][0] + dx, m["recovery"][1] + dy]
+    for wp in m["waypoints"]:
+        wp["x"], wp["y"] = wp["x"] + dx, wp["y"] + dy
+    return m
+
+
+def _vehicle_of(log: Path) -> dict[str, str]:
+    with open(log, "rb") as f:
+        return next(m.metadata for m in make_reader(f).iter_metadata() if m.name == "vehicle")
+
+
+@pytest.mark.alone  # (three emulators and three flight processes: the machine's two cores)
+def test_three_vehicles_fly_three_missions_at_once_and_land(tmp_path: Path) -> None:
+    with served(tmp_path, "--vehicles", "3", "--sim-thermal", "off") as (url, _):
+        fleet = httpx.get(url + "/api/v1/vehicles").json()
+        assert [v["id"] for v in fleet] == ["b1", "b2", "b3"]
+        assert len({v["colour"] for v in fleet}) == 3
+        assert len({v["status"]["link"]["uri"] for v in fleet}) == 3  # (each its own emulator, its own link)
+        assert [v["home_m"] for v in fleet] == [[0.0, 0.0], [0.0, 1.5], [0.0, 3.0]]
+        pilots = [Pilot(url, f"pilot {v['id']}", vehicle=v["id"]) for v in fleet]
+        for p, v in zip(pilots, fleet, strict=True):  # each set down at its home, and estimated there
+            assert math.dist(p.truth()["position_m"][:2], v["home_m"]) < 0.01
+            assert math.dist(p.status()["position_m"][:2], v["home_m"]) < 0.05
+
+        missions = [p.ready(_moved(SHORT, *v["home_m"])) for p, v in zip(pilots, fleet, strict=True)]
+        with pilots[1].stream("/flight/state", rate_hz=5) as ws:  # (every message names its vehicle)
+            assert {json.loads(ws.recv(timeout=10))["vehicle"] for _ in range(3)} == {"b2"}
+        for p, mid in zip(pilots, missions, strict=True):
+            assert p.ok("POST", "/commands/start", json={"mission_id": mid})["state"] == "mission"
+        together = 0
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            states = [p.status()["state"] for p in pilots]
+            together = max(together, sum(s in ("mission", "returning", "landing") for s in states))
+            if all(s == "landed" for s in states):
+                break
+            time.sleep(0.5)
+        assert states == ["landed"] * 3, states
+        assert together == 3  # (all three in the air at once)
+        last = SHORT["waypoints"][-1]
+        for p, v in zip(pilots, fleet, strict=True):  # each landed at its own mission's end, in truth
+            end = (v["home_m"][0] + last["x"], v["home_m"][1] + last["y"])
+            assert math.dist(p.truth()["position_m"][:2], end) <= 0.3, (v["id"], p.truth())
+            assert not p.status()["faults"]
+
+        first, other = pilots[0], pilots[1]
+        assert first.ok("GET", "/vehicle")["link"]["uri"] == httpx.get(url + "/api/v1/vehicle").json()["link"]["uri"]
+        taken = first.http.post(url + "/api/v1/vehicles/b2/lease", json={"pilot": "pilot b1"})
+        assert taken.status_code == 409 and "pilot b2" in taken.json()["detail"]  # (b2's lease is held)
+        wrong = httpx.post(url + "/api/v1/vehicles/b2/commands/arm",
+                           headers={"X-Lease-Id": first.http.headers["X-Lease-Id"]})
+        assert wrong.status_code == 403, wrong.text
+        unknown = httpx.get(url + "/api/v1/vehicles/b9/vehicle")
+        assert unknown.status_code == 404 and "b9" in unknown.json()["detail"], unknown.text
+        assert other.status()["state"] == "landed"
+
+    for k, v in enumerate(fleet):  # a flight file per vehicle, in its own directory, naming its vehicle
+        logs = tmp_path / "logs" / ("" if k == 0 else v["id"])
+        flights = [f for f in logs.glob("*.mcap") if "ground" not in f.name]
+        assert flights, sorted(logs.iterdir())
+        assert all(_vehicle_of(f)["id"] == v["id"] for f in flights)
+
+
+@pytest.mark.parametrize(("args", "named"), [(("--vehicles", "9"), "1..8"), (("--vehicles", "0"), "1..8"),
+                                             (("--vehicles", "2", "--link", "radio://0/80/250K"), "radio://0/80/250K"),
+                                             (("--vehicles", "2", "--foxglove-port", "0"), "--foxglove-port")])
+def test_a_fleet_the_station_cannot_fly_is_refused_by_name_before_anything_starts(tmp_path: Path, args, named) -> None:
+    done = cli("serve", "--port", "0", "--data-dir", str(tmp_path), *args)
+    assert done.returncode != 0 and named in done.stderr, done.stderr
+    assert not (tmp_path / "run").exists()  # (no vehicle started)
