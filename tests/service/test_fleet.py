@@ -7,6 +7,8 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
+import signal
 import time
 from pathlib import Path
 from typing import Any
@@ -15,8 +17,9 @@ import httpx
 import pytest
 from mcap.reader import make_reader
 
-from tests.missions import SHORT
-from tests.stations import Pilot, cli, served
+from tests.missions import MISSION5, SHORT
+from tests.stations import Pilot, cli, follow, is_event, served
+from tests.waiting import eventually
 
 
 def _moved(mission: dict[str, Any], dx: float, dy: float) -> dict[str, Any]:
@@ -85,6 +88,37 @@ def test_three_vehicles_fly_three_missions_at_once_and_land(tmp_path: Path) -> N
         flights = [f for f in logs.glob("*.mcap") if "ground" not in f.name]
         assert flights, sorted(logs.iterdir())
         assert all(_vehicle_of(f)["id"] == v["id"] for f in flights)
+
+
+@pytest.mark.alone  # (as above)
+def test_one_vehicles_flight_process_killed_comes_back_while_the_others_fly_on(tmp_path: Path) -> None:
+    with served(tmp_path, "--vehicles", "3", "--sim-thermal", "off") as (url, _):
+        fleet = httpx.get(url + "/api/v1/vehicles").json()
+        pilots = [Pilot(url, f"pilot {v['id']}", vehicle=v["id"]) for v in fleet]
+        flying = [(p, p.ready(_moved(MISSION5, *v["home_m"]))) for k, (p, v) in enumerate(zip(pilots, fleet,
+                                                                                               strict=True)) if k != 1]
+        hit = pilots[1]
+        hit.wait_calibrated()
+        hit.ok("POST", "/commands/arm")
+        hit.ok("POST", "/commands/takeoff", json={"height_m": 1.0})
+        for p, mid in flying:
+            p.ok("POST", "/commands/start", json={"mission_id": mid})
+        eventually(lambda: hit.status()["position_m"][2] >= 0.8, 20, "b2 up", every_s=0.2)
+        flight_file = tmp_path / "data" / "fleet" / "b2" / "run" / "flight.json"
+        killed = json.loads(flight_file.read_text())["pid"]
+        with hit.stream("/session/event", rate_hz=20) as events:
+            os.kill(killed, signal.SIGKILL)
+            follow(events, lambda m: is_event(m, to_state="holding")
+                   and "found the vehicle in the air" in m["data"]["reason"], 10)
+        assert json.loads(flight_file.read_text())["pid"] != killed
+        assert hit.status()["state"] == "holding"
+        for p, _mid in flying:  # (the others undisturbed: their missions flown whole, no link lost)
+            eventually(lambda p=p: p.status()["state"] == "landed", 120, "landed", every_s=0.5)
+            events = p.ok("GET", "/events?limit=500")
+            assert not [e for e in events if "link lost" in e["reason"] or e["kind"] == "station"], events
+            assert sum("reached waypoint" in e["reason"] for e in events) == len(MISSION5["waypoints"])
+        assert hit.ok("POST", "/commands/land")["state"] == "landing"  # (its lease kept through the crash)
+        eventually(lambda: hit.status()["state"] == "landed", 40, "b2 landed", every_s=0.2)
 
 
 @pytest.mark.parametrize(("args", "named"), [(("--vehicles", "9"), "1..8"), (("--vehicles", "0"), "1..8"),
