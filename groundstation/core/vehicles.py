@@ -14,7 +14,7 @@ from groundstation.core.config import ServeSettings
 VEHICLES_MAX = 8  # emulated vehicles on one station (each a flight process and an emulator)
 # Tableau's ten colours less the two a pale or a dark scene would hide (grey, olive): tell-apart on a map.
 COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
-HOME_SPACING_M = 1.5  # the emulated fleet set down in a row along y: a 0.61 m balloon and room between
+HOME_SPACING_M = 2.0  # the emulated fleet set down in a row along y: two balloons and the separation between
 
 
 @dataclass(frozen=True)

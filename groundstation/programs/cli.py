@@ -254,7 +254,7 @@ def _add_service(sub: Any) -> None:
     v.add_argument("--open", action="store_true", help="also open the browser at the station's URL")
     v.add_argument("--vehicles", type=int, default=1, metavar="N",
                    help=f"fly N emulated vehicles (1..{VEHICLES_MAX}; with --link sim), each its own emulator, "
-                   "flight process, lease and logs, set down 1.5 m apart: GET /api/v1/vehicles lists them, "
+                   "flight process, lease and logs, set down 2 m apart: GET /api/v1/vehicles lists them, "
                    "/api/v1/vehicles/ID/... are each one's routes (the browser UI shows the first)")
     v.add_argument("--foxglove-port", type=int, default=None, metavar="PORT",
                    help="also serve the live topics to Foxglove or Lichtblick over the Foxglove WebSocket protocol "

@@ -1,6 +1,8 @@
 """A fleet on one station (`serve --vehicles 3`): three emulated vehicles, each its own emulator,
-link, flight process, lease and logs, flying three missions at once and landing; the routes of an
-unknown vehicle and of one whose lease another pilot holds refused by name."""
+link, flight process, lease and logs, flying three missions at once and landing; a mission that
+would fly over another vehicle refused before it starts; the routes of an unknown vehicle and of
+one whose lease another pilot holds refused by name; one vehicle's flight process killed while the
+others fly on."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ import math
 import os
 import signal
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +36,10 @@ def _moved(mission: dict[str, Any], dx: float, dy: float) -> dict[str, Any]:
     return m
 
 
+def _in(pilot: Pilot, state: str) -> bool:
+    return pilot.status()["state"] == state
+
+
 def _vehicle_of(log: Path) -> dict[str, str]:
     with open(log, "rb") as f:
         return next(m.metadata for m in make_reader(f).iter_metadata() if m.name == "vehicle")
@@ -45,13 +52,18 @@ def test_three_vehicles_fly_three_missions_at_once_and_land(tmp_path: Path) -> N
         assert [v["id"] for v in fleet] == ["b1", "b2", "b3"]
         assert len({v["colour"] for v in fleet}) == 3
         assert len({v["status"]["link"]["uri"] for v in fleet}) == 3  # (each its own emulator, its own link)
-        assert [v["home_m"] for v in fleet] == [[0.0, 0.0], [0.0, 1.5], [0.0, 3.0]]
+        assert [v["home_m"] for v in fleet] == [[0.0, 0.0], [0.0, 2.0], [0.0, 4.0]]
         pilots = [Pilot(url, f"pilot {v['id']}", vehicle=v["id"]) for v in fleet]
         for p, v in zip(pilots, fleet, strict=True):  # each set down at its home, and estimated there
             assert math.dist(p.truth()["position_m"][:2], v["home_m"]) < 0.01
             assert math.dist(p.status()["position_m"][:2], v["home_m"]) < 0.05
 
         missions = [p.ready(_moved(SHORT, *v["home_m"])) for p, v in zip(pilots, fleet, strict=True)]
+        over_b2 = copy.deepcopy(SHORT) | {"waypoints": [{"x": 0.0, "y": 2.0, "z": 0.8, "hold_s": 1.0}],
+                                          "geofence": {"min": [-2.0, -2.0, 0.0], "max": [2.0, 3.0, 2.5]}}
+        refused = pilots[0].http.post("/commands/start", json={"mission_id": pilots[0].upload(over_b2)})
+        assert refused.status_code == 422 and "b1 and b2" in refused.json()["detail"], refused.text
+        assert pilots[0].status()["state"] == "armed"  # (refused before the session was asked)
         with pilots[1].stream("/flight/state", rate_hz=5) as ws:  # (every message names its vehicle)
             assert {json.loads(ws.recv(timeout=10))["vehicle"] for _ in range(3)} == {"b2"}
         for p, mid in zip(pilots, missions, strict=True):
@@ -113,7 +125,7 @@ def test_one_vehicles_flight_process_killed_comes_back_while_the_others_fly_on(t
         assert json.loads(flight_file.read_text())["pid"] != killed
         assert hit.status()["state"] == "holding"
         for p, _mid in flying:  # (the others undisturbed: their missions flown whole, no link lost)
-            eventually(lambda p=p: p.status()["state"] == "landed", 120, "landed", every_s=0.5)
+            eventually(partial(_in, p, "landed"), 120, "landed", every_s=0.5)
             events = p.ok("GET", "/events?limit=500")
             assert not [e for e in events if "link lost" in e["reason"] or e["kind"] == "station"], events
             assert sum("reached waypoint" in e["reason"] for e in events) == len(MISSION5["waypoints"])

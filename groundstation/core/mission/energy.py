@@ -75,7 +75,7 @@ class EnergyEstimate:
     frames: int = 0  # the thermal frames its surveys are planned to take (one a trigger distance)
 
 
-def _leg_time_s(dist: float, speed: float, accel: float) -> float:
+def leg_time_s(dist: float, speed: float, accel: float) -> float:
     """A setpoint that moves at `speed` and plans to stop with `accel` (the controller's carrot)."""
     if dist <= 0.0:
         return 0.0
@@ -87,7 +87,7 @@ def _leg_time_s(dist: float, speed: float, accel: float) -> float:
 TERRAIN_STEP_M = 0.05  # the floor sampled this often along a terrain-following leg
 
 
-def _floor_m(roofs: Sequence[RoofOutline], x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def floor_m(roofs: Sequence[RoofOutline], x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """The known roofs' heights under the points (the floor's 0 elsewhere)."""
     h = np.zeros_like(x)
     for r in roofs:
@@ -101,7 +101,7 @@ def _terrain_m(roofs: Sequence[RoofOutline], a: tuple[float, float], b: tuple[fl
     if not roofs:
         return 0.0, 0.0
     k = max(2, math.ceil(math.dist(a, b) / TERRAIN_STEP_M) + 1)
-    steps = np.diff(_floor_m(roofs, np.linspace(a[0], b[0], k), np.linspace(a[1], b[1], k)))
+    steps = np.diff(floor_m(roofs, np.linspace(a[0], b[0], k), np.linspace(a[1], b[1], k)))
     return float(steps[steps > 0].sum()), float(-steps[steps < 0].sum())
 
 
@@ -116,7 +116,7 @@ def mission_features(mission: Mission, profile: EnergyProfile | None = None,
                        "waypoints", "lateral_m", "survey_s", "terrain_climb_m", "terrain_descent_m"), 0.0)
     route = mission.route()
     wp0 = route[0]
-    f["travel_s"] += _leg_time_s(wp0.z - start[2], p.climb_speed_mps, p.brake_accel_mps2)
+    f["travel_s"] += leg_time_s(wp0.z - start[2], p.climb_speed_mps, p.brake_accel_mps2)
     f["climb_m"] += max(0.0, wp0.z - start[2])
     pos, yaw = (start[0], start[1], wp0.z), 0.0
     for w in route:
@@ -128,8 +128,8 @@ def mission_features(mission: Mission, profile: EnergyProfile | None = None,
             f["terrain_climb_m"] += up
             f["terrain_descent_m"] += down
         t_on = max(
-            _leg_time_s(lateral, w.speed_mps, p.brake_accel_mps2),
-            _leg_time_s(abs(dz), p.climb_speed_mps, p.brake_accel_mps2),
+            leg_time_s(lateral, w.speed_mps, p.brake_accel_mps2),
+            leg_time_s(abs(dz), p.climb_speed_mps, p.brake_accel_mps2),
         )
         f["survey_s" if w.follow_terrain else "travel_s"] += t_on
         f["rest_s"] += t_on * (1.0 / cap - 1.0)
@@ -146,7 +146,7 @@ def mission_features(mission: Mission, profile: EnergyProfile | None = None,
         pos = (w.x, w.y, w.z)
     if mission.on_complete == "return":
         back = math.dist(pos[:2], mission.recovery[:2])
-        f["travel_s"] += _leg_time_s(back, RETURN_SPEED_MPS, p.brake_accel_mps2)
+        f["travel_s"] += leg_time_s(back, RETURN_SPEED_MPS, p.brake_accel_mps2)
         f["lateral_m"] += back
         f["waypoints"] += 1.0
         pos = mission.recovery

@@ -24,6 +24,14 @@ def get_station(request: Request) -> Station:
     return station_of(request)
 
 
+def get_fleet(request: Request) -> Fleet:
+    fleet: Fleet = request.app.state.fleet
+    return fleet
+
+
+FleetDep = Annotated[Fleet, Depends(get_fleet)]
+
+
 StationDep = Annotated[Station, Depends(get_station)]
 
 

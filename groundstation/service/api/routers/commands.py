@@ -2,7 +2,8 @@
 (`protocols.commands`), and the pre-flight checklist. A command the session's state does not allow
 is answered 409, naming the states it needs; so is an arm with a red item on the checklist,
 naming the item. Two commands do something here before the session does: arm reads the
-checklist, start fetches the stored mission; every other row is a generated route."""
+checklist, start fetches the stored mission and checks it against the fleet's traffic; every
+other row is a generated route."""
 
 from __future__ import annotations
 
@@ -16,12 +17,13 @@ from pydantic import BaseModel
 
 from groundstation.core.mission.energy import EnergyEstimate
 from groundstation.core.state_table import CommandRefused
-from groundstation.service.api.deps import FlightApiDep, Pilot, StationDep
+from groundstation.service.api.deps import FleetDep, FlightApiDep, Pilot, StationDep
 from groundstation.service.api.models import CommandOut, PreflightOut, StartOut
 from groundstation.service.api.preflight import preflight
 from groundstation.service.api.routers import router
 from groundstation.service.api.routers.missions import stored
 from groundstation.service.api.station import Station
+from groundstation.service.api.traffic import refuse_conflicts
 from groundstation.service.session.boundary import FlightApi
 from protocols.commands import ARM, COMMANDS, START_MISSION, CommandSpec, StartIn
 from protocols.status import Preflight
@@ -54,8 +56,11 @@ def arm(flight: FlightApiDep, station: StationDep, by: Pilot, mission_id: str | 
     return done(flight)
 
 
-def start(body: StartIn, flight: FlightApiDep, station: StationDep, by: Pilot) -> StartOut:
-    check = flight.command(START_MISSION.name, by, mission=stored(station, body.mission_id),
+def start(body: StartIn, flight: FlightApiDep, station: StationDep, fleet: FleetDep, by: Pilot) -> StartOut:
+    mission = stored(station, body.mission_id)
+    if START_MISSION.name in flight.status().allowed_commands:  # (else the session says why not)
+        refuse_conflicts(fleet, station, mission)
+    check = flight.command(START_MISSION.name, by, mission=mission,
                            mission_id=body.mission_id, override_energy=body.override_energy)
     assert isinstance(check, EnergyEstimate)  # (what start_mission returns)
     return StartOut(ok=True, state=flight.status().state, detail=check.message, energy=dataclasses.asdict(check))
