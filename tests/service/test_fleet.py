@@ -2,7 +2,7 @@
 link, flight process, lease and logs, flying three missions at once and landing; a mission that
 would fly over another vehicle refused before it starts; the routes of an unknown vehicle and of
 one whose lease another pilot holds refused by name; one vehicle's flight process killed while the
-others fly on."""
+others fly on; the group commands, each vehicle by its own lease, and STOP ALL."""
 
 from __future__ import annotations
 
@@ -119,6 +119,7 @@ def test_one_vehicles_flight_process_killed_comes_back_while_the_others_fly_on(t
         flight_file = tmp_path / "data" / "fleet" / "b2" / "run" / "flight.json"
         killed = json.loads(flight_file.read_text())["pid"]
         with hit.stream("/session/event", rate_hz=20) as events:
+            killed_ns = time.monotonic_ns()
             os.kill(killed, signal.SIGKILL)
             follow(events, lambda m: is_event(m, to_state="holding")
                    and "found the vehicle in the air" in m["data"]["reason"], 10)
@@ -127,10 +128,21 @@ def test_one_vehicles_flight_process_killed_comes_back_while_the_others_fly_on(t
         for p, _mid in flying:  # (the others undisturbed: their missions flown whole, no link lost)
             eventually(partial(_in, p, "landed"), 120, "landed", every_s=0.5)
             events = p.ok("GET", "/events?limit=500")
-            assert not [e for e in events if "link lost" in e["reason"] or e["kind"] == "station"], events
+            since = [e for e in events if e["t_ns"] > killed_ns]  # (the same clock: CLOCK_MONOTONIC)
+            assert not [e for e in since if "link lost" in e["reason"] or e["kind"] == "station"], since
             assert sum("reached waypoint" in e["reason"] for e in events) == len(MISSION5["waypoints"])
-        assert hit.ok("POST", "/commands/land")["state"] == "landing"  # (its lease kept through the crash)
-        eventually(lambda: hit.status()["state"] == "landed", 40, "b2 landed", every_s=0.2)
+        group = url + "/api/v1/fleet/commands"
+        leases = [p.http.headers["X-Lease-Id"] for p in pilots]
+        refused = httpx.post(group + "/land", json={"vehicles": ["b2"]}, headers={"X-Lease-Id": leases[0]})
+        assert refused.status_code == 409 and refused.json()["results"][0]["status"] == 403  # (b1's lease, not b2's)
+        assert httpx.post(group + "/land", json={"vehicles": ["b7"]}).status_code == 404
+        landing = httpx.post(group + "/land", json={"vehicles": ["b2"]}, headers={"X-Lease-Id": leases[1]})
+        assert landing.status_code == 200, landing.text
+        assert landing.json()["results"][0]["state"] == "landing"  # (its lease kept)
+        stop_all = httpx.post(group + "/emergency_stop", headers={"X-Lease-Id": ",".join(leases)})
+        assert stop_all.status_code == 200, stop_all.text
+        assert [r["vehicle"] for r in stop_all.json()["results"]] == ["b1", "b2", "b3"]
+        assert all(p.status()["state"] == "emergency_stopped" for p in pilots)
 
 
 @pytest.mark.parametrize(("args", "named"), [(("--vehicles", "9"), "1..8"), (("--vehicles", "0"), "1..8"),

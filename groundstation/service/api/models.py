@@ -133,6 +133,25 @@ class Problem(BaseModel):
     detail: str
 
 
+class GroupIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    vehicles: list[str] | None = Field(None, description="the targets' ids; null or no body: every vehicle")
+
+
+class GroupResultOut(Out):
+    vehicle: str
+    ok: bool
+    status: int = Field(description="what the vehicle's own route would have answered")
+    state: str | None = Field(description="its state once carried out")
+    detail: str
+
+
+class GroupOut(Out):
+    ok: bool = Field(description="every target carried it out")
+    results: list[GroupResultOut]
+
+
 class FleetVehicleOut(Out):
     """One of the station's vehicles: who it is, where its routes are, and how it stands."""
 

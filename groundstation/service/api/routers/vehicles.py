@@ -1,17 +1,23 @@
 """The station's vehicles (`serve --vehicles N`): the list, each with its id, colour, home and
-status. Every vehicle's own routes are the single vehicle's under /api/v1/vehicles/{vehicle_id}."""
+status, and the group commands (land, return, emergency stop) for several at once. Every
+vehicle's own routes are the single vehicle's under /api/v1/vehicles/{vehicle_id}."""
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from collections.abc import Callable
+from typing import Annotated, Any
 
-from fastapi import Request
+from fastapi import Header, Request
+from fastapi.responses import JSONResponse
 
-from groundstation.service.api.models import FleetVehicleOut
+from groundstation.core.state_table import CommandRefused
+from groundstation.service.api.lease import LeaseRefused
+from groundstation.service.api.models import FleetVehicleOut, GroupIn, GroupOut
 from groundstation.service.api.routers import V1, router
 from groundstation.service.api.station import Fleet, Station
 from groundstation.service.session.boundary import FlightProcessError
+from protocols.commands import EMERGENCY_STOP, LAND, RETURN_HOME, CommandSpec
 
 routes = router("vehicles")
 VEHICLE_PATH = "/vehicles/{vehicle_id}"  # the prefix of a vehicle's own routes, after /api/v1
@@ -33,3 +39,53 @@ def vehicles(request: Request) -> list[dict[str, Any]]:
         out.append({"id": v.id, "colour": v.colour, "home_m": v.home_m, "path": f"{V1}/vehicles/{v.id}",
                     "pilot": None if holder is None else holder.pilot, "status": _status(station)})
     return out
+
+
+GROUP_COMMANDS = (LAND, RETURN_HOME, EMERGENCY_STOP)  # what a pilot asks of several vehicles at once
+# (module-level: the endpoints are made in a function, and their annotations are read from here)
+LeaseIds = Annotated[str | None, Header(description="the targets' pilot lease ids, comma-separated")]
+
+
+def _pilot_of(station: Station, lease_ids: list[str]) -> str:
+    """The pilot whose lease on this vehicle is among `lease_ids` (LeaseRefused otherwise)."""
+    refused = LeaseRefused("control needs the vehicle's pilot lease in X-Lease-Id", 403)
+    for lease_id in lease_ids:
+        try:
+            return station.lease.check(lease_id)
+        except LeaseRefused as exc:
+            refused = exc
+    raise refused
+
+
+def _one(station: Station, spec: CommandSpec, lease_ids: list[str]) -> dict[str, Any]:
+    """One vehicle's part of a group command: carried out, or why not (its status)."""
+    out: dict[str, Any] = {"vehicle": station.vehicle.id}
+    try:
+        by = _pilot_of(station, lease_ids)
+        if station.flight is None:
+            raise FlightProcessError("the flight session is not running")
+        station.flight.command(spec.name, by)
+        return out | {"ok": True, "status": 200, "state": station.flight.status().state, "detail": ""}
+    except (LeaseRefused, CommandRefused) as exc:
+        return out | {"ok": False, "status": exc.status, "state": None, "detail": exc.reason}
+    except FlightProcessError as exc:
+        return out | {"ok": False, "status": 503, "state": None, "detail": str(exc)}
+
+
+def _group(spec: CommandSpec) -> Callable[..., JSONResponse]:
+    def endpoint(request: Request, body: GroupIn | None = None, x_lease_id: LeaseIds = None) -> JSONResponse:
+        fleet: Fleet = request.app.state.fleet
+        targets = list(fleet) if body is None or body.vehicles is None else [fleet.get(v) for v in body.vehicles]
+        lease_ids = [x.strip() for x in (x_lease_id or "").split(",") if x.strip()]
+        results = [_one(station, spec, lease_ids) for station in targets]  # (every one tried, whatever the others did)
+        ok = all(r["ok"] for r in results)
+        return JSONResponse({"ok": ok, "results": results}, status_code=200 if ok else 409)
+    return endpoint
+
+
+for _spec in GROUP_COMMANDS:
+    routes.add_api_route(
+        f"/fleet/commands/{_spec.path}", _group(_spec), methods=["POST"], name=f"fleet_{_spec.route_name}",
+        response_model=GroupOut, responses={409: {"model": GroupOut, "description": "a target refused: each named"}},
+        description=f"{_spec.help} Every vehicle named (all, without a body) whose pilot lease is among "
+        "X-Lease-Id's, each tried whatever the others did; 409 when one refused, each named with why.")
