@@ -285,7 +285,7 @@ class SessionEvent:
 
 ALARM_STATES = frozenset({SessionState.DISCONNECTED, SessionState.EMERGENCY_STOPPED, SessionState.FAULT_RECOVERY})
 WARNING_KINDS = frozenset({EventKind.FAULT, EventKind.BATTERY, EventKind.GEOFENCE, EventKind.LINK, EventKind.RECORDER,
-                           EventKind.TARGET, EventKind.SURVEY})  # (target: lost)
+                           EventKind.TARGET, EventKind.SURVEY, EventKind.TRAFFIC})  # (target: lost)
 ALARM_KINDS = frozenset({EventKind.GEOFENCE, EventKind.RECORDER, EventKind.STATION})
 
 

@@ -47,6 +47,7 @@ class EventKind(StrEnum):
     RECORDER = "recorder"  # the recorder stopped
     STATION = "station"  # the station's own trouble (the flight process died, came back)
     SURVEY = "survey"  # the live survey map stopped: what it could not do
+    TRAFFIC = "traffic"  # a fleet's vehicle waiting for another to pass, and going on
 
 
 class Severity(StrEnum):

@@ -145,6 +145,43 @@ def test_one_vehicles_flight_process_killed_comes_back_while_the_others_fly_on(t
         assert all(p.status()["state"] == "emergency_stopped" for p in pilots)
 
 
+@pytest.mark.alone  # (as above)
+def test_a_vehicle_on_a_mission_waits_for_one_that_took_off_into_its_way(tmp_path: Path) -> None:
+    """b2's mission passes 0.9 m from b1's home at 1 m up: clear while b1 stands on the floor (its
+    start is allowed), not once b1 has taken off there; b2 waits, then goes on when b1 has landed."""
+    with served(tmp_path, "--vehicles", "2", "--sim-thermal", "off") as (url, _):
+        b1, b2 = (Pilot(url, f"pilot {v}", vehicle=v) for v in ("b1", "b2"))
+        past_b1 = {"name": "past b1", "geofence": {"min": [-2.0, -1.0, 0.0], "max": [2.0, 3.0, 2.5]},
+                   "recovery": [0.0, 2.0, 1.0],
+                   "waypoints": [{"x": 0.0, "y": 2.0, "z": 1.0, "hold_s": 12.0, "speed_mps": 0.4},
+                                 {"x": 0.0, "y": 0.9, "z": 1.0, "hold_s": 1.0, "speed_mps": 0.4},
+                                 {"x": 0.0, "y": 2.0, "z": 1.0, "hold_s": 0.0, "speed_mps": 0.4}]}
+        mid = b2.ready(past_b1)
+        assert b2.ok("POST", "/commands/start", json={"mission_id": mid})["state"] == "mission"
+        b1.wait_calibrated()
+        b1.ok("POST", "/commands/arm")
+        b1.ok("POST", "/commands/takeoff", json={"height_m": 1.0})  # (into b2's way, after its start)
+        closest = math.inf
+
+        def waiting() -> bool:
+            nonlocal closest
+            closest = min(closest, math.dist(b1.truth()["position_m"], b2.truth()["position_m"]))
+            return any(e["kind"] == "traffic" and "waiting for b1" in e["reason"] for e in b2.ok("GET", "/events"))
+
+        eventually(waiting, 40, "b2 waiting for b1", every_s=0.2)
+        assert b2.status()["state"] == "holding"
+        for _ in range(10):  # (and stays away while b1 holds there)
+            waiting()
+            time.sleep(0.3)
+        b1.ok("POST", "/commands/land")
+        eventually(lambda: any(e["kind"] == "traffic" and "b1 has passed" in e["reason"]
+                               for e in b2.ok("GET", "/events")), 30, "b2 going on", every_s=0.2)
+        eventually(partial(_in, b2, "landed"), 60, "b2's mission flown", every_s=0.5)
+        reached = [e["reason"] for e in b2.ok("GET", "/events?limit=500") if "reached waypoint" in e["reason"]]
+        assert len(reached) == 3, reached
+        assert closest >= 1.0, closest  # (the separation, in truth, 1.01 m less what the estimates err)
+
+
 @pytest.mark.parametrize(("args", "named"), [(("--vehicles", "9"), "1..8"), (("--vehicles", "0"), "1..8"),
                                              (("--vehicles", "2", "--link", "radio://0/80/250K"), "radio://0/80/250K"),
                                              (("--vehicles", "2", "--foxglove-port", "0"), "--foxglove-port")])

@@ -93,9 +93,10 @@ class Conflict:
                 f"{name_b} at ({bx:.1f}, {by:.1f}, {bz:.1f}) m")
 
 
-def first_conflict(a: Track, b: Track, min_m: float) -> Conflict | None:
-    """Where and when the two tracks first come within `min_m` of each other, else None."""
-    end = max(float(a.t_s[-1]), float(b.t_s[-1]))
+def first_conflict(a: Track, b: Track, min_m: float, horizon_s: float = math.inf) -> Conflict | None:
+    """Where and when the two tracks first come within `min_m` of each other (within `horizon_s`
+    from now), else None."""
+    end = min(max(float(a.t_s[-1]), float(b.t_s[-1])), horizon_s)
     t = np.arange(0.0, end + STEP_S, STEP_S)
     pa, pb = a.at(t), b.at(t)
     d = np.linalg.norm(pa - pb, axis=1)

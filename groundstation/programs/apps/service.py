@@ -49,6 +49,7 @@ from groundstation.service.api.routers import (
 )
 from groundstation.service.api.routers.vehicles import VEHICLE_PATH
 from groundstation.service.api.station import Fleet, Station, UnknownVehicle
+from groundstation.service.api.traffic import TrafficMonitor
 from groundstation.service.session.boundary import FlightApi, FlightProcessError
 from groundstation.service.session.process import FlightClient, FlightProcess
 from groundstation.service.ui import relay
@@ -73,6 +74,9 @@ def create_app(settings: ServeSettings, vehicles: int = 1) -> FastAPI:
                     parts.push_async_callback(asyncio.to_thread, survey.close)
             app.state.foxglove_url = _bridge(station, settings, parts)
             status = await _fly_all(fleet, parts)
+            if len(fleet) > 1:
+                traffic = TrafficMonitor(fleet)
+                parts.push_async_callback(asyncio.to_thread, traffic.close)
             app.state.vehicle_uri = status.link.uri
             app.state.camera_uri = status.camera_uri
             app.state.vehicle_connected = status.link.connected or status.replay

@@ -36,6 +36,7 @@ class Station:
         self.events: deque[SessionEvent] = deque(maxlen=EVENT_HISTORY)
         self.flight: FlightApi | None = None  # set once the flight process answers
         self.replay: Replay | None = None  # set when the "flight" is a replay of a log
+        self.mission_started_ns: int | None = None  # when its mission last started: in traffic, the later waits
         # The world's roofs as the station started with them: a world file edited (or broken) later
         # changes nothing the station says of the flight it was started for.
         world = settings.session.world

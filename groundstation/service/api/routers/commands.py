@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -62,6 +63,7 @@ def start(body: StartIn, flight: FlightApiDep, station: StationDep, fleet: Fleet
         refuse_conflicts(fleet, station, mission)
     check = flight.command(START_MISSION.name, by, mission=mission,
                            mission_id=body.mission_id, override_energy=body.override_energy)
+    station.mission_started_ns = time.monotonic_ns()
     assert isinstance(check, EnergyEstimate)  # (what start_mission returns)
     return StartOut(ok=True, state=flight.status().state, detail=check.message, energy=dataclasses.asdict(check))
 
