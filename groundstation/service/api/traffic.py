@@ -42,8 +42,8 @@ def _track(station: Station) -> Track:
         status = None
     if status is None:
         raise CommandRefused(f"{station.vehicle.id} does not answer: where it flies is unknown", 503)
-    rest = _rest(station, status) if status.state == SessionState.MISSION else None
-    return rest or held(status.position_m)
+    return _where(station, status)
+
 
 LOOK_AHEAD_S = 3.0  # a vehicle waits when it would come too close within this: 1.5 m at 0.5 m/s
 EVERY_S = 0.25  # the fleet's traffic judged this often
@@ -95,8 +95,7 @@ class TrafficMonitor:
         vid = station.vehicle.id
         min_m = min_separation_m(station.settings.balloon_diameter_m)
         for other, other_status in ahead:
-            track = _rest(other, other_status) if other_status.state == SessionState.MISSION else None
-            conflict = first_conflict(mine, track or held(other_status.position_m), min_m, LOOK_AHEAD_S)
+            conflict = first_conflict(mine, _where(other, other_status), min_m, LOOK_AHEAD_S)
             if conflict is None:
                 continue
             if vid not in self.waiting and status.state == SessionState.MISSION:
@@ -110,6 +109,12 @@ class TrafficMonitor:
             assert station.flight is not None
             station.flight.command("resume", "traffic")
             station.note(f"{self.waiting.pop(vid)} has passed: going on", "traffic", EventKind.TRAFFIC)
+
+
+def _where(station: Station, status: VehicleSnapshot) -> Track:
+    """Where a vehicle will be: the rest of the mission it flies, or where it is."""
+    rest = _rest(station, status) if status.state == SessionState.MISSION else None
+    return rest or held(status.position_m)
 
 
 def _rest(station: Station, status: VehicleSnapshot) -> Track | None:
