@@ -25,14 +25,15 @@ from tests.stations import Pilot, cli, follow, is_event, served
 from tests.waiting import eventually
 
 
-def _moved(mission: dict[str, Any], dx: float, dy: float) -> dict[str, Any]:
-    """The mission flown from a home at (dx, dy) instead of the origin."""
+def _moved(mission: dict[str, Any], dx: float, dy: float, flip: float = 1.0) -> dict[str, Any]:
+    """The mission flown from a home at (dx, dy) instead of the origin (`flip` -1: mirrored in y)."""
     m = copy.deepcopy(mission)
-    m["geofence"]["min"][:2] = [m["geofence"]["min"][0] + dx, m["geofence"]["min"][1] + dy]
-    m["geofence"]["max"][:2] = [m["geofence"]["max"][0] + dx, m["geofence"]["max"][1] + dy]
-    m["recovery"][:2] = [m["recovery"][0] + dx, m["recovery"][1] + dy]
+    lo, hi = m["geofence"]["min"], m["geofence"]["max"]
+    lo[1], hi[1] = sorted((flip * lo[1], flip * hi[1]))
+    lo[:2], hi[:2] = [lo[0] + dx, lo[1] + dy], [hi[0] + dx, hi[1] + dy]
+    m["recovery"][:2] = [m["recovery"][0] + dx, flip * m["recovery"][1] + dy]
     for wp in m["waypoints"]:
-        wp["x"], wp["y"] = wp["x"] + dx, wp["y"] + dy
+        wp["x"], wp["y"] = wp["x"] + dx, flip * wp["y"] + dy
     return m
 
 
@@ -107,8 +108,10 @@ def test_one_vehicles_flight_process_killed_comes_back_while_the_others_fly_on(t
     with served(tmp_path, "--vehicles", "3", "--sim-thermal", "off") as (url, _):
         fleet = httpx.get(url + "/api/v1/vehicles").json()
         pilots = [Pilot(url, f"pilot {v['id']}", vehicle=v["id"]) for v in fleet]
-        flying = [(p, p.ready(_moved(MISSION5, *v["home_m"]))) for k, (p, v) in enumerate(zip(pilots, fleet,
-                                                                                               strict=True)) if k != 1]
+        # (b1's mirrored, away from b2 in the air between them: the traffic would make it wait for b2)
+        homes = [(float(v["home_m"][0]), float(v["home_m"][1])) for v in fleet]
+        flying = [(pilots[k], pilots[k].ready(_moved(MISSION5, homes[k][0], homes[k][1], flip)))
+                  for k, flip in ((0, -1.0), (2, 1.0))]
         hit = pilots[1]
         hit.wait_calibrated()
         hit.ok("POST", "/commands/arm")

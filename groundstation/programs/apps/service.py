@@ -85,7 +85,7 @@ def create_app(settings: ServeSettings, vehicles: int = 1) -> FastAPI:
 
                 view = StationView(station, settings.api_url, settings.token, status.emulated,
                                    settings.balloon_diameter_m, replay=status.replay, tls_cert=settings.access.tls_cert,
-                                   shadows=settings.shadows)
+                                   shadows=settings.shadows, fleet=fleet)
                 parts.push_async_callback(asyncio.to_thread, view.stop)
                 app.state.viser_port, app.state.viser_secret = view.port, view.secret
             yield

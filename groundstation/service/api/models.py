@@ -149,6 +149,7 @@ class GroupResultOut(Out):
 
 class GroupOut(Out):
     ok: bool = Field(description="every target carried it out")
+    detail: str = Field(description="who refused, and why (empty when none did)")
     results: list[GroupResultOut]
 
 

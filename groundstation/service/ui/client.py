@@ -21,7 +21,15 @@ from pydantic import TypeAdapter
 from groundstation.core.mission.energy import EnergyEstimate
 from groundstation.core.mission.model import Mission
 from groundstation.service.api.guard import UI_HEADER, UI_HEADER_VALUE
-from groundstation.service.api.models import CommandOut, JobOut, LeaseGrant, LogOut, MissionListItem, MissionRecord
+from groundstation.service.api.models import (
+    CommandOut,
+    GroupOut,
+    JobOut,
+    LeaseGrant,
+    LogOut,
+    MissionListItem,
+    MissionRecord,
+)
 from protocols.commands import CommandSpec
 from protocols.states import UNFINISHED_JOBS
 from protocols.status import ParamInfo, Preflight, ReplayState, VehicleSnapshot
@@ -63,6 +71,7 @@ class ApiClient:
         self.http = httpx.Client(base_url=base_url + "/api/v1", headers=headers, timeout=15.0,
                                  verify=True if tls_cert is None else own_certificate(tls_cert))
         self.pilot = f"browser-{next(_NAMES)}"
+        self.fleet_leases: dict[str, str] = {}  # a fleet's other vehicles' leases this client holds: id -> lease
 
     @property
     def is_pilot(self) -> bool:
@@ -84,17 +93,34 @@ class ApiClient:
         return r.json() if r.content else None
 
     # --- the lease -------------------------------------------------------------------------
-    def take_over(self) -> None:
+    def take_over(self, others: tuple[str, ...] = ()) -> None:
+        """The lease of the vehicle this client flies, and of the fleet's `others` (their ids)."""
         grant = _as(LeaseGrant, self._call("POST", "/lease", json={"pilot": self.pilot, "takeover": True}))
         self.http.headers["X-Lease-Id"] = grant.lease_id
+        for vehicle in others:
+            grant = _as(LeaseGrant, self._call("POST", f"/vehicles/{vehicle}/lease",
+                                               json={"pilot": self.pilot, "takeover": True}))
+            self.fleet_leases[vehicle] = grant.lease_id
 
     def release(self) -> None:
+        for vehicle, lease_id in list(self.fleet_leases.items()):
+            try:
+                self._call("DELETE", f"/vehicles/{vehicle}/lease", headers={"X-Lease-Id": lease_id})
+            except Refused:
+                pass  # (someone took it over meanwhile)
+            del self.fleet_leases[vehicle]
         if self.is_pilot:
             try:
                 self._call("DELETE", "/lease")
             except Refused:
                 pass  # (someone took it over meanwhile)
             del self.http.headers["X-Lease-Id"]
+
+    def group(self, spec: CommandSpec, vehicles: tuple[str, ...]) -> GroupOut:
+        """`spec` (land, return, emergency stop) for each of `vehicles`, by this client's leases of them."""
+        leases = ",".join(x for x in (self.lease_id, *self.fleet_leases.values()) if x)
+        return _as(GroupOut, self._call("POST", f"/fleet/commands/{spec.path}", json={"vehicles": list(vehicles)},
+                                        headers={"X-Lease-Id": leases}))
 
     # --- the vehicle -----------------------------------------------------------------------
     def vehicle(self) -> VehicleSnapshot:

@@ -34,6 +34,20 @@ from protocols.messages import (
 )
 from protocols.status import ReplayState, VehicleSnapshot
 
+
+@dataclass(frozen=True)
+class FleetCard:
+    """One of a fleet's vehicles as the fleet list shows it, from its station's bus."""
+
+    vehicle: str
+    colour: str
+    state: str
+    battery: Battery | None
+    link: str
+    fault: str
+    pilot: str | None
+
+
 Series = tuple[tuple[str, ...], tuple[np.ndarray, ...]]  # (the statistics' names, (t, each over its threshold...))
 
 
@@ -64,6 +78,7 @@ class Now:
     camera: CameraStats | None = None  # the front camera's stream
     detections: Detections | None = None  # the newest frame's people
     front_rgb: np.ndarray | None = None  # the newest front frame with its boxes drawn (once for every browser)
+    fleet: tuple[FleetCard, ...] = ()  # a fleet's vehicles, the first (the one shown) first; () for one vehicle
 
 
 V = TypeVar("V")

@@ -23,6 +23,7 @@ from groundstation.service.ui.panes.camera import CameraPane
 from groundstation.service.ui.panes.commands import CommandsPane
 from groundstation.service.ui.panes.duty import DutyPane
 from groundstation.service.ui.panes.faults import FaultsPane
+from groundstation.service.ui.panes.fleet import FleetPane
 from groundstation.service.ui.panes.flight import FlightPane
 from groundstation.service.ui.panes.inject import InjectPane
 from groundstation.service.ui.panes.link import LinkPane
@@ -43,15 +44,21 @@ class Console:
     """The cockpit of one connected browser."""
 
     def __init__(self, client: viser.ClientHandle, api: ApiClient, scene: Scene, emulated: bool,
-                 replay: bool = False) -> None:
-        self.client, self.api = client, api
+                 replay: bool = False, fleet: tuple[str, ...] = ()) -> None:
+        """`fleet`: a fleet's vehicles' ids, the one the panes show first (() for a single vehicle)."""
+        self.client, self.api, self.fleet = client, api, fleet
+        others = fleet[1:]
         self.cockpit = c = Cockpit(client, api)
         gui = client.gui
         self.stop = gui.add_button("EMERGENCY STOP", color="red", hint="motors off and disarmed at once: BEAVIS floats")
         self.stop.on_click(lambda _: c.attempt(lambda: api.command(EMERGENCY_STOP)))
+        self.stop_all = gui.add_button("STOP ALL", color="red", visible=bool(others),
+                                       hint="every vehicle's motors off at once, once confirmed")
+        self.stop_all.on_click(lambda _: self._confirm_stop_all())
         self.lease = gui.add_markdown("observing")
-        self.take = gui.add_button("Take control", hint="take the pilot lease (the pilot who holds it is told)")
-        self.take.on_click(lambda _: c.attempt(api.take_over))
+        self.take = gui.add_button("Take control", hint="take the pilot lease (the pilot who holds it is told)"
+                                   + (": every vehicle's" if others else ""))
+        self.take.on_click(lambda _: c.attempt(lambda: api.take_over(others)))
         self.camera = CameraPresets(c, scene)
         self.replay = ReplayPane(c) if replay else None  # (above the tabs: in a replay it is the one control)
         tabs = gui.add_tab_group()
@@ -59,8 +66,9 @@ class Console:
         with plan:
             self.mission = MissionPane(c)
         with fly:
+            listing: list[Pane] = [FleetPane(c)] if others else []
             self.commands = CommandsPane(c, self.mission.editor)
-            panes: list[Pane] = [self.commands, FlightPane(c), BatteryPane(c), AltitudePane(c), DutyPane(c),
+            panes: list[Pane] = [*listing, self.commands, FlightPane(c), BatteryPane(c), AltitudePane(c), DutyPane(c),
                                  ThermalPane(c), CameraPane(c), SurveyPane(c), FaultsPane(c), LinkPane(c)]
             if emulated:
                 panes.append(InjectPane(c))
@@ -75,6 +83,21 @@ class Console:
         self._seen_t_ns = time.monotonic_ns()  # events before this browser came are history, not news
         if self.replay is not None and self.replay.mission is not None:
             self.mission.editor.show(self.replay.mission)  # (the flight's plan in the scene, as it was flown)
+
+    def _confirm_stop_all(self) -> None:
+        """STOP ALL, once the pilot confirms, naming every vehicle it stops."""
+        targets = self.fleet
+        with self.client.gui.add_modal("STOP ALL") as modal:
+            self.client.gui.add_markdown(f"Motors off at once on **{', '.join(targets)}**: every one floats.")
+            go = self.client.gui.add_button(f"Stop {', '.join(targets)}", color="red")
+            cancel = self.client.gui.add_button("Cancel")
+
+        def stop(_: object) -> None:
+            modal.close()
+            self.cockpit.attempt(lambda: self.api.group(EMERGENCY_STOP, targets))
+
+        go.on_click(stop)
+        cancel.on_click(lambda _: modal.close())
 
     def refresh_lists(self) -> None:
         """What is read from the API rather than the bus (every few seconds, on a thread of its own)."""
@@ -91,6 +114,7 @@ class Console:
             self.lease.content = "**REPLAY**: a recorded flight, no vehicle; every command is refused"
         self.take.visible = not mine and now.replay is None
         self.stop.disabled = not mine
+        self.stop_all.disabled = not mine
         for control in c.controls:
             control.disabled = not mine
         for ev in (e for e in now.events if e.t_ns > self._seen_t_ns):

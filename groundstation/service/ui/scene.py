@@ -42,6 +42,12 @@ def _thrust_colour(pwm: int) -> tuple[int, int, int]:
     return (int(90 + 165 * f), int(90 + 110 * (1 - abs(2 * f - 1))), int(90 * (1 - f)))
 
 
+def _rgb(hex_colour: str) -> tuple[int, int, int]:
+    """#rrggbb as (r, g, b)."""
+    h = hex_colour.lstrip("#")
+    return (int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16))
+
+
 def _temperature_colour(temp_c: float | None) -> tuple[int, int, int]:
     """Sand at room temperature, to red at 30 degC above it and blue at 30 degC below."""
     room = np.array([170.0, 160.0, 135.0])
@@ -103,6 +109,30 @@ class Scene:
         self._scene = s
         self._boxes: list[viser.BoxHandle] = []
         self._roofs: tuple[RoofOutline, ...] = ()
+        self._others: dict[str, viser.FrameHandle] = {}  # a fleet's other vehicles
+
+    def add_fleet(self, vehicles: list[tuple[str, str]]) -> None:
+        """A fleet's vehicles (id, #rrggbb), the one shown in full first: each labelled, the others
+        drawn as their balloons in their colours at their estimated positions (`draw_fleet`)."""
+        s, r = self._scene, self.balloon_radius_m
+        first, colour = vehicles[0]
+        s.add_icosphere("/vehicle/balloon", radius=r, color=_rgb(colour), opacity=0.85, position=self.balloon_centre_m)
+        s.add_label("/vehicle/label", first, position=(0.0, 0.0, 0.12 + 2 * r + 0.1))
+        for vehicle, colour in vehicles[1:]:
+            frame = s.add_frame(f"/fleet/{vehicle}", show_axes=False, visible=False)
+            s.add_icosphere(f"/fleet/{vehicle}/balloon", radius=r, color=_rgb(colour), opacity=0.85,
+                            position=self.balloon_centre_m)
+            s.add_box(f"/fleet/{vehicle}/body", color=(50, 50, 60), dimensions=(0.09, 0.09, 0.03))
+            s.add_label(f"/fleet/{vehicle}/label", vehicle, position=(0.0, 0.0, 0.12 + 2 * r + 0.1))
+            self._others[vehicle] = frame
+
+    def draw_fleet(self, poses: list[tuple[str, FlightState | None]]) -> None:
+        """The fleet's other vehicles where each is estimated (at the pose rate)."""
+        for vehicle, fs in poses:
+            frame = self._others[vehicle]
+            frame.visible = fs is not None
+            if fs is not None:
+                frame.position, frame.wxyz = (fs.x, fs.y, fs.z), _yaw_wxyz(fs.yaw)
 
     def add_trail_point(self, fs: FlightState) -> None:
         self._trail.append((fs.x, fs.y, fs.z))

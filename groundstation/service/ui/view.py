@@ -19,10 +19,10 @@ import numpy as np
 import viser
 
 from groundstation.core.thermal import thermal_rgb
-from groundstation.service.api.station import Station
+from groundstation.service.api.station import Fleet, Station
 from groundstation.service.ui.camera_layer import CameraLayer
 from groundstation.service.ui.client import ApiClient
-from groundstation.service.ui.cockpit import Now
+from groundstation.service.ui.cockpit import FleetCard, Now
 from groundstation.service.ui.console import Console
 from groundstation.service.ui.panes.camera import annotated
 from groundstation.service.ui.panes.faults import RESIDUALS_HZ, RESIDUALS_S, residual_series
@@ -67,8 +67,10 @@ LISTS_HZ = 0.5  # stored missions, parameters and logs: API calls, not bus messa
 class StationView:
     def __init__(self, station: Station, api_url: str, token: str | None, emulated: bool,
                  balloon_diameter_m: float, replay: bool = False, tls_cert: Path | None = None,
-                 shadows: bool = True) -> None:
+                 shadows: bool = True, fleet: Fleet | None = None) -> None:
+        """`fleet`: the stations of a fleet's vehicles, `station` (the one the panes show) first."""
         self.station, self.api_url, self.token, self.emulated = station, api_url, token, emulated
+        self.fleet = list(fleet) if fleet is not None and len(fleet) > 1 else []
         self.tls_cert = tls_cert
         self.replay = replay
         # viser prints a banner whatever `verbose` says, and stdout is the station's (scripts read its URL line).
@@ -83,6 +85,8 @@ class StationView:
         self.scene = Scene(self.server, balloon_diameter_m)
         self.survey = SurveyLayer(self.server.scene)
         self.camera = CameraLayer(self.server.scene)
+        if self.fleet:
+            self.scene.add_fleet([(s.vehicle.id, s.vehicle.colour) for s in self.fleet])
         self.consoles: dict[int, Console] = {}
         self._lock = threading.Lock()
         self._altitude: deque[tuple[float, float, float, float]] = deque(maxlen=int(PLOT_S * PLOT_HZ))
@@ -113,7 +117,7 @@ class StationView:
 
     def _connect(self, client: viser.ClientHandle) -> None:
         console = Console(client, ApiClient(self.api_url, self.token, self.tls_cert), self.scene, self.emulated,
-                          self.replay)
+                          self.replay, tuple(s.vehicle.id for s in self.fleet))
         with self._lock:
             self.consoles[client.client_id] = console
 
@@ -123,6 +127,8 @@ class StationView:
             console = self.consoles.pop(client.client_id, None)
         if console is not None:
             self.station.pilot_gone(console.api.lease_id, "closed the page or stopped answering")
+            for other in self.fleet[1:]:
+                other.pilot_gone(console.api.fleet_leases.get(other.vehicle.id), "closed the page or stopped answering")
             console.api.close()
 
     def _armed(self, ev: SessionEvent) -> None:
@@ -160,7 +166,7 @@ class StationView:
             events=list(self.station.events),
             replay=self.station.replay.state() if self.station.replay is not None else None,
             survey=bus.latest(SurveyStatus), camera=bus.latest(CameraStats), detections=detections,
-            front_rgb=self._front[2] if self._front else None)
+            front_rgb=self._front[2] if self._front else None, fleet=tuple(_card(s) for s in self.fleet))
 
     def _refresh(self) -> None:
         """The panes and the slower parts of the scene (PANE_HZ)."""
@@ -181,6 +187,8 @@ class StationView:
     def _pose(self) -> None:
         bus = self.station.bus
         self.scene.draw_pose(bus.latest(FlightState), bus.latest(Setpoint))
+        if self.fleet:
+            self.scene.draw_fleet([(s.vehicle.id, s.bus.latest(FlightState)) for s in self.fleet[1:]])
 
     def _refresh_lists(self) -> None:
         with self._lock:
@@ -209,6 +217,18 @@ class StationView:
             for console in self.consoles.values():
                 console.api.close()
         self.server.stop()
+
+
+def _card(station: Station) -> FleetCard:
+    """A fleet's vehicle as its list shows it, from its bus (no call to its flight process)."""
+    bus, holder = station.bus, station.lease.holder
+    event, health, fault = bus.latest(SessionEvent), bus.latest(LinkHealth), bus.latest(FaultStatus)
+    failed = fault.motor if fault is not None and fault.detected else None
+    link = "no link yet" if health is None else "LINK LOST" if not health.connected else (
+        f"{health.down_pps:.0f} pkt/s, {100 * health.radio_share:.0f} % of the radio")
+    return FleetCard(station.vehicle.id, station.vehicle.colour,
+                     event.to_state if event is not None else SessionState.DISCONNECTED, bus.latest(Battery), link,
+                     "no fault" if failed is None else f"MOTOR {failed} FAILED", holder.pilot if holder else None)
 
 
 def _quietly(fn: Callable[[], T]) -> T | None:

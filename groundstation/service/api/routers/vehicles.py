@@ -79,7 +79,8 @@ def _group(spec: CommandSpec) -> Callable[..., JSONResponse]:
         lease_ids = [x.strip() for x in (x_lease_id or "").split(",") if x.strip()]
         results = [_one(station, spec, lease_ids) for station in targets]  # (every one tried, whatever the others did)
         ok = all(r["ok"] for r in results)
-        return JSONResponse({"ok": ok, "results": results}, status_code=200 if ok else 409)
+        detail = "; ".join(f"{r['vehicle']}: {r['detail']}" for r in results if not r["ok"])
+        return JSONResponse({"ok": ok, "detail": detail, "results": results}, status_code=200 if ok else 409)
     return endpoint
 
 

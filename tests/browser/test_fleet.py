@@ -1,0 +1,53 @@
+"""A fleet in the browser (`serve --vehicles 3`): the Fleet pane's card per vehicle with its state
+and who holds its lease, Take control taking every vehicle's lease (one in the air, another
+pilot's until then), and STOP ALL asking first, naming every vehicle, then stopping them all."""
+
+from __future__ import annotations
+
+import httpx
+import pytest
+from playwright.sync_api import Page
+
+from tests.pages import PAGE_S, chromium, eventually, screenshot
+from tests.stations import Pilot, served
+
+
+def _fleet(url: str) -> list[dict]:
+    return httpx.get(url + "/api/v1/vehicles").json()
+
+
+def _row(page: Page, vehicle: str) -> str:
+    rows = page.locator("tr", has_text=vehicle)
+    return rows.first.inner_text() if rows.count() else ""
+
+
+@pytest.mark.timeout(300)
+def test_the_fleet_list_take_control_of_every_vehicle_and_stop_all(tmp_path) -> None:
+    with served(tmp_path, "--vehicles", "3", "--sim-thermal", "off") as (url, _), chromium() as browser:
+        other = Pilot(url, "alice", vehicle="b2")  # (b2 flown by a script until the page takes over)
+        other.wait_calibrated()
+        other.ok("POST", "/commands/arm")
+        other.ok("POST", "/commands/takeoff", json={"height_m": 1.0})
+        page = browser.page(url)
+        eventually(lambda: all(v in _row(page, v) for v in ("b1", "b2", "b3")), PAGE_S, "a card per vehicle")
+        eventually(lambda: "holding" in _row(page, "b2") and "alice" in _row(page, "b2"), PAGE_S,
+                   "b2 in the air, alice's")
+        assert "disarmed" in _row(page, "b3") and "nobody" in _row(page, "b3")
+
+        page.get_by_role("button", name="Take control").click()
+        eventually(lambda: len({v["pilot"] for v in _fleet(url)}) == 1 and _fleet(url)[0]["pilot"] != "alice"
+                   and _fleet(url)[0]["pilot"] is not None, PAGE_S, "every vehicle's lease the page's")
+        browser_pilot = _fleet(url)[0]["pilot"]
+        eventually(lambda: all(browser_pilot in _row(page, v) for v in ("b1", "b2", "b3")), PAGE_S,
+                   "the page's leases in the Fleet pane")
+        screenshot(page, "fleet")
+
+        page.get_by_role("button", name="STOP ALL").click()
+        go = page.get_by_role("button", name="Stop b1, b2, b3")
+        eventually(lambda: go.count() == 1, PAGE_S, "STOP ALL asking first, naming every vehicle")
+        assert all(v["status"]["state"] != "emergency_stopped" for v in _fleet(url))  # (nothing stopped yet)
+        go.click()
+        eventually(lambda: all(v["status"]["state"] == "emergency_stopped" for v in _fleet(url)), PAGE_S,
+                   "every vehicle stopped")
+        eventually(lambda: "emergency stopped" in _row(page, "b2"), PAGE_S, "b2 stopped in the Fleet pane")
+    assert browser.outside == []
