@@ -24,4 +24,5 @@ class FleetPane:
 
     def draw(self, now: Now) -> None:
         head = "| vehicle | state | battery | link | fault | lease |\n|---|---|---|---|---|---|\n"
-        self.table.content = head + "\n".join(card(c) for c in now.fleet) + "\n\nthe panes below show **b1**"
+        shown = f"\n\nthe panes below show **{now.fleet[0].vehicle}**" if now.fleet else ""
+        self.table.content = head + "\n".join(card(c) for c in now.fleet) + shown
