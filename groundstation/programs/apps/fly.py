@@ -33,15 +33,17 @@ def _read(mission_path: str) -> Mission:
 
 
 def _take_off(session: Session, mission: Mission, name: str, override_energy: bool) -> float:
-    """Connect, wait for the calibration at rest, arm and start; the time limit of the flight (s)."""
+    """Connect, wait for the calibration at rest and the battery's first reading, arm and start;
+    the time limit of the flight (s)."""
     try:
         session.start()
     except CommandRefused as exc:
         raise SystemExit(f"beavis-gs: {exc.reason}") from None
     deadline = time.monotonic() + 10.0
-    while not session.readouts.status().calibrated:
+    while not (status := session.readouts.status()).calibrated or status.battery.t_ns == 0:
         if time.monotonic() > deadline:
-            raise SystemExit("beavis-gs: the vehicle never came to rest for its calibration")
+            raise SystemExit("beavis-gs: the vehicle never came to rest for its calibration" if not status.calibrated
+                             else "beavis-gs: the vehicle's battery was never read")
         time.sleep(0.05)
     try:
         session.commands.arm(by="fly")

@@ -129,6 +129,8 @@ class Commands:
                 problem = taller_roof(survey, [(r.name, r.corners, r.height_m) for r in s.roofs])
                 if problem is not None:
                     raise CommandRefused(f"surveys.{k}: {problem}")
+            if s.battery.t_ns == 0:  # (an energy check against no reading would say it holds nothing)
+                raise CommandRefused("the battery has not been read yet: start again in a moment")
             check = self.check_mission(mission)
             if not check.feasible and not override_energy:
                 raise CommandRefused(f"not enough energy: {check.message}; start with override_energy to fly anyway")
