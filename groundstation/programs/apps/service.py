@@ -75,7 +75,7 @@ def create_app(settings: ServeSettings, vehicles: int = 1) -> FastAPI:
             app.state.foxglove_url = _bridge(station, settings, parts)
             status = await _fly_all(fleet, parts)
             if len(fleet) > 1:
-                traffic = TrafficMonitor(fleet)
+                traffic = TrafficMonitor(fleet).start()
                 parts.push_async_callback(asyncio.to_thread, traffic.close)
             app.state.vehicle_uri = status.link.uri
             app.state.camera_uri = status.camera_uri

@@ -5,6 +5,7 @@ later vehicle waits for the other to pass (`TrafficMonitor`). A single vehicle h
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import threading
 
@@ -58,9 +59,14 @@ class TrafficMonitor:
     def __init__(self, fleet: Fleet) -> None:
         self.fleet = fleet
         self.waiting: dict[str, str] = {}  # a paused vehicle's id: the one it waits for
+        self._last: dict[str, VehicleSnapshot] = {}  # each vehicle as it last answered
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="traffic", daemon=True)
+
+    def start(self) -> TrafficMonitor:
+        """Judged every EVERY_S on a thread of its own until `close`."""
         self._thread.start()
+        return self
 
     def close(self) -> None:
         self._stop.set()
@@ -70,12 +76,16 @@ class TrafficMonitor:
         while not self._stop.wait(EVERY_S):
             try:
                 self.judge()
-            except Exception as exc:  # noqa: BLE001 - (a flight process restarting): judged again next time
+            except Exception as exc:  # noqa: BLE001 - (a call failing mid-judgement): judged again next time
                 logging.getLogger(__name__).warning("traffic not judged: %s", exc)
 
     def judge(self) -> None:
         """One look at the fleet: who must wait, and who may go on."""
-        now = {s.vehicle.id: (s, s.flight.status()) for s in self.fleet if s.flight is not None}
+        now: dict[str, tuple[Station, VehicleSnapshot]] = {}
+        for each in self.fleet:
+            status = self._status(each)
+            if status is not None:
+                now[each.vehicle.id] = (each, status)
         flying = sorted((s for s, st in now.values() if st.state == SessionState.MISSION or s.vehicle.id in
                          self.waiting), key=lambda s: s.mission_started_ns or 0)
         for k, station in enumerate(flying):
@@ -89,6 +99,22 @@ class TrafficMonitor:
             first = flying[:k]  # (started before it), and every vehicle on no mission
             ahead = [(s, st) for s, st in now.values() if s is not station and (s in first or s not in flying)]
             self._decide(station, status, mine, ahead)
+
+    def _status(self, station: Station) -> VehicleSnapshot | None:
+        """How a vehicle stands. One whose flight process does not answer (restarting) is held
+        where it was last seen, as its vehicle floats there, and waits for nobody: the others
+        are judged on without it."""
+        try:
+            status = None if station.flight is None else station.flight.status()
+        except FlightProcessError:
+            status = None
+        vid = station.vehicle.id
+        if status is not None:
+            self._last[vid] = status
+            return status
+        self.waiting.pop(vid, None)
+        last = self._last.get(vid)
+        return None if last is None else dataclasses.replace(last, state=SessionState.HOLDING)
 
     def _decide(self, station: Station, status: VehicleSnapshot, mine: Track,
                 ahead: list[tuple[Station, VehicleSnapshot]]) -> None:
