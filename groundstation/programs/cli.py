@@ -144,6 +144,10 @@ def _add_campaign(sub: Any) -> None:
     c.add_argument("--diameter-cm", type=float, default=None, help="balloon: the ballast this balloon needs")
     c.add_argument("--world", choices=("random", "block"), default=None,
                    help="thermal: survey random blocks (random:SEED+i, the default) or the built-in block each time")
+    c.add_argument("--vehicles", type=_positive_int, default=None, metavar="N",
+                   help="thermal: also survey each block with N vehicles at once, the survey split between them "
+                        "as the station splits a fleet survey (its time against one vehicle's, the merged map's "
+                        "figures)")
     c.add_argument("--json", action="store_true", help="print the result as one JSON object (the default output)")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.add_argument("--engine", choices=ENGINES, default="local",
@@ -208,8 +212,9 @@ def _add_survey(sub: Any) -> None:
     s = sub.add_parser("survey", help="a surveyed flight's thermal map, height map and roofs")
     cmds = s.add_subparsers(dest="survey_command", required=True)
     m = cmds.add_parser("map", help="a flight's log mapped: thermal_map.png, height_map.png, roofs.csv and "
-                        "survey.json into DIR (new files: existing ones are refused); the summary as JSON")
-    m.add_argument("file", metavar="LOG.mcap")
+                        "survey.json into DIR (new files: existing ones are refused); the summary as JSON; "
+                        "several logs (a fleet survey's vehicles') make one map")
+    m.add_argument("file", metavar="LOG.mcap", nargs="+")
     m.add_argument("-o", "--output", default=None, metavar="DIR", help="default: beside the log, <stem>.survey/")
     m.add_argument("--warm-threshold-c", type=float, default=None, metavar="C",
                    help="a roof's warm regions are above this (default: each roof's median + 3 C)")
@@ -350,7 +355,7 @@ def _campaign(args: argparse.Namespace) -> int:
     return _print_json(run_campaign(args.name, n=args.n, seed=args.seed, wind_mps=args.wind,
                                     diameter_cm=args.diameter_cm, report=Path(args.report) if args.report else None,
                                     quiet=args.quiet, world=args.world, engine=args.engine, workers=args.workers,
-                                    params=args.params))
+                                    params=args.params, vehicles=args.vehicles))
 
 
 def _tune(args: argparse.Namespace) -> int:

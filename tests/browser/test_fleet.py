@@ -1,6 +1,7 @@
 """A fleet in the browser (`serve --vehicles 3`): the Fleet pane's card per vehicle with its state
 and who holds its lease, Take control taking every vehicle's lease (one in the air, another
-pilot's until then), and STOP ALL asking first, naming every vehicle, then stopping them all."""
+pilot's until then), a vehicle chosen and flown from the panes (the status bar following it),
+land all, and STOP ALL asking first, naming every vehicle, then stopping them all."""
 
 from __future__ import annotations
 
@@ -8,12 +9,16 @@ import httpx
 import pytest
 from playwright.sync_api import Page
 
-from tests.pages import PAGE_S, chromium, eventually, screenshot
+from tests.pages import PAGE_S, chromium, confirm, eventually, screenshot
 from tests.stations import Pilot, served
 
 
 def _fleet(url: str) -> list[dict]:
     return httpx.get(url + "/api/v1/vehicles").json()
+
+
+def _state(url: str, vehicle: str) -> str:
+    return next(v["status"]["state"] for v in _fleet(url) if v["id"] == vehicle)
 
 
 def _row(page: Page, vehicle: str) -> str:
@@ -22,7 +27,7 @@ def _row(page: Page, vehicle: str) -> str:
 
 
 @pytest.mark.timeout(300)
-def test_the_fleet_list_take_control_of_every_vehicle_and_stop_all(tmp_path) -> None:
+def test_the_fleet_list_take_control_of_every_vehicle_fly_one_land_all_and_stop_all(tmp_path) -> None:
     with served(tmp_path, "--vehicles", "3", "--sim-thermal", "off") as (url, _), chromium() as browser:
         other = Pilot(url, "alice", vehicle="b2")  # (b2 flown by a script until the page takes over)
         other.wait_calibrated()
@@ -40,7 +45,27 @@ def test_the_fleet_list_take_control_of_every_vehicle_and_stop_all(tmp_path) -> 
         browser_pilot = _fleet(url)[0]["pilot"]
         eventually(lambda: all(browser_pilot in _row(page, v) for v in ("b1", "b2", "b3")), PAGE_S,
                    "the page's leases in the Fleet pane")
+
+        page.get_by_label("vehicle shown").click()
+        page.get_by_role("option", name="b3", exact=True).click()
+        status = page.locator('#beavis-status [data-item="state"]')
+        eventually(lambda: status.inner_text() == "b3 DISARMED", PAGE_S, "the status bar following b3")
+        confirm(page, "Arm")
+        eventually(lambda: _state(url, "b3") == "armed", PAGE_S, "b3 armed from the page")
+        confirm(page, "Take off")
+        eventually(lambda: _state(url, "b3") == "holding", 30, "b3 in the air")
+        assert _state(url, "b1") == "disarmed"  # (the commands went to the vehicle shown, and it alone)
+        eventually(lambda: "holding" in _row(page, "b3"), PAGE_S, "b3 holding in the Fleet pane")
         screenshot(page, "fleet")
+
+        page.get_by_role("button", name="Land all").click()
+        land = page.get_by_role("button", name="Land b1, b2, b3")
+        eventually(lambda: land.count() == 1, PAGE_S, "land all asking first, naming every vehicle")
+        land.click()
+        eventually(lambda: {_state(url, v) for v in ("b2", "b3")} <= {"landing", "landed"}, PAGE_S,
+                   "both vehicles in the air landing")
+        refusal = page.locator(".mantine-Notification-root", has_text="b1")  # (on the floor: nothing to land)
+        eventually(lambda: refusal.count() >= 1, PAGE_S, "b1's refusal named")
 
         page.get_by_role("button", name="STOP ALL").click()
         go = page.get_by_role("button", name="Stop b1, b2, b3")

@@ -66,6 +66,8 @@ def test_cli_prints_one_json_object_on_stdout_and_progress_on_stderr() -> None:
         (("campaign", "faults", "--wind", "fast"), "wind speed"),
         (("campaign", "speed", "--diameter-cm", "60"), "balloon campaign only"),
         (("campaign", "speed", "--world", "block"), "thermal campaign only"),
+        (("campaign", "speed", "--vehicles", "3"), "--vehicles applies to the thermal campaign only"),
+        (("campaign", "thermal", "--vehicles", "9"), "--vehicles takes 1..8, not 9"),
         (("fly", "mission.json", "--link-timeout-s", "0"), "link timeout in seconds must be between"),
         (("fly", "mission.json", "--world", "nowhere.json"), "nowhere.json: cannot read it"),
         (("serve", "--world", "random:seven"), "random:SEED takes a whole number"),
@@ -92,3 +94,17 @@ def test_lifetime_matches_the_papers_flight_times_within_ten_percent() -> None:
     assert within(r["crazyflie_min"], paper["crazyflie_min"], 0.10)
     assert h["0"] > 120 and f["0"] > 120
     assert h["100"] < h["50"] < h["25"] < h["0"] and f["100"] > h["100"]
+
+
+def test_three_vehicles_survey_the_block_in_about_half_the_time_with_the_same_map() -> None:
+    """`campaign thermal --world block --vehicles 3`: the fleet's parts into one map, beside one
+    vehicle's survey of the same block (about 15 s of lockstep flight)."""
+    out = _cli("campaign", "thermal", "--world", "block", "--vehicles", "3", "--quiet")
+    assert out.returncode == 0, out.stderr
+    r = json.loads(out.stdout)
+    fleet = r["fleet"]
+    assert fleet["vehicles"] == 3 and fleet["speedup"] > 1.8, fleet["speedup"]
+    assert fleet["survey_s"] < r["trials"][0]["flight_s"]
+    assert fleet["coverage_pct"] >= 99.0 and fleet["roofs_found_pct"] == 100.0
+    assert fleet["map_rmse_c"] <= r["map_rmse_c"] + 0.3  # (the same map, give or take the flights' noise)
+    assert fleet["roof_area_error_pct"] <= r["roof_area_error_pct"] + 5.0

@@ -1,8 +1,9 @@
 """The rooftop survey end to end: a survey mission flown by `fly` over the built-in block through
 the real link, its log mapped by `beavis-gs survey map` into a thermal map, a height map and the
 roof table, the roof found against the world's, and the same through the API; the live map on a
-bus; and what the mapping refuses: a log with no thermal frames, products already there, a
-damaged world file, a survey flown beside a roof taller than its separation."""
+bus, and a fleet survey's one map from two vehicles' buses; and what the mapping refuses: a log
+with no thermal frames, products already there, a damaged world file, a survey flown beside a
+roof taller than its separation."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import re
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -26,6 +28,7 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoders
 
 from groundstation.core.bus import Bus
 from groundstation.core.mapping.live_survey import LiveSurvey
+from groundstation.core.mission.fleet_survey import part_missions
 from groundstation.core.mission.model import Mission
 from groundstation.programs.lockstep.campaigns import thermal
 from protocols.messages import (
@@ -246,5 +249,55 @@ def test_a_frame_the_map_cannot_read_stops_that_map_says_why_and_the_next_survey
         _fly_over(bus, 0.5, t0 + 2_000_000_000)
         eventually(lambda: live.mapper is not None and live.mapper.frames_placed >= 2, 5, "the next survey mapped")
         assert live._thread.is_alive()
+    finally:
+        live.close()
+
+
+def _fly_along(bus: Bus, y: float, seconds: float, t0: int, celsius: float) -> None:
+    """`_fly_over`, along y = `y` with frames of `celsius`."""
+    for k in range(int(seconds * 10)):
+        t = t0 + k * 100_000_000
+        bus.publish(Telemetry(t_ns=t, t_vehicle_ms=0, gyro_z_dps=0.0, acc_x_g=0.0, acc_y_g=0.0, acc_z_g=1.0,
+                              zrange_mm=750, flow_dx=0, flow_dy=0, flow_squal=100, vbat_v=4.0, last_seq=0))
+        bus.publish(FlightState(t_ns=t, x=-1.5 + 0.1 * k, y=y, z=0.75, vx=0.3, vy=0.0, vz=0.0, yaw=0.0, sep=0.75,
+                                mode=2))
+        if k % 2 == 0:
+            bus.publish(ThermalFrame(t_ns=t, frame_id=k, width=32, height=24, celsius=(celsius,) * 768,
+                                     min_c=celsius, max_c=celsius, dropped=0, first_chunk_t_ns=t))
+        time.sleep(0.005)
+
+
+def test_a_fleet_surveys_parts_build_one_map_each_frame_placed_from_its_own_vehicle() -> None:
+    """Two vehicles' buses, each flying its part of one fleet survey at the same moments: one map of
+    the whole, the cooler vehicle's frames where it flew and the warmer's where it flew (never the
+    other's pose), on both buses; a mission that is no fleet survey's part maps nothing here."""
+    whole = Mission.model_validate(SURVEY_F)
+    parts = part_missions(whole, "whole", [("b1", (0.0, 0.0)), ("b2", (0.0, 4.0))])
+    missions = {"whole": whole, "b1-part": parts[0], "b2-part": parts[1], "s": whole}
+    a, b = Bus(), Bus()
+    grids = {"b1": a.subscribe(SurveyGrid, depth=100), "b2": b.subscribe(SurveyGrid, depth=100)}
+    live = LiveSurvey({"b1": a, "b2": b}, missions.get)
+    try:
+        a.publish(_status("s"))  # (a vehicle's own survey: its own LiveSurvey's, not the fleet's)
+        time.sleep(0.2)
+        assert live.mapper is None
+        t0 = time.monotonic_ns()
+        a.publish(_status("b1-part"))
+        b.publish(_status("b2-part"))
+        flying = [threading.Thread(target=_fly_along, args=(bus, y, 2.0, t0, c))
+                  for bus, y, c in ((a, 0.8, 10.0), (b, 2.4, 20.0))]
+        for each in flying:
+            each.start()
+        for each in flying:
+            each.join()
+        eventually(lambda: live.mapper is not None and live.mapper.frames_placed == 20, 10, "both vehicles' frames")
+        live.publish()
+        for vehicle in ("b1", "b2"):
+            thermal = [g for g in grids[vehicle].drain() if g.layer == "thermal"][-1]  # (the one just published)
+            assert thermal.mission_id == "whole"
+            values = np.array(thermal.values).reshape(thermal.height, thermal.width)
+            ys = thermal.y0 + thermal.cell_m * (np.arange(thermal.height) + 0.5)
+            cool, warm = (values[int(np.argmin(np.abs(ys - y)))] for y in (0.8, 2.4))
+            assert np.nanmedian(cool) == 10.0 and np.nanmedian(warm) == 20.0, vehicle
     finally:
         live.close()

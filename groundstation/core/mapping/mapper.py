@@ -40,8 +40,9 @@ class SurveyMapper:
         self.grid, self.within_m = grid, within_m
         self.heights = HeightMap(grid)
         self.thermal = ThermalMap(grid)
-        self._t: deque[int] = deque()
-        self._pose: deque[tuple[float, float, float, float, float]] = deque()
+        # Each source's (vehicle's) recent poses: a fleet's frames build one map, each placed from its own vehicle's.
+        self._t: dict[str, deque[int]] = {}
+        self._pose: dict[str, deque[tuple[float, float, float, float, float]]] = {}
         self._surface: np.ndarray | None = None
         self.frames_placed = self.frames_unplaced = 0
 
@@ -52,31 +53,35 @@ class SurveyMapper:
             return None
         return cls(survey_grid(mission.surveys), max(spacing_m(s)[0] for s in mission.surveys))
 
-    def pose(self, t_ns: int, x: float, y: float, z: float, yaw: float, range_m: float) -> None:
-        """The estimate at t_ns, position (m) and yaw (rad), and the ToF's range then (m)."""
+    def pose(self, t_ns: int, x: float, y: float, z: float, yaw: float, range_m: float, source: str = "") -> None:
+        """The estimate at t_ns, position (m) and yaw (rad), and the ToF's range then (m), of the
+        vehicle `source`."""
         if not TOF_MIN_M <= range_m <= TOF_MAX_M:
             return  # (out of the ToF's range: no height, no depth)
         self.heights.add(np.array([x]), np.array([y]), np.array([z]), np.array([range_m]))
-        self._t.append(t_ns)
-        self._pose.append((x, y, z, yaw, range_m))
-        while self._t and self._t[0] < t_ns - POSE_KEEP_S * 1e9:
-            self._t.popleft()
-            self._pose.popleft()
+        times, poses = self._t.setdefault(source, deque()), self._pose.setdefault(source, deque())
+        times.append(t_ns)
+        poses.append((x, y, z, yaw, range_m))
+        while times and times[0] < t_ns - POSE_KEEP_S * 1e9:
+            times.popleft()
+            poses.popleft()
 
-    def frame(self, t_ns: int, celsius: np.ndarray) -> bool:
-        """A thermal frame (24, 32) taken at t_ns, placed from the nearest pose; False if none is near."""
-        i = bisect.bisect_left(self._t, t_ns)
-        near = [j for j in (i - 1, i) if 0 <= j < len(self._t)]
+    def frame(self, t_ns: int, celsius: np.ndarray, source: str = "") -> bool:
+        """A thermal frame (24, 32) taken at t_ns by the vehicle `source`, placed from its nearest
+        pose; False if none is near."""
+        times = self._t.get(source, deque())
+        i = bisect.bisect_left(times, t_ns)
+        near = [j for j in (i - 1, i) if 0 <= j < len(times)]
         if not near:
             self.frames_unplaced += 1
             return False
-        j = min(near, key=lambda j: abs(self._t[j] - t_ns))
-        if abs(self._t[j] - t_ns) > MAX_POSE_GAP_NS:
+        j = min(near, key=lambda j: abs(times[j] - t_ns))
+        if abs(times[j] - t_ns) > MAX_POSE_GAP_NS:
             self.frames_unplaced += 1
             return False
         if self._surface is None or self.frames_placed % SURFACE_EVERY == 0:
             self._surface = self.heights.filled(self.within_m)[0]
-        x, y, z, yaw, sep = self._pose[j]
+        x, y, z, yaw, sep = self._pose[source][j]
         self.thermal.add(celsius, x, y, z, yaw, sep, self._surface)
         self.frames_placed += 1
         return True

@@ -77,6 +77,16 @@ class Waypoint(_Strict):
     follow_terrain: bool = Field(default=False, description="hold z as separation above whatever is below")
 
 
+class PartOf(_Strict):
+    """A vehicle's part of a fleet survey (core/mission/fleet_survey.py): whose, which, and the
+    stored mission of the whole, whose map the parts' frames build together."""
+
+    mission_id: str = Field(description="the fleet survey's mission: the whole polygon")
+    vehicle: str
+    part: int = Field(ge=1)
+    of: int = Field(ge=1)
+
+
 class Mission(_Strict):
     name: str = Field(default="", max_length=120)
     geofence: Geofence
@@ -93,6 +103,7 @@ class Mission(_Strict):
         description="after a rotor fault: spin while steering on the three motors left (lands nearer), "
         "or hold a heading as the paper's blimp",
     )
+    part_of: PartOf | None = Field(default=None, description="a fleet survey's part: the whole it belongs to")
 
     @field_validator("recovery")
     @classmethod

@@ -161,7 +161,7 @@ class SurveyPlan:
     trigger_m: float
 
 
-def _crossings(poly: np.ndarray, y: float) -> list[float]:
+def crossings(poly: np.ndarray, y: float) -> list[float]:
     """Where the horizontal line at `y` crosses the polygon's edges, sorted (half-open edges, so a
     corner on the line counts once)."""
     a, b = poly, np.roll(poly, -1, axis=0)
@@ -188,7 +188,7 @@ def expand(s: Survey) -> SurveyPlan:
     frames: list[np.ndarray] = []
     for k in range(lines):
         y = first + k * spacing
-        xs = _crossings(poly, y)
+        xs = crossings(poly, y)
         stretches = [(xs[i], xs[i + 1]) for i in range(0, len(xs) - 1, 2) if xs[i + 1] > xs[i]]
         if k % 2:
             stretches = [(b, a) for a, b in reversed(stretches)]

@@ -17,7 +17,7 @@ from protocols.json_types import JsonObject
 
 
 def _refuse(name: str, diameter_cm: float | None, report: Path | None, world: str | None, engine: str,
-            params: FlightParams | None) -> None:
+            params: FlightParams | None, vehicles: int | None = None) -> None:
     """SystemExit naming what cannot be done, before anything runs."""
     if name == "balloon" and (params is not None or engine != "local"):
         given = "--params" if params is not None else f"--engine {engine}"
@@ -26,6 +26,8 @@ def _refuse(name: str, diameter_cm: float | None, report: Path | None, world: st
         raise SystemExit(f"beavis-gs: --diameter-cm applies to the balloon campaign only, not {name!r}")
     if world is not None and name != "thermal":
         raise SystemExit(f"beavis-gs: --world applies to the thermal campaign only, not {name!r}")
+    if vehicles is not None and name != "thermal":
+        raise SystemExit(f"beavis-gs: --vehicles applies to the thermal campaign only, not {name!r}")
     if report is not None and not report.parent.is_dir():
         raise SystemExit(f"beavis-gs: --report {report}: no such directory {report.parent}")
     if report is not None and (report.exists() or report.is_symlink()):
@@ -35,11 +37,11 @@ def _refuse(name: str, diameter_cm: float | None, report: Path | None, world: st
 def run_campaign(name: str, *, n: int | None = None, seed: int = 0, wind_mps: float | None = None,
                  diameter_cm: float | None = None, report: Path | None = None, quiet: bool = False,
                  world: str | None = None, engine: str = "local", workers: int | None = None,
-                 params: FlightParams | None = None) -> JsonObject:
+                 params: FlightParams | None = None, vehicles: int | None = None) -> JsonObject:
     """The campaign's result, with its name, where it ran and its wall time; `n` and `wind_mps`
     default to the campaign's own."""
     spec = CAMPAIGNS[name]
-    _refuse(name, diameter_cm, report, world, engine, params)
+    _refuse(name, diameter_cm, report, world, engine, params, vehicles)
     try:
         where = Engine(engine, workers, quiet, f"campaign {name}")
     except EngineError as exc:
@@ -54,6 +56,8 @@ def run_campaign(name: str, *, n: int | None = None, seed: int = 0, wind_mps: fl
         kwargs["world"] = world
     if params is not None:
         kwargs["params"] = params
+    if vehicles is not None:
+        kwargs["vehicles"] = vehicles
     t0 = time.perf_counter()
     try:
         result = campaigns.run(name, **kwargs)

@@ -25,9 +25,10 @@ from groundstation.core.config import (
     default_data_dir,
     is_loopback,
 )
-from groundstation.core.vehicles import VEHICLES_MAX
+from groundstation.core.vehicles import VEHICLES_MAX, homes
 from groundstation.programs.apps.logs import unfinished_notice
 from groundstation.programs.apps.service import create_app
+from protocols.world import load
 
 PING_S = 3.0  # each WebSocket (a browser's page, a stream client) is pinged this often
 PONG_S = 5.0  # and dropped when it has not answered for this long
@@ -64,6 +65,11 @@ def _check_fleet(vehicles: int, session: SessionConfig, foxglove_port: int | Non
     if vehicles > 1 and foxglove_port is not None:
         raise SystemExit("beavis-gs: the live Foxglove bridge carries one vehicle's topics: leave out "
                          "--foxglove-port with --vehicles (each vehicle's logs open in Foxglove)")
+    if vehicles > 1 and session.world is not None:
+        try:
+            homes(session.home_m, vehicles, load(session.world))
+        except ValueError as exc:
+            raise SystemExit(f"beavis-gs: --vehicles {vehicles}: {exc}") from None
 
 
 def _listen(host: str, port: int) -> socket.socket:

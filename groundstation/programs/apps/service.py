@@ -70,8 +70,11 @@ def create_app(settings: ServeSettings, vehicles: int = 1) -> FastAPI:
                 parts.callback(each.jobs.close)
                 _record(each, parts)
                 if settings.replay is None:  # (a replay plays the recorded maps)
-                    survey = LiveSurvey(each.bus, lambda mid, each=each: _stored(each, mid))  # type: ignore[misc]
+                    survey = LiveSurvey(each.bus, lambda mid, each=each: _own(each, mid))  # type: ignore[misc]
                     parts.push_async_callback(asyncio.to_thread, survey.close)
+            if settings.replay is None and len(fleet) > 1:  # the fleet surveys' merged maps
+                merged = LiveSurvey({each.vehicle.id: each.bus for each in fleet}, lambda mid: _stored(station, mid))
+                parts.push_async_callback(asyncio.to_thread, merged.close)
             app.state.foxglove_url = _bridge(station, settings, parts)
             status = await _fly_all(fleet, parts)
             if len(fleet) > 1:
@@ -140,6 +143,13 @@ def _stored(station: Station, mission_id: str) -> Mission | None:
         return station.store.get(mission_id)
     except (KeyError, MissionError):
         return None
+
+
+def _own(station: Station, mission_id: str) -> Mission | None:
+    """A mission whose map the vehicle's own live survey builds: any but a fleet survey's part
+    (whose frames build the fleet's one map)."""
+    mission = _stored(station, mission_id)
+    return None if mission is None or mission.part_of is not None else mission
 
 
 def _record(station: Station, parts: AsyncExitStack) -> None:

@@ -128,16 +128,22 @@ def fly_missions(missions: Sequence[Mission], *, seed: int = 0, wind: WindConfig
                  on_event: Callable[[int, str, np.ndarray], None] | None = None,
                  progress: Callable[[float], None] | None = None, terrain: Terrain | Terrains | None = None,
                  on_tick: Callable[[Plant, FlightCore, np.ndarray], None] | None = None,
-                 params: FlightParams | None = None) -> list[MissionRun]:
+                 params: FlightParams | None = None,
+                 homes: Sequence[tuple[float, float]] | None = None) -> list[MissionRun]:
     """A batch of vehicles, vehicle i flying `missions[i]` through the service's own executor
     (one each): calibrate at rest, climb, the waypoints, then descend where it is, over `terrain`
     (one for all, or `Terrains`, one each; none by default), the flight core on `params`.
     `on_event(i, event, true_position)` hears each waypoint reached; `on_tick(plant, core, flying)`
     sees every tick once the core has stepped, `flying` the vehicles not yet down. A vehicle's run
-    ends at its touchdown (or the timeout); the batch flies until the last is down."""
+    ends at its touchdown (or the timeout); the batch flies until the last is down. `homes`: where
+    each is set down (the origin by default), its estimate starting there as the station's does."""
     profile = profile or EnergyProfile()
     n = len(missions)
-    plant, core = Plant(n, seed=seed, wind=wind, terrain=terrain), FlightCore(n, seed=seed, params=params)
+    start = None if homes is None else np.array([(x, y, 0.0) for x, y in homes])
+    plant = Plant(n, seed=seed, wind=wind, terrain=terrain, start_pos=start)
+    core = FlightCore(n, seed=seed, params=params)
+    for i, (x, y) in enumerate(homes or ()):
+        core.start_at(i, x, y)
     fleet = _Missions(missions)
     pwm = np.zeros((n, 4))
     t_start: float | None = None

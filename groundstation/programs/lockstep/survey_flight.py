@@ -35,12 +35,18 @@ class SurveyRun:
 
 
 def fly_surveys(missions: Sequence[Mission], worlds: Sequence[World], seed: int = 0, wind: WindConfig | None = None,
-                progress: Callable[[float], None] | None = None, params: FlightParams | None = None) -> list[SurveyRun]:
+                progress: Callable[[float], None] | None = None, params: FlightParams | None = None,
+                mappers: Sequence[SurveyMapper] | None = None,
+                homes: Sequence[tuple[float, float]] | None = None) -> list[SurveyRun]:
     """Vehicle i surveys `worlds[i]` with `missions[i]`, all in one batch, each over its own
-    terrain with its own camera and mapper (a campaign flies different blocks side by side)."""
-    mappers = [SurveyMapper.for_mission(m) for m in missions]
-    if any(m is None for m in mappers):
+    terrain with its own camera and mapper (a campaign flies different blocks side by side), set
+    down at `homes[i]`. `mappers`: vehicle i's frames into `mappers[i]` instead, as vehicle i's
+    (a fleet survey's parts into one map)."""
+    own = [SurveyMapper.for_mission(m) for m in missions] if mappers is None else list(mappers)
+    if any(m is None for m in own):
         raise ValueError("a mission has no survey")
+    mappers = [m for m in own if m is not None]
+    source = [str(i) for i in range(len(missions))]  # (each vehicle's poses its own, in a map shared or not)
     grounds = Terrains([terrain(w) for w in worlds])
     cameras = [ThermalCamera(np.random.default_rng([seed + i, 90640])) for i in range(len(missions))]
     every = round(1.0 / (2.0 * ThermalCameraParams().rate_hz * DT))  # (ticks a subpage: two a frame)
@@ -54,10 +60,9 @@ def fly_surveys(missions: Sequence[Mission], worlds: Sequence[World], seed: int 
         s, t_ns = core.state, round(plant.t * 1e9)
         for i in map(int, np.flatnonzero(flying)):
             mapper = mappers[i]
-            assert mapper is not None
             if ticks[0] % POSE_EVERY == 0:
                 mapper.pose(t_ns, float(s.x[i]), float(s.y[i]), float(s.z[i]), float(s.yaw[i]),
-                            float(plant.sensors.zrange_mm[i]) / 1000.0)
+                            float(plant.sensors.zrange_mm[i]) / 1000.0, source[i])
             if ticks[0] % every == 0 and plant.pos[i, 2] > 0.2:
                 scene = cameras[i].capture(plant.pos[i], float(plant.psi[i]), grounds.of(i), plant.t)
                 first = pending[i]
@@ -68,8 +73,8 @@ def fly_surveys(missions: Sequence[Mission], worlds: Sequence[World], seed: int 
                 frame = np.where(halves, scene, first)  # subpage 1 now, subpage 0 as it was measured before
                 sent = [radios[i].feed(c) for c in thermal_chunks(ticks[0], frame)][-1]
                 assert sent is not None
-                mapper.frame(t_ns, sent[1])
+                mapper.frame(t_ns, sent[1], source[i])
 
     runs = fly_missions(missions, seed=seed, wind=wind, terrain=grounds, on_tick=tick, progress=progress,
-                        timeout_s=1800.0, params=params)
-    return [SurveyRun(run, mapper) for run, mapper in zip(runs, mappers, strict=True) if mapper is not None]
+                        timeout_s=1800.0, params=params, homes=homes)
+    return [SurveyRun(run, mapper) for run, mapper in zip(runs, mappers, strict=True)]

@@ -64,3 +64,15 @@ class Lease:
                 raise LeaseRefused(f"the pilot lease is held by {self.holder.pilot!r}; you may observe, or take over "
                                    "with POST /api/v1/lease {\"takeover\": true}", 403)
             return self.holder.pilot
+
+
+def pilot_among(lease: Lease, lease_ids: list[str]) -> str:
+    """The pilot whose lease of this vehicle is among `lease_ids` (a pilot of several vehicles
+    sends them all); LeaseRefused, the last refusal's, otherwise."""
+    refused = LeaseRefused("control needs the vehicle's pilot lease in X-Lease-Id", 403)
+    for lease_id in lease_ids:
+        try:
+            return lease.check(lease_id)
+        except LeaseRefused as exc:
+            refused = exc
+    raise refused

@@ -153,6 +153,33 @@ class GroupOut(Out):
     results: list[GroupResultOut]
 
 
+class FleetSurveyIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    mission_id: str = Field(description="a stored mission with one survey item: the polygon split between the vehicles")
+    vehicles: list[str] | None = Field(None, description="the vehicles flying it, armed or holding; null: every one")
+    override_energy: bool = Field(False, description="start a part whose pre-flight energy check fails")
+
+
+class FleetPartOut(Out):
+    vehicle: str
+    mission_id: str = Field(description="the part's own stored mission, flown by that vehicle")
+    part: int = Field(description="1.. across the transects, from the survey's low side")
+    polygon: list[tuple[float, float]] = Field(description="the part's strip of the polygon (m)")
+    survey_time_s: float = Field(description="its legs' flying time, as the energy estimate times them")
+    started: bool
+    status: int = Field(description="what the vehicle's own start route would have answered")
+    detail: str = Field(description="why it was left unflown (empty when it started)")
+
+
+class FleetSurveyOut(Out):
+    ok: bool = Field(description="every part started")
+    detail: str = Field(description="the parts left unflown, and why (empty when none)")
+    mission_id: str = Field(description="the whole survey's mission: the merged map's mission_id on every "
+                            "flying vehicle's /survey/grid and /survey/status")
+    parts: list[FleetPartOut]
+
+
 class FleetVehicleOut(Out):
     """One of the station's vehicles: who it is, where its routes are, and how it stands."""
 

@@ -30,12 +30,12 @@ def refuse_conflicts(fleet: Fleet, station: Station, mission: Mission) -> None:
     for other in fleet:
         if other is station:
             continue
-        conflict = first_conflict(mine, _track(other), min_m)
+        conflict = first_conflict(mine, track_of(other), min_m)
         if conflict is not None:
             raise CommandRefused(conflict.says(station.vehicle.id, other.vehicle.id, min_m), 422)
 
 
-def _track(station: Station) -> Track:
+def track_of(station: Station) -> Track:
     """Where another vehicle will be: its mission's rest from where it is, or where it is."""
     try:
         status: VehicleSnapshot | None = None if station.flight is None else station.flight.status()

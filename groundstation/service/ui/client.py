@@ -66,24 +66,43 @@ def _as(tp: type[T], data: object) -> T:
 class ApiClient:
     """One browser's way into the API: observing until it takes the lease."""
 
-    def __init__(self, base_url: str, token: str | None, tls_cert: Path | None = None) -> None:
+    def __init__(self, base_url: str, token: str | None, tls_cert: Path | None = None,
+                 vehicles: tuple[str, ...] = ("",)) -> None:
+        """`vehicles`: a fleet's ids, in order (("",): a single vehicle's routes); the client
+        shows and commands the first until `show` chooses another."""
         headers = {UI_HEADER: UI_HEADER_VALUE, **({"Authorization": f"Bearer {token}"} if token else {})}
         self.http = httpx.Client(base_url=base_url + "/api/v1", headers=headers, timeout=15.0,
                                  verify=True if tls_cert is None else own_certificate(tls_cert))
         self.pilot = f"browser-{next(_NAMES)}"
-        self.fleet_leases: dict[str, str] = {}  # a fleet's other vehicles' leases this client holds: id -> lease
+        self.vehicles = vehicles
+        self.shown = vehicles[0]  # the vehicle the calls below are about
+        self.leases: dict[str, str] = {}  # the leases this client holds: vehicle id -> lease id
+
+    def show(self, vehicle: str) -> None:
+        """Every call from now on about `vehicle` (one of `vehicles`)."""
+        if vehicle not in self.vehicles:
+            raise Refused(f"no vehicle {vehicle!r}: the fleet is {', '.join(self.vehicles)}", 404)
+        self.shown = vehicle
 
     @property
     def is_pilot(self) -> bool:
-        return "X-Lease-Id" in self.http.headers
+        return self.shown in self.leases
 
     @property
     def lease_id(self) -> str | None:
-        lease: str | None = self.http.headers.get("X-Lease-Id")
-        return lease
+        return self.leases.get(self.shown)
 
-    def _call(self, method: str, path: str, **kwargs: Any) -> Any:
-        """The JSON answer, or Refused with the API's reason."""
+    @staticmethod
+    def _routes(vehicle: str) -> str:
+        return f"/vehicles/{vehicle}" if vehicle else ""
+
+    def _call(self, method: str, path: str, scoped: bool = True, **kwargs: Any) -> Any:
+        """The JSON answer, or Refused with the API's reason. `scoped`: a route of the vehicle
+        shown, with its lease (else one of the station's: the fleet's, a replay's)."""
+        if scoped:
+            path = self._routes(self.shown) + path
+            if self.lease_id is not None:
+                kwargs["headers"] = {"X-Lease-Id": self.lease_id, **kwargs.get("headers", {})}
         try:
             r = self.http.request(method, path, **kwargs)
         except httpx.HTTPError as exc:
@@ -92,35 +111,27 @@ class ApiClient:
             raise Refused(_reason(r), r.status_code)
         return r.json() if r.content else None
 
-    # --- the lease -------------------------------------------------------------------------
-    def take_over(self, others: tuple[str, ...] = ()) -> None:
-        """The lease of the vehicle this client flies, and of the fleet's `others` (their ids)."""
-        grant = _as(LeaseGrant, self._call("POST", "/lease", json={"pilot": self.pilot, "takeover": True}))
-        self.http.headers["X-Lease-Id"] = grant.lease_id
-        for vehicle in others:
-            grant = _as(LeaseGrant, self._call("POST", f"/vehicles/{vehicle}/lease",
+    # --- the leases ------------------------------------------------------------------------
+    def take_over(self) -> None:
+        """The lease of every vehicle (a fleet's every one), taken over from whoever holds it."""
+        for vehicle in self.vehicles:
+            grant = _as(LeaseGrant, self._call("POST", self._routes(vehicle) + "/lease", scoped=False,
                                                json={"pilot": self.pilot, "takeover": True}))
-            self.fleet_leases[vehicle] = grant.lease_id
+            self.leases[vehicle] = grant.lease_id
 
     def release(self) -> None:
-        for vehicle, lease_id in list(self.fleet_leases.items()):
+        for vehicle, lease_id in list(self.leases.items()):
             try:
-                self._call("DELETE", f"/vehicles/{vehicle}/lease", headers={"X-Lease-Id": lease_id})
+                self._call("DELETE", self._routes(vehicle) + "/lease", scoped=False, headers={"X-Lease-Id": lease_id})
             except Refused:
                 pass  # (someone took it over meanwhile)
-            del self.fleet_leases[vehicle]
-        if self.is_pilot:
-            try:
-                self._call("DELETE", "/lease")
-            except Refused:
-                pass  # (someone took it over meanwhile)
-            del self.http.headers["X-Lease-Id"]
+            del self.leases[vehicle]
 
     def group(self, spec: CommandSpec, vehicles: tuple[str, ...]) -> GroupOut:
         """`spec` (land, return, emergency stop) for each of `vehicles`, by this client's leases of them."""
-        leases = ",".join(x for x in (self.lease_id, *self.fleet_leases.values()) if x)
-        return _as(GroupOut, self._call("POST", f"/fleet/commands/{spec.path}", json={"vehicles": list(vehicles)},
-                                        headers={"X-Lease-Id": leases}))
+        return _as(GroupOut, self._call("POST", f"/fleet/commands/{spec.path}", scoped=False,
+                                        json={"vehicles": list(vehicles)},
+                                        headers={"X-Lease-Id": ",".join(self.leases.values())}))
 
     # --- the vehicle -----------------------------------------------------------------------
     def vehicle(self) -> VehicleSnapshot:
@@ -183,13 +194,13 @@ class ApiClient:
 
     # --- a replay --------------------------------------------------------------------------
     def replay(self) -> ReplayState:
-        return _as(ReplayState, self._call("GET", "/replay"))
+        return _as(ReplayState, self._call("GET", "/replay", scoped=False))
 
     def control_replay(self, playing: bool | None = None, position_s: float | None = None,
                        speed: float | None = None) -> ReplayState:
         change = {k: v for k, v in (("playing", playing), ("position_s", position_s), ("speed", speed))
                   if v is not None}
-        return _as(ReplayState, self._call("POST", "/replay", json=change))
+        return _as(ReplayState, self._call("POST", "/replay", scoped=False, json=change))
 
     # --- the emulated vehicle's world ------------------------------------------------------
     def _inject(self, what: str, **body: float | None) -> CommandOut:

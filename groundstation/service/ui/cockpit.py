@@ -78,7 +78,8 @@ class Now:
     camera: CameraStats | None = None  # the front camera's stream
     detections: Detections | None = None  # the newest frame's people
     front_rgb: np.ndarray | None = None  # the newest front frame with its boxes drawn (once for every browser)
-    fleet: tuple[FleetCard, ...] = ()  # a fleet's vehicles, the first (the one shown) first; () for one vehicle
+    fleet: tuple[FleetCard, ...] = ()  # a fleet's vehicles, in order; () for one vehicle
+    vehicle: str = ""  # the vehicle the panes show ("" for a single vehicle)
 
 
 V = TypeVar("V")

@@ -9,6 +9,7 @@ everything and its controls stay disabled."""
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -35,7 +36,12 @@ from groundstation.service.ui.panes.station import StationPane
 from groundstation.service.ui.panes.survey import SurveyPane
 from groundstation.service.ui.panes.thermal import ThermalPane
 from groundstation.service.ui.scene import Scene
-from protocols.commands import EMERGENCY_STOP
+from protocols.commands import EMERGENCY_STOP, LAND, RETURN_HOME, CommandSpec
+
+GROUP_VERBS = {EMERGENCY_STOP.name: "Stop", LAND.name: "Land", RETURN_HOME.name: "Return"}
+GROUP_SAYS = {EMERGENCY_STOP.name: "Motors off at once, every one floats:",
+              LAND.name: "Each lands where it is:",
+              RETURN_HOME.name: "Each flies back to its recovery point and lands:"}
 
 TABS = ("Fly", "Plan", "Logs", "Vehicle")
 
@@ -44,21 +50,22 @@ class Console:
     """The cockpit of one connected browser."""
 
     def __init__(self, client: viser.ClientHandle, api: ApiClient, scene: Scene, emulated: bool,
-                 replay: bool = False, fleet: tuple[str, ...] = ()) -> None:
-        """`fleet`: a fleet's vehicles' ids, the one the panes show first (() for a single vehicle)."""
-        self.client, self.api, self.fleet = client, api, fleet
-        others = fleet[1:]
+                 replay: bool = False) -> None:
+        """A fleet's (`api.vehicles`, more than one) panes show the vehicle chosen in its Fleet pane."""
+        self.client, self.api = client, api
+        self.fleet = api.vehicles if len(api.vehicles) > 1 else ()
         self.cockpit = c = Cockpit(client, api)
         gui = client.gui
-        self.stop = gui.add_button("EMERGENCY STOP", color="red", hint="motors off and disarmed at once: BEAVIS floats")
+        self.stop = gui.add_button("EMERGENCY STOP", color="red", hint="motors off and disarmed at once: BEAVIS floats"
+                                   + (" (the vehicle shown)" if self.fleet else ""))
         self.stop.on_click(lambda _: c.attempt(lambda: api.command(EMERGENCY_STOP)))
-        self.stop_all = gui.add_button("STOP ALL", color="red", visible=bool(others),
+        self.stop_all = gui.add_button("STOP ALL", color="red", visible=bool(self.fleet),
                                        hint="every vehicle's motors off at once, once confirmed")
-        self.stop_all.on_click(lambda _: self._confirm_stop_all())
+        self.stop_all.on_click(lambda _: self.confirm_group(EMERGENCY_STOP))
         self.lease = gui.add_markdown("observing")
         self.take = gui.add_button("Take control", hint="take the pilot lease (the pilot who holds it is told)"
-                                   + (": every vehicle's" if others else ""))
-        self.take.on_click(lambda _: c.attempt(lambda: api.take_over(others)))
+                                   + (": every vehicle's" if self.fleet else ""))
+        self.take.on_click(lambda _: c.attempt(api.take_over))
         self.camera = CameraPresets(c, scene)
         self.replay = ReplayPane(c) if replay else None  # (above the tabs: in a replay it is the one control)
         tabs = gui.add_tab_group()
@@ -66,7 +73,7 @@ class Console:
         with plan:
             self.mission = MissionPane(c)
         with fly:
-            listing: list[Pane] = [FleetPane(c)] if others else []
+            listing: list[Pane] = [FleetPane(c, self.show, self.confirm_group, self.fleet)] if self.fleet else []
             self.commands = CommandsPane(c, self.mission.editor)
             panes: list[Pane] = [*listing, self.commands, FlightPane(c), BatteryPane(c), AltitudePane(c), DutyPane(c),
                                  ThermalPane(c), CameraPane(c), SurveyPane(c), FaultsPane(c), LinkPane(c)]
@@ -84,19 +91,24 @@ class Console:
         if self.replay is not None and self.replay.mission is not None:
             self.mission.editor.show(self.replay.mission)  # (the flight's plan in the scene, as it was flown)
 
-    def _confirm_stop_all(self) -> None:
-        """STOP ALL, once the pilot confirms, naming every vehicle it stops."""
-        targets = self.fleet
-        with self.client.gui.add_modal("STOP ALL") as modal:
-            self.client.gui.add_markdown(f"Motors off at once on **{', '.join(targets)}**: every one floats.")
-            go = self.client.gui.add_button(f"Stop {', '.join(targets)}", color="red")
+    def show(self, vehicle: str) -> None:
+        """Every pane (and every command but the group's) about `vehicle` from now on."""
+        self.api.show(vehicle)
+        threading.Thread(target=self.refresh_lists, name="ui-shown", daemon=True).start()  # (its lists at once)
+
+    def confirm_group(self, spec: CommandSpec) -> None:
+        """`spec` (land, return, emergency stop) for every vehicle, once the pilot confirms, naming each."""
+        targets, verb = self.fleet, GROUP_VERBS[spec.name]
+        with self.client.gui.add_modal("STOP ALL" if spec is EMERGENCY_STOP else f"{verb} all") as modal:
+            self.client.gui.add_markdown(f"{GROUP_SAYS[spec.name]} **{', '.join(targets)}**.")
+            go = self.client.gui.add_button(f"{verb} {', '.join(targets)}", color="red")
             cancel = self.client.gui.add_button("Cancel")
 
-        def stop(_: object) -> None:
+        def carry_out(_: object) -> None:
             modal.close()
-            self.cockpit.attempt(lambda: self.api.group(EMERGENCY_STOP, targets))
+            self.cockpit.attempt(lambda: self.api.group(spec, targets))
 
-        go.on_click(stop)
+        go.on_click(carry_out)
         cancel.on_click(lambda _: modal.close())
 
     def refresh_lists(self) -> None:

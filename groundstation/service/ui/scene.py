@@ -23,6 +23,7 @@ from protocols.telemetry import PWM_MAX
 TRAIL_S = 60.0
 TRAIL_HZ = 5.0
 WHOLE_TRAIL_SEGMENTS = 3000  # the whole flight's trail, drawn with at most this many segments
+SINGLE_COLOUR = (150, 190, 235)  # a single vehicle's balloon
 TRAIL_COLOUR = (70, 70, 230)  # red and green equal: told apart from the plan's and the geofence's blues
 FENCE_COLOUR = (60, 120, 220)
 ARM_M = 0.08  # body centre to a motor (the paper's d_separation)
@@ -79,60 +80,41 @@ def roof_segments(roofs: tuple[RoofOutline, ...]) -> np.ndarray | None:
     return np.concatenate(segments) if segments else None
 
 
-class Scene:
-    def __init__(self, server: viser.ViserServer, balloon_diameter_m: float) -> None:
-        s = server.scene
-        s.set_up_direction("+z")
-        s.add_grid("/world/grid", width=10.0, height=10.0, cell_size=0.5, section_size=1.0, position=(0.0, 0.0, 0.0))
-        self.fence = s.add_box("/world/geofence", color=FENCE_COLOUR, dimensions=(1.0, 1.0, 1.0), wireframe=True)
-        self.recovery = s.add_cylinder("/world/recovery", radius=0.15, height=0.01, color=(60, 180, 90))
-        s.add_label("/world/recovery/label", "recovery", position=(0.0, 0.0, 0.05))
-        self.vehicle = s.add_frame("/vehicle", show_axes=False)
+class VehicleDrawing:
+    """One vehicle in the scene, everything under `root` ("" for the first, so a single vehicle's
+    paths are as they always were): its balloon in its colour, the body and motors, the heading,
+    the ToF ray, the setpoint, the last minute's trail, its mission's track and, with the emulated
+    vehicle, the ghost at the simulator's truth."""
+
+    def __init__(self, s: viser.SceneApi, root: str, balloon_diameter_m: float, colour: tuple[int, int, int],
+                 trail_colour: tuple[int, int, int], label: str | None) -> None:
+        self.frame = s.add_frame(f"{root}/vehicle", show_axes=False)
         self.balloon_radius_m = r = balloon_diameter_m / 2.0
         self.balloon_centre_m = (0.0, 0.0, 0.12 + r)  # in the vehicle's frame
-        s.add_icosphere("/vehicle/balloon", radius=r, color=(150, 190, 235), opacity=0.85,
+        s.add_icosphere(f"{root}/vehicle/balloon", radius=r, color=colour, opacity=0.85,
                         position=self.balloon_centre_m)
-        s.add_box("/vehicle/body", color=(50, 50, 60), dimensions=(0.09, 0.09, 0.03))
-        self.motors = [s.add_cylinder(f"/vehicle/m{i + 1}", radius=0.018, height=0.03, color=_thrust_colour(0),
-                                      position=(ARM_M * d[0], ARM_M * d[1], 0.0)) for i, d in enumerate(MOTOR_DIRS)]
+        s.add_box(f"{root}/vehicle/body", color=(50, 50, 60), dimensions=(0.09, 0.09, 0.03))
+        if label is not None:
+            s.add_label(f"{root}/vehicle/label", label, position=(0.0, 0.0, 0.12 + 2 * r + 0.1))
+        self.motors = [s.add_cylinder(f"{root}/vehicle/m{i + 1}", radius=0.018, height=0.03,
+                                      color=_thrust_colour(0), position=(ARM_M * d[0], ARM_M * d[1], 0.0))
+                       for i, d in enumerate(MOTOR_DIRS)]
         ahead = np.array([[[0.0, 0.0, 0.0], [0.3, 0.0, 0.0]]])
-        s.add_line_segments("/vehicle/heading", ahead, (240, 180, 0), thickness=0.012)
-        self.tof = s.add_line_segments("/tof", np.zeros((1, 2, 3)), (255, 60, 60), thickness=0.004)
-        self.setpoint = s.add_icosphere("/setpoint", radius=0.05, color=(240, 180, 0), opacity=0.6)
-        self.trail = s.add_line_segments("/trail", np.zeros((1, 2, 3)), TRAIL_COLOUR, thickness=3.0,
+        s.add_line_segments(f"{root}/vehicle/heading", ahead, (240, 180, 0), thickness=0.012)
+        self.tof = s.add_line_segments(f"{root}/tof", np.zeros((1, 2, 3)), (255, 60, 60), thickness=0.004)
+        self.setpoint = s.add_icosphere(f"{root}/setpoint", radius=0.05, color=(240, 180, 0), opacity=0.6)
+        self.trail = s.add_line_segments(f"{root}/trail", np.zeros((1, 2, 3)), trail_colour, thickness=3.0,
                                          thickness_units="screen")  # (as legible zoomed out as close up)
-        self.ghost = s.add_icosphere("/ghost", radius=r, color=(255, 120, 255), opacity=0.15, visible=False)
-        self.ghost_label = s.add_label("/ghost/label", "simulator truth", position=(0.0, 0.0, r + 0.1), visible=False)
+        self.track = s.add_line_segments(f"{root}/track", np.zeros((1, 2, 3)), colour, thickness=1.5,
+                                         thickness_units="screen", visible=False)
+        self.ghost = s.add_icosphere(f"{root}/ghost", radius=r, color=(255, 120, 255), opacity=0.15, visible=False)
+        # (a fleet's ghosts go unlabelled: their labels would cover the vehicles' own)
+        self.ghost_label = s.add_label(f"{root}/ghost/label", "simulator truth", position=(0.0, 0.0, r + 0.1),
+                                       visible=False) if label is None else None
+        self.trail_colour = trail_colour
         self._trail: deque[tuple[float, float, float]] = deque(maxlen=int(TRAIL_S * TRAIL_HZ))
         self._flight: list[tuple[float, float, float]] = []  # since the last arming
         self.position = np.zeros(3)
-        self._scene = s
-        self._boxes: list[viser.BoxHandle] = []
-        self._roofs: tuple[RoofOutline, ...] = ()
-        self._others: dict[str, viser.FrameHandle] = {}  # a fleet's other vehicles
-
-    def add_fleet(self, vehicles: list[tuple[str, str]]) -> None:
-        """A fleet's vehicles (id, #rrggbb), the one shown in full first: each labelled, the others
-        drawn as their balloons in their colours at their estimated positions (`draw_fleet`)."""
-        s, r = self._scene, self.balloon_radius_m
-        first, colour = vehicles[0]
-        s.add_icosphere("/vehicle/balloon", radius=r, color=_rgb(colour), opacity=0.85, position=self.balloon_centre_m)
-        s.add_label("/vehicle/label", first, position=(0.0, 0.0, 0.12 + 2 * r + 0.1))
-        for vehicle, colour in vehicles[1:]:
-            frame = s.add_frame(f"/fleet/{vehicle}", show_axes=False, visible=False)
-            s.add_icosphere(f"/fleet/{vehicle}/balloon", radius=r, color=_rgb(colour), opacity=0.85,
-                            position=self.balloon_centre_m)
-            s.add_box(f"/fleet/{vehicle}/body", color=(50, 50, 60), dimensions=(0.09, 0.09, 0.03))
-            s.add_label(f"/fleet/{vehicle}/label", vehicle, position=(0.0, 0.0, 0.12 + 2 * r + 0.1))
-            self._others[vehicle] = frame
-
-    def draw_fleet(self, poses: list[tuple[str, FlightState | None]]) -> None:
-        """The fleet's other vehicles where each is estimated (at the pose rate)."""
-        for vehicle, fs in poses:
-            frame = self._others[vehicle]
-            frame.visible = fs is not None
-            if fs is not None:
-                frame.position, frame.wxyz = (fs.x, fs.y, fs.z), _yaw_wxyz(fs.yaw)
 
     def add_trail_point(self, fs: FlightState) -> None:
         self._trail.append((fs.x, fs.y, fs.z))
@@ -150,18 +132,61 @@ class Scene:
         """At the pose rate (view.POSE_HZ)."""
         if fs is not None:
             self.position = np.array([fs.x, fs.y, fs.z])
-            self.vehicle.position = self.position
-            self.vehicle.wxyz = _yaw_wxyz(fs.yaw)
+            self.frame.position = self.position
+            self.frame.wxyz = _yaw_wxyz(fs.yaw)
             self.tof.points = np.array([[[fs.x, fs.y, fs.z], [fs.x, fs.y, fs.z - max(fs.sep, 0.0)]]])
         if sp is not None:
             self.setpoint.position = np.array(sp.target)
 
-    def draw_state(self, cmd: MotorCommandSent | None, fault: FaultStatus | None, snap: VehicleSnapshot | None,
-                   truth: SimTruth | None) -> None:
-        """At the pane rate (view.PANE_HZ): motors, the room as the session has it, the trail, the ghost."""
+    def draw_track(self, points: np.ndarray | None) -> None:
+        """The mission it flies, (k, 3) in the world's frame from where it started; None: none."""
+        self.track.visible = points is not None and len(points) >= 2
+        if points is not None and len(points) >= 2:
+            self.track.points = np.stack([points[:-1], points[1:]], axis=1)
+
+    def draw_state(self, cmd: MotorCommandSent | None, fault: FaultStatus | None, truth: SimTruth | None) -> None:
+        """At the pane rate (view.PANE_HZ): motors, the trail, the ghost."""
         failed = fault.motor if fault is not None and fault.detected else None
         for i, motor in enumerate(self.motors):
             motor.color = FAILED if failed == i + 1 else _thrust_colour(cmd.pwm[i] if cmd is not None else 0)
+        if len(self._trail) >= 2:
+            pts = np.array(self._trail)
+            self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
+        self.ghost.visible = truth is not None
+        if self.ghost_label is not None:
+            self.ghost_label.visible = truth is not None
+        if truth is not None:
+            r = float(self.ghost.radius)
+            self.ghost.position = (truth.position_m[0], truth.position_m[1], truth.position_m[2] + 0.12 + r)
+
+
+class Scene:
+    """The room every vehicle flies in, and every vehicle (`vehicles`: its `VehicleDrawing` by id)."""
+
+    def __init__(self, server: viser.ViserServer, balloon_diameter_m: float,
+                 fleet: tuple[tuple[str, str], ...] = ()) -> None:
+        """`fleet`: a fleet's vehicles (id, #rrggbb), each drawn in its colour with its label and
+        trail; () for a single vehicle (drawn as ever, its id "")."""
+        s = server.scene
+        s.set_up_direction("+z")
+        s.add_grid("/world/grid", width=10.0, height=10.0, cell_size=0.5, section_size=1.0, position=(0.0, 0.0, 0.0))
+        self.fence = s.add_box("/world/geofence", color=FENCE_COLOUR, dimensions=(1.0, 1.0, 1.0), wireframe=True)
+        self.recovery = s.add_cylinder("/world/recovery", radius=0.15, height=0.01, color=(60, 180, 90))
+        s.add_label("/world/recovery/label", "recovery", position=(0.0, 0.0, 0.05))
+        self.vehicles: dict[str, VehicleDrawing] = {}
+        for k, (vehicle, colour) in enumerate(fleet or (("", ""),)):
+            root = "" if k == 0 else f"/fleet/{vehicle}"
+            rgb = _rgb(colour) if fleet else SINGLE_COLOUR
+            self.vehicles[vehicle] = VehicleDrawing(s, root, balloon_diameter_m, rgb, rgb if fleet else TRAIL_COLOUR,
+                                                    vehicle if fleet else None)
+        first = next(iter(self.vehicles.values()))
+        self.balloon_radius_m, self.balloon_centre_m = first.balloon_radius_m, first.balloon_centre_m
+        self._scene = s
+        self._boxes: list[viser.BoxHandle] = []
+        self._roofs: tuple[RoofOutline, ...] = ()
+
+    def draw_world(self, snap: VehicleSnapshot | None) -> None:
+        """At the pane rate: the room as the (first vehicle's) session has it."""
         if snap is not None:
             lo, hi = np.array(snap.geofence.min), np.array(snap.geofence.max)
             size = hi - lo
@@ -172,13 +197,6 @@ class Scene:
             if snap.roofs != self._roofs:
                 self._roofs = snap.roofs
                 self._draw_roofs(snap.roofs)
-        if len(self._trail) >= 2:
-            pts = np.array(self._trail)
-            self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
-        self.ghost.visible = self.ghost_label.visible = truth is not None
-        if truth is not None:
-            r = float(self.ghost.radius)
-            self.ghost.position = (truth.position_m[0], truth.position_m[1], truth.position_m[2] + 0.12 + r)
 
     def _draw_roofs(self, roofs: tuple[RoofOutline, ...]) -> None:
         """The world's roofs as wire prisms with their names: what the station was told, no leaks."""

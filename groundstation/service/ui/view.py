@@ -18,6 +18,8 @@ from typing import TypeVar
 import numpy as np
 import viser
 
+from groundstation.core.mission.model import MissionError
+from groundstation.core.mission.separation import planned
 from groundstation.core.thermal import thermal_rgb
 from groundstation.service.api.station import Fleet, Station
 from groundstation.service.ui.camera_layer import CameraLayer
@@ -28,9 +30,8 @@ from groundstation.service.ui.panes.camera import annotated
 from groundstation.service.ui.panes.faults import RESIDUALS_HZ, RESIDUALS_S, residual_series
 from groundstation.service.ui.panes.thermal import THERMAL_SCALE
 from groundstation.service.ui.relay import behind_relay
-from groundstation.service.ui.scene import TRAIL_HZ, Scene
+from groundstation.service.ui.scene import TRAIL_HZ, Scene, VehicleDrawing
 from groundstation.service.ui.survey_layer import SurveyLayer
-from protocols.control_lines import SimTruth
 from protocols.messages import (
     AppHealth,
     Battery,
@@ -64,83 +65,39 @@ PLOT_HZ = PANE_HZ  # (the altitude plot gains a sample at every refresh)
 LISTS_HZ = 0.5  # stored missions, parameters and logs: API calls, not bus messages
 
 
-class StationView:
-    def __init__(self, station: Station, api_url: str, token: str | None, emulated: bool,
-                 balloon_diameter_m: float, replay: bool = False, tls_cert: Path | None = None,
-                 shadows: bool = True, fleet: Fleet | None = None) -> None:
-        """`fleet`: the stations of a fleet's vehicles, `station` (the one the panes show) first."""
-        self.station, self.api_url, self.token, self.emulated = station, api_url, token, emulated
-        self.fleet = list(fleet) if fleet is not None and len(fleet) > 1 else []
-        self.tls_cert = tls_cert
-        self.replay = replay
-        # viser prints a banner whatever `verbose` says, and stdout is the station's (scripts read its URL line).
-        with contextlib.redirect_stdout(io.StringIO()):
-            self.server, self.secret = behind_relay(
-                lambda: viser.ViserServer(host="127.0.0.1", port=0, label="beavis-gs", verbose=False))
-        self.server.request_share_url = lambda verbose=True: None  # type: ignore[method-assign]  # no tunnel, ever
-        self.server.gui.configure_theme(show_share_button=False, show_logo=False, titlebar_content=None)
-        self.server.scene.configure_default_lights(cast_shadow=shadows)
-        self.server.initial_camera.position = (4.0, -4.0, 3.0)
-        self.server.initial_camera.look_at = (0.0, 0.0, 1.0)
-        self.scene = Scene(self.server, balloon_diameter_m)
-        self.survey = SurveyLayer(self.server.scene)
-        self.camera = CameraLayer(self.server.scene)
-        if self.fleet:
-            self.scene.add_fleet([(s.vehicle.id, s.vehicle.colour) for s in self.fleet])
-        self.consoles: dict[int, Console] = {}
-        self._lock = threading.Lock()
+class Feed:
+    """One vehicle's part of the view: the series its panes plot, gathered from its bus, its latest
+    values as a `Now`, and its drawing in the scene."""
+
+    def __init__(self, station: Station, drawing: VehicleDrawing, tracks: bool) -> None:
+        """`tracks`: draw the mission it flies in the scene (a fleet's vehicles; a single vehicle's
+        plan is the editor's)."""
+        self.station, self.drawing, self.tracks = station, drawing, tracks
         self._altitude: deque[tuple[float, float, float, float]] = deque(maxlen=int(PLOT_S * PLOT_HZ))
         self._residuals: deque[FaultResiduals] = deque(maxlen=int(RESIDUALS_S * RESIDUALS_HZ))
-        self._truth: SimTruth | None = None
         self._thermal: tuple[int, np.ndarray] | None = None  # (frame id, as drawn)
         self._front: tuple[int, int, np.ndarray | None] | None = None  # (frame id, detections' frame id, as drawn)
-        self._stop = threading.Event()
+        self._track_of: str | None = None  # the mission whose track is drawn
         bus = station.bus
         bus.on(FlightState, self._sample, interval_s=1.0 / PLOT_HZ)
-        bus.on(FlightState, self.scene.add_trail_point, interval_s=1.0 / TRAIL_HZ)
+        bus.on(FlightState, drawing.add_trail_point, interval_s=1.0 / TRAIL_HZ)
         bus.on(FaultResiduals, self._residuals.append)
         bus.on(SessionEvent, self._armed)
-        bus.on(SurveyGrid, self.survey.offer)
-        self.server.on_client_connect(self._connect)
-        self.server.on_client_disconnect(self._disconnect)
-        self._threads = [threading.Thread(target=self._every, args=(POSE_HZ, self._pose), name="ui-pose", daemon=True),
-                         threading.Thread(target=self._every, args=(PANE_HZ, self._refresh), name="ui-panes",
-                                          daemon=True),  # (a slow pane refresh never holds up the pose)
-                         threading.Thread(target=self._every, args=(LISTS_HZ, self._refresh_lists), name="ui-lists",
-                                          daemon=True)]
-        for t in self._threads:
-            t.start()
 
     @property
-    def port(self) -> int:
-        return self.server.get_port()
-
-    def _connect(self, client: viser.ClientHandle) -> None:
-        console = Console(client, ApiClient(self.api_url, self.token, self.tls_cert), self.scene, self.emulated,
-                          self.replay, tuple(s.vehicle.id for s in self.fleet))
-        with self._lock:
-            self.consoles[client.client_id] = console
-
-    def _disconnect(self, client: viser.ClientHandle) -> None:
-        """A page closed, or stopped answering the relay's pings: its lease goes with it."""
-        with self._lock:
-            console = self.consoles.pop(client.client_id, None)
-        if console is not None:
-            self.station.pilot_gone(console.api.lease_id, "closed the page or stopped answering")
-            for other in self.fleet[1:]:
-                other.pilot_gone(console.api.fleet_leases.get(other.vehicle.id), "closed the page or stopped answering")
-            console.api.close()
+    def id(self) -> str:
+        return self.station.vehicle.id
 
     def _armed(self, ev: SessionEvent) -> None:
         """A new flight: the whole flight's trail starts again."""
         if ev.to_state == SessionState.ARMED and ev.from_state != SessionState.ARMED:
-            self.scene.new_flight()
+            self.drawing.new_flight()
 
     def _sample(self, fs: FlightState) -> None:
         sp = self.station.bus.latest(Setpoint)
         self._altitude.append((fs.t_ns / 1e9, fs.sep, fs.z, sp.target[2] if sp is not None else float("nan")))
 
-    def _now(self) -> Now:
+    def now(self, fleet: tuple[FleetCard, ...]) -> Now:
         bus, flight = self.station.bus, self.station.flight
         thermal = bus.latest(ThermalFrame)
         if thermal is not None and (self._thermal is None or self._thermal[0] != thermal.frame_id):
@@ -166,29 +123,121 @@ class StationView:
             events=list(self.station.events),
             replay=self.station.replay.state() if self.station.replay is not None else None,
             survey=bus.latest(SurveyStatus), camera=bus.latest(CameraStats), detections=detections,
-            front_rgb=self._front[2] if self._front else None, fleet=tuple(_card(s) for s in self.fleet))
+            front_rgb=self._front[2] if self._front else None, fleet=fleet, vehicle=self.id)
+
+    def draw_state(self, emulated: bool) -> None:
+        """Its motors, trail, ghost and mission's track (PANE_HZ)."""
+        bus, flight = self.station.bus, self.station.flight
+        truth = _quietly(flight.truth) if emulated and flight is not None else None
+        self.drawing.draw_state(bus.latest(MotorCommandSent), bus.latest(FaultStatus), truth)
+        if self.tracks:
+            self._draw_track(bus.latest(MissionStatus), bus.latest(FlightState))
+
+    def _draw_track(self, status: MissionStatus | None, fs: FlightState | None) -> None:
+        """The mission it flies, from where it was when the mission was first seen, until it ends."""
+        flying = status is not None and status.state in (MissionState.FLYING, MissionState.HOLDING)
+        mission_id = status.mission_id if status is not None and flying else None
+        if mission_id == self._track_of:
+            return
+        self._track_of = mission_id
+        if mission_id is None or status is None or fs is None:
+            self.drawing.draw_track(None)
+            return
+        try:
+            mission = self.station.store.get(mission_id)
+        except (KeyError, MissionError):
+            self.drawing.draw_track(None)
+            return
+        track = planned(mission, (fs.x, fs.y, fs.z), from_leg=status.leg, roofs=self.station.world_roofs)
+        self.drawing.draw_track(track.pos)
+
+    def draw_pose(self) -> None:
+        bus = self.station.bus
+        self.drawing.draw_pose(bus.latest(FlightState), bus.latest(Setpoint))
+
+
+class StationView:
+    def __init__(self, station: Station, api_url: str, token: str | None, emulated: bool,
+                 balloon_diameter_m: float, replay: bool = False, tls_cert: Path | None = None,
+                 shadows: bool = True, fleet: Fleet | None = None) -> None:
+        """`fleet`: the stations of a fleet's vehicles, `station` (the one a page shows first) first."""
+        self.station, self.api_url, self.token, self.emulated = station, api_url, token, emulated
+        stations = list(fleet) if fleet is not None and len(fleet) > 1 else [station]
+        self.fleet = stations if len(stations) > 1 else []
+        self.tls_cert = tls_cert
+        self.replay = replay
+        # viser prints a banner whatever `verbose` says, and stdout is the station's (scripts read its URL line).
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server, self.secret = behind_relay(
+                lambda: viser.ViserServer(host="127.0.0.1", port=0, label="beavis-gs", verbose=False))
+        self.server.request_share_url = lambda verbose=True: None  # type: ignore[method-assign]  # no tunnel, ever
+        self.server.gui.configure_theme(show_share_button=False, show_logo=False, titlebar_content=None)
+        self.server.scene.configure_default_lights(cast_shadow=shadows)
+        self.server.initial_camera.position = (4.0, -4.0, 3.0)
+        self.server.initial_camera.look_at = (0.0, 0.0, 1.0)
+        self.scene = Scene(self.server, balloon_diameter_m, tuple((s.vehicle.id, s.vehicle.colour) for s in self.fleet))
+        self.survey = SurveyLayer(self.server.scene)
+        self.camera = CameraLayer(self.server.scene)
+        drawings = list(self.scene.vehicles.values())
+        self.feeds = {s.vehicle.id if self.fleet else "": Feed(s, d, bool(self.fleet))
+                      for s, d in zip(stations, drawings, strict=True)}
+        self.consoles: dict[int, Console] = {}
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        station.bus.on(SurveyGrid, self.survey.offer)
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+        self._threads = [threading.Thread(target=self._every, args=(POSE_HZ, self._pose), name="ui-pose", daemon=True),
+                         threading.Thread(target=self._every, args=(PANE_HZ, self._refresh), name="ui-panes",
+                                          daemon=True),  # (a slow pane refresh never holds up the pose)
+                         threading.Thread(target=self._every, args=(LISTS_HZ, self._refresh_lists), name="ui-lists",
+                                          daemon=True)]
+        for t in self._threads:
+            t.start()
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        console = Console(client, ApiClient(self.api_url, self.token, self.tls_cert, tuple(self.feeds)), self.scene,
+                          self.emulated, self.replay)
+        with self._lock:
+            self.consoles[client.client_id] = console
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        """A page closed, or stopped answering the relay's pings: its leases go with it."""
+        with self._lock:
+            console = self.consoles.pop(client.client_id, None)
+        if console is not None:
+            for vehicle, feed in self.feeds.items():
+                feed.station.pilot_gone(console.api.leases.get(vehicle), "closed the page or stopped answering")
+            console.api.close()
 
     def _refresh(self) -> None:
         """The panes and the slower parts of the scene (PANE_HZ)."""
-        now = self._now()
-        flight = self.station.flight
-        if self.emulated and flight is not None:
-            self._truth = _quietly(flight.truth)
-        self.scene.draw_state(self.station.bus.latest(MotorCommandSent), now.fault, now.snapshot, self._truth)
-        flying = now.mission is not None and now.mission.state in (MissionState.FLYING, MissionState.HOLDING)
-        surveying = now.survey is not None and flying
-        self.survey.draw(now.snapshot.roofs if now.snapshot is not None else (), now.flight, surveying)
-        self.camera.draw(now.snapshot is not None and now.snapshot.camera_uri is not None, now.detections, now.flight)
         with self._lock:
             consoles = list(self.consoles.values())
+        cards = tuple(_card(s) for s in self.fleet)
+        first = next(iter(self.feeds))
+        nows = {v: self.feeds[v].now(cards) for v in {first, *(c.api.shown for c in consoles)} if v in self.feeds}
+        for feed in self.feeds.values():
+            _quietly(lambda feed=feed: feed.draw_state(self.emulated))  # type: ignore[misc]
+        world = nows[first]
+        self.scene.draw_world(world.snapshot)
+        flying = world.mission is not None and world.mission.state in (MissionState.FLYING, MissionState.HOLDING)
+        surveying = world.survey is not None and flying
+        self.survey.draw(world.snapshot.roofs if world.snapshot is not None else (), world.flight, surveying)
+        self.camera.draw(world.snapshot is not None and world.snapshot.camera_uri is not None, world.detections,
+                         world.flight)
         for console in consoles:
-            console.draw(now, self.scene.position)
+            now = nows.get(console.api.shown)
+            if now is not None:
+                console.draw(now, self.scene.vehicles[console.api.shown].position)
 
     def _pose(self) -> None:
-        bus = self.station.bus
-        self.scene.draw_pose(bus.latest(FlightState), bus.latest(Setpoint))
-        if self.fleet:
-            self.scene.draw_fleet([(s.vehicle.id, s.bus.latest(FlightState)) for s in self.fleet[1:]])
+        for feed in self.feeds.values():
+            feed.draw_pose()
 
     def _refresh_lists(self) -> None:
         with self._lock:

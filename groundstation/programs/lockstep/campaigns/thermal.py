@@ -2,7 +2,12 @@
 blocks (or the built-in one), each survey's map and roofs made by the station's own mapper and
 held against the world's truth: coverage of the roofs, the map's error, the leaks found, the
 roofs found in the height map and their areas, the survey's pace and energy beside its
-pre-flight estimate; with the paper's altitude step (1.75 m -> 0.75 m) from `altitude-step`."""
+pre-flight estimate; with the paper's altitude step (1.75 m -> 0.75 m) from `altitude-step`.
+
+With `vehicles` above one, each block is also surveyed by that many vehicles at once, the survey
+split as the station splits a fleet survey (core/mission/fleet_survey.py: strips of equal flying
+time, begun together), all their frames into one map: the block's survey time against one
+vehicle's, and the merged map's figures beside the single vehicle's."""
 
 from __future__ import annotations
 
@@ -14,9 +19,12 @@ import numpy as np
 
 from firmware_bridge.world import terrain
 from groundstation.core.flight.params import FlightParams
+from groundstation.core.mapping.mapper import SurveyMapper
 from groundstation.core.mapping.roofs import RoofMatch, against_world
 from groundstation.core.mission.energy import estimate_mission
+from groundstation.core.mission.fleet_survey import part_missions, synchronised
 from groundstation.core.mission.model import Mission
+from groundstation.core.vehicles import VEHICLES_MAX, homes
 from groundstation.programs.lockstep.campaigns import altitude_step
 from groundstation.programs.lockstep.campaigns.common import gusty
 from groundstation.programs.lockstep.engine import Engine, Task, chunk_seed, chunks
@@ -107,7 +115,11 @@ def area_errors_pct(matches: list[RoofMatch]) -> list[float]:
 
 def score(world: World, mission: Mission, flown: SurveyRun) -> JsonObject:
     """One survey's figures against the world's truth."""
-    m = flown.mapper
+    return score_map(world, mission, flown.mapper, flown.run.flight_time_s, flown.run.energy_mAh)
+
+
+def score_map(world: World, mission: Mission, m: SurveyMapper, flight_s: float, energy_mAh: float) -> JsonObject:
+    """A survey's map against the world's truth, with how long it took and what it drew."""
     xs, ys = m.grid.centres()
     inside = covers(mission.surveys[0].polygon, xs, ys)
     temp_true, roof = _truth(world, xs, ys)
@@ -119,8 +131,8 @@ def score(world: World, mission: Mission, flown: SurveyRun) -> JsonObject:
         **leak_figures(leaks, [(w.x_m, w.y_m) for r in found.roofs for w in r.warm_regions]),
         "roofs": len(matches), "roofs_found": sum(x.found is not None for x in matches),
         "area_errors_pct": area_errors_pct(matches),
-        "roof_m2": float((roof & inside).sum() * m.grid.cell_area_m2), "flight_s": flown.run.flight_time_s,
-        "energy_mAh": flown.run.energy_mAh,
+        "roof_m2": float((roof & inside).sum() * m.grid.cell_area_m2), "flight_s": flight_s,
+        "energy_mAh": energy_mAh,
         "predicted_mAh": estimate_mission(mission, 100.0, roofs=outlines(world)).energy_mAh,
     }
 
@@ -137,30 +149,68 @@ def _surveys(first: int, count: int, seed: int, batch_seed: int, wind_mps: float
     return [score(w, m, f) for w, m, f in zip(worlds, missions, flown, strict=True)]
 
 
+def _fleet_surveys(first: int, count: int, seed: int, batch_seed: int, wind_mps: float, world: str,
+                   params: FlightParams | None, vehicles: int) -> list[JsonObject]:
+    """Surveys first .. first + count - 1 (as `_surveys`), each flown by `vehicles` at once in
+    parts into one map, every part of every survey side by side in one batch, scored."""
+    worlds = [block() if world == "block" else random_world(seed + i) for i in range(first, first + count)]
+    wholes = [survey_mission(w) for w in worlds]
+    missions: list[Mission] = []
+    places: list[tuple[float, float]] = []
+    for w, whole in zip(worlds, wholes, strict=True):
+        stands = {f"b{k + 1}": h for k, h in enumerate(homes((0.0, 0.0), vehicles, w))}
+        parts = part_missions(whole, "campaign", list(stands.items()))
+        starts = [(*stands[p.part_of.vehicle], 0.0) for p in parts if p.part_of is not None]
+        missions += synchronised(parts, starts, roofs=outlines(w))
+        places += [(x, y) for x, y, _ in starts]
+    mappers = [m for m in (SurveyMapper.for_mission(whole) for whole in wholes) if m is not None]
+    flown = fly_surveys(missions, [w for w in worlds for _ in range(vehicles)], seed=batch_seed, wind=gusty(wind_mps),
+                        params=params, mappers=[m for m in mappers for _ in range(vehicles)], homes=places)
+    out = []
+    for i, (w, whole, mapper) in enumerate(zip(worlds, wholes, mappers, strict=True)):
+        runs = [f.run for f in flown[i * vehicles:(i + 1) * vehicles]]
+        out.append(score_map(w, whole, mapper, max(r.flight_time_s for r in runs), sum(r.energy_mAh for r in runs)))
+    return out
+
+
 def run(n: int = 1, seed: int = 0, wind_mps: float = 0.0, engine: Engine | None = None,
-        world: str = "random", params: FlightParams | None = None) -> JsonObject:
+        world: str = "random", params: FlightParams | None = None, vehicles: int = 1) -> JsonObject:
     """`n` surveys, each over `random:SEED+i` (or the built-in `block` each time), SURVEYS_PER_TASK
-    to a batch and a task, and the altitude step beside them."""
+    to a batch and a task, and the altitude step beside them; with `vehicles` above one, each also
+    flown by that many vehicles at once (`fleet` in the result)."""
     if world not in ("random", "block"):
         raise ValueError(f"--world takes random or block for a campaign, got {world!r}")
+    if not 1 <= vehicles <= VEHICLES_MAX:
+        raise ValueError(f"--vehicles takes 1..{VEHICLES_MAX}, not {vehicles}")
+    jobs = [(_surveys, ())] + ([(_fleet_surveys, (vehicles,))] if vehicles > 1 else [])
     tasks: list[Task[Any]] = [
-        Task(_surveys, (j * SURVEYS_PER_TASK, c, seed, chunk_seed(seed, j), wind_mps, world, params), c,
-             f"surveys {j * SURVEYS_PER_TASK}..{j * SURVEYS_PER_TASK + c - 1}")
-        for j, c in chunks(n, SURVEYS_PER_TASK)]
+        Task(fn, (j * SURVEYS_PER_TASK, c, seed, chunk_seed(seed, j), wind_mps, world, params, *more), c,
+             f"{'fleet ' if more else ''}surveys {j * SURVEYS_PER_TASK}..{j * SURVEYS_PER_TASK + c - 1}")
+        for fn, more in jobs for j, c in chunks(n, SURVEYS_PER_TASK)]
     step_wind = max(wind_mps, altitude_step.STEP_WIND_MPS)  # (never the calm a survey campaign defaults to)
     tasks.append(Task(altitude_step.step_response, (STEP_TRIALS, seed, step_wind, params), 1, "the altitude step"))
     *batches, step = (engine or Engine()).map(tasks)
-    return _summary([t for b in batches for t in b], step, n, seed, wind_mps, world)
+    half = len(chunks(n, SURVEYS_PER_TASK))
+    single = [t for b in batches[:half] for t in b]
+    out = _summary(single, step, n, seed, wind_mps, world)
+    if vehicles > 1:
+        fleet = [t for b in batches[half:] for t in b]
+        alone, together = sum(t["flight_s"] for t in single) / n, sum(t["flight_s"] for t in fleet) / n
+        out["fleet"] = {
+            "vehicles": vehicles, "survey_s": round(together, 1), "single_vehicle_survey_s": round(alone, 1),
+            "speedup": round(alone / together, 2), **_map_summary(fleet),
+            "energy_mAh_per_survey": round(sum(t["energy_mAh"] for t in fleet) / n, 1),
+            "trials": [{k: (round(v, 3) if isinstance(v, float) else v) for k, v in t.items()} for t in fleet],
+            "definitions": {"survey_s": "take-off to the last vehicle's touchdown, the mean over the blocks",
+                            "speedup": "single_vehicle_survey_s / survey_s"}}
+    return out
 
 
-def _summary(trials: list[JsonObject], step: JsonObject, n: int, seed: int, wind_mps: float,
-             world: str) -> JsonObject:
+def _map_summary(trials: list[JsonObject]) -> JsonObject:
+    """The maps' figures over the trials (the worst survey's, or the median roof's)."""
     leaks, regions = sum(t["leaks"] for t in trials), sum(t["regions"] for t in trials)
     errors = np.array([e for t in trials for e in t["area_errors_pct"]])
-    roof_m2, flight_s = sum(t["roof_m2"] for t in trials), sum(t["flight_s"] for t in trials)
-    out = {
-        "altitude_step_p90_s": step["response_p90_s"],
-        "altitude_step_recovered_pct": step["recovered_pct"], "altitude_step_wind_mps": step["wind_mps"],
+    return {
         "coverage_pct": round(min(t["coverage_pct"] for t in trials), 1),
         "map_rmse_c": round(max(t["map_rmse_c"] for t in trials), 3),
         "map_rmse_away_from_edges_c": round(max(t["map_rmse_away_from_edges_c"] for t in trials), 3),
@@ -169,6 +219,16 @@ def _summary(trials: list[JsonObject], step: JsonObject, n: int, seed: int, wind
         "roof_coverage_pct": round(min(t["roof_coverage_pct"] for t in trials), 1),
         "roof_area_error_pct": percentile(errors, 50),
         "roofs_found_pct": round(100.0 * sum(t["roofs_found"] for t in trials) / sum(t["roofs"] for t in trials), 1),
+    }
+
+
+def _summary(trials: list[JsonObject], step: JsonObject, n: int, seed: int, wind_mps: float,
+             world: str) -> JsonObject:
+    roof_m2, flight_s = sum(t["roof_m2"] for t in trials), sum(t["flight_s"] for t in trials)
+    out = {
+        "altitude_step_p90_s": step["response_p90_s"],
+        "altitude_step_recovered_pct": step["recovered_pct"], "altitude_step_wind_mps": step["wind_mps"],
+        **_map_summary(trials),
         "minutes_per_100_m2": round(flight_s / 60.0 / roof_m2 * 100.0, 2),
         "energy_mAh_per_survey": round(sum(t["energy_mAh"] for t in trials) / n, 1),
         "predicted_mAh_per_survey": round(sum(t["predicted_mAh"] for t in trials) / n, 1),

@@ -1,5 +1,6 @@
 """The station's vehicles (`serve --vehicles N`): the list, each with its id, colour, home and
-status, and the group commands (land, return, emergency stop) for several at once. Every
+status, the group commands (land, return, emergency stop) for several at once, and the fleet
+survey (one survey split between several vehicles, its maps merged). Every
 vehicle's own routes are the single vehicle's under /api/v1/vehicles/{vehicle_id}."""
 
 from __future__ import annotations
@@ -12,8 +13,9 @@ from fastapi import Header, Request
 from fastapi.responses import JSONResponse
 
 from groundstation.core.state_table import CommandRefused
-from groundstation.service.api.lease import LeaseRefused
-from groundstation.service.api.models import FleetVehicleOut, GroupIn, GroupOut
+from groundstation.service.api import fleet_survey
+from groundstation.service.api.lease import LeaseRefused, pilot_among
+from groundstation.service.api.models import FleetSurveyIn, FleetSurveyOut, FleetVehicleOut, GroupIn, GroupOut
 from groundstation.service.api.routers import V1, router
 from groundstation.service.api.station import Fleet, Station
 from groundstation.service.session.boundary import FlightProcessError
@@ -46,22 +48,11 @@ GROUP_COMMANDS = (LAND, RETURN_HOME, EMERGENCY_STOP)  # what a pilot asks of sev
 LeaseIds = Annotated[str | None, Header(description="the targets' pilot lease ids, comma-separated")]
 
 
-def _pilot_of(station: Station, lease_ids: list[str]) -> str:
-    """The pilot whose lease on this vehicle is among `lease_ids` (LeaseRefused otherwise)."""
-    refused = LeaseRefused("control needs the vehicle's pilot lease in X-Lease-Id", 403)
-    for lease_id in lease_ids:
-        try:
-            return station.lease.check(lease_id)
-        except LeaseRefused as exc:
-            refused = exc
-    raise refused
-
-
 def _one(station: Station, spec: CommandSpec, lease_ids: list[str]) -> dict[str, Any]:
     """One vehicle's part of a group command: carried out, or why not (its status)."""
     out: dict[str, Any] = {"vehicle": station.vehicle.id}
     try:
-        by = _pilot_of(station, lease_ids)
+        by = pilot_among(station.lease, lease_ids)
         if station.flight is None:
             raise FlightProcessError("the flight session is not running")
         station.flight.command(spec.name, by)
@@ -90,3 +81,18 @@ for _spec in GROUP_COMMANDS:
         response_model=GroupOut, responses={409: {"model": GroupOut, "description": "a target refused: each named"}},
         description=f"{_spec.help} Every vehicle named (all, without a body) whose pilot lease is among "
         "X-Lease-Id's, each tried whatever the others did; 409 when one refused, each named with why.")
+
+
+@routes.post("/fleet/survey", response_model=FleetSurveyOut,
+             responses={409: {"model": FleetSurveyOut, "description": "a part did not start: it is left unflown"}})
+def start_fleet_survey(request: Request, body: FleetSurveyIn, x_lease_id: LeaseIds = None) -> JSONResponse:
+    """Split a stored mission's one survey between the vehicles, by equal flying time in strips
+    across its transects, and start each vehicle on its part (X-Lease-Id: each one's lease).
+    Refused before anything starts (403 a lease, 409 a vehicle not armed or holding, 422 a survey
+    that cannot be split or parts that would pass closer than the separation)."""
+    fleet: Fleet = request.app.state.fleet
+    lease_ids = [x.strip() for x in (x_lease_id or "").split(",") if x.strip()]
+    pilots = fleet_survey.pilots_of(fleet, body.vehicles, lease_ids)
+    out = fleet_survey.start(fleet, body.mission_id, body.vehicles, pilots, body.override_energy)
+    return JSONResponse({"ok": out.ok, "detail": out.detail, "mission_id": out.mission_id, "parts": out.parts},
+                        status_code=200 if out.ok else 409)

@@ -7,9 +7,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+import viser
 
 from groundstation.service.ui.cockpit import Cockpit, Now
-from groundstation.service.ui.scene import TRAIL_COLOUR, Scene
+from groundstation.service.ui.scene import Scene
 
 WHOLE_TRAIL_S = 1.0  # the whole trail is sent again this often at most (it is the longest thing drawn)
 
@@ -22,14 +23,24 @@ class StationPane:
             self.whole = gui.add_checkbox("whole flight's trail", initial_value=False,
                                           hint="the trail since arming, not only the last minute")
             self.facts = gui.add_markdown("")
-        self.trail = cockpit.client.scene.add_line_segments("/trail_whole", np.zeros((1, 2, 3)), TRAIL_COLOUR,
-                                                            thickness=2.0, thickness_units="screen", visible=False)
+        self.client = cockpit.client
+        self._colour = next(iter(scene.vehicles.values())).trail_colour
+        self.trail = self._whole(self._colour)
         self._sent = 0.0
+
+    def _whole(self, colour: tuple[int, int, int]) -> viser.LineSegmentsHandle:
+        """The whole flight's trail in `colour` (a handle of that name replaces the one before)."""
+        return self.client.scene.add_line_segments("/trail_whole", np.zeros((1, 2, 3)), colour, thickness=2.0,
+                                                   thickness_units="screen", visible=False)
 
     def draw(self, now: Now) -> None:
         if self.whole.value and time.monotonic() - self._sent >= WHOLE_TRAIL_S:
             self._sent = time.monotonic()
-            segments = self.scene.whole_trail()
+            drawing = self.scene.vehicles[now.vehicle]
+            segments = drawing.whole_trail()
+            if drawing.trail_colour != self._colour:  # (another of a fleet's vehicles shown)
+                self._colour = drawing.trail_colour
+                self.trail = self._whole(self._colour)
             if segments is not None:
                 self.trail.points = segments
         self.trail.visible = bool(self.whole.value)

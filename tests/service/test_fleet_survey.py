@@ -1,0 +1,88 @@
+"""A fleet survey (`serve --vehicles 3 --world block`): the vehicles set down clear of the block's
+roofs, one survey of roofs F and G split between the three by equal flying time, refused while a
+vehicle is not armed, then flown at once through the real links, each vehicle going home; the
+merged live map on every vehicle's stream, and the three logs mapped into one map whose roofs are
+the world's (one vehicle's log alone maps only its strip)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+from protocols.world import block
+from tests.stations import Pilot, cli, follow, served
+from tests.waiting import eventually
+
+F_AND_G: dict[str, Any] = {
+    "name": "F and G",
+    "geofence": {"min": [-5.5, -4.5, 0.0], "max": [5.5, 4.5, 2.8]},
+    "recovery": [0.0, 0.0, 1.0],
+    "waypoints": [{"x": 0.0, "y": 0.0, "z": 0.8}],
+    "surveys": [{"polygon": [[-1.8, 0.4], [2.6, 0.4], [2.6, 3.8], [-1.8, 3.8]], "separation_m": 0.75,
+                 "speed_mps": 0.4, "after_waypoint": 1}],
+    "on_complete": "return",
+}
+
+
+def _flights(logs: Path) -> list[Path]:
+    return sorted(f for f in logs.glob("*.mcap") if "ground" not in f.name)
+
+
+@pytest.mark.alone  # (three emulators, three flight processes and the live map: the machine's two cores)
+@pytest.mark.timeout(600)
+def test_three_vehicles_survey_one_block_in_parts_and_its_maps_merge_into_the_worlds_roofs(tmp_path: Path) -> None:
+    world = tmp_path / "block.json"
+    world.write_text(json.dumps(block().model_dump(mode="json")))
+    with served(tmp_path, "--vehicles", "3", "--world", str(world)) as (url, _):
+        fleet = httpx.get(url + "/api/v1/vehicles").json()
+        assert [v["home_m"] for v in fleet] == [[0.0, 0.0], [0.0, 4.0], [2.0, 0.0]]  # (b2 clear of roof F)
+        pilots = {v["id"]: Pilot(url, "alice", vehicle=v["id"]) for v in fleet}
+        leases = ",".join(p.http.headers["X-Lease-Id"] for p in pilots.values())
+        mid = pilots["b1"].upload(F_AND_G)
+
+        def start(**body: Any) -> httpx.Response:
+            return httpx.post(url + "/api/v1/fleet/survey", json={"mission_id": mid, **body},
+                              headers={"X-Lease-Id": leases}, timeout=30.0)
+
+        early = start()
+        assert early.status_code == 409 and "b1 is disarmed: a part starts armed or holding" in early.json()["detail"]
+        assert start(vehicles=["b1", "b1"]).status_code == 422
+        stranger = httpx.post(url + "/api/v1/fleet/survey", json={"mission_id": mid}, headers={"X-Lease-Id": "nope"})
+        assert stranger.status_code == 403 and "b1" in stranger.json()["detail"]
+        for p in pilots.values():
+            p.wait_calibrated()
+            p.ok("POST", "/commands/arm")
+        with pilots["b2"].stream("/survey/status", rate_hz=2.0) as ws:
+            r = start()
+            assert r.status_code == 200, r.text
+            run = r.json()
+            parts = {p["vehicle"]: p for p in run["parts"]}
+            assert sorted(parts) == ["b1", "b2", "b3"] and all(p["started"] for p in parts.values())
+            assert [parts[v]["part"] for v in ("b1", "b3", "b2")] == [1, 2, 3]  # (in the order they stand in y)
+            times = [p["survey_time_s"] for p in parts.values()]
+            assert max(times) - min(times) < 0.25 * max(times), times  # (equal flying time, to a transect)
+            missions = {v: pilots[v].ok("GET", f"/missions/{p['mission_id']}") for v, p in parts.items()}
+            assert all(m["part_of"]["mission_id"] == run["mission_id"] for m in missions.values())
+            assert [missions[v]["recovery"][:2] for v in ("b1", "b2", "b3")] == [[0.0, 0.0], [0.0, 4.0], [2.0, 0.0]]
+            merged = follow(ws, lambda m: m["data"]["mission_id"] == run["mission_id"] and m["data"]["frames"] > 50,
+                            120.0)[-1]["data"]  # (b2's stream: the whole's map, built from every vehicle's frames)
+            assert merged["surveyed_m2"] == pytest.approx(4.4 * 3.4, rel=0.05)
+        eventually(lambda: all(p.status()["state"] == "landed" for p in pilots.values()), 300.0,
+                   "every vehicle home and landed")
+    logs = [tmp_path / "logs" / sub for sub in ("", "b2", "b3")]
+    flown = [_flights(d)[-1] for d in logs]
+    out = tmp_path / "map"
+    mapped = cli("survey", "map", *map(str, flown), "--world", str(world), "-o", str(out))
+    assert mapped.returncode == 0, mapped.stderr
+    summary = json.loads(mapped.stdout)
+    assert len(summary["logs"]) == 3 and summary["coverage_pct"] >= 95.0, summary["coverage_pct"]
+    found = {m["name"]: m for m in summary["world_roofs"] if m["found"] is not None}
+    assert set(found) == {"F", "G"}, summary["world_roofs"]
+    assert all(abs(m["area_error_pct"]) < 20.0 for m in found.values()), found
+    one = cli("survey", "map", str(flown[0]), "--world", str(world), "-o", str(tmp_path / "b1-alone"))
+    assert one.returncode == 0, one.stderr
+    assert json.loads(one.stdout)["surveyed_m2"] < 0.5 * summary["surveyed_m2"]  # (b1's strip, a third)
