@@ -329,6 +329,10 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--camera", action="store_true", help="bench loop: add a second service with the emulated "
                    "AI-deck, tracking a person (targets: the loop's p99 within 1.5x of the hover's without it, the "
                    "radio's share unchanged)")
+    b.add_argument("--vehicles", type=_positive_int, default=1, metavar="N",
+                   help="bench loop: N emulated vehicles hovering at once on one station, each one's loop p99 "
+                        "against one vehicle's alone (target 1.5x), each one's radio share; bench ui: a station "
+                        "of N vehicles beside one of a single vehicle")
     b.add_argument("--json", action="store_true")
     sitl.add_arguments(
         sub.add_parser("sitl", help="the emulated BEAVIS firmware, serving CRTP over UDP as cflib expects")
@@ -370,7 +374,7 @@ def _bench(args: argparse.Namespace) -> int:
     from groundstation.programs.bench import run_bench
 
     return _print_json(run_bench(args.what, args.seconds, args.browsers, args.foxglove, args.fuzz, args.survey,
-                                 args.camera))
+                                 args.camera, args.vehicles))
 
 
 def _serve(args: argparse.Namespace) -> int:

@@ -111,20 +111,20 @@ class StallProbe:
         }
 
 
-def start_service(data_dir: str | None = None) -> tuple[subprocess.Popen[str], str]:
+def start_service(data_dir: str | None = None, vehicles: int = 1) -> tuple[subprocess.Popen[str], str]:
     """`beavis-gs serve` on a free port (its data and logs in `data_dir`, a new temporary one by
-    default), and its URL."""
-    proc, url, _ = _start_service(data_dir)
+    default) flying `vehicles` emulated vehicles, and its URL."""
+    proc, url, _ = _start_service(data_dir, vehicles=vehicles)
     return proc, url
 
 
 def _start_service(data_dir: str | None = None, foxglove: bool = False, world: str | None = None,
-                   camera: bool = False) -> tuple[subprocess.Popen[str], str, int]:
+                   camera: bool = False, vehicles: int = 1) -> tuple[subprocess.Popen[str], str, int]:
     """As start_service; with `foxglove`, the live Foxglove bridge on a free port too (its port, else
-    0); the emulated front camera only with `camera`."""
+    0); the emulated front camera only with `camera`; `vehicles` emulated vehicles."""
     tmp = data_dir or tempfile.mkdtemp(prefix="beavis-bench-")
     extra = (["--foxglove-port", "0"] if foxglove else []) + (["--world", world] if world else []) + [
-        "--sim-camera", "on" if camera else "off"]
+        "--sim-camera", "on" if camera else "off", "--vehicles", str(vehicles)]
     proc = subprocess.Popen([sys.executable, "-m", "groundstation", "serve", "--port", "0", "--data-dir", tmp,
                              *extra], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                             preexec_fn=dies_with_parent)
@@ -330,3 +330,68 @@ def bench_loop(seconds: float = 60.0, clients: int = 5, rate_hz: float = 30.0,
             {**tracked, "radio_share_mean_hovering": before}, p99_idle, CAMERA_TARGET_RATIO,
             before is not None and radio is not None and radio <= before + RADIO_SAME)
     return out
+
+
+FLEET_TARGET_RATIO = 1.5  # each of a fleet's vehicles' loop p99 against one vehicle's flying alone
+
+
+def _window(http: httpx.Client, seconds: float, shares: list[float]) -> JsonObject:
+    """One vehicle's loop over the last `seconds`, with its radio's mean share meanwhile."""
+    stats = http.get("/loop", params={"window_s": seconds}).json()
+    stats.pop("late", None)
+    return {**stats, "radio_share_mean": _mean(shares)}
+
+
+def bench_fleet(seconds: float = 60.0, vehicles: int = 3) -> JsonObject:
+    """Each vehicle's loop p99 while `vehicles` hover at once on one station, against one vehicle
+    hovering alone on a station of its own (the baseline, measured first, for as long), with each
+    vehicle's radio's share of its 250 kbps."""
+    alone_proc, alone_url, _ = _start_service()
+    try:
+        http = httpx.Client(base_url=alone_url + "/api/v1", timeout=15)
+        hover(http)
+        shares: list[float] = []
+        _phase(http, seconds, _radio(http, shares))
+        alone = _window(http, seconds, shares)
+        http.post("/commands/land")
+    finally:
+        alone_proc.terminate()
+        alone_proc.wait(timeout=30)
+    proc, url, _ = _start_service(vehicles=vehicles)
+    try:
+        ids = [v["id"] for v in httpx.get(url + "/api/v1/vehicles", timeout=15).json()]
+        clients = {v: httpx.Client(base_url=f"{url}/api/v1/vehicles/{v}", timeout=15) for v in ids}
+        for http in clients.values():
+            hover(http)
+        radio: dict[str, list[float]] = {v: [] for v in ids}
+        stop = threading.Event()
+        samplers = [threading.Thread(target=_radio(http, radio[v]), args=(stop,), daemon=True)
+                    for v, http in clients.items()]
+        with StallProbe() as probe:
+            t0 = time.monotonic()
+            for t in samplers:
+                t.start()
+            time.sleep(seconds)
+            each = {v: _window(http, seconds, radio[v]) for v, http in clients.items()}
+            t1 = time.monotonic()
+            stop.set()
+        for http in clients.values():
+            http.post("/commands/land")
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    p99_alone = alone["latency_ms"]["p99"]
+    ratios = {v: _ratio(stats["latency_ms"]["p99"], p99_alone) for v, stats in each.items()}
+    worst = max((r for r in ratios.values() if r is not None), default=None)
+    shares_mean = {v: stats["radio_share_mean"] for v, stats in each.items()}
+    return {
+        "alone": alone, "vehicles": vehicles, "fleet": {v: {**stats, "ratio_p99_vs_alone": ratios[v]}
+                                                         for v, stats in each.items()},
+        "machine": probe.summary(t0, t1, []),
+        "ratio_p99_worst_vs_alone": worst, "target_ratio": FLEET_TARGET_RATIO,
+        "met": bool(worst is not None and worst <= FLEET_TARGET_RATIO),
+        "radio_share_mean_per_vehicle": shares_mean,
+        "radio_share_if_one_radio": round(sum(x for x in shares_mean.values() if x is not None), 4),
+        "note": "each emulated vehicle has a radio of its own (its own emulator and UDP port): "
+                "radio_share_if_one_radio is what one 250 kbps Crazyradio would carry for all of them",
+    }

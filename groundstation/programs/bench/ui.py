@@ -206,12 +206,28 @@ def _page_costs(pages: list[JsonObject]) -> dict[str, float | None]:
             "page_frame_interval_ms_p95": _percentile(frames, 95)}
 
 
-def bench_ui(browsers: int = 3, seconds: float = 20.0, windows: int = 4) -> JsonObject:
+def bench_ui(browsers: int = 3, seconds: float = 20.0, windows: int = 4, vehicles: int = 1) -> JsonObject:
+    """The pages' figures on a station of one vehicle; with `vehicles` above one, on a station of
+    that many hovering at once too (the pages showing the first), each figure's ratio beside."""
+    one = _bench_station(browsers, seconds, windows, 1)
+    if vehicles == 1:
+        return one
+    fleet = _bench_station(browsers, seconds, windows, vehicles)
+    keys = ("pose_hz_min", "pane_hz_min", "latency_ms_p95", "loop_p99_ms_loaded", "page_ready_s")
+    return {"vehicles": vehicles, "one_vehicle": one, "fleet": fleet,
+            "ratios_fleet_vs_one": {k: round(fleet[k] / one[k], 3) if one[k] and fleet[k] is not None else None
+                                    for k in keys},
+            "met": bool(one["met"] and fleet["met"])}
+
+
+def _bench_station(browsers: int, seconds: float, windows: int, vehicles: int) -> JsonObject:
     data_dir = Path(tempfile.mkdtemp(prefix="beavis-bench-ui-"))
-    proc, url = start_service(str(data_dir))
+    proc, url = start_service(str(data_dir), vehicles)
     try:
         http = httpx.Client(base_url=url + "/api/v1", timeout=15)
         hover(http)
+        for k in range(2, vehicles + 1):  # (the fleet's others hovering too, each its own loop and link)
+            hover(httpx.Client(base_url=f"{url}/api/v1/vehicles/b{k}", timeout=15))
         time.sleep(seconds)
         baseline_p99, baseline_late = _loop_p99(http, seconds)
         probes, loaded = _with_browsers(url, browsers, seconds, http)
@@ -226,6 +242,7 @@ def bench_ui(browsers: int = 3, seconds: float = 20.0, windows: int = 4) -> Json
     pane_hz = [_rate(p.panes) for p in probes]
     out: JsonObject = {
         "browsers": browsers,
+        "vehicles": vehicles,
         "seconds": seconds,
         "pose_hz_p50": _percentile(pose_hz, 50),
         "pane_hz_p50": _percentile(pane_hz, 50),
