@@ -66,6 +66,11 @@ def add_arguments(e: argparse.ArgumentParser) -> None:
     )
     e.add_argument("--loss", type=float, default=0.0, help="packet loss probability, both ways")
     e.add_argument("--latency-ms", type=float, default=0.0, help="added one-way latency")
+    e.add_argument("--thermal-every", type=int, default=1, metavar="K",
+                   help="beavis.thermEvery at power-on, as a vehicle keeps it (persistent): one thermal frame in K")
+    e.add_argument("--radio-share", type=float, default=None, metavar="F",
+                   help="one of several vehicles on a shared Crazyradio: this share of its 250 kbps (1/N for N "
+                   "vehicles), both ways, the rest lost as on a saturated radio (default: a radio of its own)")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--home", type=home_spec, default=(0.0, 0.0), metavar="X,Y",
                    help="where on the floor it is set down, in metres (a fleet's vehicles stand apart)")
@@ -147,10 +152,12 @@ def run(args: argparse.Namespace) -> int:
     firmware = Firmware(seed=args.seed, soc=args.battery_pct / 100.0, thermal=args.thermal != "off",
                         world=None if args.world is None else load(args.world), home_m=args.home)
     firmware.break_camera(args.thermal)
+    firmware.params.power_on("beavis.thermEvery", args.thermal_every)
     serial_server = None
     deck = _deck(args, firmware)
     try:
-        server = UdpServer(firmware, port=args.udp_port, loss=args.loss, latency_ms=args.latency_ms)
+        server = UdpServer(firmware, port=args.udp_port, loss=args.loss, latency_ms=args.latency_ms,
+                           radio_share=args.radio_share)
         if args.serial:
             serial_server = SerialServer(firmware, args.serial, clock=False).start()
             server.outputs.append(serial_server.emit)  # one vehicle, one clock

@@ -54,6 +54,7 @@ class View(ctypes.Structure):
         ("stop_override", ctypes.c_uint8),
         ("thermal", ctypes.c_uint8),
         ("motor_mask", ctypes.c_uint8),
+        ("thermal_every", ctypes.c_uint8),
     ]
 
 
@@ -82,6 +83,7 @@ def _library(path: Path) -> ctypes.CDLL:
         ("beavis_host_next", [p, ctypes.c_char_p], size),
         ("beavis_host_console", [p, ctypes.c_char_p, size], size),
         ("beavis_host_set_watchdog_ms", [p, u16], None),
+        ("beavis_host_set_thermal_every", [p, u8], None),
         ("beavis_host_encode", [p, ctypes.c_char_p], size),
         ("beavis_host_celsius", [p, p], None),
         ("beavis_host_view", [p, ctypes.POINTER(View)], None),
@@ -131,6 +133,11 @@ class AppCore:
     def set_watchdog_ms(self, ms: int) -> None:
         if ms != self.view.watchdog_ms:
             self.lib.beavis_host_set_watchdog_ms(self._host, ms)
+            self._refresh()
+
+    def set_thermal_every(self, every: int) -> None:
+        if every != self.view.thermal_every:
+            self.lib.beavis_host_set_thermal_every(self._host, every)
             self._refresh()
 
     def packets(self) -> list[bytes]:

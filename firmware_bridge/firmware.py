@@ -146,6 +146,7 @@ class Firmware:
             Param("pm.lowVoltage", 0x06, "<f", p.low_voltage_v),
             Param("pm.criticalLowVoltage", 0x06, "<f", p.critical_voltage_v),
             Param("beavis.watchdogMs", EXTENDED | 0x09, "<H", self.app.view.watchdog_ms, persistent=True),
+            Param("beavis.thermEvery", EXTENDED | 0x08, "<B", self.app.view.thermal_every, persistent=True),
             Param("firmware.revision0", READ_ONLY | 0x0A, "<I", FIRMWARE_VERSION),
         ]
 
@@ -242,6 +243,7 @@ class Firmware:
         """The app decides the motors; the stock firmware's override (motorPowerSet) wins while armed."""
         tripped = self.watchdog_tripped
         self.app.set_watchdog_ms(int(self.param("beavis.watchdogMs")))
+        self.app.set_thermal_every(int(self.param("beavis.thermEvery")))
         self.app.tick(now_ms, self.pm_state)
         view = self.app.view
         if view.watchdog_tripped and not tripped:

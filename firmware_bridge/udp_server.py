@@ -2,6 +2,11 @@
 up to 30 payload bytes), no checksum, no handshake; a lone 0xFF (the scan probe) is answered.
 
 The firmware is clocked here in real time (100 Hz); impairments (loss, latency) apply both ways.
+With `radio_share`, the link is one of several on a Crazyradio they share: it has that share of
+the radio's 250 kbps (a radio serving its links in turn gives each an equal share), both ways.
+A packet waits for its turn on the air, the backlog at most a quarter second (the firmware's
+transmit queue, which holds a thermal frame's chunks while the radio catches up); past that it is
+lost, as on a saturated radio.
 """
 
 from __future__ import annotations
@@ -16,12 +21,37 @@ from firmware_bridge.firmware import Firmware, run_clock
 from protocols import crtp
 from protocols.errors import ProtocolError
 
+BACKLOG_S = 0.25  # of air time a link's packets may wait for: one thermal frame's period at 4 Hz
+
+
+class RadioShare:
+    """A link's share of a radio's air time: each packet's turn on the air, after those before it."""
+
+    def __init__(self, share: float) -> None:
+        if not 0.0 < share <= 1.0:
+            raise ValueError(f"a radio share is in (0, 1], got {share}")
+        self.rate_bps = share * crtp.RADIO_BPS
+        self._free = time.monotonic()  # when the air is this link's again
+        self._lock = threading.Lock()
+        self.over = 0  # packets lost to a full backlog
+
+    def turn(self, size: int) -> float | None:
+        """When a packet of `size` bytes is through (monotonic s), or None: the backlog is full, lost."""
+        with self._lock:
+            now = time.monotonic()
+            start = max(now, self._free)
+            if start - now > BACKLOG_S:
+                self.over += 1
+                return None
+            self._free = start + 8 * (size + crtp.ESB_OVERHEAD_BYTES) / self.rate_bps
+            return self._free
+
 
 class UdpServer:
     """Serves one Firmware to the last client that spoke to it, on 127.0.0.1 by default."""
 
     def __init__(self, firmware: Firmware, host: str = "127.0.0.1", port: int = 19850,
-                 loss: float = 0.0, latency_ms: float = 0.0, seed: int = 0) -> None:
+                 loss: float = 0.0, latency_ms: float = 0.0, seed: int = 0, radio_share: float | None = None) -> None:
         if not 0.0 <= loss < 1.0:
             raise ValueError(f"loss must be in [0, 1), got {loss}")
         if latency_ms < 0:
@@ -38,6 +68,7 @@ class UdpServer:
         self._cut_until = 0.0
         self.corrupt = 0.0
         self.received = self.sent = self.dropped = self.malformed = 0
+        self.radio = None if radio_share is None else RadioShare(radio_share)
         self.last_rx = time.monotonic()  # (the last datagram's arrival; from the start until one comes)
         self._rng = random.Random(seed)
         self._queue: list[tuple[float, int, bytes]] = []
@@ -98,15 +129,14 @@ class UdpServer:
         self.sock.close()
 
     def _out(self, port: int, channel: int, payload: bytes) -> None:
-        if self.client is None or self._lost():
+        aired = time.monotonic() if self.radio is None else self.radio.turn(1 + len(payload))
+        if self.client is None or self._lost() or aired is None:
             self.dropped += self.client is not None
             return
         with self._cv:
             self._seq += 1
             heapq.heappush(
-                self._queue,
-                (time.monotonic() + self.latency_s, self._seq, self._mangle(crtp.packet(port, channel, payload))),
-            )
+                self._queue, (aired + self.latency_s, self._seq, self._mangle(crtp.packet(port, channel, payload))))
             self._cv.notify()
 
     def _receive(self) -> None:
@@ -119,7 +149,7 @@ class UdpServer:
                 return
             self.received += 1
             self.last_rx = time.monotonic()
-            if self._lost():
+            if self._lost() or (self.radio is not None and self.radio.turn(len(data)) is None):
                 self.dropped += 1
                 continue
             self.client = addr

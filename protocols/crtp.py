@@ -12,6 +12,11 @@ from protocols.errors import ProtocolError
 
 MAX_PAYLOAD = 30
 LINK_BITS = 0x0C
+# The Crazyradio's air: a packet costs its bytes and this much more (preamble, address, packet
+# control, CRC), at 250 kbps; what the station counts (link/health.py) and the emulated shared
+# radio spends (firmware_bridge/udp_server.py).
+ESB_OVERHEAD_BYTES = 10
+RADIO_BPS = 250_000
 
 
 class Port(IntEnum):

@@ -35,6 +35,10 @@ class Params:
     def __getitem__(self, name: str) -> float:
         return self._by_name[name][1].value
 
+    def power_on(self, name: str, value: float) -> None:
+        """A persistent param's value at power-on, as the vehicle kept it (nobody to tell yet)."""
+        self._by_name[name][1].value = value
+
     def set_here(self, name: str, value: float) -> None:
         """The vehicle changes one of its params: the host hears it."""
         ident, p = self._by_name[name]

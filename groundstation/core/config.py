@@ -50,6 +50,10 @@ class SessionConfig:
     # Where the vehicle is set down, in the world's frame (metres): its estimate starts there, as a
     # Crazyflie's from kalman.initialX/Y, and the emulated one is put there. A fleet's stand apart.
     home_m: tuple[float, float] = (0.0, 0.0)
+    # An emulated fleet sharing one emulated Crazyradio (`serve --shared-radio`): each vehicle's
+    # share of its 250 kbps (1/N); None: a radio of its own.
+    radio_share: float | None = None
+    sim_thermal_every: int = 1  # the emulated vehicle's beavis.thermEvery at power-on (a shared radio's plan)
 
 
 def camera_uri(text: str) -> tuple[str, int]:

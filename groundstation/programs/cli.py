@@ -260,7 +260,11 @@ def _add_service(sub: Any) -> None:
     v.add_argument("--vehicles", type=int, default=1, metavar="N",
                    help=f"fly N emulated vehicles (1..{VEHICLES_MAX}; with --link sim), each its own emulator, "
                    "flight process, lease and logs, set down 2 m apart: GET /api/v1/vehicles lists them, "
-                   "/api/v1/vehicles/ID/... are each one's routes (the browser UI shows the first)")
+                   "/api/v1/vehicles/ID/... are each one's routes (the page shows the one chosen)")
+    v.add_argument("--shared-radio", action="store_true",
+                   help="with --vehicles: the emulated vehicles share one emulated Crazyradio's 250 kbps, as real "
+                   "ones on one radio do (each its share, the rest lost); the station lowers their thermal "
+                   "cameras' rate to fit, saying so, and refuses a fleet that cannot fit at any rate")
     v.add_argument("--foxglove-port", type=int, default=None, metavar="PORT",
                    help="also serve the live topics to Foxglove or Lichtblick over the Foxglove WebSocket protocol "
                    "(read-only; 0 picks a free port; the ws:// URL is printed). Off by default")
@@ -384,7 +388,7 @@ def _serve(args: argparse.Namespace) -> int:
     return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open,
                  args.balloon_diameter_cm / 100.0, foxglove_port=args.foxglove_port,
                  foxglove_host=args.foxglove_host, access=_access(args), shadows=not args.no_shadows,
-                 vehicles=args.vehicles)
+                 vehicles=args.vehicles, shared_radio=args.shared_radio)
 
 
 def _replay(args: argparse.Namespace) -> int:

@@ -187,8 +187,56 @@ def test_a_vehicle_on_a_mission_waits_for_one_that_took_off_into_its_way(tmp_pat
 
 @pytest.mark.parametrize(("args", "named"), [(("--vehicles", "9"), "1..8"), (("--vehicles", "0"), "1..8"),
                                              (("--vehicles", "2", "--link", "radio://0/80/250K"), "radio://0/80/250K"),
-                                             (("--vehicles", "2", "--foxglove-port", "0"), "--foxglove-port")])
+                                             (("--vehicles", "2", "--foxglove-port", "0"), "--foxglove-port"),
+                                             (("--shared-radio",), "--vehicles 2 or more"),
+                                             (("--vehicles", "5", "--shared-radio"), "at most 4 share one")])
 def test_a_fleet_the_station_cannot_fly_is_refused_by_name_before_anything_starts(tmp_path: Path, args, named) -> None:
     done = cli("serve", "--port", "0", "--data-dir", str(tmp_path), *args)
     assert done.returncode != 0 and named in done.stderr, done.stderr
     assert not (tmp_path / "run").exists()  # (no vehicle started)
+
+
+def _thermal(pilot: Pilot, seconds: float) -> tuple[float, int]:
+    """The thermal frames a vehicle's stream brings a second, and the frames lost meanwhile."""
+    with pilot.stream("/camera/thermal", rate_hz=50.0) as ws:
+        frames: list[dict[str, Any]] = []
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            try:
+                frames.append(json.loads(ws.recv(timeout=1.0))["data"])
+            except TimeoutError:
+                continue
+    lost = frames[-1]["dropped"] - frames[0]["dropped"] if frames else 0
+    return len({f["frame_id"] for f in frames}) / seconds, lost
+
+
+@pytest.mark.alone  # (three emulators and three flight processes, their thermal cameras on)
+def test_three_vehicles_on_one_radio_fit_it_with_their_thermal_rate_lowered_and_overflow_it_without(
+        tmp_path: Path) -> None:
+    """`--shared-radio`: the emulated radio gives each a third of its 250 kbps; the station plans
+    the thermal cameras' rate to fit (one frame in 2), says so, and the vehicles fly within it; with
+    the cameras put back to every frame, the radio's backlog fills: commands a quarter second late,
+    most thermal frames lost, as on a real saturated radio."""
+    with served(tmp_path, "--vehicles", "3", "--shared-radio") as (url, _):
+        fleet = httpx.get(url + "/api/v1/vehicles").json()
+        radio = fleet[0]["radio"]
+        assert radio["vehicles"] == ["b1", "b2", "b3"] and radio["thermal_every"] == 2
+        assert radio["planned_share"] <= 0.9 and all(v["radio"] == radio for v in fleet[1:])
+        said = "b1, b2, b3 share one radio: 114 % of its 250 kbps at full rates; each thermal camera lowered to " \
+               "one frame in 2 (2 Hz): 85 %"
+        assert said in (tmp_path / "serve.stderr").read_text()
+        pilots = [Pilot(url, "alice", vehicle=v["id"]) for v in fleet]
+        for p in pilots:
+            assert [x["value"] for x in p.ok("GET", "/params") if x["name"] == "beavis.thermEvery"] == [2]
+            assert any(e["reason"] == said for e in p.ok("GET", "/events"))
+        rate, lost = _thermal(pilots[1], 6.0)
+        assert 1.5 <= rate <= 2.5 and lost == 0, (rate, lost)
+        taken = httpx.get(url + "/api/v1/vehicles").json()[0]["radio"]["share"]
+        assert 0.7 < taken <= 0.9, taken
+        assert all(p.ok("GET", "/link")["rtt_ms"] < 60.0 for p in pilots)
+        for p in pilots:  # (every camera at its full rate: more than the radio carries)
+            p.ok("PUT", "/params/beavis.thermEvery", json={"value": 1})
+        time.sleep(2.0)
+        rate, _ = _thermal(pilots[1], 6.0)
+        assert rate < 1.5, rate  # (the camera's 4 frames a second, most of them lost to the radio)
+        assert all(p.ok("GET", "/link")["rtt_ms"] > 150.0 for p in pilots)  # (its backlog full: commands late)

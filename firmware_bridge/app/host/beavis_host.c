@@ -30,6 +30,7 @@ typedef struct {
     uint8_t stop_override;
     uint8_t thermal;
     uint8_t motor_mask;
+    uint8_t thermal_every;
 } beavis_view;
 
 size_t beavis_host_size(void) { return sizeof(beavis_host); }
@@ -88,6 +89,7 @@ size_t beavis_host_encode(const float celsius[BEAVIS_THERMAL_PIXELS], uint8_t ra
 }
 
 void beavis_host_set_watchdog_ms(beavis_host *h, uint16_t ms) { h->core.watchdog_ms = ms; }
+void beavis_host_set_thermal_every(beavis_host *h, uint8_t every) { h->core.thermal_every = every; }
 
 void beavis_host_view(const beavis_host *h, beavis_view *v)
 {
@@ -105,4 +107,5 @@ void beavis_host_view(const beavis_host *h, beavis_view *v)
     v->stop_override = c->stop_override;
     v->thermal = c->thermal;
     v->motor_mask = beavis_motor_mask(c);
+    v->thermal_every = c->thermal_every;
 }

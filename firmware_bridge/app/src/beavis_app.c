@@ -201,4 +201,5 @@ LOG_GROUP_STOP(beavis)
 
 PARAM_GROUP_START(beavis)
 PARAM_ADD(PARAM_UINT16 | PARAM_PERSISTENT, watchdogMs, &core.watchdog_ms)
+PARAM_ADD(PARAM_UINT8 | PARAM_PERSISTENT, thermEvery, &core.thermal_every)
 PARAM_GROUP_STOP(beavis)

@@ -51,6 +51,7 @@ void beavis_init(beavis_core *c)
 {
     memset(c, 0, sizeof(*c));
     c->watchdog_ms = BEAVIS_WATCHDOG_MS_DEFAULT;
+    c->thermal_every = 1;
     c->thermal = BEAVIS_THERMAL_OFF;
     for (int i = 0; i < 4; i++) {
         c->health[i] = 1.0f;
@@ -234,7 +235,12 @@ void beavis_thermal_update(beavis_core *c, const beavis_camera *cam, int whole)
     } else if (beavis_thermal_encode(cam->celsius, raw) == 0) {
         thermal_state(c, BEAVIS_THERMAL_BAD_FRAME);
     } else {
-        beavis_thermal_queue(&c->frames, raw);
+        uint8_t every = c->thermal_every == 0u ? 1u : c->thermal_every;
+        every = every > BEAVIS_THERMAL_EVERY_MAX ? BEAVIS_THERMAL_EVERY_MAX : every;
+        if (++c->thermal_skipped >= every) { /* one in `every` whole frames goes out */
+            c->thermal_skipped = 0;
+            beavis_thermal_queue(&c->frames, raw);
+        }
         thermal_state(c, BEAVIS_THERMAL_OK);
     }
 }

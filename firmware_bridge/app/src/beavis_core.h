@@ -18,6 +18,7 @@
 #define BEAVIS_FIRMWARE_VERSION 0x0100u /* major << 8 | minor: the BEAVIS app 1.0 */
 #define BEAVIS_MTU 30u                  /* an app-channel packet, as the station sends them */
 #define BEAVIS_WATCHDOG_MS_DEFAULT 300u
+#define BEAVIS_THERMAL_EVERY_MAX 8u /* thermEvery above this counts as this: half a frame a second at 4 Hz */
 #define BEAVIS_OUTBOX 16u               /* packets queued for the radio */
 #define BEAVIS_CONSOLE_BYTES 192u
 #define BEAVIS_THERMAL_CHUNKS_PER_TICK 2u /* a 37-chunk frame goes out in 19 of the 25 ticks before the next */
@@ -56,6 +57,8 @@ typedef struct {
 typedef struct {
     /* What the station reads (log variables and params of group `beavis`). */
     uint16_t watchdog_ms;      /* param beavis.watchdogMs: motors stop this long after the last command */
+    uint8_t thermal_every;     /* param beavis.thermEvery: one whole frame sent in this many (the station
+                                * lowers the camera's share where vehicles share a radio); 0 counts as 1 */
     uint16_t last_seq;         /* log beavis.seq: the last command applied */
     uint8_t watchdog_tripped;  /* log beavis.watchdog */
     uint32_t malformed;        /* log beavis.malformed: app-channel packets ignored */
@@ -73,6 +76,7 @@ typedef struct {
     uint8_t pm;
     uint8_t warned_low;
     uint8_t thermal_said;      /* the camera's error last said on the console (said once, until it is well) */
+    uint8_t thermal_skipped;   /* whole frames not sent since the last one sent (thermEvery) */
     beavis_packet outbox[BEAVIS_OUTBOX];
     uint8_t outbox_head, outbox_count;
     uint32_t outbox_dropped;

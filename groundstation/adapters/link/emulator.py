@@ -65,8 +65,11 @@ class EmulatorError(RuntimeError):
 class Emulator:
     def __init__(self, run_dir: Path, seed: int = 0, battery_pct: float = 100.0, thermal: str = "on",
                  world: str | None = None, camera: bool = False, start_timeout_s: float = 20.0,
-                 home_m: tuple[float, float] = (0.0, 0.0)) -> None:
-        """The emulated vehicle a station before us left running in `run_dir` (`adopted`), or a new one."""
+                 home_m: tuple[float, float] = (0.0, 0.0), radio_share: float | None = None,
+                 thermal_every: int = 1) -> None:
+        """The emulated vehicle a station before us left running in `run_dir` (`adopted`), or a new
+        one (`radio_share`: its share of a radio it shares with others; None, one of its own;
+        `thermal_every`: its beavis.thermEvery at power-on, as a vehicle flown on it before kept it)."""
         self.run_dir = run_dir
         run_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
         self.control = run_dir / "vehicle.sock"
@@ -80,7 +83,9 @@ class Emulator:
         if found is not None:
             self.uri, self.pid, self.camera_uri = found
         else:
-            extra = ([] if world is None else ["--world", world]) + (["--camera-port", "0"] if camera else [])
+            extra = ([] if world is None else ["--world", world]) + (["--camera-port", "0"] if camera else []) + (
+                [] if radio_share is None else ["--radio-share", repr(radio_share)]) + (
+                ["--thermal-every", str(thermal_every)])
             self.uri, self.pid, self.camera_uri = self._spawn([
                 "--seed", str(seed), "--battery-pct", str(battery_pct), "--thermal", thermal,
                 "--home", f"{home_m[0]!r},{home_m[1]!r}", *extra], start_timeout_s, camera)

@@ -10,10 +10,9 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
+from protocols.crtp import ESB_OVERHEAD_BYTES, RADIO_BPS
 from protocols.messages import LinkHealth
 
-ESB_OVERHEAD_BYTES = 10  # per packet on the radio: preamble, address, packet control, CRC
-RADIO_BPS = 250_000
 FAST_PERIOD_MS = 10.0  # the 100 Hz block, whose timestamps count what is missing
 SENT_REMEMBERED = 512  # motor commands waiting for the telemetry that names them
 

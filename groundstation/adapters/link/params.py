@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from typing import Literal
 
 from cflib.crazyflie import Crazyflie
@@ -53,6 +54,13 @@ def write(cf: Crazyflie, name: str, value: float, timeout_s: float = 2.0) -> flo
     if el.access != ParamTocElement.RW_ACCESS:
         raise ParamRefused(f"{name} is read-only", "read-only")
     group, short = name.split(".", 1)
+    # A write before cflib has read every value back after connecting would be undone in its
+    # cache by the read's older answer (the vehicle keeps the write): wait for the read first.
+    deadline = time.monotonic() + timeout_s
+    while not cf.param.is_updated and time.monotonic() < deadline:
+        time.sleep(0.02)
+    if not cf.param.is_updated:
+        raise LinkError(f"the vehicle's parameters were not all read within {timeout_s} s: {name} not written")
     confirmed, got = threading.Event(), []
 
     def on_update(_name: str, v: str) -> None:

@@ -17,6 +17,7 @@ import uvicorn
 from fastapi import FastAPI
 
 from groundstation.adapters.recorder.check import LogError, verify
+from groundstation.core import radio
 from groundstation.core.config import (
     BALLOON_DIAMETER_M,
     Access,
@@ -25,7 +26,7 @@ from groundstation.core.config import (
     default_data_dir,
     is_loopback,
 )
-from groundstation.core.vehicles import VEHICLES_MAX, homes
+from groundstation.core.vehicles import VEHICLES_MAX, homes, vehicle_of
 from groundstation.programs.apps.logs import unfinished_notice
 from groundstation.programs.apps.service import create_app
 from protocols.world import load
@@ -55,8 +56,15 @@ def _check_tls(access: Access) -> None:
                          f"{access.tls_key}: {exc}") from None
 
 
-def _check_fleet(vehicles: int, session: SessionConfig, foxglove_port: int | None) -> None:
+def _check_fleet(vehicles: int, session: SessionConfig, foxglove_port: int | None, shared_radio: bool = False) -> None:
     """A fleet the station can fly, refused by name before anything starts."""
+    if shared_radio and vehicles < 2:
+        raise SystemExit("beavis-gs: --shared-radio shares one radio between --vehicles 2 or more")
+    if shared_radio:
+        try:
+            radio.plan([vehicle_of(k).id for k in range(1, vehicles + 1)])
+        except radio.RadioError as exc:
+            raise SystemExit(f"beavis-gs: --shared-radio: {exc}") from None
     if not 1 <= vehicles <= VEHICLES_MAX:
         raise SystemExit(f"beavis-gs: --vehicles must be 1..{VEHICLES_MAX}, not {vehicles}")
     if vehicles > 1 and session.link != "sim":
@@ -146,9 +154,10 @@ def _clean_signals(server: uvicorn.Server) -> None:
 def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None,
           open_browser: bool = False, balloon_diameter_m: float = BALLOON_DIAMETER_M, foxglove_port: int | None = None,
           foxglove_host: str = "127.0.0.1", replay: Path | None = None, replay_speed: float = 1.0,
-          access: Access | None = None, shadows: bool = True, vehicles: int = 1) -> int:
+          access: Access | None = None, shadows: bool = True, vehicles: int = 1, shared_radio: bool = False) -> int:
     """The service; with `replay`, the same service showing that flight log instead of flying;
-    with `vehicles` > 1, that many emulated vehicles flown side by side."""
+    with `vehicles` > 1, that many emulated vehicles flown side by side (on one emulated radio
+    with `shared_radio`)."""
     faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
     access = access or Access()
     _check_tls(access)
@@ -163,7 +172,10 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
             f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
             "vehicle (bind 127.0.0.1, or pass --token)"
         )
-    _check_fleet(vehicles, session, foxglove_port)
+    _check_fleet(vehicles, session, foxglove_port, shared_radio)
+    if shared_radio:  # (the emulated vehicles power on as ones flown on this radio before kept their camera's rate)
+        session.radio_share = 1.0 / vehicles
+        session.sim_thermal_every = radio.plan([vehicle_of(k).id for k in range(1, vehicles + 1)]).thermal_every
     warning = clear_text_warning(host, access)
     if warning:
         print(warning, file=sys.stderr, flush=True)

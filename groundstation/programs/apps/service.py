@@ -24,10 +24,11 @@ from groundstation.adapters.recorder import Recorder
 from groundstation.adapters.recorder.foxglove_live import BridgeError, LiveBridge
 from groundstation.adapters.recorder.metadata import Metadata, mission_metadata, station_metadata
 from groundstation.adapters.recorder.replay import Replay
-from groundstation.core import log_lines
+from groundstation.core import log_lines, radio
 from groundstation.core.config import VERSION, ServeSettings
 from groundstation.core.mapping.live_survey import LiveSurvey
 from groundstation.core.mission.model import Mission, MissionError
+from groundstation.core.radio import THERM_EVERY, RadioPlan
 from groundstation.core.state_table import CommandRefused
 from groundstation.core.vehicles import fleet_settings
 from groundstation.service.api.deps import auth
@@ -69,14 +70,11 @@ def create_app(settings: ServeSettings, vehicles: int = 1) -> FastAPI:
             for each in fleet:
                 parts.callback(each.jobs.close)
                 _record(each, parts)
-                if settings.replay is None:  # (a replay plays the recorded maps)
-                    survey = LiveSurvey(each.bus, lambda mid, each=each: _own(each, mid))  # type: ignore[misc]
-                    parts.push_async_callback(asyncio.to_thread, survey.close)
-            if settings.replay is None and len(fleet) > 1:  # the fleet surveys' merged maps
-                merged = LiveSurvey({each.vehicle.id: each.bus for each in fleet}, lambda mid: _stored(station, mid))
-                parts.push_async_callback(asyncio.to_thread, merged.close)
+            if settings.replay is None:  # (a replay plays the recorded maps)
+                _survey_maps(fleet, parts)
             app.state.foxglove_url = _bridge(station, settings, parts)
             status = await _fly_all(fleet, parts)
+            app.state.radio = await asyncio.to_thread(_share_radio, fleet) if settings.session.radio_share else None
             if len(fleet) > 1:
                 traffic = TrafficMonitor(fleet).start()
                 parts.push_async_callback(asyncio.to_thread, traffic.close)
@@ -88,7 +86,7 @@ def create_app(settings: ServeSettings, vehicles: int = 1) -> FastAPI:
 
                 view = StationView(station, settings.api_url, settings.token, status.emulated,
                                    settings.balloon_diameter_m, replay=status.replay, tls_cert=settings.access.tls_cert,
-                                   shadows=settings.shadows, fleet=fleet)
+                                   shadows=settings.shadows, fleet=fleet, radio=app.state.radio)
                 parts.push_async_callback(asyncio.to_thread, view.stop)
                 app.state.viser_port, app.state.viser_secret = view.port, view.secret
             yield
@@ -105,6 +103,7 @@ def create_app(settings: ServeSettings, vehicles: int = 1) -> FastAPI:
         "them); the routes without a vehicle are the first's.",
     )
     app.state.fleet = fleet
+    app.state.radio = None  # (the shared radio's plan, once the fleet is up)
     app.state.station = station
     app.state.viser_port = None
     access = settings.access
@@ -143,6 +142,31 @@ def _stored(station: Station, mission_id: str) -> Mission | None:
         return station.store.get(mission_id)
     except (KeyError, MissionError):
         return None
+
+
+def _survey_maps(fleet: Fleet, parts: AsyncExitStack) -> None:
+    """The live survey maps: each vehicle's own, and a fleet's fleet surveys' merged ones."""
+    surveys = [LiveSurvey(each.bus, lambda mid, each=each: _own(each, mid)) for each in fleet]  # type: ignore[misc]
+    if len(fleet) > 1:
+        surveys.append(LiveSurvey({each.vehicle.id: each.bus for each in fleet}, lambda mid: _stored(fleet.first, mid)))
+    for survey in surveys:
+        parts.push_async_callback(asyncio.to_thread, survey.close)
+
+
+def _share_radio(fleet: Fleet) -> RadioPlan:
+    """The fleet on one radio: each vehicle's thermal camera lowered to the rate the radio's
+    budget allows (core/radio.py), said on each one's events and on stderr."""
+    plan = radio.plan([each.vehicle.id for each in fleet])
+    for each in fleet:
+        try:
+            if each.flight is not None:
+                each.flight.set_param(THERM_EVERY, plan.thermal_every)
+        except (CommandRefused, FlightProcessError) as exc:
+            each.note(f"the thermal camera's rate could not be lowered: {getattr(exc, 'reason', exc)}", "station",
+                      EventKind.LINK)
+        each.note(plan.says(), "station", EventKind.LINK)
+    print(f"beavis-gs: {plan.says()}", file=sys.stderr, flush=True)
+    return plan
 
 
 def _own(station: Station, mission_id: str) -> Mission | None:

@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 
 from groundstation.adapters.link.emulator import Emulator
-from groundstation.adapters.link.health import ESB_OVERHEAD_BYTES, RADIO_BPS
 from groundstation.adapters.link.vehicle import VehicleLink
 from groundstation.core.bus import Bus
 from groundstation.core.flight.command import Command
 from groundstation.core.flight.controller import Mode
 from groundstation.service.session.control_loop import ControlLoop
+from protocols.crtp import ESB_OVERHEAD_BYTES, RADIO_BPS
 from protocols.json_types import JsonObject
 from protocols.messages import LinkHealth, MotorCommandSent, ThermalFrame
 

@@ -180,6 +180,15 @@ class FleetSurveyOut(Out):
     parts: list[FleetPartOut]
 
 
+class FleetRadioOut(Out):
+    """The radio a vehicle shares with others (`serve --shared-radio`)."""
+
+    vehicles: list[str] = Field(description="every vehicle on it")
+    thermal_every: int = Field(description="each one's thermal camera sends one whole frame in this many")
+    planned_share: float = Field(description="of its 250 kbps, what they are planned to take together (core/radio.py)")
+    share: float | None = Field(description="of its 250 kbps, what they took together over the last second")
+
+
 class FleetVehicleOut(Out):
     """One of the station's vehicles: who it is, where its routes are, and how it stands."""
 
@@ -190,6 +199,7 @@ class FleetVehicleOut(Out):
     pilot: str | None = Field(description="who holds its lease")
     status: VehicleOut | None = Field(  # type: ignore[valid-type]
         description="its /vehicle; null while its flight process does not answer")
+    radio: FleetRadioOut | None = Field(None, description="the radio it shares with others; null: one of its own")
 
 
 class MissionRecord(BaseModel):

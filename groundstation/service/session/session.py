@@ -68,7 +68,8 @@ class Session(Machine):
                 cfg = self.cfg
                 self.emulator = Emulator(self.run_dir, seed=cfg.seed, battery_pct=cfg.sim_battery_pct,
                                          thermal=cfg.sim_thermal, world=cfg.world, camera=cfg.sim_camera,
-                                         home_m=cfg.home_m)
+                                         home_m=cfg.home_m, radio_share=cfg.radio_share,
+                                         thermal_every=cfg.sim_thermal_every)
             self._connect(timeout_s)
             self._start_camera()
         except (LinkError, EmulatorError) as exc:

@@ -80,6 +80,7 @@ class Now:
     front_rgb: np.ndarray | None = None  # the newest front frame with its boxes drawn (once for every browser)
     fleet: tuple[FleetCard, ...] = ()  # a fleet's vehicles, in order; () for one vehicle
     vehicle: str = ""  # the vehicle the panes show ("" for a single vehicle)
+    radio: str = ""  # a fleet's shared radio: planned and taken ("" for none)
 
 
 V = TypeVar("V")

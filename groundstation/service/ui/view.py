@@ -12,6 +12,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import TypeVar
 
@@ -20,6 +21,7 @@ import viser
 
 from groundstation.core.mission.model import MissionError
 from groundstation.core.mission.separation import planned
+from groundstation.core.radio import RadioPlan
 from groundstation.core.thermal import thermal_rgb
 from groundstation.service.api.station import Fleet, Station
 from groundstation.service.ui.camera_layer import CameraLayer
@@ -159,13 +161,15 @@ class Feed:
 class StationView:
     def __init__(self, station: Station, api_url: str, token: str | None, emulated: bool,
                  balloon_diameter_m: float, replay: bool = False, tls_cert: Path | None = None,
-                 shadows: bool = True, fleet: Fleet | None = None) -> None:
-        """`fleet`: the stations of a fleet's vehicles, `station` (the one a page shows first) first."""
+                 shadows: bool = True, fleet: Fleet | None = None, radio: RadioPlan | None = None) -> None:
+        """`fleet`: the stations of a fleet's vehicles, `station` (the one a page shows first) first;
+        `radio`: the one radio they share, as planned."""
         self.station, self.api_url, self.token, self.emulated = station, api_url, token, emulated
         stations = list(fleet) if fleet is not None and len(fleet) > 1 else [station]
         self.fleet = stations if len(stations) > 1 else []
         self.tls_cert = tls_cert
         self.replay = replay
+        self.radio = radio
         # viser prints a banner whatever `verbose` says, and stdout is the station's (scripts read its URL line).
         with contextlib.redirect_stdout(io.StringIO()):
             self.server, self.secret = behind_relay(
@@ -220,7 +224,9 @@ class StationView:
             consoles = list(self.consoles.values())
         cards = tuple(_card(s) for s in self.fleet)
         first = next(iter(self.feeds))
-        nows = {v: self.feeds[v].now(cards) for v in {first, *(c.api.shown for c in consoles)} if v in self.feeds}
+        radio = self._radio()
+        nows = {v: replace(self.feeds[v].now(cards), radio=radio)
+                for v in {first, *(c.api.shown for c in consoles)} if v in self.feeds}
         for feed in self.feeds.values():
             _quietly(lambda feed=feed: feed.draw_state(self.emulated))  # type: ignore[misc]
         world = nows[first]
@@ -234,6 +240,16 @@ class StationView:
             now = nows.get(console.api.shown)
             if now is not None:
                 console.draw(now, self.scene.vehicles[console.api.shown].position)
+
+    def _radio(self) -> str:
+        """The shared radio's line: who is on it, what was planned, what they take now."""
+        if self.radio is None:
+            return ""
+        plan, healths = self.radio, [s.bus.latest(LinkHealth) for s in self.fleet]
+        now = sum(h.radio_share for h in healths if h is not None)
+        rate = "" if plan.thermal_every == 1 else f", thermal one frame in {plan.thermal_every}"
+        return (f"one radio for {', '.join(plan.vehicles)}: {100 * plan.planned_share:.0f} % of 250 kbps planned"
+                f"{rate}; {100 * now:.0f} % now")
 
     def _pose(self) -> None:
         for feed in self.feeds.values():

@@ -140,3 +140,4 @@ def test_the_thermal_states_are_the_apps() -> None:
     header = (Path(app_core.__file__).parent / "app" / "src" / "thermal.h").read_text()
     in_c = {name: int(value) for name, value in re.findall(r"BEAVIS_THERMAL_(\w+) = (\d+),?", header)}
     assert in_c == {s.name: s.value for s in app.ThermalState}
+

@@ -375,3 +375,21 @@ def test_a_bus_answering_garbage_never_gives_a_frame_of_non_finite_temperatures(
         # anyway, so the frame count alone would miss a driver passing one as whole (its state would stay OK).
         if cam.frames > frames or cam.state == ThermalState.OK:
             assert np.isfinite(celsius).all(), (seed, mode, fail, spliced)
+
+
+def test_the_app_sends_one_whole_frame_in_thermEvery() -> None:
+    """`beavis.thermEvery` k: of the whole frames the driver makes, one in k goes to the radio
+    (0 counts as 1, above 8 as 8); the driver itself reads every subpage as before."""
+    rng = np.random.default_rng(3)
+    scene = _room(rng)
+    sent = {}
+    for every in (0, 1, 2, 3, 20):
+        part = Mlx90640(Calibration.typical(rng), rng)
+        cam = _Camera(part)
+        cam.core.set_thermal_every(every)
+        for _ in range(48):  # 24 whole frames
+            cam.subpage(part, scene)
+        assert cam.state == ThermalState.OK
+        sent[every] = cam.frames
+    assert sent[0] == sent[1] == 24
+    assert (sent[2], sent[3], sent[20]) == (12, 8, 3)

@@ -12,6 +12,7 @@ from typing import Annotated, Any
 from fastapi import Header, Request
 from fastapi.responses import JSONResponse
 
+from groundstation.core.radio import RadioPlan
 from groundstation.core.state_table import CommandRefused
 from groundstation.service.api import fleet_survey
 from groundstation.service.api.lease import LeaseRefused, pilot_among
@@ -20,6 +21,7 @@ from groundstation.service.api.routers import V1, router
 from groundstation.service.api.station import Fleet, Station
 from groundstation.service.session.boundary import FlightProcessError
 from protocols.commands import EMERGENCY_STOP, LAND, RETURN_HOME, CommandSpec
+from protocols.messages import LinkHealth
 
 routes = router("vehicles")
 VEHICLE_PATH = "/vehicles/{vehicle_id}"  # the prefix of a vehicle's own routes, after /api/v1
@@ -35,12 +37,21 @@ def _status(station: Station) -> dict[str, Any] | None:
 @routes.get("/vehicles", response_model=list[FleetVehicleOut])
 def vehicles(request: Request) -> list[dict[str, Any]]:
     fleet: Fleet = request.app.state.fleet
+    plan: RadioPlan | None = getattr(request.app.state, "radio", None)
     out = []
     for station in fleet:
         v, holder = station.vehicle, station.lease.holder
         out.append({"id": v.id, "colour": v.colour, "home_m": v.home_m, "path": f"{V1}/vehicles/{v.id}",
-                    "pilot": None if holder is None else holder.pilot, "status": _status(station)})
+                    "pilot": None if holder is None else holder.pilot, "status": _status(station),
+                    "radio": None if plan is None or v.id not in plan.vehicles else radio_of(fleet, plan)})
     return out
+
+
+def radio_of(fleet: Fleet, plan: RadioPlan) -> dict[str, Any]:
+    """A shared radio as planned, and what its vehicles took of it over the last second."""
+    shares = [h.radio_share for s in fleet if s.vehicle.id in plan.vehicles and (h := s.bus.latest(LinkHealth))]
+    return {"vehicles": list(plan.vehicles), "thermal_every": plan.thermal_every, "planned_share": plan.planned_share,
+            "share": round(sum(shares), 4) if len(shares) == len(plan.vehicles) else None}
 
 
 GROUP_COMMANDS = (LAND, RETURN_HOME, EMERGENCY_STOP)  # what a pilot asks of several vehicles at once

@@ -42,4 +42,5 @@ class FleetPane:
     def draw(self, now: Now) -> None:
         head = "| vehicle | state | battery | link | fault | lease |\n|---|---|---|---|---|---|\n"
         shown = f"\n\n<span data-beavis-shown='{now.vehicle}'></span>"  # (the status bar follows it: overlay.html)
-        self.table.content = head + "\n".join(card(c, c.vehicle == now.vehicle) for c in now.fleet) + shown
+        radio = f"\n\n{now.radio}" if now.radio else ""
+        self.table.content = head + "\n".join(card(c, c.vehicle == now.vehicle) for c in now.fleet) + radio + shown
