@@ -227,8 +227,10 @@ class StationView:
         radio = self._radio()
         nows = {v: replace(self.feeds[v].now(cards), radio=radio)
                 for v in {first, *(c.api.shown for c in consoles)} if v in self.feeds}
-        for feed in self.feeds.values():
+        for vehicle, feed in self.feeds.items():
             _quietly(lambda feed=feed: feed.draw_state(self.emulated))  # type: ignore[misc]
+            if vehicle not in nows:  # (a vehicle no page shows moves at the panes' rate: a third of the traffic)
+                feed.draw_pose()
         world = nows[first]
         self.scene.draw_world(world.snapshot)
         flying = world.mission is not None and world.mission.state in (MissionState.FLYING, MissionState.HOLDING)
@@ -252,8 +254,11 @@ class StationView:
                 f"{rate}; {100 * now:.0f} % now")
 
     def _pose(self) -> None:
-        for feed in self.feeds.values():
-            feed.draw_pose()
+        """The poses of the vehicles some page shows (and the first's, always)."""
+        with self._lock:
+            shown = {next(iter(self.feeds)), *(c.api.shown for c in self.consoles.values())}
+        for vehicle in shown & self.feeds.keys():
+            self.feeds[vehicle].draw_pose()
 
     def _refresh_lists(self) -> None:
         with self._lock:
