@@ -3,10 +3,11 @@ up to 30 payload bytes), no checksum, no handshake; a lone 0xFF (the scan probe)
 
 The firmware is clocked here in real time (100 Hz); impairments (loss, latency) apply both ways.
 With `radio_share`, the link is one of several on a Crazyradio they share: it has that share of
-the radio's 250 kbps (a radio serving its links in turn gives each an equal share), both ways.
-A packet waits for its turn on the air, the backlog at most a quarter second (the firmware's
-transmit queue, which holds a thermal frame's chunks while the radio catches up); past that it is
-lost, as on a saturated radio.
+the radio's 250 kbps (a radio serving its links in turn gives each an equal share). A packet
+to the station waits for its turn on the air, the backlog at most a quarter second (the
+firmware's transmit queue, which holds a thermal frame's chunks while the radio catches up); a
+packet from the station takes its air time too. Past the backlog either is lost, as on a
+saturated radio.
 """
 
 from __future__ import annotations

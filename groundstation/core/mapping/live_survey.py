@@ -146,7 +146,8 @@ class LiveSurvey:
         if mapped is None:
             return
         map_id, mission = mapped
-        if map_id == self.mission_id and not (started and not self.fleet):
+        again = started and not self.fleet  # (a vehicle's own survey flown again: a new map; a fleet's part: the same)
+        if map_id == self.mission_id and not again:
             if self.buses[source] not in self._out:
                 self._out.append(self.buses[source])
             return

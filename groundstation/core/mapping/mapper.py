@@ -41,8 +41,7 @@ class SurveyMapper:
         self.heights = HeightMap(grid)
         self.thermal = ThermalMap(grid)
         # Each source's (vehicle's) recent poses: a fleet's frames build one map, each placed from its own vehicle's.
-        self._t: dict[str, deque[int]] = {}
-        self._pose: dict[str, deque[tuple[float, float, float, float, float]]] = {}
+        self._recent: dict[str, tuple[deque[int], deque[tuple[float, float, float, float, float]]]] = {}
         self._surface: np.ndarray | None = None
         self.frames_placed = self.frames_unplaced = 0
 
@@ -59,7 +58,7 @@ class SurveyMapper:
         if not TOF_MIN_M <= range_m <= TOF_MAX_M:
             return  # (out of the ToF's range: no height, no depth)
         self.heights.add(np.array([x]), np.array([y]), np.array([z]), np.array([range_m]))
-        times, poses = self._t.setdefault(source, deque()), self._pose.setdefault(source, deque())
+        times, poses = self._recent.setdefault(source, (deque(), deque()))
         times.append(t_ns)
         poses.append((x, y, z, yaw, range_m))
         while times and times[0] < t_ns - POSE_KEEP_S * 1e9:
@@ -69,7 +68,7 @@ class SurveyMapper:
     def frame(self, t_ns: int, celsius: np.ndarray, source: str = "") -> bool:
         """A thermal frame (24, 32) taken at t_ns by the vehicle `source`, placed from its nearest
         pose; False if none is near."""
-        times = self._t.get(source, deque())
+        times, poses = self._recent.get(source, (deque(), deque()))
         i = bisect.bisect_left(times, t_ns)
         near = [j for j in (i - 1, i) if 0 <= j < len(times)]
         if not near:
@@ -81,7 +80,7 @@ class SurveyMapper:
             return False
         if self._surface is None or self.frames_placed % SURFACE_EVERY == 0:
             self._surface = self.heights.filled(self.within_m)[0]
-        x, y, z, yaw, sep = self._pose[source][j]
+        x, y, z, yaw, sep = poses[j]
         self.thermal.add(celsius, x, y, z, yaw, sep, self._surface)
         self.frames_placed += 1
         return True

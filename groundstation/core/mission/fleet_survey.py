@@ -14,7 +14,7 @@ concave polygon that falls apart into pieces is refused, naming the part."""
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from pydantic import ValidationError
@@ -52,25 +52,24 @@ def _clip(poly: np.ndarray, axis_value: float, keep_above: bool) -> np.ndarray:
     return np.array(out) if out else np.zeros((0, 2))
 
 
-def _strip(s: Survey, lo: float, hi: float) -> Survey | None:
-    """The survey over the polygon between y' = lo and hi (the transects' frame), or None: nothing there."""
+def _local(s: Survey) -> tuple[float, np.ndarray, np.ndarray]:
+    """The transects' heading, the rotation from the room into their frame (x' along them), and
+    the polygon in that frame."""
     heading = transect_angle_rad(s)
     c, si = math.cos(heading), math.sin(heading)
     to_local = np.array([[c, si], [-si, c]])
-    poly = np.asarray(s.polygon, dtype=float) @ to_local.T
+    return heading, to_local, np.asarray(s.polygon, dtype=float) @ to_local.T
+
+
+def _strip(s: Survey, lo: float, hi: float) -> Survey | None:
+    """The survey over the polygon between y' = lo and hi (the transects' frame), or None: nothing there."""
+    heading, to_local, poly = _local(s)
     part = _clip(_clip(poly, lo, keep_above=True), hi, keep_above=False)
     if len(part) < 3 or hi - lo < 1e-6:
         return None
     corners: list[Vec2] = [(round(float(x), 4), round(float(y), 4)) for x, y in part @ to_local]
     return s.model_copy(update={"polygon": Survey.model_validate({**s.model_dump(), "polygon": corners}).polygon,
                                 "angle_deg": round(math.degrees(heading), 4)})
-
-
-def _span(s: Survey) -> tuple[float, float]:
-    heading = transect_angle_rad(s)
-    c, si = math.cos(heading), math.sin(heading)
-    across = np.asarray(s.polygon, dtype=float) @ np.array([-si, c])
-    return float(across.min()), float(across.max())
 
 
 def split(s: Survey, k: int, profile: EnergyProfile | None = None) -> list[Survey]:
@@ -84,15 +83,13 @@ def split(s: Survey, k: int, profile: EnergyProfile | None = None) -> list[Surve
         return [s]
     p = profile or EnergyProfile()
     spacing = spacing_m(s)[0]
-    lo, hi = _span(s)
+    _, _, poly = _local(s)
+    lo, hi = float(poly[:, 1].min()), float(poly[:, 1].max())
     lines = max(1, math.ceil((hi - lo) / spacing))
     if lines < k:
         raise MissionError(f"the survey is {lines} transect(s) across: too narrow for {k} parts")
     first = (lo + hi) / 2.0 - (lines - 1) * spacing / 2.0
     at = first + spacing * np.arange(lines)
-    heading = transect_angle_rad(s)
-    c, si = math.cos(heading), math.sin(heading)
-    poly = np.asarray(s.polygon, dtype=float) @ np.array([[c, si], [-si, c]]).T
     each = [sum(leg_time_s(b - a, s.speed_mps, p.brake_accel_mps2) for a, b in zip(xs[::2], xs[1::2], strict=False))
             + leg_time_s(spacing, s.speed_mps, p.brake_accel_mps2) for xs in (crossings(poly, y) for y in at)]
     done = np.cumsum(each)
@@ -157,12 +154,18 @@ def waiting(part: Mission, hold_s: float) -> Mission:
     return part.model_copy(update={"waypoints": [*part.waypoints[:WAIT], wait, *part.waypoints[WAIT + 1:]]})
 
 
-def synchronised(parts: list[Mission], starts: list[tuple[float, float, float]],
+def synchronised(parts: list[Mission], here: Mapping[str, tuple[float, float, float]],
                  profile: EnergyProfile | None = None, roofs: Sequence[RoofOutline] = ()) -> list[Mission]:
-    """The parts, flown from `starts`, each waiting at its strip's start for the one that gets to
-    its own last, so that all begin their strips at once."""
+    """The parts, each flown from where its vehicle is (`here`, by id), each waiting at its strip's
+    start for the one that gets to its own last, so that all begin their strips at once."""
     arrive = [planned(part.model_copy(update={"surveys": [], "waypoints": part.waypoints[:WAIT + 1],
-                                              "on_complete": "hold"}), start, profile=profile, roofs=roofs).t_s[-1]
-              for part, start in zip(parts, starts, strict=True)]
+                                              "on_complete": "hold"}), here[_whose(part)], profile=profile,
+                      roofs=roofs).t_s[-1] for part in parts]
     last = max(arrive)
     return [waiting(part, float(last - t)) for part, t in zip(parts, arrive, strict=True)]
+
+
+def _whose(part: Mission) -> str:
+    if part.part_of is None:
+        raise MissionError(f"mission {part.name!r} is no fleet survey's part")
+    return part.part_of.vehicle

@@ -56,13 +56,16 @@ def _check_tls(access: Access) -> None:
                          f"{access.tls_key}: {exc}") from None
 
 
-def _check_fleet(vehicles: int, session: SessionConfig, foxglove_port: int | None, shared_radio: bool = False) -> None:
-    """A fleet the station can fly, refused by name before anything starts."""
+def _check_fleet(vehicles: int, session: SessionConfig, foxglove_port: int | None,
+                 shared_radio: bool = False) -> radio.RadioPlan | None:
+    """A fleet the station can fly, refused by name before anything starts; with `shared_radio`,
+    the plan of the one radio its vehicles share."""
+    plan = None
     if shared_radio and vehicles < 2:
         raise SystemExit("beavis-gs: --shared-radio shares one radio between --vehicles 2 or more")
     if shared_radio:
         try:
-            radio.plan([vehicle_of(k).id for k in range(1, vehicles + 1)])
+            plan = radio.plan([vehicle_of(k).id for k in range(1, vehicles + 1)])
         except radio.RadioError as exc:
             raise SystemExit(f"beavis-gs: --shared-radio: {exc}") from None
     if not 1 <= vehicles <= VEHICLES_MAX:
@@ -78,6 +81,7 @@ def _check_fleet(vehicles: int, session: SessionConfig, foxglove_port: int | Non
             homes(session.home_m, vehicles, load(session.world))
         except ValueError as exc:
             raise SystemExit(f"beavis-gs: --vehicles {vehicles}: {exc}") from None
+    return plan
 
 
 def _listen(host: str, port: int) -> socket.socket:
@@ -172,10 +176,10 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
             f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
             "vehicle (bind 127.0.0.1, or pass --token)"
         )
-    _check_fleet(vehicles, session, foxglove_port, shared_radio)
-    if shared_radio:  # (the emulated vehicles power on as ones flown on this radio before kept their camera's rate)
+    plan = _check_fleet(vehicles, session, foxglove_port, shared_radio)
+    if plan is not None:  # (the emulated vehicles power on as ones flown on this radio before kept their camera's rate)
         session.radio_share = 1.0 / vehicles
-        session.sim_thermal_every = radio.plan([vehicle_of(k).id for k in range(1, vehicles + 1)]).thermal_every
+        session.sim_thermal_every = plan.thermal_every
     warning = clear_text_warning(host, access)
     if warning:
         print(warning, file=sys.stderr, flush=True)

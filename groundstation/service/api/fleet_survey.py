@@ -55,7 +55,7 @@ def start(fleet: Fleet, mission_id: str, vehicles: list[str] | None, pilots: dic
         raise CommandRefused(f"no mission {mission_id!r}", 404) from None
     except MissionError as exc:
         raise CommandRefused(f"stored mission {mission_id} no longer validates: {exc}", 409) from None
-    targets = list(fleet) if vehicles is None else [fleet.get(v) for v in vehicles]
+    targets = fleet.named(vehicles)
     if len({t.vehicle.id for t in targets}) != len(targets):
         raise CommandRefused("a vehicle is named twice: each flies one part", 422)
     here = {t.vehicle.id: _ready(t) for t in targets}
@@ -65,7 +65,7 @@ def start(fleet: Fleet, mission_id: str, vehicles: list[str] | None, pilots: dic
                               first.settings.session.profile)
     except MissionError as exc:
         raise CommandRefused(f"the survey cannot be split: {exc}", 422) from None
-    parts = _deconflicted(fleet, targets, parts, here)
+    parts = _deconflicted(fleet, parts, here)
     run_id = first.store.create(whole)
     first.edited("created", run_id, whole)
     out = Started(run_id)
@@ -111,19 +111,16 @@ HOLD_STEP_S = 2.0  # a part that would pass too close to another waits at its st
 HOLD_MAX_S = 120.0
 
 
-def _deconflicted(fleet: Fleet, targets: list[Station], parts: list[Mission],
-                  here: dict[str, tuple[float, float, float]]) -> list[Mission]:
+def _deconflicted(fleet: Fleet, parts: list[Mission], here: dict[str, tuple[float, float, float]]) -> list[Mission]:
     """The parts begun together (`synchronised`), then each that would still pass a part before
     it, or a vehicle flying none, closer than the separation made to wait longer at its strip's
     start (in HOLD_STEP_S steps); 422 at the first place and time that no wait up to HOLD_MAX_S clears."""
     first = fleet.first
     profile, roofs = first.settings.session.profile, first.world_roofs
     min_m = min_separation_m(first.settings.balloon_diameter_m)
-    flying = {t.vehicle.id for t in targets}
-    fixed = [(other.vehicle.id, track_of(other)) for other in fleet if other.vehicle.id not in flying]
-    starts = [here[p.part_of.vehicle] for p in parts if p.part_of is not None]
+    fixed = [(other.vehicle.id, track_of(other)) for other in fleet if other.vehicle.id not in here]
     out = []
-    for part in synchronised(parts, starts, profile, roofs):
+    for part in synchronised(parts, here, profile, roofs):
         assert part.part_of is not None
         vehicle, held_s = part.part_of.vehicle, part.waypoints[WAIT].hold_s
         first_seen = None
@@ -147,9 +144,8 @@ def _deconflicted(fleet: Fleet, targets: list[Station], parts: list[Mission],
 
 def pilots_of(fleet: Fleet, vehicles: list[str] | None, lease_ids: list[str]) -> dict[str, str]:
     """Each target's pilot by the lease among `lease_ids` it holds; LeaseRefused for the first without."""
-    targets = list(fleet) if vehicles is None else [fleet.get(v) for v in vehicles]
     out = {}
-    for station in targets:
+    for station in fleet.named(vehicles):
         try:
             out[station.vehicle.id] = pilot_among(station.lease, lease_ids)
         except LeaseRefused as exc:

@@ -18,7 +18,7 @@ from groundstation.core.vehicles import Vehicle, vehicle_of
 from groundstation.service.api.jobs import Jobs
 from groundstation.service.api.lease import Lease
 from groundstation.service.session.boundary import FlightApi
-from protocols.messages import Message, MissionEdit, SessionEvent, severity_of
+from protocols.messages import LinkHealth, Message, MissionEdit, SessionEvent, severity_of
 from protocols.states import EventKind, SessionState
 from protocols.world import RoofOutline, load, outlines
 
@@ -108,3 +108,13 @@ class Fleet:
             return self._stations[vehicle_id]
         except KeyError:
             raise UnknownVehicle(vehicle_id, list(self._stations)) from None
+
+    def radio_taken(self, vehicles: tuple[str, ...]) -> float | None:
+        """What `vehicles` took together of the radio they share over the last second (None
+        until each has reported its link)."""
+        healths = [self.get(v).bus.latest(LinkHealth) for v in vehicles]
+        return None if any(h is None for h in healths) else round(sum(h.radio_share for h in healths if h), 4)
+
+    def named(self, vehicles: list[str] | None) -> list[Station]:
+        """The stations of `vehicles` (None: every one); UnknownVehicle names an id it has not."""
+        return list(self) if vehicles is None else [self.get(v) for v in vehicles]

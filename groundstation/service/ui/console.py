@@ -38,10 +38,10 @@ from groundstation.service.ui.panes.thermal import ThermalPane
 from groundstation.service.ui.scene import Scene
 from protocols.commands import EMERGENCY_STOP, LAND, RETURN_HOME, CommandSpec
 
-GROUP_VERBS = {EMERGENCY_STOP.name: "Stop", LAND.name: "Land", RETURN_HOME.name: "Return"}
-GROUP_SAYS = {EMERGENCY_STOP.name: "Motors off at once, every one floats:",
-              LAND.name: "Each lands where it is:",
-              RETURN_HOME.name: "Each flies back to its recovery point and lands:"}
+GROUPS = {  # a group command's button verb, and what its confirmation says it does
+    EMERGENCY_STOP.name: ("Stop", "Motors off at once, every one floats:"),
+    LAND.name: ("Land", "Each lands where it is:"),
+    RETURN_HOME.name: ("Return", "Each flies back to its recovery point and lands:")}
 
 TABS = ("Fly", "Plan", "Logs", "Vehicle")
 
@@ -98,9 +98,9 @@ class Console:
 
     def confirm_group(self, spec: CommandSpec) -> None:
         """`spec` (land, return, emergency stop) for every vehicle, once the pilot confirms, naming each."""
-        targets, verb = self.fleet, GROUP_VERBS[spec.name]
+        targets, (verb, says) = self.fleet, GROUPS[spec.name]
         with self.client.gui.add_modal("STOP ALL" if spec is EMERGENCY_STOP else f"{verb} all") as modal:
-            self.client.gui.add_markdown(f"{GROUP_SAYS[spec.name]} **{', '.join(targets)}**.")
+            self.client.gui.add_markdown(f"{says} **{', '.join(targets)}**.")
             go = self.client.gui.add_button(f"{verb} {', '.join(targets)}", color="red")
             cancel = self.client.gui.add_button("Cancel")
 

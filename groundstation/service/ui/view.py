@@ -167,6 +167,7 @@ class StationView:
         self.station, self.api_url, self.token, self.emulated = station, api_url, token, emulated
         stations = list(fleet) if fleet is not None and len(fleet) > 1 else [station]
         self.fleet = stations if len(stations) > 1 else []
+        self.whole = fleet  # (what the shared radio's line is read from)
         self.tls_cert = tls_cert
         self.replay = replay
         self.radio = radio
@@ -223,15 +224,13 @@ class StationView:
         with self._lock:
             consoles = list(self.consoles.values())
         cards = tuple(_card(s) for s in self.fleet)
-        first = next(iter(self.feeds))
         radio = self._radio()
-        nows = {v: replace(self.feeds[v].now(cards), radio=radio)
-                for v in {first, *(c.api.shown for c in consoles)} if v in self.feeds}
+        nows = {v: replace(self.feeds[v].now(cards), radio=radio) for v in self._shown(consoles)}
         for vehicle, feed in self.feeds.items():
             _quietly(lambda feed=feed: feed.draw_state(self.emulated))  # type: ignore[misc]
             if vehicle not in nows:  # (a vehicle no page shows moves at the panes' rate: a third of the traffic)
                 feed.draw_pose()
-        world = nows[first]
+        world = nows[next(iter(self.feeds))]
         self.scene.draw_world(world.snapshot)
         flying = world.mission is not None and world.mission.state in (MissionState.FLYING, MissionState.HOLDING)
         surveying = world.survey is not None and flying
@@ -245,19 +244,23 @@ class StationView:
 
     def _radio(self) -> str:
         """The shared radio's line: who is on it, what was planned, what they take now."""
-        if self.radio is None:
+        if self.radio is None or self.whole is None:
             return ""
-        plan, healths = self.radio, [s.bus.latest(LinkHealth) for s in self.fleet]
-        now = sum(h.radio_share for h in healths if h is not None)
+        plan, taken = self.radio, self.whole.radio_taken(self.radio.vehicles)
         rate = "" if plan.thermal_every == 1 else f", thermal one frame in {plan.thermal_every}"
+        now = "" if taken is None else f"; {100 * taken:.0f} % now"
         return (f"one radio for {', '.join(plan.vehicles)}: {100 * plan.planned_share:.0f} % of 250 kbps planned"
-                f"{rate}; {100 * now:.0f} % now")
+                f"{rate}{now}")
+
+    def _shown(self, consoles: list[Console]) -> set[str]:
+        """The vehicles some page shows, and the first always (the world's layers are drawn from it)."""
+        return {next(iter(self.feeds)), *(c.api.shown for c in consoles)} & self.feeds.keys()
 
     def _pose(self) -> None:
-        """The poses of the vehicles some page shows (and the first's, always)."""
+        """The poses of the vehicles some page shows."""
         with self._lock:
-            shown = {next(iter(self.feeds)), *(c.api.shown for c in self.consoles.values())}
-        for vehicle in shown & self.feeds.keys():
+            consoles = list(self.consoles.values())
+        for vehicle in self._shown(consoles):
             self.feeds[vehicle].draw_pose()
 
     def _refresh_lists(self) -> None:

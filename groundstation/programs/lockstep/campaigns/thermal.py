@@ -159,10 +159,10 @@ def _fleet_surveys(first: int, count: int, seed: int, batch_seed: int, wind_mps:
     places: list[tuple[float, float]] = []
     for w, whole in zip(worlds, wholes, strict=True):
         stands = {f"b{k + 1}": h for k, h in enumerate(homes((0.0, 0.0), vehicles, w))}
-        parts = part_missions(whole, "campaign", list(stands.items()))
-        starts = [(*stands[p.part_of.vehicle], 0.0) for p in parts if p.part_of is not None]
-        missions += synchronised(parts, starts, roofs=outlines(w))
-        places += [(x, y) for x, y, _ in starts]
+        parts = synchronised(part_missions(whole, "campaign", list(stands.items())),
+                             {v: (x, y, 0.0) for v, (x, y) in stands.items()}, roofs=outlines(w))
+        missions += parts
+        places += [stands[p.part_of.vehicle] for p in parts if p.part_of is not None]
     mappers = [m for m in (SurveyMapper.for_mission(whole) for whole in wholes) if m is not None]
     flown = fly_surveys(missions, [w for w in worlds for _ in range(vehicles)], seed=batch_seed, wind=gusty(wind_mps),
                         params=params, mappers=[m for m in mappers for _ in range(vehicles)], homes=places)

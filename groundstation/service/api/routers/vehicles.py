@@ -21,7 +21,6 @@ from groundstation.service.api.routers import V1, router
 from groundstation.service.api.station import Fleet, Station
 from groundstation.service.session.boundary import FlightProcessError
 from protocols.commands import EMERGENCY_STOP, LAND, RETURN_HOME, CommandSpec
-from protocols.messages import LinkHealth
 
 routes = router("vehicles")
 VEHICLE_PATH = "/vehicles/{vehicle_id}"  # the prefix of a vehicle's own routes, after /api/v1
@@ -49,9 +48,8 @@ def vehicles(request: Request) -> list[dict[str, Any]]:
 
 def radio_of(fleet: Fleet, plan: RadioPlan) -> dict[str, Any]:
     """A shared radio as planned, and what its vehicles took of it over the last second."""
-    shares = [h.radio_share for s in fleet if s.vehicle.id in plan.vehicles and (h := s.bus.latest(LinkHealth))]
     return {"vehicles": list(plan.vehicles), "thermal_every": plan.thermal_every, "planned_share": plan.planned_share,
-            "share": round(sum(shares), 4) if len(shares) == len(plan.vehicles) else None}
+            "share": fleet.radio_taken(plan.vehicles)}
 
 
 GROUP_COMMANDS = (LAND, RETURN_HOME, EMERGENCY_STOP)  # what a pilot asks of several vehicles at once
@@ -77,7 +75,7 @@ def _one(station: Station, spec: CommandSpec, lease_ids: list[str]) -> dict[str,
 def _group(spec: CommandSpec) -> Callable[..., JSONResponse]:
     def endpoint(request: Request, body: GroupIn | None = None, x_lease_id: LeaseIds = None) -> JSONResponse:
         fleet: Fleet = request.app.state.fleet
-        targets = list(fleet) if body is None or body.vehicles is None else [fleet.get(v) for v in body.vehicles]
+        targets = fleet.named(None if body is None else body.vehicles)
         lease_ids = [x.strip() for x in (x_lease_id or "").split(",") if x.strip()]
         results = [_one(station, spec, lease_ids) for station in targets]  # (every one tried, whatever the others did)
         ok = all(r["ok"] for r in results)

@@ -52,12 +52,13 @@ def test_each_part_climbs_where_its_vehicle_stands_and_goes_home_in_the_order_th
         assert p.on_complete == "return" and p.surveys[0].after_waypoint == 2
         first_leg = expand(p.surveys[0]).legs[0][0]
         assert (p.waypoints[WAIT].x, p.waypoints[WAIT].y) == first_leg and p.waypoints[WAIT].follow_terrain
-    starts = [(*dict(homes)[p.part_of.vehicle], 0.0) for p in parts if p.part_of]
-    together = synchronised(parts, starts)
+    here = {v: (x, y, 0.0) for v, (x, y) in homes}
+    together = synchronised(parts, here)
     begun = []
-    for p, s in zip(together, starts, strict=True):
+    for p in together:
+        assert p.part_of is not None
         reach = p.model_copy(update={"surveys": [], "waypoints": p.waypoints[:WAIT + 1], "on_complete": "hold"})
-        begun.append(planned(reach, s).t_s[-1])
+        begun.append(planned(reach, here[p.part_of.vehicle]).t_s[-1])
     assert max(begun) - min(begun) < 0.2  # (each strip begun as the last vehicle reaches its own)
     assert min(p.waypoints[WAIT].hold_s for p in together) == 0.0
 
