@@ -90,8 +90,10 @@ PARAMS_HELP = ("a parameter file (`beavis-gs tune` writes one): our fault detect
 
 
 def _session_args(p: argparse.ArgumentParser, sim_camera: str = "on") -> None:
-    p.add_argument("--link", default="sim", help='"sim" (the default) starts the emulated vehicle; else a cflib URI, '
-                   "e.g. radio://0/80/250K/E7E7E7E7E7")
+    p.add_argument("--link", action="append", default=None, metavar="URI",
+                   help='"sim" (the default) starts the emulated vehicle; else a cflib URI, e.g. '
+                   "radio://0/80/2M/E7E7E7E7E7 (serve: repeat it for several real vehicles, b1, b2, ... in order; "
+                   "those on one Crazyradio share its channel and data rate, each at its own address)")
     p.add_argument("--log-dir", default=None, metavar="DIR", help="write the flight log (MCAP) here")
     p.add_argument("--detector", default="beavis", choices=("beavis", "paper"), help="rotor-fault detector")
     p.add_argument("--params", type=_params, default=None, metavar="FILE", help=PARAMS_HELP)
@@ -122,8 +124,12 @@ def _session_args(p: argparse.ArgumentParser, sim_camera: str = "on") -> None:
                    f"again (default {RESUME_AFTER_LOSS_S} s; 0: always wait for the pilot)")
 
 
-def _session_config(args: argparse.Namespace) -> SessionConfig:
-    return SessionConfig(link=args.link, detector=args.detector, seed=args.sim_seed,
+def _session_config(args: argparse.Namespace, links: int = 1) -> SessionConfig:
+    """The session the arguments ask for (the first vehicle's, where `links` > 1 may be given)."""
+    given = args.link or ["sim"]
+    if len(given) > links:
+        raise SystemExit(f"beavis-gs: {args.command} flies one vehicle: give --link once, not {len(given)} times")
+    return SessionConfig(link=given[0], detector=args.detector, seed=args.sim_seed,
                          sim_battery_pct=args.sim_battery_pct, sim_thermal=args.sim_thermal,
                          sim_camera=args.sim_camera == "on" and args.camera is None, camera=args.camera,
                          world=args.world,
@@ -385,10 +391,10 @@ def _serve(args: argparse.Namespace) -> int:
     from groundstation.programs.apps.serve import serve
 
     data_dir = Path(args.data_dir) if args.data_dir else None
-    return serve(args.host, args.port, _session_config(args), data_dir, args.token, args.open,
+    return serve(args.host, args.port, _session_config(args, links=VEHICLES_MAX), data_dir, args.token, args.open,
                  args.balloon_diameter_cm / 100.0, foxglove_port=args.foxglove_port,
                  foxglove_host=args.foxglove_host, access=_access(args), shadows=not args.no_shadows,
-                 vehicles=args.vehicles, shared_radio=args.shared_radio)
+                 vehicles=args.vehicles, shared_radio=args.shared_radio, links=args.link)
 
 
 def _replay(args: argparse.Namespace) -> int:

@@ -21,7 +21,7 @@ import pytest
 from mcap.reader import make_reader
 
 from tests.missions import MISSION5, SHORT
-from tests.stations import Pilot, cli, follow, is_event, served
+from tests.stations import Pilot, cli, follow, is_event, served, sitl
 from tests.waiting import eventually
 
 
@@ -187,9 +187,17 @@ def test_a_vehicle_on_a_mission_waits_for_one_that_took_off_into_its_way(tmp_pat
 
 @pytest.mark.parametrize(("args", "named"), [(("--vehicles", "9"), "1..8"), (("--vehicles", "0"), "1..8"),
                                              (("--vehicles", "2", "--link", "radio://0/80/250K"), "radio://0/80/250K"),
-                                             (("--vehicles", "2", "--foxglove-port", "0"), "--foxglove-port"),
                                              (("--shared-radio",), "--vehicles 2 or more"),
-                                             (("--vehicles", "5", "--shared-radio"), "at most 4 share one")])
+                                             (("--vehicles", "5", "--shared-radio"), "at most 4 share one"),
+                                             (("--link", "radio://0/80/2M/E7E7E7E7E1", "--link",
+                                               "radio://0/80/2M/e7e7e7e7e1"), "b1 and b2 are given the same vehicle"),
+                                             (("--link", "radio://0/80/2M/E7E7E7E7E1", "--link",
+                                               "radio://0/90/2M/E7E7E7E7E2"), "on different channels"),
+                                             (("--link", "sim", "--link", "radio://0/80/2M"), "--link sim with other"),
+                                             (tuple(a for k in range(5) for a in ("--link", f"radio://0/80/2M/E7E7E7E7E{k}")),
+                                              "at most 4 share one"),
+                                             (("--vehicles", "3", "--link", "radio://0/80/2M/E7E7E7E7E1", "--link",
+                                               "radio://0/80/2M/E7E7E7E7E2"), "--vehicles 3 with 2 links")])
 def test_a_fleet_the_station_cannot_fly_is_refused_by_name_before_anything_starts(tmp_path: Path, args, named) -> None:
     done = cli("serve", "--port", "0", "--data-dir", str(tmp_path), *args)
     assert done.returncode != 0 and named in done.stderr, done.stderr
@@ -240,3 +248,32 @@ def test_three_vehicles_on_one_radio_fit_it_with_their_thermal_rate_lowered_and_
         rate, _ = _thermal(pilots[1], 6.0)
         assert rate < 1.5, rate  # (the camera's 4 frames a second, most of them lost to the radio)
         assert all(p.ok("GET", "/link")["rtt_ms"] > 150.0 for p in pilots)  # (its backlog full: commands late)
+
+
+def test_one_vehicle_is_flown_and_no_other_given_more_than_one_link() -> None:
+    done = cli("fly", "mission.json", "--link", "radio://0/80/2M/E7E7E7E7E1", "--link", "radio://0/80/2M/E7E7E7E7E2")
+    assert done.returncode != 0 and "fly flies one vehicle: give --link once, not 2 times" in done.stderr, done.stderr
+
+
+@pytest.mark.alone  # (two emulators and two flight processes)
+def test_two_real_vehicles_one_link_each_are_flown_as_a_fleet(tmp_path: Path) -> None:
+    """`--link URI` given twice: two vehicles reached as real ones are (here, two emulators started
+    on their own, each on its own UDP port), each b1, b2 in the order given, each its own flight
+    process, lease and logs; one flown while the other stays on the ground."""
+    with sitl("--home", "0,0") as one, sitl("--home", "0,2", "--seed", "1") as two:
+        with served(tmp_path, "--link", one.uri, "--link", two.uri, "--sim-thermal", "off") as (url, _):
+            fleet = httpx.get(url + "/api/v1/vehicles").json()
+            assert [(v["id"], v["status"]["link"]["uri"]) for v in fleet] == [("b1", one.uri), ("b2", two.uri)]
+            assert all(v["radio"] is None and v["status"]["link"]["connected"] for v in fleet)  # (no radio shared)
+            assert not fleet[0]["status"]["emulated"] and not fleet[1]["status"]["emulated"]
+            b1, b2 = Pilot(url, "alice", vehicle="b1"), Pilot(url, "alice", vehicle="b2")
+            b2.wait_calibrated()
+            b2.ok("POST", "/commands/arm")
+            b2.ok("POST", "/commands/takeoff", json={"height_m": 0.8})
+            eventually(lambda: b2.status()["position_m"][2] > 0.6, 30, "b2 up", every_s=0.3)
+            assert b1.status()["state"] == "disarmed" and b1.status()["position_m"][2] < 0.1
+            b2.ok("POST", "/commands/land")
+            eventually(partial(_in, b2, "landed"), 40, "b2 down", every_s=0.5)
+    flights = [f for f in (tmp_path / "logs" / "b2").glob("*.mcap") if "ground" not in f.name]
+    assert flights and all(_vehicle_of(f)["id"] == "b2" for f in flights)
+    assert not [f for f in (tmp_path / "logs").glob("*.mcap") if "ground" not in f.name]  # (b1 never flew)

@@ -153,6 +153,25 @@ def test_unsubscribe_stops_the_messages_and_older_clients_get_in_too(tmp_path):
                 ws.recv(timeout=1.0)
 
 
+@pytest.mark.alone  # (two emulators and two flight processes)
+def test_a_fleets_vehicles_each_have_their_own_topics_and_frames_in_one_room(tmp_path):
+    with served_foxglove(tmp_path, "--vehicles", "2", "--sim-thermal", "off") as (_url, port):
+        with connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=10, proxy=None) as ws:
+            channels = {ch["topic"]: ch for ch in _json_op(ws, "advertise")["channels"]}
+            for v in ("b1", "b2"):
+                for topic in ("/flight/state", "/vehicle/telemetry", TF, "/scene", "/log", "/survey/thermal_map"):
+                    assert f"/{v}{topic}" in channels, sorted(channels)
+            assert "/flight/state" not in channels and TF not in channels  # (every topic names its vehicle)
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": k, "channelId": channels[topic]["id"]} for k, topic in
+                enumerate(("/b1/flight/state", "/b2/flight/state", f"/b1{TF}", f"/b2{TF}"), 1)]}))
+            frames = _message_data(ws, {1, 2, 3, 4})
+    (b1, b2) = (json.loads(frames[k][1]) for k in (1, 2))
+    assert abs(b1["y"]) < 0.2 and abs(b2["y"] - 2.0) < 0.2, (b1, b2)  # (each its own vehicle: b2 set down 2 m on)
+    assert b"room" in frames[3][1] and b"b1/beavis" in frames[3][1]  # (room -> b1/beavis, as protobuf strings)
+    assert b"room" in frames[4][1] and b"b2/beavis" in frames[4][1]
+
+
 def _refused(tmp_path: Path, *args: str) -> str:
     """serve with these arguments must exit non-zero at once; its stderr."""
     r = subprocess.run([sys.executable, "-m", "groundstation", "serve", "--port", "0", "--data-dir",

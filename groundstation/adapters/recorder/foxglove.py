@@ -90,8 +90,12 @@ def _box_edges(lo: list[float], hi: list[float]) -> list[fm.Point3]:
 class FoxgloveView:
     """Turns bus messages into Foxglove messages; keeps what a scene needs (the trail, the mission)."""
 
-    def __init__(self, balloon_diameter_m: float = BALLOON_DIAMETER_M, camera_fps: float | None = CAMERA_FPS) -> None:
+    def __init__(self, balloon_diameter_m: float = BALLOON_DIAMETER_M, camera_fps: float | None = CAMERA_FPS,
+                 frames: str = "") -> None:
+        """`frames`: a fleet's vehicle id, the prefix of its own frames (`b2/beavis`), so that every
+        vehicle's pose stands in one room."""
         self.balloon_m = balloon_diameter_m
+        self._frame = {name: f"{frames}/{name}" if frames else name for name in (VEHICLE, "thermal", "front_camera")}
         self._camera_every = None if camera_fps is None else Interval(1.0 / camera_fps)
         self._trail: deque[tuple[float, float, float]] = deque(maxlen=int(TRAIL_S * TRAIL_HZ))
         self._trail_every = Interval(1.0 / TRAIL_HZ)
@@ -107,9 +111,9 @@ class FoxgloveView:
             return self._flight_state(msg, wall_ns)
         if isinstance(msg, ThermalFrame):
             rgb = thermal_rgb(msg)
-            return [(THERMAL_IMAGE, fm.RawImage(timestamp=_stamp(wall_ns), frame_id="thermal", width=msg.width,
-                                                height=msg.height, encoding="rgb8", step=3 * msg.width,
-                                                data=rgb.tobytes()))]
+            return [(THERMAL_IMAGE, fm.RawImage(timestamp=_stamp(wall_ns), frame_id=self._frame["thermal"],
+                                                width=msg.width, height=msg.height, encoding="rgb8",
+                                                step=3 * msg.width, data=rgb.tobytes()))]
         if isinstance(msg, SurveyGrid) and msg.layer in SURVEY_LAYERS:
             topic, field = SURVEY_LAYERS[msg.layer]
             return [(topic, fm.Grid(
@@ -139,12 +143,12 @@ class FoxgloveView:
         if frame.format == "raw":
             pixels = np.frombuffer(frame.data, np.uint8).reshape(frame.height, frame.width)
             data, fmt = cv2.imencode(".png", pixels)[1].tobytes(), "png"
-        return [(FRONT_IMAGE, fm.CompressedImage(timestamp=_stamp(wall_ns), frame_id="front_camera", data=data,
-                                                 format=fmt))]
+        return [(FRONT_IMAGE, fm.CompressedImage(timestamp=_stamp(wall_ns), frame_id=self._frame["front_camera"],
+                                                 data=data, format=fmt))]
 
     def _flight_state(self, fs: FlightState, wall_ns: int) -> list[Shown]:
         out: list[Shown] = [(TF, fm.FrameTransform(
-            timestamp=_stamp(wall_ns), parent_frame_id=WORLD, child_frame_id=VEHICLE,
+            timestamp=_stamp(wall_ns), parent_frame_id=WORLD, child_frame_id=self._frame[VEHICLE],
             translation=fm.Vector3(x=fs.x, y=fs.y, z=fs.z), rotation=_yaw(fs.yaw)))]
         if self._trail_every.due(fs.t_ns):
             self._trail.append((fs.x, fs.y, fs.z))
@@ -155,7 +159,7 @@ class FoxgloveView:
     def _entities(self, t: fm.Timestamp) -> list[fm.SceneEntity]:
         r = self.balloon_m / 2.0
         vehicle = fm.SceneEntity(
-            timestamp=t, frame_id=VEHICLE, id="vehicle", frame_locked=True,
+            timestamp=t, frame_id=self._frame[VEHICLE], id="vehicle", frame_locked=True,
             spheres=[fm.SpherePrimitive(pose=_pose(z=0.12 + r), size=fm.Vector3(x=2 * r, y=2 * r, z=2 * r),
                                         color=_colour(0.6, 0.75, 0.92, 0.8))],
             cubes=[fm.CubePrimitive(pose=_pose(), size=fm.Vector3(x=0.09, y=0.09, z=0.03),

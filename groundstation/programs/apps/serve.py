@@ -8,7 +8,7 @@ import socket
 import ssl
 import sys
 import webbrowser
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -56,32 +56,49 @@ def _check_tls(access: Access) -> None:
                          f"{access.tls_key}: {exc}") from None
 
 
-def _check_fleet(vehicles: int, session: SessionConfig, foxglove_port: int | None,
-                 shared_radio: bool = False) -> radio.RadioPlan | None:
-    """A fleet the station can fly, refused by name before anything starts; with `shared_radio`,
-    the plan of the one radio its vehicles share."""
-    plan = None
+def _check_fleet(vehicles: int, session: SessionConfig, shared_radio: bool = False,
+                 links: Sequence[str] = ()) -> list[radio.RadioPlan]:
+    """A fleet the station can fly, refused by name before anything starts; the plan of each
+    radio its vehicles share (the emulated one of `shared_radio`, the real ones their URIs name)."""
+    if len(links) > 1:
+        return _check_links(vehicles, links, shared_radio)
+    plans = []
     if shared_radio and vehicles < 2:
         raise SystemExit("beavis-gs: --shared-radio shares one radio between --vehicles 2 or more")
     if shared_radio:
         try:
-            plan = radio.plan([vehicle_of(k).id for k in range(1, vehicles + 1)])
+            plans.append(radio.plan([vehicle_of(k).id for k in range(1, vehicles + 1)]))
         except radio.RadioError as exc:
             raise SystemExit(f"beavis-gs: --shared-radio: {exc}") from None
     if not 1 <= vehicles <= VEHICLES_MAX:
         raise SystemExit(f"beavis-gs: --vehicles must be 1..{VEHICLES_MAX}, not {vehicles}")
     if vehicles > 1 and session.link != "sim":
-        raise SystemExit("beavis-gs: --vehicles flies emulated vehicles (--link sim); several real ones on one "
-                         f"Crazyradio are not flown yet, and {session.link} is one")
-    if vehicles > 1 and foxglove_port is not None:
-        raise SystemExit("beavis-gs: the live Foxglove bridge carries one vehicle's topics: leave out "
-                         "--foxglove-port with --vehicles (each vehicle's logs open in Foxglove)")
+        raise SystemExit(f"beavis-gs: --vehicles flies emulated vehicles (--link sim), and {session.link} is a real "
+                         "one: give --link once for each real vehicle instead")
     if vehicles > 1 and session.world is not None:
         try:
             homes(session.home_m, vehicles, load(session.world))
         except ValueError as exc:
             raise SystemExit(f"beavis-gs: --vehicles {vehicles}: {exc}") from None
-    return plan
+    return plans
+
+
+def _check_links(vehicles: int, links: Sequence[str], shared_radio: bool) -> list[radio.RadioPlan]:
+    """Real vehicles, one per --link: each its own Crazyflie, and those on one radio fitting it."""
+    if "sim" in links:
+        raise SystemExit("beavis-gs: --link sim with other links: emulated vehicles are flown with --vehicles N, "
+                         "real ones with one --link each")
+    if vehicles not in (1, len(links)):
+        raise SystemExit(f"beavis-gs: --vehicles {vehicles} with {len(links)} links: each --link is one vehicle")
+    if len(links) > VEHICLES_MAX:
+        raise SystemExit(f"beavis-gs: a station flies 1..{VEHICLES_MAX} vehicles, not {len(links)} links")
+    if shared_radio:
+        raise SystemExit("beavis-gs: --shared-radio emulates one radio for --vehicles N; real vehicles share a "
+                         "Crazyradio when their URIs name the same one")
+    try:
+        return [radio.plan(ids) for ids in radio.shared({vehicle_of(k).id: uri for k, uri in enumerate(links, 1)})]
+    except radio.RadioError as exc:
+        raise SystemExit(f"beavis-gs: --link: {exc}") from None
 
 
 def _listen(host: str, port: int) -> socket.socket:
@@ -158,10 +175,11 @@ def _clean_signals(server: uvicorn.Server) -> None:
 def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None,
           open_browser: bool = False, balloon_diameter_m: float = BALLOON_DIAMETER_M, foxglove_port: int | None = None,
           foxglove_host: str = "127.0.0.1", replay: Path | None = None, replay_speed: float = 1.0,
-          access: Access | None = None, shadows: bool = True, vehicles: int = 1, shared_radio: bool = False) -> int:
+          access: Access | None = None, shadows: bool = True, vehicles: int = 1, shared_radio: bool = False,
+          links: Sequence[str] | None = None) -> int:
     """The service; with `replay`, the same service showing that flight log instead of flying;
     with `vehicles` > 1, that many emulated vehicles flown side by side (on one emulated radio
-    with `shared_radio`)."""
+    with `shared_radio`); with several `links`, one real vehicle on each."""
     faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
     access = access or Access()
     _check_tls(access)
@@ -176,10 +194,11 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
             f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
             "vehicle (bind 127.0.0.1, or pass --token)"
         )
-    plan = _check_fleet(vehicles, session, foxglove_port, shared_radio)
-    if plan is not None:  # (the emulated vehicles power on as ones flown on this radio before kept their camera's rate)
+    links = list(links or ())
+    plans = _check_fleet(vehicles, session, shared_radio, links)
+    if shared_radio:  # (the emulated vehicles power on as ones flown on this radio before kept their camera's rate)
         session.radio_share = 1.0 / vehicles
-        session.sim_thermal_every = plan.thermal_every
+        session.sim_thermal_every = plans[0].thermal_every
     warning = clear_text_warning(host, access)
     if warning:
         print(warning, file=sys.stderr, flush=True)
@@ -199,7 +218,8 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     app = create_app(ServeSettings(session=session, data_dir=data_dir, token=token, api_url=local.rstrip("/"),
                                      balloon_diameter_m=balloon_diameter_m, foxglove_port=foxglove_port,
                                      foxglove_host=foxglove_host, replay=replay, replay_speed=replay_speed,
-                                     bind_host=host, port=bound, access=access, shadows=shadows), vehicles)
+                                     bind_host=host, port=bound, access=access, shadows=shadows),
+                     max(vehicles, len(links)), links if len(links) > 1 else ())
     # A page that stops answering is dropped within PING_S + PONG_S (its lease goes with it: ui/view.py).
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio",
                                            lifespan="on", timeout_graceful_shutdown=5, ws_ping_interval=PING_S,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import sys
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Sequence
 from contextlib import AsyncExitStack, asynccontextmanager
 from dataclasses import replace
 from typing import Annotated
@@ -58,9 +58,10 @@ from protocols.states import EventKind
 from protocols.status import VehicleSnapshot
 
 
-def create_app(settings: ServeSettings, vehicles: int = 1) -> FastAPI:
-    """The service of a station flying `vehicles` emulated vehicles (or the one `settings` names)."""
-    fleet = Fleet([Station(each, vehicle) for vehicle, each in fleet_settings(settings, vehicles)])
+def create_app(settings: ServeSettings, vehicles: int = 1, links: Sequence[str] = ()) -> FastAPI:
+    """The service of a station flying `vehicles` emulated vehicles (or the one `settings` names,
+    or one real vehicle on each of `links`)."""
+    fleet = Fleet([Station(each, vehicle) for vehicle, each in fleet_settings(settings, vehicles, links)])
     station = fleet.first
 
     @asynccontextmanager
@@ -72,9 +73,9 @@ def create_app(settings: ServeSettings, vehicles: int = 1) -> FastAPI:
                 _record(each, parts)
             if settings.replay is None:  # (a replay plays the recorded maps)
                 _survey_maps(fleet, parts)
-            app.state.foxglove_url = _bridge(station, settings, parts)
+            app.state.foxglove_url = _bridge(fleet, settings, parts)
             status = await _fly_all(fleet, parts)
-            app.state.radio = await asyncio.to_thread(_share_radio, fleet) if settings.session.radio_share else None
+            app.state.radios = await asyncio.to_thread(_share_radios, fleet)
             if len(fleet) > 1:
                 traffic = TrafficMonitor(fleet).start()
                 parts.push_async_callback(asyncio.to_thread, traffic.close)
@@ -86,7 +87,7 @@ def create_app(settings: ServeSettings, vehicles: int = 1) -> FastAPI:
 
                 view = StationView(station, settings.api_url, settings.token, status.emulated,
                                    settings.balloon_diameter_m, replay=status.replay, tls_cert=settings.access.tls_cert,
-                                   shadows=settings.shadows, fleet=fleet, radio=app.state.radio)
+                                   shadows=settings.shadows, fleet=fleet, radios=app.state.radios)
                 parts.push_async_callback(asyncio.to_thread, view.stop)
                 app.state.viser_port, app.state.viser_secret = view.port, view.secret
             yield
@@ -103,7 +104,7 @@ def create_app(settings: ServeSettings, vehicles: int = 1) -> FastAPI:
         "them); the routes without a vehicle are the first's.",
     )
     app.state.fleet = fleet
-    app.state.radio = None  # (the shared radio's plan, once the fleet is up)
+    app.state.radios = ()  # (the plans of the radios vehicles share, once the fleet is up)
     app.state.station = station
     app.state.viser_port = None
     access = settings.access
@@ -153,11 +154,22 @@ def _survey_maps(fleet: Fleet, parts: AsyncExitStack) -> None:
         parts.push_async_callback(asyncio.to_thread, survey.close)
 
 
-def _share_radio(fleet: Fleet) -> RadioPlan:
-    """The fleet on one radio: each vehicle's thermal camera lowered to the rate the radio's
-    budget allows (core/radio.py), said on each one's events and on stderr."""
-    plan = radio.plan([each.vehicle.id for each in fleet])
-    for each in fleet:
+def _share_radios(fleet: Fleet) -> tuple[RadioPlan, ...]:
+    """Each radio several vehicles share (the emulated one of --shared-radio, or the real ones
+    their links name), its vehicles' thermal cameras lowered to the rate its budget allows
+    (core/radio.py), said on each one's events and on stderr."""
+    if fleet.first.settings.session.radio_share:
+        groups = [tuple(each.vehicle.id for each in fleet)]
+    else:
+        groups = radio.shared({each.vehicle.id: each.settings.session.link for each in fleet
+                               if each.settings.session.link != "sim"})  # (each emulated one on a radio of its own)
+    return tuple(_share_radio(fleet, ids) for ids in groups)
+
+
+def _share_radio(fleet: Fleet, ids: tuple[str, ...]) -> RadioPlan:
+    plan = radio.plan(ids)
+    for vehicle in ids:
+        each = fleet.get(vehicle)
         try:
             if each.flight is not None:
                 each.flight.set_param(THERM_EVERY, plan.thermal_every)
@@ -190,13 +202,19 @@ def _record(station: Station, parts: AsyncExitStack) -> None:
     parts.push_async_callback(asyncio.to_thread, recorder.close)
 
 
-def _bridge(station: Station, settings: ServeSettings, parts: AsyncExitStack) -> str | None:
-    """The live Foxglove bridge, beside the recorder on the same bus; its URL."""
+def _bridge(fleet: Fleet, settings: ServeSettings, parts: AsyncExitStack) -> str | None:
+    """The live Foxglove bridge, beside the recorders on the same buses (a fleet's each under its
+    vehicle's id); its URL."""
     if settings.foxglove_port is None:
         return None
+    buses = fleet.first.bus if len(fleet) == 1 else {each.vehicle.id: each.bus for each in fleet}
+
+    def mission_json(vehicle: str, mission_id: str) -> str:
+        return (fleet.get(vehicle) if vehicle else fleet.first).store.get(mission_id).model_dump_json()
+
     try:
-        bridge = LiveBridge(station.bus, settings.foxglove_host, settings.foxglove_port, settings.balloon_diameter_m,
-                            mission_json=lambda mid: station.store.get(mid).model_dump_json())
+        bridge = LiveBridge(buses, settings.foxglove_host, settings.foxglove_port, settings.balloon_diameter_m,
+                            mission_json=mission_json)
     except BridgeError as exc:
         print(f"beavis-gs: {exc}", file=sys.stderr, flush=True)
         raise

@@ -161,16 +161,16 @@ class Feed:
 class StationView:
     def __init__(self, station: Station, api_url: str, token: str | None, emulated: bool,
                  balloon_diameter_m: float, replay: bool = False, tls_cert: Path | None = None,
-                 shadows: bool = True, fleet: Fleet | None = None, radio: RadioPlan | None = None) -> None:
+                 shadows: bool = True, fleet: Fleet | None = None, radios: tuple[RadioPlan, ...] = ()) -> None:
         """`fleet`: the stations of a fleet's vehicles, `station` (the one a page shows first) first;
-        `radio`: the one radio they share, as planned."""
+        `radios`: the radios they share, as planned."""
         self.station, self.api_url, self.token, self.emulated = station, api_url, token, emulated
         stations = list(fleet) if fleet is not None and len(fleet) > 1 else [station]
         self.fleet = stations if len(stations) > 1 else []
         self.whole = fleet  # (what the shared radio's line is read from)
         self.tls_cert = tls_cert
         self.replay = replay
-        self.radio = radio
+        self.radios = radios
         # viser prints a banner whatever `verbose` says, and stdout is the station's (scripts read its URL line).
         with contextlib.redirect_stdout(io.StringIO()):
             self.server, self.secret = behind_relay(
@@ -243,14 +243,17 @@ class StationView:
                 console.draw(now, self.scene.vehicles[console.api.shown].position)
 
     def _radio(self) -> str:
-        """The shared radio's line: who is on it, what was planned, what they take now."""
-        if self.radio is None or self.whole is None:
+        """A line per shared radio: who is on it, what was planned, what they take now."""
+        if self.whole is None:
             return ""
-        plan, taken = self.radio, self.whole.radio_taken(self.radio.vehicles)
-        rate = "" if plan.thermal_every == 1 else f", thermal one frame in {plan.thermal_every}"
-        now = "" if taken is None else f"; {100 * taken:.0f} % now"
-        return (f"one radio for {', '.join(plan.vehicles)}: {100 * plan.planned_share:.0f} % of 250 kbps planned"
-                f"{rate}{now}")
+        lines = []
+        for plan in self.radios:
+            taken = self.whole.radio_taken(plan.vehicles)
+            rate = "" if plan.thermal_every == 1 else f", thermal one frame in {plan.thermal_every}"
+            now = "" if taken is None else f"; {100 * taken:.0f} % now"
+            lines.append(f"one radio for {', '.join(plan.vehicles)}: {100 * plan.planned_share:.0f} % of 250 kbps "
+                         f"planned{rate}{now}")
+        return "\n".join(lines)
 
     def _shown(self, consoles: list[Console]) -> set[str]:
         """The vehicles some page shows, and the first always (the world's layers are drawn from it)."""

@@ -36,13 +36,14 @@ def _status(station: Station) -> dict[str, Any] | None:
 @routes.get("/vehicles", response_model=list[FleetVehicleOut])
 def vehicles(request: Request) -> list[dict[str, Any]]:
     fleet: Fleet = request.app.state.fleet
-    plan: RadioPlan | None = getattr(request.app.state, "radio", None)
+    plans: tuple[RadioPlan, ...] = getattr(request.app.state, "radios", ())
     out = []
     for station in fleet:
         v, holder = station.vehicle, station.lease.holder
+        plan = next((plan for plan in plans if v.id in plan.vehicles), None)
         out.append({"id": v.id, "colour": v.colour, "home_m": v.home_m, "path": f"{V1}/vehicles/{v.id}",
                     "pilot": None if holder is None else holder.pilot, "status": _status(station),
-                    "radio": None if plan is None or v.id not in plan.vehicles else radio_of(fleet, plan)})
+                    "radio": None if plan is None else radio_of(fleet, plan)})
     return out
 
 

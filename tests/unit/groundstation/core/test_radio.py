@@ -1,6 +1,7 @@
 """One radio for several vehicles: the highest thermal rate at which they fit its budget, its
 line as the station says it, a fleet too large for any rate refused by how many can share, and
-the rate's ceiling the C app's own."""
+the rate's ceiling the C app's own; the real radios several links share, and one Crazyflie
+given twice refused."""
 
 from __future__ import annotations
 
@@ -9,7 +10,16 @@ from pathlib import Path
 
 import pytest
 
-from groundstation.core.radio import RADIO_BUDGET, THERMAL_EVERY_MAX, RadioError, plan, share
+from groundstation.core.radio import (
+    RADIO_BUDGET,
+    THERMAL_EVERY_MAX,
+    RadioError,
+    RadioLink,
+    plan,
+    radio_link,
+    share,
+    shared,
+)
 
 
 @pytest.mark.parametrize(("n", "every"), [(1, 1), (2, 1), (3, 2), (4, 6)])
@@ -31,3 +41,25 @@ def test_the_thermal_rates_ceiling_is_the_apps() -> None:
     header = (Path(__file__).parents[4] / "firmware_bridge" / "app" / "src" / "beavis_core.h").read_text()
     found = re.search(r"#define BEAVIS_THERMAL_EVERY_MAX (\d+)u", header)
     assert found is not None and int(found.group(1)) == THERMAL_EVERY_MAX
+
+
+def test_a_radio_uri_is_read_with_cflibs_defaults_and_any_other_link_is_none() -> None:
+    assert radio_link("radio://0/80/250K/e7e7e7e7e1") == RadioLink("0", 80, "250K", "E7E7E7E7E1")
+    assert radio_link("radio://*/80") == RadioLink("0", 80, "2M", "E7E7E7E7E7")
+    assert radio_link("radio://1") == RadioLink("1", 2, "2M", "E7E7E7E7E7")
+    assert radio_link("radio://0/80/2M/E7E7E7E7E7?safelink=0") == RadioLink("0", 80, "2M", "E7E7E7E7E7")
+    assert radio_link("udp://127.0.0.1:19850") is None and radio_link("radio://0/80/3M") is None
+
+
+def test_vehicles_on_one_dongle_share_it_and_one_crazyflie_given_twice_is_refused() -> None:
+    links = {"b1": "radio://0/80/2M/E7E7E7E7E1", "b2": "radio://1/90/2M/E7E7E7E7E1",
+             "b3": "radio://0/80/2M/E7E7E7E7E3", "b4": "udp://127.0.0.1:19850"}
+    assert shared(links) == [("b1", "b3")]  # (b2 alone on radio 1: its own radio's whole budget)
+    with pytest.raises(RadioError, match=r"b1 and b2 are given the same vehicle \(radio://\*/80/2M/e7e7e7e7e1\)"):
+        shared({"b1": "radio://0/80/2M/E7E7E7E7E1", "b2": "radio://*/80/2M/e7e7e7e7e1"})
+    with pytest.raises(RadioError, match="b1 and b2 are given the same vehicle"):  # (two dongles, one channel)
+        shared({"b1": "radio://0/80/2M/E7E7E7E7E1", "b2": "radio://1/80/2M/E7E7E7E7E1"})
+    with pytest.raises(RadioError, match="b1 and b2 are given the same vehicle"):
+        shared({"b1": "udp://127.0.0.1:19850", "b2": "udp://127.0.0.1:19850"})
+    with pytest.raises(RadioError, match=r"b1, b2 share Crazyradio 0 on different channels .*\(80/2M, 90/2M\)"):
+        shared({"b1": "radio://0/80/2M/E7E7E7E7E1", "b2": "radio://0/90/2M/E7E7E7E7E2"})
