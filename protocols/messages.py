@@ -365,6 +365,7 @@ class SurveyStatus:
     roof_max_c: tuple[float, ...]
     roof_warm_share_pct: tuple[float, ...]
     error: str = ""  # why the map stopped ("" while it maps): the figures above are the last it made
+    unflown: tuple[str, ...] = ()  # a fleet survey's vehicles that left their part before its end (lost, home)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -208,10 +208,11 @@ def _add_logs(sub: Any) -> None:
     ex.add_argument("-o", "--output", default=None, metavar="OUT",
                     help="the new file, which must not exist (default: beside the log, named for what was taken)")
     rp = cmds.add_parser("report", help="a flight's log as one self-contained HTML report (plots, phases, summary); "
-                         "prints the new file's path")
-    rp.add_argument("file", metavar="FILE")
+                         "several logs (a fleet's vehicles' flights) as one fleet summary; prints the new file's path")
+    rp.add_argument("file", metavar="FILE", nargs="+")
     rp.add_argument("-o", "--output", default=None, metavar="OUT.html",
-                    help="the new file, which must not exist (default: FILE's stem + .report.html, beside it)")
+                    help="the new file, which must not exist (default: FILE's stem + .report.html, beside it; "
+                    "several: the first's stem + .fleet.html)")
 
 
 def _add_survey(sub: Any) -> None:

@@ -2,11 +2,14 @@
 roofs, one survey of roofs F and G split between the three by equal flying time, refused while a
 vehicle is not armed, then flown at once through the real links, each vehicle going home; the
 merged live map on every vehicle's stream, and the three logs mapped into one map whose roofs are
-the world's (one vehicle's log alone maps only its strip)."""
+the world's (one vehicle's log alone maps only its strip). A vehicle lost mid-survey leaves its
+part unflown, said on the merged map's status, and the fleet summary of the logs says so."""
 
 from __future__ import annotations
 
 import json
+import os
+import signal
 from pathlib import Path
 from typing import Any
 
@@ -86,3 +89,52 @@ def test_three_vehicles_survey_one_block_in_parts_and_its_maps_merge_into_the_wo
     one = cli("survey", "map", str(flown[0]), "--world", str(world), "-o", str(tmp_path / "b1-alone"))
     assert one.returncode == 0, one.stderr
     assert json.loads(one.stdout)["surveyed_m2"] < 0.5 * summary["surveyed_m2"]  # (b1's strip, a third)
+
+
+@pytest.mark.alone  # (two emulators, two flight processes and the live map)
+@pytest.mark.timeout(600)
+def test_a_vehicle_lost_mid_survey_leaves_its_part_unflown_on_the_map_and_in_the_summary(tmp_path: Path) -> None:
+    world = tmp_path / "block.json"
+    world.write_text(json.dumps(block().model_dump(mode="json")))
+    with served(tmp_path, "--vehicles", "2", "--world", str(world)) as (url, _):
+        pilots = {v: Pilot(url, "alice", vehicle=v) for v in ("b1", "b2")}
+        leases = ",".join(p.http.headers["X-Lease-Id"] for p in pilots.values())
+        mid = pilots["b1"].upload(F_AND_G)
+        for p in pilots.values():
+            p.wait_calibrated()
+            p.ok("POST", "/commands/arm")
+        r = httpx.post(url + "/api/v1/fleet/survey", json={"mission_id": mid}, headers={"X-Lease-Id": leases},
+                       timeout=30.0)
+        assert r.status_code == 200, r.text
+        whole = r.json()["mission_id"]
+
+        def on_its_last_transect() -> bool:  # (y 3.59, 1.7 m from b1's last one: out of b1's way when lost)
+            x, y, _ = pilots["b2"].status()["position_m"]
+            return y > 3.4 and -1.6 < x < -0.6
+
+        eventually(on_its_last_transect, 200.0, "b2 on its strip's last transect", every_s=0.1)
+        assert pilots["b2"].status()["state"] == "mission"
+        vehicle = json.loads((tmp_path / "data" / "fleet" / "b2" / "run" / "vehicle.json").read_text())
+        os.kill(vehicle["pid"], signal.SIGKILL)  # (b2 gone: its battery out, or out of the radio's reach)
+        with pilots["b1"].stream("/survey/status", rate_hz=2.0) as ws:
+            said = follow(ws, lambda m: m["data"]["unflown"] == ["b2"], 30.0)[-1]["data"]
+        assert said["mission_id"] == whole
+        eventually(lambda: pilots["b2"].status()["state"] == "disconnected", 10.0, "b2 lost")
+        try:
+            eventually(lambda: pilots["b1"].status()["state"] == "landed", 300.0, "b1's part flown and home")
+        except AssertionError:
+            raise AssertionError([(e["kind"], e["reason"]) for e in pilots["b1"].ok("GET", "/events?limit=60")]
+                                 + [pilots["b1"].status()]) from None
+        with pilots["b1"].stream("/survey/status", rate_hz=2.0) as ws:
+            last = json.loads(ws.recv(timeout=10))["data"]
+        assert last["unflown"] == ["b2"] and last["coverage_pct"] < 97.0, last  # (b1 finished: never named)
+    flown = [_flights(tmp_path / "logs" / sub)[-1] for sub in ("", "b2")]
+    made = cli("logs", "report", *map(str, flown))
+    assert made.returncode == 0, made.stderr
+    page = Path(made.stdout.strip()).read_text()
+    assert Path(made.stdout.strip()) == flown[0].with_name(flown[0].stem + ".fleet.html")
+    assert "Fleet summary: 2 vehicles" in page and "1 of 2 on the ground" in page
+    assert "part 1 of 2 of fleet survey" in page and "part 2 of 2 of fleet survey" in page
+    assert "The flights of b2 did not end on the ground" in page and 'src="data:image/png;base64,' in page
+    again = cli("logs", "report", *map(str, flown))
+    assert again.returncode != 0 and "exists already" in again.stderr  # (nothing overwritten)

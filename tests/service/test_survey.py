@@ -40,7 +40,7 @@ from protocols.messages import (
     Telemetry,
     ThermalFrame,
 )
-from protocols.states import EventKind, MissionState, Severity
+from protocols.states import EventKind, MissionState, SessionState, Severity
 from protocols.world import block
 from tests.missions import MISSION5, SURVEY_F
 from tests.stations import Pilot, answer_of, served
@@ -299,5 +299,35 @@ def test_a_fleet_surveys_parts_build_one_map_each_frame_placed_from_its_own_vehi
             ys = thermal.y0 + thermal.cell_m * (np.arange(thermal.height) + 0.5)
             cool, warm = (values[int(np.argmin(np.abs(ys - y)))] for y in (0.8, 2.4))
             assert np.nanmedian(cool) == 10.0 and np.nanmedian(warm) == 20.0, vehicle
+    finally:
+        live.close()
+
+
+def _event(to: SessionState) -> SessionEvent:
+    return SessionEvent(t_ns=time.monotonic_ns(), from_state=SessionState.MISSION, to_state=to, reason="test",
+                        by="auto", kind=EventKind.TRANSITION)
+
+
+def test_a_fleet_surveys_part_whose_vehicle_is_lost_or_goes_home_early_is_said_unflown() -> None:
+    """The merged map's status names the vehicles that left their parts before the end (lost, or
+    home), never one that finished its part, and forgets a loss the vehicle came back from."""
+    whole = Mission.model_validate(SURVEY_F)
+    parts = part_missions(whole, "whole", [("b1", (0.0, 0.0)), ("b2", (0.0, 4.0)), ("b3", (2.0, 0.0))])
+    missions = {"whole": whole, **{f"b{k}-part": part for k, part in enumerate(parts, 1)}}
+    buses = {"b1": Bus(), "b2": Bus(), "b3": Bus()}
+    status = buses["b1"].subscribe(SurveyStatus, depth=100)
+    live = LiveSurvey(buses, missions.get)
+    try:
+        for v, bus in buses.items():
+            bus.publish(_status(f"{v}-part"))
+        eventually(lambda: len(live._parts) == 3, 5, "every part started")
+        buses["b1"].publish(replace(_status("b1-part"), state=MissionState.DONE))
+        for v, to in (("b1", SessionState.RETURNING), ("b2", SessionState.DISCONNECTED),
+                      ("b3", SessionState.DISCONNECTED)):
+            buses[v].publish(_event(to))
+        buses["b3"].publish(_event(SessionState.MISSION))  # (b3's link back: its part flown on)
+        eventually(lambda: live.unflown() == ("b2",), 5, "b2's part left")
+        live.publish()
+        assert status.drain()[-1].unflown == ("b2",)
     finally:
         live.close()

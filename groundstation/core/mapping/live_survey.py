@@ -8,7 +8,10 @@ survey `SessionEvent` and the status's `error`), and leaves the thread for the n
 A fleet survey's map is one map of the whole polygon, built by one `LiveSurvey` over every
 vehicle's bus (each frame placed from its own vehicle's poses) and published on the bus of every
 vehicle flying a part, so each vehicle's log, report and page has the merged map (a fleet's
-vehicle's own `LiveSurvey` is given no part to map: programs/apps/service.py)."""
+vehicle's own `LiveSurvey` is given no part to map: programs/apps/service.py). A part whose
+vehicle is lost (its link gone) or leaves it (home, landing, stopped) before its end is said to be
+left unflown (`SurveyStatus.unflown`): its strip is mapped as far as it was flown, and the page
+outlines the rest; were the vehicle to come back to it, it would be flown on."""
 
 from __future__ import annotations
 
@@ -37,6 +40,9 @@ from protocols.states import EventKind, MissionState, SessionState
 from protocols.world import covers
 
 PUBLISH_S = 1.0
+# A part's vehicle in one of these, its part not done, has left it: lost, gone home, landing or stopped.
+LEFT = frozenset({SessionState.DISCONNECTED, SessionState.RETURNING, SessionState.LANDING, SessionState.LANDED,
+                  SessionState.DISARMED, SessionState.EMERGENCY_STOPPED})
 POSE_S = 0.1  # the poses the height map is given (10 Hz, as the campaign's)
 DEPTH = 512
 
@@ -45,7 +51,7 @@ def _values(grid: np.ndarray, digits: int) -> tuple[float, ...]:
     return tuple(float(v) for v in np.round(grid, digits).ravel())
 
 
-Message = FlightState | ThermalFrame | MissionStatus
+Message = FlightState | ThermalFrame | MissionStatus | SessionEvent
 
 
 class LiveSurvey:
@@ -63,6 +69,8 @@ class LiveSurvey:
         self._inside: np.ndarray | None = None
         self._published = 0.0
         self._last_state: dict[str, MissionState] = {}
+        self._parts: dict[str, bool] = {}  # a fleet map's vehicles flying a part: done or not
+        self._session: dict[str, SessionState] = {}  # each vehicle's session, as its events last said
         self._out: list[Bus] = []  # where the map goes: the vehicle's bus, or those of the fleet flying it
         self._listening: list[tuple[Bus, type, Callable[..., None]]] = []
         for source, b in self.buses.items():
@@ -71,8 +79,9 @@ class LiveSurvey:
                          interval_s=POSE_S)
             frames = b.on(ThermalFrame, lambda m, source=source: self._offer(source, m))  # type: ignore[misc]
             missions = b.on(MissionStatus, lambda m, source=source: self._offer(source, m))  # type: ignore[misc]
+            events = b.on(SessionEvent, lambda m, source=source: self._offer(source, m))  # type: ignore[misc]
             self._listening += [(b, Telemetry, ranges), (b, FlightState, poses), (b, ThermalFrame, frames),
-                                (b, MissionStatus, missions)]
+                                (b, MissionStatus, missions), (b, SessionEvent, events)]
         self._thread = threading.Thread(target=self._run, name="survey-map", daemon=True)
         self._thread.start()
 
@@ -102,6 +111,8 @@ class LiveSurvey:
     def _take(self, source: str, msg: Message) -> None:
         if isinstance(msg, MissionStatus):
             self._status(source, msg)
+        elif isinstance(msg, SessionEvent):
+            self._session[source] = msg.to_state
         elif self.mapper is None:
             return
         elif isinstance(msg, FlightState):
@@ -150,11 +161,13 @@ class LiveSurvey:
         if map_id == self.mission_id and not again:
             if self.buses[source] not in self._out:
                 self._out.append(self.buses[source])
+            self._parts[source] = self._parts.get(source, False) or m.state == MissionState.DONE
             return
         mapper = SurveyMapper.for_mission(mission)
         if mapper is None:
             return
         self.mission_id, self.mapper, self._out = map_id, mapper, [self.buses[source]]
+        self._parts = {source: m.state == MissionState.DONE} if self.fleet else {}
         xs, ys = mapper.grid.centres()
         self._inside = np.zeros(mapper.grid.shape, bool)
         for s in mission.surveys:
@@ -172,6 +185,10 @@ class LiveSurvey:
             return None
         whole = self._mission(mission.part_of.mission_id)
         return None if whole is None else (mission.part_of.mission_id, whole)
+
+    def unflown(self) -> tuple[str, ...]:
+        """The vehicles that left their part of this fleet survey before its end."""
+        return tuple(v for v, done in self._parts.items() if not done and self._session.get(v) in LEFT)
 
     def publish(self, error: str = "") -> None:
         """The maps and the roofs so far, on the bus (`error`: why they stop here)."""
@@ -193,7 +210,7 @@ class LiveSurvey:
             roof_area_m2=tuple(r.area_m2 for r in roofs), roof_height_m=tuple(r.height_m for r in roofs),
             roof_mean_c=tuple(nan if r.mean_c is None else r.mean_c for r in roofs),
             roof_max_c=tuple(nan if r.max_c is None else r.max_c for r in roofs),
-            roof_warm_share_pct=tuple(r.warm_share_pct for r in roofs), error=error)
+            roof_warm_share_pct=tuple(r.warm_share_pct for r in roofs), error=error, unflown=self.unflown())
         for bus in self._out:
             for grid in grids:
                 bus.publish(grid)

@@ -56,15 +56,17 @@ def export_log(args: Any) -> Path:
 
 
 def report_log(args: Any) -> Path:
-    """`logs report`: the flight report of FILE written to a new file (never over one), beside
-    FILE unless named."""
+    """`logs report`: the flight report of FILE (of several, the fleet summary) written to a new
+    file (never over one), beside the (first) FILE unless named."""
+    from groundstation.adapters.recorder.fleet_report import fleet_report, fleet_report_name
     from groundstation.adapters.recorder.flight_report import flight_report, report_name
 
-    src = Path(args.file)
-    out = Path(args.output) if args.output else report_name(src)
+    srcs = [Path(f) for f in args.file]
+    out = Path(args.output) if args.output else report_name(srcs[0]) if len(srcs) == 1 else fleet_report_name(srcs)
     if out.exists():
         raise LogError(f"{out} exists already: name another output (-o), nothing was overwritten")
-    page = flight_report(src)  # (before the file is made: a bad log leaves nothing behind)
+    # (before the file is made: a bad log leaves nothing behind)
+    page = flight_report(srcs[0]) if len(srcs) == 1 else fleet_report(srcs)
     try:
         with open(out, "x", encoding="utf-8") as f:
             f.write(page)
@@ -113,7 +115,7 @@ def run(args: Any) -> int:
                 print(export_log(args))  # (the one line on stdout: scripts read it)
             return 0
         elif args.logs_command == "report":
-            with progress(Path(args.file), "report"):
+            with progress(Path(args.file[0]), "report"):
                 print(report_log(args))  # (the one line on stdout: scripts read it)
             return 0
         else:

@@ -48,6 +48,7 @@ def track_of(station: Station) -> Track:
 
 LOOK_AHEAD_S = 3.0  # a vehicle waits when it would come too close within this: 1.5 m at 0.5 m/s
 EVERY_S = 0.25  # the fleet's traffic judged this often
+CLEAR_MARGIN_M = 0.1  # a waiting vehicle goes on once its way is clear by this much more: no stop-go at the edge
 
 
 class TrafficMonitor:
@@ -120,16 +121,19 @@ class TrafficMonitor:
                 ahead: list[tuple[Station, VehicleSnapshot]]) -> None:
         vid = station.vehicle.id
         min_m = min_separation_m(station.settings.balloon_diameter_m)
+        clear_m = min_m + (CLEAR_MARGIN_M if vid in self.waiting else 0.0)
         for other, other_status in ahead:
-            conflict = first_conflict(mine, _where(other, other_status), min_m, LOOK_AHEAD_S)
+            conflict = first_conflict(mine, _where(other, other_status), clear_m, LOOK_AHEAD_S)
             if conflict is None:
                 continue
             if vid not in self.waiting and status.state == SessionState.MISSION:
                 assert station.flight is not None
                 station.flight.command("pause", "traffic")
                 self.waiting[vid] = other.vehicle.id
+                lost = (f" ({other.vehicle.id}'s link is lost: it is kept clear of where it was last seen)"
+                        if other_status.state == SessionState.DISCONNECTED else "")
                 station.note(f"waiting for {other.vehicle.id} to pass: {conflict.distance_m:.2f} m apart in "
-                             f"{conflict.t_s:.1f} s (at least {min_m:.2f} m)", "traffic", EventKind.TRAFFIC)
+                             f"{conflict.t_s:.1f} s (at least {min_m:.2f} m){lost}", "traffic", EventKind.TRAFFIC)
             return
         if vid in self.waiting:
             assert station.flight is not None

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 
 import numpy as np
 import viser
@@ -26,6 +27,7 @@ WHOLE_TRAIL_SEGMENTS = 3000  # the whole flight's trail, drawn with at most this
 SINGLE_COLOUR = (150, 190, 235)  # a single vehicle's balloon
 TRAIL_COLOUR = (70, 70, 230)  # red and green equal: told apart from the plan's and the geofence's blues
 FENCE_COLOUR = (60, 120, 220)
+UNFLOWN_COLOUR = (220, 40, 40)  # a fleet survey's strip its vehicle left
 ARM_M = 0.08  # body centre to a motor (the paper's d_separation)
 MOTOR_DIRS = np.array([[-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0], [1.0, -1.0]]) / math.sqrt(2.0)  # M1..M4 (Eq. 1)
 FAILED = (220, 30, 30)
@@ -107,6 +109,9 @@ class VehicleDrawing:
                                          thickness_units="screen")  # (as legible zoomed out as close up)
         self.track = s.add_line_segments(f"{root}/track", np.zeros((1, 2, 3)), colour, thickness=1.5,
                                          thickness_units="screen", visible=False)
+        # (a fleet survey's part its vehicle left: the strip outlined, where the rest was to be flown)
+        self.unflown = s.add_line_segments(f"{root}/unflown", np.zeros((1, 2, 3)), UNFLOWN_COLOUR, thickness=4.0,
+                                           thickness_units="screen", visible=False)
         self.ghost = s.add_icosphere(f"{root}/ghost", radius=r, color=(255, 120, 255), opacity=0.15, visible=False)
         # (a fleet's ghosts go unlabelled: their labels would cover the vehicles' own)
         self.ghost_label = s.add_label(f"{root}/ghost/label", "simulator truth", position=(0.0, 0.0, r + 0.1),
@@ -143,6 +148,13 @@ class VehicleDrawing:
         self.track.visible = points is not None and len(points) >= 2
         if points is not None and len(points) >= 2:
             self.track.points = np.stack([points[:-1], points[1:]], axis=1)
+
+    def draw_unflown(self, polygon: Sequence[tuple[float, float]] | None, z: float = 0.0) -> None:
+        """The outline of a strip its vehicle left unflown, at height `z`; None: none."""
+        self.unflown.visible = polygon is not None
+        if polygon is not None:
+            corners = np.array([(x, y, z) for x, y in polygon])
+            self.unflown.points = np.stack([corners, np.roll(corners, -1, axis=0)], axis=1)
 
     def draw_state(self, cmd: MotorCommandSent | None, fault: FaultStatus | None, truth: SimTruth | None) -> None:
         """At the pane rate (view.PANE_HZ): motors, the trail, the ghost."""

@@ -80,6 +80,7 @@ class Feed:
         self._thermal: tuple[int, np.ndarray] | None = None  # (frame id, as drawn)
         self._front: tuple[int, int, np.ndarray | None] | None = None  # (frame id, detections' frame id, as drawn)
         self._track_of: str | None = None  # the mission whose track is drawn
+        self._unflown_of: str | None = None  # the fleet survey's part outlined as left unflown
         bus = station.bus
         bus.on(FlightState, self._sample, interval_s=1.0 / PLOT_HZ)
         bus.on(FlightState, drawing.add_trail_point, interval_s=1.0 / TRAIL_HZ)
@@ -134,6 +135,23 @@ class Feed:
         self.drawing.draw_state(bus.latest(MotorCommandSent), bus.latest(FaultStatus), truth)
         if self.tracks:
             self._draw_track(bus.latest(MissionStatus), bus.latest(FlightState))
+            self._draw_unflown(bus.latest(SurveyStatus), bus.latest(MissionStatus))
+
+    def _draw_unflown(self, survey: SurveyStatus | None, status: MissionStatus | None) -> None:
+        """The strip of its fleet-survey part, outlined while the survey's map says it left it."""
+        left = survey is not None and status is not None and self.id in survey.unflown
+        part = status.mission_id if left and status is not None else None
+        if part == self._unflown_of:
+            return
+        self._unflown_of = part
+        try:
+            mission = None if part is None else self.station.store.get(part)
+        except (KeyError, MissionError):
+            mission = None
+        if mission is None or not mission.surveys:
+            self.drawing.draw_unflown(None)
+            return
+        self.drawing.draw_unflown(mission.surveys[0].polygon, max(w.z for w in mission.waypoints))
 
     def _draw_track(self, status: MissionStatus | None, fs: FlightState | None) -> None:
         """The mission it flies, from where it was when the mission was first seen, until it ends."""

@@ -27,7 +27,7 @@ class SurveyPane:
         set_value(self.progress, s.coverage_pct)
         self.text.content = (f"{leg}**{s.frames} frames** mapped · coverage **{s.coverage_pct:.0f} %** of "
                              f"{s.surveyed_m2:.1f} m2 · {len(s.roof_area_m2)} roof(s) found"
-                             + (f"  \n**{s.error}**" if s.error else ""))
+                             + (f"  \n**{s.error}**" if s.error else "") + _unflown(s.unflown))
         rows = []
         for k in range(len(s.roof_area_m2)):
             mean, hot = s.roof_mean_c[k], s.roof_max_c[k]
@@ -35,3 +35,12 @@ class SurveyPane:
             rows.append(f"roof {k + 1}: {s.roof_area_m2[k]:.2f} m2, {s.roof_height_m[k]:.2f} m high, {temps}, "
                         f"warm {s.roof_warm_share_pct[k]:.1f} %")
         self.roofs.content = "  \n".join(rows)
+
+
+def _unflown(vehicles: tuple[str, ...]) -> str:
+    """A fleet survey's parts left before their end, said under the figures."""
+    if not vehicles:
+        return ""
+    whose = "its part" if len(vehicles) == 1 else "their parts"
+    return (f"  \n**{', '.join(vehicles)} left {whose} unflown** (lost, or gone home before the end): mapped as "
+            "far as flown, the rest outlined in red")
