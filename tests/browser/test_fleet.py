@@ -1,6 +1,7 @@
 """A fleet in the browser (`serve --vehicles 3`): the Fleet pane's card per vehicle with its state
 and who holds its lease, Take control taking every vehicle's lease (one in the air, another
-pilot's until then), a vehicle chosen and flown from the panes (the status bar following it),
+pilot's until then), a vehicle chosen and flown from the panes (the status bar and the Vehicle
+tab following it),
 land all, and STOP ALL asking first, naming every vehicle, then stopping them all."""
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ import httpx
 import pytest
 from playwright.sync_api import Page
 
-from tests.pages import PAGE_S, chromium, confirm, eventually, screenshot
+from tests.pages import PAGE_S, chromium, confirm, eventually, screenshot, tab
 from tests.stations import Pilot, served
 
 
@@ -50,6 +51,12 @@ def test_the_fleet_list_take_control_of_every_vehicle_fly_one_land_all_and_stop_
         page.get_by_role("option", name="b3", exact=True).click()
         status = page.locator('#beavis-status [data-item="state"]')
         eventually(lambda: status.inner_text() == "b3 DISARMED", PAGE_S, "the status bar following b3")
+        tab(page, "Vehicle")  # (the Vehicle tab's too: b3's link and logs)
+        b3 = next(v for v in _fleet(url) if v["id"] == "b3")
+        eventually(lambda: page.get_by_text(b3["status"]["link"]["uri"], exact=True).count() >= 1
+                   and page.get_by_text(str(tmp_path / "logs" / "b3"), exact=True).count() >= 1, PAGE_S,
+                   "the Station pane showing b3's link and logs")
+        tab(page, "Fly")
         confirm(page, "Arm")
         eventually(lambda: _state(url, "b3") == "armed", PAGE_S, "b3 armed from the page")
         confirm(page, "Take off")

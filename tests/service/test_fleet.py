@@ -59,6 +59,11 @@ def test_three_vehicles_fly_three_missions_at_once_and_land(tmp_path: Path) -> N
             assert math.dist(p.truth()["position_m"][:2], v["home_m"]) < 0.01
             assert math.dist(p.status()["position_m"][:2], v["home_m"]) < 0.05
 
+        here = pilots[0].upload(SHORT)  # (its geofence around the origin: b1's home, not b3's)
+        checks = [{i["name"]: i for i in p.ok("GET", f"/preflight?mission_id={here}")["items"]} for p in pilots]
+        assert checks[0]["geofence"]["ok"] and not checks[2]["geofence"]["ok"]  # (each vehicle's own checklist)
+        assert "outside" in checks[2]["geofence"]["detail"], checks[2]["geofence"]
+        assert [c["link"]["detail"] for c in checks] == [f"connected to {v['status']['link']['uri']}" for v in fleet]
         missions = [p.ready(_moved(SHORT, *v["home_m"])) for p, v in zip(pilots, fleet, strict=True)]
         over_b2 = copy.deepcopy(SHORT) | {"waypoints": [{"x": 0.0, "y": 2.0, "z": 0.8, "hold_s": 1.0}],
                                           "geofence": {"min": [-2.0, -2.0, 0.0], "max": [2.0, 3.0, 2.5]}}
