@@ -12,7 +12,7 @@ and inside its walls (the built-in block's row along +y meets roof F at once).""
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -44,21 +44,25 @@ def vehicle_of(k: int, home_m: tuple[float, float] | None = None) -> Vehicle:
     return Vehicle(f"b{k}", COLOURS[(k - 1) % len(COLOURS)], home_m or (0.0, (k - 1) * HOME_SPACING_M))
 
 
-def fleet_settings(settings: ServeSettings, n: int, links: Sequence[str] = ()) -> list[tuple[Vehicle, ServeSettings]]:
+def fleet_settings(settings: ServeSettings, n: int, links: Sequence[str] = (),
+                   pilot_lost_by: Mapping[str, str] | None = None) -> list[tuple[Vehicle, ServeSettings]]:
     """Each of n vehicles with the settings its station runs on: the first the ones given, the
     others with their own run and log directories, seed and place on the floor; with `links`,
-    the k-th flown on the k-th (real vehicles, one per link)."""
+    the k-th flown on the k-th (real vehicles, one per link); `pilot_lost_by`: the pilot-lost
+    actions of the vehicles that do not take the session's."""
     if not 1 <= n <= VEHICLES_MAX:
         raise ValueError(f"a station flies 1..{VEHICLES_MAX} emulated vehicles, not {n}")
     places = homes(settings.session.home_m, n, None if settings.session.world is None else load(settings.session.world))
-    first = replace(settings, session=replace(settings.session, link=links[0])) if links else settings
-    out = [(vehicle_of(1, places[0]), first)]
-    for k in range(2, n + 1):
+    own = pilot_lost_by or {}
+    out = []
+    for k in range(1, n + 1):
         vehicle = vehicle_of(k, places[k - 1])
-        session = replace(settings.session, seed=settings.session.seed + k - 1, home_m=vehicle.home_m,
-                          run_dir=str(settings.data_dir / "fleet" / vehicle.id / "run"),
-                          log_dir=None if settings.log_dir is None else str(settings.log_dir / vehicle.id),
-                          link=links[k - 1] if links else settings.session.link)
+        session = replace(settings.session, link=links[k - 1] if links else settings.session.link,
+                          pilot_lost=own.get(vehicle.id, settings.session.pilot_lost))
+        if k > 1:
+            session = replace(session, seed=settings.session.seed + k - 1, home_m=vehicle.home_m,
+                              run_dir=str(settings.data_dir / "fleet" / vehicle.id / "run"),
+                              log_dir=None if settings.log_dir is None else str(settings.log_dir / vehicle.id))
         out.append((vehicle, replace(settings, session=session)))
     return out
 

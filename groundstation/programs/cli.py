@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -124,6 +125,22 @@ def _session_args(p: argparse.ArgumentParser, sim_camera: str = "on") -> None:
                    f"again (default {RESUME_AFTER_LOSS_S} s; 0: always wait for the pilot)")
 
 
+def _pilot_lost(text: str) -> tuple[str | None, str]:
+    """`--pilot-lost`: an action, for every vehicle, or one vehicle's (`b2=land`)."""
+    vehicle, _, action = text.rpartition("=")
+    if action not in PILOT_LOST_ACTIONS:
+        raise argparse.ArgumentTypeError(f"{text!r}: the action is one of {', '.join(PILOT_LOST_ACTIONS)} "
+                                         "(ID=ACTION: one vehicle's, e.g. b2=land)")
+    if "=" in text and not re.fullmatch(r"b[1-9]\d*", vehicle):
+        raise argparse.ArgumentTypeError(f"{text!r}: a vehicle is named b1, b2, ... (GET /api/v1/vehicles)")
+    return vehicle or None, action
+
+
+def _every_vehicles(pilot_lost: list[tuple[str | None, str]]) -> str:
+    """The pilot-lost action given for every vehicle (the last, as argparse takes a flag again), or "hold"."""
+    return next((action for vehicle, action in reversed(pilot_lost) if vehicle is None), "hold")
+
+
 def _session_config(args: argparse.Namespace, links: int = 1) -> SessionConfig:
     """The session the arguments ask for (the first vehicle's, where `links` > 1 may be given)."""
     given = args.link or ["sim"]
@@ -136,7 +153,7 @@ def _session_config(args: argparse.Namespace, links: int = 1) -> SessionConfig:
                          log_dir=args.log_dir, camera_record_fps=args.camera_record_fps,
                          link_timeout_s=args.link_timeout_s,
                          resume_after_loss_s=args.resume_after_loss_s,
-                         pilot_lost=getattr(args, "pilot_lost", "hold"), params=args.params)
+                         pilot_lost=_every_vehicles(getattr(args, "pilot_lost", [])), params=args.params)
 
 
 def _add_campaign(sub: Any) -> None:
@@ -256,9 +273,10 @@ def _add_service(sub: Any) -> None:
     _session_args(v)
     _access_args(v)
     _view_args(v)
-    v.add_argument("--pilot-lost", choices=PILOT_LOST_ACTIONS, default="hold",
+    v.add_argument("--pilot-lost", type=_pilot_lost, action="append", default=[], metavar="ACTION|ID=ACTION",
                    help="what the vehicle does in the air when the pilot's page (or leased stream) closes or stops "
-                   "answering: hold (the default: a mission paused, holding where it is), continue, return or land")
+                   "answering: hold (the default: a mission paused, holding where it is), continue, return or land; "
+                   "ID=ACTION (b2=land) for one of a fleet's vehicles (repeatable)")
     v.add_argument("--host", default="127.0.0.1", help="address to bind (anything but loopback needs --token)")
     v.add_argument("--port", type=int, default=8000, help="0 picks a free port (the URL is printed)")
     v.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN on every call and WebSocket "
@@ -395,7 +413,8 @@ def _serve(args: argparse.Namespace) -> int:
     return serve(args.host, args.port, _session_config(args, links=VEHICLES_MAX), data_dir, args.token, args.open,
                  args.balloon_diameter_cm / 100.0, foxglove_port=args.foxglove_port,
                  foxglove_host=args.foxglove_host, access=_access(args), shadows=not args.no_shadows,
-                 vehicles=args.vehicles, shared_radio=args.shared_radio, links=args.link)
+                 vehicles=args.vehicles, shared_radio=args.shared_radio, links=args.link,
+                 pilot_lost_by={v: a for v, a in args.pilot_lost if v is not None})
 
 
 def _replay(args: argparse.Namespace) -> int:

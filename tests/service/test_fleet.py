@@ -202,7 +202,10 @@ def test_a_vehicle_on_a_mission_waits_for_one_that_took_off_into_its_way(tmp_pat
                                              (tuple(a for k in range(5) for a in ("--link", f"radio://0/80/2M/E7E7E7E7E{k}")),
                                               "at most 4 share one"),
                                              (("--vehicles", "3", "--link", "radio://0/80/2M/E7E7E7E7E1", "--link",
-                                               "radio://0/80/2M/E7E7E7E7E2"), "--vehicles 3 with 2 links")])
+                                               "radio://0/80/2M/E7E7E7E7E2"), "--vehicles 3 with 2 links"),
+                                             (("--vehicles", "2", "--pilot-lost", "b3=land"), "b1..b2, not b3"),
+                                             (("--pilot-lost", "b2=fly"), "the action is one of hold"),
+                                             (("--pilot-lost", "x=land"), "a vehicle is named b1, b2")])
 def test_a_fleet_the_station_cannot_fly_is_refused_by_name_before_anything_starts(tmp_path: Path, args, named) -> None:
     done = cli("serve", "--port", "0", "--data-dir", str(tmp_path), *args)
     assert done.returncode != 0 and named in done.stderr, done.stderr
@@ -282,3 +285,25 @@ def test_two_real_vehicles_one_link_each_are_flown_as_a_fleet(tmp_path: Path) ->
     flights = [f for f in (tmp_path / "logs" / "b2").glob("*.mcap") if "ground" not in f.name]
     assert flights and all(_vehicle_of(f)["id"] == "b2" for f in flights)
     assert not [f for f in (tmp_path / "logs").glob("*.mcap") if "ground" not in f.name]  # (b1 never flew)
+
+
+@pytest.mark.alone  # (two emulators and two flight processes)
+def test_each_vehicle_does_its_own_pilot_lost_action_when_its_pilots_page_goes(tmp_path: Path) -> None:
+    with served(tmp_path, "--vehicles", "2", "--sim-thermal", "off", "--pilot-lost", "hold",
+                "--pilot-lost", "b2=land") as (url, _):
+        assert [v["pilot_lost"] for v in httpx.get(url + "/api/v1/vehicles").json()] == ["hold", "land"]
+        pilots = [Pilot(url, "alice", vehicle=v) for v in ("b1", "b2")]
+        for p in pilots:
+            p.wait_calibrated()
+            p.ok("POST", "/commands/arm")
+            p.ok("POST", "/commands/takeoff", json={"height_m": 1.0})
+        eventually(lambda: all(_in(p, "holding") for p in pilots), 30, "both in the air", every_s=0.3)
+        with pilots[0].stream("/session/event") as b1_events, pilots[1].stream("/session/event") as b2_events:
+            for p in pilots:  # (alice's page closes: each vehicle's leased stream with it)
+                held = p.stream(f"/flight/state&lease_id={p.http.headers['X-Lease-Id']}")
+                held.recv(timeout=10)
+                held.close()
+            follow(b2_events, lambda m: is_event(m, to_state="landing") and "pilot alice lost" in m["data"]["reason"],
+                   10)
+            follow(b1_events, lambda m: is_event(m, kind="pilot") and "pilot alice lost" in m["data"]["reason"], 10)
+        assert _in(pilots[0], "holding")  # (b1 holds where it is: its own action)

@@ -176,10 +176,11 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
           open_browser: bool = False, balloon_diameter_m: float = BALLOON_DIAMETER_M, foxglove_port: int | None = None,
           foxglove_host: str = "127.0.0.1", replay: Path | None = None, replay_speed: float = 1.0,
           access: Access | None = None, shadows: bool = True, vehicles: int = 1, shared_radio: bool = False,
-          links: Sequence[str] | None = None) -> int:
+          links: Sequence[str] | None = None, pilot_lost_by: dict[str, str] | None = None) -> int:
     """The service; with `replay`, the same service showing that flight log instead of flying;
     with `vehicles` > 1, that many emulated vehicles flown side by side (on one emulated radio
-    with `shared_radio`); with several `links`, one real vehicle on each."""
+    with `shared_radio`); with several `links`, one real vehicle on each; `pilot_lost_by`: the
+    pilot-lost actions of vehicles that do not take the session's."""
     faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
     access = access or Access()
     _check_tls(access)
@@ -196,6 +197,10 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
         )
     links = list(links or ())
     plans = _check_fleet(vehicles, session, shared_radio, links)
+    n = max(vehicles, len(links))
+    unknown = sorted(set(pilot_lost_by or {}) - {vehicle_of(k).id for k in range(1, n + 1)})
+    if unknown:
+        raise SystemExit(f"beavis-gs: --pilot-lost {unknown[0]}=...: the station flies b1..b{n}, not {unknown[0]}")
     if shared_radio:  # (the emulated vehicles power on as ones flown on this radio before kept their camera's rate)
         session.radio_share = 1.0 / vehicles
         session.sim_thermal_every = plans[0].thermal_every
@@ -219,7 +224,7 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
                                      balloon_diameter_m=balloon_diameter_m, foxglove_port=foxglove_port,
                                      foxglove_host=foxglove_host, replay=replay, replay_speed=replay_speed,
                                      bind_host=host, port=bound, access=access, shadows=shadows),
-                     max(vehicles, len(links)), links if len(links) > 1 else ())
+                     n, links if len(links) > 1 else (), pilot_lost_by or {})
     # A page that stops answering is dropped within PING_S + PONG_S (its lease goes with it: ui/view.py).
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, ws="websockets-sansio",
                                            lifespan="on", timeout_graceful_shutdown=5, ws_ping_interval=PING_S,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import sys
-from collections.abc import AsyncIterator, Sequence
+from collections.abc import AsyncIterator, Mapping, Sequence
 from contextlib import AsyncExitStack, asynccontextmanager
 from dataclasses import replace
 from typing import Annotated
@@ -58,10 +58,13 @@ from protocols.states import EventKind
 from protocols.status import VehicleSnapshot
 
 
-def create_app(settings: ServeSettings, vehicles: int = 1, links: Sequence[str] = ()) -> FastAPI:
+def create_app(settings: ServeSettings, vehicles: int = 1, links: Sequence[str] = (),
+               pilot_lost_by: Mapping[str, str] | None = None) -> FastAPI:
     """The service of a station flying `vehicles` emulated vehicles (or the one `settings` names,
-    or one real vehicle on each of `links`)."""
-    fleet = Fleet([Station(each, vehicle) for vehicle, each in fleet_settings(settings, vehicles, links)])
+    or one real vehicle on each of `links`), each with the pilot-lost action `pilot_lost_by` names
+    (the session's where it names none)."""
+    fleet = Fleet([Station(each, vehicle) for vehicle, each in
+                   fleet_settings(settings, vehicles, links, pilot_lost_by or {})])
     station = fleet.first
 
     @asynccontextmanager

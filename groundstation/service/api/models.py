@@ -200,6 +200,8 @@ class FleetVehicleOut(Out):
     status: VehicleOut | None = Field(  # type: ignore[valid-type]
         description="its /vehicle; null while its flight process does not answer")
     radio: FleetRadioOut | None = Field(None, description="the radio it shares with others; null: one of its own")
+    pilot_lost: str = Field("hold", description="what it does in the air when its pilot's page goes: hold, continue, "
+                            "return or land (serve --pilot-lost [ID=]ACTION)")
 
 
 class MissionRecord(BaseModel):

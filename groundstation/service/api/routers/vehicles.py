@@ -43,7 +43,8 @@ def vehicles(request: Request) -> list[dict[str, Any]]:
         plan = next((plan for plan in plans if v.id in plan.vehicles), None)
         out.append({"id": v.id, "colour": v.colour, "home_m": v.home_m, "path": f"{V1}/vehicles/{v.id}",
                     "pilot": None if holder is None else holder.pilot, "status": _status(station),
-                    "radio": None if plan is None else radio_of(fleet, plan)})
+                    "radio": None if plan is None else radio_of(fleet, plan),
+                    "pilot_lost": station.settings.session.pilot_lost})
     return out
 
 
