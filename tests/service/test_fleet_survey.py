@@ -135,6 +135,6 @@ def test_a_vehicle_lost_mid_survey_leaves_its_part_unflown_on_the_map_and_in_the
     assert Path(made.stdout.strip()) == flown[0].with_name(flown[0].stem + ".fleet.html")
     assert "Fleet summary: 2 vehicles" in page and "1 of 2 on the ground" in page
     assert "part 1 of 2 of fleet survey" in page and "part 2 of 2 of fleet survey" in page
-    assert "The flights of b2 did not end on the ground" in page and 'src="data:image/png;base64,' in page
+    assert "The flights of b2 did not end on the ground" in page and page.count('src="data:image/png;base64,') == 2
     again = cli("logs", "report", *map(str, flown))
     assert again.returncode != 0 and "exists already" in again.stderr  # (nothing overwritten)

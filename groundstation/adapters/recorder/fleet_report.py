@@ -1,8 +1,8 @@
 """The fleet summary: the flights of a fleet's vehicles (one log each, flown together) as one
 self-contained HTML page, as the flight report is one flight's: a row per vehicle (its mission or
 part of a fleet survey, flight time, energy against the prediction, waypoints, faults and how it
-ended), every track from above in its vehicle's colour, and a fleet survey's merged map with the
-strips of parts that were not flown to the end marked. Each vehicle's own report has the rest."""
+ended), every track from above in its vehicle's colour, and a fleet survey's merged thermal and
+height maps and roof table, saying whose parts were not flown to the end. Each vehicle's own report has the rest."""
 
 from __future__ import annotations
 
@@ -85,7 +85,8 @@ def _survey(logs: Sequence[FlightLog], lost: list[str]) -> str:
         result = map_flights(list(logs))
     except LogError as exc:
         return f"<p>{html.escape(str(exc))}</p>"
-    png = base64.b64encode(products(result)["thermal_map.png"]).decode()
+    made = products(result)
+    thermal, heights = (base64.b64encode(made[name]).decode() for name in ("thermal_map.png", "height_map.png"))
     found = result.roofs.roofs
     short = (f" The flights of {', '.join(lost)} did not end on the ground: their strips are mapped as far as "
              "they were flown, and the rest of each is left empty." if lost else "")
@@ -95,9 +96,11 @@ def _survey(logs: Sequence[FlightLog], lost: list[str]) -> str:
     rows = [[get(r) for _, _, get in ROOF_COLUMNS] for r in found]
     header = [f"{name} ({unit})" if unit else name for name, unit, _ in ROOF_COLUMNS]
     return (f'{head}<div class="grid"><figure><img alt="the merged thermal map" style="max-width:100%" '
-            f'src="data:image/png;base64,{png}"><figcaption>The fleet\'s thermal map: every vehicle\'s frames, '
-            "each placed from its own vehicle's poses</figcaption></figure><div>"
-            f"{doc.table(header, rows)}</div></div>")
+            f'src="data:image/png;base64,{thermal}"><figcaption>The fleet\'s thermal map: every vehicle\'s frames, '
+            "each placed from its own vehicle's poses</figcaption></figure>"
+            f'<figure><img alt="the merged height map" style="max-width:100%" src="data:image/png;base64,{heights}">'
+            "<figcaption>The fleet's height map, from every vehicle's range finder</figcaption></figure>"
+            f"<div>{doc.table(header, rows)}</div></div>")
 
 
 def render_fleet(logs: Sequence[FlightLog]) -> str:
