@@ -2,7 +2,8 @@
 self-contained HTML page, as the flight report is one flight's: a row per vehicle (its mission or
 part of a fleet survey, flight time, energy against the prediction, waypoints, faults and how it
 ended), every track from above in its vehicle's colour, and a fleet survey's merged thermal and
-height maps and roof table, saying whose parts were not flown to the end. Each vehicle's own report has the rest."""
+height maps and roof table, saying whose parts were not flown to the end. Each vehicle's own
+report has the rest."""
 
 from __future__ import annotations
 

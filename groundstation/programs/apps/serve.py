@@ -60,6 +60,12 @@ def _check_fleet(vehicles: int, session: SessionConfig, shared_radio: bool = Fal
                  links: Sequence[str] = ()) -> list[radio.RadioPlan]:
     """A fleet the station can fly, refused by name before anything starts; the plan of each
     radio its vehicles share (the emulated one of `shared_radio`, the real ones their URIs name)."""
+    n = max(vehicles, len(links))
+    if n > 1 and 1 <= n <= VEHICLES_MAX and session.world is not None:
+        try:
+            homes(session.home_m, n, load(session.world))
+        except ValueError as exc:
+            raise SystemExit(f"beavis-gs: {n} vehicles: {exc}") from None
     if len(links) > 1:
         return _check_links(vehicles, links, shared_radio)
     plans = []
@@ -75,11 +81,6 @@ def _check_fleet(vehicles: int, session: SessionConfig, shared_radio: bool = Fal
     if vehicles > 1 and session.link != "sim":
         raise SystemExit(f"beavis-gs: --vehicles flies emulated vehicles (--link sim), and {session.link} is a real "
                          "one: give --link once for each real vehicle instead")
-    if vehicles > 1 and session.world is not None:
-        try:
-            homes(session.home_m, vehicles, load(session.world))
-        except ValueError as exc:
-            raise SystemExit(f"beavis-gs: --vehicles {vehicles}: {exc}") from None
     return plans
 
 
