@@ -115,6 +115,16 @@ def default_data_dir() -> Path:
     return Path(base) / "beavis-gs"
 
 
+def toc_cache_dir() -> Path:
+    """$XDG_CACHE_HOME/beavis-gs/toc (~/.cache/beavis-gs/toc): cflib's copies of the vehicles'
+    parameter and log tables, by their CRC, so that a vehicle seen before connects without
+    downloading them again (as cfclient keeps its own); private, as cflib evaluates what it reads there."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    path = Path(base) / "beavis-gs" / "toc"
+    path.mkdir(parents=True, exist_ok=True, mode=0o700)
+    return path
+
+
 def is_loopback(host: str) -> bool:
     if host == "localhost":
         return True

@@ -264,46 +264,37 @@ def test_one_vehicle_is_flown_and_no_other_given_more_than_one_link() -> None:
 
 
 @pytest.mark.alone  # (two emulators and two flight processes)
-def test_two_real_vehicles_one_link_each_are_flown_as_a_fleet(tmp_path: Path) -> None:
+def test_two_real_vehicles_one_link_each_fly_as_a_fleet_each_with_its_own_pilot_lost_action(tmp_path: Path) -> None:
     """`--link URI` given twice: two vehicles reached as real ones are (here, two emulators started
     on their own, each on its own UDP port), each b1, b2 in the order given, each its own flight
-    process, lease and logs; one flown while the other stays on the ground."""
+    process, lease and logs; a command goes to its vehicle alone; and when the pilot's page goes,
+    each does its own pilot-lost action (`--pilot-lost hold --pilot-lost b2=land`)."""
     with sitl("--home", "0,0") as one, sitl("--home", "0,2", "--seed", "1") as two:
-        with served(tmp_path, "--link", one.uri, "--link", two.uri, "--sim-thermal", "off") as (url, _):
+        with served(tmp_path, "--link", one.uri, "--link", two.uri, "--sim-thermal", "off", "--pilot-lost", "hold",
+                    "--pilot-lost", "b2=land") as (url, _):
             fleet = httpx.get(url + "/api/v1/vehicles").json()
             assert [(v["id"], v["status"]["link"]["uri"]) for v in fleet] == [("b1", one.uri), ("b2", two.uri)]
             assert all(v["radio"] is None and v["status"]["link"]["connected"] for v in fleet)  # (no radio shared)
             assert not fleet[0]["status"]["emulated"] and not fleet[1]["status"]["emulated"]
-            b1, b2 = Pilot(url, "alice", vehicle="b1"), Pilot(url, "alice", vehicle="b2")
-            b2.wait_calibrated()
-            b2.ok("POST", "/commands/arm")
-            b2.ok("POST", "/commands/takeoff", json={"height_m": 0.8})
-            eventually(lambda: b2.status()["position_m"][2] > 0.6, 30, "b2 up", every_s=0.3)
-            assert b1.status()["state"] == "disarmed" and b1.status()["position_m"][2] < 0.1
-            b2.ok("POST", "/commands/land")
-            eventually(partial(_in, b2, "landed"), 40, "b2 down", every_s=0.5)
-    flights = [f for f in (tmp_path / "logs" / "b2").glob("*.mcap") if "ground" not in f.name]
-    assert flights and all(_vehicle_of(f)["id"] == "b2" for f in flights)
-    assert not [f for f in (tmp_path / "logs").glob("*.mcap") if "ground" not in f.name]  # (b1 never flew)
-
-
-@pytest.mark.alone  # (two emulators and two flight processes)
-def test_each_vehicle_does_its_own_pilot_lost_action_when_its_pilots_page_goes(tmp_path: Path) -> None:
-    with served(tmp_path, "--vehicles", "2", "--sim-thermal", "off", "--pilot-lost", "hold",
-                "--pilot-lost", "b2=land") as (url, _):
-        assert [v["pilot_lost"] for v in httpx.get(url + "/api/v1/vehicles").json()] == ["hold", "land"]
-        pilots = [Pilot(url, "alice", vehicle=v) for v in ("b1", "b2")]
-        for p in pilots:
-            p.wait_calibrated()
-            p.ok("POST", "/commands/arm")
-            p.ok("POST", "/commands/takeoff", json={"height_m": 1.0})
-        eventually(lambda: all(_in(p, "holding") for p in pilots), 30, "both in the air", every_s=0.3)
-        with pilots[0].stream("/session/event") as b1_events, pilots[1].stream("/session/event") as b2_events:
-            for p in pilots:  # (alice's page closes: each vehicle's leased stream with it)
-                held = p.stream(f"/flight/state&lease_id={p.http.headers['X-Lease-Id']}")
-                held.recv(timeout=10)
-                held.close()
-            follow(b2_events, lambda m: is_event(m, to_state="landing") and "pilot alice lost" in m["data"]["reason"],
-                   10)
-            follow(b1_events, lambda m: is_event(m, kind="pilot") and "pilot alice lost" in m["data"]["reason"], 10)
-        assert _in(pilots[0], "holding")  # (b1 holds where it is: its own action)
+            assert [v["pilot_lost"] for v in fleet] == ["hold", "land"]
+            pilots = [Pilot(url, "alice", vehicle=v) for v in ("b1", "b2")]
+            for p in reversed(pilots):  # (b2 first: its commands go to b2 alone)
+                p.wait_calibrated()
+                p.ok("POST", "/commands/arm")
+                p.ok("POST", "/commands/takeoff", json={"height_m": 1.0})
+                assert p is pilots[0] or _in(pilots[0], "disarmed")
+            eventually(lambda: all(_in(p, "holding") for p in pilots), 30, "both in the air", every_s=0.3)
+            with pilots[0].stream("/session/event") as b1_events, pilots[1].stream("/session/event") as b2_events:
+                for p in pilots:  # (alice's page closes: each vehicle's leased stream with it)
+                    held = p.stream(f"/flight/state&lease_id={p.http.headers['X-Lease-Id']}")
+                    held.recv(timeout=10)
+                    held.close()
+                follow(b2_events, lambda m: is_event(m, to_state="landing")
+                       and "pilot alice lost" in m["data"]["reason"], 10)
+                follow(b1_events, lambda m: is_event(m, kind="pilot") and "pilot alice lost" in m["data"]["reason"],
+                       10)
+            assert _in(pilots[0], "holding")  # (b1 holds where it is: its own action)
+            eventually(partial(_in, pilots[1], "landed"), 40, "b2 down", every_s=0.5)
+    for sub, vehicle in (("", "b1"), ("b2", "b2")):  # (a flight file per vehicle, naming it)
+        flights = [f for f in (tmp_path / "logs" / sub).glob("*.mcap") if "ground" not in f.name]
+        assert flights and all(_vehicle_of(f)["id"] == vehicle for f in flights), (sub, flights)

@@ -23,7 +23,7 @@ from groundstation.adapters.link.emulator import Emulator, EmulatorError
 from groundstation.adapters.link.errors import LinkError
 from groundstation.adapters.link.vehicle import VehicleLink
 from groundstation.core.bus import Bus
-from groundstation.core.config import SessionConfig
+from groundstation.core.config import SessionConfig, toc_cache_dir
 from groundstation.core.state_table import CommandRefused
 from groundstation.core.tracking.live_tracker import LiveTracker
 from groundstation.service.session.autopilot import REST_SEP_M, Autopilot
@@ -44,8 +44,7 @@ FIRST_TICKS = 25  # a new connection's first estimates (0.25 s): its separation 
 class Session(Machine):
     def __init__(self, bus: Bus, cfg: SessionConfig | None = None) -> None:
         cfg = cfg or SessionConfig()
-        super().__init__(bus, cfg, VehicleLink(bus, tempfile.mkdtemp(prefix="beavis-toc-"),
-                                               lost_after_s=cfg.link_timeout_s))
+        super().__init__(bus, cfg, VehicleLink(bus, str(toc_cache_dir()), lost_after_s=cfg.link_timeout_s))
         # They live on the bus: the session hears the battery as everyone does, on /vehicle/battery.
         self.meters = (BatteryMeter(bus, cfg.profile), DutyMeter(bus))
         self._retry: threading.Thread | None = None
