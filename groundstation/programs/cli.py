@@ -268,20 +268,8 @@ def _access(args: argparse.Namespace) -> Access:
                   allowed_hosts=tuple(args.allowed_host), allowed_origins=tuple(args.allow_origin))
 
 
-def _add_service(sub: Any) -> None:
-    v = sub.add_parser("serve", help="the ground-station service: API, WebSocket stream and the live flight session")
-    _session_args(v)
-    _access_args(v)
-    _view_args(v)
-    v.add_argument("--pilot-lost", type=_pilot_lost, action="append", default=[], metavar="ACTION|ID=ACTION",
-                   help="what the vehicle does in the air when the pilot's page (or leased stream) closes or stops "
-                   "answering: hold (the default: a mission paused, holding where it is), continue, return or land; "
-                   "ID=ACTION (b2=land) for one of a fleet's vehicles (repeatable)")
-    v.add_argument("--host", default="127.0.0.1", help="address to bind (anything but loopback needs --token)")
-    v.add_argument("--port", type=int, default=8000, help="0 picks a free port (the URL is printed)")
-    v.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN on every call and WebSocket "
-                   "(a browser opens the UI as /?token=TOKEN)")
-    v.add_argument("--open", action="store_true", help="also open the browser at the station's URL")
+def _fleet_args(v: argparse.ArgumentParser) -> None:
+    """serve's vehicles: how many, their radio and each one's pilot-lost action."""
     v.add_argument("--vehicles", type=int, default=1, metavar="N",
                    help=f"fly N emulated vehicles (1..{VEHICLES_MAX}; with --link sim), each its own emulator, "
                    "flight process, lease and logs, set down 2 m apart: GET /api/v1/vehicles lists them, "
@@ -290,6 +278,23 @@ def _add_service(sub: Any) -> None:
                    help="with --vehicles: the emulated vehicles share one emulated Crazyradio's 250 kbps, as real "
                    "ones on one radio do (each its share, the rest lost); the station lowers their thermal "
                    "cameras' rate to fit, saying so, and refuses a fleet that cannot fit at any rate")
+    v.add_argument("--pilot-lost", type=_pilot_lost, action="append", default=[], metavar="ACTION|ID=ACTION",
+                   help="what the vehicle does in the air when the pilot's page (or leased stream) closes or stops "
+                   "answering: hold (the default: a mission paused, holding where it is), continue, return or land; "
+                   "ID=ACTION (b2=land) for one of a fleet's vehicles (repeatable)")
+
+
+def _add_service(sub: Any) -> None:
+    v = sub.add_parser("serve", help="the ground-station service: API, WebSocket stream and the live flight session")
+    _session_args(v)
+    _access_args(v)
+    _view_args(v)
+    _fleet_args(v)
+    v.add_argument("--host", default="127.0.0.1", help="address to bind (anything but loopback needs --token)")
+    v.add_argument("--port", type=int, default=8000, help="0 picks a free port (the URL is printed)")
+    v.add_argument("--token", default=None, help="require Authorization: Bearer TOKEN on every call and WebSocket "
+                   "(a browser opens the UI as /?token=TOKEN)")
+    v.add_argument("--open", action="store_true", help="also open the browser at the station's URL")
     v.add_argument("--foxglove-port", type=int, default=None, metavar="PORT",
                    help="also serve the live topics to Foxglove or Lichtblick over the Foxglove WebSocket protocol "
                    "(read-only; 0 picks a free port; the ws:// URL is printed). Off by default")
@@ -300,12 +305,8 @@ def _add_service(sub: Any) -> None:
     v.add_argument("--balloon-diameter-cm", type=_bounded("a diameter in cm", 20.0, 300.0, " cm"),
                    default=BALLOON_DIAMETER_M * 100.0,
                    help="the balloon as the 3D view draws it (default 61: the paper's 126.2 g take-off weight)")
-    v.add_argument(
-        "--data-dir",
-        default=None,
-        metavar="DIR",
-        help="missions (and default logs) live here (default $XDG_DATA_HOME/beavis-gs)",
-    )
+    v.add_argument("--data-dir", default=None, metavar="DIR",
+                   help="missions (and default logs) live here (default $XDG_DATA_HOME/beavis-gs)")
 
     r = sub.add_parser("replay", help="serve the same UI and API for a recorded flight, played from its log "
                        "(marked as a replay; every command refused)")

@@ -173,6 +173,23 @@ def _clean_signals(server: uvicorn.Server) -> None:
     server.capture_signals = signals  # type: ignore[method-assign]
 
 
+def _check_doors(host: str, token: str | None, access: Access, foxglove_host: str | None) -> None:
+    """Refuse to open a door a stranger could walk through: a non-loopback address (the service's,
+    or the Foxglove bridge's when it is asked for) without a token, or TLS half-configured."""
+    _check_tls(access)
+    if foxglove_host is not None and not is_loopback(foxglove_host) and not token:
+        raise SystemExit(
+            f"beavis-gs: refusing to serve Foxglove on {foxglove_host} without --token: the Foxglove protocol has no "
+            "authentication, so anyone on that network could watch the flight (keep --foxglove-host 127.0.0.1, or "
+            "pass --token to show this is a deliberate, token-protected deployment)"
+        )
+    if not is_loopback(host) and not token:
+        raise SystemExit(
+            f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
+            "vehicle (bind 127.0.0.1, or pass --token)"
+        )
+
+
 def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, token: str | None,
           open_browser: bool = False, balloon_diameter_m: float = BALLOON_DIAMETER_M, foxglove_port: int | None = None,
           foxglove_host: str = "127.0.0.1", replay: Path | None = None, replay_speed: float = 1.0,
@@ -184,18 +201,7 @@ def serve(host: str, port: int, session: SessionConfig, data_dir: Path | None, t
     pilot-lost actions of vehicles that do not take the session's."""
     faulthandler.register(signal.SIGUSR1)  # `kill -USR1` prints every thread's stack: a hung shutdown explains itself
     access = access or Access()
-    _check_tls(access)
-    if foxglove_port is not None and not is_loopback(foxglove_host) and not token:
-        raise SystemExit(
-            f"beavis-gs: refusing to serve Foxglove on {foxglove_host} without --token: the Foxglove protocol has no "
-            "authentication, so anyone on that network could watch the flight (keep --foxglove-host 127.0.0.1, or "
-            "pass --token to show this is a deliberate, token-protected deployment)"
-        )
-    if not is_loopback(host) and not token:
-        raise SystemExit(
-            f"beavis-gs: refusing to serve on {host} without --token: anyone on that network could fly the "
-            "vehicle (bind 127.0.0.1, or pass --token)"
-        )
+    _check_doors(host, token, access, foxglove_host if foxglove_port is not None else None)
     links = list(links or ())
     plans = _check_fleet(vehicles, session, shared_radio, links)
     n = max(vehicles, len(links))

@@ -86,13 +86,8 @@ def create_app(settings: ServeSettings, vehicles: int = 1, links: Sequence[str] 
             app.state.camera_uri = status.camera_uri
             app.state.vehicle_connected = status.link.connected or status.replay
             if settings.api_url is not None:  # (the UI is the API's client: it needs the API's address)
-                from groundstation.service.ui.view import StationView
-
-                view = StationView(station, settings.api_url, settings.token, status.emulated,
-                                   settings.balloon_diameter_m, replay=status.replay, tls_cert=settings.access.tls_cert,
-                                   shadows=settings.shadows, fleet=fleet, radios=app.state.radios)
-                parts.push_async_callback(asyncio.to_thread, view.stop)
-                app.state.viser_port, app.state.viser_secret = view.port, view.secret
+                app.state.viser_port, app.state.viser_secret = _view(fleet, settings, settings.api_url, status,
+                                                                  app.state.radios, parts)
             yield
 
     app = FastAPI(
@@ -120,6 +115,18 @@ def create_app(settings: ServeSettings, vehicles: int = 1, links: Sequence[str] 
         app.add_exception_handler(error, _refused)
     app.add_exception_handler(FlightProcessError, _flight_gone)
     return app
+
+
+def _view(fleet: Fleet, settings: ServeSettings, api_url: str, status: VehicleSnapshot,
+          radios: tuple[RadioPlan, ...], parts: AsyncExitStack) -> tuple[int, str]:
+    """The 3D view's server, stopped with the service: its port and secret."""
+    from groundstation.service.ui.view import StationView
+
+    view = StationView(fleet.first, api_url, settings.token, status.emulated,
+                       settings.balloon_diameter_m, replay=status.replay, tls_cert=settings.access.tls_cert,
+                       shadows=settings.shadows, fleet=fleet, radios=radios)
+    parts.push_async_callback(asyncio.to_thread, view.stop)
+    return view.port, view.secret
 
 
 def _vehicle(conn: HTTPConnection, vehicle_id: Annotated[str, Path(description="b1, b2, ...: GET /api/v1/vehicles")],

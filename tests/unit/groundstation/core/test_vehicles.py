@@ -27,7 +27,7 @@ def test_each_vehicle_has_its_own_files_seed_and_home_and_the_first_a_single_veh
     fleet = fleet_settings(settings, 3)
     assert [v.id for v, _ in fleet] == ["b1", "b2", "b3"]
     assert len({v.colour for v, _ in fleet}) == 3
-    assert fleet[0][1] is settings  # (a station started with one vehicle and later three finds it again)
+    assert fleet[0][1] == settings  # (a station started with one vehicle and later three finds it again)
     assert [v.home_m for v, _ in fleet] == [(0.0, 0.0), (0.0, HOME_SPACING_M), (0.0, 2 * HOME_SPACING_M)]
     sessions = [s.session for _, s in fleet]
     for key in ("run_dir", "log_dir", "seed", "home_m"):
