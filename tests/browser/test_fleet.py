@@ -1,8 +1,8 @@
 """A fleet in the browser (`serve --vehicles 3`): the Fleet pane's card per vehicle with its state
 and who holds its lease, Take control taking every vehicle's lease (one in the air, another
 pilot's until then), a vehicle chosen and flown from the panes (the status bar and the Vehicle
-tab following it),
-land all, and STOP ALL asking first, naming every vehicle, then stopping them all."""
+tab following it, and Logs its flights and the fleet's summary), land all, and STOP ALL asking
+first, naming every vehicle, then stopping them all."""
 
 from __future__ import annotations
 
@@ -25,6 +25,10 @@ def _state(url: str, vehicle: str) -> str:
 def _row(page: Page, vehicle: str) -> str:
     rows = page.locator("tr", has_text=vehicle)
     return rows.first.inner_text() if rows.count() else ""
+
+
+def _links(page: Page) -> list[str]:
+    return page.eval_on_selector_all("a", "links => links.map(a => a.getAttribute('href'))")
 
 
 @pytest.mark.timeout(300)
@@ -63,6 +67,11 @@ def test_the_fleet_list_take_control_of_every_vehicle_fly_one_land_all_and_stop_
         eventually(lambda: _state(url, "b3") == "holding", 30, "b3 in the air")
         assert _state(url, "b1") == "disarmed"  # (the commands went to the vehicle shown, and it alone)
         eventually(lambda: "holding" in _row(page, "b3"), PAGE_S, "b3 holding in the Fleet pane")
+        tab(page, "Logs")
+        eventually(lambda: "/api/v1/fleet/report" in _links(page) and any(
+            h.startswith("/api/v1/vehicles/b3/logs/") and h.endswith("/report") for h in _links(page)), PAGE_S,
+                   "b3's logs and the fleet summary in Logs")
+        tab(page, "Fly")
         screenshot(page, "fleet")
 
         page.get_by_role("button", name="Land all").click()

@@ -17,7 +17,7 @@ import httpx
 import pytest
 
 from protocols.world import block
-from tests.stations import Pilot, cli, follow, served
+from tests.stations import Pilot, answer_of, cli, follow, served
 from tests.waiting import eventually
 
 F_AND_G: dict[str, Any] = {
@@ -33,6 +33,24 @@ F_AND_G: dict[str, Any] = {
 
 def _flights(logs: Path) -> list[Path]:
     return sorted(f for f in logs.glob("*.mcap") if "ground" not in f.name)
+
+
+def _fleet_summary_served(url: str, flown: list[Path]) -> None:
+    """GET /api/v1/fleet/report: each vehicle's newest flight by default, or the logs named."""
+    def report(*named: str) -> httpx.Response:
+        return answer_of(httpx.get(url + "/api/v1/fleet/report", params=[("log", n) for n in named], timeout=60.0))
+
+    page = report()
+    assert page.status_code == 200, page.text
+    assert "Fleet summary: 3 vehicles" in page.text and "3 of 3 on the ground" in page.text
+    assert all(f.name in page.text for f in flown) and "The fleet's thermal map" in page.text
+    b3 = report(f"b3:{flown[2].name}")  # (one vehicle's, as a report of three costs the test a minute)
+    assert b3.status_code == 200 and "Fleet summary: 1 vehicle<" in b3.text and "1 of 1 on" in b3.text, b3.text
+    b1 = f"b1:{flown[0].name}"
+    for named, status, says in (((flown[0].name,), 422, "ID:NAME"), ((f"b9:{flown[0].name}",), 404, "no vehicle 'b9'"),
+                                (("b2:beavis-19700101-000000-flight.mcap",), 404, "no log"), ((b1, b1), 422, "twice")):
+        bad = report(*named)
+        assert bad.status_code == status and says in bad.json()["detail"], (named, bad.text)
 
 
 @pytest.mark.alone  # (three emulators, three flight processes and the live map: the machine's two cores)
@@ -76,8 +94,9 @@ def test_three_vehicles_survey_one_block_in_parts_and_its_maps_merge_into_the_wo
             assert merged["surveyed_m2"] == pytest.approx(4.4 * 3.4, rel=0.05)
         eventually(lambda: all(p.status()["state"] == "landed" for p in pilots.values()), 300.0,
                    "every vehicle home and landed")
-    logs = [tmp_path / "logs" / sub for sub in ("", "b2", "b3")]
-    flown = [_flights(d)[-1] for d in logs]
+        logs = [tmp_path / "logs" / sub for sub in ("", "b2", "b3")]
+        flown = [_flights(d)[-1] for d in logs]
+        _fleet_summary_served(url, flown)
     out = tmp_path / "map"
     mapped = cli("survey", "map", *map(str, flown), "--world", str(world), "-o", str(out))
     assert mapped.returncode == 0, mapped.stderr

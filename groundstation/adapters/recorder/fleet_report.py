@@ -107,14 +107,15 @@ def _survey(logs: Sequence[FlightLog], lost: list[str]) -> str:
 def render_fleet(logs: Sequence[FlightLog]) -> str:
     """The summary page of flights already read."""
     rows, lost = _rows(logs)
-    total = ["fleet", f"{len(logs)} vehicles", max(r[2] for r in rows), round(sum(r[3] for r in rows), 2),
+    vehicles = f"{len(logs)} vehicle" + ("" if len(logs) == 1 else "s")
+    total = ["fleet", vehicles, max(r[2] for r in rows), round(sum(r[3] for r in rows), 2),
              None, "-", sum(r[6] for r in rows), f"{len(logs) - len(lost)} of {len(logs)} on the ground"]
     sections = [doc.section("Vehicles", doc.table(HEADER, [*rows, total])),
                 doc.section("Tracks", _tracks(logs))]
     if any(log.mission is not None and (log.mission.surveys or log.mission.part_of) for log in logs):
         sections.append(doc.section("Survey", _survey(logs, lost)))
     names = ", ".join(log.path.name for log in logs)
-    return doc.page(f"Fleet summary: {len(logs)} vehicles", f"{names} - each vehicle's own report has the rest",
+    return doc.page(f"Fleet summary: {vehicles}", f"{names} - each vehicle's own report has the rest",
                     sections)
 
 

@@ -96,6 +96,10 @@ class ApiClient:
     def _routes(vehicle: str) -> str:
         return f"/vehicles/{vehicle}" if vehicle else ""
 
+    def link(self, path: str) -> str:
+        """The page's own link to one of the shown vehicle's routes (a file the browser fetches)."""
+        return "/api/v1" + self._routes(self.shown) + path
+
     def _call(self, method: str, path: str, scoped: bool = True, **kwargs: Any) -> Any:
         """The JSON answer, or Refused with the API's reason. `scoped`: a route of the vehicle
         shown, with its lease (else one of the station's: the fleet's, a replay's)."""

@@ -36,7 +36,7 @@ SURVEY_FILES = {"thermal_png": ("thermal_map.png", "image/png"), "height_png": (
                 "csv": ("roofs.csv", "text/csv")}
 
 
-def _log(station: StationDep, name: str) -> Path:
+def log_of(station: Station, name: str) -> Path:
     """The log called `name`, or 404 (an unknown name and one leading out answer alike)."""
     log_dir = station.settings.log_dir
     try:
@@ -71,7 +71,7 @@ def logs(station: StationDep) -> list[LogOut]:
 async def log_recover(name: str, station: StationDep, request: Request) -> Response:
     """Every whole chunk of an unfinished log into `<name>.recovered.mcap` beside it (the original
     is never changed, an existing file never replaced). Taking longer than a moment: 202 and a job."""
-    source = _log(station, name)
+    source = log_of(station, name)
 
     def work() -> Response:
         if recovered_name(source).exists():
@@ -84,14 +84,16 @@ async def log_recover(name: str, station: StationDep, request: Request) -> Respo
         out = LogOut(name=made.name, size_bytes=st.st_size, modified_unix_s=st.st_mtime, finished=True)
         return JSONResponse(out.model_dump(), 201)
 
-    return await _as_job(station, request, "recovery", name, source, work)
+    return await as_job(station, request, "recovery", name, source, work)
 
 
-async def _as_job(station: Station, request: Request, kind: str, name: str, source: Path,
-                  work: Callable[[], Response]) -> Response:
-    """`work` (a `kind` of READS) as a job: its answer, or 202 and the job if it takes longer than a moment."""
+async def as_job(station: Station, request: Request, kind: str, name: str, sources: Path | list[Path],
+                 work: Callable[[], Response]) -> Response:
+    """`work` (a `kind` of READS, over the logs `sources`) as a job: its answer, or 202 and the job
+    if it takes longer than a moment."""
+    size = sum(p.stat().st_size for p in (sources if isinstance(sources, list) else [sources]))
     job = station.jobs.start(f"{request.method} {request.url.path}?{request.url.query}", f"{kind} of {name}",
-                             int(READS[kind] * source.stat().st_size), work)
+                             int(READS[kind] * size), work)
     return await station.jobs.reply(job, request)
 
 
@@ -108,7 +110,7 @@ def log_file(name: str, station: StationDep) -> Response:
     """The MCAP file. The log still being written is sent as it stands when asked for (an
     unfinished file, which `logs recover` makes whole); FileResponse reads to the end of a file
     that grows meanwhile, past the Content-Length it declared, and the transfer breaks."""
-    path = _log(station, name)
+    path = log_of(station, name)
     if looks_finished(path):
         return FileResponse(path, media_type="application/octet-stream", filename=name)
     file = path.open("rb")
@@ -146,7 +148,7 @@ async def log_export(
     start_s: float | None = Query(None, description="from this many seconds after the log's start"),
     end_s: float | None = Query(None, description="to this many seconds after the log's start"),
 ) -> Response:
-    source = _log(station, name)
+    source = log_of(station, name)
     sel = Selection(tuple(t for t in topics.split(",") if t) if topics is not None else None, start_s, end_s)
 
     def work() -> Response:
@@ -160,7 +162,7 @@ async def log_export(
         return Response(buf.getvalue(), media_type=MEDIA[Path(out).suffix],
                         headers={"Content-Disposition": f'attachment; filename="{out}"'})
 
-    return await _as_job(station, request, "export", name, source, work)
+    return await as_job(station, request, "export", name, source, work)
 
 
 @routes.get(
@@ -175,7 +177,7 @@ async def log_export(
     },
 )
 async def log_report(name: str, station: StationDep, request: Request) -> Response:
-    source = _log(station, name)
+    source = log_of(station, name)
 
     def work() -> Response:
         try:
@@ -184,7 +186,7 @@ async def log_report(name: str, station: StationDep, request: Request) -> Respon
             raise _unusable(source, exc) from None
         return HTMLResponse(page)
 
-    return await _as_job(station, request, "report", name, source, work)
+    return await as_job(station, request, "report", name, source, work)
 
 
 @routes.get(
@@ -212,7 +214,7 @@ async def log_survey(
     """The flight's survey, mapped from its log as `beavis-gs survey map` does: the thermal map,
     the height map, the roofs found and their figures. With the station's `--world`, each roof
     found is set against the world's."""
-    source = _log(station, name)
+    source = log_of(station, name)
     world = station.world_roofs
 
     def work() -> Response:
@@ -229,4 +231,4 @@ async def log_survey(
         body["urls"] = {k: f"{request.url.path}?format={k}{query}" for k in SURVEY_FILES}
         return JSONResponse(body)
 
-    return await _as_job(station, request, "survey", name, source, work)
+    return await as_job(station, request, "survey", name, source, work)

@@ -7,17 +7,29 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from pathlib import Path
 from typing import Annotated, Any
 
-from fastapi import Header, Request
-from fastapi.responses import JSONResponse
+from fastapi import Header, HTTPException, Query, Request
+from fastapi.responses import HTMLResponse, JSONResponse, Response
 
+from groundstation.adapters.recorder.check import LogError
+from groundstation.adapters.recorder.fleet_report import fleet_report
+from groundstation.adapters.recorder.library import listing
 from groundstation.core.radio import RadioPlan
 from groundstation.core.state_table import CommandRefused
 from groundstation.service.api import fleet_survey
 from groundstation.service.api.lease import LeaseRefused, pilot_among
-from groundstation.service.api.models import FleetSurveyIn, FleetSurveyOut, FleetVehicleOut, GroupIn, GroupOut
-from groundstation.service.api.routers import V1, router
+from groundstation.service.api.models import (
+    FleetSurveyIn,
+    FleetSurveyOut,
+    FleetVehicleOut,
+    GroupIn,
+    GroupOut,
+    Problem,
+)
+from groundstation.service.api.routers import ERRORS, V1, router
+from groundstation.service.api.routers.logs import JOB, as_job, log_of
 from groundstation.service.api.station import Fleet, Station
 from groundstation.service.session.boundary import FlightProcessError
 from protocols.commands import EMERGENCY_STOP, LAND, RETURN_HOME, CommandSpec
@@ -107,3 +119,59 @@ def start_fleet_survey(request: Request, body: FleetSurveyIn, x_lease_id: LeaseI
     out = fleet_survey.start(fleet, body.mission_id, body.vehicles, pilots, body.override_energy)
     return JSONResponse({"ok": out.ok, "detail": out.detail, "mission_id": out.mission_id, "parts": out.parts},
                         status_code=200 if out.ok else 409)
+
+
+def _named_log(fleet: Fleet, named: str) -> tuple[str, Path]:
+    """The log `ID:NAME` names: a 422 for another form, 404 for an unknown vehicle or log."""
+    vehicle_id, colon, name = named.partition(":")
+    if not colon or not vehicle_id or not name:
+        raise HTTPException(422, f"log={named!r}: a log is named by its vehicle and its name, ID:NAME "
+                            "(b2:beavis-20261224-101500-flight.mcap)")
+    return vehicle_id, log_of(fleet.get(vehicle_id), name)
+
+
+def _newest_flights(fleet: Fleet) -> list[tuple[str, Path]]:
+    """Each vehicle's newest flight log (a vehicle that never flew left out)."""
+    out = []
+    for station in fleet:
+        log_dir = station.settings.log_dir
+        flights = [] if log_dir is None or not log_dir.exists() else [
+            log for log in listing(log_dir) if log.name.endswith("-flight.mcap")]
+        if flights:
+            out.append((station.vehicle.id, log_of(station, flights[-1].name)))
+    return out
+
+
+@routes.get(
+    "/fleet/report",
+    response_class=HTMLResponse,
+    responses={200: {"content": {"text/html": {}}, "description": "the fleet summary: one self-contained HTML page"},
+               202: JOB, 404: {"model": Problem, "description": "an unknown vehicle or log, or no vehicle has flown"},
+               422: {"model": Problem, "description": "a log not named ID:NAME, given twice, or not a flight's"},
+               **ERRORS},
+)
+async def fleet_summary(
+    request: Request,
+    log: Annotated[list[str] | None, Query(description="a vehicle's log as ID:NAME (repeatable); default: each "
+                                                       "vehicle's newest flight")] = None,
+) -> Response:
+    """The fleet summary of flights flown together, as `beavis-gs logs report LOG LOG ...` writes
+    it: a row per vehicle, every track, and a fleet survey's merged maps and roof table. Taking
+    longer than a moment: 202 and a job."""
+    fleet: Fleet = request.app.state.fleet
+    sources = [_named_log(fleet, each) for each in log] if log else _newest_flights(fleet)
+    if not sources:
+        raise HTTPException(404, "no vehicle has flown yet: a fleet summary needs a flight log of one")
+    what = ", ".join(f"{vehicle}:{path.name}" for vehicle, path in sources)
+    paths = [path for _, path in sources]
+
+    def work() -> Response:
+        try:
+            return HTMLResponse(fleet_report(paths))
+        except LogError as exc:
+            detail = str(exc)
+            for path in paths:  # (the station's folders are not the page's business)
+                detail = detail.replace(str(path.parent) + "/", "")
+            raise HTTPException(422, detail) from None
+
+    return await as_job(fleet.first, request, "report", what, paths, work)

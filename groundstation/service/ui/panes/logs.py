@@ -1,7 +1,7 @@
-"""The Logs pane: what the recorder writes now, the recorded flights (newest first, each a
-download, its flight report, its CSV export and, for a flight, its survey's thermal map and roof
-table; the browser's cookie is its token) and the recovery of the logs a stopped station left
-unfinished."""
+"""The Logs pane: what the recorder writes now, the shown vehicle's recorded flights (newest
+first, each a download, its flight report, its CSV export and, for a flight, its survey's thermal
+map and roof table; the browser's cookie is its token), a fleet's summary of each vehicle's newest
+flight, and the recovery of the logs a stopped station left unfinished."""
 
 from __future__ import annotations
 
@@ -20,6 +20,8 @@ class LogsPane:
         with gui.add_folder("Logs"):
             self.recording = gui.add_markdown("")
             self.logs = gui.add_markdown("no flight recorded yet")
+            self.fleet = gui.add_markdown("[Fleet summary](/api/v1/fleet/report) of each vehicle's newest flight",
+                                          visible=len(cockpit.api.vehicles) > 1)
             self.recover = gui.add_button("Recover unfinished logs", visible=False,  # (no lease needed: no vehicle)
                                           hint="copy what each unfinished log holds into a new finished file")
             self.work = gui.add_markdown("")  # a long recovery's progress
@@ -38,7 +40,7 @@ class LogsPane:
 
     def _line(self, log: LogOut) -> str:
         when = time.strftime("%Y-%m-%d %H:%M", time.localtime(log.modified_unix_s))
-        api = f"/api/v1/logs/{log.name}"
+        api = self.cockpit.api.link(f"/logs/{log.name}")
         survey = (f"[thermal map]({api}/survey?format=thermal_png) · [roofs]({api}/survey?format=csv) · "
                   if log.name.endswith("-flight.mcap") else "")
         unfinished = " · **unfinished**" if log.name in self._unfinished else ""
