@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numba import njit
 
 from firmware_bridge.people import Figure, Limb, Person, figure
 from firmware_bridge.terrain import Box
@@ -99,24 +100,9 @@ class FrontCamera:
     def _room(self, c: np.ndarray, dx: np.ndarray, dy: np.ndarray,
               dz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         walls = self.world.walls
-        big = np.float32(1e6)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_floor = np.where(dz < 0, -c[2] / dz, big)
-            t_ceiling = np.where(dz > 0, (walls.height_m - c[2]) / dz, big)
-            tx = np.where(dx > 0, (walls.max[0] - c[0]) / dx, np.where(dx < 0, (walls.min[0] - c[0]) / dx, big))
-            ty = np.where(dy > 0, (walls.max[1] - c[1]) / dy, np.where(dy < 0, (walls.min[1] - c[1]) / dy, big))
-        t_wall = np.minimum(tx, ty)
-        depth = np.minimum(np.minimum(t_floor, t_ceiling), t_wall).astype(np.float32)
-        x, y, z = c[0] + depth * dx, c[1] + depth * dy, c[2] + depth * dz
-        tiles = (np.floor(x / FLOOR_TILE_M) + np.floor(y / FLOOR_TILE_M)) % 2
-        grout = (np.abs(x / FLOOR_TILE_M - np.round(x / FLOOR_TILE_M)) < 0.02) | (
-            np.abs(y / FLOOR_TILE_M - np.round(y / FLOOR_TILE_M)) < 0.02)
-        floor = 0.42 + 0.06 * tiles - 0.12 * grout
-        along_wall = np.where(tx < ty, y, x)
-        wall = 0.66 + 0.04 * (np.floor(along_wall / 1.2) % 2) - 0.3 * (z < 0.1)
-        ceiling = np.full_like(depth, 0.82)
-        shade = np.where(depth == t_floor, floor, np.where(depth == t_ceiling, ceiling, wall))
-        return shade.astype(np.float32), depth
+        shade, depth = np.empty_like(dz), np.empty_like(dz)
+        _room_rays(c, dx, dy, dz, (*walls.min, *walls.max, walls.height_m), FLOOR_TILE_M, shade, depth)
+        return shade, depth
 
     def _box(self, box: Box, c: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray,
              shade: np.ndarray, depth: np.ndarray) -> None:
@@ -246,3 +232,38 @@ class FrontCamera:
         sigma = np.sqrt(p.read_noise_dn ** 2 + p.shot_noise * np.maximum(dn, 0.0))
         dn = dn + sigma * self.rng.standard_normal(dn.shape, dtype=np.float32)
         return np.clip(dn, 0, 255).astype(np.uint8)
+
+
+@njit(cache=True)
+def _room_rays(c: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray,
+               walls: tuple[float, float, float, float, float], tile_m: float, shade: np.ndarray,
+               depth: np.ndarray) -> None:
+    """Each ray's distance along the axis to the room (floor, ceiling or wall: `walls` is x_min,
+    y_min, x_max, y_max, height) and the shade there: the floor's tiles and grout, the walls'
+    panels and their skirting, the ceiling. Compiled: a frame's 105 000 rays through numpy's
+    whole-array passes took 7 ms, most of a frame's rendering. float32 throughout, as the frame."""
+    f32 = np.float32
+    big = f32(1e6)
+    cx, cy, cz = c[0], c[1], c[2]
+    x_lo, y_lo, x_hi, y_hi = f32(walls[0]) - cx, f32(walls[1]) - cy, f32(walls[2]) - cx, f32(walls[3]) - cy
+    up, tile, grout_w, skirting_m = f32(walls[4]) - cz, f32(tile_m), f32(0.02), f32(0.1)
+    for i in range(dz.size):
+        ex, ey, ez = dx[i], dy[i], dz[i]
+        t_floor = -cz / ez if ez < 0 else big
+        t_ceiling = up / ez if ez > 0 else big
+        tx = x_hi / ex if ex > 0 else (x_lo / ex if ex < 0 else big)
+        ty = y_hi / ey if ey > 0 else (y_lo / ey if ey < 0 else big)
+        d = min(min(t_floor, t_ceiling), min(tx, ty))
+        x, y, z = cx + d * ex, cy + d * ey, cz + d * ez
+        if d == t_floor:
+            xt, yt = x / tile, y / tile
+            tiles = (np.floor(xt) + np.floor(yt)) % f32(2)
+            grout = abs(xt - np.round(xt)) < grout_w or abs(yt - np.round(yt)) < grout_w
+            value = np.float64(f32(0.42) + f32(0.06) * tiles) - 0.12 * grout
+        elif d == t_ceiling:
+            value = np.float64(f32(0.82))
+        else:
+            along = y if tx < ty else x
+            value = np.float64(f32(0.66) + f32(0.04) * (np.floor(along / f32(1.2)) % f32(2))) - 0.3 * (z < skirting_m)
+        shade[i] = f32(value)  # (the sums in float64 where they mix a float32 with a Python one, as numpy's were)
+        depth[i] = d

@@ -48,7 +48,7 @@ class Detection:
 class PersonDetector(Protocol):
     name: str
 
-    def detect(self, pixels: np.ndarray, near: Box | None = None) -> list[Detection]: ...
+    def detect(self, pixels: np.ndarray, near: Box | None = None, whole: bool = True) -> list[Detection]: ...
 
 
 class HogDetector:
@@ -56,7 +56,8 @@ class HogDetector:
     within about 3 m), and, `near` a box (where the tracker expects its target), down to about 50
     (6 m): the region round the box is searched again enlarged, the smaller the box the more
     (HOG's window is fixed; a smaller person needs a larger picture), which costs a fraction of a
-    second pass."""
+    second pass. With `whole` False and a box small enough for that region's search, the region
+    alone is searched (the tracker's `search` says when: a target held, most frames)."""
 
     name = "hog"
 
@@ -66,10 +67,11 @@ class HogDetector:
         self._hog.setSVMDetector(np.asarray(cv2.HOGDescriptor.getDefaultPeopleDetector(), dtype=np.float32))
         self.win_stride_px, self.scale, self.min_score, self.nms_iou = win_stride_px, scale, min_score, nms_iou
 
-    def detect(self, pixels: np.ndarray, near: Box | None = None) -> list[Detection]:
-        rects, scores = self._windows(pixels, 0.0, 0.0, 1.0)
+    def detect(self, pixels: np.ndarray, near: Box | None = None, whole: bool = True) -> list[Detection]:
         x0, y0, x1, y1 = _around(near, pixels.shape) if near is not None else (0, 0, 0, 0)
-        if near is not None and near[3] - near[1] < SMALL_PX and x1 > x0 and y1 > y0:  # (a box off the frame: none)
+        region = near is not None and near[3] - near[1] < SMALL_PX and x1 > x0 and y1 > y0  # (off the frame: none)
+        rects, scores = self._windows(pixels, 0.0, 0.0, 1.0) if whole or not region else ([], [])
+        if near is not None and region:
             zoom = min(MAX_ZOOM, max(2.0, ZOOM_TO_PX / max(near[3] - near[1], 1.0)))
             roi = cv2.resize(pixels[y0:y1, x0:x1], None, fx=zoom, fy=zoom, interpolation=cv2.INTER_LINEAR)
             more, more_scores = self._windows(roi, x0, y0, 1.0 / zoom)
@@ -103,10 +105,11 @@ def _around(box: Box, shape: tuple[int, ...]) -> tuple[int, int, int, int]:
             min(shape[0], int(cy + 0.75 * h) + 1))
 
 
-def timed(detector: PersonDetector, pixels: np.ndarray, near: Box | None = None) -> tuple[list[Detection], float]:
+def timed(detector: PersonDetector, pixels: np.ndarray, near: Box | None = None,
+          whole: bool = True) -> tuple[list[Detection], float]:
     """The detections and how long they took (ms, the thread's wall time)."""
     start = time.perf_counter()
-    found = detector.detect(pixels, near)
+    found = detector.detect(pixels, near, whole)
     return found, 1000.0 * (time.perf_counter() - start)
 
 

@@ -99,7 +99,7 @@ class LiveTracker:
         if image is None:
             return
         t_s = frame.t_ns / 1e9
-        found, ms = timed(self.detector, image, self.tracker.expected(t_s))
+        found, ms = timed(self.detector, image, *self.tracker.search(t_s))
         self.tracker.update(t_s, found)
         for r in requests:
             self._mode = None if r.choose == "stop" else r.choose

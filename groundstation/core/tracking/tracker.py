@@ -23,6 +23,7 @@ from groundstation.core.tracking.detector import Box, Detection
 MATCH_IOU = 0.2
 CONFIRM_HITS = 2  # detections before a track counts (one false window is no person)
 DROP_AFTER_S = 1.5  # a track unseen this long is forgotten
+WHOLE_EVERY = 3  # while the target is seen, the whole frame is searched one frame in this many
 POS_NOISE_PX = 4.0  # a window's centre and height, one standard deviation
 ACCEL_PX = 200.0  # how fast a box may change its motion (px/s^2): the process noise
 
@@ -73,9 +74,12 @@ class BoxTracker:
         self.tracks: list[Track] = []
         self.target_id: int | None = None
         self._next_id = 1
+        self._last_frame_s: float | None = None
+        self._regions = 0  # frames searched round the target alone since the last whole one
 
     def update(self, t_s: float, detections: list[Detection]) -> list[Track]:
         """The confirmed tracks after the frame taken at t_s."""
+        self._last_frame_s = t_s
         for tr in self.tracks:
             self._predict(tr, t_s)
         pairs = sorted(((iou(tr.box, d.box), i, j) for i, tr in enumerate(self.tracks)
@@ -112,6 +116,19 @@ class BoxTracker:
         cx, cy, h = cx + vx * dt, cy + vy * dt, max(1.0, h + vh * dt)
         w = tr.aspect * h
         return cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2
+
+    def search(self, t_s: float) -> tuple[Box | None, bool]:
+        """Where to look in the frame taken at t_s: the target's expected box, and whether the whole
+        frame too. While the target was seen in the last frame, the region round it is enough on
+        all but one frame in WHOLE_EVERY (the rest of the frame, where newcomers appear, is still
+        searched several times a second, well within DROP_AFTER_S); the whole frame costs most of
+        a detector's time. (A target too large for the region's search has the whole frame
+        searched whatever this says: the detector judges that.)"""
+        near, tr = self.expected(t_s), self.target
+        seen = tr is not None and tr.last_seen_s == self._last_frame_s
+        whole = not seen or self._regions >= WHOLE_EVERY - 1
+        self._regions = 0 if whole else self._regions + 1
+        return near, whole
 
     @property
     def target(self) -> Track | None:

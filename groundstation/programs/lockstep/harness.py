@@ -173,10 +173,13 @@ def compile_kernels() -> None:
     """Compile (or load from numba's cache) every kernel of the plant and the flight core, as a
     hover of a few seconds with a motor lost and a descent exercises them: `make` runs this once
     before the programs and the tests start, so that no two processes compile the same kernels at
-    once and no station's first tick waits for a compiler."""
+    once and no station's first tick waits for a compiler. The front camera's renderer too (the
+    emulated AI-deck's first frame, the tracking campaign's)."""
+    from firmware_bridge.front_camera import FrontCamera
     from firmware_bridge.plant import FaultPlan
     from groundstation.programs.lockstep.scenario import take_off_at
 
+    FrontCamera().render((0.0, 0.0, 1.0), 0.0, 0.0)
     for spin in (True, False):
         plant = Plant(1, faults=FaultPlan(np.zeros(1, int), np.full(1, 6.0), np.zeros(1)))
         core = FlightCore(1, shadows=("paper",))

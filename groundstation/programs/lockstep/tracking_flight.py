@@ -186,7 +186,7 @@ def _frame(camera: FrontCamera, detector: HogDetector | None, chase: tuple[BoxTr
     if detector is None:
         found, ms = ideal_detections(seen), 0.0
     else:
-        found, ms = timed(detector, img, tracker.expected(t))
+        found, ms = timed(detector, img, *tracker.search(t))
     tracker.update(t, found)
     if tracker.target_id is None:
         tracker.choose_largest()

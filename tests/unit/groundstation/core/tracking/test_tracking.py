@@ -13,7 +13,7 @@ from firmware_bridge.front_camera import FrontCamera
 from firmware_bridge.people import Person, Walk, person_like
 from groundstation.core.tracking.detector import Detection, HogDetector, matches, recall
 from groundstation.core.tracking.follow import FollowSettings, Pursuit, focal_px, follow
-from groundstation.core.tracking.tracker import BoxTracker
+from groundstation.core.tracking.tracker import WHOLE_EVERY, BoxTracker
 
 
 @pytest.mark.parametrize("distance_m", [1.8, 2.5, 3.2, 4.5, 6.0])
@@ -61,6 +61,39 @@ def test_one_person_seen_at_two_scales_is_one_track_found_again_after_a_turn() -
     assert tr.target is not None and tr.target.last_seen_s == 3 / 15 and len(tr.tracks) == 1
     tr.update(4 / 15, [_det(100 + 60 + 200, 160, 150)])  # a box further than the target's width: someone else
     assert tr.target is not None and tr.target.last_seen_s == 3 / 15 and len(tr.tracks) == 2
+
+
+def test_the_whole_frame_is_searched_one_frame_in_three_while_the_target_is_seen_and_always_else() -> None:
+    tr = BoxTracker()
+    assert tr.search(0.0) == (None, True)  # (no target: nothing but the whole frame)
+    for k in range(3):
+        tr.update(k / 15, [_det(100, 160, 80)])
+    tr.choose_largest()
+    plan = []
+    for k in range(3, 3 + 2 * WHOLE_EVERY):  # each frame as the live tracker takes it: searched, then updated
+        plan.append(tr.search(k / 15)[1])
+        tr.update(k / 15, [_det(100, 160, 80)])
+    assert plan == ([False] * (WHOLE_EVERY - 1) + [True]) * 2
+    k = 3 + 2 * WHOLE_EVERY
+    for seen in ([], [], [_det(100, 160, 80)]):  # the target missed: the whole frame until it is seen again
+        plan.append(tr.search(k / 15)[1])
+        tr.update(k / 15, seen)
+        k += 1
+    assert plan[-3:] == [False, True, True] and tr.search(k / 15)[1] is False
+
+
+def test_the_region_alone_is_searched_round_a_far_target_and_the_whole_frame_finds_the_rest() -> None:
+    """A person 5 m away, under HOG's window in the frame as it is, and a passer-by 2.5 m away to
+    one side: round the far one's box (the region enlarged) the far one is found, with or without
+    the whole frame; the passer-by only with it."""
+    cam, det, rng = FrontCamera(), HogDetector(), np.random.default_rng(2)
+    far = person_like(1, Walk(((5.0, -0.5), (5.0, 0.5)), 1.0), rng)
+    near = person_like(2, Walk(((2.5, 0.9), (2.5, 1.1)), 1.0), rng)
+    img, seen = cam.render((0.0, 0.0, 1.0), 0.0, 1.0, [far, near])
+    box, other = seen[0].box, seen[1].box
+    region, both = det.detect(img, near=box, whole=False), det.detect(img, near=box)
+    assert any(matches(d, box) for d in region) and any(matches(d, box) for d in both)
+    assert not any(matches(d, other) for d in region) and any(matches(d, other) for d in both)
 
 
 def test_the_follow_law_faces_climbs_and_closes_in_on_the_box() -> None:
