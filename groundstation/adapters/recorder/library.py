@@ -11,6 +11,13 @@ from pathlib import Path
 from groundstation.adapters.recorder.check import LogError, looks_finished
 
 LOG_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*\.mcap$")  # what the recorder names its files
+FLIGHT_LOG = re.compile(r"-flight(-\d+)?(\.recovered)?\.mcap$")  # a flight's (its -N when the second's name was taken)
+
+
+def is_flight(name: str) -> bool:
+    """Whether the log called `name` is a flight's (the recorder's flight file, or its recovered
+    copy), not the ground file of a session."""
+    return FLIGHT_LOG.search(name) is not None
 
 
 @dataclass(frozen=True)
@@ -19,6 +26,7 @@ class LogInfo:
     size_bytes: int
     modified_unix_s: float
     finished: bool  # it ends as a finished file does (a killed station's does not: recover it)
+    flight: bool  # a flight's log (is_flight), not a session's ground file
 
 
 def log_in(log_dir: Path, name: str) -> Path:
@@ -45,5 +53,5 @@ def listing(log_dir: Path) -> list[LogInfo]:
         except LogError:
             continue
         st = path.stat()
-        logs.append(LogInfo(p.name, st.st_size, st.st_mtime, looks_finished(path)))
+        logs.append(LogInfo(p.name, st.st_size, st.st_mtime, looks_finished(path), is_flight(p.name)))
     return sorted(logs, key=lambda log: (log.modified_unix_s, log.name))

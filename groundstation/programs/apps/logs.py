@@ -21,7 +21,8 @@ def list_logs(log_dir: Path) -> list[JsonObject]:
     """The log directory's logs, oldest first; an unfinished one (a station killed mid-run) says so."""
     if not log_dir.is_dir():
         raise LogError(f"{log_dir}: no such log directory")
-    return [{"name": log.name, "size_bytes": log.size_bytes, "finished": log.finished} for log in listing(log_dir)]
+    return [{"name": log.name, "size_bytes": log.size_bytes, "finished": log.finished, "flight": log.flight}
+            for log in listing(log_dir)]
 
 
 def check(path: Path) -> JsonObject:

@@ -282,6 +282,7 @@ class LogOut(BaseModel):
     size_bytes: int
     modified_unix_s: float
     finished: bool = True  # False: a station stopped without finishing it (POST .../recover)
+    flight: bool = False  # a flight's log (its report and survey apply), not a session's ground file
 
 
 class LeaseIn(BaseModel):

@@ -20,7 +20,7 @@ from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from groundstation.adapters.recorder.check import LogError, looks_finished, recover, recovered_name
 from groundstation.adapters.recorder.export import Selection, default_name, export, plan
 from groundstation.adapters.recorder.flight_report import flight_report
-from groundstation.adapters.recorder.library import listing, log_in
+from groundstation.adapters.recorder.library import is_flight, listing, log_in
 from groundstation.adapters.recorder.progress import READS
 from groundstation.adapters.recorder.survey import log_products
 from groundstation.service.api.deps import StationDep
@@ -81,17 +81,18 @@ async def log_recover(name: str, station: StationDep, request: Request) -> Respo
         except LogError as exc:
             raise _unusable(source, exc) from None
         st = made.stat()
-        out = LogOut(name=made.name, size_bytes=st.st_size, modified_unix_s=st.st_mtime, finished=True)
+        out = LogOut(name=made.name, size_bytes=st.st_size, modified_unix_s=st.st_mtime, finished=True,
+                     flight=is_flight(made.name))
         return JSONResponse(out.model_dump(), 201)
 
-    return await as_job(station, request, "recovery", name, source, work)
+    return await as_job(station, request, "recovery", name, [source], work)
 
 
-async def as_job(station: Station, request: Request, kind: str, name: str, sources: Path | list[Path],
+async def as_job(station: Station, request: Request, kind: str, name: str, sources: list[Path],
                  work: Callable[[], Response]) -> Response:
     """`work` (a `kind` of READS, over the logs `sources`) as a job: its answer, or 202 and the job
     if it takes longer than a moment."""
-    size = sum(p.stat().st_size for p in (sources if isinstance(sources, list) else [sources]))
+    size = sum(p.stat().st_size for p in sources)
     job = station.jobs.start(f"{request.method} {request.url.path}?{request.url.query}", f"{kind} of {name}",
                              int(READS[kind] * size), work)
     return await station.jobs.reply(job, request)
@@ -162,7 +163,7 @@ async def log_export(
         return Response(buf.getvalue(), media_type=MEDIA[Path(out).suffix],
                         headers={"Content-Disposition": f'attachment; filename="{out}"'})
 
-    return await as_job(station, request, "export", name, source, work)
+    return await as_job(station, request, "export", name, [source], work)
 
 
 @routes.get(
@@ -186,7 +187,7 @@ async def log_report(name: str, station: StationDep, request: Request) -> Respon
             raise _unusable(source, exc) from None
         return HTMLResponse(page)
 
-    return await as_job(station, request, "report", name, source, work)
+    return await as_job(station, request, "report", name, [source], work)
 
 
 @routes.get(
@@ -231,4 +232,4 @@ async def log_survey(
         body["urls"] = {k: f"{request.url.path}?format={k}{query}" for k in SURVEY_FILES}
         return JSONResponse(body)
 
-    return await as_job(station, request, "survey", name, source, work)
+    return await as_job(station, request, "survey", name, [source], work)

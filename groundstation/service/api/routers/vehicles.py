@@ -131,12 +131,13 @@ def _named_log(fleet: Fleet, named: str) -> tuple[str, Path]:
 
 
 def _newest_flights(fleet: Fleet) -> list[tuple[str, Path]]:
-    """Each vehicle's newest flight log (a vehicle that never flew left out)."""
+    """Each vehicle's newest finished flight log (one still being written has no summary yet; a
+    vehicle that never flew is left out)."""
     out = []
     for station in fleet:
         log_dir = station.settings.log_dir
         flights = [] if log_dir is None or not log_dir.exists() else [
-            log for log in listing(log_dir) if log.name.endswith("-flight.mcap")]
+            log for log in listing(log_dir) if log.flight and log.finished]
         if flights:
             out.append((station.vehicle.id, log_of(station, flights[-1].name)))
     return out

@@ -42,7 +42,7 @@ class LogsPane:
         when = time.strftime("%Y-%m-%d %H:%M", time.localtime(log.modified_unix_s))
         api = self.cockpit.api.link(f"/logs/{log.name}")
         survey = (f"[thermal map]({api}/survey?format=thermal_png) · [roofs]({api}/survey?format=csv) · "
-                  if log.name.endswith("-flight.mcap") else "")
+                  if log.flight else "")
         unfinished = " · **unfinished**" if log.name in self._unfinished else ""
         return (f"[{log.name}]({api}) · [report]({api}/report) · [CSV]({api}/export?format=csv) · {survey}"
                 f"{log.size_bytes / 1e6:.2f} MB · {when}{unfinished}")
