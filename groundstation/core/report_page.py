@@ -56,6 +56,15 @@ def new_figure(width_in: float = 7.0, height_in: float = 4.0, rows: int = 1, sha
     return fig, axes if rows > 1 else axes[0]
 
 
+def top_view(ax: Axes, legend_fontsize: float) -> None:
+    """Axes as the room seen from above (the flight report's and the fleet summary's): x and y in
+    metres at one scale, and a legend."""
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(fontsize=legend_fontsize, loc="lower left", framealpha=0.85)
+
+
 def svg(fig: Figure, label: str) -> str:
     """The figure as an inline <svg> element that scales with the page (text drawn as paths: no
     font is needed to show it)."""

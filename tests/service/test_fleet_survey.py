@@ -38,7 +38,7 @@ def _flights(logs: Path) -> list[Path]:
 def _fleet_summary_served(url: str, flown: list[Path]) -> None:
     """GET /api/v1/fleet/report: each vehicle's newest flight by default, or the logs named."""
     def report(*named: str) -> httpx.Response:
-        return answer_of(httpx.get(url + "/api/v1/fleet/report", params=[("log", n) for n in named], timeout=60.0))
+        return answer_of(httpx.get(url + "/api/v1/fleet/report", params=[("log", n) for n in named]))
 
     page = report()
     assert page.status_code == 200, page.text

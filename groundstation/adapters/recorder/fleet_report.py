@@ -72,10 +72,7 @@ def _tracks(logs: Sequence[FlightLog]) -> str:
             ax.scatter([x[0]], [y[0]], marker="o", s=40, color=colour, edgecolor="#2c3e50", zorder=5)
             ax.annotate(vehicle, (x[0], y[0]), xytext=(6, -12), textcoords="offset points", fontsize=9,
                         weight="bold", color=colour)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.legend(fontsize=8, loc="lower left", framealpha=0.85)
+    doc.top_view(ax, 8)
     return doc.figure(fig, "Top view: each vehicle's estimated track in its colour from its start (dot), its "
                            "mission's path dashed")
 

@@ -84,10 +84,7 @@ def _top_view(log: FlightLog, s: Summary) -> str:
     ax.scatter([x[0]], [y[0]], marker="o", s=50, color="#2c3e50", zorder=5, label="start")
     ax.scatter([x[-1]], [y[-1]], marker="s", s=50, color="#2c3e50", zorder=5, label="end")
     _mark_faults_xy(ax, log, s)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.legend(fontsize=7, loc="lower left", framealpha=0.85)
+    doc.top_view(ax, 7)
     return doc.figure(fig, "Top view: the estimated trajectory, the waypoints (numbered), the geofence (red box) and "
                            "the recovery point")
 
