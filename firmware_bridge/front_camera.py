@@ -110,24 +110,9 @@ class FrontCamera:
         lit by its orientation."""
         lo = np.array([box.x_min, box.y_min, 0.0], dtype=np.float32)
         hi = np.array([box.x_max, box.y_max, box.top_m], dtype=np.float32)
-        near = np.zeros_like(depth)
-        far = np.full_like(depth, np.inf)
-        face = np.zeros(depth.shape, dtype=np.int8)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for axis, d in enumerate((dx, dy, dz)):
-                t0, t1 = (lo[axis] - c[axis]) / d, (hi[axis] - c[axis]) / d
-                t_in, t_out = np.minimum(t0, t1), np.maximum(t0, t1)
-                t_in = np.where(d == 0, np.where((c[axis] >= lo[axis]) & (c[axis] <= hi[axis]), -np.inf, np.inf),
-                                t_in)
-                t_out = np.where(d == 0, np.inf, t_out)
-                face = np.where(t_in > near, axis, face).astype(np.int8)
-                near = np.maximum(near, t_in)
-                far = np.minimum(far, t_out)
-        hit = (near < far) & (near > NEAR_M) & (near < depth)
         tone = 0.55 if box.temp_c is None else float(np.clip(0.35 + (box.temp_c - 10.0) / 60.0, 0.2, 0.8))
-        lit = np.choose(face, [tone * 0.85, tone * 0.7, tone * 1.15]).astype(np.float32)
-        shade[hit] = lit[hit]
-        depth[hit] = near[hit]
+        lit = np.array([tone * 0.85, tone * 0.7, tone * 1.15], dtype=np.float32)  # (faces across x, y, z)
+        _box_rays(lo, hi, c, dx, dy, dz, lit, shade, depth)
 
     # --- people ---------------------------------------------------------------------------------
     def _people(self, img: np.ndarray, along: np.ndarray, c: np.ndarray, fwd: np.ndarray, right: np.ndarray,
@@ -135,19 +120,21 @@ class FrontCamera:
         """The people drawn far to near; each one's Seen for the pixels no nearer person covers."""
         figures = [figure(p, t) for p in people]
         ahead = [float((f.position - c) @ fwd) for f in figures]
-        drawn: list[tuple[Figure, float, np.ndarray, int]] = []
+        drawn: list[tuple[Figure, float, tuple[np.ndarray, int, int], int]] = []
         for fig, dist in sorted(zip(figures, ahead, strict=True), key=lambda fa: -fa[1]):  # far to near
             if dist > NEAR_M:
                 shown = self._draw(img, along, fig, dist, c, fwd, right)
                 if shown is not None:
                     drawn.append((fig, dist, *shown))
         seen = []
-        for k, (fig, dist, shows, total) in enumerate(drawn):
+        for k, (fig, dist, (shows, r0, c0), total) in enumerate(drawn):
+            shows = shows.copy()
             for _, _, nearer, _ in drawn[k + 1:]:
-                shows = shows & ~nearer
+                _hide_behind(shows, (r0, c0), nearer)
             rows, cols = np.nonzero(shows)
             if rows.size:
-                box = (float(cols.min()), float(rows.min()), float(cols.max() + 1), float(rows.max() + 1))
+                box = (float(c0 + cols.min()), float(r0 + rows.min()), float(c0 + cols.max() + 1),
+                       float(r0 + rows.max() + 1))
                 seen.append(Seen(fig.person.person_id, box, rows.size / total, dist))
         return sorted(seen, key=lambda s: s.person_id)
 
@@ -161,9 +148,11 @@ class FrontCamera:
         return np.stack([u, v], axis=-1), ahead
 
     def _draw(self, img: np.ndarray, along: np.ndarray, fig: Figure, dist: float, c: np.ndarray,
-              fwd: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, int] | None:
-        """One person onto `img` where nearer than what is there: the pixels where they show and
-        the count of their figure's, or None if nothing of them shows."""
+              fwd: np.ndarray, right: np.ndarray) -> tuple[tuple[np.ndarray, int, int], int] | None:
+        """One person onto `img` where nearer than what is there: the pixels where they show (a
+        window of the frame, and its top row and left column) and the count of their figure's, or
+        None if nothing of them shows. (Windows, not whole frames: a person is a small part of a
+        frame, and each whole-frame pass cost as much as drawing them.)"""
         h, w = img.shape
         layer = np.zeros((h, w), dtype=np.float32)
         mask = np.zeros((h, w), dtype=np.uint8)
@@ -175,19 +164,21 @@ class FrontCamera:
                 self._limb(layer, mask, part, c, fwd, right)
             else:
                 self._block(layer, mask, fig.person, part, c, fwd, right)
-        inside = mask > 0
+        x, y, bw, bh = cv2.boundingRect(mask)  # (of its nonzero pixels)
+        inside = mask[y:y + bh, x:x + bw] > 0
         total = int(inside.sum())
         if total == 0:
             return None
-        shows = inside & (along > dist - BODY_DEPTH_M)  # (the floor they stand on does not hide their feet)
+        # (the floor they stand on does not hide their feet)
+        shows = inside & (along[y:y + bh, x:x + bw] > dist - BODY_DEPTH_M)
         rows, cols = np.nonzero(shows)
         if rows.size == 0:
             return None
-        r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+        r0, r1, c0, c1 = y + rows.min(), y + rows.max() + 1, x + cols.min(), x + cols.max() + 1
         lit = self._volume(layer[r0:r1, c0:c1], mask[r0:r1, c0:c1], dist)
-        window = shows[r0:r1, c0:c1]
+        window = shows[r0 - y:r1 - y, c0 - x:c1 - x]
         img[r0:r1, c0:c1][window] = lit[window]
-        return shows, total
+        return (shows, y, x), total
 
     def _limb(self, layer: np.ndarray, mask: np.ndarray, limb: Limb, c: np.ndarray, fwd: np.ndarray,
               right: np.ndarray) -> None:
@@ -228,10 +219,23 @@ class FrontCamera:
     def _sensor(self, img: np.ndarray, light: float = 1.0) -> np.ndarray:
         """The lens's blur and fall-off, the sensor's noise, and its 8 bits."""
         p = self.p
-        dn = cv2.GaussianBlur(img, (0, 0), p.blur_sigma_px) * (255.0 * p.gain * light) * self._light.reshape(img.shape)
-        sigma = np.sqrt(p.read_noise_dn ** 2 + p.shot_noise * np.maximum(dn, 0.0))
-        dn = dn + sigma * self.rng.standard_normal(dn.shape, dtype=np.float32)
-        return np.clip(dn, 0, 255).astype(np.uint8)
+        blurred = cv2.GaussianBlur(img, (0, 0), p.blur_sigma_px)
+        noise = self.rng.standard_normal(img.shape, dtype=np.float32)
+        out = np.empty(img.shape, dtype=np.uint8)
+        _expose(blurred.ravel(), np.float32(255.0 * p.gain * light), self._light.ravel(),
+                np.float32(p.read_noise_dn ** 2), np.float32(p.shot_noise), noise.ravel(), out.ravel())
+        return out
+
+
+def _hide_behind(shows: np.ndarray, at: tuple[int, int], nearer: tuple[np.ndarray, int, int]) -> None:
+    """`shows` (a window of the frame whose top left is `at`) cleared where the nearer person's
+    window shows them."""
+    mask, r1, c1 = nearer
+    r0, c0 = at
+    top, left = max(r0, r1), max(c0, c1)
+    bottom, end = min(r0 + shows.shape[0], r1 + mask.shape[0]), min(c0 + shows.shape[1], c1 + mask.shape[1])
+    if top < bottom and left < end:
+        shows[top - r0:bottom - r0, left - c0:end - c0] &= ~mask[top - r1:bottom - r1, left - c1:end - c1]
 
 
 @njit(cache=True)
@@ -267,3 +271,42 @@ def _room_rays(c: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray,
             value = np.float64(f32(0.66) + f32(0.04) * (np.floor(along / f32(1.2)) % f32(2))) - 0.3 * (z < skirting_m)
         shade[i] = f32(value)  # (the sums in float64 where they mix a float32 with a Python one, as numpy's were)
         depth[i] = d
+
+
+@njit(cache=True)
+def _box_rays(lo: np.ndarray, hi: np.ndarray, c: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray,
+              lit: np.ndarray, shade: np.ndarray, depth: np.ndarray) -> None:
+    """Each ray's entry into an axis-aligned box (`lo`, `hi`: its corners) by the slabs' method,
+    drawn (`lit` by the face it enters through) where nearer than what is there. Compiled, as the
+    room's rays: numpy's whole-array passes took 5 ms a box. float32, as the frame; a ray along a
+    face's plane enters it from the start or never."""
+    f32 = np.float32
+    inf = f32(np.inf)
+    for i in range(dz.size):
+        near, far, face = f32(0.0), inf, 0
+        for axis in range(3):
+            d = dx[i] if axis == 0 else (dy[i] if axis == 1 else dz[i])
+            if d == 0:
+                t_in = -inf if lo[axis] <= c[axis] <= hi[axis] else inf
+                t_out = inf
+            else:
+                t0, t1 = (lo[axis] - c[axis]) / d, (hi[axis] - c[axis]) / d
+                t_in, t_out = min(t0, t1), max(t0, t1)
+            if t_in > near:
+                face = axis
+            near, far = max(near, t_in), min(far, t_out)
+        if near < far and np.float64(near) > NEAR_M and near < depth[i]:  # (NEAR_M in float64, as numpy's was)
+            shade[i] = lit[face]
+            depth[i] = near
+
+
+@njit(cache=True)
+def _expose(blurred: np.ndarray, gain: np.float32, fall_off: np.ndarray, read_var: np.float32, shot: np.float32,
+            noise: np.ndarray, out: np.ndarray) -> None:
+    """The sensor's reading of each pixel's light: its signal through the gain and the lens's
+    fall-off, its read and shot noise from `noise` (standard normal draws), clipped to 8 bits.
+    Compiled: five whole-frame numpy passes took 1 ms a frame. float32 throughout."""
+    for i in range(out.size):
+        dn = blurred[i] * gain * fall_off[i]
+        dn = dn + np.sqrt(read_var + shot * max(dn, np.float32(0.0))) * noise[i]
+        out[i] = np.uint8(min(max(dn, np.float32(0.0)), np.float32(255.0)))

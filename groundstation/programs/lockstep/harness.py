@@ -174,12 +174,13 @@ def compile_kernels() -> None:
     hover of a few seconds with a motor lost and a descent exercises them: `make` runs this once
     before the programs and the tests start, so that no two processes compile the same kernels at
     once and no station's first tick waits for a compiler. The front camera's renderer too (the
-    emulated AI-deck's first frame, the tracking campaign's)."""
+    emulated AI-deck's first frame, the tracking campaign's), a box in its view."""
     from firmware_bridge.front_camera import FrontCamera
     from firmware_bridge.plant import FaultPlan
+    from firmware_bridge.terrain import Box
     from groundstation.programs.lockstep.scenario import take_off_at
 
-    FrontCamera().render((0.0, 0.0, 1.0), 0.0, 0.0)
+    FrontCamera().render((0.0, 0.0, 1.0), 0.0, 0.0, boxes=[Box(2.0, 2.5, -1.0, 1.0, 0.5)])
     for spin in (True, False):
         plant = Plant(1, faults=FaultPlan(np.zeros(1, int), np.full(1, 6.0), np.zeros(1)))
         core = FlightCore(1, shadows=("paper",))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from firmware_bridge.aideck import RAW_ROWS, frame_bytes
-from firmware_bridge.front_camera import FrontCamera, FrontCameraParams
+from firmware_bridge.front_camera import NEAR_M, FrontCamera, FrontCameraParams, _box_rays, _expose
 from firmware_bridge.people import Person, Walk, figure, person_like, random_walk, straight_walk
 from firmware_bridge.terrain import Box
 from protocols import cpx
@@ -43,6 +43,39 @@ def test_a_person_behind_the_camera_or_a_box_is_not_seen() -> None:
     _, half = cam.render((0.0, 0.0, 1.0), 0.0, 0.0, [Person(1, STANDING)], [Box(1.5, 2.0, -1.0, 1.0, 0.9)])
     assert behind == [] and hidden == []
     assert 0.2 < half[0].visible_fraction < 0.8  # (the legs behind a low box)
+
+
+def _f32(values: list[float]) -> np.ndarray:
+    return np.array(values, dtype=np.float32)
+
+
+def test_a_boxs_rays_enter_it_where_the_slabs_say() -> None:
+    """The compiled slab test on rays worked by hand against the box x 2..3, y -0.5..0.5, z 0..1.5:
+    through its near face (depth 2), over its top, into the floor before it, down onto its top
+    along two faces' planes, one behind something nearer, and a box within NEAR_M of the lens."""
+    lo, hi, lit = _f32([2.0, -0.5, 0.0]), _f32([3.0, 0.5, 1.5]), _f32([0.1, 0.2, 0.3])
+    shade, depth = np.zeros(5, np.float32), _f32([9.0, 9.0, 9.0, 9.0, 1.0])  # (something nearer in the last)
+    ahead, sideways, up = _f32([1] * 5), _f32([0, 0, 0, 0, 0.1]), _f32([0, -0.3, 0.4, -0.6, 0])
+    _box_rays(lo, hi, _f32([0, 0, 1]), ahead, sideways, up, lit, shade, depth)
+    assert shade.tolist() == pytest.approx([0.1, 0.1, 0, 0, 0]) and depth.tolist() == [2.0, 2.0, 9.0, 9.0, 1.0]
+    shade, depth = np.zeros(1, np.float32), _f32([9.0])
+    _box_rays(lo, hi, _f32([2.5, 0.0, 3.0]), _f32([0.0]), _f32([0.0]), _f32([-1.0]), lit, shade, depth)
+    assert shade[0] == pytest.approx(0.3) and depth[0] == 1.5
+    shade, depth = np.zeros(1, np.float32), _f32([9.0])
+    _box_rays(_f32([NEAR_M / 2, -1, 0]), hi, _f32([0, 0, 1]), _f32([1.0]), _f32([0.0]), _f32([0.0]), lit, shade, depth)
+    assert depth[0] == 9.0  # (nearer than the lens draws)
+
+
+def test_the_sensor_reads_signal_and_noise_as_the_formula_says() -> None:
+    """The compiled exposure against the formula in numpy, to the bit: signal x gain x fall-off,
+    plus sqrt(read^2 + shot x signal) standard normals, clipped to 8 bits."""
+    rng = np.random.default_rng(4)
+    blurred, fall_off = rng.random(5000, dtype=np.float32) * 1.6, rng.random(5000, dtype=np.float32)
+    noise, out = rng.standard_normal(5000, dtype=np.float32) * 3, np.empty(5000, np.uint8)
+    _expose(blurred, np.float32(255.0 * 0.8), fall_off, np.float32(6.25), np.float32(0.015), noise, out)
+    dn = blurred * np.float32(255.0 * 0.8) * fall_off
+    want = np.clip(dn + np.sqrt(np.float32(6.25) + np.float32(0.015) * np.maximum(dn, 0)) * noise, 0, 255)
+    assert np.array_equal(out, want.astype(np.uint8)) and out.min() == 0 and out.max() == 255
 
 
 def test_a_crowd_is_drawn_nearest_in_front() -> None:
