@@ -127,11 +127,15 @@ def test_a_vehicle_lost_mid_survey_leaves_its_part_unflown_on_the_map_and_in_the
         assert r.status_code == 200, r.text
         whole = r.json()["mission_id"]
 
-        def on_its_last_transect() -> bool:  # (y 3.59, 1.7 m from b1's last one: out of b1's way when lost)
-            x, y, _ = pilots["b2"].status()["position_m"]
-            return y > 3.4 and -1.6 < x < -0.6
+        def on_its_way_out() -> bool:
+            """b2 a third of the way from above its home (0, 4) to its strip's first corner
+            (-1.8, 2.31), its route's leg 1, 1.5 m from b1's nearest transect (y 1.89): lost there,
+            it is out of b1's way, and its whole strip is unflown. (Lost on its last transect, it
+            would leave nothing unflown: the footprint from the one before reaches the polygon's edge.)"""
+            st = pilots["b2"].status()
+            return st["mission"] is not None and st["mission"]["leg"] == 1 and st["position_m"][0] < -0.6
 
-        eventually(on_its_last_transect, 200.0, "b2 on its strip's last transect", every_s=0.1)
+        eventually(on_its_way_out, 200.0, "b2 on its way out to its strip", every_s=0.1)
         assert pilots["b2"].status()["state"] == "mission"
         vehicle = json.loads((tmp_path / "data" / "fleet" / "b2" / "run" / "vehicle.json").read_text())
         os.kill(vehicle["pid"], signal.SIGKILL)  # (b2 gone: its battery out, or out of the radio's reach)
