@@ -25,7 +25,9 @@ GROUND_PERCENTILE = 5.0  # the ground: this low a percentile of the heights samp
 ROOF_MIN_AREA_M2 = 0.25
 WARM_ABOVE_MEDIAN_C = 3.0  # the issue's default warm threshold: a roof's median + 3 C
 CONTRAST_MIN_C = 1.0  # roof and ground this far apart in temperature: the thermal map places the edge
-WARM_MIN_CELLS = 3  # a warm region smaller than this is the sensor's noise
+WARM_MIN_CELLS = 4  # a warm region smaller than this (0.01 m2 at 5 cm cells) is the sensor's noise
+LEAK_PROMINENCE_C = 2.0  # two warm peaks each this far above the saddle between them: two leaks
+LEAK_LEVEL_STEP_C = 0.25  # the levels a warm region is cut at, looking for such a saddle
 
 
 @dataclass(frozen=True)
@@ -146,16 +148,54 @@ def _figures(roof: int, cells: np.ndarray, heights: HeightMap, temp_c: np.ndarra
 
 
 def _warm_regions(warm: np.ndarray, temp_c: np.ndarray, grid: Grid) -> tuple[WarmRegion, ...]:
+    """The warm regions, one per leak: a connected warm area holding two peaks that each stand
+    LEAK_PROMINENCE_C above the saddle between them (two leaks whose blur has run together) is
+    parted between them, each cell to the nearer peak's core, so the centroids are the leaks'."""
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(warm.astype(np.uint8), connectivity=8)
     out = []
     for k in range(1, n):
         if stats[k, cv2.CC_STAT_AREA] < WARM_MIN_CELLS:
             continue
-        cx, cy = centroids[k]
-        x, y = grid.x0 + (cx + 0.5) * grid.cell_m, grid.y0 + (cy + 0.5) * grid.cell_m
-        out.append(WarmRegion(round(x, 3), round(y, 3), round(float(stats[k, cv2.CC_STAT_AREA] * grid.cell_area_m2), 4),
-                              round(float(temp_c[labels == k].max()), 2)))
+        area = labels == k
+        cores = _cores(area, temp_c, float(temp_c[area].min()))
+        for part, (cx, cy) in zip(_parted(area, cores), [centroids[k]] if len(cores) == 1 else map(_centroid, cores),
+                                  strict=True):
+            x, y = grid.x0 + (cx + 0.5) * grid.cell_m, grid.y0 + (cy + 0.5) * grid.cell_m
+            out.append(WarmRegion(round(float(x), 3), round(float(y), 3),
+                                  round(float(part.sum() * grid.cell_area_m2), 4), round(float(temp_c[part].max()), 2)))
     return tuple(out)
+
+
+def _centroid(cells: np.ndarray) -> tuple[float, float]:
+    rows, cols = np.nonzero(cells)
+    return float(cols.mean()), float(rows.mean())
+
+
+def _cores(area: np.ndarray, temp_c: np.ndarray, level: float) -> list[np.ndarray]:
+    """The leaks' cores in one connected warm `area` (which is above `level`): cut at rising
+    levels until it falls apart into two or more parts that each rise LEAK_PROMINENCE_C above the
+    cut (then each of them in turn), or into none (then it is one leak)."""
+    top = float(temp_c[area].max())
+    lv = level + LEAK_LEVEL_STEP_C
+    while lv < top - LEAK_PROMINENCE_C:
+        n, labels, stats, _ = cv2.connectedComponentsWithStats((area & (temp_c > lv)).astype(np.uint8), connectivity=8)
+        parts = [labels == j for j in range(1, n) if stats[j, cv2.CC_STAT_AREA] >= WARM_MIN_CELLS]
+        peaks = [p for p in parts if float(temp_c[p].max()) - lv >= LEAK_PROMINENCE_C]
+        if len(peaks) >= 2:
+            return [core for p in peaks for core in _cores(p, temp_c, lv)]
+        lv += LEAK_LEVEL_STEP_C
+    return [area]
+
+
+def _parted(area: np.ndarray, cores: list[np.ndarray]) -> list[np.ndarray]:
+    """`area` shared among its `cores`, each cell to the nearest (one core: the whole area)."""
+    if len(cores) == 1:
+        return [area]
+    seeds = np.ones(area.shape, np.uint8)
+    for core in cores:
+        seeds[core] = 0
+    _, nearest = cv2.distanceTransformWithLabels(seeds, cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL)
+    return [area & np.isin(nearest, nearest[core]) for core in cores]  # (a core's cells are their own nearest)
 
 
 @dataclass(frozen=True)

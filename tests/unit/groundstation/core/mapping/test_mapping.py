@@ -25,7 +25,7 @@ from groundstation.core.mapping.products import (
     roof_table_csv,
     shade,
 )
-from groundstation.core.mapping.roofs import against_world, find_roofs
+from groundstation.core.mapping.roofs import _warm_regions, against_world, find_roofs
 from groundstation.core.mapping.thermal_map import ThermalMap
 from protocols.world import World, outlines
 
@@ -158,3 +158,33 @@ def test_a_grid_past_any_survey_is_refused_naming_its_size() -> None:
         Grid.around((0.0, 0.0), (500.0, 500.0), 0.05)
     with pytest.raises(GridError, match="positive"):
         Grid.around((0.0, 0.0), (1.0, 1.0), 0.0)
+
+
+def _leaks_map(centres: list[tuple[float, float]], temp_c: float = 25.0, seed: int = 0) -> tuple[Grid, np.ndarray]:
+    """A 2 m roof at 12 C with 0.25 m leaks at `centres`, blurred as a 5 cm map of them is (a
+    pixel's footprint), with the sensor's noise."""
+    grid = Grid(-1.0, -1.0, 0.05, 40, 40)
+    xs, ys = grid.centres()
+    temp = np.full(xs.shape, 12.0)
+    for x, y in centres:
+        temp[(abs(xs - x) <= 0.125) & (abs(ys - y) <= 0.125)] = temp_c
+    temp = cv2.GaussianBlur(temp, (0, 0), 1.6) + np.random.default_rng(seed).normal(0.0, 0.3, temp.shape)
+    return grid, temp
+
+
+def test_two_leaks_whose_blur_runs_together_are_two_warm_regions_and_one_leak_one() -> None:
+    two = [(-0.2, 0.0), (0.15, 0.05)]
+    grid, temp = _leaks_map(two)
+    warm = temp > 15.0
+    assert cv2.connectedComponents(warm.astype(np.uint8), connectivity=8)[0] == 2  # (one region and the rest)
+    regions = _warm_regions(warm, temp, grid)
+    assert len(regions) == 2
+    for r, (x, y) in zip(sorted(regions, key=lambda r: r.x_m), two, strict=True):
+        assert math.dist((r.x_m, r.y_m), (x, y)) < 0.05 and r.max_c > 20.0
+    assert sum(r.area_m2 for r in regions) == pytest.approx(warm.sum() * grid.cell_area_m2)
+    for seed in range(5):  # one leak, whatever the noise, is one region
+        grid, temp = _leaks_map([(0.1, -0.1)], seed=seed)
+        (one,) = _warm_regions(temp > 15.0, temp, grid)
+        assert math.dist((one.x_m, one.y_m), (0.1, -0.1)) < 0.05
+    grid, temp = _leaks_map([(-0.06, 0.0), (0.06, 0.0)])  # (touching: one patch, one region)
+    assert len(_warm_regions(temp > 15.0, temp, grid)) == 1
