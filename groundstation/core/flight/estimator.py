@@ -34,7 +34,7 @@ class EstimatorConfig(NamedTuple):
     flow_counts_per_px: float = 10.0
     flow_min_squal: float = 20.0
     no_flow_decay: float = 0.02  # per step
-    rest_tau_s: float = 0.5  # averaging time of the bias calibration at rest
+    rest_tau_s: float = 15.0  # at rest, the biases are the mean of up to the last this long (1 s leaves 0.01 deg/s)
 
 
 @dataclass
@@ -139,8 +139,12 @@ def _update(cfg: EstimatorConfig, flow_scale: float, l1: float, l2: float, l3: f
             cfg, zrange_mm[i] * 0.001, l1, l2, l3, z[i], vz[i], az[i], terrain[i], acc_bias_z[i], step_count[i],
             tof_seen[i], step_value[i])
         sep[i] = z[i] - terrain[i]
+        # The flow sensor sees what the ToF sees: its reading scales the flow, a roof's edge at once
+        # (`sep` takes a step only once it lasts, and the counts crossing an edge meanwhile were
+        # scaled by the height beside it: most of a survey's drift).
+        seen = zrange_mm[i] * 0.001 if tof_ok[i] else sep[i]
         vx[i], vy[i] = _horizontal(cfg, flow_scale, flow_dx[i], flow_dy[i], flow_squal[i], c, sn, ax_b[i], ay_b[i],
-                                   sep[i], vx[i], vy[i])
+                                   seen, vx[i], vy[i])
         if rest:
             vx[i], vy[i], vz[i] = 0.0, 0.0, 0.0
         x[i] = x[i] + vx[i] * dt

@@ -129,14 +129,16 @@ def fly_missions(missions: Sequence[Mission], *, seed: int = 0, wind: WindConfig
                  progress: Callable[[float], None] | None = None, terrain: Terrain | Terrains | None = None,
                  on_tick: Callable[[Plant, FlightCore, np.ndarray], None] | None = None,
                  params: FlightParams | None = None,
-                 homes: Sequence[tuple[float, float]] | None = None) -> list[MissionRun]:
+                 homes: Sequence[tuple[float, float]] | None = None,
+                 calibrate_s: float = CALIBRATE_S) -> list[MissionRun]:
     """A batch of vehicles, vehicle i flying `missions[i]` through the service's own executor
     (one each): calibrate at rest, climb, the waypoints, then descend where it is, over `terrain`
     (one for all, or `Terrains`, one each; none by default), the flight core on `params`.
     `on_event(i, event, true_position)` hears each waypoint reached; `on_tick(plant, core, flying)`
     sees every tick once the core has stepped, `flying` the vehicles not yet down. A vehicle's run
     ends at its touchdown (or the timeout); the batch flies until the last is down. `homes`: where
-    each is set down (the origin by default), its estimate starting there as the station's does."""
+    each is set down (the origin by default), its estimate starting there as the station's does;
+    `calibrate_s`: how long they sit there first, learning their gyros' and accelerometers' biases."""
     profile = profile or EnergyProfile()
     n = len(missions)
     start = None if homes is None else np.array([(x, y, 0.0) for x, y in homes])
@@ -151,7 +153,7 @@ def fly_missions(missions: Sequence[Mission], *, seed: int = 0, wind: WindConfig
     steps = int(timeout_s / DT)
     for k in range(steps):
         sample = plant.step(pwm, DT)
-        if plant.t >= CALIBRATE_S:
+        if plant.t >= calibrate_s:
             t_start = plant.t if t_start is None else t_start
             fleet.tick(plant.t, plant, core, on_event)
             if not fleet.flying.any():
