@@ -156,19 +156,21 @@ def _warm_regions(warm: np.ndarray, temp_c: np.ndarray, grid: Grid) -> tuple[War
     for k in range(1, n):
         if stats[k, cv2.CC_STAT_AREA] < WARM_MIN_CELLS:
             continue
-        area = labels == k
-        cores = _cores(area, temp_c, float(temp_c[area].min()))
-        for part, (cx, cy) in zip(_parted(area, cores), [centroids[k]] if len(cores) == 1 else map(_centroid, cores),
-                                  strict=True):
+        left, top, w, h = (int(v) for v in stats[k, :4])  # (the region's box: a live map may be millions of cells)
+        box = (slice(top, top + h), slice(left, left + w))
+        area, temp = labels[box] == k, temp_c[box]
+        cores = _cores(area, temp, float(temp[area].min()))
+        centres = [centroids[k]] if len(cores) == 1 else [_centroid(core, left, top) for core in cores]
+        for part, (cx, cy) in zip(_parted(area, cores), centres, strict=True):
             x, y = grid.x0 + (cx + 0.5) * grid.cell_m, grid.y0 + (cy + 0.5) * grid.cell_m
             out.append(WarmRegion(round(float(x), 3), round(float(y), 3),
-                                  round(float(part.sum() * grid.cell_area_m2), 4), round(float(temp_c[part].max()), 2)))
+                                  round(float(part.sum() * grid.cell_area_m2), 4), round(float(temp[part].max()), 2)))
     return tuple(out)
 
 
-def _centroid(cells: np.ndarray) -> tuple[float, float]:
+def _centroid(cells: np.ndarray, left: int, top: int) -> tuple[float, float]:
     rows, cols = np.nonzero(cells)
-    return float(cols.mean()), float(rows.mean())
+    return left + float(cols.mean()), top + float(rows.mean())
 
 
 def _cores(area: np.ndarray, temp_c: np.ndarray, level: float) -> list[np.ndarray]:
