@@ -18,9 +18,12 @@ FLYING_SEP_M = 0.2  # the fault monitors judge a vehicle this far up with its mo
 
 
 @njit(cache=True)
-def _at_rest(mode: np.ndarray, zrange_mm: np.ndarray, out: np.ndarray) -> np.ndarray:
+def _at_rest(mode: np.ndarray, zrange_mm: np.ndarray, sep: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Disarmed and on what is below, by the ToF or, where one wild reading says otherwise, by the
+    estimate (which takes no spike): a rest is not ended by a spike, whose mean of the biases
+    would start again from one sample."""
     for i in range(mode.size):
-        out[i] = mode[i] == IDLE and zrange_mm[i] < AT_REST_ZRANGE_MM
+        out[i] = mode[i] == IDLE and (zrange_mm[i] < AT_REST_ZRANGE_MM or sep[i] < AT_REST_ZRANGE_MM / 1000.0)
     return out
 
 
@@ -115,7 +118,8 @@ class FlightCore:
     def step(self, sample: SensorSample) -> np.ndarray:
         """One 100 Hz tick for every vehicle; returns u16 PWM (N, 4) as floats."""
         sp, t = self.setpoints, float(sample.t_s[0])
-        s = self.estimator.update(sample, _at_rest(sp.mode, np.asarray(sample.zrange_mm, float), self._rest))
+        rest = _at_rest(sp.mode, np.asarray(sample.zrange_mm, float), self.state.sep, self._rest)
+        s = self.estimator.update(sample, rest)
         flying = _flying(self.controller.motors_on, s.sep, self._flying)
         status = self.monitor.update(s, self.thrust, flying, t)
         for shadow in self.shadows:
