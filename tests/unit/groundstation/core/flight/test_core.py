@@ -176,3 +176,45 @@ def test_a_lasting_tof_step_is_terrain_and_a_spike_is_noise() -> None:
     for _ in range(10):
         st = est.update(sample(1500.0), np.zeros(1, bool))
     assert abs(st.z[0] - 1.5) < 0.01 and st.terrain[0] == 0.0
+
+
+def _still(n_ticks: int, gyro_dps: np.ndarray, zrange_mm: np.ndarray, flow_dx: np.ndarray | float = 0.0):
+    """Samples of one vehicle, level and unaccelerated: its gyro, ToF and flow readings given per tick."""
+    from protocols.telemetry import SensorSample
+
+    one = np.ones(1)
+    flow = np.broadcast_to(flow_dx, (n_ticks,))
+    for k in range(n_ticks):
+        yield SensorSample(one * k * 0.01, one * gyro_dps[k], one * 0, one * 0, one, one * zrange_mm[k],
+                           one * flow[k], one * 0, one * 100, one * 4)
+
+
+def test_a_wild_tof_reading_on_the_pad_leaves_the_gyros_bias_as_learnt() -> None:
+    """Ten seconds at rest learn a 0.3 deg/s bias from readings with 0.1 deg/s of noise; a ToF spike
+    (held two ticks) just before take-off does not start the mean again from the next reading."""
+    rng = np.random.default_rng(4)
+    gyro = 0.3 + 0.1 * rng.standard_normal(1003)
+    gyro[-1] = 0.4  # (the reading after the spike: one sigma high)
+    zrange = np.zeros(1003)
+    zrange[1000:1002] = 900.0
+    core = FlightCore(1, seed=4)
+    for sample in _still(1003, gyro, zrange):
+        core.step(sample)
+    assert core.estimator.gyro_bias_dps[0] == pytest.approx(0.3, abs=0.01)
+
+
+def test_the_flow_across_a_roofs_edge_is_scaled_by_the_height_the_tof_sees() -> None:
+    """At 0.5 m/s and 1.5 m over the floor, then 0.5 m over a 1 m roof: two seconds on the roof are
+    1.0 m of flow odometry, though the separation takes the step only once it has lasted."""
+    from groundstation.core.flight.estimator import Estimator, EstimatorConfig
+
+    cfg = EstimatorConfig()
+    counts_per_m = cfg.flow_counts_per_px * cfg.flow_npix / cfg.flow_thetapix_rad  # (per m of travel over 1 m)
+    heights = np.r_[np.full(300, 1.5), np.full(200, 0.5)]
+    est = Estimator(1, cfg)
+    edge_x = 0.0
+    for k, sample in enumerate(_still(500, np.zeros(500), heights * 1000.0, 0.5 * cfg.dt * counts_per_m / heights)):
+        s = est.update(sample, np.zeros(1, bool))
+        edge_x = float(s.x[0]) if k == 299 else edge_x
+    assert s.terrain[0] == pytest.approx(1.0, abs=0.01)
+    assert float(s.x[0]) - edge_x == pytest.approx(1.0, abs=0.01)
