@@ -90,12 +90,14 @@ def _height(cfg: EstimatorConfig, tof_m: float, l1: float, l2: float, l3: float,
 
 @njit(cache=True)
 def _horizontal(cfg: EstimatorConfig, flow_scale: float, flow_dx: float, flow_dy: float, flow_squal: float,
-                c: float, sn: float, ax_b: float, ay_b: float, sep: float, vx: float, vy: float) -> tuple[float, float]:
-    """Inertial velocity pulled towards the flow velocity; (vx, vy)."""
+                c: float, sn: float, ax_b: float, ay_b: float, height_m: float, vx: float,
+                vy: float) -> tuple[float, float]:
+    """Inertial velocity pulled towards the flow velocity, the flow scaled by `height_m` (what the
+    flow sensor sees is that far below); (vx, vy)."""
     dt = cfg.dt
     vx = vx + (c * ax_b - sn * ay_b) * dt
     vy = vy + (sn * ax_b + c * ay_b) * dt
-    h = max(sep, 0.1) * flow_scale
+    h = max(height_m, 0.1) * flow_scale
     fvx_b, fvy_b = flow_dx * h, flow_dy * h
     # Without a usable flow image (too low, too high) the velocity relaxes to zero: inertial
     # dead reckoning alone would run away.
@@ -135,16 +137,17 @@ def _update(cfg: EstimatorConfig, flow_scale: float, l1: float, l2: float, l3: f
         ax_b[i] = (acc_x_g[i] - acc_bias_xy_g[i, 0]) * G
         ay_b[i] = (acc_y_g[i] - acc_bias_xy_g[i, 1]) * G
         az[i] = (acc_z_g[i] - 1.0 - acc_bias_z_g[i]) * G
+        tof_m = zrange_mm[i] * 0.001
         z[i], vz[i], terrain[i], acc_bias_z[i], step_count[i], tof_seen[i], step_value[i], tof_ok[i] = _height(
-            cfg, zrange_mm[i] * 0.001, l1, l2, l3, z[i], vz[i], az[i], terrain[i], acc_bias_z[i], step_count[i],
+            cfg, tof_m, l1, l2, l3, z[i], vz[i], az[i], terrain[i], acc_bias_z[i], step_count[i],
             tof_seen[i], step_value[i])
         sep[i] = z[i] - terrain[i]
         # The flow sensor sees what the ToF sees: its reading scales the flow, a roof's edge at once
         # (`sep` takes a step only once it lasts, and the counts crossing an edge meanwhile were
         # scaled by the height beside it: most of a survey's drift).
-        seen = zrange_mm[i] * 0.001 if tof_ok[i] else sep[i]
+        flow_height_m = tof_m if tof_ok[i] else sep[i]
         vx[i], vy[i] = _horizontal(cfg, flow_scale, flow_dx[i], flow_dy[i], flow_squal[i], c, sn, ax_b[i], ay_b[i],
-                                   seen, vx[i], vy[i])
+                                   flow_height_m, vx[i], vy[i])
         if rest:
             vx[i], vy[i], vz[i] = 0.0, 0.0, 0.0
         x[i] = x[i] + vx[i] * dt

@@ -29,7 +29,7 @@ POSE_EVERY = 10  # ticks between the poses the mapper is given (the height map a
 # A survey's vehicles sit on their pads this long before take-off (as while a survey is planned
 # and sent): their gyros' biases learnt over 15 s, not 1 s, leave 0.4 deg of heading at the end
 # of a 200 s survey, not 2.4 deg, and the map is not turned by it.
-CALIBRATE_S = 15.0
+SURVEY_CALIBRATE_S = 15.0
 
 
 @dataclass
@@ -80,5 +80,5 @@ def fly_surveys(missions: Sequence[Mission], worlds: Sequence[World], seed: int 
                 mapper.frame(t_ns, sent[1], source[i])
 
     runs = fly_missions(missions, seed=seed, wind=wind, terrain=grounds, on_tick=tick, progress=progress,
-                        timeout_s=1800.0, params=params, homes=homes, calibrate_s=CALIBRATE_S)
+                        timeout_s=1800.0, params=params, homes=homes, calibrate_s=SURVEY_CALIBRATE_S)
     return [SurveyRun(run, mapper) for run, mapper in zip(runs, mappers, strict=True)]
